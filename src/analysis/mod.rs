@@ -1,0 +1,14 @@
+//! Linear stability analysis of the rig: eigenvalues, critical speed, stability maps and
+//! gear-ratio design. Pure computation; the CLI prints what these return.
+
+pub mod charpoly;
+pub mod critical;
+pub mod eigen;
+pub mod gear;
+pub mod grid;
+pub mod map;
+pub mod roots;
+pub mod substeps;
+
+pub use critical::{CriticalSpeed, SearchError, SpeedSearch, critical_speed};
+pub use grid::Grid;

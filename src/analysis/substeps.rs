@@ -1,0 +1,61 @@
+//! Picks the RK4 substep count for a plant and step from the spectra it can meet in operation.
+
+use super::eigen::eigenvalues;
+use super::grid::Grid;
+use crate::integrator::{SubstepPlan, stable_substeps};
+use crate::model::RigModel;
+use crate::model::rig::Setup;
+
+/// Safety factor on the step: the count is chosen so that a 25 % longer substep is still stable.
+const MARGIN: f64 = 1.25;
+/// More substeps than this means the step itself is unreasonable.
+pub const MAX_SUBSTEPS: u32 = 4096;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "a step of {step_s} s needs more than {MAX_SUBSTEPS} RK4 substeps at {speed_m_s} m/s (spectral radius {radius_per_s:.0} 1/s); use a higher rate or a larger creep regularisation speed"
+)]
+pub struct StepTooLong {
+    pub step_s: f64,
+    pub speed_m_s: f64,
+    pub radius_per_s: f64,
+}
+
+/// The fewest equal substeps that keep every decaying mode decaying for each `setup` at every
+/// running speed from rest to `max_speed_m_s` (the stiffest point is at rest).
+pub fn plan_substeps(
+    model: &RigModel,
+    setups: &[Setup],
+    step_s: f64,
+    max_speed_m_s: f64,
+) -> Result<SubstepPlan, StepTooLong> {
+    let speeds = Grid::new(
+        0.0,
+        max_speed_m_s.max(model.plant.regularisation_speed_m_s()),
+        256,
+    );
+    let mut plan = SubstepPlan {
+        step_s,
+        substeps: 1,
+        worst_speed_m_s: 0.0,
+        spectral_radius_per_s: 0.0,
+    };
+    for setup in setups {
+        for v in speeds.values() {
+            let values = eigenvalues(model, setup, v);
+            let radius = values.iter().map(|z| z.norm()).fold(0.0, f64::max);
+            plan.spectral_radius_per_s = plan.spectral_radius_per_s.max(radius);
+            let needed =
+                stable_substeps(&values, step_s, MARGIN, MAX_SUBSTEPS).ok_or(StepTooLong {
+                    step_s,
+                    speed_m_s: v,
+                    radius_per_s: radius,
+                })?;
+            if needed > plan.substeps {
+                plan.substeps = needed;
+                plan.worst_speed_m_s = v;
+            }
+        }
+    }
+    Ok(plan)
+}

@@ -1,0 +1,75 @@
+//! The command line: parse, build the real objects once, run, map the outcome to an exit code.
+
+mod analyze;
+pub mod args;
+mod output;
+mod simulate;
+
+use crate::analysis::SearchError;
+use crate::config::RigConfig;
+use crate::model::rig::{RotorDrive, Setup};
+use crate::model::{Gimbal, RigModel};
+use args::{Analyze, Cli, Command, ModelArgs, SetupArgs};
+use clap::Parser;
+use std::process::ExitCode;
+
+/// Exit codes (also in the README).
+pub mod exit {
+    pub const OK: u8 = 0;
+    /// A runtime failure: unreadable or invalid config, I/O error.
+    pub const FAILURE: u8 = 1;
+    /// The command line itself was wrong (clap's own code).
+    pub const USAGE: u8 = 2;
+    /// The analysis has no answer in the searched range (for example no stability crossing).
+    pub const NO_RESULT: u8 = 3;
+}
+
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::from(exit::OK),
+        Err(err) => {
+            if output::is_broken_pipe(&err) {
+                return ExitCode::from(exit::OK);
+            }
+            eprintln!("rig-sim: error: {err:#}");
+            let code = if err.downcast_ref::<SearchError>().is_some() {
+                exit::NO_RESULT
+            } else {
+                exit::FAILURE
+            };
+            ExitCode::from(code)
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Analyze(Analyze::CriticalSpeed(a)) => analyze::critical_speed(&a),
+        Command::Analyze(Analyze::Map(a)) => analyze::map(&a),
+        Command::Analyze(Analyze::GearRatio(a)) => analyze::gear_ratio(&a),
+        Command::Analyze(Analyze::Coefficients(a)) => analyze::coefficients(&a),
+        Command::Simulate(a) => simulate::run(&a),
+    }
+}
+
+/// The config and the model it describes, with the command line's overrides.
+fn load_model(args: &ModelArgs) -> anyhow::Result<(RigConfig, RigModel)> {
+    let config = RigConfig::load_or_default(args.config.as_deref())?;
+    let model = config.model(args.coefficients);
+    Ok((config, model))
+}
+
+/// The gimbal and rotor setup: command line first, then the config.
+fn resolve_setup(config: &RigConfig, args: &SetupArgs) -> Setup {
+    let gimbal = args.gimbal.unwrap_or(config.gimbal.state);
+    let rotor = match (args.omega, args.gear_ratio) {
+        (Some(rotor_rad_s), _) => RotorDrive::Driven { rotor_rad_s },
+        (None, Some(gear_ratio)) => RotorDrive::Passive { gear_ratio },
+        (None, None) => config.gimbal.rotor_drive(),
+    };
+    match gimbal {
+        Gimbal::Locked => Setup::LOCKED,
+        Gimbal::Free => Setup { gimbal, rotor },
+    }
+}

@@ -1,0 +1,72 @@
+//! `config/rig.toml`: every rig parameter in SI, loaded into typed sections and validated.
+//!
+//! Unknown keys are errors that name the key; out-of-range values are errors that name the key
+//! and the allowed range. Every section has a documented `Default` (the paper's values, or a
+//! marked assumption), so a file need only hold what differs.
+
+mod schema;
+mod validate;
+
+pub use schema::{
+    AnalysisConfig, GimbalConfig, LaserConfig, ModelConfig, RealtimeConfig, RigConfig,
+    RollerConfig, RotorMode,
+};
+
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read config file {path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("invalid config file {path}: {message}")]
+    Parse { path: PathBuf, message: String },
+    #[error("invalid config file {path}: `{key}` = {value}: {rule}")]
+    OutOfRange {
+        path: PathBuf,
+        key: String,
+        value: f64,
+        rule: String,
+    },
+}
+
+/// Where the default configuration lives, relative to the working directory.
+pub const DEFAULT_PATH: &str = "config/rig.toml";
+
+impl RigConfig {
+    /// Loads and validates a config file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses and validates config text; `path` only names the source in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
+        let config: Self = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        validate::check(&config).map_err(|v| ConfigError::OutOfRange {
+            path: path.to_path_buf(),
+            key: v.key,
+            value: v.value,
+            rule: v.rule,
+        })?;
+        Ok(config)
+    }
+
+    /// Loads `path`, or the built-in defaults when no file was named and the default file is
+    /// absent (so the binary also works outside the source tree).
+    pub fn load_or_default(path: Option<&Path>) -> Result<Self, ConfigError> {
+        match path {
+            Some(p) => Self::load(p),
+            None if Path::new(DEFAULT_PATH).exists() => Self::load(Path::new(DEFAULT_PATH)),
+            None => Ok(Self::default()),
+        }
+    }
+}

@@ -1,0 +1,176 @@
+//! The sections of `config/rig.toml`. Keys are kebab-case and carry their unit.
+
+use crate::model::rig::{RotorDrive, Setup};
+use crate::model::{CoefficientSet, Gimbal, GyroParams, RigModel, WheelsetParams};
+use serde::{Deserialize, Serialize};
+
+/// The whole file.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RigConfig {
+    pub model: ModelConfig,
+    pub wheelset: WheelsetParams,
+    pub gyro: GyroParams,
+    pub gimbal: GimbalConfig,
+    pub roller: RollerConfig,
+    pub laser: LaserConfig,
+    pub realtime: RealtimeConfig,
+    pub analysis: AnalysisConfig,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct ModelConfig {
+    pub coefficients: CoefficientSet,
+    /// Below this speed the creep law is blended into a finite viscous grip (docs/model.md).
+    pub creep_regularisation_speed_m_s: f64,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        Self {
+            coefficients: CoefficientSet::Physical,
+            creep_regularisation_speed_m_s: 0.1,
+        }
+    }
+}
+
+/// How the rotor is driven.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RotorMode {
+    /// Through the ball-shaped gear from the axle: Omega = gear-ratio * v / r0.
+    #[default]
+    Passive,
+    /// By its own motor at `rotor-speed-rad-s`.
+    Driven,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct GimbalConfig {
+    /// Clamped at start (`locked`) or free (`free`).
+    pub state: Gimbal,
+    pub rotor: RotorMode,
+    /// Rotor speed over axle speed. ASSUMPTION: not printed in the paper.
+    pub gear_ratio: f64,
+    /// Rotor speed when `rotor = "driven"`.
+    pub rotor_speed_rad_s: f64,
+}
+
+impl Default for GimbalConfig {
+    fn default() -> Self {
+        Self {
+            state: Gimbal::Free,
+            rotor: RotorMode::Passive,
+            gear_ratio: 6.0,
+            rotor_speed_rad_s: 300.0,
+        }
+    }
+}
+
+impl GimbalConfig {
+    pub fn rotor_drive(&self) -> RotorDrive {
+        match self.rotor {
+            RotorMode::Passive => RotorDrive::Passive {
+                gear_ratio: self.gear_ratio,
+            },
+            RotorMode::Driven => RotorDrive::Driven {
+                rotor_rad_s: self.rotor_speed_rad_s,
+            },
+        }
+    }
+
+    pub fn setup(&self) -> Setup {
+        Setup {
+            gimbal: self.state,
+            rotor: self.rotor_drive(),
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RollerConfig {
+    /// ASSUMPTION: the roller radius is not printed.
+    pub radius_m: f64,
+    /// Fuji-Keisoku PG-10800.
+    pub encoder_pulses_per_rev: u32,
+    /// The highest speed the rig runs at; bounds the substep choice and setpoints.
+    pub max_speed_m_s: f64,
+}
+
+impl Default for RollerConfig {
+    fn default() -> Self {
+        Self {
+            radius_m: 0.15,
+            encoder_pulses_per_rev: 10800,
+            max_speed_m_s: 6.0,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct LaserConfig {
+    /// ASSUMPTION: measuring range (half width about the centre), not printed.
+    pub range_m: f64,
+    /// ASSUMPTION: resolution, not printed.
+    pub resolution_m: f64,
+    /// ASSUMPTION: noise standard deviation.
+    pub noise_sigma_m: f64,
+}
+
+impl Default for LaserConfig {
+    fn default() -> Self {
+        Self {
+            range_m: 0.01,
+            resolution_m: 1e-6,
+            noise_sigma_m: 2e-6,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RealtimeConfig {
+    /// Plant step rate; also the offline simulator's step.
+    pub rate_hz: f64,
+}
+
+impl Default for RealtimeConfig {
+    fn default() -> Self {
+        Self { rate_hz: 1000.0 }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct AnalysisConfig {
+    /// The critical-speed search scans this range.
+    pub search_min_speed_m_s: f64,
+    pub search_max_speed_m_s: f64,
+    pub search_points: usize,
+}
+
+impl Default for AnalysisConfig {
+    fn default() -> Self {
+        Self {
+            search_min_speed_m_s: 0.05,
+            search_max_speed_m_s: 20.0,
+            search_points: 2000,
+        }
+    }
+}
+
+impl RigConfig {
+    /// The physics model this configuration describes, with `set` overriding the file's choice.
+    pub fn model(&self, set: Option<CoefficientSet>) -> RigModel {
+        RigModel::new(
+            self.wheelset,
+            self.gyro,
+            set.unwrap_or(self.model.coefficients),
+            self.model.creep_regularisation_speed_m_s,
+        )
+    }
+}

@@ -1,0 +1,155 @@
+//! Range checks with the key path and the rule in every error.
+
+use super::schema::RigConfig;
+
+pub struct Violation {
+    pub key: String,
+    pub value: f64,
+    pub rule: String,
+}
+
+enum Rule {
+    Positive,
+    NonNegative,
+    Finite,
+}
+
+fn check_one(key: &str, value: f64, rule: Rule) -> Result<(), Violation> {
+    let (ok, text) = match rule {
+        Rule::Positive => (
+            value.is_finite() && value > 0.0,
+            "must be a finite number greater than 0",
+        ),
+        Rule::NonNegative => (
+            value.is_finite() && value >= 0.0,
+            "must be a finite number of at least 0",
+        ),
+        Rule::Finite => (value.is_finite(), "must be a finite number"),
+    };
+    if ok {
+        Ok(())
+    } else {
+        Err(Violation {
+            key: key.to_string(),
+            value,
+            rule: text.to_string(),
+        })
+    }
+}
+
+/// Every numeric key with its rule; the first violation is reported.
+pub fn check(c: &RigConfig) -> Result<(), Violation> {
+    use Rule::*;
+    let w = &c.wheelset;
+    let g = &c.gyro;
+    let checks: [(&str, f64, Rule); 32] = [
+        (
+            "model.creep-regularisation-speed-m-s",
+            c.model.creep_regularisation_speed_m_s,
+            Positive,
+        ),
+        ("wheelset.mass-kg", w.mass_kg, Positive),
+        ("wheelset.conicity", w.conicity, Positive),
+        ("wheelset.contact-spacing-m", w.contact_spacing_m, Positive),
+        ("wheelset.rolling-radius-m", w.rolling_radius_m, Positive),
+        ("wheelset.spring-length-m", w.spring_length_m, Positive),
+        (
+            "wheelset.spring-natural-length-m",
+            w.spring_natural_length_m,
+            Positive,
+        ),
+        (
+            "wheelset.suspension-stiffness-n-m",
+            w.suspension_stiffness_n_m,
+            NonNegative,
+        ),
+        (
+            "wheelset.creep-longitudinal-n",
+            w.creep_longitudinal_n,
+            Positive,
+        ),
+        ("wheelset.creep-lateral-n", w.creep_lateral_n, Positive),
+        (
+            "wheelset.lateral-frequency-rad-s",
+            w.lateral_frequency_rad_s,
+            Positive,
+        ),
+        (
+            "wheelset.yaw-frequency-rad-s",
+            w.yaw_frequency_rad_s,
+            Positive,
+        ),
+        ("wheelset.yaw-inertia-kg-m2", w.yaw_inertia_kg_m2, Positive),
+        (
+            "gyro.rotor-transverse-inertia-kg-m2",
+            g.rotor_transverse_inertia_kg_m2,
+            NonNegative,
+        ),
+        (
+            "gyro.rotor-spin-inertia-kg-m2",
+            g.rotor_spin_inertia_kg_m2,
+            NonNegative,
+        ),
+        (
+            "gyro.gimbal-inertia-kg-m2",
+            g.gimbal_inertia_kg_m2,
+            Positive,
+        ),
+        (
+            "gyro.gimbal-frequency-rad-s",
+            g.gimbal_frequency_rad_s,
+            Positive,
+        ),
+        (
+            "gyro.gimbal-damping-coefficient",
+            g.gimbal_damping_coefficient,
+            NonNegative,
+        ),
+        ("gimbal.gear-ratio", c.gimbal.gear_ratio, Finite),
+        (
+            "gimbal.rotor-speed-rad-s",
+            c.gimbal.rotor_speed_rad_s,
+            Finite,
+        ),
+        ("roller.radius-m", c.roller.radius_m, Positive),
+        (
+            "roller.encoder-pulses-per-rev",
+            f64::from(c.roller.encoder_pulses_per_rev),
+            Positive,
+        ),
+        ("roller.max-speed-m-s", c.roller.max_speed_m_s, Positive),
+        ("laser.range-m", c.laser.range_m, Positive),
+        ("laser.resolution-m", c.laser.resolution_m, Positive),
+        ("laser.noise-sigma-m", c.laser.noise_sigma_m, NonNegative),
+        ("realtime.rate-hz", c.realtime.rate_hz, Positive),
+        (
+            "analysis.search-min-speed-m-s",
+            c.analysis.search_min_speed_m_s,
+            Positive,
+        ),
+        (
+            "analysis.search-max-speed-m-s",
+            c.analysis.search_max_speed_m_s,
+            Positive,
+        ),
+        (
+            "analysis.search-points",
+            c.analysis.search_points as f64,
+            Positive,
+        ),
+        // l > l0: the springs are in tension in equilibrium, so the lateral stiffness is positive.
+        (
+            "wheelset.spring-length-m (minus spring-natural-length-m)",
+            w.spring_length_m - w.spring_natural_length_m,
+            Positive,
+        ),
+        (
+            "analysis.search-max-speed-m-s (minus search-min-speed-m-s)",
+            c.analysis.search_max_speed_m_s - c.analysis.search_min_speed_m_s,
+            Positive,
+        ),
+    ];
+    checks
+        .into_iter()
+        .try_for_each(|(key, value, rule)| check_one(key, value, rule))
+}

@@ -1,0 +1,15 @@
+//! rig-sim: a hardware-in-the-loop stand-in for a scale railway wheelset with a passive
+//! gyroscopic damper on a roller rig.
+//!
+//! - [`model`]: the physics (parameters, coefficient sets, the plant), pure and I/O-free.
+//! - [`integrator`]: the fixed-step RK4 the daemon and the offline simulator share.
+//! - [`analysis`]: eigenvalues, critical speed, stability maps, gear-ratio design.
+//! - [`config`]: `config/rig.toml`, loaded and validated.
+
+pub mod analysis;
+pub mod cli;
+pub mod config;
+pub mod integrator;
+pub mod model;
+pub mod plot;
+pub mod sim;

@@ -1,0 +1,124 @@
+//! The rig's physical parameters in SI units, as the paper's table prints them.
+//!
+//! These are the `[wheelset]` and `[gyro]` sections of `config/rig.toml`. Derived quantities
+//! (stiffnesses, the gimbal's inertia and damping) follow `shared/MODEL.md` and live here as
+//! methods, so every user of the parameters derives them the same way.
+
+use serde::{Deserialize, Serialize};
+
+/// Wheelset, suspension and contact parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct WheelsetParams {
+    pub mass_kg: f64,
+    /// Equivalent tread conicity gamma_e (dimensionless).
+    pub conicity: f64,
+    /// Distance between the two contact points, 2 d0.
+    pub contact_spacing_m: f64,
+    /// Centred rolling radius r0.
+    pub rolling_radius_m: f64,
+    /// Spring length in equilibrium, l.
+    pub spring_length_m: f64,
+    /// Spring natural length, l0.
+    pub spring_natural_length_m: f64,
+    /// Suspension spring stiffness k_x (printed, but not used by the corrected lateral law).
+    pub suspension_stiffness_n_m: f64,
+    /// Longitudinal creep coefficient kappa_x.
+    pub creep_longitudinal_n: f64,
+    /// Lateral creep coefficient kappa_y.
+    pub creep_lateral_n: f64,
+    /// Measured lateral natural frequency omega_y.
+    pub lateral_frequency_rad_s: f64,
+    /// Measured yaw natural frequency omega_psi (also the time scale of the dimensionless form).
+    pub yaw_frequency_rad_s: f64,
+    /// Wheelset with gyro about the vertical, J0.
+    pub yaw_inertia_kg_m2: f64,
+}
+
+/// Gyroscopic damper: rotor, internal gimbal and pendulum.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct GyroParams {
+    /// Rotor about x'', J''x.
+    pub rotor_transverse_inertia_kg_m2: f64,
+    /// Rotor about its spin axis y'', J''y.
+    pub rotor_spin_inertia_kg_m2: f64,
+    /// Internal gimbal with the rotor about x'', J''xig.
+    pub gimbal_inertia_kg_m2: f64,
+    /// Measured gimbal (pendulum) natural frequency omega_xi.
+    pub gimbal_frequency_rad_s: f64,
+    /// Dimensionless gimbal damping d_c33 from the measured logarithmic decrement.
+    pub gimbal_damping_coefficient: f64,
+}
+
+impl Default for WheelsetParams {
+    fn default() -> Self {
+        Self {
+            mass_kg: 17.00,
+            conicity: 0.0466,
+            contact_spacing_m: 0.0971,
+            rolling_radius_m: 0.0364,
+            spring_length_m: 0.0712,
+            spring_natural_length_m: 0.0700,
+            suspension_stiffness_n_m: 1390.0,
+            creep_longitudinal_n: 5322.0,
+            creep_lateral_n: 4257.0,
+            lateral_frequency_rad_s: 7.8540,
+            yaw_frequency_rad_s: 18.850,
+            yaw_inertia_kg_m2: 0.06187,
+        }
+    }
+}
+
+impl Default for GyroParams {
+    fn default() -> Self {
+        Self {
+            rotor_transverse_inertia_kg_m2: 3e-5,
+            rotor_spin_inertia_kg_m2: 6e-5,
+            gimbal_inertia_kg_m2: 1.8e-4,
+            gimbal_frequency_rad_s: 6.2832,
+            gimbal_damping_coefficient: 0.00813,
+        }
+    }
+}
+
+impl WheelsetParams {
+    /// Half the contact spacing, d0: the length scale of the dimensionless form.
+    pub fn half_spacing_m(&self) -> f64 {
+        0.5 * self.contact_spacing_m
+    }
+
+    /// Lateral stiffness k_y = M omega_y^2 (1 - l0/l), the form `k_c11` uses.
+    pub fn lateral_stiffness_n_m(&self) -> f64 {
+        self.mass_kg
+            * self.lateral_frequency_rad_s.powi(2)
+            * (1.0 - self.spring_natural_length_m / self.spring_length_m)
+    }
+
+    /// The lateral stiffness as eq. (1) prints it, k_x (1 - l0/l); kept for the comparison.
+    pub fn printed_lateral_stiffness_n_m(&self) -> f64 {
+        self.suspension_stiffness_n_m * (1.0 - self.spring_natural_length_m / self.spring_length_m)
+    }
+
+    /// Yaw stiffness k_psi = J0 omega_psi^2 (the paper's k_x d1^2; d1 is not printed).
+    pub fn yaw_stiffness_n_m_rad(&self) -> f64 {
+        self.yaw_inertia_kg_m2 * self.yaw_frequency_rad_s.powi(2)
+    }
+}
+
+impl GyroParams {
+    /// Inertia the gimbal angle xi sees: J_xi = J''x + J''xig.
+    pub fn gimbal_total_inertia_kg_m2(&self) -> f64 {
+        self.rotor_transverse_inertia_kg_m2 + self.gimbal_inertia_kg_m2
+    }
+
+    /// Pendulum stiffness k_xi = J_xi omega_xi^2 (the paper's m_p g l_p).
+    pub fn gimbal_stiffness_n_m_rad(&self) -> f64 {
+        self.gimbal_total_inertia_kg_m2() * self.gimbal_frequency_rad_s.powi(2)
+    }
+
+    /// Viscous gimbal damping c_xi = J_xi omega_psi d_c33.
+    pub fn gimbal_damping_n_m_s_rad(&self, yaw_frequency_rad_s: f64) -> f64 {
+        self.gimbal_total_inertia_kg_m2() * yaw_frequency_rad_s * self.gimbal_damping_coefficient
+    }
+}

@@ -1,0 +1,208 @@
+//! The linear wheelset + gyroscopic-damper plant in SI units (MODEL.md, corrected equations).
+//!
+//! One set of dimensionless coefficients and the two scales (d0, omega_psi) define it, so the
+//! `physical` and `paper` sets run through the same code. The acceleration law is written once,
+//! in [`LinearPlant::derivative`]; the state matrices are read off it column by column.
+//!
+//! Low speed: the creep law divides by the running speed. Below the regularisation speed
+//! `v_reg` the plant uses an effective speed `v_eff = (v^2 + v_reg^2) / (2 v_reg)` (equal to
+//! `v`, with equal slope, at `v = v_reg`; `v_reg / 2` at rest), and the kinematic terms that the
+//! creepages carry (`v psi` laterally, `v gamma_e y / r0` in yaw) keep their factor `v`. So at
+//! rest the creep forces are a finite, stiff viscous grip and the wheelset settles on its
+//! springs; above `v_reg` the law is exactly the paper's.
+
+use super::coefficients::Coefficients;
+use nalgebra::{Matrix3, Matrix4, Matrix6, SVector};
+
+/// `[y, psi, xi, y', psi', xi']` in m, rad, rad, m/s, rad/s, rad/s.
+pub type State = SVector<f64, 6>;
+
+/// Indices into [`State`].
+pub mod idx {
+    pub const Y: usize = 0;
+    pub const PSI: usize = 1;
+    pub const XI: usize = 2;
+    pub const Y_DOT: usize = 3;
+    pub const PSI_DOT: usize = 4;
+    pub const XI_DOT: usize = 5;
+}
+
+/// Whether the internal gimbal may roll.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Gimbal {
+    /// Clamped: no gyroscopic moment acts (the paper's "without control").
+    Locked,
+    /// Free to roll against its pendulum.
+    Free,
+}
+
+impl Gimbal {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Locked => "locked",
+            Self::Free => "free",
+        }
+    }
+}
+
+/// The inputs that hold over one step: running speed, rotor speed, gimbal clamp.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Operating {
+    pub speed_m_s: f64,
+    pub rotor_rad_s: f64,
+    pub gimbal: Gimbal,
+}
+
+/// Acceleration gains in SI, one per term of the equations of motion.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Gains {
+    /// 2 kappa_y / M: multiplies the lateral creepage (y' - v psi) / v_eff.
+    lateral_creep_m_s2: f64,
+    /// 2 kappa_y / M as it multiplies psi (k_c12; equal to the above in both sets).
+    lateral_yaw_coupling_m_s2: f64,
+    lateral_stiffness_per_s2: f64,
+    /// 2 d0^2 kappa_x / J0: multiplies psi' / v_eff.
+    yaw_creep_damping_m_s: f64,
+    /// 2 d0 kappa_x gamma_e / (r0 J0): multiplies y v / v_eff.
+    yaw_lateral_coupling_per_m_s2: f64,
+    yaw_stiffness_per_s2: f64,
+    /// J''y / J0: multiplies Omega xi'.
+    yaw_gyro: f64,
+    /// J''y / J_xi: multiplies Omega psi'.
+    gimbal_gyro: f64,
+    gimbal_damping_per_s: f64,
+    gimbal_stiffness_per_s2: f64,
+}
+
+/// The linear plant. `Copy`, small, and free of I/O: the daemon, the offline simulator and the
+/// analysis all call the same methods.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinearPlant {
+    gains: Gains,
+    regularisation_speed_m_s: f64,
+}
+
+impl LinearPlant {
+    /// Builds the SI plant from dimensionless coefficients and the two scales of eqs. (4)-(6).
+    pub fn new(
+        c: &Coefficients,
+        half_spacing_m: f64,
+        yaw_frequency_rad_s: f64,
+        regularisation_speed_m_s: f64,
+    ) -> Self {
+        let d0 = half_spacing_m;
+        let w = yaw_frequency_rad_s;
+        let w2 = w * w;
+        Self {
+            gains: Gains {
+                lateral_creep_m_s2: c.d_c11 * w2 * d0,
+                lateral_yaw_coupling_m_s2: c.k_c12 * w2 * d0,
+                lateral_stiffness_per_s2: c.k_c11 * w2,
+                yaw_creep_damping_m_s: c.d_c22 * w2 * d0,
+                yaw_lateral_coupling_per_m_s2: c.k_c21 * w2 / d0,
+                yaw_stiffness_per_s2: w2,
+                yaw_gyro: c.d_c23,
+                gimbal_gyro: c.d_c32,
+                gimbal_damping_per_s: c.d_c33 * w,
+                gimbal_stiffness_per_s2: c.k_c33 * w2,
+            },
+            regularisation_speed_m_s,
+        }
+    }
+
+    pub fn regularisation_speed_m_s(&self) -> f64 {
+        self.regularisation_speed_m_s
+    }
+
+    /// The speed the creep law divides by: `|v|` above `v_reg`, a C1 blend to `v_reg / 2` below.
+    pub fn effective_speed_m_s(&self, speed_m_s: f64) -> f64 {
+        let v = speed_m_s.abs();
+        let v_reg = self.regularisation_speed_m_s;
+        if v >= v_reg {
+            v
+        } else {
+            (v * v + v_reg * v_reg) / (2.0 * v_reg)
+        }
+    }
+
+    /// dx/dt for the state `x` at the operating point `op`. Allocation-free.
+    #[inline]
+    pub fn derivative(&self, x: &State, op: &Operating) -> State {
+        let g = &self.gains;
+        let v = op.speed_m_s.abs();
+        let v_eff = self.effective_speed_m_s(v);
+        let kinematic = v / v_eff;
+        let (y, psi, xi) = (x[idx::Y], x[idx::PSI], x[idx::XI]);
+        let (y_dot, psi_dot, xi_dot) = (x[idx::Y_DOT], x[idx::PSI_DOT], x[idx::XI_DOT]);
+
+        let y_acc = -g.lateral_creep_m_s2 * y_dot / v_eff
+            + g.lateral_yaw_coupling_m_s2 * kinematic * psi
+            - g.lateral_stiffness_per_s2 * y;
+        let mut psi_acc = -g.yaw_creep_damping_m_s * psi_dot / v_eff
+            - g.yaw_lateral_coupling_per_m_s2 * kinematic * y
+            - g.yaw_stiffness_per_s2 * psi;
+        let (xi_rate, xi_acc) = match op.gimbal {
+            Gimbal::Locked => (0.0, 0.0),
+            Gimbal::Free => {
+                let omega = op.rotor_rad_s;
+                psi_acc -= g.yaw_gyro * omega * xi_dot;
+                let acc = g.gimbal_gyro * omega * psi_dot
+                    - g.gimbal_damping_per_s * xi_dot
+                    - g.gimbal_stiffness_per_s2 * xi;
+                (xi_dot, acc)
+            }
+        };
+        State::new(y_dot, psi_dot, xi_rate, y_acc, psi_acc, xi_acc)
+    }
+
+    /// The second-order form `q'' = -D q' - S q` of `q = [y, psi, xi]` with the gimbal free:
+    /// returns `(D, S)`, read off [`Self::derivative`] one unit state at a time.
+    pub fn second_order(&self, speed_m_s: f64, rotor_rad_s: f64) -> (Matrix3<f64>, Matrix3<f64>) {
+        let op = Operating {
+            speed_m_s,
+            rotor_rad_s,
+            gimbal: Gimbal::Free,
+        };
+        let mut damping = Matrix3::zeros();
+        let mut stiffness = Matrix3::zeros();
+        for j in 0..3 {
+            let from_q = self.derivative(&State::ith(j, 1.0), &op);
+            let from_rate = self.derivative(&State::ith(j + 3, 1.0), &op);
+            for i in 0..3 {
+                stiffness[(i, j)] = -from_q[i + 3];
+                damping[(i, j)] = -from_rate[i + 3];
+            }
+        }
+        (damping, stiffness)
+    }
+
+    /// The 6x6 state matrix with the gimbal free at rotor speed `rotor_rad_s`.
+    pub fn free_matrix(&self, speed_m_s: f64, rotor_rad_s: f64) -> Matrix6<f64> {
+        let (damping, stiffness) = self.second_order(speed_m_s, rotor_rad_s);
+        let mut a = Matrix6::zeros();
+        a.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&Matrix3::identity());
+        a.fixed_view_mut::<3, 3>(3, 0).copy_from(&(-stiffness));
+        a.fixed_view_mut::<3, 3>(3, 3).copy_from(&(-damping));
+        a
+    }
+
+    /// The 4x4 state matrix `[y, psi, y', psi']` with the gimbal clamped.
+    pub fn locked_matrix(&self, speed_m_s: f64) -> Matrix4<f64> {
+        const KEEP: [usize; 4] = [idx::Y, idx::PSI, idx::Y_DOT, idx::PSI_DOT];
+        let op = Operating {
+            speed_m_s,
+            rotor_rad_s: 0.0,
+            gimbal: Gimbal::Locked,
+        };
+        Matrix4::from_fn(|row, col| self.derivative(&State::ith(KEEP[col], 1.0), &op)[KEEP[row]])
+    }
+
+    /// A frequency scale of the plant's spectrum (omega_psi), for scaling root finders.
+    pub fn frequency_scale_rad_s(&self) -> f64 {
+        self.gains.yaw_stiffness_per_s2.sqrt()
+    }
+}

@@ -1,0 +1,8 @@
+//! Figures as SVG, written by hand: plotting crates draw neither hatched regions nor contours,
+//! and the figures need nothing else. Pure string building; the CLI writes the file.
+
+mod stability;
+mod svg;
+
+pub use stability::stability_map_svg;
+pub use svg::{Axes, Svg, nice_ticks};

@@ -1,0 +1,50 @@
+//! A running plant: state, simulated time and the fixed-step integrator, stepped one tick at a
+//! time. The offline simulator and (later) the real-time daemon drive this same type, so a
+//! lockstep daemon run and `rig-sim simulate` produce the same samples.
+
+use crate::integrator::FixedStep;
+use crate::model::{LinearPlant, Operating, State};
+
+#[derive(Clone, Copy, Debug)]
+pub struct Simulation {
+    plant: LinearPlant,
+    stepper: FixedStep,
+    pub state: State,
+    pub operating: Operating,
+    ticks: u64,
+}
+
+impl Simulation {
+    pub fn new(plant: LinearPlant, stepper: FixedStep, operating: Operating, state: State) -> Self {
+        Self {
+            plant,
+            stepper,
+            state,
+            operating,
+            ticks: 0,
+        }
+    }
+
+    /// Advances one step with the current operating point held (zero-order hold).
+    #[inline]
+    pub fn step(&mut self) {
+        let (plant, op) = (self.plant, self.operating);
+        self.state = self
+            .stepper
+            .advance(|x| plant.derivative(x, &op), &self.state);
+        self.ticks += 1;
+    }
+
+    pub fn ticks(&self) -> u64 {
+        self.ticks
+    }
+
+    /// Simulated time in seconds: ticks times the step, so it never drifts by summation.
+    pub fn time_s(&self) -> f64 {
+        self.ticks as f64 * self.stepper.step_s
+    }
+
+    pub fn stepper(&self) -> FixedStep {
+        self.stepper
+    }
+}
