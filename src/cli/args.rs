@@ -139,7 +139,7 @@ pub struct SimulateArgs {
     #[command(flatten)]
     pub setup: SetupArgs,
     /// Running speed, m/s.
-    #[arg(long, value_name = "V")]
+    #[arg(long, value_name = "V", allow_negative_numbers = true)]
     pub speed: f64,
     /// Simulated duration, s.
     #[arg(long, value_name = "S")]

@@ -76,6 +76,8 @@ impl Default for GyroParams {
             rotor_transverse_inertia_kg_m2: 3e-5,
             rotor_spin_inertia_kg_m2: 6e-5,
             gimbal_inertia_kg_m2: 1.8e-4,
+            // The printed, measured 6.2832 rad/s (1 Hz), not 2 pi.
+            #[allow(clippy::approx_constant)]
             gimbal_frequency_rad_s: 6.2832,
             gimbal_damping_coefficient: 0.00813,
         }

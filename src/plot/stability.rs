@@ -66,7 +66,7 @@ pub fn stability_map_svg(
 
     // Gear-ratio line Omega = n v / r0.
     let omega_of = |speed: f64| gear_ratio * speed / rolling_radius_m;
-    let _ = svg.raw(&format!(
+    svg.raw(&format!(
         "<line x1=\"{:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke=\"#2040a0\" stroke-width=\"2\" stroke-dasharray=\"2 4\" clip-path=\"url(#plot)\"/>\n",
         axes.px(v.min),
         axes.py(omega_of(v.min)),

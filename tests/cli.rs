@@ -1,0 +1,334 @@
+//! End-to-end runs of the real `rig-sim` executable on the default configuration, and its
+//! errors for bad input. Each test runs in the source tree (the default `config/rig.toml`).
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn rig_sim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rig-sim"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run rig-sim")
+}
+
+fn stdout(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn json(out: &Output) -> serde_json::Value {
+    assert!(out.status.success(), "rig-sim failed: {}", stderr(out));
+    serde_json::from_str(&stdout(out)).expect("one JSON object")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("rig-sim-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn critical_speed_json_has_the_contract_fields() {
+    let value = json(&rig_sim(&[
+        "analyze",
+        "critical-speed",
+        "--gimbal",
+        "locked",
+        "--json",
+    ]));
+    let v_c = value["critical_speed_m_s"].as_f64().unwrap();
+    assert!((v_c - 2.739917).abs() < 1e-6, "{value}");
+    let f = value["hunting_frequency_hz"].as_f64().unwrap();
+    let klingel = value["klingel_frequency_hz"].as_f64().unwrap();
+    assert!((f - klingel).abs() / klingel < 0.01, "{value}");
+    assert_eq!(value["coefficients"], "physical");
+}
+
+#[test]
+fn critical_speed_options_change_the_answer() {
+    let locked = json(&rig_sim(&[
+        "analyze",
+        "critical-speed",
+        "--gimbal",
+        "locked",
+        "--json",
+    ]))["critical_speed_m_s"]
+        .as_f64()
+        .unwrap();
+    let paper = json(&rig_sim(&[
+        "analyze",
+        "critical-speed",
+        "--gimbal",
+        "locked",
+        "--coefficients",
+        "paper",
+        "--json",
+    ]))["critical_speed_m_s"]
+        .as_f64()
+        .unwrap();
+    let passive = json(&rig_sim(&[
+        "analyze",
+        "critical-speed",
+        "--gimbal",
+        "free",
+        "--gear-ratio",
+        "6",
+        "--json",
+    ]))["critical_speed_m_s"]
+        .as_f64()
+        .unwrap();
+    let driven = json(&rig_sim(&[
+        "analyze",
+        "critical-speed",
+        "--gimbal",
+        "free",
+        "--omega",
+        "400",
+        "--json",
+    ]));
+    assert!(paper > locked + 0.02, "{paper} vs {locked}");
+    assert!(passive > locked + 0.2, "{passive} vs {locked}");
+    assert!(
+        driven["critical_speed_m_s"].as_f64().unwrap() < 1.5,
+        "{driven}"
+    );
+    assert_eq!(driven["omega_at_critical_rad_s"], 400.0);
+}
+
+#[test]
+fn critical_speed_text_names_the_figures() {
+    let out = rig_sim(&["analyze", "critical-speed", "--gimbal", "locked"]);
+    assert!(out.status.success());
+    let text = stdout(&out);
+    for needle in [
+        "critical speed     2.739917 m/s",
+        "hunting frequency",
+        "Klingel frequency",
+    ] {
+        assert!(text.contains(needle), "{text}");
+    }
+}
+
+#[test]
+fn no_crossing_in_the_searched_range_is_a_clear_non_zero_exit() {
+    let dir = temp_dir("nocross");
+    let config = dir.join("rig.toml");
+    std::fs::write(&config, "[analysis]\nsearch-max-speed-m-s = 2.0\n").unwrap();
+    let out = rig_sim(&[
+        "analyze",
+        "critical-speed",
+        "--gimbal",
+        "locked",
+        "--config",
+        config.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
+    assert!(stdout(&out).is_empty(), "no made-up number on stdout");
+    assert!(
+        stderr(&out).contains("no stability crossing between 0.05 and 2 m/s"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn map_writes_csv_and_an_svg_with_the_hatched_region_and_gear_line() {
+    let dir = temp_dir("map");
+    let svg = dir.join("map.svg");
+    let out = rig_sim(&[
+        "analyze",
+        "map",
+        "--v",
+        "0.5:5:40",
+        "--omega",
+        "0:800:30",
+        "--csv",
+        "-",
+        "--svg",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("v_m_s,omega_rad_s,max_real_part_per_s"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 40 * 30);
+    assert!(rows.iter().any(|r| r[2] > 0.0) && rows.iter().any(|r| r[2] < 0.0));
+    let figure = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        figure.contains(r#"fill="url(#hatch)""#) && figure.contains("<rect x="),
+        "hatched cells"
+    );
+    assert!(figure.contains("stroke-dasharray"), "gear-ratio line");
+    assert!(figure.contains("<path d=\"M"), "boundary contour");
+    assert!(stderr(&out).contains("points/s"));
+}
+
+#[test]
+fn map_rejects_a_malformed_grid_with_a_usage_error() {
+    let out = rig_sim(&["analyze", "map", "--v", "1:0.5:10"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("MAX must be greater than MIN"),
+        "{}",
+        stderr(&out)
+    );
+    let out = rig_sim(&["analyze", "map", "--omega", "0:100"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("is not MIN:MAX:N"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn gear_ratio_finds_the_best_ratio() {
+    let value = json(&rig_sim(&[
+        "analyze",
+        "gear-ratio",
+        "--from",
+        "0",
+        "--to",
+        "8",
+        "--steps",
+        "17",
+        "--json",
+    ]));
+    let ratios = value["ratios"].as_array().unwrap();
+    assert_eq!(ratios.len(), 17);
+    assert_eq!(ratios[0]["gear_ratio"], 0.0);
+    let best = value["best_gear_ratio"].as_f64().unwrap();
+    let best_v = value["best_critical_speed_m_s"].as_f64().unwrap();
+    assert_eq!(best, 6.0, "{value}");
+    assert!(best_v > 3.0 && best_v < 3.1, "{value}");
+    let max = ratios
+        .iter()
+        .filter_map(|r| r["critical_speed_m_s"].as_f64())
+        .fold(0.0, f64::max);
+    assert_eq!(max, best_v);
+}
+
+#[test]
+fn coefficients_show_the_printed_discrepancies() {
+    let value = json(&rig_sim(&["analyze", "coefficients", "--json"]));
+    let k_c21 = &value["k_c21"];
+    assert!((k_c21["derived"].as_f64().unwrap() - 1.461).abs() < 1e-3);
+    assert_eq!(k_c21["printed"], 1.4094);
+    assert!((value["d_c32"]["derived"].as_f64().unwrap() - 0.2857).abs() < 1e-4);
+    assert!(
+        value["d_c11"]["relative_difference"]
+            .as_f64()
+            .unwrap()
+            .abs()
+            < 1e-4
+    );
+    assert_eq!(value.as_object().unwrap().len(), 9);
+}
+
+#[test]
+fn simulate_writes_every_step_and_reports_the_substeps() {
+    let out = rig_sim(&[
+        "simulate",
+        "--speed",
+        "3.0",
+        "--duration",
+        "2",
+        "--gimbal",
+        "locked",
+        "--csv",
+        "-",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert_eq!(
+        text.lines().next(),
+        Some("t_s,y_m,psi_rad,xi_rad,y_dot_m_s,psi_dot_rad_s,xi_dot_rad_s")
+    );
+    assert_eq!(text.lines().count(), 1 + 2001);
+    assert!(stderr(&out).contains("RK4 substeps"), "{}", stderr(&out));
+    assert!(stderr(&out).contains("unstable: grows"), "{}", stderr(&out));
+}
+
+#[test]
+fn simulate_rejects_a_negative_speed() {
+    let out = rig_sim(&["simulate", "--speed", "-1", "--duration", "1"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("--speed must be"), "{}", stderr(&out));
+}
+
+#[test]
+fn bad_config_files_name_the_key() {
+    let dir = temp_dir("badconfig");
+    let cases = [
+        ("[wheelset]\nmass-kg = -17\n", "wheelset.mass-kg"),
+        ("[roller]\nradius-m = 0\n", "roller.radius-m"),
+        ("[wheelset]\nmass = 17\n", "unknown field `mass`"),
+        ("[wheelsets]\n", "unknown field `wheelsets`"),
+        (
+            "[model]\ncoefficients = \"printed\"\n",
+            "unknown variant `printed`",
+        ),
+    ];
+    for (i, (text, needle)) in cases.iter().enumerate() {
+        let path = dir.join(format!("bad{i}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let out = rig_sim(&[
+            "analyze",
+            "critical-speed",
+            "--config",
+            path.to_str().unwrap(),
+        ]);
+        assert_eq!(out.status.code(), Some(1), "{text}");
+        let err = stderr(&out);
+        assert!(
+            err.contains(needle) && err.contains(path.to_str().unwrap()),
+            "{text}: {err}"
+        );
+    }
+    let out = rig_sim(&[
+        "analyze",
+        "critical-speed",
+        "--config",
+        "/nonexistent/rig.toml",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("cannot read config file /nonexistent/rig.toml"));
+}
+
+#[test]
+fn the_shipped_config_equals_the_built_in_defaults() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("config/rig.toml");
+    let loaded = rig_sim::config::RigConfig::load(&path).unwrap();
+    assert_eq!(loaded, rig_sim::config::RigConfig::default());
+}
+
+#[test]
+fn numpy_cross_check_of_the_stability_map() {
+    // A second, independent implementation (numpy.linalg.eigvals on matrices built from the
+    // SI table) must agree point by point. Needs python3 with numpy: the test command installs it.
+    let out = Command::new("python3")
+        .args([
+            "tools/crosscheck_map.py",
+            env!("CARGO_BIN_EXE_rig-sim"),
+            "--v=0.2:6:60",
+            "--omega=-1000:1000:61",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("python3 must be installed (the README's test command installs it)");
+    assert!(
+        out.status.success(),
+        "cross-check failed:\n{}\n{}",
+        stdout(&out),
+        stderr(&out)
+    );
+    assert!(stdout(&out).contains("3660 points"), "{}", stdout(&out));
+}

@@ -1,0 +1,60 @@
+//! The plant step allocates nothing: a counting global allocator watches a run of steps.
+//! (Its own test binary, since the allocator is global.)
+
+use rig_sim::integrator::FixedStep;
+use rig_sim::model::rig::{RotorDrive, Setup};
+use rig_sim::model::{CoefficientSet, Gimbal, GyroParams, RigModel, State, WheelsetParams};
+use rig_sim::sim::Simulation;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+struct Counting;
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn stepping_the_plant_allocates_nothing() {
+    let m = RigModel::new(
+        WheelsetParams::default(),
+        GyroParams::default(),
+        CoefficientSet::Physical,
+        0.1,
+    );
+    let setup = Setup {
+        gimbal: Gimbal::Free,
+        rotor: RotorDrive::Passive { gear_ratio: 6.0 },
+    };
+    let mut sim = Simulation::new(
+        m.plant,
+        FixedStep::new(1e-3, 5),
+        m.operating(&setup, 0.0),
+        State::repeat(1e-3),
+    );
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for n in 0..10_000 {
+        sim.operating = m.operating(&setup, n as f64 * 1e-4);
+        sim.step();
+    }
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    assert!(sim.state.iter().all(|x| x.is_finite()));
+    assert_eq!(after - before, 0, "allocations during 10 000 steps");
+    // The counter works: a Vec allocates.
+    let v: Vec<u8> = Vec::with_capacity(16);
+    assert!(
+        ALLOCATIONS.load(Ordering::SeqCst) > after,
+        "{}",
+        v.capacity()
+    );
+}
