@@ -1,0 +1,89 @@
+//! `cargo bench`: one plant step (RK4, with and without the planned substeps), one
+//! leading-eigenvalue solve each way, and the stability map's throughput. Figures and how they
+//! compare with numpy are in docs/performance.md.
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use rig_sim::analysis::Grid;
+use rig_sim::analysis::eigen::{SweepSpectrum, max_real_part};
+use rig_sim::analysis::map::stability_map;
+use rig_sim::integrator::FixedStep;
+use rig_sim::model::rig::{RotorDrive, Setup};
+use rig_sim::model::{CoefficientSet, Gimbal, GyroParams, RigModel, State, WheelsetParams};
+use rig_sim::sim::Simulation;
+use std::hint::black_box;
+
+fn model() -> RigModel {
+    RigModel::new(
+        WheelsetParams::default(),
+        GyroParams::default(),
+        CoefficientSet::Physical,
+        0.1,
+    )
+}
+
+fn plant_step(c: &mut Criterion) {
+    let m = model();
+    let setup = Setup {
+        gimbal: Gimbal::Free,
+        rotor: RotorDrive::Passive { gear_ratio: 6.0 },
+    };
+    let mut group = c.benchmark_group("plant_step");
+    for substeps in [1, 5] {
+        let start = Simulation::new(
+            m.plant,
+            FixedStep::new(1e-3, substeps),
+            m.operating(&setup, 2.5),
+            State::repeat(1e-3),
+        );
+        // Each iteration steps a fresh copy: stepping one state millions of times would decay
+        // it into subnormal floats and time those instead.
+        group.bench_with_input(BenchmarkId::new("rk4_1ms", substeps), &substeps, |b, _| {
+            b.iter(|| {
+                let mut sim = black_box(start);
+                sim.step();
+                black_box(sim.state)
+            })
+        });
+    }
+    group.finish();
+}
+
+fn eigen(c: &mut Criterion) {
+    let m = model();
+    let setup = Setup {
+        gimbal: Gimbal::Free,
+        rotor: RotorDrive::Driven { rotor_rad_s: 300.0 },
+    };
+    let mut group = c.benchmark_group("max_real_part");
+    group.bench_function("nalgebra_6x6", |b| {
+        b.iter(|| max_real_part(&m, &setup, black_box(2.5)))
+    });
+    let mut sweep = SweepSpectrum::default();
+    let mut v = 0.5;
+    group.bench_function("sweep_warm_start", |b| {
+        b.iter(|| {
+            v += 1e-4;
+            if v > 6.0 {
+                v = 0.5;
+                sweep.restart();
+            }
+            sweep.max_real_part(&m.plant, Gimbal::Free, black_box(v), 300.0)
+        })
+    });
+    group.finish();
+}
+
+fn map(c: &mut Criterion) {
+    let m = model();
+    let (speeds, rotors) = (Grid::new(0.2, 6.0, 200), Grid::new(0.0, 1000.0, 200));
+    let mut group = c.benchmark_group("stability_map");
+    group.throughput(Throughput::Elements((speeds.points * rotors.points) as u64));
+    group.sample_size(20);
+    group.bench_function("200x200_all_cores", |b| {
+        b.iter(|| stability_map(&m.plant, Gimbal::Free, speeds, rotors, || {}))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, plant_step, eigen, map);
+criterion_main!(benches);
