@@ -18,3 +18,20 @@ cargo test --release --no-run --locked
 
 step "cargo test"
 cargo test --release --locked
+
+step "SocketCAN suite (real vcan: natively where the kernel has it, else in rt/vcan-vm)"
+if ! command -v candump >/dev/null || ! command -v cansend >/dev/null; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+        { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq can-utils; } >/dev/null
+    else
+        echo "run.sh: can-utils (candump, cansend) are missing: apt-get install can-utils" >&2
+        exit 1
+    fi
+fi
+if [ "$(id -u)" = 0 ] && modprobe vcan 2>/dev/null; then
+    rt/vcan-up.sh vcan0
+    tests/socketcan/run.sh
+else
+    echo "this kernel has no vcan: running the suite in the VM (rt/vcan-vm)"
+    rt/vcan-vm --timeout 900 -- tests/socketcan/run.sh
+fi
