@@ -6,32 +6,14 @@ use rig_sim::analysis::eigen::leading_eigenvalue;
 use rig_sim::analysis::substeps::plan_substeps;
 use rig_sim::integrator::FixedStep;
 use rig_sim::model::plant::idx;
-use rig_sim::model::rig::{RotorDrive, Setup};
-use rig_sim::model::{
-    CoefficientSet, Gimbal, GyroParams, Operating, RigModel, State, WheelsetParams,
-};
+use rig_sim::model::rig::Setup;
+use rig_sim::model::{Gimbal, Operating, RigModel, State};
 use rig_sim::sim::Simulation;
-
-fn model() -> RigModel {
-    RigModel::new(
-        WheelsetParams::default(),
-        GyroParams::default(),
-        CoefficientSet::Physical,
-        0.1,
-    )
-}
-
-fn passive() -> Setup {
-    Setup {
-        gimbal: Gimbal::Free,
-        rotor: RotorDrive::Passive { gear_ratio: 6.0 },
-    }
-}
 
 /// The RK4 state after `duration_s` at step `h_s`, and the exact `exp(A t) x0`.
 fn error_at_step(h_s: f64) -> f64 {
-    let m = model();
-    let op = m.operating(&passive(), 2.9);
+    let m = RigModel::default();
+    let op = m.operating(&Setup::passive(6.0), 2.9);
     let a: Matrix6<f64> = m.plant.free_matrix(op.speed_m_s, op.rotor_rad_s);
     let x0 = State::new(1e-3, 2e-3, 0.01, 0.0, 0.0, 0.0);
     let duration_s = 0.5;
@@ -59,7 +41,7 @@ fn rk4_converges_at_fourth_order_against_the_matrix_exponential() {
 
 /// Growth rate (1/s) of the lateral envelope over the last half of a run.
 fn simulated_growth_rate(speed_m_s: f64, duration_s: f64) -> f64 {
-    let m = model();
+    let m = RigModel::default();
     let step_s = 1e-3;
     let plan = plan_substeps(&m, &[Setup::LOCKED], step_s, 6.0).unwrap();
     let op = m.operating(&Setup::LOCKED, speed_m_s);
@@ -91,7 +73,7 @@ fn simulated_growth_rate(speed_m_s: f64, duration_s: f64) -> f64 {
 
 #[test]
 fn decays_below_and_grows_above_the_critical_speed_at_the_eigenvalue_rate() {
-    let m = model();
+    let m = RigModel::default();
     for speed in [2.5, 3.0, 3.5] {
         let expected = leading_eigenvalue(&m, &Setup::LOCKED, speed).re;
         let measured = simulated_growth_rate(speed, 40.0);
@@ -105,9 +87,9 @@ fn decays_below_and_grows_above_the_critical_speed_at_the_eigenvalue_rate() {
 
 #[test]
 fn one_rk4_step_at_rest_is_unstable_so_the_planned_substeps_are_needed() {
-    let m = model();
+    let m = RigModel::default();
     let step_s = 1e-3;
-    let plan = plan_substeps(&m, &[Setup::LOCKED, passive()], step_s, 6.0).unwrap();
+    let plan = plan_substeps(&m, &[Setup::LOCKED, Setup::passive(6.0)], step_s, 6.0).unwrap();
     assert!(plan.substeps > 1, "{plan:?}");
     assert_eq!(
         plan.worst_speed_m_s, 0.0,
@@ -139,10 +121,10 @@ fn one_rk4_step_at_rest_is_unstable_so_the_planned_substeps_are_needed() {
 
 #[test]
 fn spin_up_from_rest_through_the_regularised_range_stays_bounded() {
-    let m = model();
+    let m = RigModel::default();
     let step_s = 1e-3;
-    let plan = plan_substeps(&m, &[passive()], step_s, 6.0).unwrap();
-    let setup = passive();
+    let plan = plan_substeps(&m, &[Setup::passive(6.0)], step_s, 6.0).unwrap();
+    let setup = Setup::passive(6.0);
     let mut sim = Simulation::new(
         m.plant,
         FixedStep::new(step_s, plan.substeps),

@@ -2,8 +2,8 @@
 //! (Its own test binary, since the allocator is global.)
 
 use rig_sim::integrator::FixedStep;
-use rig_sim::model::rig::{RotorDrive, Setup};
-use rig_sim::model::{CoefficientSet, Gimbal, GyroParams, RigModel, State, WheelsetParams};
+use rig_sim::model::rig::Setup;
+use rig_sim::model::{RigModel, State};
 use rig_sim::sim::Simulation;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -26,16 +26,8 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn stepping_the_plant_allocates_nothing() {
-    let m = RigModel::new(
-        WheelsetParams::default(),
-        GyroParams::default(),
-        CoefficientSet::Physical,
-        0.1,
-    );
-    let setup = Setup {
-        gimbal: Gimbal::Free,
-        rotor: RotorDrive::Passive { gear_ratio: 6.0 },
-    };
+    let m = RigModel::default();
+    let setup = Setup::passive(6.0);
     let mut sim = Simulation::new(
         m.plant,
         FixedStep::new(1e-3, 5),

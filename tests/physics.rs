@@ -4,7 +4,7 @@
 use nalgebra::{Complex, Matrix4, Matrix6};
 use rig_sim::analysis::eigen::{SweepSpectrum, eigenvalues, max_real_part};
 use rig_sim::analysis::{SpeedSearch, critical_speed};
-use rig_sim::model::rig::{RotorDrive, Setup};
+use rig_sim::model::rig::Setup;
 use rig_sim::model::{CoefficientSet, Gimbal, GyroParams, RigModel, WheelsetParams, dimensionless};
 
 fn model(set: CoefficientSet) -> RigModel {
@@ -12,10 +12,7 @@ fn model(set: CoefficientSet) -> RigModel {
 }
 
 fn free(rotor_rad_s: f64) -> Setup {
-    Setup {
-        gimbal: Gimbal::Free,
-        rotor: RotorDrive::Driven { rotor_rad_s },
-    }
+    Setup::driven(rotor_rad_s)
 }
 
 fn sorted(mut values: Vec<Complex<f64>>) -> Vec<Complex<f64>> {
@@ -199,10 +196,7 @@ fn passive_gyroscopic_damper_raises_the_critical_speed() {
     let clamped = critical_speed(&m, &Setup::LOCKED, &SpeedSearch::default())
         .unwrap()
         .speed_m_s;
-    let passive = Setup {
-        gimbal: Gimbal::Free,
-        rotor: RotorDrive::Passive { gear_ratio: 6.0 },
-    };
+    let passive = Setup::passive(6.0);
     let with_damper = critical_speed(&m, &passive, &SpeedSearch::default())
         .unwrap()
         .speed_m_s;

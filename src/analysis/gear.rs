@@ -2,8 +2,8 @@
 
 use super::critical::{CriticalSpeed, SearchError, SpeedSearch, critical_speed};
 use super::grid::Grid;
-use crate::model::rig::{RotorDrive, Setup};
-use crate::model::{Gimbal, RigModel};
+use crate::model::RigModel;
+use crate::model::rig::Setup;
 use rayon::prelude::*;
 
 /// One ratio's result.
@@ -25,10 +25,7 @@ pub fn gear_sweep(model: &RigModel, ratios: Grid, search: &SpeedSearch) -> GearS
         .into_par_iter()
         .map(|i| {
             let gear_ratio = ratios.at(i);
-            let setup = Setup {
-                gimbal: Gimbal::Free,
-                rotor: RotorDrive::Passive { gear_ratio },
-            };
+            let setup = Setup::passive(gear_ratio);
             GearPoint {
                 gear_ratio,
                 critical: critical_speed(model, &setup, search),

@@ -1,6 +1,6 @@
 //! The sections of `config/rig.toml`. Keys are kebab-case and carry their unit.
 
-use crate::model::rig::{RotorDrive, Setup};
+use crate::model::rig::{DEFAULT_REGULARISATION_SPEED_M_S, RotorDrive, Setup};
 use crate::model::{CoefficientSet, Gimbal, GyroParams, RigModel, WheelsetParams};
 use serde::{Deserialize, Serialize};
 
@@ -30,7 +30,7 @@ impl Default for ModelConfig {
     fn default() -> Self {
         Self {
             coefficients: CoefficientSet::Physical,
-            creep_regularisation_speed_m_s: 0.1,
+            creep_regularisation_speed_m_s: DEFAULT_REGULARISATION_SPEED_M_S,
         }
     }
 }

@@ -36,6 +36,22 @@ impl Setup {
         rotor: RotorDrive::Driven { rotor_rad_s: 0.0 },
     };
 
+    /// Gimbal free, rotor driven by the axle at `gear_ratio`.
+    pub fn passive(gear_ratio: f64) -> Self {
+        Self {
+            gimbal: Gimbal::Free,
+            rotor: RotorDrive::Passive { gear_ratio },
+        }
+    }
+
+    /// Gimbal free, rotor driven by its own motor at `rotor_rad_s`.
+    pub fn driven(rotor_rad_s: f64) -> Self {
+        Self {
+            gimbal: Gimbal::Free,
+            rotor: RotorDrive::Driven { rotor_rad_s },
+        }
+    }
+
     pub fn describe(&self) -> String {
         match (self.gimbal, self.rotor) {
             (Gimbal::Locked, _) => "gimbal locked".to_string(),
@@ -48,6 +64,9 @@ impl Setup {
         }
     }
 }
+
+/// The creep regularisation speed of the default configuration (docs/model.md, "Low speed").
+pub const DEFAULT_REGULARISATION_SPEED_M_S: f64 = 0.1;
 
 /// Everything the physics needs, built once from the configuration.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -97,5 +116,17 @@ impl RigModel {
     pub fn kinematic_wavelength_m(&self) -> f64 {
         let w = &self.wheelset;
         2.0 * std::f64::consts::PI * (w.half_spacing_m() * w.rolling_radius_m / w.conicity).sqrt()
+    }
+}
+
+impl Default for RigModel {
+    /// The paper's rig with the physical coefficient set: what `config/rig.toml` describes.
+    fn default() -> Self {
+        Self::new(
+            WheelsetParams::default(),
+            GyroParams::default(),
+            CoefficientSet::Physical,
+            DEFAULT_REGULARISATION_SPEED_M_S,
+        )
     }
 }

@@ -7,26 +7,14 @@ use rig_sim::analysis::Grid;
 use rig_sim::analysis::eigen::{SweepSpectrum, max_real_part};
 use rig_sim::analysis::map::stability_map;
 use rig_sim::integrator::FixedStep;
-use rig_sim::model::rig::{RotorDrive, Setup};
-use rig_sim::model::{CoefficientSet, Gimbal, GyroParams, RigModel, State, WheelsetParams};
+use rig_sim::model::rig::Setup;
+use rig_sim::model::{Gimbal, RigModel, State};
 use rig_sim::sim::Simulation;
 use std::hint::black_box;
 
-fn model() -> RigModel {
-    RigModel::new(
-        WheelsetParams::default(),
-        GyroParams::default(),
-        CoefficientSet::Physical,
-        0.1,
-    )
-}
-
 fn plant_step(c: &mut Criterion) {
-    let m = model();
-    let setup = Setup {
-        gimbal: Gimbal::Free,
-        rotor: RotorDrive::Passive { gear_ratio: 6.0 },
-    };
+    let m = RigModel::default();
+    let setup = Setup::passive(6.0);
     let mut group = c.benchmark_group("plant_step");
     for substeps in [1, 5] {
         let start = Simulation::new(
@@ -49,11 +37,8 @@ fn plant_step(c: &mut Criterion) {
 }
 
 fn eigen(c: &mut Criterion) {
-    let m = model();
-    let setup = Setup {
-        gimbal: Gimbal::Free,
-        rotor: RotorDrive::Driven { rotor_rad_s: 300.0 },
-    };
+    let m = RigModel::default();
+    let setup = Setup::driven(300.0);
     let mut group = c.benchmark_group("max_real_part");
     group.bench_function("nalgebra_6x6", |b| {
         b.iter(|| max_real_part(&m, &setup, black_box(2.5)))
@@ -74,7 +59,7 @@ fn eigen(c: &mut Criterion) {
 }
 
 fn map(c: &mut Criterion) {
-    let m = model();
+    let m = RigModel::default();
     let (speeds, rotors) = (Grid::new(0.2, 6.0, 200), Grid::new(0.0, 1000.0, 200));
     let mut group = c.benchmark_group("stability_map");
     group.throughput(Throughput::Elements((speeds.points * rotors.points) as u64));
