@@ -332,3 +332,28 @@ fn numpy_cross_check_of_the_stability_map() {
     );
     assert!(stdout(&out).contains("3660 points"), "{}", stdout(&out));
 }
+
+#[test]
+fn numpy_cross_check_fails_when_the_models_differ() {
+    // The same comparison with the mass 0.1 % heavier on the numpy side only must fail.
+    let out = Command::new("python3")
+        .args([
+            "tools/crosscheck_map.py",
+            env!("CARGO_BIN_EXE_rig-sim"),
+            "--v=0.5:4:20",
+            "--omega=0:800:10",
+            "--perturb-mass",
+            "1.001",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("python3 must be installed (the README's test command installs it)");
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}\n{}",
+        stdout(&out),
+        stderr(&out)
+    );
+    assert!(stdout(&out).contains("points differ"), "{}", stdout(&out));
+}

@@ -26,10 +26,10 @@ def grid(text):
     return np.linspace(float(lo), float(hi), int(n))
 
 
-def matrices(cfg, v, omega):
+def matrices(cfg, v, omega, mass_factor=1.0):
     """(len(omega)*len(v), 6, 6) state matrices, v varying fastest, for v >= v_reg."""
     w, g = cfg["wheelset"], cfg["gyro"]
-    m, j0 = w["mass-kg"], w["yaw-inertia-kg-m2"]
+    m, j0 = w["mass-kg"] * mass_factor, w["yaw-inertia-kg-m2"]
     d0, r0, gam = w["contact-spacing-m"] / 2, w["rolling-radius-m"], w["conicity"]
     kx, ky_creep = w["creep-longitudinal-n"], w["creep-lateral-n"]
     wy, wp = w["lateral-frequency-rad-s"], w["yaw-frequency-rad-s"]
@@ -62,6 +62,8 @@ def main():
     p.add_argument("--config", default="config/rig.toml")
     p.add_argument("--v", default="0.2:6:120")
     p.add_argument("--omega", default="0:1000:120")
+    p.add_argument("--perturb-mass", type=float, default=1.0,
+                   help="scale the mass on the numpy side only (shows that the check can fail)")
     args = p.parse_args()
     with open(args.config, "rb") as f:
         cfg = tomllib.load(f)
@@ -80,7 +82,7 @@ def main():
     ours_v = np.array([float(r["v_m_s"]) for r in rows])
     ours_om = np.array([float(r["omega_rad_s"]) for r in rows])
 
-    a = matrices(cfg, v, omega)
+    a = matrices(cfg, v, omega, args.perturb_mass)
     start = time.perf_counter()
     ref = np.linalg.eigvals(a).real.max(axis=1)
     elapsed = time.perf_counter() - start
