@@ -12,4 +12,5 @@ pub mod config;
 pub mod integrator;
 pub mod model;
 pub mod plot;
+pub mod rig;
 pub mod sim;

@@ -15,6 +15,8 @@ pub struct RigConfig {
     pub roller: RollerConfig,
     pub laser: LaserConfig,
     pub realtime: RealtimeConfig,
+    pub can: CanConfig,
+    pub iceoryx2: IceoryxConfig,
     pub analysis: AnalysisConfig,
 }
 
@@ -98,6 +100,10 @@ pub struct RollerConfig {
     pub encoder_pulses_per_rev: u32,
     /// The highest speed the rig runs at; bounds the substep choice and setpoints.
     pub max_speed_m_s: f64,
+    /// ASSUMPTION: first-order time constant of the drive (Miki Pulley SEM-400B) with the roller.
+    pub motor_time_constant_s: f64,
+    /// ASSUMPTION: acceleration limit of the drive.
+    pub max_acceleration_m_s2: f64,
 }
 
 impl Default for RollerConfig {
@@ -106,6 +112,8 @@ impl Default for RollerConfig {
             radius_m: 0.15,
             encoder_pulses_per_rev: 10800,
             max_speed_m_s: 6.0,
+            motor_time_constant_s: 0.2,
+            max_acceleration_m_s2: 1.0,
         }
     }
 }
@@ -119,6 +127,8 @@ pub struct LaserConfig {
     pub resolution_m: f64,
     /// ASSUMPTION: noise standard deviation.
     pub noise_sigma_m: f64,
+    /// Seed of the noise generator: the same seed gives the same noise, run after run.
+    pub noise_seed: u64,
 }
 
 impl Default for LaserConfig {
@@ -127,6 +137,7 @@ impl Default for LaserConfig {
             range_m: 0.01,
             resolution_m: 1e-6,
             noise_sigma_m: 2e-6,
+            noise_seed: 1,
         }
     }
 }
@@ -136,11 +147,69 @@ impl Default for LaserConfig {
 pub struct RealtimeConfig {
     /// Plant step rate; also the offline simulator's step.
     pub rate_hz: f64,
+    /// CPU the real-time thread is pinned to.
+    pub cpu: usize,
+    /// SCHED_FIFO priority (1-99).
+    pub priority: i32,
+    /// After missed periods, at most this many plant steps per tick while catching up.
+    pub max_catch_up_steps: u32,
 }
 
 impl Default for RealtimeConfig {
     fn default() -> Self {
-        Self { rate_hz: 1000.0 }
+        Self {
+            rate_hz: 1000.0,
+            cpu: 1,
+            priority: 80,
+            max_catch_up_steps: 10,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct CanConfig {
+    /// Interface used when it exists and `--can` is not given.
+    pub interface: String,
+    pub encoder_rate_hz: f64,
+    pub laser_rate_hz: f64,
+    pub gimbal_rate_hz: f64,
+    pub status_rate_hz: f64,
+    /// Frames waiting for the I/O thread; more are dropped and counted.
+    pub tx_queue_frames: usize,
+}
+
+impl Default for CanConfig {
+    fn default() -> Self {
+        Self {
+            interface: "vcan0".to_string(),
+            encoder_rate_hz: 1000.0,
+            laser_rate_hz: 1000.0,
+            gimbal_rate_hz: 100.0,
+            status_rate_hz: 10.0,
+            tx_queue_frames: 1024,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct IceoryxConfig {
+    /// Services are `rig-sim/<instance>/state`, `.../command` and `.../tick`.
+    pub instance: String,
+    /// Samples a subscriber may hold unread before the oldest are overwritten.
+    pub subscriber_buffer: usize,
+    /// Also signal an event per tick on `rig-sim/<instance>/tick`.
+    pub tick_event: bool,
+}
+
+impl Default for IceoryxConfig {
+    fn default() -> Self {
+        Self {
+            instance: "default".to_string(),
+            subscriber_buffer: 4096,
+            tick_event: false,
+        }
     }
 }
 

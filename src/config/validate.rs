@@ -14,7 +14,7 @@ enum Rule {
     Finite,
 }
 
-fn check_one(key: &str, value: f64, rule: Rule) -> Result<(), Violation> {
+fn check_one(key: &str, value: f64, rule: &Rule) -> Result<(), Violation> {
     let (ok, text) = match rule {
         Rule::Positive => (
             value.is_finite() && value > 0.0,
@@ -42,7 +42,9 @@ pub fn check(c: &RigConfig) -> Result<(), Violation> {
     use Rule::*;
     let w = &c.wheelset;
     let g = &c.gyro;
-    let checks: [(&str, f64, Rule); 32] = [
+    let r = &c.realtime;
+    let n = &c.can;
+    let checks: &[(&str, f64, Rule)] = &[
         (
             "model.creep-regularisation-speed-m-s",
             c.model.creep_regularisation_speed_m_s,
@@ -121,7 +123,41 @@ pub fn check(c: &RigConfig) -> Result<(), Violation> {
         ("laser.range-m", c.laser.range_m, Positive),
         ("laser.resolution-m", c.laser.resolution_m, Positive),
         ("laser.noise-sigma-m", c.laser.noise_sigma_m, NonNegative),
-        ("realtime.rate-hz", c.realtime.rate_hz, Positive),
+        ("realtime.rate-hz", r.rate_hz, Positive),
+        (
+            "realtime.priority (1 to 99)",
+            if (1..=99).contains(&r.priority) {
+                1.0
+            } else {
+                -1.0
+            },
+            Positive,
+        ),
+        (
+            "realtime.max-catch-up-steps",
+            f64::from(r.max_catch_up_steps),
+            Positive,
+        ),
+        (
+            "roller.motor-time-constant-s",
+            c.roller.motor_time_constant_s,
+            NonNegative,
+        ),
+        (
+            "roller.max-acceleration-m-s2",
+            c.roller.max_acceleration_m_s2,
+            Positive,
+        ),
+        ("can.encoder-rate-hz", n.encoder_rate_hz, Positive),
+        ("can.laser-rate-hz", n.laser_rate_hz, Positive),
+        ("can.gimbal-rate-hz", n.gimbal_rate_hz, Positive),
+        ("can.status-rate-hz", n.status_rate_hz, Positive),
+        ("can.tx-queue-frames", n.tx_queue_frames as f64, Positive),
+        (
+            "iceoryx2.subscriber-buffer",
+            c.iceoryx2.subscriber_buffer as f64,
+            Positive,
+        ),
         (
             "analysis.search-min-speed-m-s",
             c.analysis.search_min_speed_m_s,
@@ -151,5 +187,5 @@ pub fn check(c: &RigConfig) -> Result<(), Violation> {
     ];
     checks
         .into_iter()
-        .try_for_each(|(key, value, rule)| check_one(key, value, rule))
+        .try_for_each(|(key, value, rule)| check_one(key, *value, rule))
 }

@@ -1,0 +1,144 @@
+//! The rig around the wheelset: the roller's motor, the gimbal clamp and rotor drive, the
+//! kicks, and the virtual sensors the DAQ reads. Pure: no clocks, no I/O. The real-time loop
+//! calls [`Rig::apply`] for each command and [`Rig::tick`] once per period.
+
+pub mod commands;
+pub mod motor;
+pub mod sensors;
+
+pub use commands::{Command, RotorCommand};
+pub use motor::Motor;
+pub use sensors::{Encoder, Laser, LaserReading};
+
+use crate::integrator::FixedStep;
+use crate::model::plant::idx;
+use crate::model::rig::{RotorDrive, Setup};
+use crate::model::{Gimbal, RigModel, State};
+use crate::sim::Simulation;
+
+/// What every tick produces: the sensors as the DAQ sees them, and the truth behind them.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Reading {
+    pub sim_time_s: f64,
+    pub roller_speed_m_s: f64,
+    pub roller_setpoint_m_s: f64,
+    pub roller_angle_rad: f64,
+    pub encoder_count: u32,
+    pub laser: LaserReading,
+    pub gimbal_xi_rad: f64,
+    pub rotor_rad_s: f64,
+    pub gimbal_locked: bool,
+    pub rotor_driven: bool,
+    pub state: State,
+}
+
+/// The simulated rig.
+#[derive(Clone, Debug)]
+pub struct Rig {
+    model: RigModel,
+    sim: Simulation,
+    setup: Setup,
+    motor: Motor,
+    encoder: Encoder,
+    laser: Laser,
+    roller_angle_rad: f64,
+    /// The passive ratio to return to when the rotor stops being driven.
+    gear_ratio: f64,
+}
+
+impl Rig {
+    pub fn new(
+        model: RigModel,
+        setup: Setup,
+        stepper: FixedStep,
+        motor: Motor,
+        encoder: Encoder,
+        laser: Laser,
+        gear_ratio: f64,
+    ) -> Self {
+        let operating = model.operating(&setup, 0.0);
+        let sim = Simulation::new(model.plant, stepper, operating, State::zeros());
+        Self {
+            model,
+            sim,
+            setup,
+            motor,
+            encoder,
+            laser,
+            roller_angle_rad: 0.0,
+            gear_ratio,
+        }
+    }
+
+    pub fn apply(&mut self, command: &Command) {
+        match *command {
+            Command::SetSpeed { speed_m_s } => self.motor.set_setpoint(speed_m_s),
+            Command::Gimbal { locked } => {
+                self.setup.gimbal = if locked { Gimbal::Locked } else { Gimbal::Free };
+                if locked {
+                    // The clamp holds the gimbal at its centre.
+                    self.sim.state[idx::XI] = 0.0;
+                    self.sim.state[idx::XI_DOT] = 0.0;
+                }
+            }
+            Command::Rotor(RotorCommand::Passive) => {
+                self.setup.rotor = RotorDrive::Passive {
+                    gear_ratio: self.gear_ratio,
+                }
+            }
+            Command::Rotor(RotorCommand::Driven { rotor_rad_s }) => {
+                self.setup.rotor = RotorDrive::Driven { rotor_rad_s }
+            }
+            Command::Kick { y_m, psi_rad } => {
+                self.sim.state[idx::Y] += y_m;
+                self.sim.state[idx::PSI] += psi_rad;
+            }
+            Command::Reset => {
+                self.sim.state = State::zeros();
+                self.motor.reset();
+                self.roller_angle_rad = 0.0;
+            }
+        }
+    }
+
+    /// One period: the motor moves the roller, the wheelset follows, the sensors sample.
+    #[inline]
+    pub fn tick(&mut self) -> Reading {
+        let step_s = self.sim.stepper().step_s;
+        let speed_before = self.motor.speed_m_s();
+        let speed = self.motor.advance(step_s);
+        // The roller angle integrates the mean speed over the step (exact for a linear ramp).
+        self.roller_angle_rad +=
+            0.5 * (speed_before + speed) * step_s / self.encoder.roller_radius_m;
+        self.sim.operating = self.model.operating(&self.setup, speed);
+        self.sim.step();
+        self.read()
+    }
+
+    /// The sensors now, without stepping.
+    pub fn read(&mut self) -> Reading {
+        let state = self.sim.state;
+        let op = self.sim.operating;
+        Reading {
+            sim_time_s: self.sim.time_s(),
+            roller_speed_m_s: op.speed_m_s,
+            roller_setpoint_m_s: self.motor.setpoint_m_s(),
+            roller_angle_rad: self.roller_angle_rad,
+            encoder_count: self.encoder.count(self.roller_angle_rad),
+            laser: self.laser.read(state[idx::Y]),
+            gimbal_xi_rad: state[idx::XI],
+            rotor_rad_s: op.rotor_rad_s,
+            gimbal_locked: op.gimbal == Gimbal::Locked,
+            rotor_driven: matches!(self.setup.rotor, RotorDrive::Driven { .. }),
+            state,
+        }
+    }
+
+    pub fn ticks(&self) -> u64 {
+        self.sim.ticks()
+    }
+
+    pub fn max_speed_m_s(&self) -> f64 {
+        self.motor.max_speed_m_s()
+    }
+}

@@ -1,0 +1,79 @@
+//! The roller's drive: a first-order lag towards the setpoint with an acceleration limit.
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Motor {
+    time_constant_s: f64,
+    max_acceleration_m_s2: f64,
+    max_speed_m_s: f64,
+    setpoint_m_s: f64,
+    speed_m_s: f64,
+}
+
+impl Motor {
+    pub fn new(time_constant_s: f64, max_acceleration_m_s2: f64, max_speed_m_s: f64) -> Self {
+        Self {
+            time_constant_s,
+            max_acceleration_m_s2,
+            max_speed_m_s,
+            setpoint_m_s: 0.0,
+            speed_m_s: 0.0,
+        }
+    }
+
+    /// Clamped to `[0, max speed]`; transports reject out-of-range values before this.
+    pub fn set_setpoint(&mut self, speed_m_s: f64) {
+        self.setpoint_m_s = speed_m_s.clamp(0.0, self.max_speed_m_s);
+    }
+
+    pub fn setpoint_m_s(&self) -> f64 {
+        self.setpoint_m_s
+    }
+
+    pub fn speed_m_s(&self) -> f64 {
+        self.speed_m_s
+    }
+
+    pub fn max_speed_m_s(&self) -> f64 {
+        self.max_speed_m_s
+    }
+
+    pub fn reset(&mut self) {
+        self.setpoint_m_s = 0.0;
+        self.speed_m_s = 0.0;
+    }
+
+    /// Advances by `dt_s` (exact first-order response, then the acceleration limit).
+    pub fn advance(&mut self, dt_s: f64) -> f64 {
+        let error = self.setpoint_m_s - self.speed_m_s;
+        let lag_step = if self.time_constant_s > 0.0 {
+            error * (1.0 - (-dt_s / self.time_constant_s).exp())
+        } else {
+            error
+        };
+        let limit = self.max_acceleration_m_s2 * dt_s;
+        self.speed_m_s += lag_step.clamp(-limit, limit);
+        self.speed_m_s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ramps_at_the_acceleration_limit_then_settles_on_the_setpoint() {
+        let mut m = Motor::new(0.2, 1.0, 6.0);
+        m.set_setpoint(3.0);
+        for _ in 0..1000 {
+            m.advance(1e-3);
+        }
+        // 1 s at 1 m/s^2: limited, not the lag's 3 m/s * (1 - e^-5).
+        assert!((m.speed_m_s() - 1.0).abs() < 1e-9, "{}", m.speed_m_s());
+        for _ in 0..10_000 {
+            m.advance(1e-3);
+        }
+        assert!((m.speed_m_s() - 3.0).abs() < 1e-6);
+        m.set_setpoint(99.0);
+        assert_eq!(m.setpoint_m_s(), 6.0);
+    }
+}
