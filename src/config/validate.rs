@@ -186,6 +186,6 @@ pub fn check(c: &RigConfig) -> Result<(), Violation> {
         ),
     ];
     checks
-        .into_iter()
+        .iter()
         .try_for_each(|(key, value, rule)| check_one(key, *value, rule))
 }
