@@ -7,9 +7,12 @@
 //! - [`config`]: `config/rig.toml`, loaded and validated.
 
 pub mod analysis;
+pub mod can;
 pub mod cli;
 pub mod config;
+pub mod daemon;
 pub mod integrator;
+pub mod ipc;
 pub mod model;
 pub mod plot;
 pub mod rig;

@@ -23,6 +23,8 @@ pub enum Command {
     Analyze(Analyze),
     /// Offline, faster-than-real-time run with the daemon's integrator.
     Simulate(SimulateArgs),
+    /// The real-time daemon: plays the wheelset, roller and gimbal over SocketCAN and iceoryx2.
+    Run(RunArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -155,4 +157,112 @@ pub struct SimulateArgs {
     /// Write every step as CSV (`-` for standard output).
     #[arg(long, value_name = "FILE|-")]
     pub csv: Option<PathBuf>,
+}
+
+/// Which clock drives `rig-sim run`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ClockArg {
+    /// Real time: absolute CLOCK_MONOTONIC deadlines.
+    Wall,
+    /// Lockstep: simulated time, at --time-scale.
+    Virtual,
+}
+
+fn positive_rate(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
+    if v.is_finite() && v > 0.0 && v <= 100_000.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v} Hz: the rate must lie in (0, 100000] Hz"))
+    }
+}
+
+fn non_negative(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v}: must be a finite number of at least 0"))
+    }
+}
+
+fn positive(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v}: must be a finite number greater than 0"))
+    }
+}
+
+fn instance_name(s: &str) -> Result<String, String> {
+    let ok = !s.is_empty()
+        && s.len() <= 64
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+    if ok {
+        Ok(s.to_owned())
+    } else {
+        Err(format!(
+            "{s:?}: an instance name is 1 to 64 letters, digits, '-' or '_'"
+        ))
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    #[command(flatten)]
+    pub setup: SetupArgs,
+    /// Loop rate in Hz [default: the config's `realtime.rate-hz`].
+    #[arg(long, value_name = "HZ", value_parser = positive_rate)]
+    pub rate: Option<f64>,
+    /// CPU the real-time thread is pinned to [default: `realtime.cpu`].
+    #[arg(long, value_name = "N")]
+    pub cpu: Option<usize>,
+    /// SCHED_FIFO priority, 1 to 99 [default: `realtime.priority`].
+    #[arg(long, value_name = "P", value_parser = clap::value_parser!(i32).range(1..=99))]
+    pub priority: Option<i32>,
+    /// Fail instead of warning when SCHED_FIFO, the CPU pinning or mlockall is refused.
+    #[arg(long)]
+    pub strict_rt: bool,
+    /// wall: real time; virtual: lockstep at --time-scale.
+    #[arg(long, value_enum, default_value = "wall")]
+    pub clock: ClockArg,
+    /// Lockstep only: simulated seconds per wall second; 0 = as fast as possible.
+    #[arg(long, value_name = "X", value_parser = non_negative, default_value = "1")]
+    pub time_scale: f64,
+    /// Stop after this many simulated seconds [default: run until Ctrl-C or SIGTERM].
+    #[arg(long, value_name = "S", value_parser = positive)]
+    pub duration: Option<f64>,
+    /// CAN on IFACE; the daemon does not start if it cannot be opened.
+    #[arg(long, value_name = "IFACE", conflicts_with = "no_can")]
+    pub can: Option<String>,
+    /// No CAN at all (iceoryx2 only).
+    #[arg(long)]
+    pub no_can: bool,
+    /// iceoryx2 instance name: services are rig-sim/<INSTANCE>/... [default: `iceoryx2.instance`].
+    #[arg(long, value_name = "NAME", value_parser = instance_name)]
+    pub instance: Option<String>,
+    /// The roller already runs at this speed (and setpoint) at t = 0, m/s.
+    #[arg(long, value_name = "V", value_parser = non_negative, default_value = "0")]
+    pub speed: f64,
+    /// Initial lateral displacement of the wheelset, m.
+    #[arg(
+        long,
+        value_name = "M",
+        default_value = "0",
+        allow_negative_numbers = true
+    )]
+    pub kick_y: f64,
+    /// Write the report as JSON to FILE on exit.
+    #[arg(long, value_name = "FILE")]
+    pub report_json: Option<PathBuf>,
+    /// Write the histograms as an HdrHistogram interval log to FILE on exit.
+    #[arg(long, value_name = "FILE")]
+    pub hlog: Option<PathBuf>,
+    /// Jitter budgets, e.g. wakeup_latency.p99=200us,compute.max=50us; exit code 4 if one fails.
+    #[arg(long, value_name = "LIST")]
+    pub budget: Option<String>,
 }

@@ -3,6 +3,7 @@
 mod analyze;
 pub mod args;
 mod output;
+mod run;
 mod simulate;
 
 use crate::analysis::SearchError;
@@ -22,10 +23,15 @@ pub mod exit {
     pub const USAGE: u8 = 2;
     /// The analysis has no answer in the searched range (for example no stability crossing).
     pub const NO_RESULT: u8 = 3;
+    /// `rig-sim run --budget`: a jitter budget was exceeded.
+    pub const BUDGET_FAILED: u8 = 4;
 }
 
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Command::Run(args) = &cli.command {
+        return run::main(args);
+    }
     match run(cli) {
         Ok(()) => ExitCode::from(exit::OK),
         Err(err) => {
@@ -50,6 +56,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Analyze(Analyze::GearRatio(a)) => analyze::gear_ratio(&a),
         Command::Analyze(Analyze::Coefficients(a)) => analyze::coefficients(&a),
         Command::Simulate(a) => simulate::run(&a),
+        Command::Run(_) => unreachable!("handled in main: it has its own exit codes"),
     }
 }
 

@@ -3,10 +3,10 @@
 use super::args::SimulateArgs;
 use super::{load_model, output, resolve_setup};
 use crate::analysis::eigen::leading_eigenvalue;
-use crate::analysis::substeps::plan_substeps;
 use crate::integrator::FixedStep;
 use crate::model::State;
 use crate::model::plant::idx;
+use crate::rig::build::substep_plan;
 use crate::sim::Simulation;
 use std::io::Write;
 
@@ -28,12 +28,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     let (config, model) = load_model(&args.model)?;
     let setup = resolve_setup(&config, &args.setup);
     let step_s = 1.0 / config.realtime.rate_hz;
-    let plan = plan_substeps(
-        &model,
-        &[setup],
-        step_s,
-        config.roller.max_speed_m_s.max(args.speed),
-    )?;
+    let plan = substep_plan(&config, &model, setup, args.speed)?;
     eprintln!(
         "step {:.6} s in {} RK4 substeps (stiffest at {:.3} m/s, spectral radius {:.0} 1/s); {}, {} coefficients",
         step_s,

@@ -13,19 +13,11 @@ pub enum RotorCommand {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Command {
     /// Roller speed setpoint; the motor model gets there at its own pace.
-    SetSpeed {
-        speed_m_s: f64,
-    },
-    /// Clamp (true) or release the gimbal.
-    Gimbal {
-        locked: bool,
-    },
-    Rotor(RotorCommand),
+    SetSpeed { speed_m_s: f64 },
+    /// Clamp (true) or release the gimbal, and how its rotor turns (one frame carries both).
+    Gimbal { locked: bool, rotor: RotorCommand },
     /// Add a lateral and a yaw displacement at once, to excite hunting.
-    Kick {
-        y_m: f64,
-        psi_rad: f64,
-    },
+    Kick { y_m: f64, psi_rad: f64 },
     /// Wheelset to rest, roller stopped, encoder angle to zero.
     Reset,
 }

@@ -2,6 +2,7 @@
 //! kicks, and the virtual sensors the DAQ reads. Pure: no clocks, no I/O. The real-time loop
 //! calls [`Rig::apply`] for each command and [`Rig::tick`] once per period.
 
+pub mod build;
 pub mod commands;
 pub mod motor;
 pub mod sensors;
@@ -73,21 +74,19 @@ impl Rig {
     pub fn apply(&mut self, command: &Command) {
         match *command {
             Command::SetSpeed { speed_m_s } => self.motor.set_setpoint(speed_m_s),
-            Command::Gimbal { locked } => {
+            Command::Gimbal { locked, rotor } => {
                 self.setup.gimbal = if locked { Gimbal::Locked } else { Gimbal::Free };
                 if locked {
                     // The clamp holds the gimbal at its centre.
                     self.sim.state[idx::XI] = 0.0;
                     self.sim.state[idx::XI_DOT] = 0.0;
                 }
-            }
-            Command::Rotor(RotorCommand::Passive) => {
-                self.setup.rotor = RotorDrive::Passive {
-                    gear_ratio: self.gear_ratio,
-                }
-            }
-            Command::Rotor(RotorCommand::Driven { rotor_rad_s }) => {
-                self.setup.rotor = RotorDrive::Driven { rotor_rad_s }
+                self.setup.rotor = match rotor {
+                    RotorCommand::Passive => RotorDrive::Passive {
+                        gear_ratio: self.gear_ratio,
+                    },
+                    RotorCommand::Driven { rotor_rad_s } => RotorDrive::Driven { rotor_rad_s },
+                };
             }
             Command::Kick { y_m, psi_rad } => {
                 self.sim.state[idx::Y] += y_m;
@@ -132,6 +131,12 @@ impl Rig {
             rotor_driven: matches!(self.setup.rotor, RotorDrive::Driven { .. }),
             state,
         }
+    }
+
+    /// Already running at `speed_m_s`, as `rig-sim simulate` starts.
+    pub fn run_at(&mut self, speed_m_s: f64) {
+        self.motor.run_at(speed_m_s);
+        self.sim.operating = self.model.operating(&self.setup, self.motor.speed_m_s());
     }
 
     pub fn ticks(&self) -> u64 {

@@ -37,6 +37,13 @@ impl Motor {
         self.max_speed_m_s
     }
 
+    /// Already running at `speed_m_s` (clamped), with that as the setpoint: a run that starts
+    /// at speed, as `rig-sim simulate` does.
+    pub fn run_at(&mut self, speed_m_s: f64) {
+        self.set_setpoint(speed_m_s);
+        self.speed_m_s = self.setpoint_m_s;
+    }
+
     pub fn reset(&mut self) {
         self.setpoint_m_s = 0.0;
         self.speed_m_s = 0.0;

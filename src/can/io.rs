@@ -1,0 +1,245 @@
+//! The CAN I/O thread. The real-time thread never touches the socket: it pushes sensor frames
+//! into a lock-free queue and pops validated-later command frames from another, then unparks
+//! this thread. Here every error of the bus is absorbed: a full transmit queue (ENOBUFS), an
+//! interface that is down (ENETDOWN) or gone (ENODEV) drops the frame and counts it, and the
+//! socket is reopened until the interface is back.
+
+use super::frames::{COMMAND_BLOCK_ID, COMMAND_BLOCK_MASK, RawFrame};
+use crossbeam::queue::ArrayQueue;
+use socketcan::{
+    CanFilter, CanFrame, CanSocket, EmbeddedFrame, Frame, Socket, SocketOptions, StandardId,
+};
+use std::io;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
+use std::thread::{self, JoinHandle};
+use std::time::{Duration, Instant};
+
+/// An ID no standard frame has: extended and remote frames are queued under it, so the
+/// command decoder rejects them as unknown.
+pub const NOT_A_STANDARD_ID: u16 = u16::MAX;
+/// How often the thread wakes when the real-time thread does not unpark it.
+const IDLE_WAKE: Duration = Duration::from_millis(1);
+const REOPEN_EVERY: Duration = Duration::from_millis(200);
+
+/// Counters of the bus, shared with the report.
+#[derive(Debug, Default)]
+pub struct CanStats {
+    pub sent: AtomicU64,
+    pub received: AtomicU64,
+    /// The real-time thread found the transmit queue full.
+    pub dropped_queue_full: AtomicU64,
+    /// The kernel's queue was full (ENOBUFS, EAGAIN).
+    pub dropped_no_buffer: AtomicU64,
+    /// The interface was down or gone.
+    pub dropped_interface_down: AtomicU64,
+    pub reopened: AtomicU64,
+}
+
+impl CanStats {
+    pub fn dropped(&self) -> u64 {
+        self.dropped_queue_full.load(Relaxed)
+            + self.dropped_no_buffer.load(Relaxed)
+            + self.dropped_interface_down.load(Relaxed)
+    }
+}
+
+/// The real-time thread's end of the link. Every method is wait-free and allocation-free.
+pub struct CanLink {
+    tx: Arc<ArrayQueue<RawFrame>>,
+    rx: Arc<ArrayQueue<RawFrame>>,
+    pub stats: Arc<CanStats>,
+    io_thread: thread::Thread,
+    stop: Arc<AtomicBool>,
+    join: Option<JoinHandle<()>>,
+    pub interface: String,
+}
+
+impl CanLink {
+    #[inline]
+    pub fn send(&self, frame: RawFrame) {
+        if self.tx.push(frame).is_err() {
+            self.stats.dropped_queue_full.fetch_add(1, Relaxed);
+        }
+    }
+
+    #[inline]
+    pub fn receive(&self) -> Option<RawFrame> {
+        self.rx.pop()
+    }
+
+    /// Tells the I/O thread that frames are waiting.
+    #[inline]
+    pub fn wake(&self) {
+        self.io_thread.unpark();
+    }
+}
+
+impl Drop for CanLink {
+    fn drop(&mut self) {
+        self.stop.store(true, Relaxed);
+        self.io_thread.unpark();
+        if let Some(j) = self.join.take() {
+            let _ = j.join();
+        }
+    }
+}
+
+/// Why an interface cannot be used, in words that say how to fix it.
+pub fn explain_open_error(interface: &str, e: &io::Error) -> String {
+    match e.raw_os_error() {
+        Some(libc::ENODEV) => format!(
+            "CAN interface {interface} does not exist: create it with `sudo rt/vcan-up.sh {interface}`"
+        ),
+        Some(libc::EAFNOSUPPORT) => format!(
+            "this kernel has no SocketCAN, so {interface} cannot be opened: load the modules \
+             (`sudo modprobe vcan`), or run inside `rt/vcan-vm`"
+        ),
+        _ => format!("cannot open CAN interface {interface}: {e}"),
+    }
+}
+
+fn open(interface: &str) -> io::Result<CanSocket> {
+    let s = CanSocket::open(interface)?;
+    s.set_nonblocking(true)?;
+    s.set_filters(&[CanFilter::new(
+        u32::from(COMMAND_BLOCK_ID),
+        u32::from(COMMAND_BLOCK_MASK),
+    )])?;
+    Ok(s)
+}
+
+/// Opens `interface` (an error names the problem) and starts the I/O thread.
+pub fn start(interface: &str, queue_frames: usize) -> Result<CanLink, String> {
+    let socket = open(interface).map_err(|e| explain_open_error(interface, &e))?;
+    let tx = Arc::new(ArrayQueue::new(queue_frames));
+    let rx = Arc::new(ArrayQueue::new(queue_frames));
+    let stats = Arc::new(CanStats::default());
+    let stop = Arc::new(AtomicBool::new(false));
+    let worker = Worker {
+        interface: interface.to_owned(),
+        socket: Some(socket),
+        last_open_try: Instant::now(),
+        tx: tx.clone(),
+        rx: rx.clone(),
+        stats: stats.clone(),
+        stop: stop.clone(),
+    };
+    let join = thread::Builder::new()
+        .name("rig-sim-can".into())
+        .spawn(move || worker.run())
+        .map_err(|e| format!("cannot start the CAN thread: {e}"))?;
+    Ok(CanLink {
+        tx,
+        rx,
+        stats,
+        io_thread: join.thread().clone(),
+        stop,
+        join: Some(join),
+        interface: interface.to_owned(),
+    })
+}
+
+struct Worker {
+    interface: String,
+    socket: Option<CanSocket>,
+    last_open_try: Instant,
+    tx: Arc<ArrayQueue<RawFrame>>,
+    rx: Arc<ArrayQueue<RawFrame>>,
+    stats: Arc<CanStats>,
+    stop: Arc<AtomicBool>,
+}
+
+impl Worker {
+    fn run(mut self) {
+        while !self.stop.load(Relaxed) {
+            self.reopen_if_gone();
+            self.transmit();
+            self.receive();
+            thread::park_timeout(IDLE_WAKE);
+        }
+        // Whatever the real-time thread queued last still goes out.
+        self.transmit();
+    }
+
+    fn reopen_if_gone(&mut self) {
+        if self.socket.is_some() || self.last_open_try.elapsed() < REOPEN_EVERY {
+            return;
+        }
+        self.last_open_try = Instant::now();
+        if let Ok(s) = open(&self.interface) {
+            self.socket = Some(s);
+            self.stats.reopened.fetch_add(1, Relaxed);
+        }
+    }
+
+    fn transmit(&mut self) {
+        while let Some(f) = self.tx.pop() {
+            let Some(socket) = &self.socket else {
+                self.stats.dropped_interface_down.fetch_add(1, Relaxed);
+                continue;
+            };
+            let frame = StandardId::new(f.id)
+                .and_then(|id| CanFrame::new(id, &f.data[..usize::from(f.len)]));
+            let Some(frame) = frame else {
+                continue;
+            };
+            match socket.write_frame(&frame) {
+                Ok(()) => {
+                    self.stats.sent.fetch_add(1, Relaxed);
+                }
+                Err(e) => self.count_error(&e),
+            }
+        }
+    }
+
+    fn count_error(&mut self, e: &io::Error) {
+        match e.raw_os_error() {
+            Some(libc::ENOBUFS | libc::EAGAIN) => {
+                self.stats.dropped_no_buffer.fetch_add(1, Relaxed);
+            }
+            Some(libc::ENODEV | libc::ENXIO | libc::EBADF) => {
+                self.stats.dropped_interface_down.fetch_add(1, Relaxed);
+                self.socket = None;
+            }
+            _ => {
+                self.stats.dropped_interface_down.fetch_add(1, Relaxed);
+            }
+        }
+    }
+
+    fn receive(&mut self) {
+        let Some(socket) = &self.socket else { return };
+        loop {
+            match socket.read_frame() {
+                Ok(frame) => {
+                    self.stats.received.fetch_add(1, Relaxed);
+                    let _ = self.rx.push(to_raw(&frame));
+                }
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => return,
+                Err(e) => {
+                    if matches!(e.raw_os_error(), Some(libc::ENODEV | libc::ENXIO)) {
+                        self.socket = None;
+                    }
+                    return;
+                }
+            }
+        }
+    }
+}
+
+fn to_raw(frame: &CanFrame) -> RawFrame {
+    let mut data = [0; 8];
+    let bytes = frame.data();
+    data[..bytes.len()].copy_from_slice(bytes);
+    let standard_data = matches!(frame, CanFrame::Data(_)) && !frame.is_extended();
+    RawFrame {
+        id: if standard_data {
+            frame.raw_id() as u16
+        } else {
+            NOT_A_STANDARD_ID
+        },
+        len: frame.dlc() as u8,
+        data,
+    }
+}

@@ -1,0 +1,119 @@
+//! `rig-sim run`: options to [`RunOptions`], the daemon, then the report on every exit.
+
+use super::args::{ClockArg, RunArgs};
+use super::{exit, load_model, resolve_setup};
+use crate::daemon::clock::ClockKind;
+use crate::daemon::{self, CanChoice, RunOptions, budget, report};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+pub fn main(args: &RunArgs) -> ExitCode {
+    let opts = match options(args) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("rig-sim: error: {e:#}");
+            return ExitCode::from(exit::FAILURE);
+        }
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)) {
+        eprintln!("rig-sim: error: cannot install the SIGINT/SIGTERM handler: {e}");
+        return ExitCode::from(exit::FAILURE);
+    }
+    let budgets = opts.budgets.clone();
+    let (report, error) = daemon::run(opts, stop);
+
+    eprintln!("{}", report.table());
+    let mut code = exit::OK;
+    if let Some(path) = &args.report_json {
+        let text = serde_json::to_string_pretty(&report.json()).expect("plain values");
+        if let Err(e) = std::fs::write(path, text + "\n") {
+            eprintln!(
+                "rig-sim: error: cannot write --report-json {}: {e}",
+                path.display()
+            );
+            code = exit::FAILURE;
+        }
+    }
+    if let Some(path) = &args.hlog
+        && let Err(e) = report.write_hlog(path)
+    {
+        eprintln!(
+            "rig-sim: error: cannot write --hlog {}: {e:#}",
+            path.display()
+        );
+        code = exit::FAILURE;
+    }
+    if let Some(e) = error {
+        eprintln!("rig-sim: error: {e:#}");
+        return ExitCode::from(exit::FAILURE);
+    }
+    let failures = budget::check(&budgets, &report.histograms);
+    report::print_failures(&failures);
+    if !failures.is_empty() {
+        return ExitCode::from(exit::BUDGET_FAILED);
+    }
+    ExitCode::from(code)
+}
+
+fn options(args: &RunArgs) -> anyhow::Result<RunOptions> {
+    let budgets = match &args.budget {
+        Some(text) => budget::parse(text).map_err(|e| anyhow::anyhow!("--budget: {e}"))?,
+        None => Vec::new(),
+    };
+    anyhow::ensure!(
+        args.kick_y.is_finite() && args.kick_y.abs() <= crate::rig::build::MAX_KICK,
+        "--kick-y {}: must be a finite displacement within ±{} m",
+        args.kick_y,
+        crate::rig::build::MAX_KICK
+    );
+    let (mut config, model) = load_model(&args.model)?;
+    if let Some(rate) = args.rate {
+        config.realtime.rate_hz = rate;
+    }
+    if let Some(cpu) = args.cpu {
+        config.realtime.cpu = cpu;
+    }
+    if let Some(p) = args.priority {
+        config.realtime.priority = p;
+    }
+    anyhow::ensure!(
+        args.speed <= config.roller.max_speed_m_s,
+        "--speed {} m/s is above roller.max-speed-m-s = {} m/s",
+        args.speed,
+        config.roller.max_speed_m_s
+    );
+    let setup = resolve_setup(&config, &args.setup);
+    let can = if args.no_can {
+        CanChoice::Off
+    } else if let Some(iface) = &args.can {
+        CanChoice::Required(iface.clone())
+    } else {
+        CanChoice::IfAvailable(config.can.interface.clone())
+    };
+    let clock = match args.clock {
+        ClockArg::Wall => ClockKind::Wall,
+        ClockArg::Virtual => ClockKind::Virtual {
+            time_scale: args.time_scale,
+        },
+    };
+    let instance = args
+        .instance
+        .clone()
+        .unwrap_or_else(|| config.iceoryx2.instance.clone());
+    Ok(RunOptions {
+        config,
+        model,
+        setup,
+        clock,
+        duration_s: args.duration,
+        strict_rt: args.strict_rt,
+        can,
+        instance,
+        initial_speed_m_s: args.speed,
+        initial_kick_y_m: args.kick_y,
+        budgets,
+    })
+}

@@ -1,0 +1,92 @@
+//! The jitter histograms, allocated once before the loop starts. Values in ns; recording
+//! saturates at the top of the range instead of growing the histogram (no allocation).
+
+use hdrhistogram::Histogram;
+
+/// Up to a minute, three significant digits.
+const HIGHEST_NS: u64 = 60_000_000_000;
+const SIGNIFICANT_DIGITS: u8 = 3;
+
+/// Names as they appear in the report, the JSON and `--budget`.
+pub const NAMES: [&str; 4] = ["wakeup_latency", "period", "compute", "publish"];
+
+#[derive(Clone, Debug)]
+pub struct Histograms {
+    /// Actual wake-up minus the deadline.
+    pub wakeup_latency: Histogram<u64>,
+    /// Wake-up to wake-up.
+    pub period: Histogram<u64>,
+    /// Commands, plant step, sensors and publishing: the whole tick.
+    pub compute: Histogram<u64>,
+    /// Writing the sample to iceoryx2 and queueing the CAN frames.
+    pub publish: Histogram<u64>,
+}
+
+fn new_histogram() -> Histogram<u64> {
+    Histogram::new_with_bounds(1, HIGHEST_NS, SIGNIFICANT_DIGITS)
+        .expect("constant bounds are valid")
+}
+
+impl Default for Histograms {
+    fn default() -> Self {
+        Self {
+            wakeup_latency: new_histogram(),
+            period: new_histogram(),
+            compute: new_histogram(),
+            publish: new_histogram(),
+        }
+    }
+}
+
+impl Histograms {
+    pub fn get(&self, name: &str) -> Option<&Histogram<u64>> {
+        match name {
+            "wakeup_latency" => Some(&self.wakeup_latency),
+            "period" => Some(&self.period),
+            "compute" => Some(&self.compute),
+            "publish" => Some(&self.publish),
+            _ => None,
+        }
+    }
+
+    pub fn all(&self) -> [(&'static str, &Histogram<u64>); 4] {
+        [
+            (NAMES[0], &self.wakeup_latency),
+            (NAMES[1], &self.period),
+            (NAMES[2], &self.compute),
+            (NAMES[3], &self.publish),
+        ]
+    }
+}
+
+/// The summary the report prints for one histogram, in microseconds.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Summary {
+    pub count: u64,
+    pub p50_us: f64,
+    pub p90_us: f64,
+    pub p99_us: f64,
+    pub p999_us: f64,
+    pub max_us: f64,
+}
+
+impl Summary {
+    pub fn of(h: &Histogram<u64>) -> Self {
+        let us = |ns: u64| ns as f64 / 1000.0;
+        let at = |q: f64| {
+            if h.is_empty() {
+                0.0
+            } else {
+                us(h.value_at_quantile(q))
+            }
+        };
+        Self {
+            count: h.len(),
+            p50_us: at(0.50),
+            p90_us: at(0.90),
+            p99_us: at(0.99),
+            p999_us: at(0.999),
+            max_us: if h.is_empty() { 0.0 } else { us(h.max()) },
+        }
+    }
+}

@@ -1,0 +1,347 @@
+//! `rig-sim run`: the real-time daemon. This module wires the parts together: CAN link,
+//! real-time setup, the loop thread with its iceoryx2 ports, and the report on every exit.
+
+pub mod budget;
+pub mod clock;
+pub mod histograms;
+pub mod realtime;
+pub mod report;
+pub mod tick;
+
+use crate::can::io::{self as can_io, CanLink};
+use crate::config::RigConfig;
+use crate::ipc::{self, CommandLimits};
+use crate::model::RigModel;
+use crate::model::rig::Setup;
+use crate::rig::build::{MAX_KICK, MAX_ROTOR_RAD_S, substep_plan};
+use crate::rig::{Command, Rig};
+use anyhow::{Context, bail};
+use budget::Budget;
+use clock::{Clock, ClockKind};
+use realtime::RtStatus;
+use report::{CanSummary, Report};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::{Instant, SystemTime};
+use tick::{Counters, FrameDividers, LoopSettings, NoObserver, Observer, Ports, TickLoop};
+
+/// Where CAN comes from.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum CanChoice {
+    Off,
+    /// The config's interface: used when it can be opened, else a warning and iceoryx2 only.
+    IfAvailable(String),
+    /// `--can IFACE`: it must open, or the daemon does not start.
+    Required(String),
+}
+
+pub struct RunOptions {
+    pub config: RigConfig,
+    pub model: RigModel,
+    pub setup: Setup,
+    pub clock: ClockKind,
+    pub duration_s: Option<f64>,
+    pub strict_rt: bool,
+    pub can: CanChoice,
+    pub instance: String,
+    /// The roller already runs at this speed at t = 0 (the setpoint too).
+    pub initial_speed_m_s: f64,
+    pub initial_kick_y_m: f64,
+    pub budgets: Vec<Budget>,
+}
+
+/// Stack for the loop thread, all touched before the first tick.
+const RT_STACK_BYTES: usize = 1 << 20;
+const PREFAULT_STACK_BYTES: usize = 256 * 1024;
+
+/// What the loop thread hands back.
+struct LoopResult {
+    counters: Counters,
+    histograms: histograms::Histograms,
+    realtime: RtStatus,
+    error: Option<anyhow::Error>,
+}
+
+/// Runs until `--duration`, a signal (`stop` set) or a fatal error, and always returns a report.
+/// The error, if any, is returned beside it so the caller prints the report first.
+pub fn run(opts: RunOptions, stop: Arc<AtomicBool>) -> (Report, Option<anyhow::Error>) {
+    let started = SystemTime::now();
+    let wall = Instant::now();
+    let rate_hz = opts.config.realtime.rate_hz;
+    let mut report = Report {
+        rate_hz,
+        clock: match opts.clock {
+            ClockKind::Wall => "wall".into(),
+            ClockKind::Virtual { time_scale } => format!("virtual x{time_scale}"),
+        },
+        step_s: 1.0 / rate_hz,
+        substeps: 0,
+        started,
+        wall: Default::default(),
+        exit: String::new(),
+        counters: Counters::default(),
+        histograms: Default::default(),
+        can: None,
+        realtime: RtStatus::default(),
+    };
+    let result = run_inner(&opts, &stop, &mut report);
+    report.wall = wall.elapsed();
+    let error = match result {
+        Ok(()) if stop.load(std::sync::atomic::Ordering::Relaxed) => {
+            report.exit = "signal".into();
+            None
+        }
+        Ok(()) => {
+            report.exit = "duration".into();
+            None
+        }
+        Err(e) => {
+            report.exit = format!("error: {e:#}");
+            Some(e)
+        }
+    };
+    (report, error)
+}
+
+fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> anyhow::Result<()> {
+    let c = &opts.config;
+    let wall_clock = opts.clock == ClockKind::Wall;
+    if wall_clock {
+        realtime::check_cpu(c.realtime.cpu).map_err(anyhow::Error::msg)?;
+    }
+    let plan = substep_plan(c, &opts.model, opts.setup, opts.initial_speed_m_s)?;
+    report.substeps = plan.substeps;
+    eprintln!(
+        "rig-sim: {} Hz, step in {} RK4 substeps, {}, {} coefficients",
+        c.realtime.rate_hz,
+        plan.substeps,
+        opts.setup.describe(),
+        opts.model.set.name()
+    );
+
+    match ipc::remove_stale_resources() {
+        Ok(0) => {}
+        Ok(n) => eprintln!("rig-sim: removed the iceoryx2 resources of {n} dead node(s)"),
+        Err(e) => {
+            eprintln!("rig-sim: warning: could not check for stale iceoryx2 resources: {e:#}")
+        }
+    }
+
+    let link = open_can(&opts.can, c.can.tx_queue_frames)?;
+    if let Some(l) = &link {
+        eprintln!("rig-sim: CAN on {}", l.interface);
+    }
+
+    let mut rt = RtStatus::default();
+    if wall_clock {
+        realtime::lock_memory(&mut rt);
+    }
+
+    let dividers = dividers(c)?;
+    let max_ticks = opts
+        .duration_s
+        .map(|s| (s * c.realtime.rate_hz).round() as u64);
+    let settings = LoopSettings {
+        period_ns: (1e9 / c.realtime.rate_hz).round() as u64,
+        max_catch_up_steps: u64::from(c.realtime.max_catch_up_steps),
+        max_ticks,
+        dividers,
+        limits: CommandLimits {
+            max_speed_m_s: c.roller.max_speed_m_s,
+            max_rotor_rad_s: MAX_ROTOR_RAD_S,
+            max_kick: MAX_KICK,
+        },
+    };
+    let mut rig = Rig::from_config(c, opts.model, opts.setup, &plan);
+    rig.run_at(opts.initial_speed_m_s);
+    if opts.initial_kick_y_m != 0.0 {
+        rig.apply(&Command::Kick {
+            y_m: opts.initial_kick_y_m,
+            psi_rad: 0.0,
+        });
+    }
+
+    let thread_opts = ThreadOptions {
+        cpu: c.realtime.cpu,
+        priority: c.realtime.priority,
+        wall_clock,
+        strict_rt: opts.strict_rt,
+        instance: opts.instance.clone(),
+        buffer: c.iceoryx2.subscriber_buffer,
+        tick_event: c.iceoryx2.tick_event,
+        clock: opts.clock,
+    };
+    let result = std::thread::scope(|scope| {
+        std::thread::Builder::new()
+            .name("rig-sim-rt".into())
+            .stack_size(RT_STACK_BYTES)
+            .spawn_scoped(scope, || {
+                loop_thread(
+                    rig,
+                    settings,
+                    thread_opts,
+                    link.as_ref(),
+                    stop,
+                    rt,
+                    &mut NoObserver,
+                )
+            })
+            .context("cannot start the real-time thread")?
+            .join()
+            .map_err(|_| anyhow::anyhow!("the real-time thread panicked"))
+    })?;
+    report.counters = result.counters;
+    report.histograms = result.histograms;
+    report.realtime = result.realtime;
+    if let Some(l) = &link {
+        report.can = Some(CanSummary::of(&l.interface, &l.stats));
+    }
+    drop(link);
+    if let Some(l) = &report.can {
+        // The I/O thread flushed its queue on the way out: count what it sent last.
+        let _ = l;
+    }
+    match result.error {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+fn open_can(choice: &CanChoice, queue_frames: usize) -> anyhow::Result<Option<CanLink>> {
+    match choice {
+        CanChoice::Off => Ok(None),
+        CanChoice::Required(iface) => can_io::start(iface, queue_frames)
+            .map(Some)
+            .map_err(|e| anyhow::anyhow!("--can {iface}: {e}")),
+        CanChoice::IfAvailable(iface) => match can_io::start(iface, queue_frames) {
+            Ok(l) => Ok(Some(l)),
+            Err(e) => {
+                eprintln!(
+                    "rig-sim: warning: {e}; running on iceoryx2 only (--no-can silences this)"
+                );
+                Ok(None)
+            }
+        },
+    }
+}
+
+fn dividers(c: &RigConfig) -> anyhow::Result<FrameDividers> {
+    let rate = c.realtime.rate_hz;
+    let one = |name: &str, hz: f64| -> anyhow::Result<u64> {
+        if !(hz > 0.0 && hz <= rate) {
+            bail!("can.{name} = {hz} Hz: must lie in (0, realtime.rate-hz = {rate}]");
+        }
+        Ok((rate / hz).round().max(1.0) as u64)
+    };
+    Ok(FrameDividers {
+        encoder: one("encoder-rate-hz", c.can.encoder_rate_hz)?,
+        laser: one("laser-rate-hz", c.can.laser_rate_hz)?,
+        gimbal: one("gimbal-rate-hz", c.can.gimbal_rate_hz)?,
+        status: one("status-rate-hz", c.can.status_rate_hz)?,
+    })
+}
+
+struct ThreadOptions {
+    cpu: usize,
+    priority: i32,
+    wall_clock: bool,
+    strict_rt: bool,
+    instance: String,
+    buffer: usize,
+    tick_event: bool,
+    clock: ClockKind,
+}
+
+/// The real-time thread: enter real time, build the iceoryx2 ports here (they belong to this
+/// thread), then loop.
+fn loop_thread(
+    rig: Rig,
+    settings: LoopSettings,
+    t: ThreadOptions,
+    can: Option<&CanLink>,
+    stop: &AtomicBool,
+    mut rt: RtStatus,
+    observer: &mut impl Observer,
+) -> LoopResult {
+    let failed = |rt: RtStatus, e: anyhow::Error| LoopResult {
+        counters: Counters::default(),
+        histograms: Default::default(),
+        realtime: rt,
+        error: Some(e),
+    };
+    if t.wall_clock {
+        realtime::enter_realtime(t.cpu, t.priority, &mut rt);
+        for w in &rt.warnings {
+            eprintln!("rig-sim: warning: {w}");
+        }
+        if t.strict_rt && !rt.warnings.is_empty() {
+            let e = anyhow::anyhow!(
+                "--strict-rt: the real-time setup is incomplete: {}",
+                rt.warnings.join("; ")
+            );
+            return failed(rt, e);
+        }
+        realtime::prefault_stack(PREFAULT_STACK_BYTES);
+    }
+    let ports = match open_ports(&t) {
+        Ok(p) => p,
+        Err(e) => return failed(rt, e),
+    };
+    eprintln!(
+        "rig-sim: publishing on iceoryx2 service {}, commands on {}",
+        ipc::service_name(&t.instance, "state"),
+        ipc::service_name(&t.instance, "command")
+    );
+    let clock = Clock::start(t.clock);
+    let mut lp = TickLoop::new(rig, clock, settings, ports.ports, can, stop);
+    lp.run(observer);
+    drop(ports.node);
+    LoopResult {
+        counters: lp.counters,
+        histograms: lp.histograms,
+        realtime: rt,
+        error: None,
+    }
+}
+
+struct OpenPorts {
+    ports: Ports,
+    node: iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
+}
+
+fn open_ports(t: &ThreadOptions) -> anyhow::Result<OpenPorts> {
+    let node = ipc::node(&format!("rig-sim-{}", t.instance))?;
+    let state = ipc::state_service(&node, &t.instance, t.buffer)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| {
+            anyhow::anyhow!(
+                "cannot publish on {} ({e:?}): is another rig-sim with instance {:?} running? \
+                 Give this one another name with --instance",
+                ipc::service_name(&t.instance, "state"),
+                t.instance
+            )
+        })?;
+    let commands = ipc::command_service(&node, &t.instance)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("iceoryx2 command subscriber: {e:?}"))?;
+    let tick = if t.tick_event {
+        Some(
+            ipc::tick_event(&node, &t.instance)?
+                .notifier_builder()
+                .create()
+                .map_err(|e| anyhow::anyhow!("iceoryx2 tick notifier: {e:?}"))?,
+        )
+    } else {
+        None
+    };
+    Ok(OpenPorts {
+        ports: Ports {
+            state: Some(state),
+            commands: Some(commands),
+            tick,
+        },
+        node,
+    })
+}

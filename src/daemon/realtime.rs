@@ -1,0 +1,133 @@
+//! Real-time setup: memory locked, the loop's thread pinned and SCHED_FIFO. A refusal is a
+//! warning that names what is missing and how to grant it, or an error with `--strict-rt`.
+
+use std::fmt;
+
+/// How far the process got in making itself real-time.
+#[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct RtStatus {
+    pub memory_locked: bool,
+    pub sched_fifo: bool,
+    pub pinned_cpu: Option<usize>,
+    /// One line per refusal, with the remedy.
+    pub warnings: Vec<String>,
+}
+
+impl fmt::Display for RtStatus {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "memory locked: {}, SCHED_FIFO: {}, pinned to CPU: {}",
+            yes_no(self.memory_locked),
+            yes_no(self.sched_fifo),
+            self.pinned_cpu.map_or("no".to_string(), |c| c.to_string())
+        )
+    }
+}
+
+fn yes_no(b: bool) -> &'static str {
+    if b { "yes" } else { "no" }
+}
+
+fn errno() -> std::io::Error {
+    std::io::Error::last_os_error()
+}
+
+/// The CPUs this process may run on.
+pub fn allowed_cpus() -> Vec<usize> {
+    // SAFETY: set is a plain bit set; sched_getaffinity fills it.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return Vec::new();
+        }
+        (0..libc::CPU_SETSIZE as usize)
+            .filter(|&c| libc::CPU_ISSET(c, &set))
+            .collect()
+    }
+}
+
+/// Checks that `cpu` is one this process may use (an error names the ones it may).
+pub fn check_cpu(cpu: usize) -> Result<(), String> {
+    let cpus = allowed_cpus();
+    if cpus.contains(&cpu) {
+        Ok(())
+    } else {
+        Err(format!(
+            "CPU {cpu} is not available to this process (allowed: {:?}); choose one with --cpu or realtime.cpu",
+            cpus
+        ))
+    }
+}
+
+/// Locks all current and future pages (process-wide; call before starting threads).
+pub fn lock_memory(status: &mut RtStatus) {
+    // SAFETY: mlockall takes flags only.
+    if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0 {
+        status.memory_locked = true;
+        return;
+    }
+    let e = errno();
+    let mut limit = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: limit is a valid rlimit.
+    unsafe { libc::getrlimit(libc::RLIMIT_MEMLOCK, &mut limit) };
+    let kib = if limit.rlim_cur == libc::RLIM_INFINITY {
+        "unlimited".to_string()
+    } else {
+        format!("{} KiB", limit.rlim_cur / 1024)
+    };
+    status.warnings.push(format!(
+        "mlockall refused ({e}): RLIMIT_MEMLOCK is {kib}, too small to lock the daemon's memory, \
+         so page faults can stall the loop; grant it with `ulimit -l unlimited`, \
+         LimitMEMLOCK=infinity in the systemd unit, or CAP_IPC_LOCK"
+    ));
+}
+
+/// Pins the calling thread to `cpu` and makes it SCHED_FIFO at `priority`.
+pub fn enter_realtime(cpu: usize, priority: i32, status: &mut RtStatus) {
+    // SAFETY: set is a plain bit set; 0 = the calling thread.
+    let pinned = unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_SET(cpu, &mut set);
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
+    };
+    if pinned {
+        status.pinned_cpu = Some(cpu);
+    } else {
+        status
+            .warnings
+            .push(format!("cannot pin the loop to CPU {cpu}: {}", errno()));
+    }
+    let param = libc::sched_param {
+        sched_priority: priority,
+    };
+    // SAFETY: param is valid; pthread_self is the calling thread.
+    let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
+    if rc == 0 {
+        status.sched_fifo = true;
+    } else {
+        status.warnings.push(format!(
+            "SCHED_FIFO priority {priority} refused ({}): the loop runs as an ordinary thread and \
+             other work can delay it; grant CAP_SYS_NICE (`sudo setcap cap_sys_nice,cap_ipc_lock+ep \
+             $(which rig-sim)`), or raise RLIMIT_RTPRIO (`ulimit -r {priority}`, \
+             LimitRTPRIO={priority} in the systemd unit), or run as root",
+            std::io::Error::from_raw_os_error(rc)
+        ));
+    }
+}
+
+/// Touches `bytes` of stack so the loop never faults a stack page in.
+#[inline(never)]
+pub fn prefault_stack(bytes: usize) {
+    const CHUNK: usize = 4096;
+    let buf = [0u8; 256 * 1024];
+    let n = bytes.min(buf.len());
+    let mut sum = 0u8;
+    for i in (0..n).step_by(CHUNK) {
+        sum = sum.wrapping_add(std::hint::black_box(&buf)[i]);
+    }
+    std::hint::black_box(sum);
+}

@@ -1,0 +1,200 @@
+//! The jitter report: printed on every exit, and optionally written as JSON and as an
+//! HdrHistogram interval log.
+
+use super::budget::Failure;
+use super::histograms::{Histograms, Summary};
+use super::realtime::RtStatus;
+use super::tick::Counters;
+use crate::can::Reject;
+use crate::can::io::CanStats;
+use hdrhistogram::serialization::V2Serializer;
+use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
+use serde_json::{Value, json};
+use std::fmt::Write as _;
+use std::path::Path;
+use std::sync::atomic::Ordering::Relaxed;
+use std::time::{Duration, SystemTime};
+
+/// The bus counters at the end of the run.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct CanSummary {
+    pub interface: String,
+    pub sent: u64,
+    pub received: u64,
+    pub dropped_queue_full: u64,
+    pub dropped_no_buffer: u64,
+    pub dropped_interface_down: u64,
+    pub reopened: u64,
+}
+
+impl CanSummary {
+    pub fn of(interface: &str, s: &CanStats) -> Self {
+        Self {
+            interface: interface.to_owned(),
+            sent: s.sent.load(Relaxed),
+            received: s.received.load(Relaxed),
+            dropped_queue_full: s.dropped_queue_full.load(Relaxed),
+            dropped_no_buffer: s.dropped_no_buffer.load(Relaxed),
+            dropped_interface_down: s.dropped_interface_down.load(Relaxed),
+            reopened: s.reopened.load(Relaxed),
+        }
+    }
+
+    pub fn dropped(&self) -> u64 {
+        self.dropped_queue_full + self.dropped_no_buffer + self.dropped_interface_down
+    }
+}
+
+pub struct Report {
+    pub rate_hz: f64,
+    pub clock: String,
+    pub step_s: f64,
+    pub substeps: u32,
+    pub started: SystemTime,
+    pub wall: Duration,
+    /// Why the run ended: "duration", "signal" or "error: ...".
+    pub exit: String,
+    pub counters: Counters,
+    pub histograms: Histograms,
+    pub can: Option<CanSummary>,
+    pub realtime: RtStatus,
+}
+
+impl Report {
+    pub fn sim_time_s(&self) -> f64 {
+        self.counters.ticks as f64 * self.step_s
+    }
+
+    pub fn table(&self) -> String {
+        let mut out = String::new();
+        let c = &self.counters;
+        let _ = writeln!(
+            out,
+            "rig-sim report: {} ticks at {} Hz ({} clock), {:.3} s simulated in {:.3} s wall; exit: {}",
+            c.ticks,
+            self.rate_hz,
+            self.clock,
+            self.sim_time_s(),
+            self.wall.as_secs_f64(),
+            self.exit
+        );
+        let _ = writeln!(
+            out,
+            "overruns {}, catch-up steps {}, skipped periods {}; commands applied {}, rejected {} (iceoryx2 {}, CAN {})",
+            c.overruns,
+            c.catch_up_steps,
+            c.skipped_periods,
+            c.commands_applied,
+            c.commands_rejected_ipc + c.rejected_can(),
+            c.commands_rejected_ipc,
+            c.rejected_can()
+        );
+        let _ = writeln!(
+            out,
+            "{:<16}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}",
+            "histogram [us]", "count", "p50", "p90", "p99", "p99.9", "max"
+        );
+        for (name, h) in self.histograms.all() {
+            let s = Summary::of(h);
+            let _ = writeln!(
+                out,
+                "{:<16}{:>10}{:>10.1}{:>10.1}{:>10.1}{:>10.1}{:>10.1}",
+                name, s.count, s.p50_us, s.p90_us, s.p99_us, s.p999_us, s.max_us
+            );
+        }
+        match &self.can {
+            Some(can) => {
+                let _ = writeln!(
+                    out,
+                    "CAN {}: sent {}, received {}, dropped {} (queue full {}, no buffer {}, interface down {}), reopened {}, rejected {}",
+                    can.interface,
+                    can.sent,
+                    can.received,
+                    can.dropped(),
+                    can.dropped_queue_full,
+                    can.dropped_no_buffer,
+                    can.dropped_interface_down,
+                    can.reopened,
+                    c.rejected_can()
+                );
+            }
+            None => {
+                let _ = writeln!(out, "CAN: off");
+            }
+        }
+        let _ = write!(out, "real-time: {}", self.realtime);
+        out
+    }
+
+    pub fn json(&self) -> Value {
+        let c = &self.counters;
+        let rejected_by_reason: serde_json::Map<String, Value> = Reject::ALL
+            .iter()
+            .zip(c.commands_rejected_can)
+            .map(|(r, n)| (r.name().to_owned(), json!(n)))
+            .collect();
+        let can = match &self.can {
+            Some(s) => json!({
+                "enabled": true,
+                "interface": s.interface,
+                "sent": s.sent,
+                "received": s.received,
+                "dropped": s.dropped(),
+                "dropped_queue_full": s.dropped_queue_full,
+                "dropped_no_buffer": s.dropped_no_buffer,
+                "dropped_interface_down": s.dropped_interface_down,
+                "reopened": s.reopened,
+                "rejected": c.rejected_can(),
+                "rejected_by_reason": rejected_by_reason,
+            }),
+            None => json!({
+                "enabled": false, "sent": 0, "received": 0, "dropped": 0, "rejected": 0,
+            }),
+        };
+        let mut v = json!({
+            "ticks": c.ticks,
+            "overruns": c.overruns,
+            "can": can,
+            "catch_up_steps": c.catch_up_steps,
+            "skipped_periods": c.skipped_periods,
+            "commands_applied": c.commands_applied,
+            "commands_rejected_ipc": c.commands_rejected_ipc,
+            "publish_errors": c.publish_errors,
+            "rate_hz": self.rate_hz,
+            "clock": self.clock,
+            "substeps": self.substeps,
+            "sim_time_s": self.sim_time_s(),
+            "wall_time_s": self.wall.as_secs_f64(),
+            "exit": self.exit,
+            "realtime": self.realtime,
+        });
+        for (name, h) in self.histograms.all() {
+            v[name] = serde_json::to_value(Summary::of(h)).expect("plain numbers");
+        }
+        v
+    }
+
+    /// One interval per histogram covering the whole run, tagged with its name.
+    pub fn write_hlog(&self, path: &Path) -> anyhow::Result<()> {
+        let mut file = std::io::BufWriter::new(std::fs::File::create(path)?);
+        let mut serializer = V2Serializer::new();
+        let mut log = IntervalLogWriterBuilder::new()
+            .add_comment("rig-sim jitter histograms, values in ns")
+            .with_start_time(self.started)
+            .with_base_time(self.started)
+            .begin_log_with(&mut file, &mut serializer)?;
+        for (name, h) in self.histograms.all() {
+            log.write_histogram(h, Duration::ZERO, self.wall, Tag::new(name))
+                .map_err(|e| anyhow::anyhow!("writing {name} to {}: {e:?}", path.display()))?;
+        }
+        drop(log);
+        std::io::Write::flush(&mut file)?;
+        Ok(())
+    }
+}
+
+pub fn print_failures(failures: &[Failure]) {
+    for f in failures {
+        eprintln!("rig-sim: {f}");
+    }
+}

@@ -1,0 +1,256 @@
+//! The real-time loop: wait for the deadline, take commands, step the rig, publish.
+//! Nothing in [`TickLoop::run`] allocates, locks or blocks (tests/no_alloc.rs watches it):
+//! the histograms and queues exist before it starts, iceoryx2 loans preallocated shared
+//! memory, and CAN frames go to the I/O thread through a lock-free queue.
+//!
+//! Missed deadlines: when a wake-up comes a whole period or more late, the tick counts as an
+//! overrun and the loop catches up with extra plant steps (each published, so sequence numbers
+//! stay contiguous), at most `max_catch_up_steps`; periods beyond that are skipped and counted,
+//! and the deadline moves to the next period still ahead, as cyclictest does.
+
+use super::clock::{Clock, monotonic_ns};
+use super::histograms::Histograms;
+use crate::can::frames::{self, StatusInfo};
+use crate::can::io::CanLink;
+use crate::can::{CommandDecoder, Reject};
+use crate::ipc::{CommandLimits, CommandSubscriber, StatePublisher, StateSample};
+use crate::rig::{Reading, Rig};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::prelude::ipc;
+use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
+
+/// Ticks between two frames of each sensor frame (1 = every tick).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FrameDividers {
+    pub encoder: u64,
+    pub laser: u64,
+    pub gimbal: u64,
+    pub status: u64,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct LoopSettings {
+    pub period_ns: u64,
+    pub max_catch_up_steps: u64,
+    /// Stop after this many ticks (`--duration`); None = until stopped.
+    pub max_ticks: Option<u64>,
+    pub dividers: FrameDividers,
+    pub limits: CommandLimits,
+}
+
+/// The loop's iceoryx2 ports; any may be absent.
+#[derive(Default)]
+pub struct Ports {
+    pub state: Option<StatePublisher>,
+    pub commands: Option<CommandSubscriber>,
+    pub tick: Option<Notifier<ipc::Service>>,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Counters {
+    pub ticks: u64,
+    /// Wake-ups a whole period or more late.
+    pub overruns: u64,
+    /// Extra plant steps run to catch up after an overrun.
+    pub catch_up_steps: u64,
+    /// Periods dropped when catching up would have taken more than the bound.
+    pub skipped_periods: u64,
+    pub commands_applied: u64,
+    /// iceoryx2 commands with an unknown kind or a value out of range.
+    pub commands_rejected_ipc: u64,
+    /// CAN command frames rejected, by reason (the order of [`Reject::ALL`]).
+    pub commands_rejected_can: [u64; 4],
+    pub publish_errors: u64,
+}
+
+impl Counters {
+    pub fn rejected_can(&self) -> u64 {
+        self.commands_rejected_can.iter().sum()
+    }
+}
+
+/// Called after every tick (a no-op in the daemon; tests use it to watch the loop).
+pub trait Observer {
+    fn after_tick(&mut self, _ticks: u64) {}
+}
+
+pub struct NoObserver;
+impl Observer for NoObserver {}
+
+pub struct TickLoop<'a> {
+    pub rig: Rig,
+    pub clock: Clock,
+    pub settings: LoopSettings,
+    pub ports: Ports,
+    pub can: Option<&'a CanLink>,
+    pub stop: &'a AtomicBool,
+    pub counters: Counters,
+    pub histograms: Histograms,
+    decoder: CommandDecoder,
+    frame_counters: [u8; 4],
+    dropped_at_last_status: u64,
+}
+
+impl<'a> TickLoop<'a> {
+    pub fn new(
+        rig: Rig,
+        clock: Clock,
+        settings: LoopSettings,
+        ports: Ports,
+        can: Option<&'a CanLink>,
+        stop: &'a AtomicBool,
+    ) -> Self {
+        Self {
+            decoder: CommandDecoder::new(settings.limits.max_speed_m_s),
+            rig,
+            clock,
+            settings,
+            ports,
+            can,
+            stop,
+            counters: Counters::default(),
+            histograms: Histograms::default(),
+            frame_counters: [0; 4],
+            dropped_at_last_status: 0,
+        }
+    }
+
+    fn done(&self) -> bool {
+        self.stop.load(Relaxed)
+            || self
+                .settings
+                .max_ticks
+                .is_some_and(|n| self.counters.ticks >= n)
+    }
+
+    pub fn run(&mut self, observer: &mut impl Observer) {
+        let period = self.settings.period_ns;
+        let mut deadline = 0_u64;
+        let mut last_wake: Option<u64> = None;
+        while !self.done() {
+            deadline += period;
+            let woke = self.clock.wait_until(deadline);
+            let started = monotonic_ns();
+            let h = &mut self.histograms;
+            h.wakeup_latency
+                .saturating_record(woke.saturating_sub(deadline));
+            if let Some(previous) = last_wake {
+                h.period.saturating_record(woke - previous);
+            }
+            last_wake = Some(woke);
+
+            let mut steps = 1;
+            let late = self.clock.can_overrun() && woke >= deadline + period;
+            if late {
+                let behind = (woke - deadline) / period;
+                let catch_up = behind.min(self.settings.max_catch_up_steps);
+                self.counters.overruns += 1;
+                self.counters.catch_up_steps += catch_up;
+                self.counters.skipped_periods += behind - catch_up;
+                steps += catch_up;
+                deadline += behind * period;
+            }
+            if let Some(n) = self.settings.max_ticks {
+                steps = steps.min(n - self.counters.ticks);
+            }
+
+            self.take_commands();
+            let mut publish_ns = 0;
+            for _ in 0..steps {
+                let reading = self.rig.tick();
+                self.counters.ticks += 1;
+                publish_ns += self.publish(&reading, late);
+            }
+            if let Some(can) = self.can {
+                can.wake();
+            }
+            self.histograms.publish.saturating_record(publish_ns);
+            self.histograms
+                .compute
+                .saturating_record(monotonic_ns() - started);
+            observer.after_tick(self.counters.ticks);
+        }
+    }
+
+    fn take_commands(&mut self) {
+        if let Some(sub) = &self.ports.commands {
+            while let Ok(Some(sample)) = sub.receive() {
+                match sample.payload().to_command(&self.settings.limits) {
+                    Some(c) => {
+                        self.rig.apply(&c);
+                        self.counters.commands_applied += 1;
+                    }
+                    None => self.counters.commands_rejected_ipc += 1,
+                }
+            }
+        }
+        if let Some(can) = self.can {
+            while let Some(frame) = can.receive() {
+                match self.decoder.decode(&frame) {
+                    Ok(c) => {
+                        self.rig.apply(&c);
+                        self.counters.commands_applied += 1;
+                    }
+                    Err(r) => {
+                        let i = Reject::ALL.iter().position(|&x| x == r).unwrap_or(0);
+                        self.counters.commands_rejected_can[i] += 1;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Publishes one tick's sample and its due CAN frames; returns the time it took in ns.
+    fn publish(&mut self, r: &Reading, late: bool) -> u64 {
+        let started = monotonic_ns();
+        let tick = self.counters.ticks;
+        if let Some(publisher) = &self.ports.state {
+            let sample = StateSample::new(r, tick, started, self.counters.overruns, late);
+            let sent = publisher
+                .loan_uninit()
+                .ok()
+                .map(|s| s.write_payload(sample).send().is_ok());
+            if sent != Some(true) {
+                self.counters.publish_errors += 1;
+            }
+        }
+        if let Some(n) = &self.ports.tick {
+            let _ = n.notify();
+        }
+        if let Some(can) = self.can {
+            self.queue_frames(can, r, tick);
+        }
+        monotonic_ns() - started
+    }
+
+    fn queue_frames(&mut self, can: &CanLink, r: &Reading, tick: u64) {
+        let d = self.settings.dividers;
+        let counters = &mut self.frame_counters;
+        if tick.is_multiple_of(d.encoder) {
+            can.send(frames::encoder(r, tick, bump(counters, 0)));
+        }
+        if tick.is_multiple_of(d.laser) {
+            can.send(frames::laser(r, tick, bump(counters, 1)));
+        }
+        if tick.is_multiple_of(d.gimbal) {
+            can.send(frames::gimbal(r, tick, bump(counters, 2)));
+        }
+        if tick.is_multiple_of(d.status) {
+            let dropped = can.stats.dropped();
+            let info = StatusInfo {
+                overruns: self.counters.overruns,
+                rejected: self.counters.rejected_can() + self.counters.commands_rejected_ipc,
+                dropped_since_last: dropped > self.dropped_at_last_status,
+            };
+            self.dropped_at_last_status = dropped;
+            can.send(frames::status(r, &info, bump(counters, 3)));
+        }
+    }
+}
+
+/// The rolling counter of one frame: returns the current value and advances it (4 bits).
+fn bump(counters: &mut [u8; 4], slot: usize) -> u8 {
+    let c = counters[slot];
+    counters[slot] = (c + 1) & 0xF;
+    c
+}

@@ -1,0 +1,140 @@
+//! iceoryx2 services of one rig-sim instance: `rig-sim/<instance>/state` (a sample per tick),
+//! `rig-sim/<instance>/command` (commands the daemon reads each tick) and
+//! `rig-sim/<instance>/tick` (an optional event per tick). The daemon and every peer build the
+//! services through these functions, so their settings always agree.
+
+pub mod payload;
+
+pub use payload::{CommandLimits, CommandMessage, StateSample};
+
+use anyhow::Context;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+
+pub type StatePublisher = Publisher<ipc::Service, StateSample, ()>;
+pub type StateSubscriber = Subscriber<ipc::Service, StateSample, ()>;
+pub type CommandPublisher = Publisher<ipc::Service, CommandMessage, ()>;
+pub type CommandSubscriber = Subscriber<ipc::Service, CommandMessage, ()>;
+
+/// Room for peers: DAQ tools, probes, recorders.
+const MAX_SUBSCRIBERS: usize = 16;
+const MAX_COMMAND_PUBLISHERS: usize = 16;
+/// Commands queued between two ticks before the oldest is lost.
+const COMMAND_BUFFER: usize = 64;
+
+pub fn service_name(instance: &str, what: &str) -> String {
+    format!("rig-sim/{instance}/{what}")
+}
+
+/// A node with iceoryx2's own signal handling off: ctrlc owns SIGINT and SIGTERM.
+/// iceoryx2's own log shows warnings (such as running without a config file) that are not
+/// the user's concern; errors still show.
+pub fn node(name: &str) -> anyhow::Result<Node<ipc::Service>> {
+    set_log_level(LogLevel::Error);
+    let name =
+        NodeName::new(name).map_err(|e| anyhow::anyhow!("iceoryx2 node name {name:?}: {e:?}"))?;
+    NodeBuilder::new()
+        .name(&name)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow::anyhow!("cannot create the iceoryx2 node: {e:?}"))
+}
+
+fn name(instance: &str, what: &str) -> anyhow::Result<ServiceName> {
+    let full = service_name(instance, what);
+    ServiceName::new(&full).map_err(|e| anyhow::anyhow!("iceoryx2 service name {full:?}: {e:?}"))
+}
+
+/// The state service. `buffer` is how many samples a slow subscriber may fall behind.
+pub fn state_service(
+    node: &Node<ipc::Service>,
+    instance: &str,
+    buffer: usize,
+) -> anyhow::Result<PortFactory<ipc::Service, StateSample, ()>> {
+    node.service_builder(&name(instance, "state")?)
+        .publish_subscribe::<StateSample>()
+        .max_publishers(1)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .subscriber_max_buffer_size(buffer)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| {
+            anyhow::anyhow!(
+                "iceoryx2 service {}: {e:?}",
+                service_name(instance, "state")
+            )
+        })
+}
+
+pub fn command_service(
+    node: &Node<ipc::Service>,
+    instance: &str,
+) -> anyhow::Result<PortFactory<ipc::Service, CommandMessage, ()>> {
+    node.service_builder(&name(instance, "command")?)
+        .publish_subscribe::<CommandMessage>()
+        .max_publishers(MAX_COMMAND_PUBLISHERS)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .subscriber_max_buffer_size(COMMAND_BUFFER)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| {
+            anyhow::anyhow!(
+                "iceoryx2 service {}: {e:?}",
+                service_name(instance, "command")
+            )
+        })
+}
+
+pub fn tick_event(
+    node: &Node<ipc::Service>,
+    instance: &str,
+) -> anyhow::Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>> {
+    node.service_builder(&name(instance, "tick")?)
+        .event()
+        .open_or_create()
+        .map_err(|e| anyhow::anyhow!("iceoryx2 service {}: {e:?}", service_name(instance, "tick")))
+}
+
+pub fn state_subscriber(
+    node: &Node<ipc::Service>,
+    instance: &str,
+    buffer: usize,
+) -> anyhow::Result<StateSubscriber> {
+    let service = state_service(node, instance, buffer)?;
+    service
+        .subscriber_builder()
+        .buffer_size(buffer)
+        .create()
+        .map_err(|e| anyhow::anyhow!("iceoryx2 state subscriber: {e:?}"))
+}
+
+pub fn command_publisher(
+    node: &Node<ipc::Service>,
+    instance: &str,
+) -> anyhow::Result<CommandPublisher> {
+    command_service(node, instance)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("iceoryx2 command publisher: {e:?}"))
+}
+
+/// Removes what daemons and peers that died without cleaning up left in shared memory.
+/// Returns how many dead nodes were cleaned.
+pub fn remove_stale_resources() -> anyhow::Result<usize> {
+    let mut cleaned = 0;
+    Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::<ipc::Service>::Dead(view) = state
+            && view.try_remove_stale_resources().is_ok()
+        {
+            cleaned += 1;
+        }
+        CallbackProgression::Continue
+    })
+    .context("listing iceoryx2 nodes")
+    .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    Ok(cleaned)
+}

@@ -1,0 +1,69 @@
+//! A [`Rig`] from the configuration, and the substep plan it runs with. The daemon and
+//! `rig-sim simulate` both plan here, so a lockstep run and an offline run integrate with the
+//! same substeps and give the same samples.
+
+use super::{Encoder, Laser, Motor, Rig};
+use crate::analysis::substeps::{StepTooLong, plan_substeps};
+use crate::config::RigConfig;
+use crate::integrator::{FixedStep, SubstepPlan};
+use crate::model::RigModel;
+use crate::model::rig::Setup;
+
+/// The largest rotor speed a command may ask for (the GIMBAL_CMD frame's range).
+pub const MAX_ROTOR_RAD_S: f64 = 327.67;
+/// The largest kick a command may ask for, in m and rad (the KICK_CMD frame's range).
+pub const MAX_KICK: f64 = 0.327_67;
+
+/// Every setup the rig can be switched to at run time, plus `setup` itself: clamped, passive
+/// at the configured ratio, and driven up to the largest commandable rotor speed.
+pub fn reachable_setups(config: &RigConfig, setup: Setup) -> [Setup; 5] {
+    [
+        setup,
+        Setup::LOCKED,
+        Setup::passive(config.gimbal.gear_ratio),
+        Setup::driven(MAX_ROTOR_RAD_S),
+        Setup::driven(-MAX_ROTOR_RAD_S),
+    ]
+}
+
+pub fn substep_plan(
+    config: &RigConfig,
+    model: &RigModel,
+    setup: Setup,
+    top_speed_m_s: f64,
+) -> Result<SubstepPlan, StepTooLong> {
+    plan_substeps(
+        model,
+        &reachable_setups(config, setup),
+        1.0 / config.realtime.rate_hz,
+        config.roller.max_speed_m_s.max(top_speed_m_s),
+    )
+}
+
+impl Rig {
+    pub fn from_config(
+        config: &RigConfig,
+        model: RigModel,
+        setup: Setup,
+        plan: &SubstepPlan,
+    ) -> Self {
+        let r = &config.roller;
+        let l = &config.laser;
+        Rig::new(
+            model,
+            setup,
+            FixedStep::new(plan.step_s, plan.substeps),
+            Motor::new(
+                r.motor_time_constant_s,
+                r.max_acceleration_m_s2,
+                r.max_speed_m_s,
+            ),
+            Encoder {
+                pulses_per_rev: r.encoder_pulses_per_rev,
+                roller_radius_m: r.radius_m,
+            },
+            Laser::new(l.range_m, l.resolution_m, l.noise_sigma_m, l.noise_seed),
+            config.gimbal.gear_ratio,
+        )
+    }
+}

@@ -1,0 +1,128 @@
+//! `rig-probe ipc`: every sample of `rig-sim/<instance>/state`, sequence gaps and latency.
+
+use hdrhistogram::Histogram;
+use rig_sim::daemon::clock::monotonic_ns;
+use rig_sim::ipc::{self, StateSample};
+use std::io::Write;
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+#[derive(clap::Args, Debug)]
+pub struct IpcArgs {
+    /// The daemon's instance name.
+    #[arg(long, default_value = "default")]
+    instance: String,
+    /// Write every sample as CSV to FILE ("-" = stdout).
+    #[arg(long, value_name = "FILE")]
+    csv: Option<std::path::PathBuf>,
+    /// Stop after this many samples.
+    #[arg(long, value_name = "N")]
+    count: Option<u64>,
+    /// Stop when no sample came for this long, s (counted from the start until the first).
+    #[arg(long, value_name = "S", default_value = "5")]
+    timeout: f64,
+    /// Samples the subscriber may fall behind before the oldest are lost.
+    #[arg(long, value_name = "N", default_value = "4096")]
+    buffer: usize,
+    /// Exit with code 2 when a sequence number is missing.
+    #[arg(long)]
+    require_contiguous: bool,
+}
+
+const HEADER: &str = "sequence,sim_time_s,wall_time_ns,encoder_count,laser_counts,laser_y_m,flags,\
+roller_speed_m_s,roller_setpoint_m_s,roller_angle_rad,gimbal_xi_rad,rotor_rad_s,\
+y_m,psi_rad,xi_rad,y_dot_m_s,psi_dot_rad_s,xi_dot_rad_s";
+
+fn row(out: &mut dyn Write, s: &StateSample) -> std::io::Result<()> {
+    let x = &s.state;
+    writeln!(
+        out,
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+        s.sequence,
+        s.sim_time_s,
+        s.wall_time_ns,
+        s.encoder_count,
+        s.laser_counts,
+        s.laser_y_m,
+        s.flags,
+        s.roller_speed_m_s,
+        s.roller_setpoint_m_s,
+        s.roller_angle_rad,
+        s.gimbal_xi_rad,
+        s.rotor_rad_s,
+        x[0],
+        x[1],
+        x[2],
+        x[3],
+        x[4],
+        x[5]
+    )
+}
+
+pub fn run(a: &IpcArgs) -> anyhow::Result<u8> {
+    let stop = super::stop_flag()?;
+    let node = ipc::node(&format!("rig-probe-{}", std::process::id()))?;
+    let sub = ipc::state_subscriber(&node, &a.instance, a.buffer)?;
+    let mut out = super::csv_out(&a.csv)?;
+    if let Some(o) = out.as_mut() {
+        writeln!(o, "{HEADER}")?;
+    }
+    eprintln!(
+        "rig-probe: subscribed to {}",
+        ipc::service_name(&a.instance, "state")
+    );
+    let mut latency = Histogram::<u64>::new_with_bounds(1, 60_000_000_000, 3)?;
+    let (mut received, mut missing, mut first, mut last) = (0_u64, 0_u64, None, 0_u64);
+    let timeout = Duration::from_secs_f64(a.timeout);
+    let mut last_receipt = Instant::now();
+    while !stop.load(Ordering::Relaxed) && a.count.is_none_or(|n| received < n) {
+        match sub.receive() {
+            Ok(Some(sample)) => {
+                let now = monotonic_ns();
+                let s = *sample.payload();
+                drop(sample);
+                latency.saturating_record(now.saturating_sub(s.wall_time_ns));
+                if first.is_none() {
+                    first = Some(s.sequence);
+                } else if s.sequence > last + 1 {
+                    missing += s.sequence - last - 1;
+                }
+                last = s.sequence;
+                received += 1;
+                last_receipt = Instant::now();
+                if let Some(o) = out.as_mut() {
+                    row(o.as_mut(), &s)?;
+                }
+            }
+            Ok(None) => {
+                if last_receipt.elapsed() > timeout {
+                    break;
+                }
+                std::thread::sleep(Duration::from_micros(20));
+            }
+            Err(e) => anyhow::bail!("receiving from the state service: {e:?}"),
+        }
+    }
+    if let Some(o) = out.as_mut() {
+        o.flush()?;
+    }
+    let us = |q: f64| latency.value_at_quantile(q) as f64 / 1000.0;
+    eprintln!(
+        "rig-probe: received {received} samples (sequence {}..{last}), missing {missing}",
+        first.unwrap_or(0)
+    );
+    if received > 0 {
+        eprintln!(
+            "rig-probe: latency sample->receipt [us]: p50 {:.1}, p90 {:.1}, p99 {:.1}, max {:.1}",
+            us(0.5),
+            us(0.9),
+            us(0.99),
+            latency.max() as f64 / 1000.0
+        );
+    }
+    Ok(if a.require_contiguous && (missing > 0 || received == 0) {
+        2
+    } else {
+        0
+    })
+}
