@@ -67,3 +67,145 @@ fn stepping_the_plant_allocates_nothing() {
         v.capacity()
     );
 }
+
+mod daemon_loop {
+    //! The whole real-time tick: iceoryx2 commands in, samples out to the publisher thread (a
+    //! real ipc service, a subscriber on the other end), CAN command frames in and sensor
+    //! frames out through the lock-free queues, the plant, the sensors and the histograms.
+    use super::{ALLOCATIONS, watch};
+    use rig_sim::can::frames::command;
+    use rig_sim::can::io::CanLink;
+    use rig_sim::config::RigConfig;
+    use rig_sim::daemon::clock::{Clock, ClockKind};
+    use rig_sim::daemon::tick::{FrameDividers, LoopSettings, Observer, Ports, TickLoop};
+    use rig_sim::ipc::outbox::{Outbox, OutboxOptions};
+    use rig_sim::ipc::{self, CommandLimits, CommandMessage};
+    use rig_sim::model::RigModel;
+    use rig_sim::rig::build::substep_plan;
+    use rig_sim::rig::{Command, Rig};
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    const WARM_UP_TICKS: u64 = 200;
+    const TICKS: u64 = 5_200;
+
+    /// Turns the counter on after the warm-up, and feeds commands from both transports while
+    /// watching (the feeding itself is not the loop's work, so it is not watched).
+    struct Feeder<'a> {
+        can: &'a CanLink,
+        commands: &'a ipc::CommandPublisher,
+        counter: u8,
+    }
+
+    impl Observer for Feeder<'_> {
+        fn after_tick(&mut self, ticks: u64) {
+            watch(false);
+            // Drain what the bus would have taken, so the queue never fills.
+            while self.can.take_sent().is_some() {}
+            if ticks.is_multiple_of(100) {
+                let c = Command::SetSpeed {
+                    speed_m_s: (ticks % 600) as f64 / 100.0,
+                };
+                self.counter = (self.counter + 1) & 0xF;
+                assert!(self.can.inject_received(command::encode(&c, self.counter)));
+                let kick = Command::Kick {
+                    y_m: 1e-4,
+                    psi_rad: 0.0,
+                };
+                self.commands
+                    .send_copy(CommandMessage::from_command(&kick))
+                    .unwrap();
+            }
+            if (WARM_UP_TICKS..TICKS).contains(&ticks) {
+                watch(true);
+            }
+        }
+    }
+
+    #[test]
+    fn a_daemon_tick_allocates_nothing() {
+        let config = RigConfig::default();
+        let model = RigModel::default();
+        let setup = config.gimbal.setup();
+        let plan = substep_plan(&config, &model, setup, 0.0).unwrap();
+        let mut rig = Rig::from_config(&config, model, setup, &plan);
+        rig.run_at(3.0);
+
+        let instance = format!("noalloc-{}", std::process::id());
+        let node = ipc::node(&format!("no-alloc-{}", std::process::id())).unwrap();
+        let sub = ipc::state_subscriber(&node, &instance, 8192).unwrap();
+        let outbox = Outbox::start(OutboxOptions {
+            instance: instance.clone(),
+            subscriber_buffer: 8192,
+            queue_samples: 4096,
+            tick_event: true,
+            realtime: None,
+        })
+        .unwrap();
+        let command_sub = ipc::command_service(&node, &instance)
+            .unwrap()
+            .subscriber_builder()
+            .create()
+            .unwrap();
+        let commands = ipc::command_publisher(&node, &instance).unwrap();
+        let can = CanLink::unconnected(1024);
+        let stop = AtomicBool::new(false);
+        let settings = LoopSettings {
+            period_ns: 1_000_000,
+            max_catch_up_steps: 10,
+            max_ticks: Some(TICKS),
+            dividers: FrameDividers {
+                encoder: 1,
+                laser: 1,
+                gimbal: 10,
+                status: 100,
+            },
+            limits: CommandLimits {
+                max_speed_m_s: 6.0,
+                max_rotor_rad_s: 300.0,
+                max_kick: 0.3,
+            },
+        };
+        let ports = Ports {
+            commands: Some(command_sub),
+            outbox: Some(&outbox),
+            can: Some(&can),
+            lossless: true,
+        };
+        let clock = Clock::start(ClockKind::Virtual { time_scale: 0.0 });
+        let mut lp = TickLoop::new(rig, clock, settings, ports, &stop);
+        let mut feeder = Feeder {
+            can: &can,
+            commands: &commands,
+            counter: 0,
+        };
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        lp.run(&mut feeder);
+        watch(false);
+        let during = ALLOCATIONS.load(Ordering::SeqCst) - before;
+        let counters = lp.counters;
+        drop(lp);
+        while outbox.stats.published.load(Ordering::SeqCst) < TICKS {
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+
+        // The loop really did its work while watched.
+        assert_eq!(counters.ticks, TICKS);
+        assert_eq!(
+            counters.commands_applied,
+            2 * (TICKS / 100) - 2,
+            "{counters:?}"
+        );
+        assert_eq!(counters.rejected_can(), 0);
+        let mut received = 0;
+        while let Ok(Some(_)) = sub.receive() {
+            received += 1;
+        }
+        assert_eq!(received, TICKS);
+        assert_eq!(
+            during,
+            0,
+            "allocations during {} watched ticks",
+            TICKS - WARM_UP_TICKS
+        );
+    }
+}

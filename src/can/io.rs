@@ -109,6 +109,31 @@ fn open(interface: &str) -> io::Result<CanSocket> {
     Ok(s)
 }
 
+impl CanLink {
+    /// The queues alone, with no socket and no I/O thread: frames pile up in `tx` until it is
+    /// full. For exercising the real-time side without SocketCAN (tests, benchmarks).
+    pub fn unconnected(queue_frames: usize) -> Self {
+        Self {
+            tx: Arc::new(ArrayQueue::new(queue_frames)),
+            rx: Arc::new(ArrayQueue::new(queue_frames)),
+            stats: Arc::new(CanStats::default()),
+            io_thread: thread::current(),
+            stop: Arc::new(AtomicBool::new(false)),
+            join: None,
+            interface: "unconnected".into(),
+        }
+    }
+
+    /// The I/O thread's ends of the queues (for the unconnected link: what the bus would see).
+    pub fn take_sent(&self) -> Option<RawFrame> {
+        self.tx.pop()
+    }
+
+    pub fn inject_received(&self, frame: RawFrame) -> bool {
+        self.rx.push(frame).is_ok()
+    }
+}
+
 /// Opens `interface` (an error names the problem) and starts the I/O thread.
 pub fn start(interface: &str, queue_frames: usize) -> Result<CanLink, String> {
     let socket = open(interface).map_err(|e| explain_open_error(interface, &e))?;

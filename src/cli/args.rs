@@ -231,10 +231,10 @@ pub struct RunArgs {
     #[arg(long, value_enum, default_value = "wall")]
     pub clock: ClockArg,
     /// Lockstep only: simulated seconds per wall second; 0 = as fast as possible.
-    #[arg(long, value_name = "X", value_parser = non_negative, default_value = "1")]
+    #[arg(long, value_name = "X", allow_negative_numbers = true, value_parser = non_negative, default_value = "1")]
     pub time_scale: f64,
     /// Stop after this many simulated seconds [default: run until Ctrl-C or SIGTERM].
-    #[arg(long, value_name = "S", value_parser = positive)]
+    #[arg(long, value_name = "S", allow_negative_numbers = true, value_parser = positive)]
     pub duration: Option<f64>,
     /// CAN on IFACE; the daemon does not start if it cannot be opened.
     #[arg(long, value_name = "IFACE", conflicts_with = "no_can")]
@@ -246,7 +246,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "NAME", value_parser = instance_name)]
     pub instance: Option<String>,
     /// The roller already runs at this speed (and setpoint) at t = 0, m/s.
-    #[arg(long, value_name = "V", value_parser = non_negative, default_value = "0")]
+    #[arg(long, value_name = "V", allow_negative_numbers = true, value_parser = non_negative, default_value = "0")]
     pub speed: f64,
     /// Initial lateral displacement of the wheelset, m.
     #[arg(

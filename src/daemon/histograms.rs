@@ -18,7 +18,7 @@ pub struct Histograms {
     pub period: Histogram<u64>,
     /// Commands, plant step, sensors and publishing: the whole tick.
     pub compute: Histogram<u64>,
-    /// Writing the sample to iceoryx2 and queueing the CAN frames.
+    /// Handing the sample to the iceoryx2 publisher thread and queueing the CAN frames.
     pub publish: Histogram<u64>,
 }
 

@@ -10,6 +10,7 @@ pub mod tick;
 
 use crate::can::io::{self as can_io, CanLink};
 use crate::config::RigConfig;
+use crate::ipc::outbox::{Outbox, OutboxOptions};
 use crate::ipc::{self, CommandLimits};
 use crate::model::RigModel;
 use crate::model::rig::Setup;
@@ -19,7 +20,7 @@ use anyhow::{Context, bail};
 use budget::Budget;
 use clock::{Clock, ClockKind};
 use realtime::RtStatus;
-use report::{CanSummary, Report};
+use report::{CanSummary, IpcSummary, Report};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::{Instant, SystemTime};
@@ -53,6 +54,8 @@ pub struct RunOptions {
 /// Stack for the loop thread, all touched before the first tick.
 const RT_STACK_BYTES: usize = 1 << 20;
 const PREFAULT_STACK_BYTES: usize = 256 * 1024;
+/// Samples queued between the loop and the iceoryx2 publisher thread.
+const OUTBOX_SAMPLES: usize = 4096;
 
 /// What the loop thread hands back.
 struct LoopResult {
@@ -82,6 +85,7 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>) -> (Report, Option<anyhow::E
         counters: Counters::default(),
         histograms: Default::default(),
         can: None,
+        ipc: IpcSummary::default(),
         realtime: RtStatus::default(),
     };
     let result = run_inner(&opts, &stop, &mut report);
@@ -161,14 +165,19 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         });
     }
 
+    let outbox = Outbox::start(OutboxOptions {
+        instance: opts.instance.clone(),
+        subscriber_buffer: c.iceoryx2.subscriber_buffer,
+        queue_samples: OUTBOX_SAMPLES,
+        tick_event: c.iceoryx2.tick_event,
+        realtime: wall_clock.then_some((c.realtime.cpu, c.realtime.priority)),
+    })?;
     let thread_opts = ThreadOptions {
         cpu: c.realtime.cpu,
         priority: c.realtime.priority,
         wall_clock,
         strict_rt: opts.strict_rt,
         instance: opts.instance.clone(),
-        buffer: c.iceoryx2.subscriber_buffer,
-        tick_event: c.iceoryx2.tick_event,
         clock: opts.clock,
     };
     let result = std::thread::scope(|scope| {
@@ -176,15 +185,11 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
             .name("rig-sim-rt".into())
             .stack_size(RT_STACK_BYTES)
             .spawn_scoped(scope, || {
-                loop_thread(
-                    rig,
-                    settings,
-                    thread_opts,
-                    link.as_ref(),
-                    stop,
-                    rt,
-                    &mut NoObserver,
-                )
+                let out = LoopOutputs {
+                    outbox: &outbox,
+                    can: link.as_ref(),
+                };
+                loop_thread(rig, settings, thread_opts, out, stop, rt, &mut NoObserver)
             })
             .context("cannot start the real-time thread")?
             .join()
@@ -193,13 +198,14 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     report.counters = result.counters;
     report.histograms = result.histograms;
     report.realtime = result.realtime;
-    if let Some(l) = &link {
-        report.can = Some(CanSummary::of(&l.interface, &l.stats));
-    }
-    drop(link);
-    if let Some(l) = &report.can {
-        // The I/O thread flushed its queue on the way out: count what it sent last.
-        let _ = l;
+    // Stopping the threads flushes their queues; count afterwards.
+    let ipc_stats = outbox.stats.clone();
+    drop(outbox);
+    report.ipc = IpcSummary::of(&ipc_stats);
+    if let Some(l) = link {
+        let (iface, stats) = (l.interface.clone(), l.stats.clone());
+        drop(l);
+        report.can = Some(CanSummary::of(&iface, &stats));
     }
     match result.error {
         Some(e) => Err(e),
@@ -247,18 +253,22 @@ struct ThreadOptions {
     wall_clock: bool,
     strict_rt: bool,
     instance: String,
-    buffer: usize,
-    tick_event: bool,
     clock: ClockKind,
 }
 
-/// The real-time thread: enter real time, build the iceoryx2 ports here (they belong to this
-/// thread), then loop.
+/// Where the loop's output goes.
+struct LoopOutputs<'a> {
+    outbox: &'a Outbox,
+    can: Option<&'a CanLink>,
+}
+
+/// The real-time thread: enter real time, open the command subscriber here (its node belongs
+/// to this thread), then loop.
 fn loop_thread(
     rig: Rig,
     settings: LoopSettings,
     t: ThreadOptions,
-    can: Option<&CanLink>,
+    out: LoopOutputs<'_>,
     stop: &AtomicBool,
     mut rt: RtStatus,
     observer: &mut impl Observer,
@@ -283,7 +293,7 @@ fn loop_thread(
         }
         realtime::prefault_stack(PREFAULT_STACK_BYTES);
     }
-    let ports = match open_ports(&t) {
+    let (node, commands) = match command_subscriber(&t.instance) {
         Ok(p) => p,
         Err(e) => return failed(rt, e),
     };
@@ -292,56 +302,35 @@ fn loop_thread(
         ipc::service_name(&t.instance, "state"),
         ipc::service_name(&t.instance, "command")
     );
+    let ports = Ports {
+        commands: Some(commands),
+        outbox: Some(out.outbox),
+        can: out.can,
+        lossless: !matches!(t.clock, ClockKind::Wall),
+    };
     let clock = Clock::start(t.clock);
-    let mut lp = TickLoop::new(rig, clock, settings, ports.ports, can, stop);
+    let mut lp = TickLoop::new(rig, clock, settings, ports, stop);
     lp.run(observer);
-    drop(ports.node);
+    let (counters, histograms) = (lp.counters, lp.histograms);
+    drop(node);
     LoopResult {
-        counters: lp.counters,
-        histograms: lp.histograms,
+        counters,
+        histograms,
         realtime: rt,
         error: None,
     }
 }
 
-struct OpenPorts {
-    ports: Ports,
-    node: iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
-}
+type CommandPorts = (
+    iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
+    ipc::CommandSubscriber,
+);
 
-fn open_ports(t: &ThreadOptions) -> anyhow::Result<OpenPorts> {
-    let node = ipc::node(&format!("rig-sim-{}", t.instance))?;
-    let state = ipc::state_service(&node, &t.instance, t.buffer)?
-        .publisher_builder()
-        .create()
-        .map_err(|e| {
-            anyhow::anyhow!(
-                "cannot publish on {} ({e:?}): is another rig-sim with instance {:?} running? \
-                 Give this one another name with --instance",
-                ipc::service_name(&t.instance, "state"),
-                t.instance
-            )
-        })?;
-    let commands = ipc::command_service(&node, &t.instance)?
+fn command_subscriber(instance: &str) -> anyhow::Result<CommandPorts> {
+    let node = ipc::node(&format!("rig-sim-{instance}"))?;
+    let commands = ipc::command_service(&node, instance)?
         .subscriber_builder()
         .create()
         .map_err(|e| anyhow::anyhow!("iceoryx2 command subscriber: {e:?}"))?;
-    let tick = if t.tick_event {
-        Some(
-            ipc::tick_event(&node, &t.instance)?
-                .notifier_builder()
-                .create()
-                .map_err(|e| anyhow::anyhow!("iceoryx2 tick notifier: {e:?}"))?,
-        )
-    } else {
-        None
-    };
-    Ok(OpenPorts {
-        ports: Ports {
-            state: Some(state),
-            commands: Some(commands),
-            tick,
-        },
-        node,
-    })
+    Ok((node, commands))
 }

@@ -45,6 +45,24 @@ impl CanSummary {
     }
 }
 
+/// The iceoryx2 publisher thread's counters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct IpcSummary {
+    pub published: u64,
+    pub dropped: u64,
+    pub errors: u64,
+}
+
+impl IpcSummary {
+    pub fn of(s: &crate::ipc::outbox::OutboxStats) -> Self {
+        Self {
+            published: s.published.load(Relaxed),
+            dropped: s.dropped.load(Relaxed),
+            errors: s.errors.load(Relaxed),
+        }
+    }
+}
+
 pub struct Report {
     pub rate_hz: f64,
     pub clock: String,
@@ -57,6 +75,7 @@ pub struct Report {
     pub counters: Counters,
     pub histograms: Histograms,
     pub can: Option<CanSummary>,
+    pub ipc: IpcSummary,
     pub realtime: RtStatus,
 }
 
@@ -122,6 +141,11 @@ impl Report {
                 let _ = writeln!(out, "CAN: off");
             }
         }
+        let _ = writeln!(
+            out,
+            "iceoryx2: published {}, dropped {}, errors {}",
+            self.ipc.published, self.ipc.dropped, self.ipc.errors
+        );
         let _ = write!(out, "real-time: {}", self.realtime);
         out
     }
@@ -159,7 +183,7 @@ impl Report {
             "skipped_periods": c.skipped_periods,
             "commands_applied": c.commands_applied,
             "commands_rejected_ipc": c.commands_rejected_ipc,
-            "publish_errors": c.publish_errors,
+            "ipc": self.ipc,
             "rate_hz": self.rate_hz,
             "clock": self.clock,
             "substeps": self.substeps,

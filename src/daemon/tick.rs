@@ -1,7 +1,9 @@
 //! The real-time loop: wait for the deadline, take commands, step the rig, publish.
 //! Nothing in [`TickLoop::run`] allocates, locks or blocks (tests/no_alloc.rs watches it):
-//! the histograms and queues exist before it starts, iceoryx2 loans preallocated shared
-//! memory, and CAN frames go to the I/O thread through a lock-free queue.
+//! the histograms and queues exist before it starts, commands come from an iceoryx2
+//! subscriber (lock-free, no allocation on receive), and samples and CAN frames leave through
+//! lock-free queues to their own threads (see [`crate::ipc::outbox`] for why iceoryx2
+//! publishing is not done here).
 //!
 //! Missed deadlines: when a wake-up comes a whole period or more late, the tick counts as an
 //! overrun and the loop catches up with extra plant steps (each published, so sequence numbers
@@ -13,10 +15,9 @@ use super::histograms::Histograms;
 use crate::can::frames::{self, StatusInfo};
 use crate::can::io::CanLink;
 use crate::can::{CommandDecoder, Reject};
-use crate::ipc::{CommandLimits, CommandSubscriber, StatePublisher, StateSample};
+use crate::ipc::outbox::Outbox;
+use crate::ipc::{CommandLimits, CommandSubscriber, StateSample};
 use crate::rig::{Reading, Rig};
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::prelude::ipc;
 use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
 
 /// Ticks between two frames of each sensor frame (1 = every tick).
@@ -38,12 +39,15 @@ pub struct LoopSettings {
     pub limits: CommandLimits,
 }
 
-/// The loop's iceoryx2 ports; any may be absent.
+/// Where the loop's samples and frames go, and where its commands come from; any may be
+/// absent.
 #[derive(Default)]
-pub struct Ports {
-    pub state: Option<StatePublisher>,
+pub struct Ports<'a> {
     pub commands: Option<CommandSubscriber>,
-    pub tick: Option<Notifier<ipc::Service>>,
+    pub outbox: Option<&'a Outbox>,
+    pub can: Option<&'a CanLink>,
+    /// Lockstep: wait for room in the outbox rather than drop a sample.
+    pub lossless: bool,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -60,7 +64,6 @@ pub struct Counters {
     pub commands_rejected_ipc: u64,
     /// CAN command frames rejected, by reason (the order of [`Reject::ALL`]).
     pub commands_rejected_can: [u64; 4],
-    pub publish_errors: u64,
 }
 
 impl Counters {
@@ -81,8 +84,7 @@ pub struct TickLoop<'a> {
     pub rig: Rig,
     pub clock: Clock,
     pub settings: LoopSettings,
-    pub ports: Ports,
-    pub can: Option<&'a CanLink>,
+    pub ports: Ports<'a>,
     pub stop: &'a AtomicBool,
     pub counters: Counters,
     pub histograms: Histograms,
@@ -96,8 +98,7 @@ impl<'a> TickLoop<'a> {
         rig: Rig,
         clock: Clock,
         settings: LoopSettings,
-        ports: Ports,
-        can: Option<&'a CanLink>,
+        ports: Ports<'a>,
         stop: &'a AtomicBool,
     ) -> Self {
         Self {
@@ -106,7 +107,6 @@ impl<'a> TickLoop<'a> {
             clock,
             settings,
             ports,
-            can,
             stop,
             counters: Counters::default(),
             histograms: Histograms::default(),
@@ -161,7 +161,10 @@ impl<'a> TickLoop<'a> {
                 self.counters.ticks += 1;
                 publish_ns += self.publish(&reading, late);
             }
-            if let Some(can) = self.can {
+            if let Some(o) = self.ports.outbox {
+                o.wake();
+            }
+            if let Some(can) = self.ports.can {
                 can.wake();
             }
             self.histograms.publish.saturating_record(publish_ns);
@@ -184,7 +187,7 @@ impl<'a> TickLoop<'a> {
                 }
             }
         }
-        if let Some(can) = self.can {
+        if let Some(can) = self.ports.can {
             while let Some(frame) = can.receive() {
                 match self.decoder.decode(&frame) {
                     Ok(c) => {
@@ -200,24 +203,20 @@ impl<'a> TickLoop<'a> {
         }
     }
 
-    /// Publishes one tick's sample and its due CAN frames; returns the time it took in ns.
+    /// Hands one tick's sample and its due CAN frames to their threads; returns the time it
+    /// took in ns.
     fn publish(&mut self, r: &Reading, late: bool) -> u64 {
         let started = monotonic_ns();
         let tick = self.counters.ticks;
-        if let Some(publisher) = &self.ports.state {
+        if let Some(outbox) = self.ports.outbox {
             let sample = StateSample::new(r, tick, started, self.counters.overruns, late);
-            let sent = publisher
-                .loan_uninit()
-                .ok()
-                .map(|s| s.write_payload(sample).send().is_ok());
-            if sent != Some(true) {
-                self.counters.publish_errors += 1;
+            if self.ports.lossless {
+                outbox.push_waiting(sample);
+            } else {
+                outbox.push(sample);
             }
         }
-        if let Some(n) = &self.ports.tick {
-            let _ = n.notify();
-        }
-        if let Some(can) = self.can {
+        if let Some(can) = self.ports.can {
             self.queue_frames(can, r, tick);
         }
         monotonic_ns() - started

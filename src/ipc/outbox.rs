@@ -1,0 +1,178 @@
+//! The state publisher's own thread. iceoryx2 0.10 allocates a small reference-counted block
+//! for every sample it loans (`Publisher::loan_uninit`, and `send_copy` through it), so the
+//! real-time thread does not publish itself: it pushes each sample into a lock-free queue and
+//! unparks this thread, which runs on the same CPU one priority below and so publishes as soon
+//! as the tick is done. A full queue drops the sample and counts it (wall clock); in lockstep
+//! the loop waits for room instead, so no sample is ever lost there.
+
+use super::{StateSample, node, state_service, tick_event};
+use crossbeam::queue::ArrayQueue;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
+use std::thread::{self, JoinHandle};
+use std::time::Duration;
+
+/// How long the publisher outlives the last sample it sent.
+pub const LINGER_ON_EXIT: Duration = Duration::from_millis(200);
+
+#[derive(Debug, Default)]
+pub struct OutboxStats {
+    pub published: AtomicU64,
+    /// The queue to the publisher thread was full.
+    pub dropped: AtomicU64,
+    /// iceoryx2 refused a loan or a send.
+    pub errors: AtomicU64,
+}
+
+pub struct Outbox {
+    queue: Arc<ArrayQueue<StateSample>>,
+    thread: thread::Thread,
+    stop: Arc<AtomicBool>,
+    join: Option<JoinHandle<()>>,
+    pub stats: Arc<OutboxStats>,
+}
+
+/// Where and how the publisher thread runs.
+pub struct OutboxOptions {
+    pub instance: String,
+    pub subscriber_buffer: usize,
+    pub queue_samples: usize,
+    pub tick_event: bool,
+    /// Wall clock: (CPU, SCHED_FIFO priority) to run at; None = an ordinary thread.
+    pub realtime: Option<(usize, i32)>,
+}
+
+impl Outbox {
+    /// Starts the thread and waits until its publisher exists (an error names the problem).
+    pub fn start(o: OutboxOptions) -> anyhow::Result<Self> {
+        let queue = Arc::new(ArrayQueue::new(o.queue_samples));
+        let stop = Arc::new(AtomicBool::new(false));
+        let stats = Arc::new(OutboxStats::default());
+        let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel::<Result<(), String>>(1);
+        let (q, s, st) = (queue.clone(), stop.clone(), stats.clone());
+        let join = thread::Builder::new()
+            .name("rig-sim-publish".into())
+            .spawn(move || publisher_thread(o, q, s, st, ready_tx))?;
+        match ready_rx.recv() {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => {
+                let _ = join.join();
+                anyhow::bail!(e)
+            }
+            Err(_) => anyhow::bail!("the iceoryx2 publisher thread ended while starting"),
+        }
+        Ok(Self {
+            queue,
+            thread: join.thread().clone(),
+            stop,
+            join: Some(join),
+            stats,
+        })
+    }
+
+    /// Wall clock: never waits; a full queue drops the sample and counts it.
+    #[inline]
+    pub fn push(&self, sample: StateSample) {
+        if self.queue.push(sample).is_err() {
+            self.stats.dropped.fetch_add(1, Relaxed);
+        }
+    }
+
+    /// Lockstep: waits for room (there is no deadline to keep).
+    pub fn push_waiting(&self, mut sample: StateSample) {
+        while let Err(back) = self.queue.push(sample) {
+            sample = back;
+            self.thread.unpark();
+            thread::yield_now();
+        }
+    }
+
+    #[inline]
+    pub fn wake(&self) {
+        self.thread.unpark();
+    }
+}
+
+impl Drop for Outbox {
+    fn drop(&mut self) {
+        self.stop.store(true, Relaxed);
+        self.thread.unpark();
+        if let Some(j) = self.join.take() {
+            let _ = j.join();
+        }
+    }
+}
+
+fn publisher_thread(
+    o: OutboxOptions,
+    queue: Arc<ArrayQueue<StateSample>>,
+    stop: Arc<AtomicBool>,
+    stats: Arc<OutboxStats>,
+    ready: std::sync::mpsc::SyncSender<Result<(), String>>,
+) {
+    if let Some((cpu, priority)) = o.realtime {
+        // Best effort: the loop thread already warned about anything refused.
+        let mut status = crate::daemon::realtime::RtStatus::default();
+        crate::daemon::realtime::enter_realtime(cpu, (priority - 1).max(1), &mut status);
+    }
+    let ports = (|| -> anyhow::Result<_> {
+        let node = node(&format!("rig-sim-{}-publish", o.instance))?;
+        let publisher = state_service(&node, &o.instance, o.subscriber_buffer)?
+            .publisher_builder()
+            .create()
+            .map_err(|e| {
+                anyhow::anyhow!(
+                    "cannot publish on {} ({e:?}): is another rig-sim with instance {:?} running? \
+                     Give this one another name with --instance",
+                    super::service_name(&o.instance, "state"),
+                    o.instance
+                )
+            })?;
+        let notifier = match o.tick_event {
+            true => Some(
+                tick_event(&node, &o.instance)?
+                    .notifier_builder()
+                    .create()
+                    .map_err(|e| anyhow::anyhow!("iceoryx2 tick notifier: {e:?}"))?,
+            ),
+            false => None,
+        };
+        Ok((node, publisher, notifier))
+    })();
+    let (_node, publisher, notifier) = match ports {
+        Ok(p) => {
+            let _ = ready.send(Ok(()));
+            p
+        }
+        Err(e) => {
+            let _ = ready.send(Err(format!("{e:#}")));
+            return;
+        }
+    };
+    loop {
+        let stopping = stop.load(Relaxed);
+        let mut any = false;
+        while let Some(sample) = queue.pop() {
+            any = true;
+            let sent = publisher
+                .loan_uninit()
+                .ok()
+                .map(|s| s.write_payload(sample).send().is_ok());
+            if sent == Some(true) {
+                stats.published.fetch_add(1, Relaxed);
+            } else {
+                stats.errors.fetch_add(1, Relaxed);
+            }
+        }
+        if any && let Some(n) = &notifier {
+            let _ = n.notify();
+        }
+        if stopping {
+            // iceoryx2 takes back what a publisher sent when the publisher goes away: stay a
+            // moment so subscribers can read the last samples.
+            thread::sleep(LINGER_ON_EXIT);
+            return;
+        }
+        thread::park_timeout(Duration::from_millis(1));
+    }
+}

@@ -1,0 +1,483 @@
+//! `rig-sim run` end to end: the real daemon, with `rig-probe` subscribing and commanding from
+//! other processes over iceoryx2. No CAN here (see tests/socketcan/ for the vcan suite).
+//! Every daemon runs with its own instance name, so the tests run side by side.
+
+use std::io::{BufRead, BufReader};
+use std::path::PathBuf;
+use std::process::{Child, ChildStderr, Command, Output, Stdio};
+use std::time::Duration;
+
+const RIG_SIM: &str = env!("CARGO_BIN_EXE_rig-sim");
+const RIG_PROBE: &str = env!("CARGO_BIN_EXE_rig-probe");
+
+fn cmd(bin: &str, args: &[&str]) -> Command {
+    let mut c = Command::new(bin);
+    c.args(args).current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+fn output(bin: &str, args: &[&str]) -> Output {
+    cmd(bin, args).output().expect("run")
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn instance(name: &str) -> String {
+    format!("t{}-{name}", std::process::id())
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("rig-sim-daemon-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// Starts `rig-probe ipc` and returns once it is subscribed (so it misses no sample).
+fn probe(instance: &str, csv: &std::path::Path, extra: &[&str]) -> (Child, BufReader<ChildStderr>) {
+    let mut child = cmd(
+        RIG_PROBE,
+        &["ipc", "--instance", instance, "--timeout", "20"],
+    )
+    .arg("--csv")
+    .arg(csv)
+    .args(extra)
+    .stderr(Stdio::piped())
+    .spawn()
+    .expect("start rig-probe");
+    let mut err = BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    loop {
+        line.clear();
+        assert!(
+            err.read_line(&mut line).unwrap() > 0,
+            "rig-probe ended before subscribing"
+        );
+        if line.contains("subscribed") {
+            return (child, err);
+        }
+    }
+}
+
+fn finish(mut child: Child, mut err: BufReader<ChildStderr>) -> (i32, String) {
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+    let status = child.wait().unwrap();
+    (status.code().unwrap_or(-1), rest)
+}
+
+fn read_csv(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_owned)
+        .collect();
+    let rows = lines
+        .map(|l| l.split(',').map(str::to_owned).collect())
+        .collect();
+    (header, rows)
+}
+
+fn column(header: &[String], name: &str) -> usize {
+    header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name}"))
+}
+
+fn report(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("report written")).unwrap()
+}
+
+#[test]
+fn lockstep_run_reproduces_simulate_sample_for_sample_and_every_sequence_arrives() {
+    let inst = instance("lockstep");
+    let probe_csv = temp("lockstep-probe.csv");
+    let sim_csv = temp("lockstep-simulate.csv");
+    let (child, err) = probe(
+        &inst,
+        &probe_csv,
+        &["--count", "2000", "--require-contiguous"],
+    );
+    let run = output(
+        RIG_SIM,
+        &[
+            "run",
+            "--clock",
+            "virtual",
+            "--time-scale",
+            "0",
+            "--duration",
+            "2",
+            "--speed",
+            "3",
+            "--kick-y",
+            "1e-3",
+            "--no-can",
+            "--instance",
+            &inst,
+        ],
+    );
+    assert!(run.status.success(), "{}", stderr(&run));
+    let (code, probe_err) = finish(child, err);
+    assert_eq!(code, 0, "missing samples: {probe_err}");
+    assert!(
+        probe_err.contains("received 2000 samples (sequence 1..2000), missing 0"),
+        "{probe_err}"
+    );
+
+    let sim = output(
+        RIG_SIM,
+        &[
+            "simulate",
+            "--speed",
+            "3",
+            "--duration",
+            "2",
+            "--kick-y",
+            "1e-3",
+            "--csv",
+            sim_csv.to_str().unwrap(),
+        ],
+    );
+    assert!(sim.status.success(), "{}", stderr(&sim));
+    let (ph, prows) = read_csv(&probe_csv);
+    let (sh, srows) = read_csv(&sim_csv);
+    assert_eq!(prows.len(), 2000);
+    assert_eq!(srows.len(), 2001, "simulate writes t = 0 too");
+    for name in [
+        "y_m",
+        "psi_rad",
+        "xi_rad",
+        "y_dot_m_s",
+        "psi_dot_rad_s",
+        "xi_dot_rad_s",
+    ] {
+        let (pc, sc) = (column(&ph, name), column(&sh, name));
+        for (i, p) in prows.iter().enumerate() {
+            assert_eq!(
+                p[pc],
+                srows[i + 1][sc],
+                "{name} differs at sample {}",
+                i + 1
+            );
+        }
+    }
+    assert_eq!(
+        prows[0][column(&ph, "sim_time_s")],
+        srows[1][column(&sh, "t_s")]
+    );
+    // The state moves: the comparison is not between two rows of zeros.
+    assert_ne!(
+        prows[999][column(&ph, "y_m")],
+        prows[1999][column(&ph, "y_m")]
+    );
+
+    // Encoder counts follow the integrated roller angle: 3 m/s on a 0.15 m roller.
+    let (ec, tc) = (column(&ph, "encoder_count"), column(&ph, "sim_time_s"));
+    for p in &prows {
+        let t: f64 = p[tc].parse().unwrap();
+        let angle_rad = 3.0 * t / 0.15;
+        let expected = (angle_rad / std::f64::consts::TAU * 10800.0 + 1e-6).floor() as u64;
+        let count: u64 = p[ec].parse().unwrap();
+        assert!(
+            count == expected || count + 1 == expected,
+            "t {t}: {count} vs {expected}"
+        );
+    }
+    assert!(prows[1999][ec].parse::<u64>().unwrap() > 60_000);
+}
+
+#[test]
+fn commands_over_iceoryx2_change_the_plant_and_bad_ones_are_counted() {
+    let inst = instance("commands");
+    let csv = temp("commands-probe.csv");
+    let json = temp("commands-report.json");
+    let (probe_child, err) = probe(&inst, &csv, &[]);
+    let mut daemon = cmd(
+        RIG_SIM,
+        &[
+            "run",
+            "--clock",
+            "virtual",
+            "--time-scale",
+            "1",
+            "--duration",
+            "3",
+            "--no-can",
+            "--instance",
+            &inst,
+            "--report-json",
+            json.to_str().unwrap(),
+        ],
+    )
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(800));
+    for args in [
+        &["speed", "2.5"][..],
+        &["kick", "0.002", "0.001"],
+        &["speed", "99"],
+        &["driven", "1e6"],
+    ] {
+        let out = output(
+            RIG_PROBE,
+            &[&["send", "--instance", &inst][..], args].concat(),
+        );
+        assert!(out.status.success(), "{}", stderr(&out));
+    }
+    assert!(daemon.wait().unwrap().success());
+    let (code, probe_err) = finish(probe_child, err);
+    assert_eq!(code, 0, "{probe_err}");
+    let r = report(&json);
+    assert_eq!(r["commands_applied"], 2, "{r}");
+    assert_eq!(r["commands_rejected_ipc"], 2, "{r}");
+
+    let (h, rows) = read_csv(&csv);
+    let last = rows.last().unwrap();
+    let value = |row: &Vec<String>, name: &str| row[column(&h, name)].parse::<f64>().unwrap();
+    assert_eq!(value(last, "roller_setpoint_m_s"), 2.5);
+    assert!(value(last, "roller_speed_m_s") > 0.5, "the roller spun up");
+    let peak_y = rows
+        .iter()
+        .map(|r| value(r, "y_m").abs())
+        .fold(0.0, f64::max);
+    assert!(peak_y > 1e-3, "the kick moved the wheelset: peak {peak_y}");
+    assert_eq!(value(&rows[0], "y_m"), 0.0, "at rest before the kick");
+}
+
+#[test]
+fn sigterm_ends_the_run_with_the_report_written() {
+    let inst = instance("sigterm");
+    let json = temp("sigterm-report.json");
+    let hlog = temp("sigterm.hlog");
+    let child = cmd(
+        RIG_SIM,
+        &[
+            "run",
+            "--no-can",
+            "--instance",
+            &inst,
+            "--report-json",
+            json.to_str().unwrap(),
+            "--hlog",
+            hlog.to_str().unwrap(),
+        ],
+    )
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    // SAFETY: plain kill(2) on our own child.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGTERM) }, 0);
+    let out = child.wait_with_output().unwrap();
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("exit: signal"), "{err}");
+    assert!(
+        err.contains("wakeup_latency"),
+        "the table is printed: {err}"
+    );
+    let r = report(&json);
+    assert_eq!(r["exit"], "signal");
+    let ticks = r["ticks"].as_u64().unwrap();
+    assert!(ticks > 100, "{r}");
+    for h in ["wakeup_latency", "period", "compute", "publish"] {
+        for k in ["count", "p50_us", "p90_us", "p99_us", "p999_us", "max_us"] {
+            assert!(r[h][k].is_number(), "{h}.{k} in {r}");
+        }
+    }
+    // One compute sample per wake-up; catch-up steps after an overrun are ticks too.
+    let wakes = r["compute"]["count"].as_u64().unwrap();
+    assert_eq!(wakes + r["catch_up_steps"].as_u64().unwrap(), ticks, "{r}");
+    assert!(r["can"].is_object() && r["overruns"].is_u64());
+
+    // The interval log reads back with HdrHistogram's own reader, one tagged interval each.
+    let bytes = std::fs::read(&hlog).unwrap();
+    let tags: Vec<String> =
+        hdrhistogram::serialization::interval_log::IntervalLogIterator::new(&bytes)
+            .filter_map(|e| match e.unwrap() {
+                hdrhistogram::serialization::interval_log::LogEntry::Interval(h) => {
+                    Some(h.tag().unwrap().as_str().to_owned())
+                }
+                _ => None,
+            })
+            .collect();
+    assert_eq!(tags, ["wakeup_latency", "period", "compute", "publish"]);
+}
+
+#[test]
+fn a_failed_budget_has_its_own_exit_code_and_names_the_budget() {
+    let inst = instance("budget");
+    let out = output(
+        RIG_SIM,
+        &[
+            "run",
+            "--clock",
+            "virtual",
+            "--time-scale",
+            "0",
+            "--duration",
+            "0.2",
+            "--no-can",
+            "--instance",
+            &inst,
+            "--budget",
+            "compute.max=1ns,period.p99=1000s",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(4), "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(err.contains("budget failed: compute.max"), "{err}");
+    assert!(!err.contains("budget failed: period"), "{err}");
+}
+
+#[test]
+fn two_instances_run_side_by_side_and_one_name_cannot_run_twice() {
+    let (a, b) = (instance("side-a"), instance("side-b"));
+    let start = |inst: &str| {
+        cmd(
+            RIG_SIM,
+            &[
+                "run",
+                "--clock",
+                "virtual",
+                "--time-scale",
+                "1",
+                "--duration",
+                "2",
+                "--no-can",
+                "--instance",
+                inst,
+            ],
+        )
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+    };
+    let (first, second) = (start(&a), start(&b));
+    std::thread::sleep(Duration::from_millis(700));
+    let twin = output(
+        RIG_SIM,
+        &[
+            "run",
+            "--clock",
+            "virtual",
+            "--duration",
+            "1",
+            "--no-can",
+            "--instance",
+            &a,
+        ],
+    );
+    assert_eq!(twin.status.code(), Some(1));
+    assert!(
+        stderr(&twin).contains("another rig-sim"),
+        "{}",
+        stderr(&twin)
+    );
+    assert!(first.wait_with_output().unwrap().status.success());
+    assert!(second.wait_with_output().unwrap().status.success());
+}
+
+#[test]
+fn a_killed_daemon_leaves_nothing_that_stops_the_next_one() {
+    let inst = instance("killed");
+    let mut child = cmd(
+        RIG_SIM,
+        &["run", "--clock", "virtual", "--no-can", "--instance", &inst],
+    )
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    std::thread::sleep(Duration::from_millis(1000));
+    child.kill().unwrap(); // SIGKILL: no cleanup at all
+    child.wait().unwrap();
+    let out = output(
+        RIG_SIM,
+        &[
+            "run",
+            "--clock",
+            "virtual",
+            "--time-scale",
+            "0",
+            "--duration",
+            "0.5",
+            "--no-can",
+            "--instance",
+            &inst,
+        ],
+    );
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("removed the iceoryx2 resources of"), "{err}");
+}
+
+#[test]
+fn bad_options_and_config_give_named_errors() {
+    let cases: &[(&[&str], i32, &str)] = &[
+        (&["run", "--rate", "0"], 2, "the rate must lie in"),
+        (&["run", "--priority", "100"], 2, "100"),
+        (
+            &["run", "--time-scale", "-1", "--clock", "virtual"],
+            2,
+            "at least 0",
+        ),
+        (&["run", "--instance", "a/b"], 2, "instance name"),
+        (
+            &["run", "--can", "vcan0", "--no-can"],
+            2,
+            "cannot be used with",
+        ),
+        (
+            &["run", "--budget", "latency.p99=1us", "--no-can"],
+            1,
+            "unknown histogram",
+        ),
+        (
+            &["run", "--speed", "9", "--no-can"],
+            1,
+            "roller.max-speed-m-s",
+        ),
+        (
+            &["run", "--cpu", "999", "--no-can", "--duration", "1"],
+            1,
+            "CPU 999",
+        ),
+        (
+            &["run", "--can", "nosuchcan0", "--duration", "1"],
+            1,
+            "nosuchcan0",
+        ),
+        (&["run", "--config", "no/such.toml"], 1, "no/such.toml"),
+    ];
+    for (args, code, needle) in cases {
+        let out = output(RIG_SIM, args);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(*code), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    let bad = temp("bad.toml");
+    std::fs::write(&bad, "[realtime]\nrate-hz = 1000\npriority = 0\n").unwrap();
+    let out = output(
+        RIG_SIM,
+        &["run", "--config", bad.to_str().unwrap(), "--no-can"],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains("realtime.priority"),
+        "{}",
+        stderr(&out)
+    );
+    std::fs::write(&bad, "[can]\nbitrate = 5\n").unwrap();
+    let out = output(
+        RIG_SIM,
+        &["run", "--config", bad.to_str().unwrap(), "--no-can"],
+    );
+    assert!(stderr(&out).contains("bitrate"), "{}", stderr(&out));
+}
