@@ -50,10 +50,10 @@ fn probe(instance: &str, csv: &std::path::Path, extra: &[&str]) -> (Child, BufRe
     let mut line = String::new();
     loop {
         line.clear();
-        assert!(
-            err.read_line(&mut line).unwrap() > 0,
-            "rig-probe ended before subscribing"
-        );
+        if err.read_line(&mut line).unwrap() == 0 {
+            let status = child.wait().unwrap();
+            panic!("rig-probe ended ({status}) before subscribing");
+        }
         if line.contains("subscribed") {
             return (child, err);
         }
