@@ -48,7 +48,7 @@ fn sensor_frames_decode_with_the_dbc_to_what_was_encoded() {
     let dbc = dbc();
     let r = Reading {
         sim_time_s: 12.345,
-        roller_speed_m_s: 2.718,
+        roller_speed_m_s: 2.345,
         encoder_count: 3_000_000_123,
         laser: LaserReading {
             y_m: -1.2345e-3,
@@ -64,7 +64,7 @@ fn sensor_frames_decode_with_the_dbc_to_what_was_encoded() {
     let (name, v) = decode(&dbc, &frames::encoder(&r, 4097, 7));
     assert_eq!(name, "ENCODER");
     assert_eq!(v["encoder_count"], 3_000_000_123.0);
-    assert!(close(v["roller_speed"], 2.718, 1e-9));
+    assert!(close(v["roller_speed"], 2.345, 1e-9));
     assert_eq!(v["tick"], 1.0, "tick modulo 4096");
     assert_eq!(v["counter"], 7.0);
 
