@@ -35,6 +35,8 @@ fn temp(name: &str) -> PathBuf {
 }
 
 /// Starts `rig-probe ipc` and returns once it is subscribed (so it misses no sample).
+// The child goes back to the caller, who waits for it in `finish`.
+#[allow(clippy::zombie_processes)]
 fn probe(instance: &str, csv: &std::path::Path, extra: &[&str]) -> (Child, BufReader<ChildStderr>) {
     let mut child = cmd(
         RIG_PROBE,
@@ -50,7 +52,7 @@ fn probe(instance: &str, csv: &std::path::Path, extra: &[&str]) -> (Child, BufRe
     let mut line = String::new();
     loop {
         line.clear();
-        if err.read_line(&mut line).unwrap() == 0 {
+        if err.read_line(&mut line).unwrap_or(0) == 0 {
             let status = child.wait().unwrap();
             panic!("rig-probe ended ({status}) before subscribing");
         }
