@@ -1,17 +1,17 @@
 #!/usr/bin/env bash
 # The one test command (README): installs what the tests need, builds once, runs every suite.
 #   tests/run.sh            everything
-# Needs: cargo, python3 (numpy is installed with pip when missing).
+# Needs: cargo, python3 (numpy and cantools are installed with pip when missing).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 step() { printf '\n== %s\n' "$*"; }
 
 step "python packages for the independent cross-checks"
-if ! python3 -c 'import numpy' 2>/dev/null; then
-    python3 -m pip install --quiet --disable-pip-version-check numpy
+if ! python3 -c 'import numpy, cantools' 2>/dev/null; then
+    python3 -m pip install --quiet --disable-pip-version-check numpy cantools
 fi
-python3 -c 'import numpy; print("numpy", numpy.__version__)'
+python3 -c 'import numpy, cantools; print("numpy", numpy.__version__, "cantools", cantools.__version__)'
 
 step "build (release, once; every suite reuses these binaries)"
 cargo test --release --no-run --locked

@@ -34,6 +34,8 @@ pub struct CanStats {
     /// The interface was down or gone.
     pub dropped_interface_down: AtomicU64,
     pub reopened: AtomicU64,
+    /// The errno of the last failed write (0 = none yet).
+    pub last_errno: std::sync::atomic::AtomicI32,
 }
 
 impl CanStats {
@@ -218,18 +220,19 @@ impl Worker {
         }
     }
 
+    /// A full kernel queue is transient: drop the frame and go on. Anything else (ENETDOWN,
+    /// ENODEV, ...) closes the socket; it is reopened every REOPEN_EVERY, and frames until
+    /// then are dropped as "interface down". A socket that saw its interface go down does not
+    /// always send again once it is back up, so a fresh one is the reliable way back.
     fn count_error(&mut self, e: &io::Error) {
-        match e.raw_os_error() {
-            Some(libc::ENOBUFS | libc::EAGAIN) => {
-                self.stats.dropped_no_buffer.fetch_add(1, Relaxed);
-            }
-            Some(libc::ENODEV | libc::ENXIO | libc::EBADF) => {
-                self.stats.dropped_interface_down.fetch_add(1, Relaxed);
-                self.socket = None;
-            }
-            _ => {
-                self.stats.dropped_interface_down.fetch_add(1, Relaxed);
-            }
+        let errno = e.raw_os_error().unwrap_or(0);
+        self.stats.last_errno.store(errno, Relaxed);
+        if matches!(errno, libc::ENOBUFS | libc::EAGAIN) {
+            self.stats.dropped_no_buffer.fetch_add(1, Relaxed);
+        } else {
+            self.stats.dropped_interface_down.fetch_add(1, Relaxed);
+            self.socket = None;
+            self.last_open_try = Instant::now();
         }
     }
 
@@ -243,8 +246,12 @@ impl Worker {
                 }
                 Err(e) if e.kind() == io::ErrorKind::WouldBlock => return,
                 Err(e) => {
-                    if matches!(e.raw_os_error(), Some(libc::ENODEV | libc::ENXIO)) {
+                    if matches!(
+                        e.raw_os_error(),
+                        Some(libc::ENODEV | libc::ENXIO | libc::ENETDOWN)
+                    ) {
                         self.socket = None;
+                        self.last_open_try = Instant::now();
                     }
                     return;
                 }

@@ -25,6 +25,7 @@ pub struct CanSummary {
     pub dropped_no_buffer: u64,
     pub dropped_interface_down: u64,
     pub reopened: u64,
+    pub last_errno: i32,
 }
 
 impl CanSummary {
@@ -37,6 +38,7 @@ impl CanSummary {
             dropped_no_buffer: s.dropped_no_buffer.load(Relaxed),
             dropped_interface_down: s.dropped_interface_down.load(Relaxed),
             reopened: s.reopened.load(Relaxed),
+            last_errno: s.last_errno.load(Relaxed),
         }
     }
 
@@ -168,6 +170,8 @@ impl Report {
                 "dropped_no_buffer": s.dropped_no_buffer,
                 "dropped_interface_down": s.dropped_interface_down,
                 "reopened": s.reopened,
+                "last_error": (s.last_errno != 0)
+                    .then(|| std::io::Error::from_raw_os_error(s.last_errno).to_string()),
                 "rejected": c.rejected_can(),
                 "rejected_by_reason": rejected_by_reason,
             }),

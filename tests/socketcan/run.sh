@@ -20,4 +20,7 @@ frames=$(awk '{print $3}' "$out/bus.log" | tr '\n' ' ')
 [ "$frames" = "123#DEADBEEF 7FF#0102030405060708 1ABCDEF0#11 " ] || fail "candump saw '$frames'"
 echo "socketcan: bus check passed (3 frames, standard and extended IDs)"
 
-echo "socketcan: 1 passed, 0 failed"
+# 2. The daemon against candump, cansend, cantools and its own iceoryx2 samples.
+tests/socketcan/daemon.sh "$out"
+
+echo "socketcan: 2 passed, 0 failed"

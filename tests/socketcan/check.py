@@ -1,0 +1,104 @@
+"""Checks a daemon run on vcan0 (tests/socketcan/daemon.sh): candump's recording decoded with
+config/rig.dbc by cantools, against rig-probe's iceoryx2 samples and the daemon's report."""
+import csv
+import json
+import pathlib
+import sys
+
+import cantools
+
+out = pathlib.Path(sys.argv[1])
+# Ticks per frame at 1 kHz with tests/socketcan/vcan-suite.toml.
+DIVIDERS = {"ENCODER": 4, "LASER": 4, "GIMBAL": 20}
+db = cantools.database.load_file("config/rig.dbc")
+failures = []
+
+
+def check(ok, what):
+    print(("ok   " if ok else "FAIL ") + what)
+    if not ok:
+        failures.append(what)
+
+
+samples = {}
+with open(out / "ipc.csv") as f:
+    for row in csv.DictReader(f):
+        samples[int(row["sequence"])] = row
+check(len(samples) == 10000 and min(samples) == 1 and max(samples) == 10000,
+      f"iceoryx2: 10000 contiguous samples (got {len(samples)})")
+
+frames = []  # (time, name, decoded)
+for line in (out / "candump.log").read_text().split("\n"):
+    if not line.strip():
+        continue
+    stamp, _iface, frame = line.split()
+    can_id, data = frame.split("#")
+    can_id = int(can_id, 16)
+    if can_id >= 0x200:
+        continue  # the commands cansend put on the bus
+    msg = db.get_message_by_frame_id(can_id)
+    frames.append((float(stamp.strip("()")), msg.name, msg.decode(bytes.fromhex(data))))
+names = {n for _, n, _ in frames}
+check(names == {"ENCODER", "LASER", "GIMBAL", "STATUS"}, f"every sensor frame seen: {sorted(names)}")
+
+# Sensor frames carry the tick modulo 4096: unwrap it along the recording.
+matched = {"ENCODER": 0, "LASER": 0, "GIMBAL": 0}
+last_seq = {}
+bad = []
+for _, name, d in frames:
+    if name == "STATUS":
+        continue
+    prev = last_seq.get(name, 0)
+    seq = prev + ((int(d["tick"]) - prev) % 4096)
+    last_seq[name] = seq
+    s = samples.get(seq)
+    if s is None:
+        bad.append(f"{name} tick {seq} has no iceoryx2 sample")
+        continue
+    divider = DIVIDERS[name]
+    if int(d["counter"]) != ((seq // divider) - 1) % 16:
+        bad.append(f"{name} tick {seq}: counter {d['counter']}")
+    if name == "ENCODER":
+        ok = (int(d["encoder_count"]) == int(s["encoder_count"])
+              and abs(d["roller_speed"] - float(s["roller_speed_m_s"])) <= 0.0005 + 1e-9)
+    elif name == "LASER":
+        ok = abs(d["laser_y"] - float(s["laser_y_m"])) <= 0.5e-7 + 1e-12
+    else:
+        ok = abs(d["gimbal_xi"] - float(s["gimbal_xi_rad"])) <= 0.5e-4 + 1e-12
+    if not ok:
+        bad.append(f"{name} tick {seq}: {d} vs sample {s}")
+    matched[name] += 1
+check(not bad, f"decoded frames equal the iceoryx2 samples of their ticks {matched}: {bad[:3]}")
+check(matched["ENCODER"] > 1000 and matched["LASER"] > 1000 and matched["GIMBAL"] > 200,
+      "most frames arrived")
+
+r = json.loads((out / "report.json").read_text())
+can = r["can"]
+
+# The interface went down for about a second: a gap of many ticks, then frames again.
+seqs = []
+prev = 0
+for _, n, d in frames:
+    if n == "ENCODER":
+        prev = prev + ((int(d["tick"]) - prev) % 4096)
+        seqs.append(prev)
+gaps = [b - a for a, b in zip(seqs, seqs[1:])]
+biggest = max(gaps)
+after = len(seqs) - gaps.index(biggest) - 1
+check(biggest >= 100, f"a gap of {biggest} ticks while vcan0 was down")
+check(can["reopened"] >= 1 and after >= 50,
+      f"frames resumed after the interface came back ({after} ENCODER frames, {can['reopened']} reopen(s))")
+check(can["enabled"] and can["interface"] == "vcan0", "the report names vcan0")
+check(can["dropped_interface_down"] > 0, f"frames dropped while down: {can['dropped_interface_down']}")
+check(r["ticks"] == 10000 and r["exit"] == "duration", "the loop kept running through it all")
+want = {"stale_counter": 1, "wrong_dlc": 1, "out_of_range": 1, "unknown_id": 1}
+check(can["rejected_by_reason"] == want, f"rejected by reason {can['rejected_by_reason']}")
+check(r["commands_applied"] == 2, f"two commands applied ({r['commands_applied']})")
+
+last = samples[10000]
+check(float(last["roller_setpoint_m_s"]) == 2.5, "SPEED_CMD set the setpoint to 2.5 m/s")
+status = [d for _, n, d in frames if n == "STATUS"]
+check(status[-1]["rejected"] == 4, f"STATUS reports 4 rejected ({status[-1]['rejected']})")
+
+if failures:
+    sys.exit(f"{len(failures)} check(s) failed")
