@@ -29,11 +29,15 @@ pub fn service_name(instance: &str, what: &str) -> String {
     format!("rig-sim/{instance}/{what}")
 }
 
-/// A node with iceoryx2's own signal handling off: ctrlc owns SIGINT and SIGTERM.
 /// iceoryx2's own log shows warnings (such as running without a config file) that are not
 /// the user's concern; errors still show.
-pub fn node(name: &str) -> anyhow::Result<Node<ipc::Service>> {
+fn quiet_logs() {
     set_log_level(LogLevel::Error);
+}
+
+/// A node with iceoryx2's own signal handling off: ctrlc owns SIGINT and SIGTERM.
+pub fn node(name: &str) -> anyhow::Result<Node<ipc::Service>> {
+    quiet_logs();
     let name =
         NodeName::new(name).map_err(|e| anyhow::anyhow!("iceoryx2 node name {name:?}: {e:?}"))?;
     NodeBuilder::new()
@@ -126,6 +130,7 @@ pub fn command_publisher(
 /// Removes what daemons and peers that died without cleaning up left in shared memory.
 /// Returns how many dead nodes were cleaned.
 pub fn remove_stale_resources() -> anyhow::Result<usize> {
+    quiet_logs();
     let mut cleaned = 0;
     Node::<ipc::Service>::list(Config::global_config(), |state| {
         if let NodeState::<ipc::Service>::Dead(view) = state
