@@ -483,3 +483,56 @@ fn bad_options_and_config_give_named_errors() {
     );
     assert!(stderr(&out).contains("bitrate"), "{}", stderr(&out));
 }
+
+/// Without CAP_SYS_NICE and CAP_IPC_LOCK and with small limits (util-linux's setpriv and
+/// prlimit take them away, also from root): warnings that name the remedy, then the run;
+/// with --strict-rt, an error.
+#[test]
+fn missing_realtime_privileges_warn_or_with_strict_rt_fail() {
+    let unprivileged = |extra: &[&str]| {
+        let inst = instance(&format!("noprivs{}", extra.len()));
+        let mut args = vec![
+            "--bounding-set",
+            "-sys_nice,-ipc_lock",
+            "--inh-caps",
+            "-sys_nice,-ipc_lock",
+            "--",
+            "prlimit",
+            "--memlock=65536",
+            "--rtprio=0",
+            RIG_SIM,
+            "run",
+            "--no-can",
+            "--duration",
+            "0.3",
+            "--instance",
+            &inst,
+        ];
+        args.extend_from_slice(extra);
+        output("setpriv", &args)
+    };
+    let out = unprivileged(&[]);
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("SCHED_FIFO priority 80 refused") && err.contains("CAP_SYS_NICE"),
+        "{err}"
+    );
+    assert!(
+        err.contains("mlockall refused") && err.contains("LimitMEMLOCK"),
+        "{err}"
+    );
+    assert!(err.contains("SCHED_FIFO: no"), "{err}");
+
+    let out = unprivileged(&["--strict-rt"]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("--strict-rt: the real-time setup is incomplete"),
+        "{err}"
+    );
+    assert!(
+        err.contains("wakeup_latency"),
+        "the report is still printed: {err}"
+    );
+}
