@@ -1,17 +1,31 @@
 #!/usr/bin/env bash
 # The one test command (README): installs what the tests need, builds once, runs every suite.
 #   tests/run.sh            everything
-# Needs: cargo, python3 (numpy and cantools are installed with pip when missing).
+# Needs: cargo, python3; numpy, cantools, hdrhistogram (pip) and can-utils, rt-tests (apt)
+# are installed when missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 step() { printf '\n== %s\n' "$*"; }
 
 step "python packages for the independent cross-checks"
-if ! python3 -c 'import numpy, cantools' 2>/dev/null; then
-    python3 -m pip install --quiet --disable-pip-version-check numpy cantools
+if ! python3 -c 'import numpy, cantools, hdrh' 2>/dev/null; then
+    python3 -m pip install --quiet --disable-pip-version-check numpy cantools hdrhistogram
 fi
 python3 -c 'import numpy, cantools; print("numpy", numpy.__version__, "cantools", cantools.__version__)'
+
+step "system packages: can-utils (candump, cansend), rt-tests (cyclictest)"
+need=()
+command -v candump >/dev/null && command -v cansend >/dev/null || need+=(can-utils)
+command -v cyclictest >/dev/null || need+=(rt-tests)
+if [ ${#need[@]} -gt 0 ]; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+        { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}"; } >/dev/null
+    else
+        echo "run.sh: missing ${need[*]}: apt-get install ${need[*]}" >&2
+        exit 1
+    fi
+fi
 
 step "build (release, once; every suite reuses these binaries)"
 cargo test --release --no-run --locked
@@ -20,14 +34,6 @@ step "cargo test"
 cargo test --release --locked
 
 step "SocketCAN suite (real vcan: natively where the kernel has it, else in rt/vcan-vm)"
-if ! command -v candump >/dev/null || ! command -v cansend >/dev/null; then
-    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
-        { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq can-utils; } >/dev/null
-    else
-        echo "run.sh: can-utils (candump, cansend) are missing: apt-get install can-utils" >&2
-        exit 1
-    fi
-fi
 if [ "$(id -u)" = 0 ] && modprobe vcan 2>/dev/null; then
     rt/vcan-up.sh vcan0
     tests/socketcan/run.sh

@@ -66,21 +66,25 @@ fn parse_percentile(label: &str) -> Result<Option<f64>, String> {
     let digits = label.strip_prefix('p').ok_or_else(|| {
         format!("percentile {label:?} must be max or p<N>, e.g. p99, p999, p99.9")
     })?;
-    // p999 means 99.9 and p9999 99.99, as in the report; p99.9 is read as written.
-    let percent: f64 = if digits.contains('.') || digits.len() <= 2 {
-        digits
-            .parse()
-            .map_err(|_| format!("percentile {label:?} is not a number"))?
+    // p999 means 99.9 and p9999 99.99, as in the report; p99.9 is read as written. The
+    // quantile is formed as digits / 10^k in one division, so p999 is exactly 0.999.
+    let bad = || format!("percentile {label:?} is not a number");
+    let (whole, fraction) = digits.split_once('.').unwrap_or((digits, ""));
+    let (whole, fraction) = if fraction.is_empty() && whole.len() > 2 {
+        whole.split_at(2)
     } else {
-        let whole: f64 = digits
-            .parse()
-            .map_err(|_| format!("percentile {label:?} is not a number"))?;
-        whole / 10f64.powi(digits.len() as i32 - 2)
+        (whole, fraction)
     };
+    if whole.is_empty() || !(whole.chars().chain(fraction.chars())).all(|c| c.is_ascii_digit()) {
+        return Err(bad());
+    }
+    let numerator: f64 = format!("{whole}{fraction}").parse().map_err(|_| bad())?;
+    let quantile = numerator / 10f64.powi(fraction.len() as i32 + 2);
+    let percent = quantile * 100.0;
     if !(percent > 0.0 && percent < 100.0) {
         return Err(format!("percentile {label:?} must lie between 0 and 100"));
     }
-    Ok(Some(percent / 100.0))
+    Ok(Some(quantile))
 }
 
 fn parse_time_ns(value: &str) -> Result<u64, String> {

@@ -137,8 +137,10 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     }
 
     let mut rt = RtStatus::default();
+    let mut _dma_latency = None;
     if wall_clock {
         realtime::lock_memory(&mut rt);
+        _dma_latency = realtime::hold_cpu_dma_latency(&mut rt);
     }
 
     let dividers = dividers(c)?;

@@ -9,6 +9,8 @@ pub struct RtStatus {
     pub memory_locked: bool,
     pub sched_fifo: bool,
     pub pinned_cpu: Option<usize>,
+    /// /dev/cpu_dma_latency held at 0 us for the run (no deep idle states), as cyclictest does.
+    pub cpu_dma_latency_zero: bool,
     /// One line per refusal, with the remedy.
     pub warnings: Vec<String>,
 }
@@ -17,10 +19,11 @@ impl fmt::Display for RtStatus {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "memory locked: {}, SCHED_FIFO: {}, pinned to CPU: {}",
+            "memory locked: {}, SCHED_FIFO: {}, pinned to CPU: {}, cpu_dma_latency 0: {}",
             yes_no(self.memory_locked),
             yes_no(self.sched_fifo),
-            self.pinned_cpu.map_or("no".to_string(), |c| c.to_string())
+            self.pinned_cpu.map_or("no".to_string(), |c| c.to_string()),
+            yes_no(self.cpu_dma_latency_zero)
         )
     }
 }
@@ -84,6 +87,20 @@ pub fn lock_memory(status: &mut RtStatus) {
          so page faults can stall the loop; grant it with `ulimit -l unlimited`, \
          LimitMEMLOCK=infinity in the systemd unit, or CAP_IPC_LOCK"
     ));
+}
+
+/// Asks the kernel to keep every CPU out of deep idle states while the returned file is open
+/// (PM QoS, /dev/cpu_dma_latency = 0), as cyclictest does. Needs root; without it the daemon
+/// runs anyway and the report says so.
+pub fn hold_cpu_dma_latency(status: &mut RtStatus) -> Option<std::fs::File> {
+    use std::io::Write;
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/cpu_dma_latency")
+        .ok()?;
+    f.write_all(&0i32.to_ne_bytes()).ok()?;
+    status.cpu_dma_latency_zero = true;
+    Some(f)
 }
 
 /// Pins the calling thread to `cpu` and makes it SCHED_FIFO at `priority`.

@@ -7,7 +7,7 @@ use super::realtime::RtStatus;
 use super::tick::Counters;
 use crate::can::Reject;
 use crate::can::io::CanStats;
-use hdrhistogram::serialization::V2Serializer;
+use hdrhistogram::serialization::V2DeflateSerializer;
 use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
@@ -81,6 +81,15 @@ pub struct Report {
     pub realtime: RtStatus,
 }
 
+/// The process's peak resident set (VmHWM) in KiB, from /proc/self/status.
+pub fn peak_rss_kib() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+}
+
 impl Report {
     pub fn sim_time_s(&self) -> f64 {
         self.counters.ticks as f64 * self.step_s
@@ -148,6 +157,11 @@ impl Report {
             "iceoryx2: published {}, dropped {}, errors {}",
             self.ipc.published, self.ipc.dropped, self.ipc.errors
         );
+        let _ = writeln!(
+            out,
+            "peak RSS: {} KiB",
+            peak_rss_kib().map_or("?".into(), |k| k.to_string())
+        );
         let _ = write!(out, "real-time: {}", self.realtime);
         out
     }
@@ -194,6 +208,7 @@ impl Report {
             "sim_time_s": self.sim_time_s(),
             "wall_time_s": self.wall.as_secs_f64(),
             "exit": self.exit,
+            "peak_rss_kib": peak_rss_kib(),
             "realtime": self.realtime,
         });
         for (name, h) in self.histograms.all() {
@@ -205,9 +220,9 @@ impl Report {
     /// One interval per histogram covering the whole run, tagged with its name.
     pub fn write_hlog(&self, path: &Path) -> anyhow::Result<()> {
         let mut file = std::io::BufWriter::new(std::fs::File::create(path)?);
-        let mut serializer = V2Serializer::new();
+        let mut serializer = V2DeflateSerializer::new();
         let mut log = IntervalLogWriterBuilder::new()
-            .add_comment("rig-sim jitter histograms, values in ns")
+            .add_comment("rig-sim jitter histograms, values in ns, compressed V2 encoding as HdrHistogram's log tools expect")
             .with_start_time(self.started)
             .with_base_time(self.started)
             .begin_log_with(&mut file, &mut serializer)?;

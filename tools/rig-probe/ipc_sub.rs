@@ -24,6 +24,12 @@ pub struct IpcArgs {
     /// Samples the subscriber may fall behind before the oldest are lost.
     #[arg(long, value_name = "N", default_value = "4096")]
     buffer: usize,
+    /// Busy-poll instead of sleeping 20 us between polls: the lowest latency, one core busy.
+    #[arg(long)]
+    spin: bool,
+    /// Write the latency summary (count, missing, p50_us ... max_us) as JSON to FILE.
+    #[arg(long, value_name = "FILE")]
+    latency_json: Option<std::path::PathBuf>,
     /// Exit with code 2 when a sequence number is missing.
     #[arg(long)]
     require_contiguous: bool,
@@ -98,7 +104,11 @@ pub fn run(a: &IpcArgs) -> anyhow::Result<u8> {
                 if last_receipt.elapsed() > timeout {
                     break;
                 }
-                std::thread::sleep(Duration::from_micros(20));
+                if a.spin {
+                    std::hint::spin_loop();
+                } else {
+                    std::thread::sleep(Duration::from_micros(20));
+                }
             }
             Err(e) => anyhow::bail!("receiving from the state service: {e:?}"),
         }
@@ -112,6 +122,18 @@ pub fn run(a: &IpcArgs) -> anyhow::Result<u8> {
         first.unwrap_or(0)
     );
     if received > 0 {
+        if let Some(path) = &a.latency_json {
+            let summary = serde_json::json!({
+                "count": received,
+                "missing": missing,
+                "p50_us": us(0.5),
+                "p90_us": us(0.9),
+                "p99_us": us(0.99),
+                "p999_us": us(0.999),
+                "max_us": latency.max() as f64 / 1000.0,
+            });
+            std::fs::write(path, summary.to_string() + "\n")?;
+        }
         eprintln!(
             "rig-probe: latency sample->receipt [us]: p50 {:.1}, p90 {:.1}, p99 {:.1}, max {:.1}",
             us(0.5),
