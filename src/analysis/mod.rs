@@ -6,6 +6,7 @@ pub mod critical;
 pub mod eigen;
 pub mod gear;
 pub mod grid;
+pub mod limit_cycle;
 pub mod map;
 pub mod roots;
 pub mod substeps;

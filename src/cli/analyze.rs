@@ -13,7 +13,7 @@ use anyhow::Context;
 use serde_json::json;
 use std::io::Write;
 
-fn search_of(config: &RigConfig) -> SpeedSearch {
+pub(super) fn search_of(config: &RigConfig) -> SpeedSearch {
     SpeedSearch {
         min_m_s: config.analysis.search_min_speed_m_s,
         max_m_s: config.analysis.search_max_speed_m_s,

@@ -37,6 +37,11 @@ pub enum Analyze {
     GearRatio(GearArgs),
     /// Dimensionless coefficients derived from the SI table beside the printed ones.
     Coefficients(CoefficientsArgs),
+    /// Hunting limit-cycle amplitude against speed, nonlinear plant (from rest, from a large
+    /// cycle, and a slow ramp-down).
+    Bifurcation(BifurcationArgs),
+    /// Hunting frequency against speed from simulated runs (the paper's Figure 6).
+    Campbell(CampbellArgs),
 }
 
 /// Options every model command takes.
@@ -265,4 +270,49 @@ pub struct RunArgs {
     /// Jitter budgets, e.g. wakeup_latency.p99=200us,compute.max=50us; exit code 4 if one fails.
     #[arg(long, value_name = "LIST")]
     pub budget: Option<String>,
+}
+
+/// Options of the limit-cycle commands.
+#[derive(Args, Debug, Clone)]
+pub struct CycleArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    #[command(flatten)]
+    pub setup: SetupArgs,
+    /// Running speeds, m/s.
+    #[arg(long, value_name = "MIN:MAX:N", default_value = "1:6:26")]
+    pub v: Grid,
+    /// Simulated seconds each run settles before it is measured.
+    #[arg(long, value_name = "S", default_value_t = 60.0)]
+    pub settle: f64,
+    /// Simulated seconds measured after settling.
+    #[arg(long, value_name = "S", default_value_t = 10.0)]
+    pub measure: f64,
+}
+
+#[derive(Args, Debug)]
+pub struct BifurcationArgs {
+    #[command(flatten)]
+    pub cycle: CycleArgs,
+    /// Deceleration of the ramp-down, m/s^2.
+    #[arg(long, value_name = "M_S2", default_value_t = 0.01)]
+    pub ramp_rate: f64,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the diagram as an SVG figure.
+    #[arg(long, value_name = "FILE")]
+    pub svg: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct CampbellArgs {
+    #[command(flatten)]
+    pub cycle: CycleArgs,
+    /// Write the points as CSV (`-` for standard output).
+    #[arg(long, value_name = "FILE|-")]
+    pub csv: Option<PathBuf>,
+    /// Write the diagram as an SVG figure.
+    #[arg(long, value_name = "FILE")]
+    pub svg: Option<PathBuf>,
 }

@@ -2,6 +2,7 @@
 
 mod analyze;
 pub mod args;
+mod nonlinear;
 mod output;
 mod run;
 mod simulate;
@@ -55,6 +56,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Analyze(Analyze::Map(a)) => analyze::map(&a),
         Command::Analyze(Analyze::GearRatio(a)) => analyze::gear_ratio(&a),
         Command::Analyze(Analyze::Coefficients(a)) => analyze::coefficients(&a),
+        Command::Analyze(Analyze::Bifurcation(a)) => nonlinear::bifurcation(&a),
+        Command::Analyze(Analyze::Campbell(a)) => nonlinear::campbell(&a),
         Command::Simulate(a) => simulate::run(&a),
         Command::Run(_) => unreachable!("handled in main: it has its own exit codes"),
     }

@@ -1,5 +1,6 @@
 //! The sections of `config/rig.toml`. Keys are kebab-case and carry their unit.
 
+use crate::model::contact::{Contact, CreepSaturation, Flange};
 use crate::model::rig::{DEFAULT_REGULARISATION_SPEED_M_S, RotorDrive, Setup};
 use crate::model::{CoefficientSet, Gimbal, GyroParams, RigModel, WheelsetParams};
 use serde::{Deserialize, Serialize};
@@ -18,6 +19,7 @@ pub struct RigConfig {
     pub can: CanConfig,
     pub iceoryx2: IceoryxConfig,
     pub analysis: AnalysisConfig,
+    pub contact: ContactConfig,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -232,14 +234,74 @@ impl Default for AnalysisConfig {
     }
 }
 
+/// The nonlinear contact terms (docs/model.md, "Nonlinear contact"). Both off by default:
+/// the plant is then exactly the linear model of the paper.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct ContactConfig {
+    /// Flange contact beyond the clearance.
+    pub flange: bool,
+    /// ASSUMPTION: lateral play before a flange touches the roller (not printed).
+    pub flange_clearance_m: f64,
+    /// ASSUMPTION: flange contact stiffness (not printed).
+    pub flange_stiffness_n_m: f64,
+    /// Creep force saturation at mu N (Shen-Hedrick-Elkins).
+    pub creep_saturation: bool,
+    /// ASSUMPTION: friction coefficient, steel wheel on steel roller, dry.
+    pub friction_coefficient: f64,
+    /// ASSUMPTION: normal load per wheel: the wheelset's weight on two contacts.
+    pub wheel_load_n: f64,
+}
+
+impl Default for ContactConfig {
+    fn default() -> Self {
+        Self {
+            flange: false,
+            flange_clearance_m: 0.002,
+            flange_stiffness_n_m: 2.0e5,
+            creep_saturation: false,
+            friction_coefficient: 0.3,
+            wheel_load_n: 83.385,
+        }
+    }
+}
+
+impl ContactConfig {
+    /// The contact terms for `wheelset`, with each term's switch as `flange` and `saturation`
+    /// say (the analysis commands turn both on; the daemon follows the config).
+    pub fn contact(&self, wheelset: &WheelsetParams, flange: bool, saturation: bool) -> Contact {
+        let limit_n = self.friction_coefficient * self.wheel_load_n;
+        Contact {
+            flange: flange.then(|| Flange {
+                clearance_m: self.flange_clearance_m,
+                stiffness_per_s2: self.flange_stiffness_n_m / wheelset.mass_kg,
+            }),
+            saturation: saturation.then(|| CreepSaturation {
+                lateral_limit_m_s2: 2.0 * limit_n / wheelset.mass_kg,
+                yaw_limit_rad_s2: 2.0 * wheelset.half_spacing_m() * limit_n
+                    / wheelset.yaw_inertia_kg_m2,
+            }),
+        }
+    }
+
+    /// The terms the config switches on.
+    pub fn configured(&self, wheelset: &WheelsetParams) -> Contact {
+        self.contact(wheelset, self.flange, self.creep_saturation)
+    }
+}
+
 impl RigConfig {
     /// The physics model this configuration describes, with `set` overriding the file's choice.
     pub fn model(&self, set: Option<CoefficientSet>) -> RigModel {
-        RigModel::new(
+        let mut model = RigModel::new(
             self.wheelset,
             self.gyro,
             set.unwrap_or(self.model.coefficients),
             self.model.creep_regularisation_speed_m_s,
-        )
+        );
+        model.plant = model
+            .plant
+            .with_contact(self.contact.configured(&self.wheelset));
+        model
     }
 }

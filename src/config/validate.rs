@@ -173,6 +173,22 @@ pub fn check(c: &RigConfig) -> Result<(), Violation> {
             c.analysis.search_points as f64,
             Positive,
         ),
+        (
+            "contact.flange-clearance-m",
+            c.contact.flange_clearance_m,
+            Positive,
+        ),
+        (
+            "contact.flange-stiffness-n-m",
+            c.contact.flange_stiffness_n_m,
+            Positive,
+        ),
+        (
+            "contact.friction-coefficient",
+            c.contact.friction_coefficient,
+            Positive,
+        ),
+        ("contact.wheel-load-n", c.contact.wheel_load_n, Positive),
         // l > l0: the springs are in tension in equilibrium, so the lateral stiffness is positive.
         (
             "wheelset.spring-length-m (minus spring-natural-length-m)",

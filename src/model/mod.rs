@@ -1,12 +1,14 @@
 //! The physics: parameters, coefficient sets and the plant. No I/O, no clocks, no threads.
 
 pub mod coefficients;
+pub mod contact;
 pub mod dimensionless;
 pub mod params;
 pub mod plant;
 pub mod rig;
 
 pub use coefficients::{CoefficientSet, Coefficients};
+pub use contact::Contact;
 pub use params::{GyroParams, WheelsetParams};
 pub use plant::{Gimbal, LinearPlant, Operating, State};
 pub use rig::{RigModel, RotorDrive};

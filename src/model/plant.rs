@@ -12,6 +12,7 @@
 //! springs; above `v_reg` the law is exactly the paper's.
 
 use super::coefficients::Coefficients;
+use super::contact::Contact;
 use nalgebra::{Matrix3, Matrix4, Matrix6, SVector};
 
 /// `[y, psi, xi, y', psi', xi']` in m, rad, rad, m/s, rad/s, rad/s.
@@ -83,6 +84,9 @@ struct Gains {
 pub struct LinearPlant {
     gains: Gains,
     regularisation_speed_m_s: f64,
+    /// Optional flange contact and creep saturation (docs/model.md, "Nonlinear contact"); the
+    /// state matrices and every eigenvalue analysis use the linear law regardless.
+    contact: Contact,
 }
 
 impl LinearPlant {
@@ -110,7 +114,18 @@ impl LinearPlant {
                 gimbal_stiffness_per_s2: c.k_c33 * w2,
             },
             regularisation_speed_m_s,
+            contact: Contact::LINEAR,
         }
+    }
+
+    /// The same plant with the nonlinear contact terms `contact`.
+    pub fn with_contact(mut self, contact: Contact) -> Self {
+        self.contact = contact;
+        self
+    }
+
+    pub fn contact(&self) -> Contact {
+        self.contact
     }
 
     pub fn regularisation_speed_m_s(&self) -> f64 {
@@ -128,9 +143,21 @@ impl LinearPlant {
         }
     }
 
-    /// dx/dt for the state `x` at the operating point `op`. Allocation-free.
+    /// dx/dt for the state `x` at the operating point `op`, with the contact terms the plant
+    /// was built with. Allocation-free.
     #[inline]
     pub fn derivative(&self, x: &State, op: &Operating) -> State {
+        self.derivative_with(x, op, &self.contact)
+    }
+
+    /// dx/dt of the linear law alone (what the state matrices are read from).
+    #[inline]
+    pub fn linear_derivative(&self, x: &State, op: &Operating) -> State {
+        self.derivative_with(x, op, &Contact::LINEAR)
+    }
+
+    #[inline]
+    fn derivative_with(&self, x: &State, op: &Operating, contact: &Contact) -> State {
         let g = &self.gains;
         let v = op.speed_m_s.abs();
         let v_eff = self.effective_speed_m_s(v);
@@ -138,12 +165,20 @@ impl LinearPlant {
         let (y, psi, xi) = (x[idx::Y], x[idx::PSI], x[idx::XI]);
         let (y_dot, psi_dot, xi_dot) = (x[idx::Y_DOT], x[idx::PSI_DOT], x[idx::XI_DOT]);
 
-        let y_acc = -g.lateral_creep_m_s2 * y_dot / v_eff
-            + g.lateral_yaw_coupling_m_s2 * kinematic * psi
-            - g.lateral_stiffness_per_s2 * y;
-        let mut psi_acc = -g.yaw_creep_damping_m_s * psi_dot / v_eff
-            - g.yaw_lateral_coupling_per_m_s2 * kinematic * y
-            - g.yaw_stiffness_per_s2 * psi;
+        let mut lateral_creep =
+            -g.lateral_creep_m_s2 * y_dot / v_eff + g.lateral_yaw_coupling_m_s2 * kinematic * psi;
+        let mut yaw_creep = -g.yaw_creep_damping_m_s * psi_dot / v_eff
+            - g.yaw_lateral_coupling_per_m_s2 * kinematic * y;
+        if let Some(s) = &contact.saturation {
+            let eps = s.factor(lateral_creep, yaw_creep);
+            lateral_creep *= eps;
+            yaw_creep *= eps;
+        }
+        let mut y_acc = lateral_creep - g.lateral_stiffness_per_s2 * y;
+        if let Some(f) = &contact.flange {
+            y_acc += f.acceleration_m_s2(y);
+        }
+        let mut psi_acc = yaw_creep - g.yaw_stiffness_per_s2 * psi;
         let (xi_rate, xi_acc) = match op.gimbal {
             Gimbal::Locked => (0.0, 0.0),
             Gimbal::Free => {
@@ -169,8 +204,8 @@ impl LinearPlant {
         let mut damping = Matrix3::zeros();
         let mut stiffness = Matrix3::zeros();
         for j in 0..3 {
-            let from_q = self.derivative(&State::ith(j, 1.0), &op);
-            let from_rate = self.derivative(&State::ith(j + 3, 1.0), &op);
+            let from_q = self.linear_derivative(&State::ith(j, 1.0), &op);
+            let from_rate = self.linear_derivative(&State::ith(j + 3, 1.0), &op);
             for i in 0..3 {
                 stiffness[(i, j)] = -from_q[i + 3];
                 damping[(i, j)] = -from_rate[i + 3];
@@ -198,7 +233,9 @@ impl LinearPlant {
             rotor_rad_s: 0.0,
             gimbal: Gimbal::Locked,
         };
-        Matrix4::from_fn(|row, col| self.derivative(&State::ith(KEEP[col], 1.0), &op)[KEEP[row]])
+        Matrix4::from_fn(|row, col| {
+            self.linear_derivative(&State::ith(KEEP[col], 1.0), &op)[KEEP[row]]
+        })
     }
 
     /// A frequency scale of the plant's spectrum (omega_psi), for scaling root finders.

@@ -1,6 +1,7 @@
 //! Figures as SVG, written by hand: plotting crates draw neither hatched regions nor contours,
 //! and the figures need nothing else. Pure string building; the CLI writes the file.
 
+pub mod limit_cycle;
 mod stability;
 mod svg;
 

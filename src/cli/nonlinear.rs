@@ -1,0 +1,283 @@
+//! `rig-sim analyze bifurcation` and `campbell`: limit cycles of the nonlinear plant. Both
+//! switch on flange contact and creep saturation with the config's `[contact]` parameters.
+
+use super::analyze::search_of;
+use super::args::{BifurcationArgs, CampbellArgs, CycleArgs};
+use super::{load_model, output, resolve_setup};
+use crate::analysis::critical_speed;
+use crate::analysis::eigen::leading_eigenvalue;
+use crate::analysis::limit_cycle::{Ramp, RunLength, Settled, ramp_down, settle};
+use crate::config::RigConfig;
+use crate::integrator::FixedStep;
+use crate::model::RigModel;
+use crate::model::rig::Setup;
+use crate::plot::limit_cycle::{bifurcation_svg, campbell_svg};
+use crate::rig::build::substep_plan;
+use rayon::prelude::*;
+use serde_json::json;
+use std::io::Write;
+
+/// "Near rest": a lateral displacement far inside every amplitude of interest, m.
+const NEAR_REST_M: f64 = 1e-5;
+
+struct Prepared {
+    config: RigConfig,
+    model: RigModel,
+    setup: Setup,
+    run: RunLength,
+    /// The large start: one and a half flange clearances, m.
+    large_m: f64,
+    linear_critical_m_s: Option<f64>,
+}
+
+fn prepare(a: &CycleArgs) -> anyhow::Result<Prepared> {
+    anyhow::ensure!(
+        a.v.min > 0.0,
+        "--v must start above 0 m/s: a limit cycle needs a running speed"
+    );
+    anyhow::ensure!(
+        a.settle.is_finite() && a.settle >= 0.0 && a.measure.is_finite() && a.measure > 0.0,
+        "--settle must be at least 0 s and --measure greater than 0 s"
+    );
+    let (config, linear) = load_model(&a.model)?;
+    let setup = resolve_setup(&config, &a.setup);
+    let mut model = linear;
+    model.plant = model
+        .plant
+        .with_contact(config.contact.contact(&config.wheelset, true, true));
+    let plan = substep_plan(&config, &model, setup, a.v.max)?;
+    let linear_critical_m_s = critical_speed(&linear, &setup, &search_of(&config))
+        .ok()
+        .map(|c| c.speed_m_s);
+    eprintln!(
+        "{}, {}, {} coefficients; step {} s in {} RK4 substeps; each run {} s + {} s measured",
+        setup.describe(),
+        model.plant.contact().describe(),
+        model.set.name(),
+        plan.step_s,
+        plan.substeps,
+        a.settle,
+        a.measure
+    );
+    Ok(Prepared {
+        large_m: 1.5 * config.contact.flange_clearance_m,
+        run: RunLength {
+            stepper: FixedStep::new(plan.step_s, plan.substeps),
+            settle_s: a.settle,
+            measure_s: a.measure,
+        },
+        config,
+        model,
+        setup,
+        linear_critical_m_s,
+    })
+}
+
+fn settled_json(s: &Settled) -> serde_json::Value {
+    json!({
+        "amplitude_m": s.amplitude_m,
+        "frequency_hz": s.frequency_hz,
+        "outcome": s.outcome,
+    })
+}
+
+fn holds_a_cycle(s: &Settled, clearance_m: f64) -> bool {
+    use crate::analysis::limit_cycle::Outcome;
+    matches!(s.outcome, Outcome::Cycle | Outcome::Growing) && s.amplitude_m > 0.1 * clearance_m
+}
+
+pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        a.ramp_rate.is_finite() && a.ramp_rate > 0.0,
+        "--ramp-rate must be a deceleration greater than 0 m/s^2"
+    );
+    let p = prepare(&a.cycle)?;
+    let speeds: Vec<f64> = a.cycle.v.values().collect();
+    let points: Vec<(f64, Settled, Settled)> = speeds
+        .par_iter()
+        .map(|&v| {
+            let from_rest = settle(&p.model, &p.setup, v, NEAR_REST_M, &p.run);
+            let from_large = settle(&p.model, &p.setup, v, p.large_m, &p.run);
+            (v, from_rest, from_large)
+        })
+        .collect();
+    let ramp = Ramp {
+        from_m_s: a.cycle.v.max,
+        to_m_s: a.cycle.v.min,
+        rate_m_s2: a.ramp_rate,
+        y0_m: p.large_m,
+        sample_s: 1.0,
+    };
+    let ramp_points = ramp_down(&p.model, &p.setup, &ramp, p.run.stepper);
+    let clearance = p.config.contact.flange_clearance_m;
+    let lowest_cycle = points
+        .iter()
+        .filter(|(_, _, l)| holds_a_cycle(l, clearance))
+        .map(|(v, _, _)| *v)
+        .reduce(f64::min);
+    let lowest_from_rest = points
+        .iter()
+        .filter(|(_, r, _)| holds_a_cycle(r, clearance))
+        .map(|(v, _, _)| *v)
+        .reduce(f64::min);
+    let ramp_loss = ramp_points
+        .iter()
+        .find(|r| r.amplitude_m < 0.1 * clearance)
+        .map(|r| r.speed_m_s);
+    let hysteresis = matches!((lowest_cycle, lowest_from_rest), (Some(l), Some(r)) if l < r);
+
+    if a.json {
+        let value = json!({
+            "linear_critical_speed_m_s": p.linear_critical_m_s,
+            "contact": p.model.plant.contact().describe(),
+            "setup": p.setup.describe(),
+            "flange_clearance_m": clearance,
+            "points": points.iter().map(|(v, r, l)| json!({
+                "v_m_s": v,
+                "from_rest": settled_json(r),
+                "from_large": settled_json(l),
+            })).collect::<Vec<_>>(),
+            "ramp_down": ramp_points,
+            "lowest_cycle_speed_m_s": lowest_cycle,
+            "lowest_cycle_from_rest_m_s": lowest_from_rest,
+            "ramp_down_loss_speed_m_s": ramp_loss,
+            "hysteresis": hysteresis,
+        });
+        println!("{}", serde_json::to_string_pretty(&value)?);
+    } else {
+        let mut out = std::io::stdout().lock();
+        writeln!(
+            out,
+            "linear critical speed: {}",
+            p.linear_critical_m_s
+                .map_or("none in the searched range".into(), |v| format!(
+                    "{v:.4} m/s"
+                ))
+        )?;
+        writeln!(
+            out,
+            "{:>8}  {:>16} {:<9}  {:>17} {:<9}",
+            "v [m/s]", "from rest [mm]", "", "from large [mm]", ""
+        )?;
+        for (v, r, l) in &points {
+            writeln!(
+                out,
+                "{v:>8.3}  {:>16.4} {:<9}  {:>17.4} {:<9}",
+                r.amplitude_m * 1e3,
+                format!("{:?}", r.outcome).to_lowercase(),
+                l.amplitude_m * 1e3,
+                format!("{:?}", l.outcome).to_lowercase()
+            )?;
+        }
+        let show = |x: Option<f64>| x.map_or("none".to_string(), |v| format!("{v:.3} m/s"));
+        writeln!(
+            out,
+            "lowest speed holding a cycle: from a large start {}, from rest {}; ramp-down at {} m/s^2 loses it at {}",
+            show(lowest_cycle),
+            show(lowest_from_rest),
+            a.ramp_rate,
+            show(ramp_loss)
+        )?;
+        writeln!(
+            out,
+            "{}",
+            if hysteresis {
+                "hysteresis: a large cycle survives below the speed where rest becomes unstable (subcritical Hopf)"
+            } else {
+                "no hysteresis found on this grid (supercritical, or finer grid needed)"
+            }
+        )?;
+    }
+    if let Some(path) = &a.svg {
+        let svg = bifurcation_svg(&points, &ramp_points, p.linear_critical_m_s, clearance);
+        std::fs::write(path, svg)?;
+    }
+    Ok(())
+}
+
+pub fn campbell(a: &CampbellArgs) -> anyhow::Result<()> {
+    let p = prepare(&a.cycle)?;
+    let wavelength_m = p.model.kinematic_wavelength_m();
+    let speeds: Vec<f64> = a.cycle.v.values().collect();
+    let rows: Vec<CampbellRow> = speeds
+        .par_iter()
+        .map(|&v| {
+            let s = settle(&p.model, &p.setup, v, p.large_m, &p.run);
+            let mode = leading_eigenvalue(&p.model, &p.setup, v);
+            CampbellRow {
+                v_m_s: v,
+                settled: s,
+                klingel_hz: v / wavelength_m,
+                eigen_hz: mode.im.abs() / std::f64::consts::TAU,
+            }
+        })
+        .collect();
+    let mut out = match &a.csv {
+        Some(path) => Some(output::create(path)?),
+        None => None,
+    };
+    if let Some(o) = out.as_mut() {
+        writeln!(
+            o,
+            "v_m_s,frequency_hz,amplitude_m,outcome,klingel_frequency_hz,eigen_frequency_hz"
+        )?;
+        for r in &rows {
+            writeln!(
+                o,
+                "{},{},{},{},{},{}",
+                r.v_m_s,
+                r.settled
+                    .frequency_hz
+                    .map_or(String::new(), |f| f.to_string()),
+                r.settled.amplitude_m,
+                format!("{:?}", r.settled.outcome).to_lowercase(),
+                r.klingel_hz,
+                r.eigen_hz
+            )?;
+        }
+        o.flush()?;
+    } else {
+        let mut o = std::io::stdout().lock();
+        writeln!(
+            o,
+            "{:>8} {:>10} {:>14} {:>10} {:>10}",
+            "v [m/s]", "f [Hz]", "amplitude [mm]", "Klingel", "eigen"
+        )?;
+        for r in &rows {
+            writeln!(
+                o,
+                "{:>8.3} {:>10} {:>14.4} {:>10.4} {:>10.4}",
+                r.v_m_s,
+                r.settled
+                    .frequency_hz
+                    .map_or("-".to_string(), |f| format!("{f:.4}")),
+                r.settled.amplitude_m * 1e3,
+                r.klingel_hz,
+                r.eigen_hz
+            )?;
+        }
+    }
+    if let Some(path) = &a.svg {
+        let points: Vec<_> = rows
+            .iter()
+            .map(|r| {
+                (
+                    r.v_m_s,
+                    r.settled.frequency_hz,
+                    r.settled.amplitude_m,
+                    r.klingel_hz,
+                    r.eigen_hz,
+                )
+            })
+            .collect();
+        std::fs::write(path, campbell_svg(&points, p.linear_critical_m_s))?;
+    }
+    Ok(())
+}
+
+struct CampbellRow {
+    v_m_s: f64,
+    settled: Settled,
+    klingel_hz: f64,
+    eigen_hz: f64,
+}

@@ -1,0 +1,191 @@
+//! The limit-cycle figures: the bifurcation diagram (amplitude against speed, two starts and
+//! the ramp-down, the linear critical speed marked) and the Campbell diagram (frequency
+//! against speed, marker area after amplitude, Klingel line and eigenvalue frequency).
+
+use super::svg::{Axes, Svg};
+use crate::analysis::limit_cycle::{RampPoint, Settled};
+use std::fmt::Write;
+
+fn axes(x: (f64, f64), y: (f64, f64)) -> Axes {
+    Axes {
+        x_range: x,
+        y_range: y,
+        left_px: 80.0,
+        top_px: 40.0,
+        width_px: 620.0,
+        height_px: 420.0,
+    }
+}
+
+fn vertical_marker(svg: &mut Svg, ax: &Axes, x: f64, label: &str) {
+    if !(ax.x_range.0..=ax.x_range.1).contains(&x) {
+        return;
+    }
+    let px = ax.px(x);
+    svg.raw(&format!(
+        r##"<line x1="{px:.1}" y1="{}" x2="{px:.1}" y2="{}" stroke="#555" stroke-dasharray="6 4"/>
+"##,
+        ax.top_px,
+        ax.top_px + ax.height_px
+    ));
+    svg.text(
+        px + 4.0,
+        ax.top_px + 16.0,
+        "start",
+        r##"fill="#555""##,
+        label,
+    );
+}
+
+fn polyline(points: impl Iterator<Item = (f64, f64)>, ax: &Axes, style: &str) -> String {
+    let mut d = String::new();
+    for (x, y) in points {
+        let _ = write!(d, "{:.1},{:.1} ", ax.px(x), ax.py(y));
+    }
+    format!("<polyline points=\"{d}\" fill=\"none\" {style}/>\n")
+}
+
+fn legend(svg: &mut Svg, entries: &[(&str, &str)]) {
+    for (i, (swatch, label)) in entries.iter().enumerate() {
+        let y = 62.0 + 18.0 * i as f64;
+        svg.raw(&swatch.replace("{Y}", &format!("{y:.1}")));
+        svg.text(118.0, y + 4.0, "start", "", label);
+    }
+}
+
+pub fn bifurcation_svg(
+    points: &[(f64, Settled, Settled)],
+    ramp: &[RampPoint],
+    linear_critical_m_s: Option<f64>,
+    clearance_m: f64,
+) -> String {
+    let v_min = points.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
+    let v_max = points.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
+    let a_max = points
+        .iter()
+        .flat_map(|(_, r, l)| [r.amplitude_m, l.amplitude_m])
+        .chain(ramp.iter().map(|r| r.amplitude_m))
+        .fold(clearance_m, f64::max)
+        * 1e3
+        * 1.1;
+    let ax = axes((v_min, v_max), (0.0, a_max));
+    let mut svg = Svg::new(760.0, 520.0);
+    svg.axes(
+        &ax,
+        "running speed v [m/s]",
+        "hunting amplitude max |y| [mm]",
+    );
+    let clearance_px = ax.py(clearance_m * 1e3);
+    svg.raw(&format!(
+        r##"<line x1="{}" y1="{clearance_px:.1}" x2="{}" y2="{clearance_px:.1}" stroke="#999" stroke-dasharray="2 3"/>
+"##,
+        ax.left_px,
+        ax.left_px + ax.width_px
+    ));
+    svg.text(
+        ax.left_px + ax.width_px - 4.0,
+        clearance_px - 5.0,
+        "end",
+        r##"fill="#777""##,
+        "flange clearance",
+    );
+    if let Some(v) = linear_critical_m_s {
+        vertical_marker(&mut svg, &ax, v, &format!("linear v_c = {v:.3} m/s"));
+    }
+    svg.raw(&polyline(
+        ramp.iter().map(|r| (r.speed_m_s, r.amplitude_m * 1e3)),
+        &ax,
+        r##"stroke="#2a6f2a" stroke-width="1.5""##,
+    ));
+    for (v, rest, large) in points {
+        let (x, yr, yl) = (
+            ax.px(*v),
+            ax.py(rest.amplitude_m * 1e3),
+            ax.py(large.amplitude_m * 1e3),
+        );
+        svg.raw(&format!(
+            r##"<circle cx="{x:.1}" cy="{yl:.1}" r="6" fill="none" stroke="#b03030" stroke-width="1.5"/>
+<circle cx="{x:.1}" cy="{yr:.1}" r="3" fill="#1f4f99"/>
+"##
+        ));
+    }
+    legend(
+        &mut svg,
+        &[
+            (
+                r##"<circle cx="104" cy="{Y}" r="3" fill="#1f4f99"/>"##,
+                "started near rest",
+            ),
+            (
+                r##"<circle cx="104" cy="{Y}" r="6" fill="none" stroke="#b03030" stroke-width="1.5"/>"##,
+                "started on a large cycle",
+            ),
+            (
+                r##"<line x1="94" y1="{Y}" x2="114" y2="{Y}" stroke="#2a6f2a" stroke-width="1.5"/>"##,
+                "slow ramp-down",
+            ),
+        ],
+    );
+    svg.finish()
+}
+
+/// `(v, frequency, amplitude, klingel, eigen)` per speed.
+pub fn campbell_svg(
+    points: &[(f64, Option<f64>, f64, f64, f64)],
+    linear_critical_m_s: Option<f64>,
+) -> String {
+    let v_min = points.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
+    let v_max = points.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
+    let f_max = points
+        .iter()
+        .flat_map(|p| [p.1.unwrap_or(0.0), p.3, p.4])
+        .fold(0.0, f64::max)
+        * 1.15;
+    let a_max = points.iter().map(|p| p.2).fold(1e-12, f64::max);
+    let ax = axes((v_min, v_max), (0.0, f_max));
+    let mut svg = Svg::new(760.0, 520.0);
+    svg.axes(&ax, "running speed v [m/s]", "hunting frequency [Hz]");
+    if let Some(v) = linear_critical_m_s {
+        vertical_marker(&mut svg, &ax, v, &format!("linear v_c = {v:.3} m/s"));
+    }
+    svg.raw(&polyline(
+        points.iter().map(|p| (p.0, p.3)),
+        &ax,
+        r##"stroke="#555" stroke-dasharray="6 4""##,
+    ));
+    svg.raw(&polyline(
+        points.iter().map(|p| (p.0, p.4)),
+        &ax,
+        r##"stroke="#2a6f2a" stroke-width="1.5""##,
+    ));
+    for &(v, f, a, _, _) in points {
+        if let Some(f) = f {
+            // Marker area proportional to amplitude.
+            let r = 2.0 + 10.0 * (a / a_max).sqrt();
+            svg.raw(&format!(
+                r##"<circle cx="{:.1}" cy="{:.1}" r="{r:.1}" fill="#b03030" fill-opacity="0.45" stroke="#b03030"/>
+"##,
+                ax.px(v),
+                ax.py(f)
+            ));
+        }
+    }
+    legend(
+        &mut svg,
+        &[
+            (
+                r##"<circle cx="104" cy="{Y}" r="6" fill="#b03030" fill-opacity="0.45" stroke="#b03030"/>"##,
+                "simulated hunting (area ~ amplitude)",
+            ),
+            (
+                r##"<line x1="94" y1="{Y}" x2="114" y2="{Y}" stroke="#555" stroke-dasharray="6 4"/>"##,
+                "Klingel v / S1",
+            ),
+            (
+                r##"<line x1="94" y1="{Y}" x2="114" y2="{Y}" stroke="#2a6f2a" stroke-width="1.5"/>"##,
+                "eigenvalue frequency (linear)",
+            ),
+        ],
+    );
+    svg.finish()
+}

@@ -1,0 +1,333 @@
+//! The nonlinear contact terms: off is exactly the linear plant, small motions are linear,
+//! limit cycles are bounded by the flange and start at the eigenvalue's frequency, and the
+//! commands use them.
+
+use proptest::prelude::*;
+use rig_sim::analysis::eigen::leading_eigenvalue;
+use rig_sim::analysis::limit_cycle::{Outcome, RunLength, settle};
+use rig_sim::analysis::{SpeedSearch, critical_speed};
+use rig_sim::config::RigConfig;
+use rig_sim::integrator::FixedStep;
+use rig_sim::model::rig::Setup;
+use rig_sim::model::{Gimbal, Operating, RigModel, State};
+use std::process::Command;
+
+fn config() -> RigConfig {
+    RigConfig::default()
+}
+
+fn nonlinear(flange: bool, saturation: bool) -> RigModel {
+    let c = config();
+    let mut m = c.model(None);
+    m.plant = m
+        .plant
+        .with_contact(c.contact.contact(&c.wheelset, flange, saturation));
+    m
+}
+
+fn run() -> RunLength {
+    RunLength {
+        stepper: FixedStep::new(1e-3, 5),
+        settle_s: 60.0,
+        measure_s: 10.0,
+    }
+}
+
+proptest! {
+    #[test]
+    fn both_terms_off_is_exactly_the_linear_plant(
+        x in prop::array::uniform6(-0.05f64..0.05),
+        v in 0.0f64..8.0,
+        omega in -400.0f64..400.0,
+        free in any::<bool>(),
+    ) {
+        let linear = RigModel::default().plant;
+        let off = nonlinear(false, false).plant;
+        let op = Operating {
+            speed_m_s: v,
+            rotor_rad_s: omega,
+            gimbal: if free { Gimbal::Free } else { Gimbal::Locked },
+        };
+        let s = State::from(x);
+        prop_assert_eq!(off.derivative(&s, &op), linear.derivative(&s, &op));
+        // The shipped config has both off: the daemon's plant is the paper's.
+        prop_assert_eq!(config().model(None).plant.derivative(&s, &op), linear.derivative(&s, &op));
+    }
+
+    #[test]
+    fn inside_the_clearance_the_flange_changes_nothing(
+        y in -0.0019f64..0.0019,
+        rest in prop::array::uniform5(-0.01f64..0.01),
+        v in 0.5f64..8.0,
+    ) {
+        let op = Operating { speed_m_s: v, rotor_rad_s: 100.0, gimbal: Gimbal::Free };
+        let s = State::from([y, rest[0], rest[1], rest[2], rest[3], rest[4]]);
+        prop_assert_eq!(
+            nonlinear(true, false).plant.derivative(&s, &op),
+            RigModel::default().plant.derivative(&s, &op)
+        );
+    }
+}
+
+#[test]
+fn small_motions_are_linear() {
+    let m = nonlinear(true, true);
+    let op = m.operating(&Setup::passive(6.0), 3.0);
+    for scale in [1e-6, 1e-5] {
+        let s = State::from([1.0, 0.5, -0.3, 2.0, -1.0, 0.7]) * scale;
+        let (a, b) = (
+            m.plant.derivative(&s, &op),
+            m.plant.linear_derivative(&s, &op),
+        );
+        let rel = (a - b).norm() / b.norm();
+        assert!(rel < 1e-3, "scale {scale}: relative difference {rel}");
+    }
+    let s = State::from([1.0, 0.5, -0.3, 2.0, -1.0, 0.7]) * 1e-2;
+    let (a, b) = (
+        m.plant.derivative(&s, &op),
+        m.plant.linear_derivative(&s, &op),
+    );
+    assert!((a - b).norm() / b.norm() > 0.05, "large motions saturate");
+}
+
+#[test]
+fn hunting_is_bounded_by_the_flange_clearance_plus_contact_compliance() {
+    // Energy at the flange: the wheelset reaches the clearance with at most its peak lateral
+    // speed (about w A for a cycle at w), and the flange spring absorbs that kinetic energy
+    // plus the work of the saturated creep forces (at most 2 mu N over the penetration p):
+    // k p^2 / 2 <= M (w A)^2 / 2 + F p, so p <= (F + sqrt(F^2 + k M (w A)^2)) / k.
+    let cfg = config();
+    let c = cfg.contact;
+    let mass_kg = cfg.wheelset.mass_kg;
+    let m = nonlinear(true, true);
+    let setup = Setup::passive(6.0);
+    for v in [3.5, 5.0, 6.0] {
+        let s = settle(&m, &setup, v, 1.5 * c.flange_clearance_m, &run());
+        assert_eq!(s.outcome, Outcome::Cycle, "v {v}: {s:?}");
+        assert!(
+            s.amplitude_m > c.flange_clearance_m,
+            "v {v}: touches the flange: {s:?}"
+        );
+        let w = std::f64::consts::TAU * s.frequency_hz.unwrap();
+        let (f, k) = (
+            2.0 * c.friction_coefficient * c.wheel_load_n,
+            c.flange_stiffness_n_m,
+        );
+        let speed_m_s = w * s.amplitude_m;
+        let bound_m =
+            c.flange_clearance_m + (f + (f * f + k * mass_kg * speed_m_s.powi(2)).sqrt()) / k;
+        assert!(
+            s.amplitude_m < bound_m,
+            "v {v}: {} m > {bound_m} m",
+            s.amplitude_m
+        );
+    }
+    // The linear plant at the same speed grows without bound.
+    let linear = settle(
+        &RigModel::default(),
+        &setup,
+        5.0,
+        1e-3,
+        &RunLength {
+            settle_s: 5.0,
+            ..run()
+        },
+    );
+    assert!(linear.amplitude_m > 0.05, "{linear:?}");
+}
+
+#[test]
+fn near_onset_the_cycle_runs_at_the_eigenvalue_frequency() {
+    let m = nonlinear(true, true);
+    let setup = Setup::passive(6.0);
+    let vc = critical_speed(&RigModel::default(), &setup, &SpeedSearch::default())
+        .unwrap()
+        .speed_m_s;
+    let v = vc + 0.15;
+    let s = settle(
+        &m,
+        &setup,
+        v,
+        1e-5,
+        &RunLength {
+            settle_s: 150.0,
+            ..run()
+        },
+    );
+    assert_eq!(s.outcome, Outcome::Cycle, "{s:?}");
+    let f = s.frequency_hz.unwrap();
+    let f_eig = leading_eigenvalue(&m, &setup, v).im.abs() / std::f64::consts::TAU;
+    assert!(
+        (f - f_eig).abs() / f_eig < 0.01,
+        "{f} Hz vs eigenvalue {f_eig} Hz"
+    );
+    // Below v_c, from rest, the wheelset comes to rest.
+    let below = settle(&m, &setup, vc - 0.5, 1e-5, &run());
+    assert!(
+        matches!(below.outcome, Outcome::Rest | Outcome::Decaying),
+        "{below:?}"
+    );
+}
+
+fn rig_sim(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_rig-sim"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn simulate_uses_the_nonlinear_plant_when_the_config_enables_it() {
+    let dir = std::env::temp_dir().join(format!("rig-sim-nonlinear-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("contact.toml");
+    std::fs::write(&cfg, "[contact]\nflange = true\ncreep-saturation = true\n").unwrap();
+    let args = [
+        "simulate",
+        "--speed",
+        "4.5",
+        "--duration",
+        "40",
+        "--kick-y",
+        "1e-3",
+    ];
+    let on = rig_sim(&[&args[..], &["--config", cfg.to_str().unwrap()]].concat());
+    let off = rig_sim(&args);
+    let late_peak = |o: &std::process::Output| -> f64 {
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{err}");
+        let tail = err.split("last tenth ").nth(1).expect("peak line");
+        tail.split(' ').next().unwrap().parse().unwrap()
+    };
+    let (bounded, unbounded) = (late_peak(&on), late_peak(&off));
+    assert!(
+        bounded > 0.002 && bounded < 0.003,
+        "hunting on the flanges: {bounded} m"
+    );
+    assert!(
+        unbounded > 1.0,
+        "the linear plant grows without bound: {unbounded} m"
+    );
+}
+
+#[test]
+fn bifurcation_and_campbell_commands_report_the_cycles() {
+    let out = rig_sim(&[
+        "analyze",
+        "bifurcation",
+        "--v",
+        "2.5:4.5:5",
+        "--settle",
+        "40",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let vc = v["linear_critical_speed_m_s"].as_f64().unwrap();
+    assert!((vc - 3.0496).abs() < 1e-3, "{vc}");
+    let points = v["points"].as_array().unwrap();
+    assert_eq!(points.len(), 5);
+    let last = &points[4]["from_large"];
+    assert_eq!(last["outcome"], "cycle");
+    assert!(last["amplitude_m"].as_f64().unwrap() > 0.002);
+    assert_eq!(points[0]["from_rest"]["outcome"], "rest");
+    assert!(!v["ramp_down"].as_array().unwrap().is_empty());
+    let lowest = v["lowest_cycle_speed_m_s"].as_f64().unwrap();
+    assert!(lowest > 3.0 && lowest <= 3.5, "{lowest}");
+
+    let out = rig_sim(&["analyze", "campbell", "--v", "3.5:5:4", "--csv", "-"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "v_m_s,frequency_hz,amplitude_m,outcome,klingel_frequency_hz,eigen_frequency_hz"
+    );
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        let (freq, klingel): (f64, f64) = (f[1].parse().unwrap(), f[4].parse().unwrap());
+        assert!((freq - klingel).abs() / klingel < 0.1, "{line}");
+    }
+}
+
+#[test]
+fn the_daemon_shows_bounded_hunting_on_the_laser_when_contact_is_on() {
+    let dir = std::env::temp_dir().join(format!("rig-sim-nonlinear-d-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("contact.toml");
+    std::fs::write(&cfg, "[contact]\nflange = true\ncreep-saturation = true\n").unwrap();
+    let csv = dir.join("probe.csv");
+    let instance = format!("nonlinear-{}", std::process::id());
+    let mut probe = Command::new(env!("CARGO_BIN_EXE_rig-probe"))
+        .args([
+            "ipc",
+            "--instance",
+            &instance,
+            "--count",
+            "20000",
+            "--timeout",
+            "30",
+            "--csv",
+        ])
+        .arg(&csv)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let out = rig_sim(&[
+        "run",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--clock",
+        "virtual",
+        "--time-scale",
+        "4",
+        "--duration",
+        "20",
+        "--speed",
+        "4.5",
+        "--kick-y",
+        "1e-3",
+        "--no-can",
+        "--instance",
+        &instance,
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(probe.wait().unwrap().success());
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "laser_y_m").unwrap();
+    let laser: Vec<f64> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(col).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(laser.len(), 20000);
+    let last_5_s = &laser[15000..];
+    let peak = last_5_s.iter().fold(0.0_f64, |a, &y| a.max(y.abs()));
+    let crossings = last_5_s
+        .windows(2)
+        .filter(|w| w[0] < 0.0 && w[1] >= 0.0)
+        .count();
+    assert!(
+        peak > 0.002 && peak < 0.003,
+        "hunting on the flanges: peak {peak} m"
+    );
+    assert!(
+        (15..25).contains(&crossings),
+        "about 3.7 Hz for 5 s: {crossings} cycles"
+    );
+}
