@@ -33,6 +33,8 @@ pub struct CanStats {
     pub dropped_no_buffer: AtomicU64,
     /// The interface was down or gone.
     pub dropped_interface_down: AtomicU64,
+    /// Any other write error (see `last_errno`).
+    pub dropped_other: AtomicU64,
     pub reopened: AtomicU64,
     /// The errno of the last failed write (0 = none yet).
     pub last_errno: std::sync::atomic::AtomicI32,
@@ -43,6 +45,7 @@ impl CanStats {
         self.dropped_queue_full.load(Relaxed)
             + self.dropped_no_buffer.load(Relaxed)
             + self.dropped_interface_down.load(Relaxed)
+            + self.dropped_other.load(Relaxed)
     }
 }
 
@@ -220,19 +223,26 @@ impl Worker {
         }
     }
 
-    /// A full kernel queue is transient: drop the frame and go on. Anything else (ENETDOWN,
-    /// ENODEV, ...) closes the socket; it is reopened every REOPEN_EVERY, and frames until
-    /// then are dropped as "interface down". A socket that saw its interface go down does not
-    /// always send again once it is back up, so a fresh one is the reliable way back.
+    /// A full kernel queue is transient: drop the frame and go on. An interface that is
+    /// down or gone (ENETDOWN, ENODEV, ENXIO, EBADF) closes the socket; it is reopened every
+    /// REOPEN_EVERY, and frames until then are dropped as "interface down". A socket that saw
+    /// its interface go down does not always send again once it is back up, so a fresh one is
+    /// the reliable way back. Any other error drops the frame and keeps the socket.
     fn count_error(&mut self, e: &io::Error) {
         let errno = e.raw_os_error().unwrap_or(0);
         self.stats.last_errno.store(errno, Relaxed);
-        if matches!(errno, libc::ENOBUFS | libc::EAGAIN) {
-            self.stats.dropped_no_buffer.fetch_add(1, Relaxed);
-        } else {
-            self.stats.dropped_interface_down.fetch_add(1, Relaxed);
-            self.socket = None;
-            self.last_open_try = Instant::now();
+        match errno {
+            libc::ENOBUFS | libc::EAGAIN => {
+                self.stats.dropped_no_buffer.fetch_add(1, Relaxed);
+            }
+            libc::ENETDOWN | libc::ENODEV | libc::ENXIO | libc::EBADF => {
+                self.stats.dropped_interface_down.fetch_add(1, Relaxed);
+                self.socket = None;
+                self.last_open_try = Instant::now();
+            }
+            _ => {
+                self.stats.dropped_other.fetch_add(1, Relaxed);
+            }
         }
     }
 

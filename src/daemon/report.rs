@@ -24,6 +24,7 @@ pub struct CanSummary {
     pub dropped_queue_full: u64,
     pub dropped_no_buffer: u64,
     pub dropped_interface_down: u64,
+    pub dropped_other: u64,
     pub reopened: u64,
     pub last_errno: i32,
 }
@@ -37,13 +38,17 @@ impl CanSummary {
             dropped_queue_full: s.dropped_queue_full.load(Relaxed),
             dropped_no_buffer: s.dropped_no_buffer.load(Relaxed),
             dropped_interface_down: s.dropped_interface_down.load(Relaxed),
+            dropped_other: s.dropped_other.load(Relaxed),
             reopened: s.reopened.load(Relaxed),
             last_errno: s.last_errno.load(Relaxed),
         }
     }
 
     pub fn dropped(&self) -> u64 {
-        self.dropped_queue_full + self.dropped_no_buffer + self.dropped_interface_down
+        self.dropped_queue_full
+            + self.dropped_no_buffer
+            + self.dropped_interface_down
+            + self.dropped_other
     }
 }
 
@@ -183,6 +188,7 @@ impl Report {
                 "dropped_queue_full": s.dropped_queue_full,
                 "dropped_no_buffer": s.dropped_no_buffer,
                 "dropped_interface_down": s.dropped_interface_down,
+                "dropped_other": s.dropped_other,
                 "reopened": s.reopened,
                 "last_error": (s.last_errno != 0)
                     .then(|| std::io::Error::from_raw_os_error(s.last_errno).to_string()),

@@ -101,4 +101,10 @@ status = [d for _, n, d in frames if n == "STATUS"]
 check(status[-1]["rejected"] == 4, f"STATUS reports 4 rejected ({status[-1]['rejected']})")
 
 if failures:
+    print("report, can section:", json.dumps(can, indent=1))
+    log = (out / "candump.log").read_text()
+    for frame in ["200#C409000000000010", "200#C409", "200#581B000000000020", "20F#0000000000000000",
+                  "202#6400000000000010"]:
+        print(f"candump saw {frame}: {sum(1 for l in log.splitlines() if l.endswith(' ' + frame))} time(s)")
+    print("daemon stderr:", (out / "daemon.err").read_text()[-2000:])
     sys.exit(f"{len(failures)} check(s) failed")

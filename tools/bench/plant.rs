@@ -70,5 +70,35 @@ fn map(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, plant_step, eigen, map);
+/// One daemon tick without its I/O: motor, plant (5 substeps), encoder, laser (with noise),
+/// and the sample and the four CAN frames encoded.
+fn rig_tick(c: &mut Criterion) {
+    use rig_sim::can::frames;
+    use rig_sim::config::RigConfig;
+    use rig_sim::ipc::StateSample;
+    use rig_sim::rig::Rig;
+    use rig_sim::rig::build::substep_plan;
+    let config = RigConfig::default();
+    let model = config.model(None);
+    let setup = config.gimbal.setup();
+    let plan = substep_plan(&config, &model, setup, 0.0).unwrap();
+    let mut rig = Rig::from_config(&config, model, setup, &plan);
+    rig.run_at(3.0);
+    let mut n = 0_u64;
+    c.bench_function("rig_tick/1khz_sensors_and_frames", |b| {
+        b.iter(|| {
+            n += 1;
+            let r = rig.tick();
+            let sample = StateSample::new(&r, n, 0, 0, false);
+            let f = [
+                frames::encoder(&r, n, 0),
+                frames::laser(&r, n, 0),
+                frames::gimbal(&r, n, 0),
+            ];
+            std::hint::black_box((sample, f))
+        })
+    });
+}
+
+criterion_group!(benches, plant_step, eigen, map, rig_tick);
 criterion_main!(benches);
