@@ -170,6 +170,7 @@ mod daemon_loop {
             outbox: Some(&outbox),
             can: Some(&can),
             lossless: true,
+            wake_every_ticks: 1,
         };
         let clock = Clock::start(ClockKind::Virtual { time_scale: 0.0 });
         let mut lp = TickLoop::new(rig, clock, settings, ports, &stop);

@@ -54,6 +54,8 @@ pub struct RunOptions {
 /// Stack for the loop thread, all touched before the first tick.
 const RT_STACK_BYTES: usize = 1 << 20;
 const PREFAULT_STACK_BYTES: usize = 256 * 1024;
+/// As-fast-as-possible lockstep wakes the publisher and CAN threads this often (ticks).
+const LOCKSTEP_WAKE_EVERY_TICKS: u64 = 64;
 /// Samples queued between the loop and the iceoryx2 publisher thread.
 const OUTBOX_SAMPLES: usize = 4096;
 
@@ -309,6 +311,10 @@ fn loop_thread(
         outbox: Some(out.outbox),
         can: out.can,
         lossless: !matches!(t.clock, ClockKind::Wall),
+        wake_every_ticks: match t.clock {
+            ClockKind::Virtual { time_scale } if time_scale <= 0.0 => LOCKSTEP_WAKE_EVERY_TICKS,
+            _ => 1,
+        },
     };
     let clock = Clock::start(t.clock);
     let mut lp = TickLoop::new(rig, clock, settings, ports, stop);

@@ -100,16 +100,23 @@ impl Report {
         self.counters.ticks as f64 * self.step_s
     }
 
+    /// Simulated seconds per wall second of the loop itself (start-up and shutdown excluded).
+    pub fn real_time_factor(&self) -> f64 {
+        self.sim_time_s() / (self.counters.loop_wall_ns as f64 * 1e-9).max(1e-9)
+    }
+
     pub fn table(&self) -> String {
         let mut out = String::new();
         let c = &self.counters;
         let _ = writeln!(
             out,
-            "rig-sim report: {} ticks at {} Hz ({} clock), {:.3} s simulated in {:.3} s wall; exit: {}",
+            "rig-sim report: {} ticks at {} Hz ({} clock), {:.3} s simulated in {:.3} s of loop ({:.0}x real time), {:.3} s wall in all; exit: {}",
             c.ticks,
             self.rate_hz,
             self.clock,
             self.sim_time_s(),
+            c.loop_wall_ns as f64 * 1e-9,
+            self.real_time_factor(),
             self.wall.as_secs_f64(),
             self.exit
         );
@@ -213,6 +220,8 @@ impl Report {
             "substeps": self.substeps,
             "sim_time_s": self.sim_time_s(),
             "wall_time_s": self.wall.as_secs_f64(),
+            "loop_wall_time_s": c.loop_wall_ns as f64 * 1e-9,
+            "real_time_factor": self.real_time_factor(),
             "exit": self.exit,
             "peak_rss_kib": peak_rss_kib(),
             "realtime": self.realtime,

@@ -41,13 +41,16 @@ pub struct LoopSettings {
 
 /// Where the loop's samples and frames go, and where its commands come from; any may be
 /// absent.
-#[derive(Default)]
 pub struct Ports<'a> {
     pub commands: Option<CommandSubscriber>,
     pub outbox: Option<&'a Outbox>,
     pub can: Option<&'a CanLink>,
     /// Lockstep: wait for room in the outbox rather than drop a sample.
     pub lossless: bool,
+    /// Wake the publisher and CAN threads every this many ticks (1 on the wall clock; more
+    /// in an as-fast-as-possible lockstep run, where a wake-up per tick would cost more than
+    /// the tick itself). The outbox wakes its thread itself when it is full.
+    pub wake_every_ticks: u64,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -64,6 +67,8 @@ pub struct Counters {
     pub commands_rejected_ipc: u64,
     /// CAN command frames rejected, by reason (the order of [`Reject::ALL`]).
     pub commands_rejected_can: [u64; 4],
+    /// Wall time from the first wait to the end of the last tick, ns.
+    pub loop_wall_ns: u64,
 }
 
 impl Counters {
@@ -124,6 +129,7 @@ impl<'a> TickLoop<'a> {
     }
 
     pub fn run(&mut self, observer: &mut impl Observer) {
+        let loop_started = monotonic_ns();
         let period = self.settings.period_ns;
         let mut deadline = 0_u64;
         let mut last_wake: Option<u64> = None;
@@ -161,11 +167,17 @@ impl<'a> TickLoop<'a> {
                 self.counters.ticks += 1;
                 publish_ns += self.publish(&reading, late);
             }
-            if let Some(o) = self.ports.outbox {
-                o.wake();
-            }
-            if let Some(can) = self.ports.can {
-                can.wake();
+            if self
+                .counters
+                .ticks
+                .is_multiple_of(self.ports.wake_every_ticks.max(1))
+            {
+                if let Some(o) = self.ports.outbox {
+                    o.wake();
+                }
+                if let Some(can) = self.ports.can {
+                    can.wake();
+                }
             }
             self.histograms.publish.saturating_record(publish_ns);
             self.histograms
@@ -173,6 +185,7 @@ impl<'a> TickLoop<'a> {
                 .saturating_record(monotonic_ns() - started);
             observer.after_tick(self.counters.ticks);
         }
+        self.counters.loop_wall_ns = monotonic_ns() - loop_started;
     }
 
     fn take_commands(&mut self) {

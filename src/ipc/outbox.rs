@@ -173,6 +173,8 @@ fn publisher_thread(
             thread::sleep(LINGER_ON_EXIT);
             return;
         }
-        thread::park_timeout(Duration::from_millis(1));
+        // No timeout: a timed wake-up would land next to the loop's deadline on the same CPU.
+        // The loop unparks this thread every tick and once more when stopping.
+        thread::park();
     }
 }

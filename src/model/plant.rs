@@ -145,7 +145,7 @@ impl LinearPlant {
 
     /// dx/dt for the state `x` at the operating point `op`, with the contact terms the plant
     /// was built with. Allocation-free.
-    #[inline]
+    #[inline(always)]
     pub fn derivative(&self, x: &State, op: &Operating) -> State {
         self.derivative_with(x, op, &self.contact)
     }
@@ -156,7 +156,7 @@ impl LinearPlant {
         self.derivative_with(x, op, &Contact::LINEAR)
     }
 
-    #[inline]
+    #[inline(always)]
     fn derivative_with(&self, x: &State, op: &Operating, contact: &Contact) -> State {
         let g = &self.gains;
         let v = op.speed_m_s.abs();
