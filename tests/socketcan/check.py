@@ -8,6 +8,7 @@ import sys
 import cantools
 
 out = pathlib.Path(sys.argv[1])
+TICKS = int(sys.argv[2])  # the daemon's --duration at 1 kHz
 # Ticks per frame at 1 kHz with tests/socketcan/vcan-suite.toml.
 DIVIDERS = {"ENCODER": 4, "LASER": 4, "GIMBAL": 20}
 db = cantools.database.load_file("config/rig.dbc")
@@ -24,8 +25,8 @@ samples = {}
 with open(out / "ipc.csv") as f:
     for row in csv.DictReader(f):
         samples[int(row["sequence"])] = row
-check(len(samples) == 10000 and min(samples) == 1 and max(samples) == 10000,
-      f"iceoryx2: 10000 contiguous samples (got {len(samples)})")
+check(len(samples) == TICKS and min(samples) == 1 and max(samples) == TICKS,
+      f"iceoryx2: {TICKS} contiguous samples (got {len(samples)})")
 
 frames = []  # (time, name, decoded)
 for line in (out / "candump.log").read_text().split("\n"):
@@ -90,12 +91,12 @@ check(can["reopened"] >= 1 and after >= 50,
       f"frames resumed after the interface came back ({after} ENCODER frames, {can['reopened']} reopen(s))")
 check(can["enabled"] and can["interface"] == "vcan0", "the report names vcan0")
 check(can["dropped_interface_down"] > 0, f"frames dropped while down: {can['dropped_interface_down']}")
-check(r["ticks"] == 10000 and r["exit"] == "duration", "the loop kept running through it all")
+check(r["ticks"] == TICKS and r["exit"] == "duration", "the loop kept running through it all")
 want = {"stale_counter": 1, "wrong_dlc": 1, "out_of_range": 1, "unknown_id": 1}
 check(can["rejected_by_reason"] == want, f"rejected by reason {can['rejected_by_reason']}")
 check(r["commands_applied"] == 2, f"two commands applied ({r['commands_applied']})")
 
-last = samples[10000]
+last = samples[TICKS]
 check(float(last["roller_setpoint_m_s"]) == 2.5, "SPEED_CMD set the setpoint to 2.5 m/s")
 status = [d for _, n, d in frames if n == "STATUS"]
 check(status[-1]["rejected"] == 4, f"STATUS reports 4 rejected ({status[-1]['rejected']})")

@@ -9,11 +9,12 @@ cd "$(dirname "$0")/../.."
 out=$1
 bin=${RIG_SIM_BIN:-target/release}
 fail() { echo "socketcan: FAIL: $*" >&2; exit 1; }
+duration_s=16   # long enough for start-up, the commands and the down/up under TCG
 pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
 trap cleanup EXIT
 
-"$bin/rig-probe" ipc --instance vcan-suite --csv "$out/ipc.csv" --timeout 30 2> "$out/probe.err" &
+"$bin/rig-probe" ipc --instance vcan-suite --csv "$out/ipc.csv" --count $((duration_s * 1000)) --timeout 30 2> "$out/probe.err" &
 probe=$!; pids+=("$probe")
 for _ in $(seq 100); do grep -q subscribed "$out/probe.err" && break; sleep 0.1; done
 grep -q subscribed "$out/probe.err" || fail "rig-probe did not subscribe: $(cat "$out/probe.err")"
@@ -24,10 +25,14 @@ sleep 0.3
 
 # Lockstep at real-time pace: the VM's emulated clock makes wall-clock deadlines meaningless,
 # but the frames, counters and commands are the same code path.
-"$bin/rig-sim" run --config tests/socketcan/vcan-suite.toml --can vcan0 --clock virtual --time-scale 1 --duration 10 --speed 2 \
+"$bin/rig-sim" run --config tests/socketcan/vcan-suite.toml --can vcan0 --clock virtual --time-scale 1 --duration "$duration_s" --speed 2 \
     --kick-y 0.002 --instance vcan-suite --report-json "$out/report.json" 2> "$out/daemon.err" &
 daemon=$!; pids+=("$daemon")
-sleep 1.5
+# Commands only once the daemon's CAN socket is open and its loop runs (start-up takes
+# seconds under TCG): it says so on stderr just before the first tick.
+for _ in $(seq 300); do grep -q "publishing on iceoryx2" "$out/daemon.err" && break; sleep 0.1; done
+grep -q "publishing on iceoryx2" "$out/daemon.err" || fail "the daemon did not start: $(cat "$out/daemon.err")"
+sleep 0.5
 
 cansend vcan0 200#C409000000000010   # SPEED_CMD 2.5 m/s, counter 1: applied
 cansend vcan0 200#C409000000000010   # the same counter again: stale
@@ -47,5 +52,5 @@ wait "$probe" || fail "rig-probe exited with $?"
 sleep 0.3
 kill "$dump" 2>/dev/null || true
 wait "$dump" 2>/dev/null || true
-python3 tests/socketcan/check.py "$out" || fail "check.py: the recording does not match"
+python3 tests/socketcan/check.py "$out" $((duration_s * 1000)) || fail "check.py: the recording does not match"
 echo "socketcan: daemon check passed"
