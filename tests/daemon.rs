@@ -20,6 +20,28 @@ fn output(bin: &str, args: &[&str]) -> Output {
     cmd(bin, args).output().expect("run")
 }
 
+/// `rig-sim run` in lockstep at `time_scale` for `duration_s` simulated seconds, without CAN,
+/// as `instance`, with `extra` options.
+fn lockstep(instance: &str, time_scale: &str, duration_s: &str, extra: &[&str]) -> Command {
+    let mut c = cmd(
+        RIG_SIM,
+        &[
+            "run",
+            "--clock",
+            "virtual",
+            "--time-scale",
+            time_scale,
+            "--duration",
+            duration_s,
+            "--no-can",
+            "--instance",
+            instance,
+        ],
+    );
+    c.args(extra);
+    c
+}
+
 fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
@@ -105,25 +127,9 @@ fn lockstep_run_reproduces_simulate_sample_for_sample_and_every_sequence_arrives
         &probe_csv,
         &["--count", "2000", "--require-contiguous"],
     );
-    let run = output(
-        RIG_SIM,
-        &[
-            "run",
-            "--clock",
-            "virtual",
-            "--time-scale",
-            "0",
-            "--duration",
-            "2",
-            "--speed",
-            "3",
-            "--kick-y",
-            "1e-3",
-            "--no-can",
-            "--instance",
-            &inst,
-        ],
-    );
+    let run = lockstep(&inst, "0", "2", &["--speed", "3", "--kick-y", "1e-3"])
+        .output()
+        .unwrap();
     assert!(run.status.success(), "{}", stderr(&run));
     let (code, probe_err) = finish(child, err);
     assert_eq!(code, 0, "missing samples: {probe_err}");
@@ -200,26 +206,10 @@ fn commands_over_iceoryx2_change_the_plant_and_bad_ones_are_counted() {
     let csv = temp("commands-probe.csv");
     let json = temp("commands-report.json");
     let (probe_child, err) = probe(&inst, &csv, &[]);
-    let mut daemon = cmd(
-        RIG_SIM,
-        &[
-            "run",
-            "--clock",
-            "virtual",
-            "--time-scale",
-            "1",
-            "--duration",
-            "3",
-            "--no-can",
-            "--instance",
-            &inst,
-            "--report-json",
-            json.to_str().unwrap(),
-        ],
-    )
-    .stderr(Stdio::piped())
-    .spawn()
-    .unwrap();
+    let mut daemon = lockstep(&inst, "1", "3", &["--report-json", json.to_str().unwrap()])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
     std::thread::sleep(Duration::from_millis(800));
     for args in [
         &["speed", "2.5"][..],
@@ -316,23 +306,14 @@ fn sigterm_ends_the_run_with_the_report_written() {
 #[test]
 fn a_failed_budget_has_its_own_exit_code_and_names_the_budget() {
     let inst = instance("budget");
-    let out = output(
-        RIG_SIM,
-        &[
-            "run",
-            "--clock",
-            "virtual",
-            "--time-scale",
-            "0",
-            "--duration",
-            "0.2",
-            "--no-can",
-            "--instance",
-            &inst,
-            "--budget",
-            "compute.max=1ns,period.p99=1000s",
-        ],
-    );
+    let out = lockstep(
+        &inst,
+        "0",
+        "0.2",
+        &["--budget", "compute.max=1ns,period.p99=1000s"],
+    )
+    .output()
+    .unwrap();
     assert_eq!(out.status.code(), Some(4), "{}", stderr(&out));
     let err = stderr(&out);
     assert!(err.contains("budget failed: compute.max"), "{err}");
@@ -343,40 +324,14 @@ fn a_failed_budget_has_its_own_exit_code_and_names_the_budget() {
 fn two_instances_run_side_by_side_and_one_name_cannot_run_twice() {
     let (a, b) = (instance("side-a"), instance("side-b"));
     let start = |inst: &str| {
-        cmd(
-            RIG_SIM,
-            &[
-                "run",
-                "--clock",
-                "virtual",
-                "--time-scale",
-                "1",
-                "--duration",
-                "2",
-                "--no-can",
-                "--instance",
-                inst,
-            ],
-        )
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
+        lockstep(inst, "1", "2", &[])
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
     };
     let (first, second) = (start(&a), start(&b));
     std::thread::sleep(Duration::from_millis(700));
-    let twin = output(
-        RIG_SIM,
-        &[
-            "run",
-            "--clock",
-            "virtual",
-            "--duration",
-            "1",
-            "--no-can",
-            "--instance",
-            &a,
-        ],
-    );
+    let twin = lockstep(&a, "1", "1", &[]).output().unwrap();
     assert_eq!(twin.status.code(), Some(1));
     assert!(
         stderr(&twin).contains("another rig-sim"),
@@ -400,21 +355,7 @@ fn a_killed_daemon_leaves_nothing_that_stops_the_next_one() {
     std::thread::sleep(Duration::from_millis(1000));
     child.kill().unwrap(); // SIGKILL: no cleanup at all
     child.wait().unwrap();
-    let out = output(
-        RIG_SIM,
-        &[
-            "run",
-            "--clock",
-            "virtual",
-            "--time-scale",
-            "0",
-            "--duration",
-            "0.5",
-            "--no-can",
-            "--instance",
-            &inst,
-        ],
-    );
+    let out = lockstep(&inst, "0", "0.5", &[]).output().unwrap();
     let err = stderr(&out);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("removed the iceoryx2 resources of"), "{err}");

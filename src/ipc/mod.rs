@@ -52,46 +52,49 @@ fn name(instance: &str, what: &str) -> anyhow::Result<ServiceName> {
     ServiceName::new(&full).map_err(|e| anyhow::anyhow!("iceoryx2 service name {full:?}: {e:?}"))
 }
 
+/// A publish-subscribe service of this instance, with the settings every participant
+/// shares (safe overflow: a slow subscriber loses its oldest samples, never blocks anyone).
+fn pubsub_service<T>(
+    node: &Node<ipc::Service>,
+    instance: &str,
+    what: &str,
+    max_publishers: usize,
+    buffer: usize,
+) -> anyhow::Result<PortFactory<ipc::Service, T, ()>>
+where
+    T: ZeroCopySend + std::fmt::Debug + 'static,
+{
+    node.service_builder(&name(instance, what)?)
+        .publish_subscribe::<T>()
+        .max_publishers(max_publishers)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .subscriber_max_buffer_size(buffer)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| anyhow::anyhow!("iceoryx2 service {}: {e:?}", service_name(instance, what)))
+}
+
 /// The state service. `buffer` is how many samples a slow subscriber may fall behind.
 pub fn state_service(
     node: &Node<ipc::Service>,
     instance: &str,
     buffer: usize,
 ) -> anyhow::Result<PortFactory<ipc::Service, StateSample, ()>> {
-    node.service_builder(&name(instance, "state")?)
-        .publish_subscribe::<StateSample>()
-        .max_publishers(1)
-        .max_subscribers(MAX_SUBSCRIBERS)
-        .subscriber_max_buffer_size(buffer)
-        .history_size(0)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(|e| {
-            anyhow::anyhow!(
-                "iceoryx2 service {}: {e:?}",
-                service_name(instance, "state")
-            )
-        })
+    pubsub_service(node, instance, "state", 1, buffer)
 }
 
 pub fn command_service(
     node: &Node<ipc::Service>,
     instance: &str,
 ) -> anyhow::Result<PortFactory<ipc::Service, CommandMessage, ()>> {
-    node.service_builder(&name(instance, "command")?)
-        .publish_subscribe::<CommandMessage>()
-        .max_publishers(MAX_COMMAND_PUBLISHERS)
-        .max_subscribers(MAX_SUBSCRIBERS)
-        .subscriber_max_buffer_size(COMMAND_BUFFER)
-        .history_size(0)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(|e| {
-            anyhow::anyhow!(
-                "iceoryx2 service {}: {e:?}",
-                service_name(instance, "command")
-            )
-        })
+    pubsub_service(
+        node,
+        instance,
+        "command",
+        MAX_COMMAND_PUBLISHERS,
+        COMMAND_BUFFER,
+    )
 }
 
 pub fn tick_event(
