@@ -2,41 +2,23 @@
 //! is in the DBC with DLC 8, and every signal, decoded with the DBC's own start bit, size,
 //! sign and factor, gives back the value that was encoded.
 
-use can_dbc::{ByteOrder, Dbc, ValueType};
-use rig_sim::can::bits::{get, get_signed};
+use rig_sim::can::dbc::{self, FrameLayout};
 use rig_sim::can::frames::{self, CommandDecoder, RawFrame, Reject, StatusInfo, command};
 use rig_sim::rig::{Command, LaserReading, Reading, RotorCommand};
 use std::collections::HashMap;
 
-fn dbc() -> Dbc {
-    let text =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.dbc")).unwrap();
-    Dbc::try_from(text.as_str()).expect("rig.dbc parses")
+fn dbc() -> HashMap<u32, FrameLayout> {
+    dbc::load(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.dbc").as_ref())
+        .expect("rig.dbc parses, every signal little-endian")
 }
 
-/// Every signal of `frame`, decoded as the DBC says.
-fn decode(dbc: &Dbc, frame: &RawFrame) -> (String, HashMap<String, f64>) {
+/// Every signal of `frame`, decoded with the DBC's own start bit, size, sign and factor.
+fn decode(dbc: &HashMap<u32, FrameLayout>, frame: &RawFrame) -> (String, HashMap<String, f64>) {
     let m = dbc
-        .messages
-        .iter()
-        .find(|m| m.id.raw() == u32::from(frame.id))
+        .get(&u32::from(frame.id))
         .unwrap_or_else(|| panic!("0x{:03X} is not in rig.dbc", frame.id));
-    assert_eq!(m.size, u64::from(frame.len), "{} DLC", m.name);
-    let word = u64::from_le_bytes(frame.data);
-    let values = m
-        .signals
-        .iter()
-        .map(|s| {
-            assert_eq!(s.byte_order, ByteOrder::LittleEndian);
-            let (start, size) = (s.start_bit as u32, s.size as u32);
-            let raw = match s.value_type {
-                ValueType::Signed => get_signed(word, start, size) as f64,
-                ValueType::Unsigned => get(word, start, size) as f64,
-            };
-            (s.name.clone(), raw * s.factor + s.offset)
-        })
-        .collect();
-    (m.name.clone(), values)
+    assert_eq!(m.dlc, u64::from(frame.len), "{} DLC", m.name);
+    (m.name.clone(), m.decode(&frame.data))
 }
 
 fn close(a: f64, b: f64, tol: f64) -> bool {

@@ -136,13 +136,13 @@ pub fn status(r: &Reading, info: &StatusInfo, counter: u8) -> RawFrame {
     RawFrame::from_word(STATUS_ID, w)
 }
 
-/// Why a command frame was rejected (each kind is counted separately).
+/// Why a command frame was rejected (each kind is counted separately, at index `r as usize`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Reject {
-    UnknownId,
-    WrongDlc,
-    OutOfRange,
-    StaleCounter,
+    UnknownId = 0,
+    WrongDlc = 1,
+    OutOfRange = 2,
+    StaleCounter = 3,
 }
 
 impl Reject {

@@ -5,6 +5,7 @@
 //! socket is reopened until the interface is back.
 
 use super::frames::{COMMAND_BLOCK_ID, COMMAND_BLOCK_MASK, RawFrame};
+use crate::worker::Worker;
 use crossbeam::queue::ArrayQueue;
 use socketcan::{
     CanFilter, CanFrame, CanSocket, EmbeddedFrame, Frame, Socket, SocketOptions, StandardId,
@@ -12,7 +13,7 @@ use socketcan::{
 use std::io;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
-use std::thread::{self, JoinHandle};
+use std::thread;
 use std::time::{Duration, Instant};
 
 /// An ID no standard frame has: extended and remote frames are queued under it, so the
@@ -54,9 +55,8 @@ pub struct CanLink {
     tx: Arc<ArrayQueue<RawFrame>>,
     rx: Arc<ArrayQueue<RawFrame>>,
     pub stats: Arc<CanStats>,
-    io_thread: thread::Thread,
-    stop: Arc<AtomicBool>,
-    join: Option<JoinHandle<()>>,
+    /// Dropped last: stops the I/O thread after it has sent what is queued.
+    io_thread: Worker,
     pub interface: String,
 }
 
@@ -76,17 +76,7 @@ impl CanLink {
     /// Tells the I/O thread that frames are waiting.
     #[inline]
     pub fn wake(&self) {
-        self.io_thread.unpark();
-    }
-}
-
-impl Drop for CanLink {
-    fn drop(&mut self) {
-        self.stop.store(true, Relaxed);
-        self.io_thread.unpark();
-        if let Some(j) = self.join.take() {
-            let _ = j.join();
-        }
+        self.io_thread.wake();
     }
 }
 
@@ -122,9 +112,7 @@ impl CanLink {
             tx: Arc::new(ArrayQueue::new(queue_frames)),
             rx: Arc::new(ArrayQueue::new(queue_frames)),
             stats: Arc::new(CanStats::default()),
-            io_thread: thread::current(),
-            stop: Arc::new(AtomicBool::new(false)),
-            join: None,
+            io_thread: Worker::none(),
             interface: "unconnected".into(),
         }
     }
@@ -145,44 +133,38 @@ pub fn start(interface: &str, queue_frames: usize) -> Result<CanLink, String> {
     let tx = Arc::new(ArrayQueue::new(queue_frames));
     let rx = Arc::new(ArrayQueue::new(queue_frames));
     let stats = Arc::new(CanStats::default());
-    let stop = Arc::new(AtomicBool::new(false));
-    let worker = Worker {
+    let mut io = IoLoop {
         interface: interface.to_owned(),
         socket: Some(socket),
         last_open_try: Instant::now(),
         tx: tx.clone(),
         rx: rx.clone(),
         stats: stats.clone(),
-        stop: stop.clone(),
     };
-    let join = thread::Builder::new()
-        .name("rig-sim-can".into())
-        .spawn(move || worker.run())
+    let io_thread = Worker::spawn("rig-sim-can", move |stop| io.run(&stop))
         .map_err(|e| format!("cannot start the CAN thread: {e}"))?;
     Ok(CanLink {
         tx,
         rx,
         stats,
-        io_thread: join.thread().clone(),
-        stop,
-        join: Some(join),
+        io_thread,
         interface: interface.to_owned(),
     })
 }
 
-struct Worker {
+/// The I/O thread's state.
+struct IoLoop {
     interface: String,
     socket: Option<CanSocket>,
     last_open_try: Instant,
     tx: Arc<ArrayQueue<RawFrame>>,
     rx: Arc<ArrayQueue<RawFrame>>,
     stats: Arc<CanStats>,
-    stop: Arc<AtomicBool>,
 }
 
-impl Worker {
-    fn run(mut self) {
-        while !self.stop.load(Relaxed) {
+impl IoLoop {
+    fn run(&mut self, stop: &AtomicBool) {
+        while !stop.load(Relaxed) {
             self.reopen_if_gone();
             self.transmit();
             self.receive();

@@ -1,6 +1,7 @@
 //! SocketCAN: the frames of `config/rig.dbc` (pure) and the I/O thread that moves them.
 
 pub mod bits;
+pub mod dbc;
 pub mod frames;
 pub mod io;
 

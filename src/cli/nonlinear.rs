@@ -110,16 +110,15 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
     };
     let ramp_points = ramp_down(&p.model, &p.setup, &ramp, p.run.stepper);
     let clearance = p.config.contact.flange_clearance_m;
-    let lowest_cycle = points
-        .iter()
-        .filter(|(_, _, l)| holds_a_cycle(l, clearance))
-        .map(|(v, _, _)| *v)
-        .reduce(f64::min);
-    let lowest_from_rest = points
-        .iter()
-        .filter(|(_, r, _)| holds_a_cycle(r, clearance))
-        .map(|(v, _, _)| *v)
-        .reduce(f64::min);
+    let lowest = |start: fn(&(f64, Settled, Settled)) -> &Settled| {
+        points
+            .iter()
+            .filter(|p| holds_a_cycle(start(p), clearance))
+            .map(|p| p.0)
+            .reduce(f64::min)
+    };
+    let lowest_cycle = lowest(|p| &p.2);
+    let lowest_from_rest = lowest(|p| &p.1);
     let ramp_loss = ramp_points
         .iter()
         .find(|r| r.amplitude_m < 0.1 * clearance)

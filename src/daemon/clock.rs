@@ -62,10 +62,6 @@ impl Clock {
         }
     }
 
-    pub fn start_ns(&self) -> u64 {
-        self.start_ns
-    }
-
     /// Waits for the deadline `at_ns` (loop time) and returns the wake-up time in loop time.
     /// Lockstep without a time scale returns the deadline itself: no latency to speak of.
     #[inline]

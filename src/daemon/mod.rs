@@ -139,11 +139,13 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     }
 
     let mut rt = RtStatus::default();
-    let mut _dma_latency = None;
-    if wall_clock {
+    // Held open for the whole run: closing it lets the CPUs back into deep idle states.
+    let _dma_latency = if wall_clock {
         realtime::lock_memory(&mut rt);
-        _dma_latency = realtime::hold_cpu_dma_latency(&mut rt);
-    }
+        realtime::hold_cpu_dma_latency(&mut rt)
+    } else {
+        None
+    };
 
     let dividers = dividers(c)?;
     let max_ticks = opts
@@ -179,7 +181,6 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     let thread_opts = ThreadOptions {
         cpu: c.realtime.cpu,
         priority: c.realtime.priority,
-        wall_clock,
         strict_rt: opts.strict_rt,
         instance: opts.instance.clone(),
         clock: opts.clock,
@@ -254,7 +255,6 @@ fn dividers(c: &RigConfig) -> anyhow::Result<FrameDividers> {
 struct ThreadOptions {
     cpu: usize,
     priority: i32,
-    wall_clock: bool,
     strict_rt: bool,
     instance: String,
     clock: ClockKind,
@@ -283,7 +283,7 @@ fn loop_thread(
         realtime: rt,
         error: Some(e),
     };
-    if t.wall_clock {
+    if t.clock == ClockKind::Wall {
         realtime::enter_realtime(t.cpu, t.priority, &mut rt);
         for w in &rt.warnings {
             eprintln!("rig-sim: warning: {w}");

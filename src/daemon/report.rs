@@ -25,6 +25,8 @@ pub struct CanSummary {
     pub dropped_no_buffer: u64,
     pub dropped_interface_down: u64,
     pub dropped_other: u64,
+    /// All four kinds together (as the STATUS frame's flag counts them).
+    pub dropped: u64,
     pub reopened: u64,
     pub last_errno: i32,
 }
@@ -39,16 +41,10 @@ impl CanSummary {
             dropped_no_buffer: s.dropped_no_buffer.load(Relaxed),
             dropped_interface_down: s.dropped_interface_down.load(Relaxed),
             dropped_other: s.dropped_other.load(Relaxed),
+            dropped: s.dropped(),
             reopened: s.reopened.load(Relaxed),
             last_errno: s.last_errno.load(Relaxed),
         }
-    }
-
-    pub fn dropped(&self) -> u64 {
-        self.dropped_queue_full
-            + self.dropped_no_buffer
-            + self.dropped_interface_down
-            + self.dropped_other
     }
 }
 
@@ -152,7 +148,7 @@ impl Report {
                     can.interface,
                     can.sent,
                     can.received,
-                    can.dropped(),
+                    can.dropped,
                     can.dropped_queue_full,
                     can.dropped_no_buffer,
                     can.dropped_interface_down,
@@ -191,7 +187,7 @@ impl Report {
                 "interface": s.interface,
                 "sent": s.sent,
                 "received": s.received,
-                "dropped": s.dropped(),
+                "dropped": s.dropped,
                 "dropped_queue_full": s.dropped_queue_full,
                 "dropped_no_buffer": s.dropped_no_buffer,
                 "dropped_interface_down": s.dropped_interface_down,

@@ -12,12 +12,12 @@
 
 use super::clock::{Clock, monotonic_ns};
 use super::histograms::Histograms;
+use crate::can::CommandDecoder;
 use crate::can::frames::{self, StatusInfo};
 use crate::can::io::CanLink;
-use crate::can::{CommandDecoder, Reject};
 use crate::ipc::outbox::Outbox;
 use crate::ipc::{CommandLimits, CommandSubscriber, StateSample};
-use crate::rig::{Reading, Rig};
+use crate::rig::{Command, Reading, Rig};
 use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
 
 /// Ticks between two frames of each sensor frame (1 = every tick).
@@ -65,7 +65,7 @@ pub struct Counters {
     pub commands_applied: u64,
     /// iceoryx2 commands with an unknown kind or a value out of range.
     pub commands_rejected_ipc: u64,
-    /// CAN command frames rejected, by reason (the order of [`Reject::ALL`]).
+    /// CAN command frames rejected, by reason (indexed by [`crate::can::Reject`] `as usize`).
     pub commands_rejected_can: [u64; 4],
     /// Wall time from the first wait to the end of the last tick, ns.
     pub loop_wall_ns: u64,
@@ -96,6 +96,9 @@ pub struct TickLoop<'a> {
     decoder: CommandDecoder,
     frame_counters: [u8; 4],
     dropped_at_last_status: u64,
+    /// Frames queued since the CAN thread was last woken (at 10 kHz with 1 kHz frames, nine
+    /// ticks in ten queue none and need no wake-up system call).
+    can_pending: bool,
 }
 
 impl<'a> TickLoop<'a> {
@@ -117,6 +120,7 @@ impl<'a> TickLoop<'a> {
             histograms: Histograms::default(),
             frame_counters: [0; 4],
             dropped_at_last_status: 0,
+            can_pending: false,
         }
     }
 
@@ -175,7 +179,9 @@ impl<'a> TickLoop<'a> {
                 if let Some(o) = self.ports.outbox {
                     o.wake();
                 }
-                if let Some(can) = self.ports.can {
+                if let Some(can) = self.ports.can
+                    && std::mem::take(&mut self.can_pending)
+                {
                     can.wake();
                 }
             }
@@ -192,10 +198,7 @@ impl<'a> TickLoop<'a> {
         if let Some(sub) = &self.ports.commands {
             while let Ok(Some(sample)) = sub.receive() {
                 match sample.payload().to_command(&self.settings.limits) {
-                    Some(c) => {
-                        self.rig.apply(&c);
-                        self.counters.commands_applied += 1;
-                    }
+                    Some(c) => apply(&mut self.rig, &mut self.counters, &c),
                     None => self.counters.commands_rejected_ipc += 1,
                 }
             }
@@ -203,14 +206,8 @@ impl<'a> TickLoop<'a> {
         if let Some(can) = self.ports.can {
             while let Some(frame) = can.receive() {
                 match self.decoder.decode(&frame) {
-                    Ok(c) => {
-                        self.rig.apply(&c);
-                        self.counters.commands_applied += 1;
-                    }
-                    Err(r) => {
-                        let i = Reject::ALL.iter().position(|&x| x == r).unwrap_or(0);
-                        self.counters.commands_rejected_can[i] += 1;
-                    }
+                    Ok(c) => apply(&mut self.rig, &mut self.counters, &c),
+                    Err(r) => self.counters.commands_rejected_can[r as usize] += 1,
                 }
             }
         }
@@ -237,17 +234,19 @@ impl<'a> TickLoop<'a> {
 
     fn queue_frames(&mut self, can: &CanLink, r: &Reading, tick: u64) {
         let d = self.settings.dividers;
+        let due = [d.encoder, d.laser, d.gimbal, d.status].map(|n| tick.is_multiple_of(n));
+        self.can_pending |= due.contains(&true);
         let counters = &mut self.frame_counters;
-        if tick.is_multiple_of(d.encoder) {
+        if due[0] {
             can.send(frames::encoder(r, tick, bump(counters, 0)));
         }
-        if tick.is_multiple_of(d.laser) {
+        if due[1] {
             can.send(frames::laser(r, tick, bump(counters, 1)));
         }
-        if tick.is_multiple_of(d.gimbal) {
+        if due[2] {
             can.send(frames::gimbal(r, tick, bump(counters, 2)));
         }
-        if tick.is_multiple_of(d.status) {
+        if due[3] {
             let dropped = can.stats.dropped();
             let info = StatusInfo {
                 overruns: self.counters.overruns,
@@ -258,6 +257,12 @@ impl<'a> TickLoop<'a> {
             can.send(frames::status(r, &info, bump(counters, 3)));
         }
     }
+}
+
+/// A validated command, from either transport.
+fn apply(rig: &mut Rig, counters: &mut Counters, c: &Command) {
+    rig.apply(c);
+    counters.commands_applied += 1;
 }
 
 /// The rolling counter of one frame: returns the current value and advances it (4 bits).

@@ -19,6 +19,11 @@ pub type StateSubscriber = Subscriber<ipc::Service, StateSample, ()>;
 pub type CommandPublisher = Publisher<ipc::Service, CommandMessage, ()>;
 pub type CommandSubscriber = Subscriber<ipc::Service, CommandMessage, ()>;
 
+/// iceoryx2 takes back what a publisher sent when the publisher goes away, so every
+/// publisher here (the daemon's, `rig-probe send`'s) stays this long after its last sample
+/// for subscribers to read it.
+pub const PUBLISHER_LINGER: std::time::Duration = std::time::Duration::from_millis(200);
+
 /// Room for peers: DAQ tools, probes, recorders.
 const MAX_SUBSCRIBERS: usize = 16;
 const MAX_COMMAND_PUBLISHERS: usize = 16;

@@ -5,15 +5,11 @@
 //! as the tick is done. A full queue drops the sample and counts it (wall clock); in lockstep
 //! the loop waits for room instead, so no sample is ever lost there.
 
-use super::{StateSample, node, state_service, tick_event};
+use super::{PUBLISHER_LINGER, StateSample, node, state_service, tick_event};
+use crate::worker::Worker;
 use crossbeam::queue::ArrayQueue;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
-use std::thread::{self, JoinHandle};
-use std::time::Duration;
-
-/// How long the publisher outlives the last sample it sent.
-pub const LINGER_ON_EXIT: Duration = Duration::from_millis(200);
 
 #[derive(Debug, Default)]
 pub struct OutboxStats {
@@ -26,10 +22,9 @@ pub struct OutboxStats {
 
 pub struct Outbox {
     queue: Arc<ArrayQueue<StateSample>>,
-    thread: thread::Thread,
-    stop: Arc<AtomicBool>,
-    join: Option<JoinHandle<()>>,
     pub stats: Arc<OutboxStats>,
+    /// Dropped last: stops the publisher thread after it has published what is queued.
+    thread: Worker,
 }
 
 /// Where and how the publisher thread runs.
@@ -46,27 +41,24 @@ impl Outbox {
     /// Starts the thread and waits until its publisher exists (an error names the problem).
     pub fn start(o: OutboxOptions) -> anyhow::Result<Self> {
         let queue = Arc::new(ArrayQueue::new(o.queue_samples));
-        let stop = Arc::new(AtomicBool::new(false));
         let stats = Arc::new(OutboxStats::default());
         let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel::<Result<(), String>>(1);
-        let (q, s, st) = (queue.clone(), stop.clone(), stats.clone());
-        let join = thread::Builder::new()
-            .name("rig-sim-publish".into())
-            .spawn(move || publisher_thread(o, q, s, st, ready_tx))?;
+        let (q, st) = (queue.clone(), stats.clone());
+        let thread = Worker::spawn("rig-sim-publish", move |stop| {
+            publisher_thread(o, q, &stop, st, ready_tx)
+        })?;
         match ready_rx.recv() {
             Ok(Ok(())) => {}
             Ok(Err(e)) => {
-                let _ = join.join();
+                thread.join();
                 anyhow::bail!(e)
             }
             Err(_) => anyhow::bail!("the iceoryx2 publisher thread ended while starting"),
         }
         Ok(Self {
             queue,
-            thread: join.thread().clone(),
-            stop,
-            join: Some(join),
             stats,
+            thread,
         })
     }
 
@@ -82,31 +74,21 @@ impl Outbox {
     pub fn push_waiting(&self, mut sample: StateSample) {
         while let Err(back) = self.queue.push(sample) {
             sample = back;
-            self.thread.unpark();
-            thread::yield_now();
+            self.thread.wake();
+            std::thread::yield_now();
         }
     }
 
     #[inline]
     pub fn wake(&self) {
-        self.thread.unpark();
-    }
-}
-
-impl Drop for Outbox {
-    fn drop(&mut self) {
-        self.stop.store(true, Relaxed);
-        self.thread.unpark();
-        if let Some(j) = self.join.take() {
-            let _ = j.join();
-        }
+        self.thread.wake();
     }
 }
 
 fn publisher_thread(
     o: OutboxOptions,
     queue: Arc<ArrayQueue<StateSample>>,
-    stop: Arc<AtomicBool>,
+    stop: &AtomicBool,
     stats: Arc<OutboxStats>,
     ready: std::sync::mpsc::SyncSender<Result<(), String>>,
 ) {
@@ -154,11 +136,7 @@ fn publisher_thread(
         let mut any = false;
         while let Some(sample) = queue.pop() {
             any = true;
-            let sent = publisher
-                .loan_uninit()
-                .ok()
-                .map(|s| s.write_payload(sample).send().is_ok());
-            if sent == Some(true) {
+            if publisher.send_copy(sample).is_ok() {
                 stats.published.fetch_add(1, Relaxed);
             } else {
                 stats.errors.fetch_add(1, Relaxed);
@@ -170,11 +148,11 @@ fn publisher_thread(
         if stopping {
             // iceoryx2 takes back what a publisher sent when the publisher goes away: stay a
             // moment so subscribers can read the last samples.
-            thread::sleep(LINGER_ON_EXIT);
+            std::thread::sleep(PUBLISHER_LINGER);
             return;
         }
         // No timeout: a timed wake-up would land next to the loop's deadline on the same CPU.
         // The loop unparks this thread every tick and once more when stopping.
-        thread::park();
+        std::thread::park();
     }
 }

@@ -138,12 +138,4 @@ impl Rig {
         self.motor.run_at(speed_m_s);
         self.sim.operating = self.model.operating(&self.setup, self.motor.speed_m_s());
     }
-
-    pub fn ticks(&self) -> u64 {
-        self.sim.ticks()
-    }
-
-    pub fn max_speed_m_s(&self) -> f64 {
-        self.motor.max_speed_m_s()
-    }
 }

@@ -33,10 +33,6 @@ impl Motor {
         self.speed_m_s
     }
 
-    pub fn max_speed_m_s(&self) -> f64 {
-        self.max_speed_m_s
-    }
-
     /// Already running at `speed_m_s` (clamped), with that as the setpoint: a run that starts
     /// at speed, as `rig-sim simulate` does.
     pub fn run_at(&mut self, speed_m_s: f64) {

@@ -18,7 +18,7 @@ pub struct SendArgs {
     #[arg(long, default_value = "1", value_parser = clap::value_parser!(u8).range(0..=15))]
     counter: u8,
     /// iceoryx2: how long to stay after sending, so the daemon reads the command, ms.
-    #[arg(long, default_value = "200")]
+    #[arg(long, default_value_t = ipc::PUBLISHER_LINGER.as_millis() as u64)]
     linger_ms: u64,
     #[command(subcommand)]
     what: What,
