@@ -71,22 +71,31 @@ fn stepping_the_plant_allocates_nothing() {
 mod daemon_loop {
     //! The whole real-time tick: iceoryx2 commands in, samples out to the publisher thread (a
     //! real ipc service, a subscriber on the other end), CAN command frames in and sensor
-    //! frames out through the lock-free queues, the plant, the sensors and the histograms.
+    //! frames out through the lock-free queues, the plant, the sensors and the histograms;
+    //! with config/scenarios/every-fault.toml playing (every fault kind, ramps, conicity
+    //! changes), `ctl` requests answered and `--record` taking every frame and sample.
     use super::{ALLOCATIONS, watch};
     use rig_sim::can::frames::command;
     use rig_sim::can::io::CanLink;
     use rig_sim::config::RigConfig;
+    use rig_sim::ctl::link::CtlLink;
     use rig_sim::daemon::clock::{Clock, ClockKind};
+    use rig_sim::daemon::limits;
+    use rig_sim::daemon::player::Player;
     use rig_sim::daemon::tick::{FrameDividers, LoopSettings, Observer, Ports, TickLoop};
     use rig_sim::ipc::outbox::{Outbox, OutboxOptions};
     use rig_sim::ipc::{self, CommandLimits, CommandMessage};
     use rig_sim::model::RigModel;
+    use rig_sim::record::Recorder;
     use rig_sim::rig::build::substep_plan;
     use rig_sim::rig::{Command, Rig};
+    use rig_sim::scenario::words::{self, Request};
+    use rig_sim::scenario::{self, Timeline};
     use std::sync::atomic::{AtomicBool, Ordering};
 
     const WARM_UP_TICKS: u64 = 200;
-    const TICKS: u64 = 5_200;
+    /// The scenario's 8.5 s at 1 kHz.
+    const TICKS: u64 = 8_500;
 
     /// Turns the counter on after the warm-up, and feeds commands from both transports while
     /// watching (the feeding itself is not the loop's work, so it is not watched).
@@ -94,6 +103,9 @@ mod daemon_loop {
         can: &'a CanLink,
         commands: &'a ipc::CommandPublisher,
         counter: u8,
+        ctl: &'a CtlLink,
+        requests: [Request; 3],
+        replies: u64,
     }
 
     impl Observer for Feeder<'_> {
@@ -101,6 +113,13 @@ mod daemon_loop {
             watch(false);
             // Drain what the bus would have taken, so the queue never fills.
             while self.can.take_sent().is_some() {}
+            while self.ctl.replies.pop().is_some() {
+                self.replies += 1;
+            }
+            if ticks.is_multiple_of(250) {
+                let r = self.requests[(ticks / 250) as usize % 3];
+                assert!(self.ctl.requests.push((ticks, r)).is_ok());
+            }
             if ticks.is_multiple_of(100) {
                 let c = Command::SetSpeed {
                     speed_m_s: (ticks % 600) as f64 / 100.0,
@@ -132,10 +151,10 @@ mod daemon_loop {
 
         let instance = format!("noalloc-{}", std::process::id());
         let node = ipc::node(&format!("no-alloc-{}", std::process::id())).unwrap();
-        let sub = ipc::state_subscriber(&node, &instance, 8192).unwrap();
+        let sub = ipc::state_subscriber(&node, &instance, 16_384).unwrap();
         let outbox = Outbox::start(OutboxOptions {
             instance: instance.clone(),
-            subscriber_buffer: 8192,
+            subscriber_buffer: 16_384,
             queue_samples: 4096,
             tick_event: true,
             realtime: None,
@@ -165,26 +184,58 @@ mod daemon_loop {
                 max_kick: 0.3,
             },
         };
+        let limits = limits(&config);
+        let every_fault = scenario::parse(
+            include_str!("../config/scenarios/every-fault.toml"),
+            "every-fault.toml",
+            &limits,
+        )
+        .unwrap();
+        let player = Player::new(
+            Timeline::new(every_fault.actions.clone()),
+            every_fault.seed,
+            config.laser.resolution_m,
+        );
+        let ctl = CtlLink::default();
+        let parse = |w: &str| {
+            words::parse(&w.split_whitespace().collect::<Vec<_>>(), &limits, 2000).unwrap()
+        };
+        let requests = [
+            parse("status"),
+            parse("fault rotor noise 0.5 for 0.1"),
+            parse("set speed 2.5"),
+        ];
+        let dir = std::env::temp_dir().join(format!("rig-sim-noalloc-{}", std::process::id()));
+        let recorder = Recorder::start(&dir, "vcan0", 0, true).unwrap();
         let ports = Ports {
             commands: Some(command_sub),
             outbox: Some(&outbox),
             can: Some(&can),
+            ctl: Some(&ctl),
+            record: Some(&recorder),
             lossless: true,
             wake_every_ticks: 1,
         };
         let clock = Clock::start(ClockKind::Virtual { time_scale: 0.0 });
-        let mut lp = TickLoop::new(rig, clock, settings, ports, &stop);
+        let mut lp = TickLoop::new(rig, clock, settings, ports, &stop, player);
         let mut feeder = Feeder {
             can: &can,
             commands: &commands,
             counter: 0,
+            ctl: &ctl,
+            requests,
+            replies: 0,
         };
         let before = ALLOCATIONS.load(Ordering::SeqCst);
         lp.run(&mut feeder);
         watch(false);
         let during = ALLOCATIONS.load(Ordering::SeqCst) - before;
         let counters = lp.counters;
+        let faults = lp.player.counts;
         drop(lp);
+        let record_stats = recorder.stats.clone();
+        drop(recorder);
+        let _ = std::fs::remove_dir_all(&dir);
         while outbox.stats.published.load(Ordering::SeqCst) < TICKS {
             std::thread::sleep(std::time::Duration::from_millis(1));
         }
@@ -193,10 +244,29 @@ mod daemon_loop {
         assert_eq!(counters.ticks, TICKS);
         assert_eq!(
             counters.commands_applied,
-            2 * (TICKS / 100) - 2,
+            2 * (TICKS / 100) - 2 - faults.received_while_bus_off,
             "{counters:?}"
         );
         assert_eq!(counters.rejected_can(), 0);
+        // The scenario, its faults, ctl and the recorder did their work too.
+        assert_eq!(faults.scenario_actions, every_fault.actions.len() as u64);
+        assert!(faults.ctl_actions >= 20, "{faults:?}");
+        assert!(
+            feeder.replies >= TICKS / 250 - 1,
+            "{} replies",
+            feeder.replies
+        );
+        assert!(
+            faults.frames_dropped > 100 && faults.frames_suppressed > 100,
+            "{faults:?}"
+        );
+        assert!(
+            faults.frames_delayed > 500 && faults.received_while_bus_off > 0,
+            "{faults:?}"
+        );
+        assert_eq!(record_stats.samples.load(Ordering::SeqCst), TICKS);
+        assert_eq!(record_stats.sequence_gaps.load(Ordering::SeqCst), 0);
+        assert!(record_stats.frames.load(Ordering::SeqCst) > TICKS);
         let mut received = 0;
         while let Ok(Some(_)) = sub.receive() {
             received += 1;

@@ -25,6 +25,51 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// The real-time daemon: plays the wheelset, roller and gimbal over SocketCAN and iceoryx2.
     Run(RunArgs),
+    /// Control a running daemon: set speed 2.5 | fault laser stuck | status | ... (`ctl help`).
+    Ctl(CtlArgs),
+    /// Send a recorded session's frames (a candump log) onto a CAN interface.
+    Replay(ReplayArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct CtlArgs {
+    /// The daemon's iceoryx2 instance (`rig-sim run --instance`, default `iceoryx2.instance`).
+    #[arg(value_name = "INSTANCE", value_parser = instance_name)]
+    pub instance: String,
+    /// The request, e.g. `set speed 2.5`, `fault laser stuck`, `fault LASER drop 0.3 for 2`,
+    /// `clear`, `status`.
+    #[arg(value_name = "REQUEST", required = true, num_args = 1.., allow_hyphen_values = true)]
+    pub words: Vec<String>,
+    /// Seconds to wait for the answer.
+    #[arg(long, value_name = "S", default_value = "5", value_parser = positive)]
+    pub timeout: f64,
+}
+
+/// Which frames of a recording to send.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ReplayFrames {
+    /// The frames the daemon sent (the rig's sensor frames): stand in for the rig again.
+    Sent,
+    /// The frames the daemon received (the firmware's commands).
+    Received,
+    /// Every frame, in the order recorded.
+    All,
+}
+
+#[derive(Args, Debug)]
+pub struct ReplayArgs {
+    /// A candump log (`--record DIR` writes DIR/can.log).
+    #[arg(value_name = "FILE")]
+    pub file: PathBuf,
+    /// The interface to send on.
+    #[arg(long, value_name = "IFACE")]
+    pub can: String,
+    /// Recorded seconds per wall second: 2 plays twice as fast; 0 sends back to back.
+    #[arg(long, value_name = "X", default_value = "1", allow_negative_numbers = true, value_parser = non_negative)]
+    pub time_scale: f64,
+    /// Which frames to send (lines without a direction flag count as sent).
+    #[arg(long, value_enum, default_value = "sent")]
+    pub frames: ReplayFrames,
 }
 
 #[derive(Subcommand, Debug)]
@@ -270,6 +315,14 @@ pub struct RunArgs {
     /// Jitter budgets, e.g. wakeup_latency.p99=200us,compute.max=50us; exit code 4 if one fails.
     #[arg(long, value_name = "LIST")]
     pub budget: Option<String>,
+    /// Play a scenario file (config/scenarios/*.toml); its duration-s applies unless
+    /// --duration is given.
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
+    /// Record every CAN frame sent and received (DIR/can.log, candump format) and every
+    /// state sample (DIR/samples.csv).
+    #[arg(long, value_name = "DIR")]
+    pub record: Option<PathBuf>,
 }
 
 /// Options of the limit-cycle commands.

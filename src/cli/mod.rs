@@ -2,8 +2,10 @@
 
 mod analyze;
 pub mod args;
+mod ctl;
 mod nonlinear;
 mod output;
+mod replay;
 mod run;
 mod simulate;
 
@@ -30,8 +32,10 @@ pub mod exit {
 
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    if let Command::Run(args) = &cli.command {
-        return run::main(args);
+    match &cli.command {
+        Command::Run(args) => return run::main(args),
+        Command::Ctl(args) => return ctl::main(args),
+        _ => {}
     }
     match run(cli) {
         Ok(()) => ExitCode::from(exit::OK),
@@ -59,7 +63,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Analyze(Analyze::Bifurcation(a)) => nonlinear::bifurcation(&a),
         Command::Analyze(Analyze::Campbell(a)) => nonlinear::campbell(&a),
         Command::Simulate(a) => simulate::run(&a),
-        Command::Run(_) => unreachable!("handled in main: it has its own exit codes"),
+        Command::Replay(a) => replay::run(&a),
+        Command::Run(_) | Command::Ctl(_) => {
+            unreachable!("handled in main: they have their own exit codes")
+        }
     }
 }
 

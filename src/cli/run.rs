@@ -99,6 +99,13 @@ fn options(args: &RunArgs) -> anyhow::Result<RunOptions> {
             time_scale: args.time_scale,
         },
     };
+    let scenario = match &args.scenario {
+        Some(path) => Some(crate::scenario::load(
+            path,
+            &crate::daemon::limits(&config),
+        )?),
+        None => None,
+    };
     let instance = args
         .instance
         .clone()
@@ -115,5 +122,7 @@ fn options(args: &RunArgs) -> anyhow::Result<RunOptions> {
         initial_speed_m_s: args.speed,
         initial_kick_y_m: args.kick_y,
         budgets,
+        scenario,
+        record: args.record.clone(),
     })
 }

@@ -4,23 +4,35 @@
 pub mod budget;
 pub mod clock;
 pub mod histograms;
+pub mod player;
 pub mod realtime;
 pub mod report;
 pub mod tick;
 
+mod plan;
+
+pub use plan::limits;
+
 use crate::can::io::{self as can_io, CanLink};
 use crate::config::RigConfig;
+use crate::ctl::link::CtlLink;
+use crate::ctl::server::{self as ctl_server, ServerOptions};
 use crate::ipc::outbox::{Outbox, OutboxOptions};
 use crate::ipc::{self, CommandLimits};
 use crate::model::RigModel;
 use crate::model::rig::Setup;
-use crate::rig::build::{MAX_KICK, MAX_ROTOR_RAD_S, substep_plan};
+use crate::record::Recorder;
+use crate::rig::build::{MAX_KICK, MAX_ROTOR_RAD_S};
 use crate::rig::{Command, Rig};
+use crate::scenario::{Scenario, Timeline};
 use anyhow::{Context, bail};
 use budget::Budget;
 use clock::{Clock, ClockKind};
+use player::Player;
 use realtime::RtStatus;
+use report::RecordSummary;
 use report::{CanSummary, IpcSummary, Report};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::{Instant, SystemTime};
@@ -49,6 +61,9 @@ pub struct RunOptions {
     pub initial_speed_m_s: f64,
     pub initial_kick_y_m: f64,
     pub budgets: Vec<Budget>,
+    pub scenario: Option<Scenario>,
+    /// `--record DIR`.
+    pub record: Option<PathBuf>,
 }
 
 /// Stack for the loop thread, all touched before the first tick.
@@ -62,6 +77,7 @@ const OUTBOX_SAMPLES: usize = 4096;
 /// What the loop thread hands back.
 struct LoopResult {
     counters: Counters,
+    faults: crate::ctl::link::FaultCounts,
     histograms: histograms::Histograms,
     realtime: RtStatus,
     error: Option<anyhow::Error>,
@@ -89,6 +105,9 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>) -> (Report, Option<anyhow::E
         can: None,
         ipc: IpcSummary::default(),
         realtime: RtStatus::default(),
+        scenario: opts.scenario.as_ref().map(|s| s.name.clone()),
+        faults: Default::default(),
+        record: None,
     };
     let result = run_inner(&opts, &stop, &mut report);
     report.wall = wall.elapsed();
@@ -115,7 +134,13 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     if wall_clock {
         realtime::check_cpu(c.realtime.cpu).map_err(anyhow::Error::msg)?;
     }
-    let plan = substep_plan(c, &opts.model, opts.setup, opts.initial_speed_m_s)?;
+    let plan = plan::substeps(
+        c,
+        &opts.model,
+        opts.setup,
+        opts.initial_speed_m_s,
+        opts.scenario.as_ref(),
+    )?;
     report.substeps = plan.substeps;
     eprintln!(
         "rig-sim: {} Hz, step in {} RK4 substeps, {}, {} coefficients",
@@ -150,6 +175,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     let dividers = dividers(c)?;
     let max_ticks = opts
         .duration_s
+        .or(opts.scenario.as_ref().and_then(|s| s.duration_s))
         .map(|s| (s * c.realtime.rate_hz).round() as u64);
     let settings = LoopSettings {
         period_ns: (1e9 / c.realtime.rate_hz).round() as u64,
@@ -170,6 +196,49 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
             psi_rad: 0.0,
         });
     }
+
+    let player = match &opts.scenario {
+        Some(s) => {
+            eprintln!(
+                "rig-sim: scenario `{}`: {} actions",
+                s.name,
+                s.actions.len()
+            );
+            Player::new(
+                Timeline::new(s.actions.clone()),
+                s.seed,
+                c.laser.resolution_m,
+            )
+        }
+        None => Player::new(Timeline::default(), 0, c.laser.resolution_m),
+    };
+    let recorder = match &opts.record {
+        Some(dir) => {
+            let iface = link
+                .as_ref()
+                .map_or(c.can.interface.as_str(), |l| l.interface.as_str());
+            let epoch_us = if wall_clock { unix_time_us() } else { 0 };
+            let r = Recorder::start(dir, iface, epoch_us, !wall_clock)?;
+            eprintln!("rig-sim: recording to {}", dir.display());
+            Some(r)
+        }
+        None => None,
+    };
+    let ctl_link = Arc::new(CtlLink::default());
+    let ctl_thread = ctl_server::start(
+        ServerOptions {
+            instance: opts.instance.clone(),
+            limits: plan::limits(c),
+            check_conicity: plan::conicity_check(
+                c,
+                &opts.model,
+                opts.setup,
+                opts.initial_speed_m_s,
+                plan.substeps,
+            ),
+        },
+        ctl_link.clone(),
+    )?;
 
     let outbox = Outbox::start(OutboxOptions {
         instance: opts.instance.clone(),
@@ -193,8 +262,19 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
                 let out = LoopOutputs {
                     outbox: &outbox,
                     can: link.as_ref(),
+                    ctl: &ctl_link,
+                    record: recorder.as_ref(),
                 };
-                loop_thread(rig, settings, thread_opts, out, stop, rt, &mut NoObserver)
+                loop_thread(
+                    rig,
+                    player,
+                    settings,
+                    thread_opts,
+                    out,
+                    stop,
+                    rt,
+                    &mut NoObserver,
+                )
             })
             .context("cannot start the real-time thread")?
             .join()
@@ -203,6 +283,14 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     report.counters = result.counters;
     report.histograms = result.histograms;
     report.realtime = result.realtime;
+    report.faults = result.faults;
+    drop(ctl_thread);
+    if let Some(r) = recorder {
+        let (dir, stats) = (r.dir.clone(), r.stats.clone());
+        // Dropping it writes what is queued and flushes the files.
+        drop(r);
+        report.record = Some(RecordSummary::of(&dir, &stats));
+    }
     // Stopping the threads flushes their queues; count afterwards.
     let ipc_stats = outbox.stats.clone();
     drop(outbox);
@@ -264,12 +352,16 @@ struct ThreadOptions {
 struct LoopOutputs<'a> {
     outbox: &'a Outbox,
     can: Option<&'a CanLink>,
+    ctl: &'a CtlLink,
+    record: Option<&'a Recorder>,
 }
 
 /// The real-time thread: enter real time, open the command subscriber here (its node belongs
 /// to this thread), then loop.
+#[allow(clippy::too_many_arguments)]
 fn loop_thread(
     rig: Rig,
+    player: Player,
     settings: LoopSettings,
     t: ThreadOptions,
     out: LoopOutputs<'_>,
@@ -279,6 +371,7 @@ fn loop_thread(
 ) -> LoopResult {
     let failed = |rt: RtStatus, e: anyhow::Error| LoopResult {
         counters: Counters::default(),
+        faults: Default::default(),
         histograms: Default::default(),
         realtime: rt,
         error: Some(e),
@@ -310,6 +403,8 @@ fn loop_thread(
         commands: Some(commands),
         outbox: Some(out.outbox),
         can: out.can,
+        ctl: Some(out.ctl),
+        record: out.record,
         lossless: !matches!(t.clock, ClockKind::Wall),
         wake_every_ticks: match t.clock {
             ClockKind::Virtual { time_scale } if time_scale <= 0.0 => LOCKSTEP_WAKE_EVERY_TICKS,
@@ -317,12 +412,13 @@ fn loop_thread(
         },
     };
     let clock = Clock::start(t.clock);
-    let mut lp = TickLoop::new(rig, clock, settings, ports, stop);
+    let mut lp = TickLoop::new(rig, clock, settings, ports, stop, player);
     lp.run(observer);
-    let (counters, histograms) = (lp.counters, lp.histograms);
+    let (counters, histograms, faults) = (lp.counters, lp.histograms, lp.player.counts);
     drop(node);
     LoopResult {
         counters,
+        faults,
         histograms,
         realtime: rt,
         error: None,
@@ -341,4 +437,10 @@ fn command_subscriber(instance: &str) -> anyhow::Result<CommandPorts> {
         .create()
         .map_err(|e| anyhow::anyhow!("iceoryx2 command subscriber: {e:?}"))?;
     Ok((node, commands))
+}
+
+fn unix_time_us() -> u64 {
+    SystemTime::now()
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .map_or(0, |d| d.as_micros() as u64)
 }

@@ -7,6 +7,7 @@ use super::realtime::RtStatus;
 use super::tick::Counters;
 use crate::can::Reject;
 use crate::can::io::CanStats;
+use crate::ctl::link::FaultCounts;
 use hdrhistogram::serialization::V2DeflateSerializer;
 use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
 use serde_json::{Value, json};
@@ -66,6 +67,30 @@ impl IpcSummary {
     }
 }
 
+/// `--record`'s counters at the end of the run.
+#[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct RecordSummary {
+    pub dir: String,
+    pub frames: u64,
+    pub samples: u64,
+    pub lost: u64,
+    pub sequence_gaps: u64,
+    pub write_errors: u64,
+}
+
+impl RecordSummary {
+    pub fn of(dir: &Path, s: &crate::record::RecordStats) -> Self {
+        Self {
+            dir: dir.display().to_string(),
+            frames: s.frames.load(Relaxed),
+            samples: s.samples.load(Relaxed),
+            lost: s.lost.load(Relaxed),
+            sequence_gaps: s.sequence_gaps.load(Relaxed),
+            write_errors: s.write_errors.load(Relaxed),
+        }
+    }
+}
+
 pub struct Report {
     pub rate_hz: f64,
     pub clock: String,
@@ -80,6 +105,10 @@ pub struct Report {
     pub can: Option<CanSummary>,
     pub ipc: IpcSummary,
     pub realtime: RtStatus,
+    /// The scenario's name, if one ran.
+    pub scenario: Option<String>,
+    pub faults: FaultCounts,
+    pub record: Option<RecordSummary>,
 }
 
 /// The process's peak resident set (VmHWM) in KiB, from /proc/self/status.
@@ -165,6 +194,31 @@ impl Report {
             "iceoryx2: published {}, dropped {}, errors {}",
             self.ipc.published, self.ipc.dropped, self.ipc.errors
         );
+        if let Some(name) = &self.scenario {
+            let _ = writeln!(out, "scenario: {name}");
+        }
+        let f = &self.faults;
+        if *f != FaultCounts::default() {
+            let _ = writeln!(
+                out,
+                "scenario actions {}, ctl actions {}; faults: frames dropped {}, suppressed {}, delayed {} (delay overflow {}), unheard while bus-off {}, refused {}",
+                f.scenario_actions,
+                f.ctl_actions,
+                f.frames_dropped,
+                f.frames_suppressed,
+                f.frames_delayed,
+                f.delay_overflow,
+                f.received_while_bus_off,
+                f.faults_refused
+            );
+        }
+        if let Some(r) = &self.record {
+            let _ = writeln!(
+                out,
+                "recorded to {}: {} frames, {} samples, lost {}, sequence gaps {}, write errors {}",
+                r.dir, r.frames, r.samples, r.lost, r.sequence_gaps, r.write_errors
+            );
+        }
         let _ = writeln!(
             out,
             "peak RSS: {} KiB",
@@ -221,6 +275,9 @@ impl Report {
             "exit": self.exit,
             "peak_rss_kib": peak_rss_kib(),
             "realtime": self.realtime,
+            "scenario": self.scenario,
+            "faults": self.faults,
+            "record": self.record,
         });
         for (name, h) in self.histograms.all() {
             v[name] = serde_json::to_value(Summary::of(h)).expect("plain numbers");

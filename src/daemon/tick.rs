@@ -12,12 +12,19 @@
 
 use super::clock::{Clock, monotonic_ns};
 use super::histograms::Histograms;
+use super::player::Player;
 use crate::can::CommandDecoder;
+use crate::can::RawFrame;
 use crate::can::frames::{self, StatusInfo};
 use crate::can::io::CanLink;
+use crate::ctl::link::{CtlLink, REQUESTS_PER_TICK, Reply, Snapshot};
+use crate::faults::BusVerdict;
 use crate::ipc::outbox::Outbox;
 use crate::ipc::{CommandLimits, CommandSubscriber, StateSample};
+use crate::record::candump::Direction;
+use crate::record::{Record, Recorder};
 use crate::rig::{Command, Reading, Rig};
+use crate::scenario::words::Request;
 use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
 
 /// Ticks between two frames of each sensor frame (1 = every tick).
@@ -45,6 +52,10 @@ pub struct Ports<'a> {
     pub commands: Option<CommandSubscriber>,
     pub outbox: Option<&'a Outbox>,
     pub can: Option<&'a CanLink>,
+    /// `rig-sim ctl` requests from the control thread.
+    pub ctl: Option<&'a CtlLink>,
+    /// `--record`: every frame sent and received, every sample.
+    pub record: Option<&'a Recorder>,
     /// Lockstep: wait for room in the outbox rather than drop a sample.
     pub lossless: bool,
     /// Wake the publisher and CAN threads every this many ticks (1 on the wall clock; more
@@ -93,7 +104,11 @@ pub struct TickLoop<'a> {
     pub stop: &'a AtomicBool,
     pub counters: Counters,
     pub histograms: Histograms,
+    /// The scenario, the faults, the delayed frames.
+    pub player: Player,
     decoder: CommandDecoder,
+    /// The last tick's reading (what `ctl status` reports).
+    last: Reading,
     frame_counters: [u8; 4],
     dropped_at_last_status: u64,
     /// Frames queued since the CAN thread was last woken (at 10 kHz with 1 kHz frames, nine
@@ -108,8 +123,11 @@ impl<'a> TickLoop<'a> {
         settings: LoopSettings,
         ports: Ports<'a>,
         stop: &'a AtomicBool,
+        player: Player,
     ) -> Self {
         Self {
+            player,
+            last: Reading::default(),
             decoder: CommandDecoder::new(settings.limits.max_speed_m_s),
             rig,
             clock,
@@ -165,10 +183,16 @@ impl<'a> TickLoop<'a> {
             }
 
             self.take_commands();
+            self.take_ctl();
             let mut publish_ns = 0;
             for _ in 0..steps {
-                let reading = self.rig.tick();
+                self.player.before_tick(self.counters.ticks, &mut self.rig);
+                let mut reading = self.rig.tick();
                 self.counters.ticks += 1;
+                if !self.player.faults.is_empty() {
+                    self.player.faults.apply_sensors(&mut reading);
+                }
+                self.last = reading;
                 publish_ns += self.publish(&reading, late);
             }
             if self
@@ -183,6 +207,9 @@ impl<'a> TickLoop<'a> {
                     && std::mem::take(&mut self.can_pending)
                 {
                     can.wake();
+                }
+                if let Some(r) = self.ports.record {
+                    r.wake();
                 }
             }
             self.histograms.publish.saturating_record(publish_ns);
@@ -205,6 +232,17 @@ impl<'a> TickLoop<'a> {
         }
         if let Some(can) = self.ports.can {
             while let Some(frame) = can.receive() {
+                if self.player.faults.bus_off() {
+                    self.player.counts.received_while_bus_off += 1;
+                    continue;
+                }
+                if let Some(r) = self.ports.record {
+                    r.push(Record::Frame {
+                        time_s: self.last.sim_time_s,
+                        direction: Direction::Received,
+                        frame,
+                    });
+                }
                 match self.decoder.decode(&frame) {
                     Ok(c) => apply(&mut self.rig, &mut self.counters, &c),
                     Err(r) => self.counters.commands_rejected_can[r as usize] += 1,
@@ -213,18 +251,68 @@ impl<'a> TickLoop<'a> {
         }
     }
 
+    /// Answers `rig-sim ctl`: acts, then replies with the state before and after.
+    fn take_ctl(&mut self) {
+        let Some(ctl) = self.ports.ctl else { return };
+        for _ in 0..REQUESTS_PER_TICK {
+            let Some((seq, request)) = ctl.requests.pop() else {
+                return;
+            };
+            let before = self.snapshot();
+            let outcome = match request {
+                Request::Status => Ok(()),
+                Request::Act(a) => {
+                    self.player.counts.ctl_actions += 1;
+                    self.player.act(&a, self.counters.ticks, &mut self.rig)
+                }
+            };
+            let after = self.snapshot();
+            let _ = ctl.replies.push(Reply {
+                seq,
+                outcome,
+                before,
+                after,
+            });
+        }
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        let r = &self.last;
+        Snapshot {
+            tick: self.counters.ticks,
+            sim_time_s: r.sim_time_s,
+            speed_m_s: r.roller_speed_m_s,
+            setpoint_m_s: self.rig.setpoint_m_s(),
+            ramping: self.rig.ramping(),
+            gimbal_locked: self.rig.gimbal_locked(),
+            rotor_driven: r.rotor_driven,
+            rotor_rad_s: r.rotor_rad_s,
+            conicity: self.rig.conicity(),
+            y_m: self.rig.state()[0],
+            psi_rad: self.rig.state()[1],
+            xi_rad: self.rig.state()[2],
+            faults: self.player.faults.slots(),
+            counters: self.counters,
+            fault_counts: self.player.counts,
+            scenario_remaining: self.player.timeline.remaining(),
+        }
+    }
+
     /// Hands one tick's sample and its due CAN frames to their threads; returns the time it
     /// took in ns.
     fn publish(&mut self, r: &Reading, late: bool) -> u64 {
         let started = monotonic_ns();
         let tick = self.counters.ticks;
+        let sample = StateSample::new(r, tick, started, self.counters.overruns, late);
         if let Some(outbox) = self.ports.outbox {
-            let sample = StateSample::new(r, tick, started, self.counters.overruns, late);
             if self.ports.lossless {
                 outbox.push_waiting(sample);
             } else {
                 outbox.push(sample);
             }
+        }
+        if let Some(rec) = self.ports.record {
+            rec.push(Record::Sample(sample));
         }
         if let Some(can) = self.ports.can {
             self.queue_frames(can, r, tick);
@@ -233,18 +321,23 @@ impl<'a> TickLoop<'a> {
     }
 
     fn queue_frames(&mut self, can: &CanLink, r: &Reading, tick: u64) {
+        while let Some(f) = self.player.delay.release(tick) {
+            self.can_pending = true;
+            self.send(can, f, r.sim_time_s);
+        }
         let d = self.settings.dividers;
         let due = [d.encoder, d.laser, d.gimbal, d.status].map(|n| tick.is_multiple_of(n));
-        self.can_pending |= due.contains(&true);
-        let counters = &mut self.frame_counters;
         if due[0] {
-            can.send(frames::encoder(r, tick, bump(counters, 0)));
+            let f = frames::encoder(r, tick, bump(&mut self.frame_counters, 0));
+            self.emit(can, 0, f, r.sim_time_s, tick);
         }
         if due[1] {
-            can.send(frames::laser(r, tick, bump(counters, 1)));
+            let f = frames::laser(r, tick, bump(&mut self.frame_counters, 1));
+            self.emit(can, 1, f, r.sim_time_s, tick);
         }
         if due[2] {
-            can.send(frames::gimbal(r, tick, bump(counters, 2)));
+            let f = frames::gimbal(r, tick, bump(&mut self.frame_counters, 2));
+            self.emit(can, 2, f, r.sim_time_s, tick);
         }
         if due[3] {
             let dropped = can.stats.dropped();
@@ -254,7 +347,37 @@ impl<'a> TickLoop<'a> {
                 dropped_since_last: dropped > self.dropped_at_last_status,
             };
             self.dropped_at_last_status = dropped;
-            can.send(frames::status(r, &info, bump(counters, 3)));
+            let f = frames::status(r, &info, bump(&mut self.frame_counters, 3));
+            self.emit(can, 3, f, r.sim_time_s, tick);
+        }
+    }
+
+    /// A due sensor frame (slot 0 ENCODER .. 3 STATUS) through the bus faults.
+    fn emit(&mut self, can: &CanLink, slot: usize, f: RawFrame, time_s: f64, tick: u64) {
+        let counts = &mut self.player.counts;
+        match self.player.faults.bus_verdict(slot) {
+            BusVerdict::Send => self.send(can, f, time_s),
+            BusVerdict::Drop => counts.frames_dropped += 1,
+            BusVerdict::Suppress => counts.frames_suppressed += 1,
+            BusVerdict::Delay(ticks) => {
+                if self.player.delay.hold(tick + ticks, f) {
+                    counts.frames_delayed += 1;
+                } else {
+                    counts.delay_overflow += 1;
+                }
+            }
+        }
+    }
+
+    fn send(&mut self, can: &CanLink, f: RawFrame, time_s: f64) {
+        self.can_pending = true;
+        can.send(f);
+        if let Some(r) = self.ports.record {
+            r.push(Record::Frame {
+                time_s,
+                direction: Direction::Sent,
+                frame: f,
+            });
         }
     }
 }

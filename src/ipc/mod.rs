@@ -52,7 +52,7 @@ pub fn node(name: &str) -> anyhow::Result<Node<ipc::Service>> {
         .map_err(|e| anyhow::anyhow!("cannot create the iceoryx2 node: {e:?}"))
 }
 
-fn name(instance: &str, what: &str) -> anyhow::Result<ServiceName> {
+pub(crate) fn name(instance: &str, what: &str) -> anyhow::Result<ServiceName> {
     let full = service_name(instance, what);
     ServiceName::new(&full).map_err(|e| anyhow::anyhow!("iceoryx2 service name {full:?}: {e:?}"))
 }

@@ -101,6 +101,21 @@ impl RigModel {
         }
     }
 
+    /// The same rig with another effective conicity: coefficients and plant rebuilt (plain
+    /// arithmetic, no allocation), the contact terms kept.
+    pub fn with_conicity(&self, conicity: f64) -> Self {
+        let mut wheelset = self.wheelset;
+        wheelset.conicity = conicity;
+        let mut model = Self::new(
+            wheelset,
+            self.gyro,
+            self.set,
+            self.plant.regularisation_speed_m_s(),
+        );
+        model.plant = model.plant.with_contact(self.plant.contact());
+        model
+    }
+
     /// The operating point of `setup` at running speed `speed_m_s`.
     pub fn operating(&self, setup: &Setup, speed_m_s: f64) -> Operating {
         Operating {

@@ -75,18 +75,8 @@ impl Rig {
         match *command {
             Command::SetSpeed { speed_m_s } => self.motor.set_setpoint(speed_m_s),
             Command::Gimbal { locked, rotor } => {
-                self.setup.gimbal = if locked { Gimbal::Locked } else { Gimbal::Free };
-                if locked {
-                    // The clamp holds the gimbal at its centre.
-                    self.sim.state[idx::XI] = 0.0;
-                    self.sim.state[idx::XI_DOT] = 0.0;
-                }
-                self.setup.rotor = match rotor {
-                    RotorCommand::Passive => RotorDrive::Passive {
-                        gear_ratio: self.gear_ratio,
-                    },
-                    RotorCommand::Driven { rotor_rad_s } => RotorDrive::Driven { rotor_rad_s },
-                };
+                self.set_gimbal(locked);
+                self.set_rotor(rotor);
             }
             Command::Kick { y_m, psi_rad } => {
                 self.sim.state[idx::Y] += y_m;
@@ -98,6 +88,62 @@ impl Rig {
                 self.roller_angle_rad = 0.0;
             }
         }
+    }
+
+    /// Clamps (the clamp holds the gimbal at its centre) or releases the gimbal.
+    pub fn set_gimbal(&mut self, locked: bool) {
+        self.setup.gimbal = if locked { Gimbal::Locked } else { Gimbal::Free };
+        if locked {
+            self.sim.state[idx::XI] = 0.0;
+            self.sim.state[idx::XI_DOT] = 0.0;
+        }
+    }
+
+    pub fn set_rotor(&mut self, rotor: RotorCommand) {
+        self.setup.rotor = match rotor {
+            RotorCommand::Passive => RotorDrive::Passive {
+                gear_ratio: self.gear_ratio,
+            },
+            RotorCommand::Driven { rotor_rad_s } => RotorDrive::Driven { rotor_rad_s },
+        };
+    }
+
+    /// A setpoint ramp (scenarios and `rig-sim ctl`; the CAN and iceoryx2 commands set steps).
+    pub fn ramp_speed(&mut self, to_m_s: f64, rate_m_s2: f64) {
+        self.motor.ramp_to(to_m_s, rate_m_s2);
+    }
+
+    /// Changes the wheels' conicity from the next step on ([`RigModel::with_conicity`]). The
+    /// caller checks
+    /// that the planned substeps still suffice ([`crate::rig::build::substep_plan`]).
+    pub fn set_conicity(&mut self, conicity: f64) {
+        self.model = self.model.with_conicity(conicity);
+        self.sim.set_plant(self.model.plant);
+    }
+
+    pub fn conicity(&self) -> f64 {
+        self.model.wheelset.conicity
+    }
+
+    pub fn setpoint_m_s(&self) -> f64 {
+        self.motor.setpoint_m_s()
+    }
+
+    pub fn gimbal_locked(&self) -> bool {
+        self.setup.gimbal == Gimbal::Locked
+    }
+
+    /// The true state now.
+    pub fn state(&self) -> State {
+        self.sim.state
+    }
+
+    pub fn model(&self) -> &RigModel {
+        &self.model
+    }
+
+    pub fn ramping(&self) -> bool {
+        self.motor.ramping()
     }
 
     /// One period: the motor moves the roller, the wheelset follows, the sensors sample.

@@ -7,6 +7,8 @@ pub struct Motor {
     max_speed_m_s: f64,
     setpoint_m_s: f64,
     speed_m_s: f64,
+    /// A setpoint ramp under way: (target, rate in m/s^2).
+    ramp: Option<(f64, f64)>,
 }
 
 impl Motor {
@@ -17,12 +19,25 @@ impl Motor {
             max_speed_m_s,
             setpoint_m_s: 0.0,
             speed_m_s: 0.0,
+            ramp: None,
         }
     }
 
-    /// Clamped to `[0, max speed]`; transports reject out-of-range values before this.
+    /// Clamped to `[0, max speed]`; transports reject out-of-range values before this. Ends
+    /// a ramp under way.
     pub fn set_setpoint(&mut self, speed_m_s: f64) {
         self.setpoint_m_s = speed_m_s.clamp(0.0, self.max_speed_m_s);
+        self.ramp = None;
+    }
+
+    /// Moves the setpoint towards `to_m_s` (clamped) at `rate_m_s2`, one step per
+    /// [`Motor::advance`]; the speed follows it through the lag and the acceleration limit.
+    pub fn ramp_to(&mut self, to_m_s: f64, rate_m_s2: f64) {
+        self.ramp = Some((to_m_s.clamp(0.0, self.max_speed_m_s), rate_m_s2.abs()));
+    }
+
+    pub fn ramping(&self) -> bool {
+        self.ramp.is_some()
     }
 
     pub fn setpoint_m_s(&self) -> f64 {
@@ -43,10 +58,22 @@ impl Motor {
     pub fn reset(&mut self) {
         self.setpoint_m_s = 0.0;
         self.speed_m_s = 0.0;
+        self.ramp = None;
     }
 
-    /// Advances by `dt_s` (exact first-order response, then the acceleration limit).
+    /// Advances by `dt_s` (the ramp's setpoint step, the exact first-order response, then
+    /// the acceleration limit).
     pub fn advance(&mut self, dt_s: f64) -> f64 {
+        if let Some((to, rate)) = self.ramp {
+            let step = rate * dt_s;
+            let gap = to - self.setpoint_m_s;
+            if gap.abs() <= step {
+                self.setpoint_m_s = to;
+                self.ramp = None;
+            } else {
+                self.setpoint_m_s += step.copysign(gap);
+            }
+        }
         let error = self.setpoint_m_s - self.speed_m_s;
         let lag_step = if self.time_constant_s > 0.0 {
             error * (1.0 - (-dt_s / self.time_constant_s).exp())

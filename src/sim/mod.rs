@@ -50,6 +50,11 @@ impl Simulation {
         self.ticks as f64 * self.stepper.step_s
     }
 
+    /// A changed plant from the next step on (a parameter changed at run time).
+    pub fn set_plant(&mut self, plant: LinearPlant) {
+        self.plant = plant;
+    }
+
     pub fn stepper(&self) -> FixedStep {
         self.stepper
     }

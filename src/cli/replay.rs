@@ -1,0 +1,132 @@
+//! `rig-sim replay FILE --can IFACE`: sends a recorded session's frames with their recorded
+//! spacing (divided by --time-scale), in the recorded order.
+
+use super::args::{ReplayArgs, ReplayFrames};
+use crate::can::io::explain_open_error;
+use crate::record::candump::{self, Direction, LogFrame};
+use anyhow::Context;
+use socketcan::{CanFrame, CanSocket, EmbeddedFrame, Socket, StandardId};
+use std::time::{Duration, Instant};
+
+/// Retries of a frame the kernel's queue had no room for, 100 us apart.
+const NO_BUFFER_RETRIES: u32 = 1000;
+
+/// The frames to send, and the wall-time offset of each from the first, in ns.
+pub fn schedule(frames: &[LogFrame], which: ReplayFrames, time_scale: f64) -> Vec<(u64, LogFrame)> {
+    let chosen: Vec<&LogFrame> = frames
+        .iter()
+        .filter(|f| match which {
+            ReplayFrames::All => true,
+            ReplayFrames::Sent => f.direction != Some(Direction::Received),
+            ReplayFrames::Received => f.direction == Some(Direction::Received),
+        })
+        .collect();
+    let t0 = chosen.first().map_or(0, |f| f.time_us);
+    chosen
+        .into_iter()
+        .map(|f| {
+            let offset_ns = if time_scale > 0.0 {
+                (f.time_us.saturating_sub(t0) as f64 * 1e3 / time_scale).round() as u64
+            } else {
+                0
+            };
+            (offset_ns, *f)
+        })
+        .collect()
+}
+
+pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
+    let text = std::fs::read_to_string(&args.file)
+        .with_context(|| format!("cannot read {}", args.file.display()))?;
+    let frames =
+        candump::parse_log(&text).map_err(|e| anyhow::anyhow!("{}: {e}", args.file.display()))?;
+    let plan = schedule(&frames, args.frames, args.time_scale);
+    anyhow::ensure!(
+        !plan.is_empty(),
+        "{}: no {:?} frames to replay",
+        args.file.display(),
+        args.frames
+    );
+    let socket = CanSocket::open(&args.can)
+        .map_err(|e| anyhow::anyhow!(explain_open_error(&args.can, &e)))?;
+    let started = Instant::now();
+    let mut retried = 0_u64;
+    for (offset_ns, f) in &plan {
+        let due = started + Duration::from_nanos(*offset_ns);
+        let now = Instant::now();
+        if due > now {
+            std::thread::sleep(due - now);
+        }
+        let frame = StandardId::new(f.frame.id)
+            .and_then(|id| CanFrame::new(id, &f.frame.data[..usize::from(f.frame.len)]))
+            .ok_or_else(|| anyhow::anyhow!("frame {:03X} cannot be built", f.frame.id))?;
+        let mut tries = 0;
+        loop {
+            match socket.write_frame(&frame) {
+                Ok(()) => break,
+                Err(e) if e.raw_os_error() == Some(libc::ENOBUFS) && tries < NO_BUFFER_RETRIES => {
+                    tries += 1;
+                    retried += 1;
+                    std::thread::sleep(Duration::from_micros(100));
+                }
+                Err(e) => anyhow::bail!(
+                    "sending on {}: {}",
+                    args.can,
+                    explain_open_error(&args.can, &e)
+                ),
+            }
+        }
+    }
+    let span_s = plan.last().map_or(0.0, |(o, _)| *o as f64 * 1e-9);
+    eprintln!(
+        "rig-sim: replayed {} frames on {} in {:.3} s (schedule {:.3} s at time scale {}; {} retries on a full queue)",
+        plan.len(),
+        args.can,
+        started.elapsed().as_secs_f64(),
+        span_s,
+        args.time_scale,
+        retried
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::can::RawFrame;
+
+    fn at(time_us: u64, id: u16, direction: Option<Direction>) -> LogFrame {
+        LogFrame {
+            time_us,
+            frame: RawFrame {
+                id,
+                ..RawFrame::default()
+            },
+            direction,
+        }
+    }
+
+    #[test]
+    fn schedule_keeps_order_and_scales_spacing() {
+        let log = [
+            at(1_000_000, 0x100, Some(Direction::Sent)),
+            at(1_000_500, 0x200, Some(Direction::Received)),
+            at(1_002_000, 0x101, Some(Direction::Sent)),
+            at(1_004_000, 0x102, None),
+        ];
+        let s = schedule(&log, ReplayFrames::Sent, 2.0);
+        let ids: Vec<u16> = s.iter().map(|(_, f)| f.frame.id).collect();
+        assert_eq!(ids, [0x100, 0x101, 0x102]);
+        assert_eq!(
+            s.iter().map(|(o, _)| *o).collect::<Vec<_>>(),
+            [0, 1_000_000, 2_000_000]
+        );
+        let r = schedule(&log, ReplayFrames::Received, 1.0);
+        assert_eq!(r.len(), 1);
+        assert!(
+            schedule(&log, ReplayFrames::All, 0.0)
+                .iter()
+                .all(|(o, _)| *o == 0)
+        );
+    }
+}

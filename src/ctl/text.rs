@@ -1,0 +1,158 @@
+//! What the daemon answers: the change a request made, or the status, in words.
+
+use super::link::{Reply, Snapshot};
+use crate::faults::{BusFault, Fault, SensorFault};
+use crate::rig::RotorCommand;
+use crate::scenario::Action;
+use crate::scenario::words::Request;
+use std::fmt::Write;
+
+pub fn fault(f: &Fault, rate_hz: f64) -> String {
+    let what = match f {
+        Fault::Sensor { fault, .. } => match *fault {
+            SensorFault::Stuck { value: Some(v) } => format!(" at {v}"),
+            SensorFault::Stuck { value: None } => " at its last reading".into(),
+            SensorFault::Offset { value } => format!(" by {value}"),
+            SensorFault::Gain { factor } => format!(" x{factor}"),
+            SensorFault::Noise { sigma } => format!(", sigma {sigma}"),
+            SensorFault::Dropout => String::new(),
+            SensorFault::Saturation { limit } => format!(" at ±{limit}"),
+        },
+        Fault::Bus { fault, .. } => match *fault {
+            BusFault::Drop { share } => format!(" {:.1} % of sends", share * 100.0),
+            BusFault::Delay { ticks } => format!(" by {} ms", ticks as f64 * 1e3 / rate_hz),
+            BusFault::Stop | BusFault::BusOff => String::new(),
+        },
+    };
+    format!("{} {}{what}", f.target(), f.kind())
+}
+
+fn rotor(s: &Snapshot) -> String {
+    if s.rotor_driven {
+        format!("driven at {:.2} rad/s", s.rotor_rad_s)
+    } else {
+        format!("passive ({:.2} rad/s)", s.rotor_rad_s)
+    }
+}
+
+fn gimbal(s: &Snapshot) -> &'static str {
+    if s.gimbal_locked { "locked" } else { "free" }
+}
+
+fn active_faults(s: &Snapshot, rate_hz: f64) -> String {
+    let list: Vec<String> = s
+        .faults
+        .iter()
+        .flatten()
+        .map(|a| {
+            let until = match a.until_tick {
+                Some(t) => format!("until t = {:.3} s", t as f64 / rate_hz),
+                None => "until cleared".into(),
+            };
+            format!("{} (id {}, {until})", fault(&a.fault, rate_hz), a.id)
+        })
+        .collect();
+    if list.is_empty() {
+        "none".into()
+    } else {
+        list.join("; ")
+    }
+}
+
+/// The answer to `request` given the loop's reply.
+pub fn describe(request: &Request, reply: &Reply, rate_hz: f64) -> String {
+    let (b, a) = (&reply.before, &reply.after);
+    let at = format!("at t = {:.3} s (tick {})", a.sim_time_s, a.tick);
+    if let Err(why) = reply.outcome {
+        return format!("refused {at}: {why}");
+    }
+    let action = match request {
+        Request::Status => return status(a, rate_hz),
+        Request::Act(action) => action,
+    };
+    match *action {
+        Action::SetSpeed { .. } => format!(
+            "speed setpoint {:.3} -> {:.3} m/s {at} (roller at {:.3} m/s)",
+            b.setpoint_m_s, a.setpoint_m_s, a.speed_m_s
+        ),
+        Action::Ramp { to_m_s, rate_m_s2 } => format!(
+            "ramping the speed setpoint from {:.3} to {to_m_s:.3} m/s at {rate_m_s2} m/s^2 {at}",
+            a.setpoint_m_s
+        ),
+        Action::Gimbal { .. } => format!("gimbal {} -> {} {at}", gimbal(b), gimbal(a)),
+        Action::Rotor(r) => format!(
+            "rotor {} -> {} {at}",
+            rotor(b),
+            match r {
+                RotorCommand::Passive => "passive (geared to the axle)".to_string(),
+                RotorCommand::Driven { rotor_rad_s } => format!("driven at {rotor_rad_s:.2} rad/s"),
+            }
+        ),
+        Action::Kick { y_m, psi_rad } => format!(
+            "kicked by y {y_m} m, psi {psi_rad} rad {at}: y {:.6} -> {:.6} m, psi {:.6} -> {:.6} rad",
+            b.y_m, a.y_m, b.psi_rad, a.psi_rad
+        ),
+        Action::Reset => format!("reset {at}: wheelset at rest, roller stopped, encoder at 0"),
+        Action::Conicity(_) => format!("conicity {} -> {} {at}", b.conicity, a.conicity),
+        Action::FaultOn { fault: f, .. } => format!(
+            "fault on {at}: {}; active faults: {}",
+            fault(&f, rate_hz),
+            active_faults(a, rate_hz)
+        ),
+        Action::ClearFaults { target } => {
+            let n = b.faults.iter().flatten().count() - a.faults.iter().flatten().count();
+            format!(
+                "cleared {n} fault(s) on {} {at}; active faults: {}",
+                target.unwrap_or("every target"),
+                active_faults(a, rate_hz)
+            )
+        }
+    }
+}
+
+/// `rig-sim ctl INSTANCE status`.
+pub fn status(s: &Snapshot, rate_hz: f64) -> String {
+    let c = &s.counters;
+    let f = &s.fault_counts;
+    let mut out = String::new();
+    let _ = writeln!(out, "t = {:.3} s, tick {}", s.sim_time_s, s.tick);
+    let _ = writeln!(
+        out,
+        "roller {:.3} m/s, setpoint {:.3} m/s{}",
+        s.speed_m_s,
+        s.setpoint_m_s,
+        if s.ramping { " (ramping)" } else { "" }
+    );
+    let _ = writeln!(
+        out,
+        "gimbal {}, rotor {}, conicity {}",
+        gimbal(s),
+        rotor(s),
+        s.conicity
+    );
+    let _ = writeln!(
+        out,
+        "wheelset y {:.6} m, psi {:.6} rad, gimbal xi {:.6} rad",
+        s.y_m, s.psi_rad, s.xi_rad
+    );
+    let _ = writeln!(out, "faults: {}", active_faults(s, rate_hz));
+    let _ = writeln!(
+        out,
+        "commands applied {}, rejected {} (CAN) {} (iceoryx2); overruns {}",
+        c.commands_applied,
+        c.rejected_can(),
+        c.commands_rejected_ipc,
+        c.overruns
+    );
+    let _ = writeln!(
+        out,
+        "scenario actions played {} ({} to come), ctl actions {}",
+        f.scenario_actions, s.scenario_remaining, f.ctl_actions
+    );
+    let _ = write!(
+        out,
+        "fault effects: {} frames dropped, {} suppressed, {} delayed, {} heard nothing while bus-off",
+        f.frames_dropped, f.frames_suppressed, f.frames_delayed, f.received_while_bus_off
+    );
+    out
+}

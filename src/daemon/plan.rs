@@ -1,0 +1,61 @@
+//! The run's substep plan with a scenario's parameter changes in it, and the limits and
+//! checks `rig-sim ctl` applies.
+
+use crate::config::RigConfig;
+use crate::ctl::server::ConicityCheck;
+use crate::integrator::SubstepPlan;
+use crate::model::RigModel;
+use crate::model::rig::Setup;
+use crate::rig::build::{MAX_KICK, MAX_ROTOR_RAD_S, substep_plan};
+use crate::scenario::{Limits, Scenario};
+
+/// What scenario files and ctl requests may ask for under this configuration.
+pub fn limits(c: &RigConfig) -> Limits {
+    Limits {
+        rate_hz: c.realtime.rate_hz,
+        max_speed_m_s: c.roller.max_speed_m_s,
+        max_rotor_rad_s: MAX_ROTOR_RAD_S,
+        max_kick: MAX_KICK,
+    }
+}
+
+/// Substeps enough for the configured rig and for every conicity the scenario sets.
+pub fn substeps(
+    c: &RigConfig,
+    model: &RigModel,
+    setup: Setup,
+    speed_m_s: f64,
+    scenario: Option<&Scenario>,
+) -> anyhow::Result<SubstepPlan> {
+    let mut plan = substep_plan(c, model, setup, speed_m_s)?;
+    for (conicity, line) in scenario.into_iter().flat_map(Scenario::conicities) {
+        let p = substep_plan(c, &model.with_conicity(conicity), setup, speed_m_s)
+            .map_err(|e| anyhow::anyhow!("scenario line {line}: set.conicity = {conicity}: {e}"))?;
+        plan.substeps = plan.substeps.max(p.substeps);
+    }
+    Ok(plan)
+}
+
+/// For `rig-sim ctl ... set conicity X`: the new plant must be stable with the substeps this
+/// run planned.
+pub fn conicity_check(
+    c: &RigConfig,
+    model: &RigModel,
+    setup: Setup,
+    speed_m_s: f64,
+    planned_substeps: u32,
+) -> ConicityCheck {
+    let (c, model) = (c.clone(), *model);
+    Box::new(move |conicity| {
+        let p = substep_plan(&c, &model.with_conicity(conicity), setup, speed_m_s)
+            .map_err(|e| format!("conicity {conicity}: {e}"))?;
+        if p.substeps > planned_substeps {
+            return Err(format!(
+                "conicity {conicity} needs {} RK4 substeps per tick and this run planned {planned_substeps}: \
+                 put the change in a scenario (its conicities are planned for) or restart",
+                p.substeps
+            ));
+        }
+        Ok(())
+    })
+}

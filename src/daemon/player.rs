@@ -1,0 +1,63 @@
+//! What the loop does besides stepping: the scenario's timeline, the faults now active, and
+//! the frames a delay fault holds back. Allocation-free once built.
+
+use crate::ctl::link::FaultCounts;
+use crate::faults::{DelayLine, FaultSet};
+use crate::rig::{Command, Rig};
+use crate::scenario::{Action, Timeline};
+
+/// Frames a delay fault can hold at once (a 100 ms delay of every frame at 10 kHz... is
+/// more; beyond this, frames are lost and counted as `delay_overflow`).
+const DELAY_LINE_FRAMES: usize = 8192;
+
+pub struct Player {
+    pub timeline: Timeline,
+    pub faults: FaultSet,
+    pub delay: DelayLine,
+    pub counts: FaultCounts,
+}
+
+impl Player {
+    pub fn new(timeline: Timeline, seed: u64, laser_resolution_m: f64) -> Self {
+        Self {
+            timeline,
+            faults: FaultSet::new(seed, laser_resolution_m),
+            delay: DelayLine::with_capacity(DELAY_LINE_FRAMES),
+            counts: FaultCounts::default(),
+        }
+    }
+
+    /// Plays the scenario's actions due at `tick` and ends the faults whose time is up.
+    #[inline]
+    pub fn before_tick(&mut self, tick: u64, rig: &mut Rig) {
+        self.faults.expire(tick);
+        while let Some(a) = self.timeline.due(tick) {
+            self.counts.scenario_actions += 1;
+            if self.act(&a, tick, rig).is_err() {
+                self.counts.faults_refused += 1;
+            }
+        }
+    }
+
+    /// One action, now. Err: why it was refused (nothing changed).
+    pub fn act(&mut self, a: &Action, tick: u64, rig: &mut Rig) -> Result<(), &'static str> {
+        match *a {
+            Action::SetSpeed { speed_m_s } => rig.apply(&Command::SetSpeed { speed_m_s }),
+            Action::Ramp { to_m_s, rate_m_s2 } => rig.ramp_speed(to_m_s, rate_m_s2),
+            Action::Gimbal { locked } => rig.set_gimbal(locked),
+            Action::Rotor(r) => rig.set_rotor(r),
+            Action::Kick { y_m, psi_rad } => rig.apply(&Command::Kick { y_m, psi_rad }),
+            Action::Reset => rig.apply(&Command::Reset),
+            Action::Conicity(c) => rig.set_conicity(c),
+            Action::FaultOn { id, fault, ticks } => {
+                self.faults
+                    .start(id, fault, ticks.map(|t| tick + t))
+                    .map_err(|_| "every fault slot is in use: clear one first")?;
+            }
+            Action::ClearFaults { target } => {
+                self.faults.clear(target);
+            }
+        }
+        Ok(())
+    }
+}

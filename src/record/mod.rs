@@ -1,0 +1,214 @@
+//! `--record DIR`: every CAN frame the daemon sends and receives, as a candump log
+//! (`DIR/can.log`), and every state sample, as CSV (`DIR/samples.csv`). The real-time loop
+//! hands records to a lock-free queue; this module's thread formats and writes them, and
+//! checks the sample sequence numbers as it goes. In lockstep the loop waits for room, so
+//! nothing is ever lost; on the wall clock a full queue loses the record and counts it (the
+//! report says so, and the gap shows in the sequence check).
+//!
+//! Timestamps are simulated time: a frame carries the time of the tick that sent or took
+//! it, from 0 in lockstep (so two runs record byte for byte the same) and from the Unix time
+//! of the first tick on the wall clock.
+
+pub mod candump;
+
+use crate::can::RawFrame;
+use crate::ipc::StateSample;
+use crate::worker::Worker;
+use anyhow::Context;
+use candump::Direction;
+use crossbeam::queue::ArrayQueue;
+use std::fmt::Write as _;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+
+pub const CAN_LOG: &str = "can.log";
+pub const SAMPLES_CSV: &str = "samples.csv";
+
+/// The columns of samples.csv (the sample's fields; the wall-clock time is left out so that
+/// lockstep recordings repeat exactly).
+pub const CSV_HEADER: &str = "sequence,sim_time_s,encoder_count,laser_counts,laser_y_m,flags,\
+roller_speed_m_s,roller_setpoint_m_s,roller_angle_rad,gimbal_xi_rad,rotor_rad_s,\
+y_m,psi_rad,xi_rad,y_dot_m_s,psi_dot_rad_s,xi_dot_rad_s";
+
+#[derive(Clone, Copy, Debug)]
+pub enum Record {
+    Frame {
+        time_s: f64,
+        direction: Direction,
+        frame: RawFrame,
+    },
+    Sample(StateSample),
+}
+
+#[derive(Debug, Default)]
+pub struct RecordStats {
+    pub frames: AtomicU64,
+    pub samples: AtomicU64,
+    /// The queue was full (wall clock only).
+    pub lost: AtomicU64,
+    /// Samples whose sequence number did not follow the one before.
+    pub sequence_gaps: AtomicU64,
+    /// Write errors (the first one is printed).
+    pub write_errors: AtomicU64,
+}
+
+pub struct Recorder {
+    queue: Arc<ArrayQueue<Record>>,
+    pub stats: Arc<RecordStats>,
+    pub dir: PathBuf,
+    lossless: bool,
+    thread: Worker,
+}
+
+/// Records queued between the loop and the writer thread.
+const QUEUE_RECORDS: usize = 1 << 16;
+
+impl Recorder {
+    /// Creates `dir` and its two files (an error names the path), then starts the writer.
+    /// `epoch_us` is added to every frame's simulated time; `interface` names the bus.
+    pub fn start(
+        dir: &Path,
+        interface: &str,
+        epoch_us: u64,
+        lossless: bool,
+    ) -> anyhow::Result<Self> {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("--record {}: cannot create the directory", dir.display()))?;
+        let create = |name: &str| {
+            let p = dir.join(name);
+            File::create(&p)
+                .map(BufWriter::new)
+                .with_context(|| format!("--record: cannot create {}", p.display()))
+        };
+        let mut writer = Writer {
+            can: create(CAN_LOG)?,
+            csv: create(SAMPLES_CSV)?,
+            interface: interface.to_string(),
+            epoch_us,
+            line: String::with_capacity(256),
+            last_sequence: None,
+        };
+        writeln!(writer.csv, "{CSV_HEADER}").context("--record: cannot write samples.csv")?;
+        let queue = Arc::new(ArrayQueue::new(QUEUE_RECORDS));
+        let stats = Arc::new(RecordStats::default());
+        let (q, st) = (queue.clone(), stats.clone());
+        let thread = Worker::spawn("rig-sim-record", move |stop| {
+            while !stop.load(Relaxed) {
+                writer.drain(&q, &st);
+                std::thread::park_timeout(std::time::Duration::from_millis(5));
+            }
+            writer.drain(&q, &st);
+            writer.flush(&st);
+        })?;
+        Ok(Self {
+            queue,
+            stats,
+            dir: dir.to_path_buf(),
+            lossless,
+            thread,
+        })
+    }
+
+    /// Wait-free on the wall clock; in lockstep waits for room.
+    #[inline]
+    pub fn push(&self, mut r: Record) {
+        loop {
+            match self.queue.push(r) {
+                Ok(()) => return,
+                Err(back) if self.lossless => {
+                    r = back;
+                    self.thread.wake();
+                    std::thread::yield_now();
+                }
+                Err(_) => {
+                    self.stats.lost.fetch_add(1, Relaxed);
+                    return;
+                }
+            }
+        }
+    }
+
+    #[inline]
+    pub fn wake(&self) {
+        self.thread.wake();
+    }
+}
+
+struct Writer {
+    can: BufWriter<File>,
+    csv: BufWriter<File>,
+    interface: String,
+    epoch_us: u64,
+    line: String,
+    last_sequence: Option<u64>,
+}
+
+impl Writer {
+    fn drain(&mut self, q: &ArrayQueue<Record>, st: &RecordStats) {
+        while let Some(r) = q.pop() {
+            self.line.clear();
+            let result = match r {
+                Record::Frame {
+                    time_s,
+                    direction,
+                    frame,
+                } => {
+                    let t_us = self.epoch_us + (time_s * 1e6).round() as u64;
+                    candump::write_line(&mut self.line, t_us, &self.interface, direction, &frame);
+                    st.frames.fetch_add(1, Relaxed);
+                    self.can.write_all(self.line.as_bytes())
+                }
+                Record::Sample(s) => {
+                    if self.last_sequence.is_some_and(|l| s.sequence != l + 1) {
+                        st.sequence_gaps.fetch_add(1, Relaxed);
+                    }
+                    self.last_sequence = Some(s.sequence);
+                    csv_line(&mut self.line, &s);
+                    st.samples.fetch_add(1, Relaxed);
+                    self.csv.write_all(self.line.as_bytes())
+                }
+            };
+            if let Err(e) = result
+                && st.write_errors.fetch_add(1, Relaxed) == 0
+            {
+                eprintln!("rig-sim: error: --record: cannot write: {e}");
+            }
+        }
+    }
+
+    fn flush(&mut self, st: &RecordStats) {
+        for r in [self.can.flush(), self.csv.flush()] {
+            if let Err(e) = r
+                && st.write_errors.fetch_add(1, Relaxed) == 0
+            {
+                eprintln!("rig-sim: error: --record: cannot write: {e}");
+            }
+        }
+    }
+}
+
+/// One CSV row; floats in Rust's shortest round-trip form, so the file holds the exact bits.
+pub fn csv_line(out: &mut String, s: &StateSample) {
+    let _ = write!(
+        out,
+        "{},{},{},{},{},{},{},{},{},{},{}",
+        s.sequence,
+        s.sim_time_s,
+        s.encoder_count,
+        s.laser_counts,
+        s.laser_y_m,
+        s.flags,
+        s.roller_speed_m_s,
+        s.roller_setpoint_m_s,
+        s.roller_angle_rad,
+        s.gimbal_xi_rad,
+        s.rotor_rad_s
+    );
+    for x in s.state {
+        let _ = write!(out, ",{x}");
+    }
+    out.push('\n');
+}

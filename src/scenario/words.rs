@@ -1,0 +1,250 @@
+//! The words of `rig-sim ctl INSTANCE ...`, parsed into the same actions scenarios use.
+//!
+//! ```text
+//! set speed V            set ramp V RATE        set gimbal locked|free
+//! set rotor passive      set rotor driven RAD_S set conicity X
+//! kick Y_M [PSI_RAD]     reset
+//! fault TARGET KIND [PARAMETER] [for S]         clear [TARGET]
+//! status
+//! ```
+
+use super::{Action, Limits, fault_from, target_name};
+use crate::rig::RotorCommand;
+
+/// What a ctl request asks.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Request {
+    Act(Action),
+    Status,
+}
+
+pub const USAGE: &str = "set speed V | set ramp V RATE | set gimbal locked|free | \
+set rotor passive | set rotor driven RAD_S | set conicity X | kick Y_M [PSI_RAD] | reset | \
+fault TARGET KIND [PARAMETER] [for S] | clear [TARGET] | status";
+
+fn number(word: Option<&&str>, what: &str) -> Result<f64, String> {
+    let w = word.ok_or_else(|| format!("missing {what}"))?;
+    let x: f64 = w
+        .parse()
+        .map_err(|_| format!("{what} `{w}` is not a number"))?;
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(format!("{what} `{w}` must be finite"))
+    }
+}
+
+fn within(x: f64, lo: f64, hi: f64, what: &str) -> Result<f64, String> {
+    if (lo..=hi).contains(&x) {
+        Ok(x)
+    } else {
+        Err(format!("{what} {x} must lie in [{lo}, {hi}]"))
+    }
+}
+
+/// Parses one request; `fault_id` is the id a new fault gets.
+pub fn parse(words: &[&str], limits: &Limits, fault_id: u32) -> Result<Request, String> {
+    let act = |a| Ok(Request::Act(a));
+    let extra = |n: usize| -> Result<(), String> {
+        match words.get(n) {
+            Some(w) => Err(format!("unexpected `{w}` (usage: {USAGE})")),
+            None => Ok(()),
+        }
+    };
+    match words {
+        ["status", ..] => extra(1).map(|()| Request::Status),
+        ["reset", ..] => extra(1).and_then(|()| act(Action::Reset)),
+        ["set", "speed", rest @ ..] => {
+            let v = within(
+                number(rest.first(), "speed (m/s)")?,
+                0.0,
+                limits.max_speed_m_s,
+                "speed (m/s)",
+            )?;
+            extra(3)?;
+            act(Action::SetSpeed { speed_m_s: v })
+        }
+        ["set", "ramp", rest @ ..] => {
+            let to_m_s = within(
+                number(rest.first(), "target speed (m/s)")?,
+                0.0,
+                limits.max_speed_m_s,
+                "target speed (m/s)",
+            )?;
+            let rate_m_s2 = number(rest.get(1), "ramp rate (m/s^2)")?;
+            if rate_m_s2 <= 0.0 {
+                return Err(format!(
+                    "ramp rate {rate_m_s2} m/s^2 must be greater than 0"
+                ));
+            }
+            extra(4)?;
+            act(Action::Ramp { to_m_s, rate_m_s2 })
+        }
+        ["set", "gimbal", state, ..] => {
+            extra(3)?;
+            match *state {
+                "locked" => act(Action::Gimbal { locked: true }),
+                "free" => act(Action::Gimbal { locked: false }),
+                other => Err(format!("gimbal `{other}`: expected locked or free")),
+            }
+        }
+        ["set", "rotor", "passive", ..] => {
+            extra(3).and_then(|()| act(Action::Rotor(RotorCommand::Passive)))
+        }
+        ["set", "rotor", "driven", rest @ ..] => {
+            let m = limits.max_rotor_rad_s;
+            let rotor_rad_s = within(
+                number(rest.first(), "rotor speed (rad/s)")?,
+                -m,
+                m,
+                "rotor speed (rad/s)",
+            )?;
+            extra(4)?;
+            act(Action::Rotor(RotorCommand::Driven { rotor_rad_s }))
+        }
+        ["set", "conicity", rest @ ..] => {
+            let c = number(rest.first(), "conicity")?;
+            if c <= 0.0 {
+                return Err(format!("conicity {c} must be greater than 0"));
+            }
+            extra(3)?;
+            act(Action::Conicity(c))
+        }
+        ["set", what, ..] => Err(format!(
+            "cannot set `{what}`: speed, ramp, gimbal, rotor or conicity"
+        )),
+        ["kick", rest @ ..] => {
+            let m = limits.max_kick;
+            let y_m = within(number(rest.first(), "kick y (m)")?, -m, m, "kick y (m)")?;
+            let psi_rad = match rest.get(1) {
+                Some(_) => within(
+                    number(rest.get(1), "kick psi (rad)")?,
+                    -m,
+                    m,
+                    "kick psi (rad)",
+                )?,
+                None => 0.0,
+            };
+            extra(3)?;
+            act(Action::Kick { y_m, psi_rad })
+        }
+        ["fault", target, kind, rest @ ..] => {
+            let (parameter, rest) = match rest.first() {
+                Some(w) if *w != "for" => (Some(number(Some(w), "fault parameter")?), &rest[1..]),
+                _ => (None, rest),
+            };
+            let ticks = match rest {
+                [] => None,
+                ["for", s] => {
+                    let s = number(Some(s), "fault duration (s)")?;
+                    if s <= 0.0 {
+                        return Err(format!("fault duration {s} s must be greater than 0"));
+                    }
+                    Some((s * limits.rate_hz).round().max(1.0) as u64)
+                }
+                other => {
+                    return Err(format!(
+                        "unexpected `{}` (usage: fault TARGET KIND [PARAMETER] [for S])",
+                        other.join(" ")
+                    ));
+                }
+            };
+            let fault = fault_from(target, kind, parameter, limits.rate_hz)?;
+            act(Action::FaultOn {
+                id: fault_id,
+                fault,
+                ticks,
+            })
+        }
+        ["fault", ..] => Err("usage: fault TARGET KIND [PARAMETER] [for S]".into()),
+        ["clear"] | ["clear", "all"] => act(Action::ClearFaults { target: None }),
+        ["clear", target] => match target_name(target) {
+            Some(t) => act(Action::ClearFaults { target: Some(t) }),
+            None => Err(format!("unknown fault target `{target}`")),
+        },
+        [] => Err(format!("nothing to do (usage: {USAGE})")),
+        [other, ..] => Err(format!("unknown request `{other}` (usage: {USAGE})")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::faults::{BusFault, Fault, FrameSel, Sensor, SensorFault};
+
+    const LIMITS: Limits = Limits {
+        rate_hz: 1000.0,
+        max_speed_m_s: 6.0,
+        max_rotor_rad_s: 327.67,
+        max_kick: 0.32767,
+    };
+
+    fn p(s: &str) -> Result<Request, String> {
+        parse(&s.split_whitespace().collect::<Vec<_>>(), &LIMITS, 9)
+    }
+
+    #[test]
+    fn the_issue_examples_parse() {
+        assert_eq!(
+            p("set speed 2.5"),
+            Ok(Request::Act(Action::SetSpeed { speed_m_s: 2.5 }))
+        );
+        assert_eq!(
+            p("fault laser stuck"),
+            Ok(Request::Act(Action::FaultOn {
+                id: 9,
+                fault: Fault::Sensor {
+                    sensor: Sensor::Laser,
+                    fault: SensorFault::Stuck { value: None }
+                },
+                ticks: None
+            }))
+        );
+        assert_eq!(p("status"), Ok(Request::Status));
+    }
+
+    #[test]
+    fn bus_faults_take_frames_and_durations() {
+        assert_eq!(
+            p("fault LASER delay 5 for 2"),
+            Ok(Request::Act(Action::FaultOn {
+                id: 9,
+                fault: Fault::Bus {
+                    frame: FrameSel::Laser,
+                    fault: BusFault::Delay { ticks: 5 }
+                },
+                ticks: Some(2000)
+            }))
+        );
+        assert!(p("fault bus bus-off for 0.5").is_ok());
+        assert_eq!(
+            p("clear LASER"),
+            Ok(Request::Act(Action::ClearFaults {
+                target: Some("LASER")
+            }))
+        );
+    }
+
+    #[test]
+    fn bad_requests_say_what_is_wrong() {
+        assert!(p("set speed 99").unwrap_err().contains("[0, 6]"));
+        assert!(p("set speed fast").unwrap_err().contains("not a number"));
+        assert!(
+            p("fault laser melt")
+                .unwrap_err()
+                .contains("unknown fault kind `melt`")
+        );
+        assert!(
+            p("fault laser drop 0.5").is_ok(),
+            "the kind tells the frame from the sensor"
+        );
+        assert!(
+            p("fault wheel stuck")
+                .unwrap_err()
+                .contains("unknown sensor `wheel`")
+        );
+        assert!(p("fault LASER drop 1.5").unwrap_err().contains("[0, 1]"));
+        assert!(p("launch").unwrap_err().contains("unknown request"));
+        assert!(p("status now").unwrap_err().contains("unexpected `now`"));
+    }
+}
