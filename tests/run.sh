@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The one test command (README): installs what the tests need, builds once, runs every suite.
 #   tests/run.sh            everything
-# Needs: cargo, python3; numpy, cantools, hdrhistogram (pip) and can-utils, rt-tests (apt)
+# Needs: cargo, python3; numpy, cantools, python-can, hdrhistogram (pip) and can-utils, rt-tests (apt)
 # are installed when missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -9,8 +9,8 @@ cd "$(dirname "$0")/.."
 step() { printf '\n== %s\n' "$*"; }
 
 step "python packages for the independent cross-checks"
-if ! python3 -c 'import numpy, cantools, hdrh' 2>/dev/null; then
-    python3 -m pip install --quiet --disable-pip-version-check numpy cantools hdrhistogram
+if ! python3 -c 'import numpy, cantools, can, hdrh' 2>/dev/null; then
+    python3 -m pip install --quiet --disable-pip-version-check numpy cantools python-can hdrhistogram
 fi
 python3 -c 'import numpy, cantools; print("numpy", numpy.__version__, "cantools", cantools.__version__)'
 

@@ -31,8 +31,13 @@ fn text(out: &Output) -> String {
     )
 }
 
-/// Plays the every-fault scenario in lockstep, as fast as possible, recording to `dir`.
+/// Plays the every-fault scenario in lockstep, as fast as possible, recording to a fresh
+/// directory.
 fn play(name: &str) -> PathBuf {
+    play_scenario(EVERY_FAULT, name)
+}
+
+fn play_scenario(scenario: &str, name: &str) -> PathBuf {
     let dir = temp(name);
     let instance = format!("s{}-{name}", std::process::id());
     let out = rig_sim(&[
@@ -45,7 +50,7 @@ fn play(name: &str) -> PathBuf {
         "--instance",
         &instance,
         "--scenario",
-        EVERY_FAULT,
+        scenario,
         "--record",
         dir.to_str().unwrap(),
     ])
@@ -425,5 +430,44 @@ fn bad_scenario_files_name_the_line_and_the_field() {
             err.contains(expected),
             "{name}: expected `{expected}` in:\n{err}"
         );
+    }
+}
+
+/// The critical speed `rig-sim analyze critical-speed` finds with `extra` options.
+fn critical_speed(extra: &[&str]) -> f64 {
+    let mut args = vec!["analyze", "critical-speed"];
+    args.extend(extra);
+    let out = rig_sim(&args).output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("critical speed"))
+        .expect(&stdout);
+    line.split_whitespace().nth(2).unwrap().parse().unwrap()
+}
+
+#[test]
+fn the_paper_sweep_shows_hunting_onset_at_both_critical_speeds() {
+    let dir = play_scenario("config/scenarios/paper-speed-sweep.toml", "sweep");
+    let onset = Command::new("python3")
+        .args([
+            "tools/hunting-onset",
+            dir.join("samples.csv").to_str().unwrap(),
+            "--json",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(onset.status.success(), "{}", text(&onset));
+    let v: serde_json::Value = serde_json::from_slice(&onset.stdout).unwrap();
+    for (gimbal, extra) in [("locked", vec!["--gimbal", "locked"]), ("free", vec![])] {
+        let eigen = critical_speed(&extra);
+        let seen = v[gimbal]["onset_m_s"].as_f64().expect(gimbal);
+        assert!(
+            (seen - eigen).abs() < 0.02,
+            "gimbal {gimbal}: hunting from {seen:.3} m/s in the sweep, critical speed {eigen:.3} m/s"
+        );
+        let stairs = v[gimbal]["stairs"].as_array().unwrap();
+        assert_eq!(stairs.len(), 6, "{gimbal}: {stairs:?}");
     }
 }

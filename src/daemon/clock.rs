@@ -81,6 +81,10 @@ impl Clock {
         }
     }
 
+    pub fn is_wall(&self) -> bool {
+        self.kind == ClockKind::Wall
+    }
+
     /// True when missed deadlines are real (wall clock or a scaled lockstep run).
     pub fn can_overrun(&self) -> bool {
         !matches!(self.kind, ClockKind::Virtual { time_scale } if time_scale <= 0.0)

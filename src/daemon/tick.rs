@@ -303,7 +303,8 @@ impl<'a> TickLoop<'a> {
     fn publish(&mut self, r: &Reading, late: bool) -> u64 {
         let started = monotonic_ns();
         let tick = self.counters.ticks;
-        let sample = StateSample::new(r, tick, started, self.counters.overruns, late);
+        let (overruns, late) = self.overruns_seen(late);
+        let sample = StateSample::new(r, tick, started, overruns, late);
         if let Some(outbox) = self.ports.outbox {
             if self.ports.lossless {
                 outbox.push_waiting(sample);
@@ -342,13 +343,26 @@ impl<'a> TickLoop<'a> {
         if due[3] {
             let dropped = can.stats.dropped();
             let info = StatusInfo {
-                overruns: self.counters.overruns,
+                overruns: self.overruns_seen(false).0,
                 rejected: self.counters.rejected_can() + self.counters.commands_rejected_ipc,
                 dropped_since_last: dropped > self.dropped_at_last_status,
             };
             self.dropped_at_last_status = dropped;
             let f = frames::status(r, &info, bump(&mut self.frame_counters, 3));
             self.emit(can, 3, f, r.sim_time_s, tick);
+        }
+    }
+
+    /// The overruns and the late flag the rig's software sees. On the wall clock they are
+    /// missed real-time deadlines. In lockstep the software runs on simulated time too, so a
+    /// slow wake-up of a paced run is the pace's business, not the rig's: the frames and
+    /// samples carry none (the report still counts them), and two lockstep runs send the
+    /// same bytes at any pace.
+    fn overruns_seen(&self, late: bool) -> (u64, bool) {
+        if self.clock.is_wall() {
+            (self.counters.overruns, late)
+        } else {
+            (0, false)
         }
     }
 

@@ -3,6 +3,7 @@
 //! `rig-sim/<instance>/tick` (an optional event per tick). The daemon and every peer build the
 //! services through these functions, so their settings always agree.
 
+pub mod csv;
 pub mod outbox;
 pub mod payload;
 

@@ -12,12 +12,11 @@
 pub mod candump;
 
 use crate::can::RawFrame;
-use crate::ipc::StateSample;
+use crate::ipc::{StateSample, csv};
 use crate::worker::Worker;
 use anyhow::Context;
 use candump::Direction;
 use crossbeam::queue::ArrayQueue;
-use std::fmt::Write as _;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -26,12 +25,6 @@ use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 
 pub const CAN_LOG: &str = "can.log";
 pub const SAMPLES_CSV: &str = "samples.csv";
-
-/// The columns of samples.csv (the sample's fields; the wall-clock time is left out so that
-/// lockstep recordings repeat exactly).
-pub const CSV_HEADER: &str = "sequence,sim_time_s,encoder_count,laser_counts,laser_y_m,flags,\
-roller_speed_m_s,roller_setpoint_m_s,roller_angle_rad,gimbal_xi_rad,rotor_rad_s,\
-y_m,psi_rad,xi_rad,y_dot_m_s,psi_dot_rad_s,xi_dot_rad_s";
 
 #[derive(Clone, Copy, Debug)]
 pub enum Record {
@@ -91,7 +84,8 @@ impl Recorder {
             line: String::with_capacity(256),
             last_sequence: None,
         };
-        writeln!(writer.csv, "{CSV_HEADER}").context("--record: cannot write samples.csv")?;
+        writeln!(writer.csv, "{}", csv::header(false))
+            .context("--record: cannot write samples.csv")?;
         let queue = Arc::new(ArrayQueue::new(QUEUE_RECORDS));
         let stats = Arc::new(RecordStats::default());
         let (q, st) = (queue.clone(), stats.clone());
@@ -166,7 +160,7 @@ impl Writer {
                         st.sequence_gaps.fetch_add(1, Relaxed);
                     }
                     self.last_sequence = Some(s.sequence);
-                    csv_line(&mut self.line, &s);
+                    csv::row(&mut self.line, &s, false);
                     st.samples.fetch_add(1, Relaxed);
                     self.csv.write_all(self.line.as_bytes())
                 }
@@ -188,27 +182,4 @@ impl Writer {
             }
         }
     }
-}
-
-/// One CSV row; floats in Rust's shortest round-trip form, so the file holds the exact bits.
-pub fn csv_line(out: &mut String, s: &StateSample) {
-    let _ = write!(
-        out,
-        "{},{},{},{},{},{},{},{},{},{},{}",
-        s.sequence,
-        s.sim_time_s,
-        s.encoder_count,
-        s.laser_counts,
-        s.laser_y_m,
-        s.flags,
-        s.roller_speed_m_s,
-        s.roller_setpoint_m_s,
-        s.roller_angle_rad,
-        s.gimbal_xi_rad,
-        s.rotor_rad_s
-    );
-    for x in s.state {
-        let _ = write!(out, ",{x}");
-    }
-    out.push('\n');
 }

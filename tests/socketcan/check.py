@@ -101,6 +101,22 @@ check(float(last["roller_setpoint_m_s"]) == 2.5, "SPEED_CMD set the setpoint to 
 status = [d for _, n, d in frames if n == "STATUS"]
 check(status[-1]["rejected"] == 4, f"STATUS reports 4 rejected ({status[-1]['rejected']})")
 
+# --record: the frames the daemon received, in order, as cansend sent them, and every
+# sensor frame the bus carried (candump on the bus against the daemon's own log).
+recorded = [l.split() for l in (out / "rec" / "can.log").read_text().splitlines()]
+received = [f for _, _, f, d in recorded if d == "R"]
+check(received == ["200#C409000000000010", "200#C409000000000010", "200#C409", "200#581B000000000020",
+                   "20F#0000000000000000", "202#6400000000000010"],
+      f"can.log holds the six received frames in order: {received}")
+on_bus = [l.split()[2] for l in (out / "candump.log").read_text().splitlines()
+          if l.strip() and int(l.split()[2].split("#")[0], 16) < 0x200]
+sent = [f for _, _, f, d in recorded if d == "T"]
+check(all(f in set(sent) for f in on_bus) and len(sent) >= len(on_bus),
+      f"every sensor frame on the bus is in can.log ({len(on_bus)} on the bus, {len(sent)} recorded as sent, "
+      f"{can['dropped']} dropped while down)")
+check(r["record"]["sequence_gaps"] == 0 and r["record"]["samples"] == TICKS,
+      f"samples.csv: {r['record']['samples']} samples, {r['record']['sequence_gaps']} gaps")
+
 if failures:
     print("report, can section:", json.dumps(can, indent=1))
     log = (out / "candump.log").read_text()

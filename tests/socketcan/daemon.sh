@@ -26,7 +26,7 @@ sleep 0.3
 # Lockstep at real-time pace: the VM's emulated clock makes wall-clock deadlines meaningless,
 # but the frames, counters and commands are the same code path.
 "$bin/rig-sim" run --config tests/socketcan/vcan-suite.toml --can vcan0 --clock virtual --time-scale 1 --duration "$duration_s" --speed 2 \
-    --kick-y 0.002 --instance vcan-suite --report-json "$out/report.json" 2> "$out/daemon.err" &
+    --kick-y 0.002 --instance vcan-suite --report-json "$out/report.json" --record "$out/rec" 2> "$out/daemon.err" &
 daemon=$!; pids+=("$daemon")
 # Commands only once the daemon's CAN socket is open and its loop runs (start-up takes
 # seconds under TCG): it says so on stderr just before the first tick.

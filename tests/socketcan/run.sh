@@ -23,4 +23,7 @@ echo "socketcan: bus check passed (3 frames, standard and extended IDs)"
 # 2. The daemon against candump, cansend, cantools and its own iceoryx2 samples.
 tests/socketcan/daemon.sh "$out"
 
-echo "socketcan: 2 passed, 0 failed"
+# 3. Scenarios, faults, recording and replay on the bus.
+tests/socketcan/scenario.sh "$out"
+
+echo "socketcan: 3 passed, 0 failed"

@@ -100,5 +100,48 @@ fn rig_tick(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, plant_step, eigen, map, rig_tick);
+/// The faults' share of a tick: six sensor faults and a drop and a delay fault active, their
+/// effect on one reading and on the verdicts for four frames, beside an empty fault set.
+fn faults(c: &mut Criterion) {
+    use rig_sim::faults::{BusFault, Fault, FaultSet, FrameSel, Sensor, SensorFault};
+    use rig_sim::rig::Reading;
+    let mut busy = FaultSet::new(1, 1e-6);
+    let sensor = [
+        (Sensor::Laser, SensorFault::Stuck { value: None }),
+        (Sensor::Encoder, SensorFault::Gain { factor: 0.9 }),
+        (Sensor::RollerSpeed, SensorFault::Offset { value: 0.1 }),
+        (Sensor::Gimbal, SensorFault::Noise { sigma: 0.01 }),
+        (Sensor::Rotor, SensorFault::Saturation { limit: 50.0 }),
+        (Sensor::Laser, SensorFault::Dropout),
+    ];
+    for (i, (sensor, fault)) in sensor.into_iter().enumerate() {
+        busy.start(i as u32, Fault::Sensor { sensor, fault }, None)
+            .unwrap();
+    }
+    let bus = [
+        (FrameSel::Laser, BusFault::Drop { share: 0.3 }),
+        (FrameSel::Encoder, BusFault::Delay { ticks: 5 }),
+    ];
+    for (i, (frame, fault)) in bus.into_iter().enumerate() {
+        busy.start(10 + i as u32, Fault::Bus { frame, fault }, None)
+            .unwrap();
+    }
+    let mut idle = FaultSet::new(1, 1e-6);
+    let mut group = c.benchmark_group("faults_per_tick");
+    for (name, set) in [("none_active", &mut idle), ("eight_active", &mut busy)] {
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let mut r = Reading::default();
+                if !set.is_empty() {
+                    set.apply_sensors(&mut r);
+                }
+                let v = [0, 1, 2, 3].map(|slot| set.bus_verdict(slot));
+                std::hint::black_box((r, v))
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, plant_step, eigen, map, rig_tick, faults);
 criterion_main!(benches);

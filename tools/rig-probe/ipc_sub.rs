@@ -2,7 +2,7 @@
 
 use hdrhistogram::Histogram;
 use rig_sim::daemon::clock::monotonic_ns;
-use rig_sim::ipc::{self, StateSample};
+use rig_sim::ipc::{self, csv};
 use std::io::Write;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
@@ -35,43 +35,13 @@ pub struct IpcArgs {
     require_contiguous: bool,
 }
 
-const HEADER: &str = "sequence,sim_time_s,wall_time_ns,encoder_count,laser_counts,laser_y_m,flags,\
-roller_speed_m_s,roller_setpoint_m_s,roller_angle_rad,gimbal_xi_rad,rotor_rad_s,\
-y_m,psi_rad,xi_rad,y_dot_m_s,psi_dot_rad_s,xi_dot_rad_s";
-
-fn row(out: &mut dyn Write, s: &StateSample) -> std::io::Result<()> {
-    let x = &s.state;
-    writeln!(
-        out,
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-        s.sequence,
-        s.sim_time_s,
-        s.wall_time_ns,
-        s.encoder_count,
-        s.laser_counts,
-        s.laser_y_m,
-        s.flags,
-        s.roller_speed_m_s,
-        s.roller_setpoint_m_s,
-        s.roller_angle_rad,
-        s.gimbal_xi_rad,
-        s.rotor_rad_s,
-        x[0],
-        x[1],
-        x[2],
-        x[3],
-        x[4],
-        x[5]
-    )
-}
-
 pub fn run(a: &IpcArgs) -> anyhow::Result<u8> {
     let stop = super::stop_flag()?;
     let node = ipc::node(&format!("rig-probe-{}", std::process::id()))?;
     let sub = ipc::state_subscriber(&node, &a.instance, a.buffer)?;
     let mut out = super::csv_out(&a.csv)?;
     if let Some(o) = out.as_mut() {
-        writeln!(o, "{HEADER}")?;
+        writeln!(o, "{}", csv::header(true))?;
     }
     eprintln!(
         "rig-probe: subscribed to {}",
@@ -81,6 +51,7 @@ pub fn run(a: &IpcArgs) -> anyhow::Result<u8> {
     let (mut received, mut missing, mut first, mut last) = (0_u64, 0_u64, None, 0_u64);
     let timeout = Duration::from_secs_f64(a.timeout);
     let mut last_receipt = Instant::now();
+    let mut line = String::with_capacity(512);
     while !stop.load(Ordering::Relaxed) && a.count.is_none_or(|n| received < n) {
         match sub.receive() {
             Ok(Some(sample)) => {
@@ -97,7 +68,9 @@ pub fn run(a: &IpcArgs) -> anyhow::Result<u8> {
                 received += 1;
                 last_receipt = Instant::now();
                 if let Some(o) = out.as_mut() {
-                    row(o.as_mut(), &s)?;
+                    line.clear();
+                    csv::row(&mut line, &s, true);
+                    o.write_all(line.as_bytes())?;
                 }
             }
             Ok(None) => {

@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# config/scenarios/every-fault.toml on a real vcan0: played twice in lockstep (as fast as
+# possible, then at real-time pace with candump on the bus), the two --record logs must be
+# byte for byte the same; scenario_check.py checks every fault on the recording and the bus;
+# then `rig-sim replay` sends the recording back onto vcan0 and candump must see its frames,
+# in order. Needs vcan0 up; run by run.sh.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+out=$1/scenario
+bin=${RIG_SIM_BIN:-target/release}
+fail() { echo "socketcan: FAIL: $*" >&2; exit 1; }
+mkdir -p "$out"
+pids=()
+cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
+trap cleanup EXIT
+play() {  # play TIME_SCALE NAME
+    "$bin/rig-sim" run --config tests/socketcan/vcan-suite.toml --can vcan0 --clock virtual --time-scale "$1" \
+        --scenario config/scenarios/every-fault.toml --record "$out/$2" --instance "scenario-$2" \
+        --report-json "$out/$2.json" 2> "$out/$2.err" || fail "the $2 run exited with $? ($(tail -5 "$out/$2.err"))"
+}
+
+play 0 fast
+candump -L vcan0 > "$out/bus.log" 2> "$out/candump.err" &
+dump=$!; pids+=("$dump")
+sleep 0.5
+play 1 paced
+sleep 0.5
+kill "$dump"; wait "$dump" 2>/dev/null || true
+cmp "$out/fast/can.log" "$out/paced/can.log" || fail "can.log differs between two lockstep runs"
+cmp "$out/fast/samples.csv" "$out/paced/samples.csv" || fail "samples.csv differs between two lockstep runs"
+echo "socketcan: two lockstep runs recorded the same $(wc -l < "$out/fast/can.log") frames and $(($(wc -l < "$out/fast/samples.csv") - 1)) samples"
+
+# Replay the recording at its own pace; candump must see exactly its sent frames, in order.
+candump -L vcan0 > "$out/replay-bus.log" 2> "$out/candump.err" &
+dump=$!; pids+=("$dump")
+sleep 0.5
+"$bin/rig-sim" replay "$out/paced/can.log" --can vcan0 2> "$out/replay.err" || fail "replay exited with $? ($(cat "$out/replay.err"))"
+sleep 0.5
+kill "$dump"; wait "$dump" 2>/dev/null || true
+cat "$out/replay.err" >&2
+
+python3 tests/socketcan/scenario_check.py "$out" || fail "scenario_check.py: the recording does not show the faults"
+echo "socketcan: scenario check passed"
