@@ -471,3 +471,44 @@ fn the_paper_sweep_shows_hunting_onset_at_both_critical_speeds() {
         assert_eq!(stairs.len(), 6, "{gimbal}: {stairs:?}");
     }
 }
+
+#[test]
+fn replay_refuses_bad_logs_before_touching_the_bus() {
+    let bad = temp("bad.log");
+    std::fs::write(&bad, "(0.001) vcan0 100#00 T\n(0.002) vcan0 101#0 T\n").unwrap();
+    let out = rig_sim(&["replay", bad.to_str().unwrap(), "--can", "vcan0"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        text(&out).contains("bad.log: line 2: frame `101#0` is not a classic CAN data frame"),
+        "{}",
+        text(&out)
+    );
+    let out = rig_sim(&["replay", "/no/such.log", "--can", "vcan0"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        text(&out).contains("cannot read /no/such.log"),
+        "{}",
+        text(&out)
+    );
+    let sent_only = temp("sent.log");
+    std::fs::write(&sent_only, "(0.001) vcan0 100#00 T\n").unwrap();
+    let out = rig_sim(&[
+        "replay",
+        sent_only.to_str().unwrap(),
+        "--can",
+        "vcan0",
+        "--frames",
+        "received",
+    ])
+    .output()
+    .unwrap();
+    assert!(
+        text(&out).contains("no received frames to replay"),
+        "{}",
+        text(&out)
+    );
+}

@@ -43,9 +43,13 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
     let plan = schedule(&frames, args.frames, args.time_scale);
     anyhow::ensure!(
         !plan.is_empty(),
-        "{}: no {:?} frames to replay",
+        "{}: no {} frames to replay",
         args.file.display(),
-        args.frames
+        match args.frames {
+            ReplayFrames::Sent => "sent",
+            ReplayFrames::Received => "received",
+            ReplayFrames::All => "",
+        }
     );
     let socket = CanSocket::open(&args.can)
         .map_err(|e| anyhow::anyhow!(explain_open_error(&args.can, &e)))?;
