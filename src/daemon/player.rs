@@ -6,8 +6,8 @@ use crate::faults::{DelayLine, FaultSet};
 use crate::rig::{Command, Rig};
 use crate::scenario::{Action, Timeline};
 
-/// Frames a delay fault can hold at once (a 100 ms delay of every frame at 10 kHz... is
-/// more; beyond this, frames are lost and counted as `delay_overflow`).
+/// Frames a delay fault can hold at once: a 1 s delay of every frame at 2 kHz. Beyond this,
+/// frames are lost and counted as `delay_overflow`.
 const DELAY_LINE_FRAMES: usize = 8192;
 
 pub struct Player {

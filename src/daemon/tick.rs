@@ -1,9 +1,11 @@
-//! The real-time loop: wait for the deadline, take commands, step the rig, publish.
+//! The real-time loop: wait for the deadline, take commands and ctl requests, play the
+//! scenario's due actions, step the rig, pass the reading and frames through the active
+//! faults, publish (and record).
 //! Nothing in [`TickLoop::run`] allocates, locks or blocks (tests/no_alloc.rs watches it):
-//! the histograms and queues exist before it starts, commands come from an iceoryx2
-//! subscriber (lock-free, no allocation on receive), and samples and CAN frames leave through
-//! lock-free queues to their own threads (see [`crate::ipc::outbox`] for why iceoryx2
-//! publishing is not done here).
+//! the histograms, queues, fault table and delay line exist before it starts, commands come
+//! from an iceoryx2 subscriber (lock-free, no allocation on receive), and samples, CAN frames,
+//! ctl replies and records leave through lock-free queues to their own threads (see
+//! [`crate::ipc::outbox`] for why iceoryx2 publishing is not done here).
 //!
 //! Missed deadlines: when a wake-up comes a whole period or more late, the tick counts as an
 //! overrun and the loop catches up with extra plant steps (each published, so sequence numbers

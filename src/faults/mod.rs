@@ -268,10 +268,6 @@ impl FaultSet {
         self.slots
     }
 
-    pub fn active(&self) -> impl Iterator<Item = &Active> {
-        self.slots.iter().flatten()
-    }
-
     pub fn is_empty(&self) -> bool {
         self.slots.iter().all(Option::is_none)
     }

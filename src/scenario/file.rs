@@ -7,8 +7,7 @@ use serde::Deserialize;
 use std::path::Path;
 use toml::Spanned;
 
-#[derive(Debug, thiserror::Error)]
-#[error("{path}:{line}: {field}: {message}")]
+#[derive(Debug)]
 pub struct ScenarioError {
     pub path: String,
     pub line: usize,
@@ -91,13 +90,24 @@ struct FaultToml {
     delay_ms: Option<Spanned<f64>>,
 }
 
+impl std::fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.line {
+            0 => write!(f, "{}: {}", self.path, self.message),
+            line => write!(f, "{}:{line}: {}: {}", self.path, self.field, self.message),
+        }
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
 /// Reads and parses a scenario file.
 pub fn load(path: &Path, limits: &Limits) -> Result<Scenario, ScenarioError> {
     let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
         path: path.display().to_string(),
         line: 0,
-        field: "file".into(),
-        message: format!("cannot read it: {e}"),
+        field: String::new(),
+        message: format!("cannot read the scenario file: {e}"),
     })?;
     parse(&text, &path.display().to_string(), limits)
 }

@@ -2,8 +2,8 @@
 # config/scenarios/every-fault.toml on a real vcan0: played twice in lockstep (as fast as
 # possible, then at real-time pace with candump on the bus), the two --record logs must be
 # byte for byte the same; scenario_check.py checks every fault on the recording and the bus;
-# then `rig-sim replay` sends the recording back onto vcan0 and candump must see its frames,
-# in order. Needs vcan0 up; run by run.sh.
+# then `rig-sim replay` and can-utils' canplayer each send the recording back onto vcan0 and
+# candump must see its frames, in order. Needs vcan0 up; run by run.sh.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=$1/scenario
@@ -38,6 +38,14 @@ sleep 0.5
 sleep 0.5
 kill "$dump"; wait "$dump" 2>/dev/null || true
 cat "$out/replay.err" >&2
+
+# canplayer (can-utils) reads the log too.
+candump -L vcan0 > "$out/canplayer-bus.log" 2> "$out/candump.err" &
+dump=$!; pids+=("$dump")
+sleep 0.5
+canplayer -I "$out/paced/can.log" || fail "canplayer could not play the recording"
+sleep 0.5
+kill "$dump"; wait "$dump" 2>/dev/null || true
 
 python3 tests/socketcan/scenario_check.py "$out" || fail "scenario_check.py: the recording does not show the faults"
 echo "socketcan: scenario check passed"

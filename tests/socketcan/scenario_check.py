@@ -1,6 +1,7 @@
 """Checks tests/socketcan/scenario.sh's runs of config/scenarios/every-fault.toml: each fault on
 the --record log (decoded with config/rig.dbc by cantools, read by python-can's candump-log
-reader), the bus as candump saw it against the log, and the replay's frames and order."""
+reader), the bus as candump saw it against the log, and the frames and order of the log
+played back by `rig-sim replay` and by canplayer."""
 import csv
 import json
 import pathlib
@@ -93,6 +94,9 @@ first_diff = next((i for i, (a, b) in enumerate(zip(replayed, recorded)) if a !=
 check(replayed == recorded,
       f"replay put the {len(recorded)} recorded frames on vcan0 in order (candump saw {len(replayed)}, "
       f"first difference at {first_diff})")
+
+played = [l.split()[2] for l in (out / "canplayer-bus.log").read_text().splitlines() if l.strip()]
+check(played == recorded, f"canplayer played the log: candump saw {len(played)} of {len(recorded)} frames, in order")
 
 if failures:
     sys.exit(f"{len(failures)} check(s) failed")
