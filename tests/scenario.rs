@@ -37,25 +37,27 @@ fn play(name: &str) -> PathBuf {
     play_scenario(EVERY_FAULT, name)
 }
 
-fn play_scenario(scenario: &str, name: &str) -> PathBuf {
-    let dir = temp(name);
-    let instance = format!("s{}-{name}", std::process::id());
-    let out = rig_sim(&[
+/// `rig-sim run` in lockstep, as fast as possible, without CAN, playing `scenario`.
+fn run_scenario(scenario: &str, extra: &[&str]) -> Output {
+    let mut args = vec![
         "run",
         "--clock",
         "virtual",
         "--time-scale",
         "0",
         "--no-can",
-        "--instance",
-        &instance,
         "--scenario",
         scenario,
-        "--record",
-        dir.to_str().unwrap(),
-    ])
-    .output()
-    .unwrap();
+    ];
+    args.extend(extra);
+    rig_sim(&args).output().unwrap()
+}
+
+fn play_scenario(scenario: &str, name: &str) -> PathBuf {
+    let dir = temp(name);
+    let instance = format!("s{}-{name}", std::process::id());
+    let record = dir.to_str().unwrap();
+    let out = run_scenario(scenario, &["--instance", &instance, "--record", record]);
     assert!(out.status.success(), "{}", text(&out));
     assert!(text(&out).contains("sequence gaps 0"), "{}", text(&out));
     dir
@@ -357,18 +359,7 @@ fn tick_of(answer: &str) -> u64 {
 fn refused(name: &str, body: &str) -> String {
     let path = temp(&format!("{name}.toml"));
     std::fs::write(&path, body).unwrap();
-    let out = rig_sim(&[
-        "run",
-        "--clock",
-        "virtual",
-        "--time-scale",
-        "0",
-        "--no-can",
-        "--scenario",
-        path.to_str().unwrap(),
-    ])
-    .output()
-    .unwrap();
+    let out = run_scenario(path.to_str().unwrap(), &[]);
     assert_eq!(out.status.code(), Some(1), "{}", text(&out));
     text(&out)
 }

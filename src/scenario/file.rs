@@ -1,8 +1,8 @@
 //! Scenario files: TOML with `[scenario]`, `[[event]]` and `[[fault]]` tables
 //! (docs/scenarios.md). Every error names the file, the line and the field.
 
+use super::checks::{event_action, fault_parameter, non_negative, positive};
 use super::{Action, Limits, Scenario, Timed, fault_from, parameter_name};
-use crate::rig::RotorCommand;
 use serde::Deserialize;
 use std::path::Path;
 use toml::Spanned;
@@ -39,55 +39,55 @@ struct Header {
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
-struct EventToml {
-    at_s: Spanned<f64>,
+pub(super) struct EventToml {
+    pub(super) at_s: Spanned<f64>,
     /// Repeat the action every this many seconds ...
-    every_s: Option<Spanned<f64>>,
+    pub(super) every_s: Option<Spanned<f64>>,
     /// ... up to and including this time.
-    until_s: Option<Spanned<f64>>,
-    speed_m_s: Option<Spanned<f64>>,
-    ramp_speed: Option<Spanned<RampToml>>,
-    gimbal: Option<Spanned<String>>,
-    rotor: Option<Spanned<String>>,
-    rotor_rad_s: Option<Spanned<f64>>,
-    kick: Option<Spanned<KickToml>>,
-    set: Option<Spanned<SetToml>>,
-    reset: Option<Spanned<bool>>,
+    pub(super) until_s: Option<Spanned<f64>>,
+    pub(super) speed_m_s: Option<Spanned<f64>>,
+    pub(super) ramp_speed: Option<Spanned<RampToml>>,
+    pub(super) gimbal: Option<Spanned<String>>,
+    pub(super) rotor: Option<Spanned<String>>,
+    pub(super) rotor_rad_s: Option<Spanned<f64>>,
+    pub(super) kick: Option<Spanned<KickToml>>,
+    pub(super) set: Option<Spanned<SetToml>>,
+    pub(super) reset: Option<Spanned<bool>>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
-struct RampToml {
-    to_m_s: Spanned<f64>,
-    rate_m_s2: Spanned<f64>,
+pub(super) struct RampToml {
+    pub(super) to_m_s: Spanned<f64>,
+    pub(super) rate_m_s2: Spanned<f64>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
-struct KickToml {
-    y_m: Option<Spanned<f64>>,
-    psi_rad: Option<Spanned<f64>>,
+pub(super) struct KickToml {
+    pub(super) y_m: Option<Spanned<f64>>,
+    pub(super) psi_rad: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
-struct SetToml {
-    conicity: Spanned<f64>,
+pub(super) struct SetToml {
+    pub(super) conicity: Spanned<f64>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
-struct FaultToml {
-    target: Spanned<String>,
-    kind: Spanned<String>,
-    start_s: Spanned<f64>,
-    end_s: Option<Spanned<f64>>,
-    value: Option<Spanned<f64>>,
-    factor: Option<Spanned<f64>>,
-    sigma: Option<Spanned<f64>>,
-    limit: Option<Spanned<f64>>,
-    share: Option<Spanned<f64>>,
-    delay_ms: Option<Spanned<f64>>,
+pub(super) struct FaultToml {
+    pub(super) target: Spanned<String>,
+    pub(super) kind: Spanned<String>,
+    pub(super) start_s: Spanned<f64>,
+    pub(super) end_s: Option<Spanned<f64>>,
+    pub(super) value: Option<Spanned<f64>>,
+    pub(super) factor: Option<Spanned<f64>>,
+    pub(super) sigma: Option<Spanned<f64>>,
+    pub(super) limit: Option<Spanned<f64>>,
+    pub(super) share: Option<Spanned<f64>>,
+    pub(super) delay_ms: Option<Spanned<f64>>,
 }
 
 impl std::fmt::Display for ScenarioError {
@@ -113,20 +113,25 @@ pub fn load(path: &Path, limits: &Limits) -> Result<Scenario, ScenarioError> {
 }
 
 /// Where errors point.
-struct Source<'a> {
+pub(super) struct Source<'a> {
     text: &'a str,
     path: &'a str,
 }
 
 impl Source<'_> {
-    fn line_of(&self, offset: usize) -> usize {
+    pub(super) fn line_of(&self, offset: usize) -> usize {
         self.text[..offset.min(self.text.len())]
             .matches('\n')
             .count()
             + 1
     }
 
-    fn error(&self, span: std::ops::Range<usize>, field: &str, message: String) -> ScenarioError {
+    pub(super) fn error(
+        &self,
+        span: std::ops::Range<usize>,
+        field: &str,
+        message: String,
+    ) -> ScenarioError {
         ScenarioError {
             path: self.path.to_string(),
             line: self.line_of(span.start),
@@ -273,218 +278,4 @@ pub fn parse(text: &str, path: &str, limits: &Limits) -> Result<Scenario, Scenar
         seed: file.scenario.seed,
         actions,
     })
-}
-
-fn positive(src: &Source, v: &Spanned<f64>, field: &str) -> Result<f64, ScenarioError> {
-    let x = *v.get_ref();
-    if x.is_finite() && x > 0.0 {
-        Ok(x)
-    } else {
-        Err(src.error(
-            v.span(),
-            field,
-            format!("{x}: must be a finite number greater than 0"),
-        ))
-    }
-}
-
-fn non_negative(src: &Source, v: &Spanned<f64>, field: &str) -> Result<f64, ScenarioError> {
-    let x = *v.get_ref();
-    if x.is_finite() && x >= 0.0 {
-        Ok(x)
-    } else {
-        Err(src.error(
-            v.span(),
-            field,
-            format!("{x}: must be a finite number of at least 0"),
-        ))
-    }
-}
-
-fn within(
-    src: &Source,
-    v: &Spanned<f64>,
-    field: &str,
-    lo: f64,
-    hi: f64,
-    unit: &str,
-) -> Result<f64, ScenarioError> {
-    let x = *v.get_ref();
-    if x.is_finite() && (lo..=hi).contains(&x) {
-        Ok(x)
-    } else {
-        Err(src.error(
-            v.span(),
-            field,
-            format!("{x} {unit}: must lie in [{lo}, {hi}] {unit}"),
-        ))
-    }
-}
-
-/// The one action of an event.
-fn event_action(
-    src: &Source,
-    e: &EventToml,
-    limits: &Limits,
-    name: &dyn Fn(&str) -> String,
-    span: std::ops::Range<usize>,
-) -> Result<Action, ScenarioError> {
-    let mut found: Vec<(&str, Action)> = Vec::new();
-    if let Some(v) = &e.speed_m_s {
-        let speed_m_s = within(src, v, &name("speed-m-s"), 0.0, limits.max_speed_m_s, "m/s")?;
-        found.push(("speed-m-s", Action::SetSpeed { speed_m_s }));
-    }
-    if let Some(r) = &e.ramp_speed {
-        let r = r.get_ref();
-        let to_m_s = within(
-            src,
-            &r.to_m_s,
-            &name("ramp-speed.to-m-s"),
-            0.0,
-            limits.max_speed_m_s,
-            "m/s",
-        )?;
-        let rate_m_s2 = positive(src, &r.rate_m_s2, &name("ramp-speed.rate-m-s2"))?;
-        found.push(("ramp-speed", Action::Ramp { to_m_s, rate_m_s2 }));
-    }
-    if let Some(g) = &e.gimbal {
-        let locked = match g.get_ref().as_str() {
-            "locked" => true,
-            "free" => false,
-            other => {
-                return Err(src.error(
-                    g.span(),
-                    &name("gimbal"),
-                    format!("`{other}`: expected `locked` or `free`"),
-                ));
-            }
-        };
-        found.push(("gimbal", Action::Gimbal { locked }));
-    }
-    match (&e.rotor, &e.rotor_rad_s) {
-        (Some(r), speed) => {
-            let rotor = match (r.get_ref().as_str(), speed) {
-                ("passive", None) => RotorCommand::Passive,
-                ("passive", Some(s)) => {
-                    return Err(src.error(
-                        s.span(),
-                        &name("rotor-rad-s"),
-                        "a passive rotor turns with the axle: rotor-rad-s is for `driven`".into(),
-                    ));
-                }
-                ("driven", Some(s)) => RotorCommand::Driven {
-                    rotor_rad_s: within(
-                        src,
-                        s,
-                        &name("rotor-rad-s"),
-                        -limits.max_rotor_rad_s,
-                        limits.max_rotor_rad_s,
-                        "rad/s",
-                    )?,
-                },
-                ("driven", None) => {
-                    return Err(src.error(
-                        r.span(),
-                        &name("rotor-rad-s"),
-                        "a driven rotor needs its speed, rotor-rad-s".into(),
-                    ));
-                }
-                (other, _) => {
-                    return Err(src.error(
-                        r.span(),
-                        &name("rotor"),
-                        format!("`{other}`: expected `passive` or `driven`"),
-                    ));
-                }
-            };
-            found.push(("rotor", Action::Rotor(rotor)));
-        }
-        (None, Some(s)) => {
-            return Err(src.error(
-                s.span(),
-                &name("rotor-rad-s"),
-                "goes with rotor = \"driven\"".into(),
-            ));
-        }
-        (None, None) => {}
-    }
-    if let Some(k) = &e.kick {
-        let k = k.get_ref();
-        let m = limits.max_kick;
-        let y_m = match &k.y_m {
-            Some(v) => within(src, v, &name("kick.y-m"), -m, m, "m")?,
-            None => 0.0,
-        };
-        let psi_rad = match &k.psi_rad {
-            Some(v) => within(src, v, &name("kick.psi-rad"), -m, m, "rad")?,
-            None => 0.0,
-        };
-        found.push(("kick", Action::Kick { y_m, psi_rad }));
-    }
-    if let Some(s) = &e.set {
-        let c = positive(src, &s.get_ref().conicity, &name("set.conicity"))?;
-        found.push(("set", Action::Conicity(c)));
-    }
-    if let Some(r) = &e.reset {
-        if !*r.get_ref() {
-            return Err(src.error(
-                r.span(),
-                &name("reset"),
-                "only `reset = true` means anything".into(),
-            ));
-        }
-        found.push(("reset", Action::Reset));
-    }
-    match found.as_slice() {
-        [(_, a)] => Ok(*a),
-        [] => Err(src.error(
-            span,
-            &name("action"),
-            "no action: give one of speed-m-s, ramp-speed, gimbal, rotor, kick, set, reset".into(),
-        )),
-        many => Err(src.error(
-            span,
-            &name("action"),
-            format!(
-                "one action per event, found {}",
-                many.iter().map(|(k, _)| *k).collect::<Vec<_>>().join(", ")
-            ),
-        )),
-    }
-}
-
-/// The fault's parameter: only the one field its kind takes.
-fn fault_parameter(
-    src: &Source,
-    f: &FaultToml,
-    name: &dyn Fn(&str) -> String,
-) -> Result<Option<f64>, ScenarioError> {
-    let wanted = parameter_name(f.kind.get_ref());
-    let fields = [
-        ("value", &f.value),
-        ("factor", &f.factor),
-        ("sigma", &f.sigma),
-        ("limit", &f.limit),
-        ("share", &f.share),
-        ("delay-ms", &f.delay_ms),
-    ];
-    let mut parameter = None;
-    for (key, v) in fields {
-        let Some(v) = v else { continue };
-        if Some(key) != wanted {
-            return Err(src.error(
-                v.span(),
-                &name(key),
-                format!(
-                    "a {} fault takes {}",
-                    f.kind.get_ref(),
-                    wanted.map_or("no parameter".to_string(), |w| format!(
-                        "`{w}`, not `{key}`"
-                    ))
-                ),
-            ));
-        }
-        parameter = Some(*v.get_ref());
-    }
-    Ok(parameter)
 }

@@ -2,6 +2,7 @@
 //! same actions typed at a running daemon with `rig-sim ctl`. Parsing is here, pure; the
 //! real-time loop plays a compiled [`Timeline`] with no allocation.
 
+mod checks;
 pub mod file;
 pub mod words;
 

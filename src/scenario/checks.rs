@@ -1,0 +1,227 @@
+//! The checks of one event's action and one fault's parameter, each error pointing at the
+//! value's line.
+
+use super::Action;
+use super::Limits;
+use super::file::{EventToml, FaultToml, ScenarioError, Source};
+use super::parameter_name;
+use crate::rig::RotorCommand;
+use toml::Spanned;
+
+pub(super) fn positive(src: &Source, v: &Spanned<f64>, field: &str) -> Result<f64, ScenarioError> {
+    let x = *v.get_ref();
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(src.error(
+            v.span(),
+            field,
+            format!("{x}: must be a finite number greater than 0"),
+        ))
+    }
+}
+
+pub(super) fn non_negative(
+    src: &Source,
+    v: &Spanned<f64>,
+    field: &str,
+) -> Result<f64, ScenarioError> {
+    let x = *v.get_ref();
+    if x.is_finite() && x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(src.error(
+            v.span(),
+            field,
+            format!("{x}: must be a finite number of at least 0"),
+        ))
+    }
+}
+
+fn within(
+    src: &Source,
+    v: &Spanned<f64>,
+    field: &str,
+    lo: f64,
+    hi: f64,
+    unit: &str,
+) -> Result<f64, ScenarioError> {
+    let x = *v.get_ref();
+    if x.is_finite() && (lo..=hi).contains(&x) {
+        Ok(x)
+    } else {
+        Err(src.error(
+            v.span(),
+            field,
+            format!("{x} {unit}: must lie in [{lo}, {hi}] {unit}"),
+        ))
+    }
+}
+
+/// The one action of an event.
+pub(super) fn event_action(
+    src: &Source,
+    e: &EventToml,
+    limits: &Limits,
+    name: &dyn Fn(&str) -> String,
+    span: std::ops::Range<usize>,
+) -> Result<Action, ScenarioError> {
+    let mut found: Vec<(&str, Action)> = Vec::new();
+    if let Some(v) = &e.speed_m_s {
+        let speed_m_s = within(src, v, &name("speed-m-s"), 0.0, limits.max_speed_m_s, "m/s")?;
+        found.push(("speed-m-s", Action::SetSpeed { speed_m_s }));
+    }
+    if let Some(r) = &e.ramp_speed {
+        let r = r.get_ref();
+        let to_m_s = within(
+            src,
+            &r.to_m_s,
+            &name("ramp-speed.to-m-s"),
+            0.0,
+            limits.max_speed_m_s,
+            "m/s",
+        )?;
+        let rate_m_s2 = positive(src, &r.rate_m_s2, &name("ramp-speed.rate-m-s2"))?;
+        found.push(("ramp-speed", Action::Ramp { to_m_s, rate_m_s2 }));
+    }
+    if let Some(g) = &e.gimbal {
+        let locked = match g.get_ref().as_str() {
+            "locked" => true,
+            "free" => false,
+            other => {
+                return Err(src.error(
+                    g.span(),
+                    &name("gimbal"),
+                    format!("`{other}`: expected `locked` or `free`"),
+                ));
+            }
+        };
+        found.push(("gimbal", Action::Gimbal { locked }));
+    }
+    match (&e.rotor, &e.rotor_rad_s) {
+        (Some(r), speed) => {
+            let rotor = match (r.get_ref().as_str(), speed) {
+                ("passive", None) => RotorCommand::Passive,
+                ("passive", Some(s)) => {
+                    return Err(src.error(
+                        s.span(),
+                        &name("rotor-rad-s"),
+                        "a passive rotor turns with the axle: rotor-rad-s is for `driven`".into(),
+                    ));
+                }
+                ("driven", Some(s)) => RotorCommand::Driven {
+                    rotor_rad_s: within(
+                        src,
+                        s,
+                        &name("rotor-rad-s"),
+                        -limits.max_rotor_rad_s,
+                        limits.max_rotor_rad_s,
+                        "rad/s",
+                    )?,
+                },
+                ("driven", None) => {
+                    return Err(src.error(
+                        r.span(),
+                        &name("rotor-rad-s"),
+                        "a driven rotor needs its speed, rotor-rad-s".into(),
+                    ));
+                }
+                (other, _) => {
+                    return Err(src.error(
+                        r.span(),
+                        &name("rotor"),
+                        format!("`{other}`: expected `passive` or `driven`"),
+                    ));
+                }
+            };
+            found.push(("rotor", Action::Rotor(rotor)));
+        }
+        (None, Some(s)) => {
+            return Err(src.error(
+                s.span(),
+                &name("rotor-rad-s"),
+                "goes with rotor = \"driven\"".into(),
+            ));
+        }
+        (None, None) => {}
+    }
+    if let Some(k) = &e.kick {
+        let k = k.get_ref();
+        let m = limits.max_kick;
+        let y_m = match &k.y_m {
+            Some(v) => within(src, v, &name("kick.y-m"), -m, m, "m")?,
+            None => 0.0,
+        };
+        let psi_rad = match &k.psi_rad {
+            Some(v) => within(src, v, &name("kick.psi-rad"), -m, m, "rad")?,
+            None => 0.0,
+        };
+        found.push(("kick", Action::Kick { y_m, psi_rad }));
+    }
+    if let Some(s) = &e.set {
+        let c = positive(src, &s.get_ref().conicity, &name("set.conicity"))?;
+        found.push(("set", Action::Conicity(c)));
+    }
+    if let Some(r) = &e.reset {
+        if !*r.get_ref() {
+            return Err(src.error(
+                r.span(),
+                &name("reset"),
+                "only `reset = true` means anything".into(),
+            ));
+        }
+        found.push(("reset", Action::Reset));
+    }
+    match found.as_slice() {
+        [(_, a)] => Ok(*a),
+        [] => Err(src.error(
+            span,
+            &name("action"),
+            "no action: give one of speed-m-s, ramp-speed, gimbal, rotor, kick, set, reset".into(),
+        )),
+        many => Err(src.error(
+            span,
+            &name("action"),
+            format!(
+                "one action per event, found {}",
+                many.iter().map(|(k, _)| *k).collect::<Vec<_>>().join(", ")
+            ),
+        )),
+    }
+}
+
+/// The fault's parameter: only the one field its kind takes.
+pub(super) fn fault_parameter(
+    src: &Source,
+    f: &FaultToml,
+    name: &dyn Fn(&str) -> String,
+) -> Result<Option<f64>, ScenarioError> {
+    let wanted = parameter_name(f.kind.get_ref());
+    let fields = [
+        ("value", &f.value),
+        ("factor", &f.factor),
+        ("sigma", &f.sigma),
+        ("limit", &f.limit),
+        ("share", &f.share),
+        ("delay-ms", &f.delay_ms),
+    ];
+    let mut parameter = None;
+    for (key, v) in fields {
+        let Some(v) = v else { continue };
+        if Some(key) != wanted {
+            return Err(src.error(
+                v.span(),
+                &name(key),
+                format!(
+                    "a {} fault takes {}",
+                    f.kind.get_ref(),
+                    wanted.map_or("no parameter".to_string(), |w| format!(
+                        "`{w}`, not `{key}`"
+                    ))
+                ),
+            ));
+        }
+        parameter = Some(*v.get_ref());
+    }
+    Ok(parameter)
+}
