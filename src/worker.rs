@@ -3,6 +3,7 @@
 //! it drains its queue, and joins it. The CAN I/O thread and the iceoryx2 publisher thread
 //! are both run this way.
 
+use crossbeam::queue::ArrayQueue;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
 use std::thread::{self, JoinHandle};
@@ -31,6 +32,34 @@ impl Worker {
         })
     }
 
+    /// Starts a thread that sets itself up first: `setup` runs on the new thread (so the
+    /// ports it makes belong to it), this call returns once `setup` succeeded or with its
+    /// error, and then `body` runs with what `setup` made until the stop flag is set.
+    pub fn spawn_after<S>(
+        name: &str,
+        setup: impl FnOnce() -> anyhow::Result<S> + Send + 'static,
+        body: impl FnOnce(S, &AtomicBool) + Send + 'static,
+    ) -> anyhow::Result<Self> {
+        let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel::<Result<(), String>>(1);
+        let worker = Self::spawn(name, move |stop| match setup() {
+            Ok(made) => {
+                let _ = ready_tx.send(Ok(()));
+                body(made, &stop);
+            }
+            Err(e) => {
+                let _ = ready_tx.send(Err(format!("{e:#}")));
+            }
+        })?;
+        match ready_rx.recv() {
+            Ok(Ok(())) => Ok(worker),
+            Ok(Err(e)) => {
+                worker.join();
+                anyhow::bail!(e)
+            }
+            Err(_) => anyhow::bail!("the {name} thread ended while starting"),
+        }
+    }
+
     /// No thread at all: `wake` is harmless, dropping does nothing (queues without a consumer).
     pub fn none() -> Self {
         Self {
@@ -43,6 +72,16 @@ impl Worker {
     #[inline]
     pub fn wake(&self) {
         self.thread.unpark();
+    }
+
+    /// Pushes `item` into `queue`, this thread's input, waking the thread and yielding until
+    /// there is room (lockstep: no deadline to keep, nothing may be lost).
+    pub fn push_waiting<T>(&self, queue: &ArrayQueue<T>, mut item: T) {
+        while let Err(back) = queue.push(item) {
+            item = back;
+            self.wake();
+            thread::yield_now();
+        }
     }
 
     /// Joins a thread that ended on its own (for example while starting up).

@@ -2,29 +2,11 @@
 //! both lock-free and fixed in size. The loop takes a request at the start of a tick, acts,
 //! and answers with the rig's state before and after.
 
+use crate::daemon::player::FaultCounts;
 use crate::daemon::tick::Counters;
 use crate::faults::{Active, MAX_ACTIVE};
 use crate::scenario::words::Request;
 use crossbeam::queue::ArrayQueue;
-
-/// The loop's own counters of what scenarios, ctl and faults did.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
-pub struct FaultCounts {
-    pub scenario_actions: u64,
-    pub ctl_actions: u64,
-    /// Sensor frames lost to a `drop` fault.
-    pub frames_dropped: u64,
-    /// Sensor frames not sent: a `stop` fault or bus-off.
-    pub frames_suppressed: u64,
-    /// Sensor frames sent late by a `delay` fault.
-    pub frames_delayed: u64,
-    /// Frames a full delay line could not hold (lost).
-    pub delay_overflow: u64,
-    /// Command frames that arrived while bus-off (not heard).
-    pub received_while_bus_off: u64,
-    /// Faults refused because every slot was in use.
-    pub faults_refused: u64,
-}
 
 /// The rig as the loop saw it at one tick.
 #[derive(Clone, Copy, Debug, Default)]

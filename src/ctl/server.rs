@@ -31,50 +31,37 @@ pub struct ServerOptions {
 
 /// Starts the control thread and waits until its server exists.
 pub fn start(o: ServerOptions, link: Arc<CtlLink>) -> anyhow::Result<Worker> {
-    let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel::<Result<(), String>>(1);
-    let thread = Worker::spawn("rig-sim-ctl", move |stop| serve(o, &link, &stop, ready_tx))?;
-    match ready_rx.recv() {
-        Ok(Ok(())) => Ok(thread),
-        Ok(Err(e)) => {
-            thread.join();
-            anyhow::bail!(e)
-        }
-        Err(_) => anyhow::bail!("the control thread ended while starting"),
-    }
+    let instance = o.instance.clone();
+    Worker::spawn_after(
+        "rig-sim-ctl",
+        move || {
+            let node = ipc::node(&format!("rig-sim-{instance}-ctl"))?;
+            let server = control_service(&node, &instance, true)?
+                .server_builder()
+                .create()
+                .map_err(|e| anyhow::anyhow!("iceoryx2 control server: {e:?}"))?;
+            Ok((node, server))
+        },
+        move |(_node, server), stop| serve(&o, &link, &server, stop),
+    )
 }
 
-fn serve(
-    o: ServerOptions,
-    link: &CtlLink,
-    stop: &AtomicBool,
-    ready: std::sync::mpsc::SyncSender<Result<(), String>>,
-) {
-    let setup = || -> anyhow::Result<_> {
-        let node = ipc::node(&format!("rig-sim-{}-ctl", o.instance))?;
-        let service = control_service(&node, &o.instance, true)?;
-        let server = service
-            .server_builder()
-            .create()
-            .map_err(|e| anyhow::anyhow!("iceoryx2 control server: {e:?}"))?;
-        Ok((node, server))
-    };
-    let (_node, server) = match setup() {
-        Ok(s) => {
-            let _ = ready.send(Ok(()));
-            s
-        }
-        Err(e) => {
-            let _ = ready.send(Err(format!("{e:#}")));
-            return;
-        }
-    };
+type ControlServer = iceoryx2::port::server::Server<
+    iceoryx2::prelude::ipc::Service,
+    super::payload::ControlRequest,
+    (),
+    ControlResponse,
+    (),
+>;
+
+fn serve(o: &ServerOptions, link: &CtlLink, server: &ControlServer, stop: &AtomicBool) {
     let mut next_fault_id = FIRST_CTL_FAULT_ID;
     let mut seq = 0;
     while !stop.load(Relaxed) {
         while let Ok(Some(request)) = server.receive() {
             seq += 1;
             let words_text = request.payload().words();
-            let response = answer(&o, link, &words_text, seq, &mut next_fault_id);
+            let response = answer(o, link, &words_text, seq, &mut next_fault_id);
             if let Err(e) = request.send_copy(response) {
                 eprintln!("rig-sim: warning: cannot answer a ctl request: {e:?}");
             }

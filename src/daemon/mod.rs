@@ -17,13 +17,13 @@ use crate::can::io::{self as can_io, CanLink};
 use crate::config::RigConfig;
 use crate::ctl::link::CtlLink;
 use crate::ctl::server::{self as ctl_server, ServerOptions};
+use crate::ipc;
 use crate::ipc::outbox::{Outbox, OutboxOptions};
-use crate::ipc::{self, CommandLimits};
 use crate::model::RigModel;
 use crate::model::rig::Setup;
 use crate::record::Recorder;
-use crate::rig::build::{MAX_KICK, MAX_ROTOR_RAD_S};
 use crate::rig::{Command, Rig};
+use crate::scenario::rules::ticks;
 use crate::scenario::{Scenario, Timeline};
 use anyhow::{Context, bail};
 use budget::Budget;
@@ -77,7 +77,7 @@ const OUTBOX_SAMPLES: usize = 4096;
 /// What the loop thread hands back.
 struct LoopResult {
     counters: Counters,
-    faults: crate::ctl::link::FaultCounts,
+    faults: player::FaultCounts,
     histograms: histograms::Histograms,
     realtime: RtStatus,
     error: Option<anyhow::Error>,
@@ -176,17 +176,14 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     let max_ticks = opts
         .duration_s
         .or(opts.scenario.as_ref().and_then(|s| s.duration_s))
-        .map(|s| (s * c.realtime.rate_hz).round() as u64);
+        .map(|s| ticks(s, c.realtime.rate_hz));
+    let limits = plan::limits(c);
     let settings = LoopSettings {
         period_ns: (1e9 / c.realtime.rate_hz).round() as u64,
         max_catch_up_steps: u64::from(c.realtime.max_catch_up_steps),
         max_ticks,
         dividers,
-        limits: CommandLimits {
-            max_speed_m_s: c.roller.max_speed_m_s,
-            max_rotor_rad_s: MAX_ROTOR_RAD_S,
-            max_kick: MAX_KICK,
-        },
+        limits: limits.commands(),
     };
     let mut rig = Rig::from_config(c, opts.model, opts.setup, &plan);
     rig.run_at(opts.initial_speed_m_s);
@@ -197,21 +194,23 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         });
     }
 
-    let player = match &opts.scenario {
+    let (actions, seed) = match &opts.scenario {
         Some(s) => {
+            let about = if s.description.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", s.description)
+            };
             eprintln!(
-                "rig-sim: scenario `{}`: {} actions",
+                "rig-sim: scenario `{}`{about}: {} actions",
                 s.name,
                 s.actions.len()
             );
-            Player::new(
-                Timeline::new(s.actions.clone()),
-                s.seed,
-                c.laser.resolution_m,
-            )
+            (s.actions.clone(), s.seed)
         }
-        None => Player::new(Timeline::default(), 0, c.laser.resolution_m),
+        None => (Vec::new(), 0),
     };
+    let player = Player::new(Timeline::new(actions), seed, c.laser.resolution_m);
     let recorder = match &opts.record {
         Some(dir) => {
             let iface = link
@@ -228,7 +227,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     let ctl_thread = ctl_server::start(
         ServerOptions {
             instance: opts.instance.clone(),
-            limits: plan::limits(c),
+            limits,
             check_conicity: plan::conicity_check(
                 c,
                 &opts.model,

@@ -3,11 +3,11 @@
 
 use super::budget::Failure;
 use super::histograms::{Histograms, Summary};
+use super::player::FaultCounts;
 use super::realtime::RtStatus;
 use super::tick::Counters;
 use crate::can::Reject;
 use crate::can::io::CanStats;
-use crate::ctl::link::FaultCounts;
 use hdrhistogram::serialization::V2DeflateSerializer;
 use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
 use serde_json::{Value, json};

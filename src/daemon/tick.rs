@@ -23,6 +23,7 @@ use crate::ctl::link::{CtlLink, REQUESTS_PER_TICK, Reply, Snapshot};
 use crate::faults::BusVerdict;
 use crate::ipc::outbox::Outbox;
 use crate::ipc::{CommandLimits, CommandSubscriber, StateSample};
+use crate::model::plant::idx;
 use crate::record::candump::Direction;
 use crate::record::{Record, Recorder};
 use crate::rig::{Command, Reading, Rig};
@@ -195,7 +196,8 @@ impl<'a> TickLoop<'a> {
                     self.player.faults.apply_sensors(&mut reading);
                 }
                 self.last = reading;
-                publish_ns += self.publish(&reading, late);
+                // Lockstep: the rig's software runs on simulated time too (see seen_overruns).
+                publish_ns += self.publish(&reading, late && self.clock.is_wall());
             }
             if self
                 .counters
@@ -279,7 +281,7 @@ impl<'a> TickLoop<'a> {
     }
 
     fn snapshot(&self) -> Snapshot {
-        let r = &self.last;
+        let (r, x) = (&self.last, self.rig.state());
         Snapshot {
             tick: self.counters.ticks,
             sim_time_s: r.sim_time_s,
@@ -290,9 +292,9 @@ impl<'a> TickLoop<'a> {
             rotor_driven: r.rotor_driven,
             rotor_rad_s: r.rotor_rad_s,
             conicity: self.rig.conicity(),
-            y_m: self.rig.state()[0],
-            psi_rad: self.rig.state()[1],
-            xi_rad: self.rig.state()[2],
+            y_m: x[idx::Y],
+            psi_rad: x[idx::PSI],
+            xi_rad: x[idx::XI],
             faults: self.player.faults.slots(),
             counters: self.counters,
             fault_counts: self.player.counts,
@@ -305,8 +307,7 @@ impl<'a> TickLoop<'a> {
     fn publish(&mut self, r: &Reading, late: bool) -> u64 {
         let started = monotonic_ns();
         let tick = self.counters.ticks;
-        let (overruns, late) = self.overruns_seen(late);
-        let sample = StateSample::new(r, tick, started, overruns, late);
+        let sample = StateSample::new(r, tick, started, self.seen_overruns(), late);
         if let Some(outbox) = self.ports.outbox {
             if self.ports.lossless {
                 outbox.push_waiting(sample);
@@ -325,7 +326,6 @@ impl<'a> TickLoop<'a> {
 
     fn queue_frames(&mut self, can: &CanLink, r: &Reading, tick: u64) {
         while let Some(f) = self.player.delay.release(tick) {
-            self.can_pending = true;
             self.send(can, f, r.sim_time_s);
         }
         let d = self.settings.dividers;
@@ -345,7 +345,7 @@ impl<'a> TickLoop<'a> {
         if due[3] {
             let dropped = can.stats.dropped();
             let info = StatusInfo {
-                overruns: self.overruns_seen(false).0,
+                overruns: self.seen_overruns(),
                 rejected: self.counters.rejected_can() + self.counters.commands_rejected_ipc,
                 dropped_since_last: dropped > self.dropped_at_last_status,
             };
@@ -355,16 +355,16 @@ impl<'a> TickLoop<'a> {
         }
     }
 
-    /// The overruns and the late flag the rig's software sees. On the wall clock they are
-    /// missed real-time deadlines. In lockstep the software runs on simulated time too, so a
-    /// slow wake-up of a paced run is the pace's business, not the rig's: the frames and
-    /// samples carry none (the report still counts them), and two lockstep runs send the
-    /// same bytes at any pace.
-    fn overruns_seen(&self, late: bool) -> (u64, bool) {
+    /// The overruns the rig's software sees (and, in `run`, whether it sees a tick as late).
+    /// On the wall clock they are missed real-time deadlines. In lockstep the software runs on
+    /// simulated time too, so a slow wake-up of a paced run is the pace's business, not the
+    /// rig's: the frames and samples carry none (the report still counts them), and two
+    /// lockstep runs send the same bytes at any pace.
+    fn seen_overruns(&self) -> u64 {
         if self.clock.is_wall() {
-            (self.counters.overruns, late)
+            self.counters.overruns
         } else {
-            (0, false)
+            0
         }
     }
 

@@ -93,10 +93,6 @@ impl DelayLine {
         }
     }
 
-    pub fn len(&self) -> usize {
-        self.frames.len()
-    }
-
     pub fn is_empty(&self) -> bool {
         self.frames.is_empty()
     }

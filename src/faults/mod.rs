@@ -182,8 +182,8 @@ impl Fault {
     }
 }
 
-/// An active fault: its id (the scenario's, or one `rig-sim ctl` gave it) and, for a stuck
-/// sensor without a value, what it held.
+/// An active fault: its id (the scenario's, or one `rig-sim ctl` gave it), when it ends, and
+/// for a sensor fault the reading it first saw.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Active {
     pub id: u32,
@@ -202,8 +202,6 @@ pub struct FaultSet {
     slots: [Option<Active>; MAX_ACTIVE],
     rng: Pcg64Mcg,
     laser_resolution_m: f64,
-    /// Encoder count when an encoder gain fault started (its counting is scaled from there).
-    encoder_origin: Option<u32>,
 }
 
 /// Why a fault could not be switched on.
@@ -216,7 +214,6 @@ impl FaultSet {
             slots: [None; MAX_ACTIVE],
             rng: Pcg64Mcg::seed_from_u64(seed),
             laser_resolution_m,
-            encoder_origin: None,
         }
     }
 

@@ -1,49 +1,41 @@
 //! Sensor faults applied to a tick's reading: the sensor fields change, the true state does not.
 
-use super::{Fault, FaultSet, Sensor, SensorFault};
+use super::{Active, Fault, FaultSet, Sensor, SensorFault};
 use crate::rig::Reading;
 use rand_distr::{Distribution, StandardNormal};
 
 const COUNTS_PER_WRAP: f64 = 4_294_967_296.0;
 
 impl FaultSet {
-    /// Applies every active sensor fault to `r`, in the order they were switched on.
+    /// Applies every active sensor fault to `r`, in the order they were switched on. Each
+    /// fault keeps the reading it first saw: what a stuck sensor holds, and where an encoder
+    /// gain fault's counting starts.
     pub fn apply_sensors(&mut self, r: &mut Reading) {
-        for i in 0..self.slots.len() {
-            let Some(active) = self.slots[i] else {
+        for slot in &mut self.slots {
+            let Some(Active {
+                fault: Fault::Sensor { sensor, fault },
+                held,
+                ..
+            }) = slot
+            else {
                 continue;
             };
-            let Fault::Sensor { sensor, fault } = active.fault else {
-                continue;
-            };
+            let (sensor, fault) = (*sensor, *fault);
             let now = read(r, sensor);
-            if sensor == Sensor::Encoder && matches!(fault, SensorFault::Gain { .. }) {
-                self.encoder_origin.get_or_insert(r.encoder_count);
-            }
-            let held = *self.slots[i]
-                .as_mut()
-                .map(|a| a.held.get_or_insert(now))
-                .expect("slot is active");
-            let noise = match fault {
-                SensorFault::Noise { sigma } => {
-                    sigma
-                        * <StandardNormal as Distribution<f64>>::sample(
-                            &StandardNormal,
-                            &mut self.rng,
-                        )
-                }
-                _ => 0.0,
-            };
-            let origin = self.encoder_origin.unwrap_or(0);
+            let first = *held.get_or_insert(now);
             let value = match fault {
-                SensorFault::Stuck { value } => value.unwrap_or(held),
+                SensorFault::Stuck { value } => value.unwrap_or(first),
                 SensorFault::Offset { value } => now + value,
                 SensorFault::Gain { factor } if sensor == Sensor::Encoder => {
+                    let origin = first as u32;
                     let counted = f64::from(r.encoder_count.wrapping_sub(origin));
                     f64::from(origin) + (counted * factor).round()
                 }
                 SensorFault::Gain { factor } => now * factor,
-                SensorFault::Noise { .. } => now + noise,
+                SensorFault::Noise { sigma } => {
+                    let z: f64 = StandardNormal.sample(&mut self.rng);
+                    now + sigma * z
+                }
                 SensorFault::Dropout => 0.0,
                 SensorFault::Saturation { limit } => now.clamp(-limit, limit),
             };
@@ -51,17 +43,6 @@ impl FaultSet {
             if sensor == Sensor::Laser && fault == SensorFault::Dropout {
                 r.laser.out_of_range = true;
             }
-        }
-        if !self.slots.iter().flatten().any(|a| {
-            matches!(
-                a.fault,
-                Fault::Sensor {
-                    sensor: Sensor::Encoder,
-                    fault: SensorFault::Gain { .. }
-                }
-            )
-        }) {
-            self.encoder_origin = None;
         }
     }
 }

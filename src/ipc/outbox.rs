@@ -42,19 +42,12 @@ impl Outbox {
     pub fn start(o: OutboxOptions) -> anyhow::Result<Self> {
         let queue = Arc::new(ArrayQueue::new(o.queue_samples));
         let stats = Arc::new(OutboxStats::default());
-        let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel::<Result<(), String>>(1);
         let (q, st) = (queue.clone(), stats.clone());
-        let thread = Worker::spawn("rig-sim-publish", move |stop| {
-            publisher_thread(o, q, &stop, st, ready_tx)
-        })?;
-        match ready_rx.recv() {
-            Ok(Ok(())) => {}
-            Ok(Err(e)) => {
-                thread.join();
-                anyhow::bail!(e)
-            }
-            Err(_) => anyhow::bail!("the iceoryx2 publisher thread ended while starting"),
-        }
+        let thread = Worker::spawn_after(
+            "rig-sim-publish",
+            move || publisher_ports(&o),
+            move |ports, stop| publish_loop(ports, &q, stop, &st),
+        )?;
         Ok(Self {
             queue,
             stats,
@@ -71,12 +64,8 @@ impl Outbox {
     }
 
     /// Lockstep: waits for room (there is no deadline to keep).
-    pub fn push_waiting(&self, mut sample: StateSample) {
-        while let Err(back) = self.queue.push(sample) {
-            sample = back;
-            self.thread.wake();
-            std::thread::yield_now();
-        }
+    pub fn push_waiting(&self, sample: StateSample) {
+        self.thread.push_waiting(&self.queue, sample);
     }
 
     #[inline]
@@ -85,52 +74,49 @@ impl Outbox {
     }
 }
 
-fn publisher_thread(
-    o: OutboxOptions,
-    queue: Arc<ArrayQueue<StateSample>>,
-    stop: &AtomicBool,
-    stats: Arc<OutboxStats>,
-    ready: std::sync::mpsc::SyncSender<Result<(), String>>,
-) {
+type PublisherPorts = (
+    iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
+    super::StatePublisher,
+    Option<iceoryx2::port::notifier::Notifier<iceoryx2::prelude::ipc::Service>>,
+);
+
+/// On the publisher thread: its priority, then its node and ports.
+fn publisher_ports(o: &OutboxOptions) -> anyhow::Result<PublisherPorts> {
     if let Some((cpu, priority)) = o.realtime {
         // Best effort: the loop thread already warned about anything refused.
         let mut status = crate::daemon::realtime::RtStatus::default();
         crate::daemon::realtime::enter_realtime(cpu, (priority - 1).max(1), &mut status);
     }
-    let ports = (|| -> anyhow::Result<_> {
-        let node = node(&format!("rig-sim-{}-publish", o.instance))?;
-        let publisher = state_service(&node, &o.instance, o.subscriber_buffer)?
-            .publisher_builder()
-            .create()
-            .map_err(|e| {
-                anyhow::anyhow!(
-                    "cannot publish on {} ({e:?}): is another rig-sim with instance {:?} running? \
-                     Give this one another name with --instance",
-                    super::service_name(&o.instance, "state"),
-                    o.instance
-                )
-            })?;
-        let notifier = match o.tick_event {
-            true => Some(
-                tick_event(&node, &o.instance)?
-                    .notifier_builder()
-                    .create()
-                    .map_err(|e| anyhow::anyhow!("iceoryx2 tick notifier: {e:?}"))?,
-            ),
-            false => None,
-        };
-        Ok((node, publisher, notifier))
-    })();
-    let (_node, publisher, notifier) = match ports {
-        Ok(p) => {
-            let _ = ready.send(Ok(()));
-            p
-        }
-        Err(e) => {
-            let _ = ready.send(Err(format!("{e:#}")));
-            return;
-        }
+    let node = node(&format!("rig-sim-{}-publish", o.instance))?;
+    let publisher = state_service(&node, &o.instance, o.subscriber_buffer)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| {
+            anyhow::anyhow!(
+                "cannot publish on {} ({e:?}): is another rig-sim with instance {:?} running? \
+                 Give this one another name with --instance",
+                super::service_name(&o.instance, "state"),
+                o.instance
+            )
+        })?;
+    let notifier = match o.tick_event {
+        true => Some(
+            tick_event(&node, &o.instance)?
+                .notifier_builder()
+                .create()
+                .map_err(|e| anyhow::anyhow!("iceoryx2 tick notifier: {e:?}"))?,
+        ),
+        false => None,
     };
+    Ok((node, publisher, notifier))
+}
+
+fn publish_loop(
+    (_node, publisher, notifier): PublisherPorts,
+    queue: &ArrayQueue<StateSample>,
+    stop: &AtomicBool,
+    stats: &OutboxStats,
+) {
     loop {
         let stopping = stop.load(Relaxed);
         let mut any = false;

@@ -108,20 +108,11 @@ impl Recorder {
 
     /// Wait-free on the wall clock; in lockstep waits for room.
     #[inline]
-    pub fn push(&self, mut r: Record) {
-        loop {
-            match self.queue.push(r) {
-                Ok(()) => return,
-                Err(back) if self.lossless => {
-                    r = back;
-                    self.thread.wake();
-                    std::thread::yield_now();
-                }
-                Err(_) => {
-                    self.stats.lost.fetch_add(1, Relaxed);
-                    return;
-                }
-            }
+    pub fn push(&self, r: Record) {
+        if self.lossless {
+            self.thread.push_waiting(&self.queue, r);
+        } else if self.queue.push(r).is_err() {
+            self.stats.lost.fetch_add(1, Relaxed);
         }
     }
 

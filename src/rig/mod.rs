@@ -114,8 +114,8 @@ impl Rig {
     }
 
     /// Changes the wheels' conicity from the next step on ([`RigModel::with_conicity`]). The
-    /// caller checks
-    /// that the planned substeps still suffice ([`crate::rig::build::substep_plan`]).
+    /// caller checks that the planned substeps still suffice
+    /// ([`crate::rig::build::substep_plan`]).
     pub fn set_conicity(&mut self, conicity: f64) {
         self.model = self.model.with_conicity(conicity);
         self.sim.set_plant(self.model.plant);
@@ -136,10 +136,6 @@ impl Rig {
     /// The true state now.
     pub fn state(&self) -> State {
         self.sim.state
-    }
-
-    pub fn model(&self) -> &RigModel {
-        &self.model
     }
 
     pub fn ramping(&self) -> bool {

@@ -4,21 +4,22 @@
 use super::Action;
 use super::Limits;
 use super::file::{EventToml, FaultToml, ScenarioError, Source};
-use super::parameter_name;
+use super::{parameter_name, rules};
 use crate::rig::RotorCommand;
 use toml::Spanned;
 
+/// A file value through one of the shared [`rules`], the error at its line and field.
+fn checked(
+    src: &Source,
+    v: &Spanned<f64>,
+    field: &str,
+    rule: impl Fn(f64) -> Result<f64, String>,
+) -> Result<f64, ScenarioError> {
+    rule(*v.get_ref()).map_err(|m| src.error(v.span(), field, m))
+}
+
 pub(super) fn positive(src: &Source, v: &Spanned<f64>, field: &str) -> Result<f64, ScenarioError> {
-    let x = *v.get_ref();
-    if x.is_finite() && x > 0.0 {
-        Ok(x)
-    } else {
-        Err(src.error(
-            v.span(),
-            field,
-            format!("{x}: must be a finite number greater than 0"),
-        ))
-    }
+    checked(src, v, field, rules::positive)
 }
 
 pub(super) fn non_negative(
@@ -26,16 +27,7 @@ pub(super) fn non_negative(
     v: &Spanned<f64>,
     field: &str,
 ) -> Result<f64, ScenarioError> {
-    let x = *v.get_ref();
-    if x.is_finite() && x >= 0.0 {
-        Ok(x)
-    } else {
-        Err(src.error(
-            v.span(),
-            field,
-            format!("{x}: must be a finite number of at least 0"),
-        ))
-    }
+    checked(src, v, field, rules::non_negative)
 }
 
 fn within(
@@ -46,16 +38,7 @@ fn within(
     hi: f64,
     unit: &str,
 ) -> Result<f64, ScenarioError> {
-    let x = *v.get_ref();
-    if x.is_finite() && (lo..=hi).contains(&x) {
-        Ok(x)
-    } else {
-        Err(src.error(
-            v.span(),
-            field,
-            format!("{x} {unit}: must lie in [{lo}, {hi}] {unit}"),
-        ))
-    }
+    checked(src, v, field, |x| rules::in_range(x, lo, hi, unit))
 }
 
 /// The one action of an event.

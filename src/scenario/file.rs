@@ -2,7 +2,7 @@
 //! (docs/scenarios.md). Every error names the file, the line and the field.
 
 use super::checks::{event_action, fault_parameter, non_negative, positive};
-use super::{Action, Limits, Scenario, Timed, fault_from, parameter_name};
+use super::{Action, Limits, Scenario, Timed, fault_from, parameter_name, rules};
 use serde::Deserialize;
 use std::path::Path;
 use toml::Spanned;
@@ -166,7 +166,7 @@ pub fn parse(text: &str, path: &str, limits: &Limits) -> Result<Scenario, Scenar
         Some(d) => Some(positive(&src, d, "scenario.duration-s")?),
         None => None,
     };
-    let tick_of = |s: f64| (s * limits.rate_hz).round() as u64;
+    let tick_of = |s: f64| rules::ticks(s, limits.rate_hz);
     let check_time = |v: &Spanned<f64>, field: &str| -> Result<f64, ScenarioError> {
         let t = non_negative(&src, v, field)?;
         if let Some(d) = duration_s

@@ -4,11 +4,13 @@
 
 mod checks;
 pub mod file;
+pub mod rules;
 pub mod words;
 
 pub use file::{ScenarioError, load, parse};
 
 use crate::faults::{BusFault, Fault, FrameSel, Sensor, SensorFault};
+use crate::ipc::CommandLimits;
 use crate::rig::RotorCommand;
 
 /// One thing done to the running rig.
@@ -87,6 +89,17 @@ pub struct Limits {
     pub max_speed_m_s: f64,
     pub max_rotor_rad_s: f64,
     pub max_kick: f64,
+}
+
+impl Limits {
+    /// The same ranges as the loop checks commands from CAN and iceoryx2 against.
+    pub fn commands(&self) -> CommandLimits {
+        CommandLimits {
+            max_speed_m_s: self.max_speed_m_s,
+            max_rotor_rad_s: self.max_rotor_rad_s,
+            max_kick: self.max_kick,
+        }
+    }
 }
 
 /// A scenario's actions, played tick by tick: allocation-free once built.
@@ -210,7 +223,7 @@ pub fn fault_from(
             if ms <= 0.0 {
                 return Err(format!("delay-ms = {ms}: must be greater than 0"));
             }
-            let ticks = (ms * 1e-3 * rate_hz).round().max(1.0) as u64;
+            let ticks = rules::ticks(ms * 1e-3, rate_hz).max(1);
             bus_fault(BusFault::Delay { ticks })
         }
         "stop" => bus_fault(BusFault::Stop),
@@ -236,9 +249,7 @@ pub fn target_name(target: &str) -> Option<&'static str> {
     if target.eq_ignore_ascii_case("bus") {
         return Some("bus");
     }
-    Sensor::ALL
-        .into_iter()
-        .find(|s| s.name() == target)
+    Sensor::parse(target)
         .map(Sensor::name)
         .or_else(|| FrameSel::parse(target).map(FrameSel::name))
 }

@@ -8,7 +8,7 @@
 //! status
 //! ```
 
-use super::{Action, Limits, fault_from, target_name};
+use super::{Action, Limits, fault_from, rules, target_name};
 use crate::rig::RotorCommand;
 
 /// What a ctl request asks.
@@ -34,12 +34,13 @@ fn number(word: Option<&&str>, what: &str) -> Result<f64, String> {
     }
 }
 
-fn within(x: f64, lo: f64, hi: f64, what: &str) -> Result<f64, String> {
-    if (lo..=hi).contains(&x) {
-        Ok(x)
-    } else {
-        Err(format!("{what} {x} must lie in [{lo}, {hi}]"))
-    }
+/// The number in `word`, checked by one of the shared [`rules`].
+fn value(
+    word: Option<&&str>,
+    what: &str,
+    rule: impl Fn(f64) -> Result<f64, String>,
+) -> Result<f64, String> {
+    rule(number(word, what)?).map_err(|m| format!("{what}: {m}"))
 }
 
 /// Parses one request; `fault_id` is the id a new fault gets.
@@ -55,28 +56,17 @@ pub fn parse(words: &[&str], limits: &Limits, fault_id: u32) -> Result<Request, 
         ["status", ..] => extra(1).map(|()| Request::Status),
         ["reset", ..] => extra(1).and_then(|()| act(Action::Reset)),
         ["set", "speed", rest @ ..] => {
-            let v = within(
-                number(rest.first(), "speed (m/s)")?,
-                0.0,
-                limits.max_speed_m_s,
-                "speed (m/s)",
-            )?;
+            let v = value(rest.first(), "speed", |x| {
+                rules::in_range(x, 0.0, limits.max_speed_m_s, "m/s")
+            })?;
             extra(3)?;
             act(Action::SetSpeed { speed_m_s: v })
         }
         ["set", "ramp", rest @ ..] => {
-            let to_m_s = within(
-                number(rest.first(), "target speed (m/s)")?,
-                0.0,
-                limits.max_speed_m_s,
-                "target speed (m/s)",
-            )?;
-            let rate_m_s2 = number(rest.get(1), "ramp rate (m/s^2)")?;
-            if rate_m_s2 <= 0.0 {
-                return Err(format!(
-                    "ramp rate {rate_m_s2} m/s^2 must be greater than 0"
-                ));
-            }
+            let to_m_s = value(rest.first(), "target speed", |x| {
+                rules::in_range(x, 0.0, limits.max_speed_m_s, "m/s")
+            })?;
+            let rate_m_s2 = value(rest.get(1), "ramp rate (m/s^2)", rules::positive)?;
             extra(4)?;
             act(Action::Ramp { to_m_s, rate_m_s2 })
         }
@@ -93,20 +83,14 @@ pub fn parse(words: &[&str], limits: &Limits, fault_id: u32) -> Result<Request, 
         }
         ["set", "rotor", "driven", rest @ ..] => {
             let m = limits.max_rotor_rad_s;
-            let rotor_rad_s = within(
-                number(rest.first(), "rotor speed (rad/s)")?,
-                -m,
-                m,
-                "rotor speed (rad/s)",
-            )?;
+            let rotor_rad_s = value(rest.first(), "rotor speed", |x| {
+                rules::in_range(x, -m, m, "rad/s")
+            })?;
             extra(4)?;
             act(Action::Rotor(RotorCommand::Driven { rotor_rad_s }))
         }
         ["set", "conicity", rest @ ..] => {
-            let c = number(rest.first(), "conicity")?;
-            if c <= 0.0 {
-                return Err(format!("conicity {c} must be greater than 0"));
-            }
+            let c = value(rest.first(), "conicity", rules::positive)?;
             extra(3)?;
             act(Action::Conicity(c))
         }
@@ -115,14 +99,11 @@ pub fn parse(words: &[&str], limits: &Limits, fault_id: u32) -> Result<Request, 
         )),
         ["kick", rest @ ..] => {
             let m = limits.max_kick;
-            let y_m = within(number(rest.first(), "kick y (m)")?, -m, m, "kick y (m)")?;
+            let y_m = value(rest.first(), "kick y", |x| rules::in_range(x, -m, m, "m"))?;
             let psi_rad = match rest.get(1) {
-                Some(_) => within(
-                    number(rest.get(1), "kick psi (rad)")?,
-                    -m,
-                    m,
-                    "kick psi (rad)",
-                )?,
+                Some(_) => value(rest.get(1), "kick psi", |x| {
+                    rules::in_range(x, -m, m, "rad")
+                })?,
                 None => 0.0,
             };
             extra(3)?;
@@ -136,11 +117,8 @@ pub fn parse(words: &[&str], limits: &Limits, fault_id: u32) -> Result<Request, 
             let ticks = match rest {
                 [] => None,
                 ["for", s] => {
-                    let s = number(Some(s), "fault duration (s)")?;
-                    if s <= 0.0 {
-                        return Err(format!("fault duration {s} s must be greater than 0"));
-                    }
-                    Some((s * limits.rate_hz).round().max(1.0) as u64)
+                    let s = value(Some(s), "fault duration (s)", rules::positive)?;
+                    Some(rules::ticks(s, limits.rate_hz).max(1))
                 }
                 other => {
                     return Err(format!(
