@@ -232,6 +232,11 @@ fn ctl_changes_a_running_daemon_and_says_what_it_did() {
     }
     assert!(status.status.success(), "{}", text(&status));
     assert!(text(&status).contains("faults: none"), "{}", text(&status));
+    // Let the laser read for a while first, so the recording has samples before the fault.
+    while tick_of(&text(&status)) < 100 {
+        std::thread::sleep(Duration::from_millis(20));
+        status = ctl("status");
+    }
 
     let speed = ctl("set speed 2.5");
     assert!(speed.status.success(), "{}", text(&speed));
@@ -349,10 +354,11 @@ fn ctl_changes_a_running_daemon_and_says_what_it_did() {
     assert!(text(&gone).contains("no rig-sim daemon with instance `no-such-instance`"));
 }
 
-/// The tick in an answer's "at t = ... s (tick N)".
+/// The tick in an answer's "at t = ... s (tick N)" or a status's "t = ... s, tick N".
 fn tick_of(answer: &str) -> u64 {
-    let rest = answer.split("(tick ").nth(1).expect(answer);
-    rest.split(')').next().unwrap().parse().expect(answer)
+    let rest = answer.split("tick ").nth(1).expect(answer);
+    let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
+    digits.parse().expect(answer)
 }
 
 /// Writes `body` as a scenario and runs it; returns the error text.
