@@ -287,7 +287,10 @@ fn sigterm_ends_the_run_with_the_report_written() {
     // One compute sample per wake-up; catch-up steps after an overrun are ticks too.
     let wakes = r["compute"]["count"].as_u64().unwrap();
     assert_eq!(wakes + r["catch_up_steps"].as_u64().unwrap(), ticks, "{r}");
-    assert!(r["can"].is_object() && r["overruns"].is_u64());
+    // This daemon ran without CAN: the report says so, with zero counts.
+    assert_eq!(r["can"]["enabled"], false, "{r}");
+    assert_eq!(r["can"]["sent"], 0, "{r}");
+    assert!(r["overruns"].is_u64(), "{r}");
 
     // The interval log reads back with HdrHistogram's own reader, one tagged interval each.
     let bytes = std::fs::read(&hlog).unwrap();

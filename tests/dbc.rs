@@ -4,7 +4,7 @@
 
 use rig_sim::can::dbc::{self, FrameLayout};
 use rig_sim::can::frames::{self, CommandDecoder, RawFrame, Reject, StatusInfo, command};
-use rig_sim::rig::{Command, LaserReading, Reading, RotorCommand};
+use rig_sim::rig::{Command, LaserReading, Reading, Rotor};
 use std::collections::HashMap;
 
 fn dbc() -> HashMap<u32, FrameLayout> {
@@ -88,9 +88,9 @@ fn command_frames_round_trip_through_the_dbc_and_the_decoder() {
         (
             Command::Gimbal {
                 locked: false,
-                rotor: RotorCommand::Driven {
+                rotor: Some(Rotor::Driven {
                     rotor_rad_s: -150.5,
-                },
+                }),
             },
             "GIMBAL_CMD",
             "rotor_speed",
@@ -139,7 +139,7 @@ fn malformed_command_frames_are_rejected_by_reason() {
     let mut mode3 = command::encode(
         &Command::Gimbal {
             locked: true,
-            rotor: RotorCommand::Passive,
+            rotor: Some(Rotor::Passive),
         },
         1,
     );

@@ -79,14 +79,15 @@ mod daemon_loop {
     use rig_sim::can::io::CanLink;
     use rig_sim::config::RigConfig;
     use rig_sim::ctl::link::CtlLink;
-    use rig_sim::daemon::clock::{Clock, ClockKind};
     use rig_sim::daemon::limits;
     use rig_sim::daemon::player::Player;
     use rig_sim::daemon::tick::{FrameDividers, LoopSettings, Observer, Ports, TickLoop};
     use rig_sim::ipc::outbox::{Outbox, OutboxOptions};
-    use rig_sim::ipc::{self, CommandLimits, CommandMessage};
+    use rig_sim::ipc::{self, CommandMessage};
     use rig_sim::model::RigModel;
+    use rig_sim::os::clock::{Clock, ClockKind};
     use rig_sim::record::Recorder;
+    use rig_sim::rig::CommandLimits;
     use rig_sim::rig::build::substep_plan;
     use rig_sim::rig::{Command, Rig};
     use rig_sim::scenario::words::{self, Request};

@@ -41,17 +41,35 @@ proptest! {
         omega in -400.0f64..400.0,
         free in any::<bool>(),
     ) {
+        // With both laws off the plant is linear: dx/dt = A x, A the state matrix the
+        // eigenvalue analysis uses (6x6 free; 4x4 on [y, psi, y', psi'] clamped, xi at rest).
         let linear = RigModel::default().plant;
-        let off = nonlinear(false, false).plant;
         let op = Operating {
             speed_m_s: v,
             rotor_rad_s: omega,
             gimbal: if free { Gimbal::Free } else { Gimbal::Locked },
         };
         let s = State::from(x);
-        prop_assert_eq!(off.derivative(&s, &op), linear.derivative(&s, &op));
-        // The shipped config has both off: the daemon's plant is the paper's.
-        prop_assert_eq!(config().model(None).plant.derivative(&s, &op), linear.derivative(&s, &op));
+        let expected = if free {
+            linear.free_matrix(v, omega) * s
+        } else {
+            let keep = [0, 1, 3, 4];
+            let q = nalgebra::Vector4::from_fn(|i, _| s[keep[i]]);
+            let r = linear.locked_matrix(v) * q;
+            State::new(r[0], r[1], 0.0, r[2], r[3], 0.0)
+        };
+        let off = nonlinear(false, false).plant;
+        // The shipped config has both off too: the daemon's plant is the paper's.
+        for plant in [off, config().model(None).plant] {
+            let got = plant.derivative(&s, &op);
+            for i in 0..6 {
+                let scale = expected[i].abs().max(1e-9);
+                prop_assert!(
+                    (got[i] - expected[i]).abs() <= 1e-11 * scale + 1e-15,
+                    "component {}: {} against A x = {}", i, got[i], expected[i]
+                );
+            }
+        }
     }
 
     #[test]

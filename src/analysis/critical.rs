@@ -45,6 +45,10 @@ pub enum SearchError {
         "no stability crossing between {min_m_s} and {max_m_s} m/s: stable over the whole searched range"
     )]
     NoCrossing { min_m_s: f64, max_m_s: f64 },
+    #[error(
+        "the plant's eigenvalues could not be computed at {speed_m_s} m/s (extreme or non-finite matrix entries): check the wheelset and gyro values"
+    )]
+    NoSpectrum { speed_m_s: f64 },
 }
 
 /// Finds the critical speed of `setup`.
@@ -53,12 +57,25 @@ pub fn critical_speed(
     setup: &Setup,
     search: &SpeedSearch,
 ) -> Result<CriticalSpeed, SearchError> {
-    let growth = |v: f64| max_real_part(model, setup, v);
+    let mut failed_at = None;
+    let mut growth = |v: f64| {
+        let g = max_real_part(model, setup, v);
+        if g.is_nan() && failed_at.is_none() {
+            failed_at = Some(v);
+        }
+        // NaN counts as unstable: the scan stops there and the error below names the speed.
+        if g.is_nan() { f64::INFINITY } else { g }
+    };
     let n = search.points.max(2);
     let at =
         |i: usize| search.min_m_s + (search.max_m_s - search.min_m_s) * i as f64 / (n - 1) as f64;
 
     let first = growth(search.min_m_s);
+    if first == f64::INFINITY {
+        return Err(SearchError::NoSpectrum {
+            speed_m_s: search.min_m_s,
+        });
+    }
     if first >= 0.0 {
         return Err(SearchError::UnstableAtMinimum {
             min_m_s: search.min_m_s,
@@ -86,6 +103,9 @@ pub fn critical_speed(
         } else {
             stable_v = mid;
         }
+    }
+    if let Some(speed_m_s) = failed_at {
+        return Err(SearchError::NoSpectrum { speed_m_s });
     }
     let speed_m_s = 0.5 * (stable_v + unstable_v);
     let mode = leading_eigenvalue(model, setup, speed_m_s);

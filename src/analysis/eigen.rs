@@ -4,57 +4,51 @@ use super::charpoly;
 use super::roots::RootTracker;
 use crate::model::rig::Setup;
 use crate::model::{Gimbal, LinearPlant, RigModel};
-use nalgebra::Complex;
+use nalgebra::{Complex, DMatrix, Dim, Matrix, RawStorage};
+
+/// Francis QR sweeps before the Schur decomposition gives up. The rig's matrices converge in
+/// a few dozen; nalgebra's own default never gives up, which hangs on a matrix with extreme or
+/// non-finite entries.
+pub const MAX_SCHUR_ITERATIONS: usize = 10_000;
+
+/// The eigenvalues of a square matrix, or all NaN when the decomposition does not converge
+/// within [`MAX_SCHUR_ITERATIONS`] (callers turn NaN into an error that names the speed).
+pub fn bounded_eigenvalues<R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
+    m: &Matrix<f64, R, C, S>,
+) -> Vec<Complex<f64>> {
+    let n = m.nrows();
+    let dynamic = DMatrix::from_fn(n, n, |i, j| m[(i, j)]);
+    if dynamic.iter().all(|x| x.is_finite())
+        && let Some(schur) = dynamic.try_schur(f64::EPSILON, MAX_SCHUR_ITERATIONS)
+    {
+        return schur.complex_eigenvalues().iter().copied().collect();
+    }
+    vec![Complex::new(f64::NAN, f64::NAN); n]
+}
 
 /// All eigenvalues (1/s) of the state matrix of `setup` at `speed_m_s`: 4 with the gimbal
 /// locked, 6 with it free.
 pub fn eigenvalues(model: &RigModel, setup: &Setup, speed_m_s: f64) -> Vec<Complex<f64>> {
     let op = model.operating(setup, speed_m_s);
     match op.gimbal {
-        Gimbal::Locked => model
-            .plant
-            .locked_matrix(speed_m_s)
-            .complex_eigenvalues()
-            .iter()
-            .copied()
-            .collect(),
-        Gimbal::Free => model
-            .plant
-            .free_matrix(speed_m_s, op.rotor_rad_s)
-            .complex_eigenvalues()
-            .iter()
-            .copied()
-            .collect(),
+        Gimbal::Locked => bounded_eigenvalues(&model.plant.locked_matrix(speed_m_s)),
+        Gimbal::Free => bounded_eigenvalues(&model.plant.free_matrix(speed_m_s, op.rotor_rad_s)),
     }
 }
 
-/// The eigenvalue with the largest real part: the mode that decides stability.
+/// The eigenvalue with the largest real part: the mode that decides stability (NaN when the
+/// spectrum could not be computed).
 pub fn leading_eigenvalue(model: &RigModel, setup: &Setup, speed_m_s: f64) -> Complex<f64> {
-    let op = model.operating(setup, speed_m_s);
-    let pick = |values: &[Complex<f64>]| {
-        values
-            .iter()
-            .copied()
-            .fold(Complex::new(f64::NEG_INFINITY, 0.0), |best, z| {
-                if z.re > best.re { z } else { best }
-            })
-    };
-    match op.gimbal {
-        Gimbal::Locked => pick(
-            model
-                .plant
-                .locked_matrix(speed_m_s)
-                .complex_eigenvalues()
-                .as_slice(),
-        ),
-        Gimbal::Free => pick(
-            model
-                .plant
-                .free_matrix(speed_m_s, op.rotor_rad_s)
-                .complex_eigenvalues()
-                .as_slice(),
-        ),
+    let values = eigenvalues(model, setup, speed_m_s);
+    if values.iter().any(|z| z.re.is_nan()) {
+        return Complex::new(f64::NAN, f64::NAN);
     }
+    values
+        .iter()
+        .copied()
+        .fold(Complex::new(f64::NEG_INFINITY, 0.0), |best, z| {
+            if z.re > best.re { z } else { best }
+        })
 }
 
 /// The largest real part (1/s) of the eigenvalues: negative is stable.

@@ -199,7 +199,10 @@ fn companion_roots(b: &[f64], z: &mut [Complex<f64>]) {
             0.0
         }
     });
-    for (slot, value) in z.iter_mut().zip(companion.complex_eigenvalues().iter()) {
-        *slot = *value;
+    for (slot, value) in z
+        .iter_mut()
+        .zip(super::eigen::bounded_eigenvalues(&companion))
+    {
+        *slot = value;
     }
 }

@@ -13,7 +13,7 @@ pub const MAX_SUBSTEPS: u32 = 4096;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error(
-    "a step of {step_s} s needs more than {MAX_SUBSTEPS} RK4 substeps at {speed_m_s} m/s (spectral radius {radius_per_s:.0} 1/s); use a higher rate or a larger creep regularisation speed"
+    "a step of {step_s} s needs more than {MAX_SUBSTEPS} RK4 substeps at {speed_m_s} m/s (spectral radius {radius_per_s:.3e} 1/s): the stiffest mode is the creep damping kappa / (M v) near rest, so raise realtime.rate-hz or model.creep-regularisation-speed-m-s, or check wheelset.creep-longitudinal-n, wheelset.creep-lateral-n, wheelset.mass-kg and wheelset.yaw-inertia-kg-m2"
 )]
 pub struct StepTooLong {
     pub step_s: f64,
@@ -43,7 +43,10 @@ pub fn plan_substeps(
     for setup in setups {
         for v in speeds.values() {
             let values = eigenvalues(model, setup, v);
-            let radius = values.iter().map(|z| z.norm()).fold(0.0, f64::max);
+            // NaN (no spectrum) fails the max and the stability check alike.
+            let radius = values.iter().map(|z| z.norm()).fold(0.0, |a: f64, b| {
+                if b.is_nan() { f64::NAN } else { a.max(b) }
+            });
             plan.spectral_radius_per_s = plan.spectral_radius_per_s.max(radius);
             let needed =
                 stable_substeps(&values, step_s, MARGIN, MAX_SUBSTEPS).ok_or(StepTooLong {

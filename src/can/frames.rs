@@ -3,7 +3,7 @@
 //! moves [`RawFrame`]s. A test checks every layout here against the DBC file itself.
 
 use super::bits::{get, get_signed, put, to_signed_raw, to_unsigned_raw};
-use crate::rig::{Command, Reading, RotorCommand};
+use crate::rig::{Command, Reading, Rotor};
 
 pub const ENCODER_ID: u16 = 0x100;
 pub const LASER_ID: u16 = 0x101;
@@ -208,13 +208,16 @@ impl CommandDecoder {
             GIMBAL_CMD_ID => {
                 let locked = get(w, 0, 1) == 1;
                 let rotor = match get(w, 8, 2) {
-                    0 => RotorCommand::Passive,
-                    1 => RotorCommand::Driven {
+                    0 => Rotor::Passive,
+                    1 => Rotor::Driven {
                         rotor_rad_s: get_signed(w, 16, 16) as f64 * ROTOR_RAD_S_PER_BIT,
                     },
                     _ => return Err(Reject::OutOfRange),
                 };
-                Ok(Command::Gimbal { locked, rotor })
+                Ok(Command::Gimbal {
+                    locked,
+                    rotor: Some(rotor),
+                })
             }
             KICK_CMD_ID => Ok(Command::Kick {
                 y_m: get_signed(w, 0, 16) as f64 * KICK_PER_BIT,
@@ -253,7 +256,7 @@ pub mod command {
             }
             Command::Gimbal { locked, rotor } => {
                 put(&mut w, 0, 1, u64::from(locked));
-                if let RotorCommand::Driven { rotor_rad_s } = rotor {
+                if let Some(Rotor::Driven { rotor_rad_s }) = rotor {
                     put(&mut w, 8, 2, 1);
                     put(
                         &mut w,

@@ -2,7 +2,8 @@
 //! into a lock-free queue and pops validated-later command frames from another, then unparks
 //! this thread. Here every error of the bus is absorbed: a full transmit queue (ENOBUFS), an
 //! interface that is down (ENETDOWN) or gone (ENODEV) drops the frame and counts it, and the
-//! socket is reopened until the interface is back.
+//! socket is reopened until the interface is back. Every frame lost on either way is counted
+//! by reason ([`CanStats`]).
 
 use super::frames::{COMMAND_BLOCK_ID, COMMAND_BLOCK_MASK, RawFrame};
 use crate::worker::Worker;
@@ -36,6 +37,11 @@ pub struct CanStats {
     pub dropped_interface_down: AtomicU64,
     /// Any other write error (see `last_errno`).
     pub dropped_other: AtomicU64,
+    /// A queued frame the socket cannot carry (an ID or length no CAN frame has).
+    pub dropped_unencodable: AtomicU64,
+    /// Received frames lost because the real-time thread had not taken the earlier ones
+    /// (the receive queue was full).
+    pub received_dropped_queue_full: AtomicU64,
     pub reopened: AtomicU64,
     /// The errno of the last failed write (0 = none yet).
     pub last_errno: std::sync::atomic::AtomicI32,
@@ -47,6 +53,7 @@ impl CanStats {
             + self.dropped_no_buffer.load(Relaxed)
             + self.dropped_interface_down.load(Relaxed)
             + self.dropped_other.load(Relaxed)
+            + self.dropped_unencodable.load(Relaxed)
     }
 }
 
@@ -187,13 +194,12 @@ impl IoLoop {
 
     fn transmit(&mut self) {
         while let Some(f) = self.tx.pop() {
-            let Some(socket) = &self.socket else {
-                self.stats.dropped_interface_down.fetch_add(1, Relaxed);
+            let Some(frame) = to_socket_frame(&f) else {
+                self.stats.dropped_unencodable.fetch_add(1, Relaxed);
                 continue;
             };
-            let frame = StandardId::new(f.id)
-                .and_then(|id| CanFrame::new(id, &f.data[..usize::from(f.len)]));
-            let Some(frame) = frame else {
+            let Some(socket) = &self.socket else {
+                self.stats.dropped_interface_down.fetch_add(1, Relaxed);
                 continue;
             };
             match socket.write_frame(&frame) {
@@ -234,7 +240,9 @@ impl IoLoop {
             match socket.read_frame() {
                 Ok(frame) => {
                     self.stats.received.fetch_add(1, Relaxed);
-                    let _ = self.rx.push(to_raw(&frame));
+                    if self.rx.push(to_raw(&frame)).is_err() {
+                        self.stats.received_dropped_queue_full.fetch_add(1, Relaxed);
+                    }
                 }
                 Err(e) if e.kind() == io::ErrorKind::WouldBlock => return,
                 Err(e) => {
@@ -252,6 +260,12 @@ impl IoLoop {
     }
 }
 
+/// A frame the socket can carry, or None (an ID beyond 11 bits, a length beyond 8).
+fn to_socket_frame(f: &RawFrame) -> Option<CanFrame> {
+    let data = f.data.get(..usize::from(f.len))?;
+    StandardId::new(f.id).and_then(|id| CanFrame::new(id, data))
+}
+
 fn to_raw(frame: &CanFrame) -> RawFrame {
     let mut data = [0; 8];
     let bytes = frame.data();
@@ -265,5 +279,42 @@ fn to_raw(frame: &CanFrame) -> RawFrame {
         },
         len: frame.dlc() as u8,
         data,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unconnected_io() -> IoLoop {
+        IoLoop {
+            interface: "none".into(),
+            socket: None,
+            last_open_try: Instant::now(),
+            tx: Arc::new(ArrayQueue::new(8)),
+            rx: Arc::new(ArrayQueue::new(8)),
+            stats: Arc::new(CanStats::default()),
+        }
+    }
+
+    #[test]
+    fn every_frame_the_thread_cannot_send_is_counted_by_reason() {
+        let mut io = unconnected_io();
+        let frame = |id, len| RawFrame {
+            id,
+            len,
+            data: [0; 8],
+        };
+        // An 11-bit ID and a length of 8 are encodable; this link has no socket.
+        io.tx.push(frame(0x100, 8)).unwrap();
+        // No standard frame has these.
+        io.tx.push(frame(0x800, 8)).unwrap();
+        io.tx.push(frame(0x100, 9)).unwrap();
+        io.transmit();
+        let s = &io.stats;
+        assert_eq!(s.dropped_unencodable.load(Relaxed), 2);
+        assert_eq!(s.dropped_interface_down.load(Relaxed), 1);
+        assert_eq!(s.dropped(), 3);
+        assert_eq!(s.sent.load(Relaxed), 0);
     }
 }

@@ -6,7 +6,6 @@ use crate::analysis::gear::gear_sweep;
 use crate::analysis::map::stability_map;
 use crate::analysis::{self, Grid, SpeedSearch};
 use crate::config::RigConfig;
-use crate::model::rig::RotorDrive;
 use crate::model::{CoefficientSet, Coefficients, RigModel};
 use crate::plot;
 use anyhow::Context;
@@ -36,10 +35,7 @@ pub fn critical_speed(args: &CriticalArgs) -> anyhow::Result<()> {
     })?;
     let klingel_hz = found.speed_m_s / wavelength_m;
     let omega_rad_s = model.operating(&setup, found.speed_m_s).rotor_rad_s;
-    let gear_ratio = match setup.rotor {
-        RotorDrive::Passive { gear_ratio } => Some(gear_ratio),
-        RotorDrive::Driven { .. } => None,
-    };
+    let gear_ratio = setup.passive_gear_ratio();
     if args.json {
         let value = json!({
             "critical_speed_m_s": found.speed_m_s,
@@ -48,7 +44,7 @@ pub fn critical_speed(args: &CriticalArgs) -> anyhow::Result<()> {
             "klingel_wavelength_m": wavelength_m,
             "coefficients": model.set.name(),
             "gimbal": setup.gimbal.name(),
-            "gear_ratio": gear_ratio.filter(|_| setup.gimbal == crate::model::Gimbal::Free),
+            "gear_ratio": gear_ratio,
             "omega_at_critical_rad_s": omega_rad_s,
             "search_min_m_s": search.min_m_s,
             "search_max_m_s": search.max_m_s,

@@ -11,8 +11,9 @@ mod simulate;
 
 use crate::analysis::SearchError;
 use crate::config::RigConfig;
-use crate::model::rig::{RotorDrive, Setup};
-use crate::model::{Gimbal, RigModel};
+use crate::model::RigModel;
+use crate::model::Rotor;
+use crate::model::rig::Setup;
 use args::{Analyze, Cli, Command, ModelArgs, SetupArgs};
 use clap::Parser;
 use std::process::ExitCode;
@@ -78,15 +79,20 @@ fn load_model(args: &ModelArgs) -> anyhow::Result<(RigConfig, RigModel)> {
 }
 
 /// The gimbal and rotor setup: command line first, then the config.
+/// The clamp and the rotor are independent: `--gimbal locked` keeps the rotor's mode.
 fn resolve_setup(config: &RigConfig, args: &SetupArgs) -> Setup {
-    let gimbal = args.gimbal.unwrap_or(config.gimbal.state);
-    let rotor = match (args.omega, args.gear_ratio) {
-        (Some(rotor_rad_s), _) => RotorDrive::Driven { rotor_rad_s },
-        (None, Some(gear_ratio)) => RotorDrive::Passive { gear_ratio },
-        (None, None) => config.gimbal.rotor_drive(),
+    let base = config.gimbal.setup();
+    let with_rotor = match (args.omega, args.gear_ratio) {
+        (Some(rotor_rad_s), _) => Setup {
+            rotor: Rotor::Driven { rotor_rad_s },
+            ..base
+        },
+        (None, Some(gear_ratio)) => Setup {
+            rotor: Rotor::Passive,
+            gear_ratio,
+            ..base
+        },
+        (None, None) => base,
     };
-    match gimbal {
-        Gimbal::Locked => Setup::LOCKED,
-        Gimbal::Free => Setup { gimbal, rotor },
-    }
+    with_rotor.with_gimbal(args.gimbal.unwrap_or(base.gimbal))
 }

@@ -2,13 +2,21 @@
 
 use super::args::{ClockArg, RunArgs};
 use super::{exit, load_model, resolve_setup};
-use crate::daemon::clock::ClockKind;
 use crate::daemon::{self, CanChoice, RunOptions, budget, report};
+use crate::os::clock::ClockKind;
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 pub fn main(args: &RunArgs) -> ExitCode {
+    // First of all, so that a signal during start-up (config, plan, iceoryx2) is seen: the
+    // daemon checks the flag between start-up phases and ends with its report.
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)) {
+        eprintln!("rig-sim: error: cannot install the SIGINT/SIGTERM handler: {e}");
+        return ExitCode::from(exit::FAILURE);
+    }
     let opts = match options(args) {
         Ok(o) => o,
         Err(e) => {
@@ -16,12 +24,6 @@ pub fn main(args: &RunArgs) -> ExitCode {
             return ExitCode::from(exit::FAILURE);
         }
     };
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)) {
-        eprintln!("rig-sim: error: cannot install the SIGINT/SIGTERM handler: {e}");
-        return ExitCode::from(exit::FAILURE);
-    }
     let budgets = opts.budgets.clone();
     let (report, error) = daemon::run(opts, stop);
 

@@ -8,8 +8,7 @@ mod schema;
 mod validate;
 
 pub use schema::{
-    AnalysisConfig, GimbalConfig, LaserConfig, ModelConfig, RealtimeConfig, RigConfig,
-    RollerConfig, RotorMode,
+    AnalysisConfig, GimbalConfig, LaserConfig, ModelConfig, RealtimeConfig, RigConfig, RollerConfig,
 };
 
 use std::path::{Path, PathBuf};

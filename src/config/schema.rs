@@ -1,7 +1,7 @@
 //! The sections of `config/rig.toml`. Keys are kebab-case and carry their unit.
 
 use crate::model::contact::{Contact, CreepSaturation, Flange};
-use crate::model::rig::{DEFAULT_REGULARISATION_SPEED_M_S, RotorDrive, Setup};
+use crate::model::rig::{DEFAULT_GEAR_RATIO, DEFAULT_REGULARISATION_SPEED_M_S, Rotor, Setup};
 use crate::model::{CoefficientSet, Gimbal, GyroParams, RigModel, WheelsetParams};
 use serde::{Deserialize, Serialize};
 
@@ -39,56 +39,92 @@ impl Default for ModelConfig {
     }
 }
 
-/// How the rotor is driven.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum RotorMode {
-    /// Through the ball-shaped gear from the axle: Omega = gear-ratio * v / r0.
-    #[default]
-    Passive,
-    /// By its own motor at `rotor-speed-rad-s`.
-    Driven,
-}
-
+/// `[gimbal]`: the clamp at start, the rotor mode and the gear ratio.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+#[serde(try_from = "GimbalKeys", into = "GimbalKeys")]
 pub struct GimbalConfig {
     /// Clamped at start (`locked`) or free (`free`).
     pub state: Gimbal,
-    pub rotor: RotorMode,
+    /// `rotor = "passive"`, or `"driven"` at `rotor-speed-rad-s`.
+    pub rotor: Rotor,
     /// Rotor speed over axle speed. ASSUMPTION: not printed in the paper.
     pub gear_ratio: f64,
-    /// Rotor speed when `rotor = "driven"`.
-    pub rotor_speed_rad_s: f64,
 }
 
 impl Default for GimbalConfig {
     fn default() -> Self {
         Self {
             state: Gimbal::Free,
-            rotor: RotorMode::Passive,
-            gear_ratio: 6.0,
-            rotor_speed_rad_s: 300.0,
+            rotor: Rotor::Passive,
+            gear_ratio: DEFAULT_GEAR_RATIO,
+        }
+    }
+}
+
+/// The `[gimbal]` keys as the file spells them: the rotor's mode and its driven speed are two
+/// keys there, one [`Rotor`] here.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+struct GimbalKeys {
+    state: Gimbal,
+    rotor: String,
+    gear_ratio: f64,
+    rotor_speed_rad_s: f64,
+}
+
+/// The driven speed of the default file (`rotor-speed-rad-s`). ASSUMPTION: the group's
+/// earlier active design.
+const DEFAULT_DRIVEN_RAD_S: f64 = 300.0;
+
+impl Default for GimbalKeys {
+    fn default() -> Self {
+        GimbalConfig::default().into()
+    }
+}
+
+impl TryFrom<GimbalKeys> for GimbalConfig {
+    type Error = String;
+    fn try_from(k: GimbalKeys) -> Result<Self, String> {
+        let rotor = match k.rotor.as_str() {
+            "passive" => Rotor::Passive,
+            "driven" => Rotor::Driven {
+                rotor_rad_s: k.rotor_speed_rad_s,
+            },
+            other => {
+                return Err(format!(
+                    "gimbal.rotor = {other:?}: must be \"passive\" or \"driven\""
+                ));
+            }
+        };
+        Ok(Self {
+            state: k.state,
+            rotor,
+            gear_ratio: k.gear_ratio,
+        })
+    }
+}
+
+impl From<GimbalConfig> for GimbalKeys {
+    fn from(g: GimbalConfig) -> Self {
+        let (rotor, rotor_speed_rad_s) = match g.rotor {
+            Rotor::Passive => ("passive", DEFAULT_DRIVEN_RAD_S),
+            Rotor::Driven { rotor_rad_s } => ("driven", rotor_rad_s),
+        };
+        Self {
+            state: g.state,
+            rotor: rotor.into(),
+            gear_ratio: g.gear_ratio,
+            rotor_speed_rad_s,
         }
     }
 }
 
 impl GimbalConfig {
-    pub fn rotor_drive(&self) -> RotorDrive {
-        match self.rotor {
-            RotorMode::Passive => RotorDrive::Passive {
-                gear_ratio: self.gear_ratio,
-            },
-            RotorMode::Driven => RotorDrive::Driven {
-                rotor_rad_s: self.rotor_speed_rad_s,
-            },
-        }
-    }
-
     pub fn setup(&self) -> Setup {
         Setup {
             gimbal: self.state,
-            rotor: self.rotor_drive(),
+            rotor: self.rotor,
+            gear_ratio: self.gear_ratio,
         }
     }
 }

@@ -1,6 +1,10 @@
-//! Range checks with the key path and the rule in every error.
+//! Range checks with the key path, the range and its unit in every error. Every numeric key has
+//! a physically plausible range: wide enough for a full-size wheelset as well as the paper's
+//! scale rig, narrow enough that no finite value (1e308, 1e-320) can make a plan, a search or a
+//! run explode. Relations between keys (l > l0, min < max) are checked after the ranges.
 
 use super::schema::RigConfig;
+use crate::model::Rotor;
 
 pub struct Violation {
     pub key: String,
@@ -8,200 +12,281 @@ pub struct Violation {
     pub rule: String,
 }
 
-enum Rule {
-    Positive,
-    NonNegative,
-    Finite,
+/// A closed range `[lo, hi]` in `unit`.
+struct Range {
+    lo: f64,
+    hi: f64,
+    unit: &'static str,
 }
 
-fn check_one(key: &str, value: f64, rule: &Rule) -> Result<(), Violation> {
-    let (ok, text) = match rule {
-        Rule::Positive => (
-            value.is_finite() && value > 0.0,
-            "must be a finite number greater than 0",
-        ),
-        Rule::NonNegative => (
-            value.is_finite() && value >= 0.0,
-            "must be a finite number of at least 0",
-        ),
-        Rule::Finite => (value.is_finite(), "must be a finite number"),
-    };
-    if ok {
-        Ok(())
-    } else {
-        Err(Violation {
-            key: key.to_string(),
-            value,
-            rule: text.to_string(),
-        })
+const fn range(lo: f64, hi: f64, unit: &'static str) -> Range {
+    Range { lo, hi, unit }
+}
+
+fn check_one(key: &str, value: f64, r: &Range) -> Result<(), Violation> {
+    // NaN fails both comparisons.
+    if value >= r.lo && value <= r.hi {
+        return Ok(());
     }
+    let unit = if r.unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {}", r.unit)
+    };
+    Err(Violation {
+        key: key.to_string(),
+        value,
+        rule: format!("must lie in [{}, {}]{unit}", r.lo, r.hi),
+    })
 }
 
-/// Every numeric key with its rule; the first violation is reported.
+/// Every numeric key with its range; the first violation is reported.
 pub fn check(c: &RigConfig) -> Result<(), Violation> {
-    use Rule::*;
     let w = &c.wheelset;
     let g = &c.gyro;
     let r = &c.realtime;
     let n = &c.can;
-    let checks: &[(&str, f64, Rule)] = &[
+    let a = &c.analysis;
+    let k = &c.contact;
+    let driven_rad_s = match c.gimbal.rotor {
+        Rotor::Driven { rotor_rad_s } => rotor_rad_s,
+        Rotor::Passive => 0.0,
+    };
+    let checks: &[(&str, f64, Range)] = &[
         (
             "model.creep-regularisation-speed-m-s",
             c.model.creep_regularisation_speed_m_s,
-            Positive,
+            range(1e-3, 1.0, "m/s"),
         ),
-        ("wheelset.mass-kg", w.mass_kg, Positive),
-        ("wheelset.conicity", w.conicity, Positive),
-        ("wheelset.contact-spacing-m", w.contact_spacing_m, Positive),
-        ("wheelset.rolling-radius-m", w.rolling_radius_m, Positive),
-        ("wheelset.spring-length-m", w.spring_length_m, Positive),
+        ("wheelset.mass-kg", w.mass_kg, range(0.1, 1e4, "kg")),
+        ("wheelset.conicity", w.conicity, range(1e-3, 1.0, "")),
+        (
+            "wheelset.contact-spacing-m",
+            w.contact_spacing_m,
+            range(0.01, 3.0, "m"),
+        ),
+        (
+            "wheelset.rolling-radius-m",
+            w.rolling_radius_m,
+            range(5e-3, 1.5, "m"),
+        ),
+        (
+            "wheelset.spring-length-m",
+            w.spring_length_m,
+            range(1e-3, 10.0, "m"),
+        ),
         (
             "wheelset.spring-natural-length-m",
             w.spring_natural_length_m,
-            Positive,
+            range(1e-4, 10.0, "m"),
         ),
         (
             "wheelset.suspension-stiffness-n-m",
             w.suspension_stiffness_n_m,
-            NonNegative,
+            range(0.0, 1e8, "N/m"),
         ),
         (
             "wheelset.creep-longitudinal-n",
             w.creep_longitudinal_n,
-            Positive,
+            range(1.0, 1e9, "N"),
         ),
-        ("wheelset.creep-lateral-n", w.creep_lateral_n, Positive),
+        (
+            "wheelset.creep-lateral-n",
+            w.creep_lateral_n,
+            range(1.0, 1e9, "N"),
+        ),
         (
             "wheelset.lateral-frequency-rad-s",
             w.lateral_frequency_rad_s,
-            Positive,
+            range(0.01, 1e3, "rad/s"),
         ),
         (
             "wheelset.yaw-frequency-rad-s",
             w.yaw_frequency_rad_s,
-            Positive,
+            range(0.01, 1e3, "rad/s"),
         ),
-        ("wheelset.yaw-inertia-kg-m2", w.yaw_inertia_kg_m2, Positive),
+        (
+            "wheelset.yaw-inertia-kg-m2",
+            w.yaw_inertia_kg_m2,
+            range(1e-5, 1e4, "kg m^2"),
+        ),
         (
             "gyro.rotor-transverse-inertia-kg-m2",
             g.rotor_transverse_inertia_kg_m2,
-            NonNegative,
+            range(0.0, 1.0, "kg m^2"),
         ),
         (
             "gyro.rotor-spin-inertia-kg-m2",
             g.rotor_spin_inertia_kg_m2,
-            NonNegative,
+            range(0.0, 1.0, "kg m^2"),
         ),
         (
             "gyro.gimbal-inertia-kg-m2",
             g.gimbal_inertia_kg_m2,
-            Positive,
+            range(1e-7, 1.0, "kg m^2"),
         ),
         (
             "gyro.gimbal-frequency-rad-s",
             g.gimbal_frequency_rad_s,
-            Positive,
+            range(0.01, 1e3, "rad/s"),
         ),
         (
             "gyro.gimbal-damping-coefficient",
             g.gimbal_damping_coefficient,
-            NonNegative,
+            range(0.0, 100.0, ""),
         ),
-        ("gimbal.gear-ratio", c.gimbal.gear_ratio, Finite),
+        (
+            "gimbal.gear-ratio",
+            c.gimbal.gear_ratio,
+            range(-100.0, 100.0, ""),
+        ),
         (
             "gimbal.rotor-speed-rad-s",
-            c.gimbal.rotor_speed_rad_s,
-            Finite,
+            driven_rad_s,
+            range(-1e4, 1e4, "rad/s"),
         ),
-        ("roller.radius-m", c.roller.radius_m, Positive),
+        ("roller.radius-m", c.roller.radius_m, range(0.01, 5.0, "m")),
         (
             "roller.encoder-pulses-per-rev",
             f64::from(c.roller.encoder_pulses_per_rev),
-            Positive,
-        ),
-        ("roller.max-speed-m-s", c.roller.max_speed_m_s, Positive),
-        ("laser.range-m", c.laser.range_m, Positive),
-        ("laser.resolution-m", c.laser.resolution_m, Positive),
-        ("laser.noise-sigma-m", c.laser.noise_sigma_m, NonNegative),
-        ("realtime.rate-hz", r.rate_hz, Positive),
-        (
-            "realtime.priority (1 to 99)",
-            if (1..=99).contains(&r.priority) {
-                1.0
-            } else {
-                -1.0
-            },
-            Positive,
+            range(1.0, 1e7, ""),
         ),
         (
-            "realtime.max-catch-up-steps",
-            f64::from(r.max_catch_up_steps),
-            Positive,
+            "roller.max-speed-m-s",
+            c.roller.max_speed_m_s,
+            range(0.01, 100.0, "m/s"),
         ),
         (
             "roller.motor-time-constant-s",
             c.roller.motor_time_constant_s,
-            NonNegative,
+            range(0.0, 100.0, "s"),
         ),
         (
             "roller.max-acceleration-m-s2",
             c.roller.max_acceleration_m_s2,
-            Positive,
+            range(1e-3, 100.0, "m/s^2"),
         ),
-        ("can.encoder-rate-hz", n.encoder_rate_hz, Positive),
-        ("can.laser-rate-hz", n.laser_rate_hz, Positive),
-        ("can.gimbal-rate-hz", n.gimbal_rate_hz, Positive),
-        ("can.status-rate-hz", n.status_rate_hz, Positive),
-        ("can.tx-queue-frames", n.tx_queue_frames as f64, Positive),
+        ("laser.range-m", c.laser.range_m, range(1e-5, 1.0, "m")),
+        (
+            "laser.resolution-m",
+            c.laser.resolution_m,
+            range(1e-9, 1e-2, "m"),
+        ),
+        (
+            "laser.noise-sigma-m",
+            c.laser.noise_sigma_m,
+            range(0.0, 1e-2, "m"),
+        ),
+        ("realtime.rate-hz", r.rate_hz, range(1.0, 1e5, "Hz")),
+        (
+            "realtime.priority",
+            f64::from(r.priority),
+            range(1.0, 99.0, ""),
+        ),
+        ("realtime.cpu", r.cpu as f64, range(0.0, 4095.0, "")),
+        (
+            "realtime.max-catch-up-steps",
+            f64::from(r.max_catch_up_steps),
+            range(1.0, 1e4, ""),
+        ),
+        (
+            "can.encoder-rate-hz",
+            n.encoder_rate_hz,
+            range(0.01, 1e5, "Hz"),
+        ),
+        ("can.laser-rate-hz", n.laser_rate_hz, range(0.01, 1e5, "Hz")),
+        (
+            "can.gimbal-rate-hz",
+            n.gimbal_rate_hz,
+            range(0.01, 1e5, "Hz"),
+        ),
+        (
+            "can.status-rate-hz",
+            n.status_rate_hz,
+            range(0.01, 1e5, "Hz"),
+        ),
+        (
+            "can.tx-queue-frames",
+            n.tx_queue_frames as f64,
+            range(1.0, 65536.0, ""),
+        ),
         (
             "iceoryx2.subscriber-buffer",
             c.iceoryx2.subscriber_buffer as f64,
-            Positive,
+            range(1.0, 65536.0, ""),
         ),
         (
             "analysis.search-min-speed-m-s",
-            c.analysis.search_min_speed_m_s,
-            Positive,
+            a.search_min_speed_m_s,
+            range(1e-3, 100.0, "m/s"),
         ),
         (
             "analysis.search-max-speed-m-s",
-            c.analysis.search_max_speed_m_s,
-            Positive,
+            a.search_max_speed_m_s,
+            range(1e-3, 1e3, "m/s"),
         ),
         (
             "analysis.search-points",
-            c.analysis.search_points as f64,
-            Positive,
+            a.search_points as f64,
+            range(2.0, 1e5, ""),
         ),
         (
             "contact.flange-clearance-m",
-            c.contact.flange_clearance_m,
-            Positive,
+            k.flange_clearance_m,
+            range(1e-5, 0.1, "m"),
         ),
         (
             "contact.flange-stiffness-n-m",
-            c.contact.flange_stiffness_n_m,
-            Positive,
+            k.flange_stiffness_n_m,
+            range(1.0, 1e10, "N/m"),
         ),
         (
             "contact.friction-coefficient",
-            c.contact.friction_coefficient,
-            Positive,
+            k.friction_coefficient,
+            range(0.01, 2.0, ""),
         ),
-        ("contact.wheel-load-n", c.contact.wheel_load_n, Positive),
-        // l > l0: the springs are in tension in equilibrium, so the lateral stiffness is positive.
-        (
-            "wheelset.spring-length-m (minus spring-natural-length-m)",
-            w.spring_length_m - w.spring_natural_length_m,
-            Positive,
-        ),
-        (
-            "analysis.search-max-speed-m-s (minus search-min-speed-m-s)",
-            c.analysis.search_max_speed_m_s - c.analysis.search_min_speed_m_s,
-            Positive,
-        ),
+        ("contact.wheel-load-n", k.wheel_load_n, range(0.1, 1e6, "N")),
     ];
     checks
         .iter()
-        .try_for_each(|(key, value, rule)| check_one(key, *value, rule))
+        .try_for_each(|(key, value, r)| check_one(key, *value, r))?;
+    relations(c)
+}
+
+/// Rules between two keys, each error naming both.
+fn relations(c: &RigConfig) -> Result<(), Violation> {
+    let w = &c.wheelset;
+    let a = &c.analysis;
+    let l = &c.laser;
+    let pairs = [
+        // l > l0: the springs are in tension in equilibrium, so the lateral stiffness is positive.
+        (
+            "wheelset.spring-length-m",
+            w.spring_length_m,
+            "wheelset.spring-natural-length-m",
+            w.spring_natural_length_m,
+        ),
+        (
+            "analysis.search-max-speed-m-s",
+            a.search_max_speed_m_s,
+            "analysis.search-min-speed-m-s",
+            a.search_min_speed_m_s,
+        ),
+        (
+            "laser.range-m",
+            l.range_m,
+            "laser.resolution-m",
+            l.resolution_m,
+        ),
+    ];
+    for (key, value, other, other_value) in pairs {
+        if value <= other_value {
+            return Err(Violation {
+                key: key.to_string(),
+                value,
+                rule: format!("must be greater than {other} = {other_value}"),
+            });
+        }
+    }
+    Ok(())
 }

@@ -2,12 +2,13 @@
 //! passes the action to the real-time loop and answers with what the loop did. It runs at
 //! normal priority; only the queues in [`super::link`] reach the loop.
 
-use super::link::{CtlLink, Reply};
+use super::link::CtlLink;
 use super::payload::{ControlResponse, status};
 use super::{control_service, text};
 use crate::ipc;
 use crate::scenario::words::{self, Request};
 use crate::scenario::{Action, Limits};
+use crate::telemetry::Reply;
 use crate::worker::Worker;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -35,7 +36,8 @@ pub fn start(o: ServerOptions, link: Arc<CtlLink>) -> anyhow::Result<Worker> {
     Worker::spawn_after(
         "rig-sim-ctl",
         move || {
-            let node = ipc::node(&format!("rig-sim-{instance}-ctl"))?;
+            let [_, _, name] = ipc::daemon_node_names(&instance);
+            let node = ipc::node(&name)?;
             let server = control_service(&node, &instance, true)?
                 .server_builder()
                 .create()

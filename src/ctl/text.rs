@@ -1,10 +1,10 @@
 //! What the daemon answers: the change a request made, or the status, in words.
 
-use super::link::{Reply, Snapshot};
 use crate::faults::{BusFault, Fault, SensorFault};
-use crate::rig::RotorCommand;
+use crate::rig::Rotor;
 use crate::scenario::Action;
 use crate::scenario::words::Request;
+use crate::telemetry::{Reply, Snapshot};
 use std::fmt::Write;
 
 pub fn fault(f: &Fault, rate_hz: f64) -> String {
@@ -84,8 +84,8 @@ pub fn describe(request: &Request, reply: &Reply, rate_hz: f64) -> String {
             "rotor {} -> {} {at}",
             rotor(b),
             match r {
-                RotorCommand::Passive => "passive (geared to the axle)".to_string(),
-                RotorCommand::Driven { rotor_rad_s } => format!("driven at {rotor_rad_s:.2} rad/s"),
+                Rotor::Passive => "passive (geared to the axle)".to_string(),
+                Rotor::Driven { rotor_rad_s } => format!("driven at {rotor_rad_s:.2} rad/s"),
             }
         ),
         Action::Kick { y_m, psi_rad } => format!(

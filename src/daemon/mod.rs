@@ -2,10 +2,8 @@
 //! real-time setup, the loop thread with its iceoryx2 ports, and the report on every exit.
 
 pub mod budget;
-pub mod clock;
 pub mod histograms;
 pub mod player;
-pub mod realtime;
 pub mod report;
 pub mod tick;
 
@@ -21,22 +19,23 @@ use crate::ipc;
 use crate::ipc::outbox::{Outbox, OutboxOptions};
 use crate::model::RigModel;
 use crate::model::rig::Setup;
+use crate::os::clock::{Clock, ClockKind};
+use crate::os::realtime::{self, RtStatus};
 use crate::record::Recorder;
 use crate::rig::{Command, Rig};
 use crate::scenario::rules::ticks;
 use crate::scenario::{Scenario, Timeline};
+use crate::telemetry::{Counters, FaultCounts};
 use anyhow::{Context, bail};
 use budget::Budget;
-use clock::{Clock, ClockKind};
 use player::Player;
-use realtime::RtStatus;
 use report::RecordSummary;
 use report::{CanSummary, IpcSummary, Report};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::{Instant, SystemTime};
-use tick::{Counters, FrameDividers, LoopSettings, NoObserver, Observer, Ports, TickLoop};
+use tick::{FrameDividers, LoopSettings, NoObserver, Observer, Ports, TickLoop};
 
 /// Where CAN comes from.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -77,7 +76,7 @@ const OUTBOX_SAMPLES: usize = 4096;
 /// What the loop thread hands back.
 struct LoopResult {
     counters: Counters,
-    faults: player::FaultCounts,
+    faults: FaultCounts,
     histograms: histograms::Histograms,
     realtime: RtStatus,
     error: Option<anyhow::Error>,
@@ -112,6 +111,10 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>) -> (Report, Option<anyhow::E
     let result = run_inner(&opts, &stop, &mut report);
     report.wall = wall.elapsed();
     let error = match result {
+        Err(e) if e.is::<StoppedDuringStartUp>() => {
+            report.exit = "signal during start-up".into();
+            None
+        }
         Ok(()) if stop.load(std::sync::atomic::Ordering::Relaxed) => {
             report.exit = "signal".into();
             None
@@ -128,8 +131,29 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>) -> (Report, Option<anyhow::E
     (report, error)
 }
 
+/// Set by a signal during start-up: the phases after it are not started.
+#[derive(Debug)]
+struct StoppedDuringStartUp;
+
+impl std::fmt::Display for StoppedDuringStartUp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("stopped by a signal during start-up")
+    }
+}
+
+impl std::error::Error for StoppedDuringStartUp {}
+
+/// Between two start-up phases: a signal ends the start-up here.
+fn started_up_so_far(stop: &AtomicBool) -> anyhow::Result<()> {
+    if stop.load(std::sync::atomic::Ordering::Relaxed) {
+        return Err(StoppedDuringStartUp.into());
+    }
+    Ok(())
+}
+
 fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> anyhow::Result<()> {
     let c = &opts.config;
+    started_up_so_far(stop)?;
     let wall_clock = opts.clock == ClockKind::Wall;
     if wall_clock {
         realtime::check_cpu(c.realtime.cpu).map_err(anyhow::Error::msg)?;
@@ -142,6 +166,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         opts.scenario.as_ref(),
     )?;
     report.substeps = plan.substeps;
+    started_up_so_far(stop)?;
     eprintln!(
         "rig-sim: {} Hz, step in {} RK4 substeps, {}, {} coefficients",
         c.realtime.rate_hz,
@@ -150,14 +175,19 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         opts.model.set.name()
     );
 
-    match ipc::remove_stale_resources() {
-        Ok(0) => {}
-        Ok(n) => eprintln!("rig-sim: removed the iceoryx2 resources of {n} dead node(s)"),
+    match ipc::remove_stale_resources(&opts.instance) {
+        Ok(names) if names.is_empty() => {}
+        Ok(names) => eprintln!(
+            "rig-sim: removed the iceoryx2 resources of {} dead node(s): {}",
+            names.len(),
+            names.join(", ")
+        ),
         Err(e) => {
             eprintln!("rig-sim: warning: could not check for stale iceoryx2 resources: {e:#}")
         }
     }
 
+    started_up_so_far(stop)?;
     let link = open_can(&opts.can, c.can.tx_queue_frames)?;
     if let Some(l) = &link {
         eprintln!("rig-sim: CAN on {}", l.interface);
@@ -223,6 +253,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         }
         None => None,
     };
+    started_up_so_far(stop)?;
     let ctl_link = Arc::new(CtlLink::default());
     let ctl_thread = ctl_server::start(
         ServerOptions {
@@ -246,6 +277,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         tick_event: c.iceoryx2.tick_event,
         realtime: wall_clock.then_some((c.realtime.cpu, c.realtime.priority)),
     })?;
+    started_up_so_far(stop)?;
     let thread_opts = ThreadOptions {
         cpu: c.realtime.cpu,
         priority: c.realtime.priority,
@@ -430,7 +462,8 @@ type CommandPorts = (
 );
 
 fn command_subscriber(instance: &str) -> anyhow::Result<CommandPorts> {
-    let node = ipc::node(&format!("rig-sim-{instance}"))?;
+    let [name, _, _] = ipc::daemon_node_names(instance);
+    let node = ipc::node(&name)?;
     let commands = ipc::command_service(&node, instance)?
         .subscriber_builder()
         .create()

@@ -4,29 +4,11 @@
 use crate::faults::{DelayLine, FaultSet};
 use crate::rig::{Command, Rig};
 use crate::scenario::{Action, Timeline};
+use crate::telemetry::FaultCounts;
 
 /// Frames a delay fault can hold at once: a 1 s delay of every frame at 2 kHz. Beyond this,
 /// frames are lost and counted as `delay_overflow`.
 const DELAY_LINE_FRAMES: usize = 8192;
-
-/// The loop's own counters of what scenarios, ctl and faults did.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
-pub struct FaultCounts {
-    pub scenario_actions: u64,
-    pub ctl_actions: u64,
-    /// Sensor frames lost to a `drop` fault.
-    pub frames_dropped: u64,
-    /// Sensor frames not sent: a `stop` fault or bus-off.
-    pub frames_suppressed: u64,
-    /// Sensor frames sent late by a `delay` fault.
-    pub frames_delayed: u64,
-    /// Frames a full delay line could not hold (lost).
-    pub delay_overflow: u64,
-    /// Command frames that arrived while bus-off (not heard).
-    pub received_while_bus_off: u64,
-    /// Faults refused because every slot was in use.
-    pub faults_refused: u64,
-}
 
 pub struct Player {
     pub timeline: Timeline,

@@ -3,11 +3,10 @@
 
 use super::budget::Failure;
 use super::histograms::{Histograms, Summary};
-use super::player::FaultCounts;
-use super::realtime::RtStatus;
-use super::tick::Counters;
 use crate::can::Reject;
 use crate::can::io::CanStats;
+use crate::os::realtime::RtStatus;
+use crate::telemetry::{Counters, FaultCounts};
 use hdrhistogram::serialization::V2DeflateSerializer;
 use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
 use serde_json::{Value, json};
@@ -26,6 +25,8 @@ pub struct CanSummary {
     pub dropped_no_buffer: u64,
     pub dropped_interface_down: u64,
     pub dropped_other: u64,
+    pub dropped_unencodable: u64,
+    pub received_dropped_queue_full: u64,
     /// All four kinds together (as the STATUS frame's flag counts them).
     pub dropped: u64,
     pub reopened: u64,
@@ -42,6 +43,8 @@ impl CanSummary {
             dropped_no_buffer: s.dropped_no_buffer.load(Relaxed),
             dropped_interface_down: s.dropped_interface_down.load(Relaxed),
             dropped_other: s.dropped_other.load(Relaxed),
+            dropped_unencodable: s.dropped_unencodable.load(Relaxed),
+            received_dropped_queue_full: s.received_dropped_queue_full.load(Relaxed),
             dropped: s.dropped(),
             reopened: s.reopened.load(Relaxed),
             last_errno: s.last_errno.load(Relaxed),
@@ -173,14 +176,17 @@ impl Report {
             Some(can) => {
                 let _ = writeln!(
                     out,
-                    "CAN {}: sent {}, received {}, dropped {} (queue full {}, no buffer {}, interface down {}), reopened {}, rejected {}",
+                    "CAN {}: sent {}, received {} ({} lost to a full queue), dropped {} (queue full {}, no buffer {}, interface down {}, other {}, unencodable {}), reopened {}, rejected {}",
                     can.interface,
                     can.sent,
                     can.received,
+                    can.received_dropped_queue_full,
                     can.dropped,
                     can.dropped_queue_full,
                     can.dropped_no_buffer,
                     can.dropped_interface_down,
+                    can.dropped_other,
+                    can.dropped_unencodable,
                     can.reopened,
                     c.rejected_can()
                 );
@@ -246,6 +252,8 @@ impl Report {
                 "dropped_no_buffer": s.dropped_no_buffer,
                 "dropped_interface_down": s.dropped_interface_down,
                 "dropped_other": s.dropped_other,
+                "dropped_unencodable": s.dropped_unencodable,
+                "received_dropped_queue_full": s.received_dropped_queue_full,
                 "reopened": s.reopened,
                 "last_error": (s.last_errno != 0)
                     .then(|| std::io::Error::from_raw_os_error(s.last_errno).to_string()),

@@ -12,22 +12,23 @@
 //! stay contiguous), at most `max_catch_up_steps`; periods beyond that are skipped and counted,
 //! and the deadline moves to the next period still ahead, as cyclictest does.
 
-use super::clock::{Clock, monotonic_ns};
 use super::histograms::Histograms;
 use super::player::Player;
 use crate::can::CommandDecoder;
 use crate::can::RawFrame;
 use crate::can::frames::{self, StatusInfo};
 use crate::can::io::CanLink;
-use crate::ctl::link::{CtlLink, REQUESTS_PER_TICK, Reply, Snapshot};
+use crate::ctl::link::{CtlLink, REQUESTS_PER_TICK};
 use crate::faults::BusVerdict;
 use crate::ipc::outbox::Outbox;
-use crate::ipc::{CommandLimits, CommandSubscriber, StateSample};
+use crate::ipc::{CommandSubscriber, StateSample};
 use crate::model::plant::idx;
+use crate::os::clock::{Clock, monotonic_ns};
 use crate::record::candump::Direction;
 use crate::record::{Record, Recorder};
-use crate::rig::{Command, Reading, Rig};
+use crate::rig::{Command, CommandLimits, Reading, Rig};
 use crate::scenario::words::Request;
+use crate::telemetry::{Counters, Reply, Snapshot};
 use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
 
 /// Ticks between two frames of each sensor frame (1 = every tick).
@@ -65,30 +66,6 @@ pub struct Ports<'a> {
     /// in an as-fast-as-possible lockstep run, where a wake-up per tick would cost more than
     /// the tick itself). The outbox wakes its thread itself when it is full.
     pub wake_every_ticks: u64,
-}
-
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
-pub struct Counters {
-    pub ticks: u64,
-    /// Wake-ups a whole period or more late.
-    pub overruns: u64,
-    /// Extra plant steps run to catch up after an overrun.
-    pub catch_up_steps: u64,
-    /// Periods dropped when catching up would have taken more than the bound.
-    pub skipped_periods: u64,
-    pub commands_applied: u64,
-    /// iceoryx2 commands with an unknown kind or a value out of range.
-    pub commands_rejected_ipc: u64,
-    /// CAN command frames rejected, by reason (indexed by [`crate::can::Reject`] `as usize`).
-    pub commands_rejected_can: [u64; 4],
-    /// Wall time from the first wait to the end of the last tick, ns.
-    pub loop_wall_ns: u64,
-}
-
-impl Counters {
-    pub fn rejected_can(&self) -> u64 {
-        self.commands_rejected_can.iter().sum()
-    }
 }
 
 /// Called after every tick (a no-op in the daemon; tests use it to watch the loop).

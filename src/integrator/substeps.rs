@@ -33,6 +33,12 @@ pub fn stable_substeps(
     margin: f64,
     max_substeps: u32,
 ) -> Option<u32> {
+    if eigenvalues
+        .iter()
+        .any(|l| !(l.re.is_finite() && l.im.is_finite()))
+    {
+        return None;
+    }
     (1..=max_substeps).find(|&n| {
         let h_s = margin * step_s / f64::from(n);
         eigenvalues

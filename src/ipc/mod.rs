@@ -7,9 +7,10 @@ pub mod csv;
 pub mod outbox;
 pub mod payload;
 
-pub use payload::{CommandLimits, CommandMessage, StateSample};
+pub use payload::{CommandMessage, StateSample};
 
 use anyhow::Context;
+use iceoryx2::node::NodeView;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -136,20 +137,45 @@ pub fn command_publisher(
         .map_err(|e| anyhow::anyhow!("iceoryx2 command publisher: {e:?}"))
 }
 
-/// Removes what daemons and peers that died without cleaning up left in shared memory.
-/// Returns how many dead nodes were cleaned.
-pub fn remove_stale_resources() -> anyhow::Result<usize> {
+/// The node names of one daemon instance: its loop, its publisher thread, its control thread.
+pub fn daemon_node_names(instance: &str) -> [String; 3] {
+    [
+        format!("rig-sim-{instance}"),
+        format!("rig-sim-{instance}-publish"),
+        format!("rig-sim-{instance}-ctl"),
+    ]
+}
+
+/// Whether a dead node is this instance's to clean: its own daemon's nodes, and the peers
+/// (`rig-probe`, `rig-sim ctl`), which belong to no instance. Another instance's daemon nodes
+/// are left to that instance's next start, so two daemons starting at once never clean (or
+/// claim) each other's.
+fn is_ours(name: &str, instance: &str) -> bool {
+    daemon_node_names(instance).iter().any(|n| n == name)
+        || name.starts_with("rig-probe-")
+        || name.starts_with("rig-sim-ctl-")
+}
+
+/// Removes what this instance's daemon and any peer left in shared memory when they died
+/// without cleaning up. Returns the names of the dead nodes cleaned.
+pub fn remove_stale_resources(instance: &str) -> anyhow::Result<Vec<String>> {
     quiet_logs();
-    let mut cleaned = 0;
+    let mut cleaned = Vec::new();
     Node::<ipc::Service>::list(Config::global_config(), |state| {
-        if let NodeState::<ipc::Service>::Dead(view) = state
-            && view.try_remove_stale_resources().is_ok()
-        {
-            cleaned += 1;
+        if let NodeState::<ipc::Service>::Dead(view) = state {
+            let name = view
+                .details()
+                .as_ref()
+                .map(|d| d.name().as_str().to_string())
+                .unwrap_or_default();
+            if is_ours(&name, instance) && view.try_remove_stale_resources().is_ok() {
+                cleaned.push(name);
+            }
         }
         CallbackProgression::Continue
     })
     .context("listing iceoryx2 nodes")
     .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    cleaned.sort();
     Ok(cleaned)
 }

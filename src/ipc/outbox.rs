@@ -84,10 +84,11 @@ type PublisherPorts = (
 fn publisher_ports(o: &OutboxOptions) -> anyhow::Result<PublisherPorts> {
     if let Some((cpu, priority)) = o.realtime {
         // Best effort: the loop thread already warned about anything refused.
-        let mut status = crate::daemon::realtime::RtStatus::default();
-        crate::daemon::realtime::enter_realtime(cpu, (priority - 1).max(1), &mut status);
+        let mut status = crate::os::realtime::RtStatus::default();
+        crate::os::realtime::enter_realtime(cpu, (priority - 1).max(1), &mut status);
     }
-    let node = node(&format!("rig-sim-{}-publish", o.instance))?;
+    let [_, name, _] = super::daemon_node_names(&o.instance);
+    let node = node(&name)?;
     let publisher = state_service(&node, &o.instance, o.subscriber_buffer)?
         .publisher_builder()
         .create()

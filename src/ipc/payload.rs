@@ -2,7 +2,7 @@
 //! that declare the same layout. The type names are part of the contract (bump the version
 //! when a layout changes).
 
-use crate::rig::{Command, Reading, RotorCommand};
+use crate::rig::{Command, CommandLimits, Reading, Rotor};
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Flags in [`StateSample::flags`].
@@ -91,19 +91,23 @@ pub mod kind {
     pub const GIMBAL_FREE_DRIVEN: u32 = 4;
     pub const KICK: u32 = 5;
     pub const RESET: u32 = 6;
+    /// Release the clamp, the rotor's mode unchanged.
+    pub const GIMBAL_FREE: u32 = 7;
 }
 
 impl CommandMessage {
     pub fn from_command(c: &Command) -> Self {
         let (kind, a, b) = match *c {
             Command::SetSpeed { speed_m_s } => (kind::SET_SPEED, speed_m_s, 0.0),
+            // The message clamps alone: a rotor mode sent with a clamp is not carried.
             Command::Gimbal { locked: true, .. } => (kind::GIMBAL_LOCK, 0.0, 0.0),
+            Command::Gimbal { rotor: None, .. } => (kind::GIMBAL_FREE, 0.0, 0.0),
             Command::Gimbal {
-                rotor: RotorCommand::Passive,
+                rotor: Some(Rotor::Passive),
                 ..
             } => (kind::GIMBAL_FREE_PASSIVE, 0.0, 0.0),
             Command::Gimbal {
-                rotor: RotorCommand::Driven { rotor_rad_s },
+                rotor: Some(Rotor::Driven { rotor_rad_s }),
                 ..
             } => (kind::GIMBAL_FREE_DRIVEN, rotor_rad_s, 0.0),
             Command::Kick { y_m, psi_rad } => (kind::KICK, y_m, psi_rad),
@@ -128,17 +132,21 @@ impl CommandMessage {
             }
             kind::GIMBAL_LOCK => Command::Gimbal {
                 locked: true,
-                rotor: RotorCommand::Passive,
+                rotor: None,
+            },
+            kind::GIMBAL_FREE => Command::Gimbal {
+                locked: false,
+                rotor: None,
             },
             kind::GIMBAL_FREE_PASSIVE => Command::Gimbal {
                 locked: false,
-                rotor: RotorCommand::Passive,
+                rotor: Some(Rotor::Passive),
             },
             kind::GIMBAL_FREE_DRIVEN if self.a.abs() <= limits.max_rotor_rad_s => Command::Gimbal {
                 locked: false,
-                rotor: RotorCommand::Driven {
+                rotor: Some(Rotor::Driven {
                     rotor_rad_s: self.a,
-                },
+                }),
             },
             kind::KICK if self.a.abs() <= limits.max_kick && self.b.abs() <= limits.max_kick => {
                 Command::Kick {
@@ -151,13 +159,4 @@ impl CommandMessage {
         };
         Some(c)
     }
-}
-
-/// The ranges a command must lie in (the same as the CAN frames can carry).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CommandLimits {
-    pub max_speed_m_s: f64,
-    pub max_rotor_rad_s: f64,
-    /// Largest kick in m (lateral) and rad (yaw).
-    pub max_kick: f64,
 }

@@ -11,4 +11,4 @@ pub use coefficients::{CoefficientSet, Coefficients};
 pub use contact::Contact;
 pub use params::{GyroParams, WheelsetParams};
 pub use plant::{Gimbal, LinearPlant, Operating, State};
-pub use rig::{RigModel, RotorDrive};
+pub use rig::{RigModel, Rotor};

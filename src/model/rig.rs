@@ -5,60 +5,91 @@ use super::coefficients::{CoefficientSet, Coefficients};
 use super::params::{GyroParams, WheelsetParams};
 use super::plant::{Gimbal, LinearPlant, Operating};
 
-/// How the gyroscope's rotor turns.
+/// How the gyroscope's rotor turns: the one rotor type of the code base (the config's
+/// `gimbal.rotor`, the commands of every transport, the analysis). The clamp is independent
+/// of it: a clamped gimbal's rotor still turns as its mode says.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum RotorDrive {
-    /// Driven by the axle through the ball-shaped gear: Omega = n v / r0 (the paper's design).
-    Passive { gear_ratio: f64 },
+pub enum Rotor {
+    /// Driven by the axle through the ball-shaped gear: Omega = n v / r0, n the rig's gear
+    /// ratio ([`Setup::gear_ratio`]; the paper's design).
+    Passive,
     /// Driven by its own motor at a fixed speed (the group's earlier, active design).
     Driven { rotor_rad_s: f64 },
 }
 
-impl RotorDrive {
-    pub fn rotor_rad_s(&self, speed_m_s: f64, rolling_radius_m: f64) -> f64 {
-        match *self {
-            Self::Passive { gear_ratio } => gear_ratio * speed_m_s / rolling_radius_m,
-            Self::Driven { rotor_rad_s } => rotor_rad_s,
-        }
+impl Rotor {
+    pub fn is_driven(&self) -> bool {
+        matches!(self, Self::Driven { .. })
     }
 }
 
-/// A gimbal state and a rotor drive: what fixes the operating point at each speed.
+/// The gear ratio of `config/rig.toml` (an assumption: the paper does not print it), for
+/// setups built without a config.
+pub const DEFAULT_GEAR_RATIO: f64 = 6.0;
+
+/// A gimbal state, a rotor mode and the gear ratio: what fixes the operating point at each
+/// speed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Setup {
     pub gimbal: Gimbal,
-    pub rotor: RotorDrive,
+    pub rotor: Rotor,
+    /// Rotor speed over axle speed when the rotor is passive.
+    pub gear_ratio: f64,
 }
 
 impl Setup {
+    /// Gimbal clamped, rotor passive at the default ratio (a clamped gimbal's dynamics do not
+    /// depend on the rotor).
     pub const LOCKED: Self = Self {
         gimbal: Gimbal::Locked,
-        rotor: RotorDrive::Driven { rotor_rad_s: 0.0 },
+        rotor: Rotor::Passive,
+        gear_ratio: DEFAULT_GEAR_RATIO,
     };
 
     /// Gimbal free, rotor driven by the axle at `gear_ratio`.
     pub fn passive(gear_ratio: f64) -> Self {
         Self {
             gimbal: Gimbal::Free,
-            rotor: RotorDrive::Passive { gear_ratio },
+            rotor: Rotor::Passive,
+            gear_ratio,
         }
     }
 
-    /// Gimbal free, rotor driven by its own motor at `rotor_rad_s`.
+    /// Gimbal free, rotor driven by its own motor at `rotor_rad_s` (the default gear ratio if
+    /// it is switched to passive later).
     pub fn driven(rotor_rad_s: f64) -> Self {
         Self {
             gimbal: Gimbal::Free,
-            rotor: RotorDrive::Driven { rotor_rad_s },
+            rotor: Rotor::Driven { rotor_rad_s },
+            gear_ratio: DEFAULT_GEAR_RATIO,
         }
+    }
+
+    /// The same setup with the gimbal clamped or free; the rotor is untouched.
+    pub fn with_gimbal(self, gimbal: Gimbal) -> Self {
+        Self { gimbal, ..self }
+    }
+
+    /// The rotor's speed at running speed `speed_m_s`.
+    pub fn rotor_rad_s(&self, speed_m_s: f64, rolling_radius_m: f64) -> f64 {
+        match self.rotor {
+            Rotor::Passive => self.gear_ratio * speed_m_s / rolling_radius_m,
+            Rotor::Driven { rotor_rad_s } => rotor_rad_s,
+        }
+    }
+
+    /// The gear ratio when it decides the rotor's speed (passive rotor, gimbal free).
+    pub fn passive_gear_ratio(&self) -> Option<f64> {
+        (self.gimbal == Gimbal::Free && self.rotor == Rotor::Passive).then_some(self.gear_ratio)
     }
 
     pub fn describe(&self) -> String {
         match (self.gimbal, self.rotor) {
             (Gimbal::Locked, _) => "gimbal locked".to_string(),
-            (Gimbal::Free, RotorDrive::Passive { gear_ratio }) => {
-                format!("gimbal free, passive rotor, gear ratio {gear_ratio}")
+            (Gimbal::Free, Rotor::Passive) => {
+                format!("gimbal free, passive rotor, gear ratio {}", self.gear_ratio)
             }
-            (Gimbal::Free, RotorDrive::Driven { rotor_rad_s }) => {
+            (Gimbal::Free, Rotor::Driven { rotor_rad_s }) => {
                 format!("gimbal free, rotor driven at {rotor_rad_s} rad/s")
             }
         }
@@ -120,9 +151,7 @@ impl RigModel {
     pub fn operating(&self, setup: &Setup, speed_m_s: f64) -> Operating {
         Operating {
             speed_m_s,
-            rotor_rad_s: setup
-                .rotor
-                .rotor_rad_s(speed_m_s, self.wheelset.rolling_radius_m),
+            rotor_rad_s: setup.rotor_rad_s(speed_m_s, self.wheelset.rolling_radius_m),
             gimbal: setup.gimbal,
         }
     }

@@ -6,8 +6,8 @@ use super::{Encoder, Laser, Motor, Rig};
 use crate::analysis::substeps::{StepTooLong, plan_substeps};
 use crate::config::RigConfig;
 use crate::integrator::{FixedStep, SubstepPlan};
-use crate::model::RigModel;
 use crate::model::rig::Setup;
+use crate::model::{Gimbal, RigModel, Rotor};
 
 /// The largest rotor speed a command may ask for (the GIMBAL_CMD frame's range).
 pub const MAX_ROTOR_RAD_S: f64 = 327.67;
@@ -17,12 +17,18 @@ pub const MAX_KICK: f64 = 0.327_67;
 /// Every setup the rig can be switched to at run time, plus `setup` itself: clamped, passive
 /// at the configured ratio, and driven up to the largest commandable rotor speed.
 pub fn reachable_setups(config: &RigConfig, setup: Setup) -> [Setup; 5] {
+    let passive = Setup::passive(config.gimbal.gear_ratio);
+    let driven = |rotor_rad_s| Setup {
+        rotor: Rotor::Driven { rotor_rad_s },
+        ..passive
+    };
     [
         setup,
-        Setup::LOCKED,
-        Setup::passive(config.gimbal.gear_ratio),
-        Setup::driven(MAX_ROTOR_RAD_S),
-        Setup::driven(-MAX_ROTOR_RAD_S),
+        // Clamped, the rotor's mode does not enter the dynamics.
+        passive.with_gimbal(Gimbal::Locked),
+        passive,
+        driven(MAX_ROTOR_RAD_S),
+        driven(-MAX_ROTOR_RAD_S),
     ]
 }
 
@@ -63,7 +69,6 @@ impl Rig {
                 roller_radius_m: r.radius_m,
             },
             Laser::new(l.range_m, l.resolution_m, l.noise_sigma_m, l.noise_seed),
-            config.gimbal.gear_ratio,
         )
     }
 }

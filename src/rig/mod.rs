@@ -7,13 +7,14 @@ pub mod commands;
 pub mod motor;
 pub mod sensors;
 
-pub use commands::{Command, RotorCommand};
+pub use crate::model::Rotor;
+pub use commands::{Command, CommandLimits};
 pub use motor::Motor;
 pub use sensors::{Encoder, Laser, LaserReading};
 
 use crate::integrator::FixedStep;
 use crate::model::plant::idx;
-use crate::model::rig::{RotorDrive, Setup};
+use crate::model::rig::Setup;
 use crate::model::{Gimbal, RigModel, State};
 use crate::sim::Simulation;
 
@@ -43,8 +44,6 @@ pub struct Rig {
     encoder: Encoder,
     laser: Laser,
     roller_angle_rad: f64,
-    /// The passive ratio to return to when the rotor stops being driven.
-    gear_ratio: f64,
 }
 
 impl Rig {
@@ -55,7 +54,6 @@ impl Rig {
         motor: Motor,
         encoder: Encoder,
         laser: Laser,
-        gear_ratio: f64,
     ) -> Self {
         let operating = model.operating(&setup, 0.0);
         let sim = Simulation::new(model.plant, stepper, operating, State::zeros());
@@ -67,7 +65,6 @@ impl Rig {
             encoder,
             laser,
             roller_angle_rad: 0.0,
-            gear_ratio,
         }
     }
 
@@ -76,7 +73,9 @@ impl Rig {
             Command::SetSpeed { speed_m_s } => self.motor.set_setpoint(speed_m_s),
             Command::Gimbal { locked, rotor } => {
                 self.set_gimbal(locked);
-                self.set_rotor(rotor);
+                if let Some(r) = rotor {
+                    self.set_rotor(r);
+                }
             }
             Command::Kick { y_m, psi_rad } => {
                 self.sim.state[idx::Y] += y_m;
@@ -90,7 +89,8 @@ impl Rig {
         }
     }
 
-    /// Clamps (the clamp holds the gimbal at its centre) or releases the gimbal.
+    /// Clamps (the clamp holds the gimbal at its centre) or releases the gimbal; the rotor
+    /// keeps turning as its mode says.
     pub fn set_gimbal(&mut self, locked: bool) {
         self.setup.gimbal = if locked { Gimbal::Locked } else { Gimbal::Free };
         if locked {
@@ -99,13 +99,9 @@ impl Rig {
         }
     }
 
-    pub fn set_rotor(&mut self, rotor: RotorCommand) {
-        self.setup.rotor = match rotor {
-            RotorCommand::Passive => RotorDrive::Passive {
-                gear_ratio: self.gear_ratio,
-            },
-            RotorCommand::Driven { rotor_rad_s } => RotorDrive::Driven { rotor_rad_s },
-        };
+    /// Passive (geared to the axle at the rig's ratio) or driven; the clamp is untouched.
+    pub fn set_rotor(&mut self, rotor: Rotor) {
+        self.setup.rotor = rotor;
     }
 
     /// A setpoint ramp (scenarios and `rig-sim ctl`; the CAN and iceoryx2 commands set steps).
@@ -170,7 +166,7 @@ impl Rig {
             gimbal_xi_rad: state[idx::XI],
             rotor_rad_s: op.rotor_rad_s,
             gimbal_locked: op.gimbal == Gimbal::Locked,
-            rotor_driven: matches!(self.setup.rotor, RotorDrive::Driven { .. }),
+            rotor_driven: self.setup.rotor.is_driven(),
             state,
         }
     }

@@ -3,9 +3,9 @@
 
 use super::Action;
 use super::Limits;
-use super::file::{EventToml, FaultToml, ScenarioError, Source};
+use super::raw::{EventToml, FaultToml, ScenarioError, Source};
 use super::{parameter_name, rules};
-use crate::rig::RotorCommand;
+use crate::rig::Rotor;
 use toml::Spanned;
 
 /// A file value through one of the shared [`rules`], the error at its line and field.
@@ -84,7 +84,7 @@ pub(super) fn event_action(
     match (&e.rotor, &e.rotor_rad_s) {
         (Some(r), speed) => {
             let rotor = match (r.get_ref().as_str(), speed) {
-                ("passive", None) => RotorCommand::Passive,
+                ("passive", None) => Rotor::Passive,
                 ("passive", Some(s)) => {
                     return Err(src.error(
                         s.span(),
@@ -92,7 +92,7 @@ pub(super) fn event_action(
                         "a passive rotor turns with the axle: rotor-rad-s is for `driven`".into(),
                     ));
                 }
-                ("driven", Some(s)) => RotorCommand::Driven {
+                ("driven", Some(s)) => Rotor::Driven {
                     rotor_rad_s: within(
                         src,
                         s,

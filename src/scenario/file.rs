@@ -2,104 +2,10 @@
 //! (docs/scenarios.md). Every error names the file, the line and the field.
 
 use super::checks::{event_action, fault_parameter, non_negative, positive};
+use super::raw::{FileToml, ScenarioError, Source};
 use super::{Action, Limits, Scenario, Timed, fault_from, parameter_name, rules};
-use serde::Deserialize;
 use std::path::Path;
 use toml::Spanned;
-
-#[derive(Debug)]
-pub struct ScenarioError {
-    pub path: String,
-    pub line: usize,
-    /// The key path, e.g. `event[3].speed-m-s`.
-    pub field: String,
-    pub message: String,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
-struct FileToml {
-    scenario: Header,
-    #[serde(default)]
-    event: Vec<Spanned<EventToml>>,
-    #[serde(default)]
-    fault: Vec<Spanned<FaultToml>>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
-struct Header {
-    name: String,
-    #[serde(default)]
-    description: String,
-    duration_s: Option<Spanned<f64>>,
-    #[serde(default)]
-    seed: u64,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
-pub(super) struct EventToml {
-    pub(super) at_s: Spanned<f64>,
-    /// Repeat the action every this many seconds ...
-    pub(super) every_s: Option<Spanned<f64>>,
-    /// ... up to and including this time.
-    pub(super) until_s: Option<Spanned<f64>>,
-    pub(super) speed_m_s: Option<Spanned<f64>>,
-    pub(super) ramp_speed: Option<Spanned<RampToml>>,
-    pub(super) gimbal: Option<Spanned<String>>,
-    pub(super) rotor: Option<Spanned<String>>,
-    pub(super) rotor_rad_s: Option<Spanned<f64>>,
-    pub(super) kick: Option<Spanned<KickToml>>,
-    pub(super) set: Option<Spanned<SetToml>>,
-    pub(super) reset: Option<Spanned<bool>>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
-pub(super) struct RampToml {
-    pub(super) to_m_s: Spanned<f64>,
-    pub(super) rate_m_s2: Spanned<f64>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
-pub(super) struct KickToml {
-    pub(super) y_m: Option<Spanned<f64>>,
-    pub(super) psi_rad: Option<Spanned<f64>>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
-pub(super) struct SetToml {
-    pub(super) conicity: Spanned<f64>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "kebab-case")]
-pub(super) struct FaultToml {
-    pub(super) target: Spanned<String>,
-    pub(super) kind: Spanned<String>,
-    pub(super) start_s: Spanned<f64>,
-    pub(super) end_s: Option<Spanned<f64>>,
-    pub(super) value: Option<Spanned<f64>>,
-    pub(super) factor: Option<Spanned<f64>>,
-    pub(super) sigma: Option<Spanned<f64>>,
-    pub(super) limit: Option<Spanned<f64>>,
-    pub(super) share: Option<Spanned<f64>>,
-    pub(super) delay_ms: Option<Spanned<f64>>,
-}
-
-impl std::fmt::Display for ScenarioError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self.line {
-            0 => write!(f, "{}: {}", self.path, self.message),
-            line => write!(f, "{}:{line}: {}: {}", self.path, self.field, self.message),
-        }
-    }
-}
-
-impl std::error::Error for ScenarioError {}
 
 /// Reads and parses a scenario file.
 pub fn load(path: &Path, limits: &Limits) -> Result<Scenario, ScenarioError> {
@@ -110,52 +16,6 @@ pub fn load(path: &Path, limits: &Limits) -> Result<Scenario, ScenarioError> {
         message: format!("cannot read the scenario file: {e}"),
     })?;
     parse(&text, &path.display().to_string(), limits)
-}
-
-/// Where errors point.
-pub(super) struct Source<'a> {
-    text: &'a str,
-    path: &'a str,
-}
-
-impl Source<'_> {
-    pub(super) fn line_of(&self, offset: usize) -> usize {
-        self.text[..offset.min(self.text.len())]
-            .matches('\n')
-            .count()
-            + 1
-    }
-
-    pub(super) fn error(
-        &self,
-        span: std::ops::Range<usize>,
-        field: &str,
-        message: String,
-    ) -> ScenarioError {
-        ScenarioError {
-            path: self.path.to_string(),
-            line: self.line_of(span.start),
-            field: field.to_string(),
-            message,
-        }
-    }
-
-    /// A TOML or type error: toml gives the span; the field is the key on that line.
-    fn toml_error(&self, e: &toml::de::Error) -> ScenarioError {
-        let start = e.span().map_or(0, |s| s.start);
-        let line = self.line_of(start);
-        let text = self.text.lines().nth(line.saturating_sub(1)).unwrap_or("");
-        let field = match text.split_once('=') {
-            Some((key, _)) if !text.trim_start().starts_with('[') => key.trim().to_string(),
-            _ => text.trim().to_string(),
-        };
-        ScenarioError {
-            path: self.path.to_string(),
-            line,
-            field,
-            message: e.message().trim().to_string(),
-        }
-    }
 }
 
 /// Parses scenario text; `path` only names the source in errors.

@@ -4,14 +4,15 @@
 
 mod checks;
 pub mod file;
+mod raw;
 pub mod rules;
 pub mod words;
 
-pub use file::{ScenarioError, load, parse};
+pub use file::{load, parse};
+pub use raw::ScenarioError;
 
 use crate::faults::{BusFault, Fault, FrameSel, Sensor, SensorFault};
-use crate::ipc::CommandLimits;
-use crate::rig::RotorCommand;
+use crate::rig::{CommandLimits, Rotor};
 
 /// One thing done to the running rig.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,7 +30,7 @@ pub enum Action {
     Gimbal {
         locked: bool,
     },
-    Rotor(RotorCommand),
+    Rotor(Rotor),
     Kick {
         y_m: f64,
         psi_rad: f64,

@@ -9,7 +9,7 @@
 //! ```
 
 use super::{Action, Limits, fault_from, rules, target_name};
-use crate::rig::RotorCommand;
+use crate::rig::Rotor;
 
 /// What a ctl request asks.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -79,7 +79,7 @@ pub fn parse(words: &[&str], limits: &Limits, fault_id: u32) -> Result<Request, 
             }
         }
         ["set", "rotor", "passive", ..] => {
-            extra(3).and_then(|()| act(Action::Rotor(RotorCommand::Passive)))
+            extra(3).and_then(|()| act(Action::Rotor(Rotor::Passive)))
         }
         ["set", "rotor", "driven", rest @ ..] => {
             let m = limits.max_rotor_rad_s;
@@ -87,7 +87,7 @@ pub fn parse(words: &[&str], limits: &Limits, fault_id: u32) -> Result<Request, 
                 rules::in_range(x, -m, m, "rad/s")
             })?;
             extra(4)?;
-            act(Action::Rotor(RotorCommand::Driven { rotor_rad_s }))
+            act(Action::Rotor(Rotor::Driven { rotor_rad_s }))
         }
         ["set", "conicity", rest @ ..] => {
             let c = value(rest.first(), "conicity", rules::positive)?;

@@ -4,8 +4,8 @@
 //!   cargo bench --bench ipc_pingpong [-- ROUND_TRIPS]
 
 use hdrhistogram::Histogram;
-use rig_sim::daemon::clock::monotonic_ns;
 use rig_sim::ipc::{self, StateSample};
+use rig_sim::os::clock::monotonic_ns;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 

@@ -1,8 +1,8 @@
 //! `rig-probe ipc`: every sample of `rig-sim/<instance>/state`, sequence gaps and latency.
 
 use hdrhistogram::Histogram;
-use rig_sim::daemon::clock::monotonic_ns;
 use rig_sim::ipc::{self, csv};
+use rig_sim::os::clock::monotonic_ns;
 use std::io::Write;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
@@ -30,7 +30,8 @@ pub struct IpcArgs {
     /// Write the latency summary (count, missing, p50_us ... max_us) as JSON to FILE.
     #[arg(long, value_name = "FILE")]
     latency_json: Option<std::path::PathBuf>,
-    /// Exit with code 2 when a sequence number is missing.
+    /// Exit with code 3 when a sequence number is missing or no sample arrived (2 stays the
+    /// code of a bad command line).
     #[arg(long)]
     require_contiguous: bool,
 }
@@ -116,7 +117,7 @@ pub fn run(a: &IpcArgs) -> anyhow::Result<u8> {
         );
     }
     Ok(if a.require_contiguous && (missing > 0 || received == 0) {
-        2
+        super::EXIT_GAP
     } else {
         0
     })

@@ -30,6 +30,10 @@ enum Cmd {
     Send(send::SendArgs),
 }
 
+/// Exit codes: 0 done, 1 runtime error, 2 bad command line (clap's), and this one for
+/// `ipc --require-contiguous` when a sequence number was missing or nothing arrived.
+pub const EXIT_GAP: u8 = 3;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {

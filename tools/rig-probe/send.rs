@@ -3,7 +3,7 @@
 use iceoryx2::port::update_connections::UpdateConnections;
 use rig_sim::can::frames::command;
 use rig_sim::ipc::{self, CommandMessage};
-use rig_sim::rig::{Command, RotorCommand};
+use rig_sim::rig::{Command, Rotor};
 use socketcan::{CanFrame, CanSocket, EmbeddedFrame, Socket, StandardId};
 
 #[derive(clap::Args, Debug)]
@@ -51,17 +51,19 @@ enum What {
 pub fn run(a: &SendArgs) -> anyhow::Result<u8> {
     let c = match a.what {
         What::Speed { speed_m_s } => Command::SetSpeed { speed_m_s },
+        // Over iceoryx2 the clamp leaves the rotor as it is; GIMBAL_CMD always carries a
+        // mode, passive here.
         What::Lock => Command::Gimbal {
             locked: true,
-            rotor: RotorCommand::Passive,
+            rotor: None,
         },
         What::Free => Command::Gimbal {
             locked: false,
-            rotor: RotorCommand::Passive,
+            rotor: Some(Rotor::Passive),
         },
         What::Driven { rotor_rad_s } => Command::Gimbal {
             locked: false,
-            rotor: RotorCommand::Driven { rotor_rad_s },
+            rotor: Some(Rotor::Driven { rotor_rad_s }),
         },
         What::Kick { y_m, psi_rad } => Command::Kick { y_m, psi_rad },
         What::Reset => Command::Reset,

@@ -1,0 +1,80 @@
+//! What the real-time loop tells the rest of the daemon: its counters, what its scenario and
+//! faults did, and the snapshot of the rig it answers a `ctl` request with. A leaf: plain
+//! values, no behaviour, so the loop, the control thread and the report all depend on it
+//! and it on none of them.
+
+use crate::faults::{Active, MAX_ACTIVE};
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Counters {
+    pub ticks: u64,
+    /// Wake-ups a whole period or more late.
+    pub overruns: u64,
+    /// Extra plant steps run to catch up after an overrun.
+    pub catch_up_steps: u64,
+    /// Periods dropped when catching up would have taken more than the bound.
+    pub skipped_periods: u64,
+    pub commands_applied: u64,
+    /// iceoryx2 commands with an unknown kind or a value out of range.
+    pub commands_rejected_ipc: u64,
+    /// CAN command frames rejected, by reason (indexed by [`crate::can::Reject`] `as usize`).
+    pub commands_rejected_can: [u64; 4],
+    /// Wall time from the first wait to the end of the last tick, ns.
+    pub loop_wall_ns: u64,
+}
+
+impl Counters {
+    pub fn rejected_can(&self) -> u64 {
+        self.commands_rejected_can.iter().sum()
+    }
+}
+
+/// The loop's own counters of what scenarios, ctl and faults did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct FaultCounts {
+    pub scenario_actions: u64,
+    pub ctl_actions: u64,
+    /// Sensor frames lost to a `drop` fault.
+    pub frames_dropped: u64,
+    /// Sensor frames not sent: a `stop` fault or bus-off.
+    pub frames_suppressed: u64,
+    /// Sensor frames sent late by a `delay` fault.
+    pub frames_delayed: u64,
+    /// Frames a full delay line could not hold (lost).
+    pub delay_overflow: u64,
+    /// Command frames that arrived while bus-off (not heard).
+    pub received_while_bus_off: u64,
+    /// Faults refused because every slot was in use.
+    pub faults_refused: u64,
+}
+
+/// The rig as the loop saw it at one tick.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Snapshot {
+    pub tick: u64,
+    pub sim_time_s: f64,
+    pub speed_m_s: f64,
+    pub setpoint_m_s: f64,
+    pub ramping: bool,
+    pub gimbal_locked: bool,
+    pub rotor_driven: bool,
+    pub rotor_rad_s: f64,
+    pub conicity: f64,
+    pub y_m: f64,
+    pub psi_rad: f64,
+    pub xi_rad: f64,
+    pub faults: [Option<Active>; MAX_ACTIVE],
+    pub counters: Counters,
+    pub fault_counts: FaultCounts,
+    /// Scenario actions not yet played.
+    pub scenario_remaining: usize,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct Reply {
+    pub seq: u64,
+    /// Err: why the loop refused (the state did not change).
+    pub outcome: Result<(), &'static str>,
+    pub before: Snapshot,
+    pub after: Snapshot,
+}
