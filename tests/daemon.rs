@@ -84,6 +84,48 @@ fn probe(instance: &str, csv: &std::path::Path, extra: &[&str]) -> (Child, BufRe
     }
 }
 
+/// The line the daemon prints once its loop runs: its ports exist, commands sent from now on
+/// are read.
+const READY: &str = "rig-sim: publishing on iceoryx2 service";
+
+/// Reads the daemon's stderr until its readiness line; the rest is drained by a thread (so
+/// the daemon never blocks on a full pipe) and handed back by the returned handle.
+fn until_ready(child: &mut Child) -> std::thread::JoinHandle<String> {
+    let mut err = BufReader::new(child.stderr.take().expect("stderr piped"));
+    let mut seen = String::new();
+    loop {
+        let mut line = String::new();
+        if err.read_line(&mut line).unwrap_or(0) == 0 {
+            panic!("the daemon ended before its loop ran: {seen}");
+        }
+        seen.push_str(&line);
+        if line.contains(READY) {
+            break;
+        }
+    }
+    std::thread::spawn(move || {
+        std::io::Read::read_to_string(&mut err, &mut seen).unwrap();
+        seen
+    })
+}
+
+/// Returns once `instance`'s daemon has published `n` samples (a `rig-probe` receives them).
+fn until_ticks(instance: &str, n: u64) {
+    let out = output(
+        RIG_PROBE,
+        &[
+            "ipc",
+            "--instance",
+            instance,
+            "--count",
+            &n.to_string(),
+            "--timeout",
+            "30",
+        ],
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+}
+
 fn finish(mut child: Child, mut err: BufReader<ChildStderr>) -> (i32, String) {
     let mut rest = String::new();
     std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
@@ -210,7 +252,7 @@ fn commands_over_iceoryx2_change_the_plant_and_bad_ones_are_counted() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(800));
+    let _rest = until_ready(&mut daemon);
     for args in [
         &["speed", "2.5"][..],
         &["kick", "0.002", "0.001"],
@@ -248,11 +290,13 @@ fn sigterm_ends_the_run_with_the_report_written() {
     let inst = instance("sigterm");
     let json = temp("sigterm-report.json");
     let hlog = temp("sigterm.hlog");
-    let child = cmd(
+    let mut child = cmd(
         RIG_SIM,
         &[
             "run",
             "--no-can",
+            "--duration",
+            "120",
             "--instance",
             &inst,
             "--report-json",
@@ -264,12 +308,13 @@ fn sigterm_ends_the_run_with_the_report_written() {
     .stderr(Stdio::piped())
     .spawn()
     .unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
+    let rest = until_ready(&mut child);
+    until_ticks(&inst, 150);
     // SAFETY: plain kill(2) on our own child.
     assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGTERM) }, 0);
-    let out = child.wait_with_output().unwrap();
-    let err = stderr(&out);
-    assert!(out.status.success(), "{err}");
+    let status = child.wait().unwrap();
+    let err = rest.join().unwrap();
+    assert!(status.success(), "{err}");
     assert!(err.contains("exit: signal"), "{err}");
     assert!(
         err.contains("wakeup_latency"),
@@ -332,8 +377,8 @@ fn two_instances_run_side_by_side_and_one_name_cannot_run_twice() {
             .spawn()
             .unwrap()
     };
-    let (first, second) = (start(&a), start(&b));
-    std::thread::sleep(Duration::from_millis(700));
+    let (mut first, mut second) = (start(&a), start(&b));
+    let (first_err, second_err) = (until_ready(&mut first), until_ready(&mut second));
     let twin = lockstep(&a, "1", "1", &[]).output().unwrap();
     assert_eq!(twin.status.code(), Some(1));
     assert!(
@@ -341,27 +386,37 @@ fn two_instances_run_side_by_side_and_one_name_cannot_run_twice() {
         "{}",
         stderr(&twin)
     );
-    assert!(first.wait_with_output().unwrap().status.success());
-    assert!(second.wait_with_output().unwrap().status.success());
+    assert!(first.wait().unwrap().success(), "{}", first_err.join().unwrap());
+    assert!(second.wait().unwrap().success(), "{}", second_err.join().unwrap());
 }
 
 #[test]
 fn a_killed_daemon_leaves_nothing_that_stops_the_next_one() {
     let inst = instance("killed");
-    let mut child = cmd(
-        RIG_SIM,
-        &["run", "--clock", "virtual", "--no-can", "--instance", &inst],
-    )
-    .stderr(Stdio::piped())
-    .spawn()
-    .unwrap();
-    std::thread::sleep(Duration::from_millis(1000));
+    let mut child = lockstep(&inst, "1", "120", &[])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let _rest = until_ready(&mut child);
     child.kill().unwrap(); // SIGKILL: no cleanup at all
     child.wait().unwrap();
     let out = lockstep(&inst, "0", "0.5", &[]).output().unwrap();
     let err = stderr(&out);
     assert!(out.status.success(), "{err}");
-    assert!(err.contains("removed the iceoryx2 resources of"), "{err}");
+    // This instance's own three nodes, by name: only a daemon of this instance cleans them,
+    // so no other test's daemon can have done it (or claimed it) instead.
+    let line = err
+        .lines()
+        .find(|l| l.contains("removed the iceoryx2 resources of"))
+        .unwrap_or_else(|| panic!("no cleanup line: {err}"));
+    let names: Vec<&str> = line.rsplit(": ").next().unwrap().split(", ").collect();
+    for own in [
+        format!("rig-sim-{inst}"),
+        format!("rig-sim-{inst}-publish"),
+        format!("rig-sim-{inst}-ctl"),
+    ] {
+        assert!(names.contains(&own.as_str()), "{own} not cleaned: {line}");
+    }
 }
 
 #[test]
@@ -402,8 +457,17 @@ fn bad_options_and_config_give_named_errors() {
         ),
         (&["run", "--config", "no/such.toml"], 1, "no/such.toml"),
     ];
+    let inst = instance("bad-options");
     for (args, code, needle) in cases {
-        let out = output(RIG_SIM, args);
+        // Bounded even if validation regressed and the daemon started.
+        let mut bounded = args.to_vec();
+        if !args.contains(&"--duration") {
+            bounded.extend(["--duration", "1"]);
+        }
+        if !args.contains(&"--instance") {
+            bounded.extend(["--instance", &inst]);
+        }
+        let out = output(RIG_SIM, &bounded);
         let err = stderr(&out);
         assert_eq!(out.status.code(), Some(*code), "{args:?}: {err}");
         assert!(err.contains(needle), "{args:?}: {err}");
@@ -412,7 +476,16 @@ fn bad_options_and_config_give_named_errors() {
     std::fs::write(&bad, "[realtime]\nrate-hz = 1000\npriority = 0\n").unwrap();
     let out = output(
         RIG_SIM,
-        &["run", "--config", bad.to_str().unwrap(), "--no-can"],
+        &[
+            "run",
+            "--config",
+            bad.to_str().unwrap(),
+            "--no-can",
+            "--duration",
+            "1",
+            "--instance",
+            &inst,
+        ],
     );
     assert_eq!(out.status.code(), Some(1));
     assert!(
@@ -423,7 +496,16 @@ fn bad_options_and_config_give_named_errors() {
     std::fs::write(&bad, "[can]\nbitrate = 5\n").unwrap();
     let out = output(
         RIG_SIM,
-        &["run", "--config", bad.to_str().unwrap(), "--no-can"],
+        &[
+            "run",
+            "--config",
+            bad.to_str().unwrap(),
+            "--no-can",
+            "--duration",
+            "1",
+            "--instance",
+            &inst,
+        ],
     );
     assert!(stderr(&out).contains("bitrate"), "{}", stderr(&out));
 }

@@ -300,7 +300,16 @@ fn the_daemon_shows_bounded_hunting_on_the_laser_when_contact_is_on() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(500));
+    // Subscribed before the daemon publishes its first sample, so none is missed.
+    let mut probe_err = std::io::BufReader::new(probe.stderr.take().unwrap());
+    loop {
+        let mut line = String::new();
+        let n = std::io::BufRead::read_line(&mut probe_err, &mut line).unwrap();
+        assert!(n > 0, "rig-probe ended before subscribing");
+        if line.contains("subscribed") {
+            break;
+        }
+    }
     let out = rig_sim(&[
         "run",
         "--config",

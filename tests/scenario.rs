@@ -365,7 +365,12 @@ fn tick_of(answer: &str) -> u64 {
 fn refused(name: &str, body: &str) -> String {
     let path = temp(&format!("{name}.toml"));
     std::fs::write(&path, body).unwrap();
-    let out = run_scenario(path.to_str().unwrap(), &[]);
+    // Bounded even if the file were accepted.
+    let instance = format!("s{}-refused-{name}", std::process::id());
+    let out = run_scenario(
+        path.to_str().unwrap(),
+        &["--duration", "1", "--instance", &instance],
+    );
     assert_eq!(out.status.code(), Some(1), "{}", text(&out));
     text(&out)
 }
