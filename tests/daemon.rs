@@ -7,157 +7,9 @@ use std::path::PathBuf;
 use std::process::{Child, ChildStderr, Command, Output, Stdio};
 use std::time::Duration;
 
-const RIG_SIM: &str = env!("CARGO_BIN_EXE_rig-sim");
-const RIG_PROBE: &str = env!("CARGO_BIN_EXE_rig-probe");
+mod common;
 
-fn cmd(bin: &str, args: &[&str]) -> Command {
-    let mut c = Command::new(bin);
-    c.args(args).current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
-
-fn output(bin: &str, args: &[&str]) -> Output {
-    cmd(bin, args).output().expect("run")
-}
-
-/// `rig-sim run` in lockstep at `time_scale` for `duration_s` simulated seconds, without CAN,
-/// as `instance`, with `extra` options.
-fn lockstep(instance: &str, time_scale: &str, duration_s: &str, extra: &[&str]) -> Command {
-    let mut c = cmd(
-        RIG_SIM,
-        &[
-            "run",
-            "--clock",
-            "virtual",
-            "--time-scale",
-            time_scale,
-            "--duration",
-            duration_s,
-            "--no-can",
-            "--instance",
-            instance,
-        ],
-    );
-    c.args(extra);
-    c
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-fn instance(name: &str) -> String {
-    format!("t{}-{name}", std::process::id())
-}
-
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("rig-sim-daemon-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
-/// Starts `rig-probe ipc` and returns once it is subscribed (so it misses no sample).
-// The child goes back to the caller, who waits for it in `finish`.
-#[allow(clippy::zombie_processes)]
-fn probe(instance: &str, csv: &std::path::Path, extra: &[&str]) -> (Child, BufReader<ChildStderr>) {
-    let mut child = cmd(
-        RIG_PROBE,
-        &["ipc", "--instance", instance, "--timeout", "20"],
-    )
-    .arg("--csv")
-    .arg(csv)
-    .args(extra)
-    .stderr(Stdio::piped())
-    .spawn()
-    .expect("start rig-probe");
-    let mut err = BufReader::new(child.stderr.take().unwrap());
-    let mut line = String::new();
-    loop {
-        line.clear();
-        if err.read_line(&mut line).unwrap_or(0) == 0 {
-            let status = child.wait().unwrap();
-            panic!("rig-probe ended ({status}) before subscribing");
-        }
-        if line.contains("subscribed") {
-            return (child, err);
-        }
-    }
-}
-
-/// The line the daemon prints once its loop runs: its ports exist, commands sent from now on
-/// are read.
-const READY: &str = "rig-sim: publishing on iceoryx2 service";
-
-/// Reads the daemon's stderr until its readiness line; the rest is drained by a thread (so
-/// the daemon never blocks on a full pipe) and handed back by the returned handle.
-fn until_ready(child: &mut Child) -> std::thread::JoinHandle<String> {
-    let mut err = BufReader::new(child.stderr.take().expect("stderr piped"));
-    let mut seen = String::new();
-    loop {
-        let mut line = String::new();
-        if err.read_line(&mut line).unwrap_or(0) == 0 {
-            panic!("the daemon ended before its loop ran: {seen}");
-        }
-        seen.push_str(&line);
-        if line.contains(READY) {
-            break;
-        }
-    }
-    std::thread::spawn(move || {
-        std::io::Read::read_to_string(&mut err, &mut seen).unwrap();
-        seen
-    })
-}
-
-/// Returns once `instance`'s daemon has published `n` samples (a `rig-probe` receives them).
-fn until_ticks(instance: &str, n: u64) {
-    let out = output(
-        RIG_PROBE,
-        &[
-            "ipc",
-            "--instance",
-            instance,
-            "--count",
-            &n.to_string(),
-            "--timeout",
-            "30",
-        ],
-    );
-    assert!(out.status.success(), "{}", stderr(&out));
-}
-
-fn finish(mut child: Child, mut err: BufReader<ChildStderr>) -> (i32, String) {
-    let mut rest = String::new();
-    std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
-    let status = child.wait().unwrap();
-    (status.code().unwrap_or(-1), rest)
-}
-
-fn read_csv(path: &std::path::Path) -> (Vec<String>, Vec<Vec<String>>) {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let header = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_owned)
-        .collect();
-    let rows = lines
-        .map(|l| l.split(',').map(str::to_owned).collect())
-        .collect();
-    (header, rows)
-}
-
-fn column(header: &[String], name: &str) -> usize {
-    header
-        .iter()
-        .position(|h| h == name)
-        .unwrap_or_else(|| panic!("no column {name}"))
-}
-
-fn report(path: &std::path::Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).expect("report written")).unwrap()
-}
+use common::*;
 
 #[test]
 fn lockstep_run_reproduces_simulate_sample_for_sample_and_every_sequence_arrives() {
@@ -386,8 +238,16 @@ fn two_instances_run_side_by_side_and_one_name_cannot_run_twice() {
         "{}",
         stderr(&twin)
     );
-    assert!(first.wait().unwrap().success(), "{}", first_err.join().unwrap());
-    assert!(second.wait().unwrap().success(), "{}", second_err.join().unwrap());
+    assert!(
+        first.wait().unwrap().success(),
+        "{}",
+        first_err.join().unwrap()
+    );
+    assert!(
+        second.wait().unwrap().success(),
+        "{}",
+        second_err.join().unwrap()
+    );
 }
 
 #[test]

@@ -1,0 +1,297 @@
+//! README behaviours of the daemon that need no CAN, each against the real daemon: the
+//! fallback to iceoryx2 alone, the tick event, `rig-probe send` for every gimbal and rotor
+//! word and reset, SIGINT, a signal during start-up, and ctl's bus faults with `for S`.
+
+mod common;
+
+use common::*;
+use iceoryx2::prelude::*;
+use std::process::Stdio;
+use std::time::Duration;
+
+/// The flags of `StateSample` (docs: src/ipc/payload.rs).
+const GIMBAL_LOCKED: u32 = 1;
+const ROTOR_DRIVEN: u32 = 2;
+
+fn config_with(name: &str, text: &str) -> std::path::PathBuf {
+    let path = temp(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn without_its_can_interface_the_daemon_runs_on_iceoryx2_alone() {
+    let inst = instance("fallback");
+    let cfg = config_with("fallback.toml", "[can]\ninterface = \"nosuchcan9\"\n");
+    let csv = temp("fallback.csv");
+    let json = temp("fallback.json");
+    let (child, err) = probe(&inst, &csv, &["--count", "300", "--require-contiguous"]);
+    // No --no-can: the config's interface is tried and found missing.
+    let out = cmd(
+        RIG_SIM,
+        &[
+            "run",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--clock",
+            "virtual",
+            "--time-scale",
+            "1",
+            "--duration",
+            "0.5",
+            "--instance",
+            &inst,
+            "--report-json",
+            json.to_str().unwrap(),
+        ],
+    )
+    .output()
+    .unwrap();
+    let e = stderr(&out);
+    assert!(out.status.success(), "{e}");
+    assert!(
+        e.contains("nosuchcan9") && e.contains("running on iceoryx2 only"),
+        "{e}"
+    );
+    assert_eq!(report(&json)["can"]["enabled"], false);
+    let (code, probe_err) = finish(child, err);
+    assert_eq!(code, 0, "{probe_err}");
+    assert_eq!(read_csv(&csv).1.len(), 300);
+}
+
+#[test]
+fn tick_event_notifies_a_listener_for_the_ticks() {
+    let inst = instance("tick");
+    let cfg = config_with("tick.toml", "[iceoryx2]\ntick-event = true\n");
+    set_log_level(LogLevel::Error);
+    let node = NodeBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .unwrap();
+    let name: ServiceName = format!("rig-sim/{inst}/tick").as_str().try_into().unwrap();
+    let listener = node
+        .service_builder(&name)
+        .event()
+        .open_or_create()
+        .unwrap()
+        .listener_builder()
+        .create()
+        .unwrap();
+    let mut daemon = lockstep(&inst, "1", "1", &["--config", cfg.to_str().unwrap()])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rest = until_ready(&mut daemon);
+    let mut notified = 0_u64;
+    let deadline = std::time::Instant::now() + Duration::from_secs(30);
+    while notified < 100 && std::time::Instant::now() < deadline {
+        listener
+            .timed_wait(|_| notified += 1, Duration::from_millis(100))
+            .unwrap();
+    }
+    assert!(daemon.wait().unwrap().success(), "{}", rest.join().unwrap());
+    assert!(
+        notified >= 100,
+        "{notified} notifications in a 1000-tick run"
+    );
+}
+
+/// `rig-sim ctl INSTANCE status`, stdout.
+fn status(inst: &str) -> String {
+    let out = output(RIG_SIM, &["ctl", inst, "status"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// `rig-probe send` over iceoryx2: lock, driven, free, reset, each seen by `ctl status` before
+/// the next is sent, and all of them in the samples a subscriber recorded, in order.
+#[test]
+fn rig_probe_send_words_clamp_release_drive_and_reset() {
+    let inst = instance("send-words");
+    let csv = temp("send-words.csv");
+    let (child, err) = probe(&inst, &csv, &[]);
+    let mut daemon = lockstep(&inst, "1", "6", &["--speed", "2", "--kick-y", "0.002"])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rest = until_ready(&mut daemon);
+    let steps: [(&[&str], &str); 4] = [
+        (&["lock"], "gimbal locked, rotor passive"),
+        (
+            &["driven", "100"],
+            "gimbal free, rotor driven at 100.00 rad/s",
+        ),
+        (&["free"], "gimbal free, rotor passive"),
+        (&["reset"], "wheelset y 0.000000 m"),
+    ];
+    for (words, expect) in steps {
+        let out = output(
+            RIG_PROBE,
+            &[&["send", "--instance", &inst][..], words].concat(),
+        );
+        assert!(out.status.success(), "{words:?}: {}", stderr(&out));
+        let mut now = status(&inst);
+        for _ in 0..300 {
+            if now.contains(expect) {
+                break;
+            }
+            until_ticks(&inst, 10);
+            now = status(&inst);
+        }
+        assert!(now.contains(expect), "after {words:?}: {now}");
+    }
+    assert!(daemon.wait().unwrap().success(), "{}", rest.join().unwrap());
+    let (code, probe_err) = finish(child, err);
+    assert_eq!(code, 0, "{probe_err}");
+
+    // The samples went through the four states in order.
+    let (h, rows) = read_csv(&csv);
+    let v = |r: &Vec<String>, n: &str| r[column(&h, n)].parse::<f64>().unwrap();
+    let state = |r: &Vec<String>| {
+        let flags = v(r, "flags") as u32;
+        match (flags & GIMBAL_LOCKED != 0, flags & ROTOR_DRIVEN != 0) {
+            (true, false) => "locked, passive",
+            (false, true) if v(r, "rotor_rad_s") == 100.0 => "driven",
+            (false, false) => "free, passive",
+            _ => "other",
+        }
+    };
+    let mut order: Vec<&str> = Vec::new();
+    for r in &rows {
+        let s = state(r);
+        if order.last() != Some(&s) {
+            order.push(s);
+        }
+    }
+    assert_eq!(
+        order,
+        [
+            "free, passive",
+            "locked, passive",
+            "driven",
+            "free, passive"
+        ],
+        "the states the samples went through"
+    );
+    let locked = rows.iter().find(|r| state(r) == "locked, passive").unwrap();
+    // Clamped, the rotor still turns with the axle: n v / r0 (n = 6, r0 = 0.0364 m).
+    let geared = 6.0 * v(locked, "roller_speed_m_s") / 0.0364;
+    assert!((v(locked, "rotor_rad_s") - geared).abs() < 1e-9 * geared);
+    assert!(
+        rows.iter().any(|r| v(r, "y_m").abs() > 1e-3),
+        "the kick moved it"
+    );
+    assert_eq!(v(rows.last().unwrap(), "y_m"), 0.0, "reset to rest");
+}
+
+#[test]
+fn sigint_ends_the_run_with_the_report_written() {
+    let inst = instance("sigint");
+    let json = temp("sigint.json");
+    let mut child = lockstep(
+        &inst,
+        "1",
+        "120",
+        &["--report-json", json.to_str().unwrap()],
+    )
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    let rest = until_ready(&mut child);
+    until_ticks(&inst, 100);
+    // SAFETY: plain kill(2) on our own child.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let status = child.wait().unwrap();
+    let err = rest.join().unwrap();
+    assert!(status.success(), "{err}");
+    assert!(err.contains("exit: signal"), "{err}");
+    let r = report(&json);
+    assert_eq!(r["exit"], "signal");
+    assert!(r["ticks"].as_u64().unwrap() >= 100, "{r}");
+}
+
+/// A signal while the daemon is still starting (its first line printed, the loop not yet
+/// running) ends it with its report.
+#[test]
+fn a_signal_during_start_up_ends_the_daemon_with_its_report() {
+    let inst = instance("startup-signal");
+    let json = temp("startup-signal.json");
+    let mut child = lockstep(
+        &inst,
+        "1",
+        "120",
+        &["--report-json", json.to_str().unwrap()],
+    )
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    let mut err = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    std::io::BufRead::read_line(&mut err, &mut line).unwrap();
+    assert!(line.contains("RK4 substeps"), "first line: {line}");
+    // SAFETY: plain kill(2) on our own child.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGTERM) }, 0);
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+    let status = child.wait().unwrap();
+    assert!(status.success(), "{rest}");
+    let r = report(&json);
+    let exit = r["exit"].as_str().unwrap();
+    assert!(
+        exit == "signal during start-up" || exit == "signal",
+        "exit {exit}: {rest}"
+    );
+    assert!(
+        rest.contains("wakeup_latency"),
+        "the table is printed: {rest}"
+    );
+}
+
+/// ctl's bus faults on a daemon without CAN: accepted, listed with their remaining time, and
+/// gone when `for S` has passed (on simulated time).
+#[test]
+fn ctl_bus_faults_run_for_their_time_and_expire() {
+    let inst = instance("ctl-bus");
+    let mut daemon = lockstep(&inst, "1", "20", &[])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rest = until_ready(&mut daemon);
+    let ctl = |words: &str| {
+        let mut args = vec!["ctl", inst.as_str()];
+        args.extend(words.split_whitespace());
+        let out = output(RIG_SIM, &args);
+        let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), stderr(&out));
+        (out.status.code(), text)
+    };
+    let tick = |text: &str| -> u64 {
+        let rest = text.split("tick ").nth(1).expect(text);
+        rest.chars()
+            .take_while(char::is_ascii_digit)
+            .collect::<String>()
+            .parse()
+            .expect(text)
+    };
+    let (code, on) = ctl("fault LASER drop 0.3 for 0.5");
+    assert_eq!(code, Some(0), "{on}");
+    let started = tick(&on);
+    let (code, stop) = ctl("fault ENCODER stop for 0.2");
+    assert_eq!(code, Some(0), "{stop}");
+    let (_, status) = ctl("status");
+    assert!(
+        status.contains("LASER") && status.contains("ENCODER"),
+        "{status}"
+    );
+    // Until 0.5 s of simulated time have passed, then no fault is left.
+    let mut now = status;
+    while tick(&now) <= started + 500 {
+        until_ticks(&inst, 50);
+        now = ctl("status").1;
+    }
+    assert!(now.contains("faults: none"), "{now}");
+    let (code, bad) = ctl("fault NOSUCH drop 0.3");
+    assert_eq!(code, Some(2), "{bad}");
+    // SAFETY: plain kill(2) on our own child.
+    unsafe { libc::kill(daemon.id() as i32, libc::SIGTERM) };
+    assert!(daemon.wait().unwrap().success(), "{}", rest.join().unwrap());
+}
