@@ -189,6 +189,72 @@ fn map_rejects_a_malformed_grid_with_a_usage_error() {
     );
 }
 
+/// The passive critical speed for each gear ratio of argv, by numpy: the state matrices of
+/// tools/crosscheck_map.py (docs/model.md's SI equations built from the table in
+/// config/rig.toml, no code shared with rig-sim) along `Omega = n v / r0`,
+/// numpy.linalg.eigvals, the scan of `[analysis]` (from the creep regularisation speed up) and
+/// a bisection to 1e-12 m/s. Prints a JSON list, `null` where nothing crosses.
+const NUMPY_PASSIVE_CRITICAL_SPEEDS: &str = r#"
+import json, sys, tomllib
+import numpy as np
+sys.path.insert(0, "tools")
+from crosscheck_map import matrices
+
+with open("config/rig.toml", "rb") as f:
+    cfg = tomllib.load(f)
+r0 = cfg["wheelset"]["rolling-radius-m"]
+v_reg = cfg["model"]["creep-regularisation-speed-m-s"]
+search = cfg["analysis"]
+
+
+def growth(v, n):
+    """Largest real part on the gear line Omega = n v / r0, at each speed of v."""
+    a = matrices(cfg, v, np.array([1.0]))  # gyroscopic entries for Omega = 1 rad/s ...
+    omega = n * v / r0
+    a[:, 4, 5] *= omega  # ... scaled: H = J''y Omega is linear in Omega
+    a[:, 5, 4] *= omega
+    return np.linalg.eigvals(a).real.max(axis=1)
+
+
+speeds = np.linspace(search["search-min-speed-m-s"], search["search-max-speed-m-s"],
+                     search["search-points"])
+speeds = speeds[speeds >= v_reg]  # matrices() holds above the creep regularisation speed
+out = []
+for n in map(float, sys.argv[1:]):
+    g = growth(speeds, n)
+    if g[0] >= 0:
+        sys.exit(f"gear ratio {n}: unstable at {speeds[0]} m/s")
+    up = np.flatnonzero(g >= 0)
+    if up.size == 0:
+        out.append(None)
+        continue
+    lo, hi = speeds[up[0] - 1], speeds[up[0]]
+    while hi - lo > 1e-12:
+        mid = 0.5 * (lo + hi)
+        if growth(np.array([mid]), n)[0] >= 0:
+            hi = mid
+        else:
+            lo = mid
+    out.append(0.5 * (lo + hi))
+print(json.dumps(out))
+"#;
+
+fn numpy_passive_critical_speeds(ratios: &[f64]) -> Vec<Option<f64>> {
+    let out = Command::new("python3")
+        .arg("-c")
+        .arg(NUMPY_PASSIVE_CRITICAL_SPEEDS)
+        .args(ratios.iter().map(f64::to_string))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("python3 must be installed (the README's test command installs it)");
+    assert!(
+        out.status.success(),
+        "numpy oracle failed: {}",
+        stderr(&out)
+    );
+    serde_json::from_str::<Vec<Option<f64>>>(&stdout(&out)).expect("a JSON list")
+}
+
 #[test]
 fn gear_ratio_finds_the_best_ratio() {
     let value = json(&rig_sim(&[
@@ -204,16 +270,33 @@ fn gear_ratio_finds_the_best_ratio() {
     ]));
     let ratios = value["ratios"].as_array().unwrap();
     assert_eq!(ratios.len(), 17);
-    assert_eq!(ratios[0]["gear_ratio"], 0.0);
-    let best = value["best_gear_ratio"].as_f64().unwrap();
-    let best_v = value["best_critical_speed_m_s"].as_f64().unwrap();
-    assert_eq!(best, 6.0, "{value}");
-    assert!(best_v > 3.0 && best_v < 3.1, "{value}");
-    let max = ratios
+    let grid: Vec<f64> = (0..17).map(|i| f64::from(i) * 0.5).collect();
+    let expected = numpy_passive_critical_speeds(&grid);
+    for ((r, n), want) in ratios.iter().zip(&grid).zip(&expected) {
+        assert_eq!(r["gear_ratio"].as_f64(), Some(*n), "{value}");
+        let got = r["critical_speed_m_s"].as_f64();
+        match (got, want) {
+            (Some(got), Some(want)) => assert!(
+                (got - want).abs() < 1e-7,
+                "gear ratio {n}: rig-sim {got} m/s, numpy {want} m/s"
+            ),
+            _ => assert_eq!(got, *want, "gear ratio {n}: {r}"),
+        }
+    }
+    // The best ratio is the one with numpy's highest critical speed.
+    let (best_n, best_v) = grid
         .iter()
-        .filter_map(|r| r["critical_speed_m_s"].as_f64())
-        .fold(0.0, f64::max);
-    assert_eq!(max, best_v);
+        .zip(&expected)
+        .filter_map(|(n, v)| v.map(|v| (*n, v)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    let best = value["best_gear_ratio"].as_f64().unwrap();
+    let found_v = value["best_critical_speed_m_s"].as_f64().unwrap();
+    assert_eq!(best, best_n, "{value}");
+    assert!(
+        (found_v - best_v).abs() < 1e-7,
+        "{found_v} vs numpy {best_v}"
+    );
 }
 
 #[test]

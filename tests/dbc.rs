@@ -1,28 +1,204 @@
 //! The frame encoders against `config/rig.dbc` itself: every frame the daemon sends or accepts
-//! is in the DBC with DLC 8, and every signal, decoded with the DBC's own start bit, size,
-//! sign and factor, gives back the value that was encoded.
+//! is in the DBC with DLC 8, and every signal, decoded with the layouts can-dbc parses from the
+//! DBC (start bit, size, byte order, sign, factor, offset) and bit arithmetic written here
+//! (nothing of `rig_sim::can`'s bit packing), gives back the value that was encoded.
 
-use rig_sim::can::dbc::{self, FrameLayout};
+use can_dbc::{ByteOrder, Dbc, ValueType};
 use rig_sim::can::frames::{self, CommandDecoder, RawFrame, Reject, StatusInfo, command};
 use rig_sim::rig::{Command, LaserReading, Reading, Rotor};
 use std::collections::HashMap;
 
-fn dbc() -> HashMap<u32, FrameLayout> {
-    dbc::load(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.dbc").as_ref())
-        .expect("rig.dbc parses, every signal little-endian")
+/// One signal as can-dbc reads it from rig.dbc.
+struct Signal {
+    name: String,
+    start: u64,
+    size: u64,
+    byte_order: ByteOrder,
+    signed: bool,
+    factor: f64,
+    offset: f64,
 }
 
-/// Every signal of `frame`, decoded with the DBC's own start bit, size, sign and factor.
-fn decode(dbc: &HashMap<u32, FrameLayout>, frame: &RawFrame) -> (String, HashMap<String, f64>) {
+/// One frame as can-dbc reads it from rig.dbc.
+struct Frame {
+    name: String,
+    dlc: u64,
+    signals: Vec<Signal>,
+}
+
+/// Frame ID -> layout, straight from can-dbc's parse of config/rig.dbc.
+fn dbc() -> HashMap<u32, Frame> {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.dbc"))
+        .expect("read config/rig.dbc");
+    let dbc = Dbc::try_from(text.as_str()).expect("rig.dbc parses");
+    dbc.messages
+        .into_iter()
+        .map(|m| {
+            let signals = m
+                .signals
+                .into_iter()
+                .map(|s| Signal {
+                    name: s.name,
+                    start: s.start_bit,
+                    size: s.size,
+                    byte_order: s.byte_order,
+                    signed: s.value_type == ValueType::Signed,
+                    factor: s.factor,
+                    offset: s.offset,
+                })
+                .collect();
+            let frame = Frame {
+                name: m.name,
+                dlc: m.size,
+                signals,
+            };
+            (m.id.raw(), frame)
+        })
+        .collect()
+}
+
+/// One signal of an 8-byte payload: Intel (little-endian) bit numbering, bit 0 the least
+/// significant bit of byte 0, so the signal is `size` bits of the little-endian word from
+/// `start` on; a signed signal is two's complement in those bits.
+fn extract(s: &Signal, data: &[u8; 8]) -> f64 {
+    assert_eq!(
+        s.byte_order,
+        ByteOrder::LittleEndian,
+        "{}: rig.dbc's signals are Intel",
+        s.name
+    );
+    assert!(s.size >= 1 && s.start + s.size <= 64, "{} fits", s.name);
+    let mask = if s.size == 64 {
+        u64::MAX
+    } else {
+        (1u64 << s.size) - 1
+    };
+    let raw = (u64::from_le_bytes(*data) >> s.start) & mask;
+    let value = if s.signed && raw >> (s.size - 1) == 1 {
+        raw as i128 - (1i128 << s.size)
+    } else {
+        i128::from(raw)
+    };
+    value as f64 * s.factor + s.offset
+}
+
+/// Every signal of `frame`, decoded with can-dbc's layouts and [`extract`].
+fn decode(dbc: &HashMap<u32, Frame>, frame: &RawFrame) -> (String, HashMap<String, f64>) {
     let m = dbc
         .get(&u32::from(frame.id))
         .unwrap_or_else(|| panic!("0x{:03X} is not in rig.dbc", frame.id));
     assert_eq!(m.dlc, u64::from(frame.len), "{} DLC", m.name);
-    (m.name.clone(), m.decode(&frame.data))
+    let values = m
+        .signals
+        .iter()
+        .map(|s| (s.name.clone(), extract(s, &frame.data)))
+        .collect();
+    (m.name.clone(), values)
 }
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol
+}
+
+#[test]
+fn the_tests_decoder_reads_a_frame_built_by_hand() {
+    // Payloads written byte by byte from rig.dbc's layouts, with no encoder involved.
+    let dbc = dbc();
+    // ENCODER: encoder_count 0x12345678 in bytes 0-3 (least significant first), roller_speed
+    // 2345 (2.345 m/s) = 0x0929 in bytes 4-5, tick 0xABC in bits 48-59, counter 0x5 in 60-63.
+    let encoder = RawFrame {
+        id: 0x100,
+        len: 8,
+        data: [0x78, 0x56, 0x34, 0x12, 0x29, 0x09, 0xBC, 0x5A],
+    };
+    let (name, v) = decode(&dbc, &encoder);
+    assert_eq!(name, "ENCODER");
+    assert_eq!(v["encoder_count"], f64::from(0x1234_5678));
+    assert!(close(v["roller_speed"], 2.345, 1e-12));
+    assert_eq!(v["tick"], f64::from(0xABC));
+    assert_eq!(v["counter"], 5.0);
+    // LASER: laser_y -12345 (two's complement 0xFFFFCFC7) = -1.2345 mm, out_of_range set.
+    let laser = RawFrame {
+        id: 0x101,
+        len: 8,
+        data: [0xC7, 0xCF, 0xFF, 0xFF, 0x01, 0x00, 0x00, 0xF0],
+    };
+    let (name, v) = decode(&dbc, &laser);
+    assert_eq!(name, "LASER");
+    assert!(close(v["laser_y"], -1.2345e-3, 1e-12), "{}", v["laser_y"]);
+    assert_eq!(v["out_of_range"], 1.0);
+    assert_eq!(v["counter"], 15.0);
+}
+
+#[test]
+fn a_frame_with_its_bytes_reversed_decodes_to_other_values() {
+    // The decoder can fail: the same payload in the wrong byte order is not the same frame.
+    let dbc = dbc();
+    let r = Reading {
+        roller_speed_m_s: 2.345,
+        encoder_count: 3_000_000_123,
+        laser: LaserReading {
+            y_m: -1.2345e-3,
+            counts: -1235,
+            out_of_range: false,
+        },
+        ..Default::default()
+    };
+    // (Counters chosen unlike the nibble that lands on them when the bytes are reversed.)
+    for f in [frames::encoder(&r, 4097, 9), frames::laser(&r, 5, 3)] {
+        let (name, right) = decode(&dbc, &f);
+        let mut reversed = f;
+        reversed.data.reverse();
+        let (_, wrong) = decode(&dbc, &reversed);
+        let signal = if name == "ENCODER" {
+            "encoder_count"
+        } else {
+            "laser_y"
+        };
+        assert_ne!(right[signal], wrong[signal], "{name}.{signal}");
+        assert_ne!(right["counter"], wrong["counter"], "{name}.counter");
+    }
+}
+
+#[test]
+fn the_daq_side_dbc_decoder_agrees_with_the_tests_own() {
+    // rig-probe's decoder (rig_sim::can::dbc) against can-dbc's layouts and `extract`.
+    let ours = dbc();
+    let theirs =
+        rig_sim::can::dbc::load(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.dbc").as_ref())
+            .expect("rig.dbc loads");
+    assert_eq!(ours.len(), theirs.len());
+    let r = Reading {
+        sim_time_s: 12.345,
+        roller_speed_m_s: 2.345,
+        encoder_count: 3_000_000_123,
+        laser: LaserReading {
+            y_m: -1.2345e-3,
+            counts: -1235,
+            out_of_range: true,
+        },
+        gimbal_xi_rad: -0.0123,
+        rotor_rad_s: 98.76,
+        gimbal_locked: false,
+        rotor_driven: true,
+        ..Default::default()
+    };
+    let info = StatusInfo {
+        overruns: 70_000,
+        rejected: 3,
+        dropped_since_last: true,
+    };
+    for f in [
+        frames::encoder(&r, 4097, 7),
+        frames::laser(&r, 5, 15),
+        frames::gimbal(&r, 5, 0),
+        frames::status(&r, &info, 2),
+    ] {
+        let (name, expected) = decode(&ours, &f);
+        let layout = &theirs[&u32::from(f.id)];
+        assert_eq!(layout.name, name);
+        assert_eq!(layout.decode(&f.data), expected, "{name}");
+    }
 }
 
 #[test]

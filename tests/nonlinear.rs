@@ -195,6 +195,85 @@ fn rig_sim(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
+/// The linear passive critical speed for each gear ratio of argv, by numpy: the state
+/// matrices of tools/crosscheck_map.py (docs/model.md's SI equations built from the table in
+/// config/rig.toml, no code shared with rig-sim) along `Omega = n v / r0`,
+/// numpy.linalg.eigvals, the scan of `[analysis]` (from the creep regularisation speed up) and
+/// a bisection to 1e-12 m/s. Prints a JSON list, `null` where nothing crosses. (The same
+/// script as in tests/cli.rs.)
+const NUMPY_PASSIVE_CRITICAL_SPEEDS: &str = r#"
+import json, sys, tomllib
+import numpy as np
+sys.path.insert(0, "tools")
+from crosscheck_map import matrices
+
+with open("config/rig.toml", "rb") as f:
+    cfg = tomllib.load(f)
+r0 = cfg["wheelset"]["rolling-radius-m"]
+v_reg = cfg["model"]["creep-regularisation-speed-m-s"]
+search = cfg["analysis"]
+
+
+def growth(v, n):
+    """Largest real part on the gear line Omega = n v / r0, at each speed of v."""
+    a = matrices(cfg, v, np.array([1.0]))  # gyroscopic entries for Omega = 1 rad/s ...
+    omega = n * v / r0
+    a[:, 4, 5] *= omega  # ... scaled: H = J''y Omega is linear in Omega
+    a[:, 5, 4] *= omega
+    return np.linalg.eigvals(a).real.max(axis=1)
+
+
+speeds = np.linspace(search["search-min-speed-m-s"], search["search-max-speed-m-s"],
+                     search["search-points"])
+speeds = speeds[speeds >= v_reg]  # matrices() holds above the creep regularisation speed
+out = []
+for n in map(float, sys.argv[1:]):
+    g = growth(speeds, n)
+    if g[0] >= 0:
+        sys.exit(f"gear ratio {n}: unstable at {speeds[0]} m/s")
+    up = np.flatnonzero(g >= 0)
+    if up.size == 0:
+        out.append(None)
+        continue
+    lo, hi = speeds[up[0] - 1], speeds[up[0]]
+    while hi - lo > 1e-12:
+        mid = 0.5 * (lo + hi)
+        if growth(np.array([mid]), n)[0] >= 0:
+            hi = mid
+        else:
+            lo = mid
+    out.append(0.5 * (lo + hi))
+print(json.dumps(out))
+"#;
+
+fn numpy_passive_critical_speed(gear_ratio: f64) -> f64 {
+    let out = Command::new("python3")
+        .arg("-c")
+        .arg(NUMPY_PASSIVE_CRITICAL_SPEEDS)
+        .arg(gear_ratio.to_string())
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("python3 must be installed (the README's test command installs it)");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "numpy oracle failed: {err}");
+    let speeds: Vec<Option<f64>> = serde_json::from_slice(&out.stdout).expect("a JSON list");
+    speeds[0].expect("numpy finds a crossing")
+}
+
+/// Klingel's kinematic hunting frequency `v / S1`, `S1 = 2 pi sqrt(d0 r0 / gamma_e)`, on the
+/// paper's table (2 d0 = 0.0971 m, r0 = 0.0364 m, gamma_e = 0.0466).
+fn klingel_frequency_hz(v_m_s: f64) -> f64 {
+    let s1 = std::f64::consts::TAU * (0.0971 / 2.0 * 0.0364 / 0.0466_f64).sqrt();
+    v_m_s / s1
+}
+
+/// Regression value, recorded from `rig-sim analyze bifurcation --v 2.5:4.5:5 --settle 40`
+/// on 2026-12-14: the lowest grid speed where a start at 1.5 clearances holds a cycle. No
+/// independent oracle decides whether a large cycle survives below the linear critical speed
+/// (a subcritical Hopf): that depends on the assumed contact values. With them it does not,
+/// so this equals the first grid speed above v_c.
+const LOWEST_CYCLE_FROM_LARGE_M_S: f64 = 3.5;
+
 #[test]
 fn simulate_uses_the_nonlinear_plant_when_the_config_enables_it() {
     let dir = std::env::temp_dir().join(format!("rig-sim-nonlinear-{}", std::process::id()));
@@ -247,7 +326,8 @@ fn bifurcation_and_campbell_commands_report_the_cycles() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let vc = v["linear_critical_speed_m_s"].as_f64().unwrap();
-    assert!((vc - 3.0496).abs() < 1e-3, "{vc}");
+    let vc_numpy = numpy_passive_critical_speed(config().gimbal.gear_ratio);
+    assert!((vc - vc_numpy).abs() < 1e-7, "{vc} vs numpy {vc_numpy}");
     let points = v["points"].as_array().unwrap();
     assert_eq!(points.len(), 5);
     let last = &points[4]["from_large"];
@@ -255,8 +335,31 @@ fn bifurcation_and_campbell_commands_report_the_cycles() {
     assert!(last["amplitude_m"].as_f64().unwrap() > 0.002);
     assert_eq!(points[0]["from_rest"]["outcome"], "rest");
     assert!(!v["ramp_down"].as_array().unwrap().is_empty());
+    // From rest (1e-5 m) the linear law decides: below v_c the wheelset stays near rest,
+    // above it the motion grows onto the flanges. So the lowest from-rest cycle is the first
+    // grid speed above numpy's v_c, and a large start holds a cycle there too.
+    let first_above_vc = points
+        .iter()
+        .map(|p| p["v_m_s"].as_f64().unwrap())
+        .find(|&s| s > vc_numpy)
+        .unwrap();
+    for p in points {
+        let speed = p["v_m_s"].as_f64().unwrap();
+        let outcome = p["from_rest"]["outcome"].as_str().unwrap();
+        assert_eq!(
+            outcome == "cycle",
+            speed > vc_numpy,
+            "v {speed} (v_c {vc_numpy}): {p}"
+        );
+    }
+    assert_eq!(
+        v["lowest_cycle_from_rest_m_s"].as_f64(),
+        Some(first_above_vc),
+        "{v}"
+    );
     let lowest = v["lowest_cycle_speed_m_s"].as_f64().unwrap();
-    assert!(lowest > 3.0 && lowest <= 3.5, "{lowest}");
+    assert!(lowest <= first_above_vc, "{lowest}");
+    assert_eq!(lowest, LOWEST_CYCLE_FROM_LARGE_M_S, "regression value");
 
     let out = rig_sim(&["analyze", "campbell", "--v", "3.5:5:4", "--csv", "-"]);
     assert!(
@@ -353,8 +456,11 @@ fn the_daemon_shows_bounded_hunting_on_the_laser_when_contact_is_on() {
         peak > 0.002 && peak < 0.003,
         "hunting on the flanges: peak {peak} m"
     );
+    // Near Klingel's frequency (the Campbell test's 10 %), give or take the window's edge.
+    let expected = 5.0 * klingel_frequency_hz(4.5);
     assert!(
-        (15..25).contains(&crossings),
-        "about 3.7 Hz for 5 s: {crossings} cycles"
+        (crossings as f64 - expected).abs() <= 0.1 * expected + 1.0,
+        "Klingel's {:.3} Hz for 5 s is {expected:.1} cycles: {crossings}",
+        klingel_frequency_hz(4.5)
     );
 }

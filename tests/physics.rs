@@ -28,27 +28,52 @@ fn assert_same_spectrum(a: Vec<Complex<f64>>, b: Vec<Complex<f64>>, rel: f64) {
     }
 }
 
-/// MODEL.md's Routh-Hurwitz closed form for the clamped gimbal (2 DOF).
-fn closed_form_critical_speed(w: &WheelsetParams) -> f64 {
-    let (m, c, f11, f22, b, r0) = (
-        w.mass_kg,
-        w.yaw_inertia_kg_m2,
-        w.creep_longitudinal_n,
-        w.creep_lateral_n,
-        w.half_spacing_m(),
-        w.rolling_radius_m,
-    );
-    let (k_y, k_psi) = (w.lateral_stiffness_n_m(), w.yaw_stiffness_n_m_rad());
+// The paper's parameter table (section 3.1), as printed: the oracles below read these
+// numbers, never the crate's parameter helpers.
+const M_KG: f64 = 17.00;
+const GAMMA_E: f64 = 0.0466;
+const CONTACT_SPACING_M: f64 = 0.0971; // 2 d0
+const R0_M: f64 = 0.0364;
+const SPRING_LENGTH_M: f64 = 0.0712; // l
+const SPRING_NATURAL_LENGTH_M: f64 = 0.0700; // l0
+const KAPPA_X_N: f64 = 5322.0;
+const KAPPA_Y_N: f64 = 4257.0;
+const OMEGA_Y_RAD_S: f64 = 7.8540;
+const OMEGA_PSI_RAD_S: f64 = 18.850;
+const J0_KG_M2: f64 = 0.06187;
+
+/// The Routh-Hurwitz closed form of docs/model.md for the clamped gimbal (2 DOF), on the
+/// table's numbers: `k_y = M omega_y^2 (1 - l0/l)`, `k_psi = J0 omega_psi^2`.
+fn closed_form_critical_speed_from_the_table() -> f64 {
+    let (m, c, f11, f22, r0) = (M_KG, J0_KG_M2, KAPPA_X_N, KAPPA_Y_N, R0_M);
+    let b = CONTACT_SPACING_M / 2.0;
+    let k_y = M_KG * OMEGA_Y_RAD_S.powi(2) * (1.0 - SPRING_NATURAL_LENGTH_M / SPRING_LENGTH_M);
+    let k_psi = J0_KG_M2 * OMEGA_PSI_RAD_S.powi(2);
     let a = c * f22 + b * b * f11 * m;
     let v2 = 4.0 * b * r0 * a * (b * b * f11 * k_y + f22 * k_psi)
-        / (4.0 * w.conicity * a * a - b * r0 * (m * k_psi - c * k_y).powi(2));
+        / (4.0 * GAMMA_E * a * a - b * r0 * (m * k_psi - c * k_y).powi(2));
+    v2.sqrt()
+}
+
+/// Routh-Hurwitz for any clamped 2-DOF wheelset written as
+/// `y'' + (d1/v) y' + k1 y - c12 psi = 0`, `psi'' + (d2/v) psi' + c21 y + k2 psi = 0`:
+/// the characteristic polynomial `l^4 + c1 l^3 + c2 l^2 + c3 l + c4` loses stability where
+/// `c1 c2 c3 - c3^2 - c1^2 c4 = 0`, which is linear in `1/v^2`.
+fn hurwitz_critical_speed(d1: f64, d2: f64, k1: f64, k2: f64, c12: f64, c21: f64) -> f64 {
+    let v2 = (d1 + d2) * d1 * d2 * (d1 * k2 + d2 * k1)
+        / ((d1 + d2).powi(2) * c12 * c21 - d1 * d2 * (k1 - k2).powi(2));
     v2.sqrt()
 }
 
 #[test]
 fn clamped_critical_speed_matches_the_routh_hurwitz_closed_form() {
+    let expected = closed_form_critical_speed_from_the_table();
+    // docs/model.md prints the closed form's value.
+    assert!(
+        (expected - 2.73991731729).abs() < 1e-10,
+        "closed form on the table's numbers: {expected}"
+    );
     let m = model(CoefficientSet::Physical);
-    let expected = closed_form_critical_speed(&m.wheelset);
     let found = critical_speed(&m, &Setup::LOCKED, &SpeedSearch::default()).unwrap();
     assert!(
         (found.speed_m_s - expected).abs() < 1e-8,
@@ -57,6 +82,23 @@ fn clamped_critical_speed_matches_the_routh_hurwitz_closed_form() {
     );
     // And it is near the rig's measured 2.70 m/s.
     assert!((found.speed_m_s - 2.70).abs() < 0.1);
+}
+
+#[test]
+fn the_general_hurwitz_condition_reduces_to_the_closed_form() {
+    // The form used for the printed coefficients below, on the table's SI equations.
+    let d0 = CONTACT_SPACING_M / 2.0;
+    let k_y = M_KG * OMEGA_Y_RAD_S.powi(2) * (1.0 - SPRING_NATURAL_LENGTH_M / SPRING_LENGTH_M);
+    let general = hurwitz_critical_speed(
+        2.0 * KAPPA_Y_N / M_KG,
+        2.0 * d0 * d0 * KAPPA_X_N / J0_KG_M2,
+        k_y / M_KG,
+        OMEGA_PSI_RAD_S.powi(2),
+        2.0 * KAPPA_Y_N / M_KG,
+        2.0 * d0 * KAPPA_X_N * GAMMA_E / (R0_M * J0_KG_M2),
+    );
+    let closed = closed_form_critical_speed_from_the_table();
+    assert!((general - closed).abs() < 1e-12, "{general} vs {closed}");
 }
 
 #[test]
@@ -109,7 +151,7 @@ fn dimensionless_form_gives_the_same_eigenvalues_scaled_by_omega_psi() {
     }
 }
 
-/// MODEL.md's SI equations written from the table, with no coefficient in between.
+/// The SI equations of docs/model.md written from the table, with no coefficient in between.
 fn table_matrix(w: &WheelsetParams, g: &GyroParams, v: f64, omega: f64) -> Matrix6<f64> {
     let d0 = w.half_spacing_m();
     let (m, j0, jxi) = (
@@ -159,6 +201,14 @@ fn physical_set_reproduces_the_si_equations_of_the_table() {
 
 #[test]
 fn printed_coefficients_give_a_visibly_different_model() {
+    // Eqs. (4)-(5) of the paper, clamped, lengths scaled by d0 and time by 1/omega_psi:
+    //   y'' + d_c11/v* y' + k_c11 y - k_c12 psi = 0,  psi'' + k_c21 y + d_c22/v* psi' + psi = 0,
+    // with eq. (7)'s coefficients as printed and v = v* d0 omega_psi.
+    let (d_c11, k_c11, k_c12, k_c21, d_c22) = (29.034, 0.00292, 29.034, 1.4094, 23.505);
+    let v_star = hurwitz_critical_speed(d_c11, d_c22, k_c11, 1.0, k_c12, k_c21);
+    let paper_expected = v_star * CONTACT_SPACING_M / 2.0 * OMEGA_PSI_RAD_S;
+    let physical_expected = closed_form_critical_speed_from_the_table();
+
     let physical = critical_speed(
         &model(CoefficientSet::Physical),
         &Setup::LOCKED,
@@ -171,8 +221,18 @@ fn printed_coefficients_give_a_visibly_different_model() {
         &SpeedSearch::default(),
     )
     .unwrap();
-    // k_c21 printed 1.4094 instead of 1.461 moves the clamped critical speed by about 2 %.
+    assert!(
+        (paper.speed_m_s - paper_expected).abs() < 1e-8,
+        "paper set {} vs closed form on the printed coefficients {paper_expected}",
+        paper.speed_m_s
+    );
     let shift = (paper.speed_m_s - physical.speed_m_s) / physical.speed_m_s;
+    let expected_shift = (paper_expected - physical_expected) / physical_expected;
+    assert!(
+        (shift - expected_shift).abs() < 1e-8,
+        "relative shift {shift} vs {expected_shift} from the closed forms"
+    );
+    // k_c21 printed 1.4094 instead of 1.461 moves the clamped critical speed by about 2 %.
     assert!(shift > 0.01 && shift < 0.03, "relative shift {shift}");
 }
 

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The one test command (README): installs what the tests need, builds once, runs every suite.
 #   tests/run.sh            everything
-# Needs: cargo, python3; numpy, cantools, python-can, hdrhistogram (pip) and can-utils, rt-tests (apt)
-# are installed when missing.
+# Needs: cargo, python3; numpy, cantools, python-can, hdrhistogram (pip) and can-utils, rt-tests,
+# systemd (apt) are installed when missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -14,10 +14,11 @@ if ! python3 -c 'import numpy, cantools, can, hdrh' 2>/dev/null; then
 fi
 python3 -c 'import numpy, cantools; print("numpy", numpy.__version__, "cantools", cantools.__version__)'
 
-step "system packages: can-utils (candump, cansend), rt-tests (cyclictest)"
+step "system packages: can-utils (candump, cansend, cangen), rt-tests (cyclictest), systemd (systemd-analyze)"
 need=()
-command -v candump >/dev/null && command -v cansend >/dev/null || need+=(can-utils)
+command -v candump >/dev/null && command -v cansend >/dev/null && command -v cangen >/dev/null || need+=(can-utils)
 command -v cyclictest >/dev/null || need+=(rt-tests)
+command -v systemd-analyze >/dev/null || need+=(systemd)
 if [ ${#need[@]} -gt 0 ]; then
     if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
         { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}"; } >/dev/null
