@@ -1,7 +1,7 @@
 //! A helper thread the real-time loop feeds through lock-free queues: the loop wakes it
 //! (unpark: no lock, no allocation), and dropping the handle stops it, wakes it once more so
-//! it drains its queue, and joins it. The CAN I/O thread and the iceoryx2 publisher thread
-//! are both run this way.
+//! it drains its queue, and joins it. The CAN I/O thread, the ctl server and the recorder are
+//! run this way.
 
 use crossbeam::queue::ArrayQueue;
 use std::sync::Arc;

@@ -2,10 +2,7 @@
 //! other processes over iceoryx2. No CAN here (see tests/socketcan/ for the vcan suite).
 //! Every daemon runs with its own instance name, so the tests run side by side.
 
-use std::io::{BufRead, BufReader};
-use std::path::PathBuf;
-use std::process::{Child, ChildStderr, Command, Output, Stdio};
-use std::time::Duration;
+use std::process::Stdio;
 
 mod common;
 
@@ -263,18 +260,15 @@ fn a_killed_daemon_leaves_nothing_that_stops_the_next_one() {
     let out = lockstep(&inst, "0", "0.5", &[]).output().unwrap();
     let err = stderr(&out);
     assert!(out.status.success(), "{err}");
-    // This instance's own three nodes, by name: only a daemon of this instance cleans them,
-    // so no other test's daemon can have done it (or claimed it) instead.
+    // This instance's own two nodes (the loop's, the control thread's), by name: only a
+    // daemon of this instance cleans them, so no other test's daemon can have done it (or
+    // claimed it) instead.
     let line = err
         .lines()
         .find(|l| l.contains("removed the iceoryx2 resources of"))
         .unwrap_or_else(|| panic!("no cleanup line: {err}"));
     let names: Vec<&str> = line.rsplit(": ").next().unwrap().split(", ").collect();
-    for own in [
-        format!("rig-sim-{inst}"),
-        format!("rig-sim-{inst}-publish"),
-        format!("rig-sim-{inst}-ctl"),
-    ] {
+    for own in [format!("rig-sim-{inst}"), format!("rig-sim-{inst}-ctl")] {
         assert!(names.contains(&own.as_str()), "{own} not cleaned: {line}");
     }
 }

@@ -1,15 +1,20 @@
-//! The plant step allocates nothing: a counting global allocator watches a run of steps.
-//! (Its own test binary, since the allocator is global.) Only allocations made by the watched
-//! thread count: the test harness's own threads allocate whenever they like.
+//! The plant step and the whole daemon tick make no call into the system allocator: the
+//! process's allocator is rig-sim's real-time allocator over a counting system allocator, and
+//! the count of the watched thread's system allocations must stay 0; the loop thread's
+//! real-time pool must hold as much after every tick as before it (nothing grows, nothing
+//! leaks). (Its own test binary, since the allocator is global.) Only allocations made by the
+//! watched thread count: the test harness's own threads allocate whenever they like.
 
 use rig_sim::integrator::FixedStep;
 use rig_sim::model::rig::Setup;
 use rig_sim::model::{RigModel, State};
+use rig_sim::os::rt_alloc::RtAllocator;
 use rig_sim::sim::Simulation;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicU64, Ordering};
 
+/// The system allocator, counting the watched thread's calls.
 struct Counting;
 static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
 
@@ -35,7 +40,7 @@ unsafe impl GlobalAlloc for Counting {
 }
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: RtAllocator<Counting> = RtAllocator::new(Counting);
 
 #[test]
 fn stepping_the_plant_allocates_nothing() {
@@ -82,10 +87,11 @@ mod daemon_loop {
     use rig_sim::daemon::limits;
     use rig_sim::daemon::player::Player;
     use rig_sim::daemon::tick::{FrameDividers, LoopSettings, Observer, Ports, TickLoop};
-    use rig_sim::ipc::outbox::{Outbox, OutboxOptions};
+    use rig_sim::ipc::publisher::SamplePublisher;
     use rig_sim::ipc::{self, CommandMessage};
     use rig_sim::model::RigModel;
     use rig_sim::os::clock::{Clock, ClockKind};
+    use rig_sim::os::rt_alloc;
     use rig_sim::record::Recorder;
     use rig_sim::rig::CommandLimits;
     use rig_sim::rig::build::substep_plan;
@@ -107,11 +113,19 @@ mod daemon_loop {
         ctl: &'a CtlLink,
         requests: [Request; 3],
         replies: u64,
+        /// The pool's occupancy when the last tick began (after the feeding), bytes.
+        pool_before: usize,
+        /// Watched ticks after which the pool held more or less than before them.
+        pool_changed: Vec<(u64, usize, usize)>,
     }
 
     impl Observer for Feeder<'_> {
         fn after_tick(&mut self, ticks: u64) {
             watch(false);
+            let after = rt_alloc::stats().in_use_bytes;
+            if ticks > WARM_UP_TICKS && after != self.pool_before && self.pool_changed.len() < 8 {
+                self.pool_changed.push((ticks, self.pool_before, after));
+            }
             // Drain what the bus would have taken, so the queue never fills.
             while self.can.take_sent().is_some() {}
             while self.ctl.replies.pop().is_some() {
@@ -135,6 +149,7 @@ mod daemon_loop {
                     .send_copy(CommandMessage::from_command(&kick))
                     .unwrap();
             }
+            self.pool_before = rt_alloc::stats().in_use_bytes;
             if (WARM_UP_TICKS..TICKS).contains(&ticks) {
                 watch(true);
             }
@@ -153,14 +168,8 @@ mod daemon_loop {
         let instance = format!("noalloc-{}", std::process::id());
         let node = ipc::node(&format!("no-alloc-{}", std::process::id())).unwrap();
         let sub = ipc::state_subscriber(&node, &instance, 16_384).unwrap();
-        let outbox = Outbox::start(OutboxOptions {
-            instance: instance.clone(),
-            subscriber_buffer: 16_384,
-            queue_samples: 4096,
-            tick_event: true,
-            realtime: None,
-        })
-        .unwrap();
+        // The daemon's sample sink: the loop (this thread) publishes itself.
+        let publisher = SamplePublisher::create(&node, &instance, 16_384, true).unwrap();
         let command_sub = ipc::command_service(&node, &instance)
             .unwrap()
             .subscriber_builder()
@@ -210,11 +219,10 @@ mod daemon_loop {
         let recorder = Recorder::start(&dir, "vcan0", 0, true).unwrap();
         let ports = Ports {
             commands: Some(command_sub),
-            outbox: Some(&outbox),
+            publisher: Some(&publisher),
             can: Some(&can),
             ctl: Some(&ctl),
             record: Some(&recorder),
-            lossless: true,
             wake_every_ticks: 1,
         };
         let clock = Clock::start(ClockKind::Virtual { time_scale: 0.0 });
@@ -226,20 +234,38 @@ mod daemon_loop {
             ctl: &ctl,
             requests,
             replies: 0,
+            pool_before: 0,
+            pool_changed: Vec::new(),
         };
+        rt_alloc::set_up(1 << 20).unwrap();
+        let pool_start = rt_alloc::stats();
+        let guard = rt_alloc::enter().unwrap();
         let before = ALLOCATIONS.load(Ordering::SeqCst);
         lp.run(&mut feeder);
         watch(false);
         let during = ALLOCATIONS.load(Ordering::SeqCst) - before;
+        let pool_end = rt_alloc::stats();
+        // The pool is really in the path: a Vec made on this thread now comes from it.
+        watch(true);
+        let v: Vec<u8> = Vec::with_capacity(64);
+        watch(false);
+        let with_vec = rt_alloc::stats().allocations;
+        assert_eq!(
+            ALLOCATIONS.load(Ordering::SeqCst) - before,
+            during,
+            "{}",
+            v.capacity()
+        );
+        drop(v);
+        drop(guard);
         let counters = lp.counters;
         let faults = lp.player.counts;
         drop(lp);
         let record_stats = recorder.stats.clone();
         drop(recorder);
         let _ = std::fs::remove_dir_all(&dir);
-        while outbox.stats.published.load(Ordering::SeqCst) < TICKS {
-            std::thread::sleep(std::time::Duration::from_millis(1));
-        }
+        assert_eq!(publisher.stats.published.load(Ordering::SeqCst), TICKS);
+        assert_eq!(publisher.stats.notified.load(Ordering::SeqCst), TICKS);
 
         // The loop really did its work while watched.
         assert_eq!(counters.ticks, TICKS);
@@ -276,8 +302,24 @@ mod daemon_loop {
         assert_eq!(
             during,
             0,
-            "allocations during {} watched ticks",
+            "system allocations during {} watched ticks",
             TICKS - WARM_UP_TICKS
+        );
+        // iceoryx2 allocated per sample, from the pool, and gave it all back each tick.
+        assert!(
+            pool_end.allocations - pool_start.allocations >= TICKS - WARM_UP_TICKS,
+            "{pool_start:?} -> {pool_end:?}"
+        );
+        assert_eq!(pool_end.fallbacks, 0, "{pool_end:?}");
+        assert_eq!(
+            feeder.pool_changed,
+            [],
+            "ticks whose pool occupancy (bytes before, after) differed"
+        );
+        assert_eq!(
+            with_vec,
+            pool_end.allocations + 1,
+            "the Vec came from the pool"
         );
     }
 }

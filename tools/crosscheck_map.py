@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Independent cross-check of `rig-sim analyze map` with numpy.
 
-Builds the state matrices straight from the SI table in config/rig.toml (MODEL.md's
+Builds the state matrices straight from the SI table in config/rig.toml (docs/model.md's
 equations, no shared code with rig-sim), computes the largest real part of the eigenvalues
 with numpy.linalg.eigvals batched over the grid, and compares them with the CSV that
 rig-sim writes for the same grid. Also reports numpy's points per second, the reference

@@ -317,4 +317,23 @@ mod tests {
         assert_eq!(s.dropped(), 3);
         assert_eq!(s.sent.load(Relaxed), 0);
     }
+
+    #[test]
+    fn write_errors_are_counted_by_kind_and_a_lost_interface_closes_the_socket() {
+        let mut io = unconnected_io();
+        let err = libc::ENOBUFS;
+        io.count_error(&io::Error::from_raw_os_error(err));
+        io.count_error(&io::Error::from_raw_os_error(libc::EAGAIN));
+        io.count_error(&io::Error::from_raw_os_error(libc::EINVAL));
+        let s = &io.stats;
+        assert_eq!(s.dropped_no_buffer.load(Relaxed), 2);
+        assert_eq!(s.dropped_other.load(Relaxed), 1);
+        assert_eq!(s.last_errno.load(Relaxed), libc::EINVAL);
+        for gone in [libc::ENETDOWN, libc::ENODEV, libc::ENXIO, libc::EBADF] {
+            io.count_error(&io::Error::from_raw_os_error(gone));
+        }
+        assert_eq!(io.stats.dropped_interface_down.load(Relaxed), 4);
+        assert!(io.socket.is_none());
+        assert_eq!(io.stats.dropped(), 7);
+    }
 }

@@ -18,7 +18,7 @@ pub struct Histograms {
     pub period: Histogram<u64>,
     /// Commands, plant step, sensors and publishing: the whole tick.
     pub compute: Histogram<u64>,
-    /// Handing the sample to the iceoryx2 publisher thread and queueing the CAN frames.
+    /// Publishing the sample on iceoryx2 and queueing the CAN frames.
     pub publish: Histogram<u64>,
 }
 

@@ -16,11 +16,12 @@ use crate::config::RigConfig;
 use crate::ctl::link::CtlLink;
 use crate::ctl::server::{self as ctl_server, ServerOptions};
 use crate::ipc;
-use crate::ipc::outbox::{Outbox, OutboxOptions};
+use crate::ipc::publisher::{PublishStats, SamplePublisher};
 use crate::model::RigModel;
 use crate::model::rig::Setup;
 use crate::os::clock::{Clock, ClockKind};
 use crate::os::realtime::{self, RtStatus};
+use crate::os::rt_alloc;
 use crate::record::Recorder;
 use crate::rig::{Command, Rig};
 use crate::scenario::rules::ticks;
@@ -70,8 +71,10 @@ const RT_STACK_BYTES: usize = 1 << 20;
 const PREFAULT_STACK_BYTES: usize = 256 * 1024;
 /// As-fast-as-possible lockstep wakes the publisher and CAN threads this often (ticks).
 const LOCKSTEP_WAKE_EVERY_TICKS: u64 = 64;
-/// Samples queued between the loop and the iceoryx2 publisher thread.
-const OUTBOX_SAMPLES: usize = 4096;
+/// The loop thread's real-time pool (TLSF): iceoryx2's per-loan state is 48 bytes, freed
+/// within the tick; the rest is room for the connection state of subscribers that join
+/// mid-run.
+const RT_POOL_BYTES: usize = 4 << 20;
 
 /// What the loop thread hands back.
 struct LoopResult {
@@ -79,6 +82,7 @@ struct LoopResult {
     faults: FaultCounts,
     histograms: histograms::Histograms,
     realtime: RtStatus,
+    published: Arc<PublishStats>,
     error: Option<anyhow::Error>,
 }
 
@@ -270,13 +274,13 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         ctl_link.clone(),
     )?;
 
-    let outbox = Outbox::start(OutboxOptions {
-        instance: opts.instance.clone(),
-        subscriber_buffer: c.iceoryx2.subscriber_buffer,
-        queue_samples: OUTBOX_SAMPLES,
-        tick_event: c.iceoryx2.tick_event,
-        realtime: wall_clock.then_some((c.realtime.cpu, c.realtime.priority)),
-    })?;
+    if !rt_alloc::is_set_up() {
+        match rt_alloc::set_up(RT_POOL_BYTES) {
+            Ok(Some(w)) if wall_clock => rt.warnings.push(w),
+            Ok(_) => {}
+            Err(e) => anyhow::bail!("{e}"),
+        }
+    }
     started_up_so_far(stop)?;
     let thread_opts = ThreadOptions {
         cpu: c.realtime.cpu,
@@ -284,6 +288,8 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         strict_rt: opts.strict_rt,
         instance: opts.instance.clone(),
         clock: opts.clock,
+        subscriber_buffer: c.iceoryx2.subscriber_buffer,
+        tick_event: c.iceoryx2.tick_event,
     };
     let result = std::thread::scope(|scope| {
         std::thread::Builder::new()
@@ -291,7 +297,6 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
             .stack_size(RT_STACK_BYTES)
             .spawn_scoped(scope, || {
                 let out = LoopOutputs {
-                    outbox: &outbox,
                     can: link.as_ref(),
                     ctl: &ctl_link,
                     record: recorder.as_ref(),
@@ -322,10 +327,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         drop(r);
         report.record = Some(RecordSummary::of(&dir, &stats));
     }
-    // Stopping the threads flushes their queues; count afterwards.
-    let ipc_stats = outbox.stats.clone();
-    drop(outbox);
-    report.ipc = IpcSummary::of(&ipc_stats);
+    report.ipc = IpcSummary::of(&result.published);
     if let Some(l) = link {
         let (iface, stats) = (l.interface.clone(), l.stats.clone());
         drop(l);
@@ -377,18 +379,19 @@ struct ThreadOptions {
     strict_rt: bool,
     instance: String,
     clock: ClockKind,
+    subscriber_buffer: usize,
+    tick_event: bool,
 }
 
-/// Where the loop's output goes.
+/// Where the loop's output goes (besides its own iceoryx2 ports).
 struct LoopOutputs<'a> {
-    outbox: &'a Outbox,
     can: Option<&'a CanLink>,
     ctl: &'a CtlLink,
     record: Option<&'a Recorder>,
 }
 
-/// The real-time thread: enter real time, open the command subscriber here (its node belongs
-/// to this thread), then loop.
+/// The real-time thread: enter real time, open the iceoryx2 ports here (their node belongs to
+/// this thread), make this thread the real-time pool's owner, then loop.
 #[allow(clippy::too_many_arguments)]
 fn loop_thread(
     rig: Rig,
@@ -405,6 +408,7 @@ fn loop_thread(
         faults: Default::default(),
         histograms: Default::default(),
         realtime: rt,
+        published: Default::default(),
         error: Some(e),
     };
     if t.clock == ClockKind::Wall {
@@ -421,9 +425,24 @@ fn loop_thread(
         }
         realtime::prefault_stack(PREFAULT_STACK_BYTES);
     }
-    let (node, commands) = match command_subscriber(&t.instance) {
+    let (node, commands, publisher) = match loop_ports(&t) {
         Ok(p) => p,
         Err(e) => return failed(rt, e),
+    };
+    let pool = match rt_alloc::enter() {
+        Ok(guard) => {
+            if !routes_to_pool() {
+                eprintln!(
+                    "rig-sim: warning: the real-time pool is not this process's global \
+                     allocator: iceoryx2's per-sample allocation goes to the system allocator"
+                );
+            }
+            Some(guard)
+        }
+        Err(e) => {
+            eprintln!("rig-sim: warning: real-time pool: {e}");
+            None
+        }
     };
     eprintln!(
         "rig-sim: publishing on iceoryx2 service {}, commands on {}",
@@ -432,43 +451,62 @@ fn loop_thread(
     );
     let ports = Ports {
         commands: Some(commands),
-        outbox: Some(out.outbox),
+        publisher: Some(&publisher),
         can: out.can,
         ctl: Some(out.ctl),
         record: out.record,
-        lossless: !matches!(t.clock, ClockKind::Wall),
         wake_every_ticks: match t.clock {
             ClockKind::Virtual { time_scale } if time_scale <= 0.0 => LOCKSTEP_WAKE_EVERY_TICKS,
             _ => 1,
         },
     };
     let clock = Clock::start(t.clock);
-    let mut lp = TickLoop::new(rig, clock, settings, ports, stop, player);
-    lp.run(observer);
-    let (counters, histograms, faults) = (lp.counters, lp.histograms, lp.player.counts);
+    let (counters, histograms, faults) = {
+        let mut lp = TickLoop::new(rig, clock, settings, ports, stop, player);
+        lp.run(observer);
+        (lp.counters, lp.histograms, lp.player.counts)
+    };
+    drop(pool);
+    // iceoryx2 takes back what a publisher sent when the publisher goes away: stay a moment
+    // so subscribers can read the last samples.
+    std::thread::sleep(ipc::PUBLISHER_LINGER);
+    let published = publisher.stats.clone();
+    drop(publisher);
     drop(node);
     LoopResult {
         counters,
         faults,
         histograms,
         realtime: rt,
+        published,
         error: None,
     }
 }
 
-type CommandPorts = (
+/// Whether this thread's allocations now come from the real-time pool (the binary declares
+/// [`rt_alloc::RtAllocator`] as its global allocator).
+fn routes_to_pool() -> bool {
+    let before = rt_alloc::stats().allocations;
+    let probe = std::hint::black_box(Box::new(0_u64));
+    drop(probe);
+    rt_alloc::stats().allocations > before
+}
+
+type LoopPorts = (
     iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
     ipc::CommandSubscriber,
+    SamplePublisher,
 );
 
-fn command_subscriber(instance: &str) -> anyhow::Result<CommandPorts> {
-    let [name, _, _] = ipc::daemon_node_names(instance);
+fn loop_ports(t: &ThreadOptions) -> anyhow::Result<LoopPorts> {
+    let [name, _] = ipc::daemon_node_names(&t.instance);
     let node = ipc::node(&name)?;
-    let commands = ipc::command_service(&node, instance)?
+    let commands = ipc::command_service(&node, &t.instance)?
         .subscriber_builder()
         .create()
         .map_err(|e| anyhow::anyhow!("iceoryx2 command subscriber: {e:?}"))?;
-    Ok((node, commands))
+    let publisher = SamplePublisher::create(&node, &t.instance, t.subscriber_buffer, t.tick_event)?;
+    Ok((node, commands, publisher))
 }
 
 fn unix_time_us() -> u64 {

@@ -52,19 +52,21 @@ impl CanSummary {
     }
 }
 
-/// The iceoryx2 publisher thread's counters.
+/// The loop's iceoryx2 publisher's counters.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct IpcSummary {
     pub published: u64,
+    /// Always 0 since the loop publishes itself (no queue to a publisher thread to overflow);
+    /// kept for readers of the report.
     pub dropped: u64,
     pub errors: u64,
 }
 
 impl IpcSummary {
-    pub fn of(s: &crate::ipc::outbox::OutboxStats) -> Self {
+    pub fn of(s: &crate::ipc::publisher::PublishStats) -> Self {
         Self {
             published: s.published.load(Relaxed),
-            dropped: s.dropped.load(Relaxed),
+            dropped: 0,
             errors: s.errors.load(Relaxed),
         }
     }

@@ -1,11 +1,13 @@
 //! The real-time loop: wait for the deadline, take commands and ctl requests, play the
 //! scenario's due actions, step the rig, pass the reading and frames through the active
 //! faults, publish (and record).
-//! Nothing in [`TickLoop::run`] allocates, locks or blocks (tests/no_alloc.rs watches it):
-//! the histograms, queues, fault table and delay line exist before it starts, commands come
-//! from an iceoryx2 subscriber (lock-free, no allocation on receive), and samples, CAN frames,
-//! ctl replies and records leave through lock-free queues to their own threads (see
-//! [`crate::ipc::outbox`] for why iceoryx2 publishing is not done here).
+//! Nothing in [`TickLoop::run`] calls the system allocator, locks or blocks
+//! (tests/no_alloc.rs watches it): the histograms, queues, fault table and delay line exist
+//! before it starts, commands come from an iceoryx2 subscriber (lock-free, no allocation on
+//! receive), each sample is published here, once per step, by the loop's own iceoryx2
+//! publisher (its per-loan allocation served by the real-time pool,
+//! [`crate::os::rt_alloc`], and freed within the tick), and CAN frames, ctl replies and
+//! records leave through lock-free queues to their own threads.
 //!
 //! Missed deadlines: when a wake-up comes a whole period or more late, the tick counts as an
 //! overrun and the loop catches up with extra plant steps (each published, so sequence numbers
@@ -20,7 +22,7 @@ use crate::can::frames::{self, StatusInfo};
 use crate::can::io::CanLink;
 use crate::ctl::link::{CtlLink, REQUESTS_PER_TICK};
 use crate::faults::BusVerdict;
-use crate::ipc::outbox::Outbox;
+use crate::ipc::publisher::SamplePublisher;
 use crate::ipc::{CommandSubscriber, StateSample};
 use crate::model::plant::idx;
 use crate::os::clock::{Clock, monotonic_ns};
@@ -54,17 +56,16 @@ pub struct LoopSettings {
 /// absent.
 pub struct Ports<'a> {
     pub commands: Option<CommandSubscriber>,
-    pub outbox: Option<&'a Outbox>,
+    /// The sample sink: every step's sample, published from this thread.
+    pub publisher: Option<&'a SamplePublisher>,
     pub can: Option<&'a CanLink>,
     /// `rig-sim ctl` requests from the control thread.
     pub ctl: Option<&'a CtlLink>,
     /// `--record`: every frame sent and received, every sample.
     pub record: Option<&'a Recorder>,
-    /// Lockstep: wait for room in the outbox rather than drop a sample.
-    pub lossless: bool,
-    /// Wake the publisher and CAN threads every this many ticks (1 on the wall clock; more
-    /// in an as-fast-as-possible lockstep run, where a wake-up per tick would cost more than
-    /// the tick itself). The outbox wakes its thread itself when it is full.
+    /// Wake the CAN and recorder threads every this many ticks (1 on the wall clock; more in
+    /// an as-fast-as-possible lockstep run, where a wake-up per tick would cost more than the
+    /// tick itself). The recorder wakes its thread itself when its queue is full.
     pub wake_every_ticks: u64,
 }
 
@@ -176,14 +177,14 @@ impl<'a> TickLoop<'a> {
                 // Lockstep: the rig's software runs on simulated time too (see seen_overruns).
                 publish_ns += self.publish(&reading, late && self.clock.is_wall());
             }
+            if let Some(p) = self.ports.publisher {
+                p.notify();
+            }
             if self
                 .counters
                 .ticks
                 .is_multiple_of(self.ports.wake_every_ticks.max(1))
             {
-                if let Some(o) = self.ports.outbox {
-                    o.wake();
-                }
                 if let Some(can) = self.ports.can
                     && std::mem::take(&mut self.can_pending)
                 {
@@ -279,18 +280,14 @@ impl<'a> TickLoop<'a> {
         }
     }
 
-    /// Hands one tick's sample and its due CAN frames to their threads; returns the time it
-    /// took in ns.
+    /// Publishes one step's sample and hands its due CAN frames to the CAN thread; returns
+    /// the time it took in ns.
     fn publish(&mut self, r: &Reading, late: bool) -> u64 {
         let started = monotonic_ns();
         let tick = self.counters.ticks;
         let sample = StateSample::new(r, tick, started, self.seen_overruns(), late);
-        if let Some(outbox) = self.ports.outbox {
-            if self.ports.lossless {
-                outbox.push_waiting(sample);
-            } else {
-                outbox.push(sample);
-            }
+        if let Some(p) = self.ports.publisher {
+            p.publish(sample);
         }
         if let Some(rec) = self.ports.record {
             rec.push(Record::Sample(sample));

@@ -4,8 +4,8 @@
 //! services through these functions, so their settings always agree.
 
 pub mod csv;
-pub mod outbox;
 pub mod payload;
+pub mod publisher;
 
 pub use payload::{CommandMessage, StateSample};
 
@@ -137,11 +137,11 @@ pub fn command_publisher(
         .map_err(|e| anyhow::anyhow!("iceoryx2 command publisher: {e:?}"))
 }
 
-/// The node names of one daemon instance: its loop, its publisher thread, its control thread.
-pub fn daemon_node_names(instance: &str) -> [String; 3] {
+/// The node names of one daemon instance: its loop (which publishes the samples and reads
+/// the commands) and its control thread.
+pub fn daemon_node_names(instance: &str) -> [String; 2] {
     [
         format!("rig-sim-{instance}"),
-        format!("rig-sim-{instance}-publish"),
         format!("rig-sim-{instance}-ctl"),
     ]
 }

@@ -1,6 +1,6 @@
 //! The dimensionless coefficients of the paper's eqs. (4)-(7), in two sets.
 //!
-//! `physical` derives them from the SI table (MODEL.md); `paper` is eq. (7) exactly as printed.
+//! `physical` derives them from the SI table (docs/model.md); `paper` is eq. (7) exactly as printed.
 //! Both feed the same plant: the coefficient set is the only thing that differs.
 
 use super::params::{GyroParams, WheelsetParams};
@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum CoefficientSet {
-    /// Derived from the SI table, with the corrections of MODEL.md.
+    /// Derived from the SI table, with the corrections of docs/model.md.
     #[default]
     Physical,
     /// Eq. (7) as printed.
@@ -59,7 +59,7 @@ impl Coefficients {
         "d_c11", "k_c11", "k_c12", "k_c21", "d_c22", "d_c23", "d_c32", "d_c33", "k_c33",
     ];
 
-    /// Derives every coefficient from the SI table (MODEL.md, "Equations of motion").
+    /// Derives every coefficient from the SI table (docs/model.md, "Equations (SI)").
     pub fn derive(w: &WheelsetParams, g: &GyroParams) -> Self {
         let d0 = w.half_spacing_m();
         let omega2 = w.yaw_frequency_rad_s.powi(2);

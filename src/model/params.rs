@@ -1,7 +1,7 @@
 //! The rig's physical parameters in SI units, as the paper's table prints them.
 //!
 //! These are the `[wheelset]` and `[gyro]` sections of `config/rig.toml`. Derived quantities
-//! (stiffnesses, the gimbal's inertia and damping) follow `shared/MODEL.md` and live here as
+//! (stiffnesses, the gimbal's inertia and damping) follow docs/model.md and live here as
 //! methods, so every user of the parameters derives them the same way.
 
 use serde::{Deserialize, Serialize};

@@ -1,4 +1,4 @@
-//! The linear wheelset + gyroscopic-damper plant in SI units (MODEL.md, corrected equations).
+//! The linear wheelset + gyroscopic-damper plant in SI units (docs/model.md, corrected equations).
 //!
 //! One set of dimensionless coefficients and the two scales (d0, omega_psi) define it, so the
 //! `physical` and `paper` sets run through the same code. The acceleration law is written once,

@@ -8,7 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=$1
 bin=${RIG_SIM_BIN:-target/release}
-fail() { echo "socketcan: FAIL: $*" >&2; exit 1; }
+. tests/socketcan/lib.sh
 duration_s=16   # long enough for start-up, the commands and the down/up under TCG
 pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
@@ -19,9 +19,7 @@ probe=$!; pids+=("$probe")
 for _ in $(seq 100); do grep -q subscribed "$out/probe.err" && break; sleep 0.1; done
 grep -q subscribed "$out/probe.err" || fail "rig-probe did not subscribe: $(cat "$out/probe.err")"
 
-candump -L any > "$out/candump.log" 2> "$out/candump.err" &
-dump=$!; pids+=("$dump")
-sleep 0.3
+dump_start "$out/candump.log" any
 
 # Lockstep at real-time pace: the VM's emulated clock makes wall-clock deadlines meaningless,
 # but the frames, counters and commands are the same code path.
@@ -32,7 +30,6 @@ daemon=$!; pids+=("$daemon")
 # seconds under TCG): it says so on stderr just before the first tick.
 for _ in $(seq 300); do grep -q "publishing on iceoryx2" "$out/daemon.err" && break; sleep 0.1; done
 grep -q "publishing on iceoryx2" "$out/daemon.err" || fail "the daemon did not start: $(cat "$out/daemon.err")"
-sleep 0.5
 
 cansend vcan0 200#C409000000000010   # SPEED_CMD 2.5 m/s, counter 1: applied
 cansend vcan0 200#C409000000000010   # the same counter again: stale
@@ -40,17 +37,22 @@ cansend vcan0 200#C409               # DLC 2: wrong DLC
 cansend vcan0 200#581B000000000020   # 7 m/s, above roller.max-speed-m-s: out of range
 cansend vcan0 20F#0000000000000000   # in the command block, not in the DBC: unknown ID
 cansend vcan0 202#6400000000000010   # KICK_CMD y = 1 mm, counter 1: applied
-sleep 0.5
+# The daemon has taken all six before the interface goes down.
+until_status vcan-suite "commands applied 2, rejected 4 (CAN)"
 ip link set vcan0 down
 echo "socketcan: vcan0 down" >&2
-sleep 1
+# Down for 0.3 s of the daemon's (simulated, paced) time: a gap check.py sees (it unwraps the
+# frames' 12-bit tick, so the gap must stay well under 4096 ticks).
+down_at=$(tick_of vcan-suite)
+for _ in $(seq 300); do
+    [ "$(tick_of vcan-suite)" -ge $((down_at + 300)) ] && break
+    sleep 0.1
+done
 ip link set vcan0 up
 echo "socketcan: vcan0 up again" >&2
 
 wait "$daemon" || fail "the daemon exited with $? (stderr: $(cat "$out/daemon.err"))"
 wait "$probe" || fail "rig-probe exited with $?"
-sleep 0.3
-kill "$dump" 2>/dev/null || true
-wait "$dump" 2>/dev/null || true
+dump_stop "$out/candump.log"
 python3 tests/socketcan/check.py "$out" $((duration_s * 1000)) || fail "check.py: the recording does not match"
 echo "socketcan: daemon check passed"

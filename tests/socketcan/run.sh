@@ -4,19 +4,19 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=${RIG_SIM_VM_OUT:-$(mktemp -d)}
-fail() { echo "socketcan: FAIL: $*" >&2; exit 1; }
+. tests/socketcan/lib.sh
 ip link show dev vcan0 >/dev/null 2>&1 || fail "vcan0 does not exist"
+pids=()
+trap 'for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done' EXIT
 
 # 1. The bus itself: candump must see exactly what cansend puts on vcan0, standard and
 #    extended IDs, in order.
-candump -L -n 3 vcan0 > "$out/bus.log" &
-dump=$!
-sleep 0.5
+dump_start "$out/bus.log"
 cansend vcan0 123#DEADBEEF
 cansend vcan0 7FF#0102030405060708
 cansend vcan0 1ABCDEF0#11
-timeout 10 tail --pid=$dump -f /dev/null || fail "candump did not receive 3 frames within 10 s"
-frames=$(awk '{print $3}' "$out/bus.log" | tr '\n' ' ')
+dump_stop "$out/bus.log"
+frames=$(awk '{print $3}' "$out/bus.log" | grep -v "^$SENTINEL_ID#" | tr '\n' ' ')
 [ "$frames" = "123#DEADBEEF 7FF#0102030405060708 1ABCDEF0#11 " ] || fail "candump saw '$frames'"
 echo "socketcan: bus check passed (3 frames, standard and extended IDs)"
 
@@ -26,4 +26,8 @@ tests/socketcan/daemon.sh "$out"
 # 3. Scenarios, faults, recording and replay on the bus.
 tests/socketcan/scenario.sh "$out"
 
-echo "socketcan: 3 passed, 0 failed"
+# 4. GIMBAL_CMD and RESET_CMD from cantools, rig-probe send and rig-probe can on the bus,
+#    full queues both ways, replay of received and all frames.
+tests/socketcan/commands.sh "$out"
+
+echo "socketcan: 4 passed, 0 failed"

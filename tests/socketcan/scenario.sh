@@ -8,7 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=$1/scenario
 bin=${RIG_SIM_BIN:-target/release}
-fail() { echo "socketcan: FAIL: $*" >&2; exit 1; }
+. tests/socketcan/lib.sh
 mkdir -p "$out"
 pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
@@ -20,32 +20,23 @@ play() {  # play TIME_SCALE NAME
 }
 
 play 0 fast
-candump -L vcan0 > "$out/bus.log" 2> "$out/candump.err" &
-dump=$!; pids+=("$dump")
-sleep 0.5
+dump_start "$out/bus.log"
 play 1 paced
-sleep 0.5
-kill "$dump"; wait "$dump" 2>/dev/null || true
+dump_stop "$out/bus.log"
 cmp "$out/fast/can.log" "$out/paced/can.log" || fail "can.log differs between two lockstep runs"
 cmp "$out/fast/samples.csv" "$out/paced/samples.csv" || fail "samples.csv differs between two lockstep runs"
 echo "socketcan: two lockstep runs recorded the same $(wc -l < "$out/fast/can.log") frames and $(($(wc -l < "$out/fast/samples.csv") - 1)) samples"
 
 # Replay the recording at its own pace; candump must see exactly its sent frames, in order.
-candump -L vcan0 > "$out/replay-bus.log" 2> "$out/candump.err" &
-dump=$!; pids+=("$dump")
-sleep 0.5
+dump_start "$out/replay-bus.log"
 "$bin/rig-sim" replay "$out/paced/can.log" --can vcan0 2> "$out/replay.err" || fail "replay exited with $? ($(cat "$out/replay.err"))"
-sleep 0.5
-kill "$dump"; wait "$dump" 2>/dev/null || true
+dump_stop "$out/replay-bus.log"
 cat "$out/replay.err" >&2
 
 # canplayer (can-utils) reads the log too.
-candump -L vcan0 > "$out/canplayer-bus.log" 2> "$out/candump.err" &
-dump=$!; pids+=("$dump")
-sleep 0.5
+dump_start "$out/canplayer-bus.log"
 canplayer -I "$out/paced/can.log" || fail "canplayer could not play the recording"
-sleep 0.5
-kill "$dump"; wait "$dump" 2>/dev/null || true
+dump_stop "$out/canplayer-bus.log"
 
 python3 tests/socketcan/scenario_check.py "$out" || fail "scenario_check.py: the recording does not show the faults"
 echo "socketcan: scenario check passed"

@@ -17,6 +17,11 @@ failures = []
 EVERY = {"ENCODER": 4, "LASER": 4, "GIMBAL": 20, "STATUS": 100}
 
 
+def is_sentinel(line):
+    """tests/socketcan/lib.sh's readiness frames (ID 7FE), not the daemon's."""
+    return line.split()[2].startswith("7FE#")
+
+
 def check(ok, what):
     print(("ok   " if ok else "FAIL ") + what)
     if not ok:
@@ -85,17 +90,20 @@ check(f["frames_dropped"] == 250 - dropped and f["frames_delayed"] == 250 and f[
 
 # The bus carried what the log says was sent, in order.
 recorded = [l.split()[2] for l in (out / "paced" / "can.log").read_text().splitlines()]
-bus = [l.split()[2] for l in (out / "bus.log").read_text().splitlines() if l.strip()]
+bus = [l.split()[2] for l in (out / "bus.log").read_text().splitlines()
+       if l.strip() and not is_sentinel(l)]
 check(bus == recorded, f"candump on vcan0 saw the {len(recorded)} recorded frames in order (saw {len(bus)})")
 
 # Replay: the same frames, in the same order.
-replayed = [l.split()[2] for l in (out / "replay-bus.log").read_text().splitlines() if l.strip()]
+replayed = [l.split()[2] for l in (out / "replay-bus.log").read_text().splitlines()
+       if l.strip() and not is_sentinel(l)]
 first_diff = next((i for i, (a, b) in enumerate(zip(replayed, recorded)) if a != b), None)
 check(replayed == recorded,
       f"replay put the {len(recorded)} recorded frames on vcan0 in order (candump saw {len(replayed)}, "
       f"first difference at {first_diff})")
 
-played = [l.split()[2] for l in (out / "canplayer-bus.log").read_text().splitlines() if l.strip()]
+played = [l.split()[2] for l in (out / "canplayer-bus.log").read_text().splitlines()
+       if l.strip() and not is_sentinel(l)]
 check(played == recorded, f"canplayer played the log: candump saw {len(played)} of {len(recorded)} frames, in order")
 
 if failures:

@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# Commands the firmware sends, on a real vcan0: GIMBAL_CMD and RESET_CMD encoded by cantools
+# and sent with cansend, SPEED_CMD and GIMBAL_CMD from `rig-probe send --can`, each seen by
+# `rig-sim ctl status` before the next; `rig-probe can` decodes the daemon's frames beside
+# rig-probe ipc. Then full queues both ways (tx-queue-frames = 1, cangen flooding the command
+# block) counted exactly, and `rig-sim replay --frames received|all` of the recording.
+# commands_check.py checks it all. Needs vcan0 up; run by run.sh.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+out=$1/commands
+bin=${RIG_SIM_BIN:-target/release}
+. tests/socketcan/lib.sh
+mkdir -p "$out"
+pids=()
+cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
+trap cleanup EXIT
+enc() { python3 tests/socketcan/encode.py "$@"; }
+duration_s=12
+
+"$bin/rig-probe" ipc --instance vcan-cmd --csv "$out/ipc.csv" --count $((duration_s * 1000)) --timeout 30 2> "$out/probe.err" &
+probe=$!; pids+=("$probe")
+for _ in $(seq 100); do grep -q subscribed "$out/probe.err" && break; sleep 0.1; done
+grep -q subscribed "$out/probe.err" || fail "rig-probe ipc did not subscribe: $(cat "$out/probe.err")"
+"$bin/rig-probe" can --iface vcan0 --count 400 --timeout 30 --csv "$out/probe-can.csv" 2> "$out/probe-can.err" &
+probe_can=$!; pids+=("$probe_can")
+dump_start "$out/candump.log"
+
+"$bin/rig-sim" run --config tests/socketcan/vcan-suite.toml --can vcan0 --clock virtual --time-scale 1 \
+    --duration "$duration_s" --speed 2 --kick-y 0.002 --instance vcan-cmd \
+    --report-json "$out/report.json" --record "$out/rec" 2> "$out/daemon.err" &
+daemon=$!; pids+=("$daemon")
+for _ in $(seq 300); do grep -q "publishing on iceoryx2" "$out/daemon.err" && break; sleep 0.1; done
+grep -q "publishing on iceoryx2" "$out/daemon.err" || fail "the daemon did not start: $(cat "$out/daemon.err")"
+
+cansend vcan0 "$(enc GIMBAL_CMD clamp=1 rotor_mode=0 rotor_speed=0 counter=1)"
+until_status vcan-cmd "gimbal locked, rotor passive"
+cansend vcan0 "$(enc GIMBAL_CMD clamp=0 rotor_mode=1 rotor_speed=100 counter=2)"
+until_status vcan-cmd "gimbal free, rotor driven at 100.00 rad/s"
+"$bin/rig-probe" send --can vcan0 --counter 3 free 2>> "$out/send.err"
+until_status vcan-cmd "gimbal free, rotor passive"
+"$bin/rig-probe" send --can vcan0 --counter 1 speed 1.5 2>> "$out/send.err"
+until_status vcan-cmd "setpoint 1.500 m/s"
+cansend vcan0 "$(enc RESET_CMD confirm=165 counter=1)"
+until_status vcan-cmd "wheelset y 0.000000 m"
+
+wait "$daemon" || fail "the daemon exited with $? ($(tail -5 "$out/daemon.err"))"
+wait "$probe" || fail "rig-probe ipc exited with $?"
+wait "$probe_can" || fail "rig-probe can exited with $? ($(cat "$out/probe-can.err"))"
+dump_stop "$out/candump.log"
+
+# Full queues: one frame each way; cangen floods the command block with 3000 frames of an
+# unknown ID (each one the loop takes is rejected; the rest are lost to the full queue).
+"$bin/rig-sim" run --config tests/socketcan/vcan-queue.toml --can vcan0 --clock virtual --time-scale 1 \
+    --duration 20 --instance vcan-queue --report-json "$out/queue.json" 2> "$out/queue.err" &
+daemon=$!; pids+=("$daemon")
+for _ in $(seq 300); do grep -q "publishing on iceoryx2" "$out/queue.err" && break; sleep 0.1; done
+grep -q "publishing on iceoryx2" "$out/queue.err" || fail "the queue daemon did not start: $(cat "$out/queue.err")"
+cangen vcan0 -I 20F -L 8 -D i -g 0 -n 3000 || fail "cangen failed"
+kill -TERM "$daemon"
+wait "$daemon" || fail "the queue daemon exited with $? ($(tail -5 "$out/queue.err"))"
+
+# Replay the commands run's recording: the received frames alone, then every frame.
+for which in received all; do
+    dump_start "$out/replay-$which.log"
+    "$bin/rig-sim" replay "$out/rec/can.log" --can vcan0 --frames "$which" --time-scale 0 \
+        2> "$out/replay-$which.err" || fail "replay --frames $which exited with $? ($(cat "$out/replay-$which.err"))"
+    dump_stop "$out/replay-$which.log"
+done
+
+python3 tests/socketcan/commands_check.py "$out" $((duration_s * 1000)) || fail "commands_check.py failed"
+echo "socketcan: commands check passed"

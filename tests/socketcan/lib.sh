@@ -1,0 +1,54 @@
+# Shared by the SocketCAN suite's scripts (sourced). Readiness by sentinel frames instead of
+# sleeps: candump is ready once it has logged a sentinel sent after it started, and has
+# logged everything before a second sentinel once that one is in its log. The sentinels use
+# ID 7FE, which no rig-sim frame has and the daemon's command filter (0x200-0x20F) ignores;
+# the checks skip them.
+SENTINEL_ID=7FE
+
+fail() { echo "socketcan: FAIL: $*" >&2; exit 1; }
+
+# sentinel LOG MARK: sends 7FE#MARK on vcan0 until LOG holds it (10 s at most).
+sentinel() {
+    local log=$1 mark=$2
+    for _ in $(seq 100); do
+        cansend vcan0 "$SENTINEL_ID#$mark"
+        grep -q "$SENTINEL_ID#$mark\$" "$log" 2>/dev/null && return 0
+        sleep 0.1
+    done
+    fail "candump never logged the sentinel $SENTINEL_ID#$mark in $log"
+}
+
+# dump_start LOG [IFACE]: candump -L into LOG, returns once it logs; sets $dump.
+dump_start() {
+    candump -L "${2:-vcan0}" > "$1" 2>> "$1.err" &
+    dump=$!
+    pids+=("$dump")
+    sentinel "$1" 5E
+}
+
+# dump_stop LOG: once candump has logged all before a closing sentinel, stops it.
+dump_stop() {
+    sentinel "$1" ED
+    kill "$dump" 2>/dev/null || true
+    wait "$dump" 2>/dev/null || true
+}
+
+# until_status INSTANCE TEXT: polls `rig-sim ctl INSTANCE status` until it shows TEXT.
+until_status() {
+    local inst=$1 text=$2 now
+    for _ in $(seq 200); do
+        # Into a variable first: with pipefail, grep -q leaving early would fail the pipe.
+        now=$("$bin/rig-sim" ctl "$inst" status 2>/dev/null || true)
+        case "$now" in *"$text"*) return 0 ;; esac
+        sleep 0.1
+    done
+    fail "ctl status of $inst never showed '$text': $("$bin/rig-sim" ctl "$inst" status 2>&1)"
+}
+
+# tick_of INSTANCE: the daemon's tick now (from `rig-sim ctl INSTANCE status`), 0 if no answer.
+tick_of() {
+    local now
+    now=$("$bin/rig-sim" ctl "$1" status 2>/dev/null || true)
+    now=$(printf '%s\n' "$now" | sed -n 's/.*, tick \([0-9]*\).*/\1/p')
+    echo "${now:-0}"
+}
