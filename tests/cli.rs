@@ -391,3 +391,134 @@ fn numpy_cross_check_fails_when_the_models_differ() {
     );
     assert!(stdout(&out).contains("points differ"), "{}", stdout(&out));
 }
+
+#[test]
+fn numpy_cross_check_of_the_clamped_map() {
+    // `--gimbal locked`: numpy on the 4x4 [y, psi, y', psi'] matrices, point by point.
+    let out = Command::new("python3")
+        .args([
+            "tools/crosscheck_map.py",
+            env!("CARGO_BIN_EXE_rig-sim"),
+            "--v=0.2:6:40",
+            "--omega=0:1000:5",
+            "--gimbal",
+            "locked",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("python3 must be installed (the README's test command installs it)");
+    assert!(
+        out.status.success(),
+        "cross-check failed:\n{}\n{}",
+        stdout(&out),
+        stderr(&out)
+    );
+    assert!(stdout(&out).contains("200 points"), "{}", stdout(&out));
+}
+
+/// The largest real part of `map` at `omega` 0 (where the gimbal decouples from the wheelset)
+/// changes sign between the two grid speeds around the clamped critical speed of each
+/// coefficient set: the Routh-Hurwitz closed form gives 2.7399 m/s on the table's values and
+/// 2.7900 m/s on eq. (7)'s printed coefficients (tests/physics.rs derives both).
+#[test]
+fn the_map_follows_the_coefficient_set() {
+    for (set, below, above) in [("physical", 2.735, 2.745), ("paper", 2.785, 2.795)] {
+        let out = rig_sim(&[
+            "analyze",
+            "map",
+            "--coefficients",
+            set,
+            "--v",
+            &format!("{below}:{above}:2"),
+            "--omega",
+            "0:100:2",
+            "--csv",
+            "-",
+        ]);
+        assert!(out.status.success(), "{}", stderr(&out));
+        // The rows at Omega = 0 (v varies fastest: the first two).
+        let growth: Vec<f64> = stdout(&out)
+            .lines()
+            .skip(1)
+            .filter(|l| l.split(',').nth(1) == Some("0"))
+            .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+            .collect();
+        assert_eq!(growth.len(), 2, "{}", stdout(&out));
+        assert!(
+            growth[0] < 0.0 && growth[1] > 0.0,
+            "{set}: {growth:?} at {below} and {above} m/s"
+        );
+    }
+}
+
+/// The SVGs of `map --gear-ratio`, `bifurcation` and `campbell` are well-formed SVG with what
+/// each promises: the dotted gear line of the ratio asked for, both branches, the two curves.
+#[test]
+fn the_svg_figures_are_written_with_their_content() {
+    let dir = std::env::temp_dir().join(format!("rig-sim-svg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let check = |path: &str| -> String {
+        let text = std::fs::read_to_string(path).unwrap();
+        assert!(text.trim_start().starts_with("<svg") || text.starts_with("<?xml"));
+        assert!(text.trim_end().ends_with("</svg>"), "{path} is not closed");
+        // Every element opened is closed (a cheap well-formedness check).
+        let opens = text.matches("<g").count();
+        let closes = text.matches("</g>").count();
+        assert_eq!(opens, closes, "{path}: <g> elements");
+        text
+    };
+    let map = svg("map.svg");
+    let out = rig_sim(&[
+        "analyze",
+        "map",
+        "--v",
+        "0.5:6:20",
+        "--omega",
+        "0:1000:20",
+        "--gimbal",
+        "free",
+        "--gear-ratio",
+        "7.5",
+        "--svg",
+        &map,
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = check(&map);
+    assert!(text.contains("Omega = 7.5 v / r0"), "the gear line's ratio");
+    assert!(text.contains("stroke-dasharray"), "the dotted gear line");
+
+    let bif = svg("bifurcation.svg");
+    let out = rig_sim(&[
+        "analyze",
+        "bifurcation",
+        "--v",
+        "2.8:3.6:3",
+        "--settle",
+        "10",
+        "--measure",
+        "2",
+        "--svg",
+        &bif,
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = check(&bif);
+    assert!(text.matches("<circle").count() + text.matches("<polyline").count() >= 2);
+
+    let camp = svg("campbell.svg");
+    let out = rig_sim(&[
+        "analyze",
+        "campbell",
+        "--v",
+        "3.1:5:3",
+        "--settle",
+        "10",
+        "--measure",
+        "2",
+        "--svg",
+        &camp,
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = check(&camp);
+    assert!(text.contains("Klingel"), "the Klingel line is labelled");
+}

@@ -8,6 +8,8 @@ rig-sim writes for the same grid. Also reports numpy's points per second, the re
 figure of docs/performance.md.
 
 usage: crosscheck_map.py RIG_SIM_BINARY [--config FILE] [--v MIN:MAX:N] [--omega MIN:MAX:N]
+                         [--gimbal free|locked]
+With the gimbal locked, the 4x4 matrix of [y, psi, y', psi'] (xi held).
 exit 0 when every point agrees within tolerance, 1 otherwise.
 """
 import argparse
@@ -62,6 +64,7 @@ def main():
     p.add_argument("--config", default="config/rig.toml")
     p.add_argument("--v", default="0.2:6:120")
     p.add_argument("--omega", default="0:1000:120")
+    p.add_argument("--gimbal", choices=["free", "locked"], default="free")
     p.add_argument("--perturb-mass", type=float, default=1.0,
                    help="scale the mass on the numpy side only (shows that the check can fail)")
     args = p.parse_args()
@@ -74,7 +77,8 @@ def main():
         sys.exit("crosscheck: the speed grid must stay above the creep regularisation speed")
 
     out = subprocess.run(
-        [args.rig_sim, "analyze", "map", "--config", args.config, f"--v={args.v}", f"--omega={args.omega}", "--csv", "-"],
+        [args.rig_sim, "analyze", "map", "--config", args.config, f"--v={args.v}", f"--omega={args.omega}",
+         "--gimbal", args.gimbal, "--csv", "-"],
         check=True, capture_output=True, text=True,
     ).stdout
     rows = list(csv.DictReader(io.StringIO(out)))
@@ -83,6 +87,9 @@ def main():
     ours_om = np.array([float(r["omega_rad_s"]) for r in rows])
 
     a = matrices(cfg, v, omega, args.perturb_mass)
+    if args.gimbal == "locked":
+        keep = [0, 1, 3, 4]
+        a = a[:, keep][:, :, keep]
     start = time.perf_counter()
     ref = np.linalg.eigvals(a).real.max(axis=1)
     elapsed = time.perf_counter() - start

@@ -13,7 +13,7 @@ use socketcan::{
 };
 use std::io;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
+use std::sync::atomic::{AtomicBool, AtomicI32, AtomicU64, Ordering::Relaxed};
 use std::thread;
 use std::time::{Duration, Instant};
 
@@ -57,10 +57,28 @@ impl CanStats {
     }
 }
 
+/// The loop's own socket when it writes its frames itself (`can.write-from-loop`). The loop
+/// never opens or closes one: the I/O thread opens a fresh socket when the loop reports the
+/// interface gone and offers its descriptor in `next`; the loop takes it at its next send and
+/// hands the old one back in `retired`, which the I/O thread closes. So no descriptor is closed
+/// while the loop may still write to it.
+#[derive(Debug)]
+struct DirectSocket {
+    /// The descriptor the loop writes to (-1: none); the loop alone changes it.
+    current: AtomicI32,
+    next: AtomicI32,
+    retired: AtomicI32,
+    /// Set by the loop when a write found the interface down or gone.
+    broken: AtomicBool,
+}
+
+const NO_FD: i32 = -1;
+
 /// The real-time thread's end of the link. Every method is wait-free and allocation-free.
 pub struct CanLink {
     tx: Arc<ArrayQueue<RawFrame>>,
     rx: Arc<ArrayQueue<RawFrame>>,
+    direct: Option<Arc<DirectSocket>>,
     pub stats: Arc<CanStats>,
     /// Dropped last: stops the I/O thread after it has sent what is queued.
     io_thread: Worker,
@@ -68,10 +86,69 @@ pub struct CanLink {
 }
 
 impl CanLink {
+    /// Queues the frame for the I/O thread or, with `can.write-from-loop`, writes it now
+    /// (a non-blocking send on the loop's own socket).
     #[inline]
     pub fn send(&self, frame: RawFrame) {
+        if let Some(d) = &self.direct {
+            return self.write_now(d, frame);
+        }
         if self.tx.push(frame).is_err() {
             self.stats.dropped_queue_full.fetch_add(1, Relaxed);
+        }
+    }
+
+    fn write_now(&self, d: &DirectSocket, f: RawFrame) {
+        let offered = d.next.swap(NO_FD, Relaxed);
+        if offered != NO_FD {
+            d.retired.store(d.current.swap(offered, Relaxed), Relaxed);
+            d.broken.store(false, Relaxed);
+        }
+        let fd = d.current.load(Relaxed);
+        let Some(frame) = to_socket_frame(&f) else {
+            self.stats.dropped_unencodable.fetch_add(1, Relaxed);
+            return;
+        };
+        if fd == NO_FD || d.broken.load(Relaxed) {
+            self.stats.dropped_interface_down.fetch_add(1, Relaxed);
+            return;
+        }
+        // SAFETY: `fd` is an open CAN socket that only the I/O thread closes, and only after
+        // the loop has handed it back (see DirectSocket); the pointer and size are the kernel's
+        // `struct can_frame` inside socketcan's frame, fully initialised.
+        let written = unsafe {
+            libc::send(
+                fd,
+                socketcan::frame::AsPtr::as_ptr(&frame).cast(),
+                socketcan::frame::AsPtr::size(&frame),
+                libc::MSG_DONTWAIT,
+            )
+        };
+        let result = if written < 0 {
+            Err(io::Error::last_os_error())
+        } else {
+            Ok(())
+        };
+        match result {
+            Ok(()) => {
+                self.stats.sent.fetch_add(1, Relaxed);
+            }
+            Err(e) => {
+                let errno = e.raw_os_error().unwrap_or(0);
+                self.stats.last_errno.store(errno, Relaxed);
+                match errno {
+                    libc::ENOBUFS | libc::EAGAIN => {
+                        self.stats.dropped_no_buffer.fetch_add(1, Relaxed);
+                    }
+                    libc::ENETDOWN | libc::ENODEV | libc::ENXIO | libc::EBADF => {
+                        self.stats.dropped_interface_down.fetch_add(1, Relaxed);
+                        d.broken.store(true, Relaxed);
+                    }
+                    _ => {
+                        self.stats.dropped_other.fetch_add(1, Relaxed);
+                    }
+                }
+            }
         }
     }
 
@@ -118,6 +195,7 @@ impl CanLink {
         Self {
             tx: Arc::new(ArrayQueue::new(queue_frames)),
             rx: Arc::new(ArrayQueue::new(queue_frames)),
+            direct: None,
             stats: Arc::new(CanStats::default()),
             io_thread: Worker::none(),
             interface: "unconnected".into(),
@@ -134,9 +212,35 @@ impl CanLink {
     }
 }
 
-/// Opens `interface` (an error names the problem) and starts the I/O thread.
-pub fn start(interface: &str, queue_frames: usize) -> Result<CanLink, String> {
+/// The loop's write-only socket: non-blocking, receiving nothing.
+fn open_for_writing(interface: &str) -> io::Result<i32> {
+    let s = CanSocket::open(interface)?;
+    s.set_nonblocking(true)?;
+    s.set_filter_drop_all()?;
+    Ok(std::os::fd::IntoRawFd::into_raw_fd(s))
+}
+
+/// Opens `interface` (an error names the problem) and starts the I/O thread. With
+/// `write_from_loop`, the loop gets a socket of its own to write its frames on; the I/O thread
+/// still receives the commands.
+pub fn start(
+    interface: &str,
+    queue_frames: usize,
+    write_from_loop: bool,
+) -> Result<CanLink, String> {
     let socket = open(interface).map_err(|e| explain_open_error(interface, &e))?;
+    let direct = match write_from_loop {
+        true => {
+            let fd = open_for_writing(interface).map_err(|e| explain_open_error(interface, &e))?;
+            Some(Arc::new(DirectSocket {
+                current: AtomicI32::new(fd),
+                next: AtomicI32::new(NO_FD),
+                retired: AtomicI32::new(NO_FD),
+                broken: AtomicBool::new(false),
+            }))
+        }
+        false => None,
+    };
     let tx = Arc::new(ArrayQueue::new(queue_frames));
     let rx = Arc::new(ArrayQueue::new(queue_frames));
     let stats = Arc::new(CanStats::default());
@@ -146,6 +250,7 @@ pub fn start(interface: &str, queue_frames: usize) -> Result<CanLink, String> {
         last_open_try: Instant::now(),
         tx: tx.clone(),
         rx: rx.clone(),
+        direct: direct.clone(),
         stats: stats.clone(),
     };
     let io_thread = Worker::spawn("rig-sim-can", move |stop| io.run(&stop))
@@ -153,6 +258,7 @@ pub fn start(interface: &str, queue_frames: usize) -> Result<CanLink, String> {
     Ok(CanLink {
         tx,
         rx,
+        direct,
         stats,
         io_thread,
         interface: interface.to_owned(),
@@ -166,6 +272,7 @@ struct IoLoop {
     last_open_try: Instant,
     tx: Arc<ArrayQueue<RawFrame>>,
     rx: Arc<ArrayQueue<RawFrame>>,
+    direct: Option<Arc<DirectSocket>>,
     stats: Arc<CanStats>,
 }
 
@@ -173,12 +280,35 @@ impl IoLoop {
     fn run(&mut self, stop: &AtomicBool) {
         while !stop.load(Relaxed) {
             self.reopen_if_gone();
+            self.serve_direct();
             self.transmit();
             self.receive();
             thread::park_timeout(IDLE_WAKE);
         }
         // Whatever the real-time thread queued last still goes out.
         self.transmit();
+        if let Some(d) = &self.direct {
+            for fd in [d.current.swap(NO_FD, Relaxed), d.next.swap(NO_FD, Relaxed)] {
+                close_fd(fd);
+            }
+        }
+    }
+
+    /// The loop's own socket: closes what it handed back, offers a fresh one when its
+    /// interface went away (every REOPEN_EVERY until one opens).
+    fn serve_direct(&mut self) {
+        let Some(d) = self.direct.clone() else { return };
+        close_fd(d.retired.swap(NO_FD, Relaxed));
+        if d.broken.load(Relaxed)
+            && d.next.load(Relaxed) == NO_FD
+            && self.last_open_try.elapsed() >= REOPEN_EVERY
+        {
+            self.last_open_try = Instant::now();
+            if let Ok(fd) = open_for_writing(&self.interface) {
+                d.next.store(fd, Relaxed);
+                self.stats.reopened.fetch_add(1, Relaxed);
+            }
+        }
     }
 
     fn reopen_if_gone(&mut self) {
@@ -260,6 +390,13 @@ impl IoLoop {
     }
 }
 
+fn close_fd(fd: i32) {
+    if fd != NO_FD {
+        // SAFETY: a descriptor this module opened and no one uses any more.
+        unsafe { libc::close(fd) };
+    }
+}
+
 /// A frame the socket can carry, or None (an ID beyond 11 bits, a length beyond 8).
 fn to_socket_frame(f: &RawFrame) -> Option<CanFrame> {
     let data = f.data.get(..usize::from(f.len))?;
@@ -293,6 +430,7 @@ mod tests {
             last_open_try: Instant::now(),
             tx: Arc::new(ArrayQueue::new(8)),
             rx: Arc::new(ArrayQueue::new(8)),
+            direct: None,
             stats: Arc::new(CanStats::default()),
         }
     }

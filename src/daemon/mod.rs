@@ -192,7 +192,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     }
 
     started_up_so_far(stop)?;
-    let link = open_can(&opts.can, c.can.tx_queue_frames)?;
+    let link = open_can(&opts.can, c.can.tx_queue_frames, c.can.write_from_loop)?;
     if let Some(l) = &link {
         eprintln!("rig-sim: CAN on {}", l.interface);
     }
@@ -339,21 +339,27 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     }
 }
 
-fn open_can(choice: &CanChoice, queue_frames: usize) -> anyhow::Result<Option<CanLink>> {
+fn open_can(
+    choice: &CanChoice,
+    queue_frames: usize,
+    write_from_loop: bool,
+) -> anyhow::Result<Option<CanLink>> {
     match choice {
         CanChoice::Off => Ok(None),
-        CanChoice::Required(iface) => can_io::start(iface, queue_frames)
+        CanChoice::Required(iface) => can_io::start(iface, queue_frames, write_from_loop)
             .map(Some)
             .map_err(|e| anyhow::anyhow!("--can {iface}: {e}")),
-        CanChoice::IfAvailable(iface) => match can_io::start(iface, queue_frames) {
-            Ok(l) => Ok(Some(l)),
-            Err(e) => {
-                eprintln!(
-                    "rig-sim: warning: {e}; running on iceoryx2 only (--no-can silences this)"
-                );
-                Ok(None)
+        CanChoice::IfAvailable(iface) => {
+            match can_io::start(iface, queue_frames, write_from_loop) {
+                Ok(l) => Ok(Some(l)),
+                Err(e) => {
+                    eprintln!(
+                        "rig-sim: warning: {e}; running on iceoryx2 only (--no-can silences this)"
+                    );
+                    Ok(None)
+                }
             }
-        },
+        }
     }
 }
 

@@ -59,6 +59,18 @@ cangen vcan0 -I 20F -L 8 -D i -g 0 -n 3000 || fail "cangen failed"
 kill -TERM "$daemon"
 wait "$daemon" || fail "the queue daemon exited with $? ($(tail -5 "$out/queue.err"))"
 
+# The loop writing its own frames (write-from-loop): every frame on the bus, equal to the
+# samples of its tick (checked by commands_check.py).
+"$bin/rig-probe" ipc --instance vcan-direct --csv "$out/direct-ipc.csv" --count 3000 --timeout 30 2> "$out/direct-probe.err" &
+probe=$!; pids+=("$probe")
+for _ in $(seq 100); do grep -q subscribed "$out/direct-probe.err" && break; sleep 0.1; done
+dump_start "$out/direct-candump.log"
+"$bin/rig-sim" run --config tests/socketcan/vcan-direct.toml --can vcan0 --clock virtual --time-scale 1 \
+    --duration 3 --speed 2 --kick-y 0.002 --instance vcan-direct --report-json "$out/direct.json" \
+    2> "$out/direct.err" || fail "the write-from-loop daemon exited with $? ($(tail -5 "$out/direct.err"))"
+wait "$probe" || fail "rig-probe ipc (write-from-loop) exited with $?"
+dump_stop "$out/direct-candump.log"
+
 # Replay the commands run's recording: the received frames alone, then every frame.
 for which in received all; do
     dump_start "$out/replay-$which.log"

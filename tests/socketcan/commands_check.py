@@ -122,6 +122,32 @@ check(frames_of("replay-received.log") == received, "replay --frames received se
 check(frames_of("replay-all.log") == [f for _, _, f, _ in recorded],
       f"replay --frames all sent all {len(recorded)} frames ({len(sent)} sent, {len(received)} received) in order")
 
+# write-from-loop: the loop's own socket put every frame on the bus, equal to the samples.
+direct = {}
+with open(out / "direct-ipc.csv") as f:
+    for row in csv.DictReader(f):
+        direct[int(row["sequence"])] = row
+db = __import__("cantools").database.load_file("config/rig.dbc")
+dr = json.loads((out / "direct.json").read_text())["can"]
+bus = [f for f in frames_of("direct-candump.log") if int(f.split("#")[0], 16) < 0x200]
+last_seq, bad, matched = {}, [], 0
+for f in bus:
+    can_id, data = f.split("#")
+    msg = db.get_message_by_frame_id(int(can_id, 16))
+    d = msg.decode(bytes.fromhex(data))
+    if msg.name != "ENCODER":
+        continue
+    prev = last_seq.get(msg.name, 0)
+    seq = prev + ((int(d["tick"]) - prev) % 4096)
+    last_seq[msg.name] = seq
+    s = direct.get(seq)
+    if s is None or int(d["encoder_count"]) != int(s["encoder_count"]):
+        bad.append(f"ENCODER tick {seq}: {d} vs {s}")
+    matched += 1
+check(dr["sent"] == len(bus) and dr["dropped"] == 0,
+      f"write-from-loop: the loop sent {dr['sent']} frames, candump saw {len(bus)}, dropped {dr['dropped']}")
+check(not bad and matched == 750, f"write-from-loop: {matched} ENCODER frames equal the samples of their ticks: {bad[:3]}")
+
 if failures:
     print("daemon stderr:", (out / "daemon.err").read_text()[-2000:])
     print("queue run stderr:", (out / "queue.err").read_text()[-1500:])

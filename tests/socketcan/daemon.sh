@@ -41,13 +41,9 @@ cansend vcan0 202#6400000000000010   # KICK_CMD y = 1 mm, counter 1: applied
 until_status vcan-suite "commands applied 2, rejected 4 (CAN)"
 ip link set vcan0 down
 echo "socketcan: vcan0 down" >&2
-# Down for 0.3 s of the daemon's (simulated, paced) time: a gap check.py sees (it unwraps the
-# frames' 12-bit tick, so the gap must stay well under 4096 ticks).
-down_at=$(tick_of vcan-suite)
-for _ in $(seq 300); do
-    [ "$(tick_of vcan-suite)" -ge $((down_at + 300)) ] && break
-    sleep 0.1
-done
+# The outage itself lasts a second (a stimulus, not a wait for readiness): check.py sees the
+# gap and the socket's reopening.
+sleep 1
 ip link set vcan0 up
 echo "socketcan: vcan0 up again" >&2
 

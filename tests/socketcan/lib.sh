@@ -38,11 +38,11 @@ until_status() {
     local inst=$1 text=$2 now
     for _ in $(seq 200); do
         # Into a variable first: with pipefail, grep -q leaving early would fail the pipe.
-        now=$("$bin/rig-sim" ctl "$inst" status 2>/dev/null || true)
+        now=$("$bin/rig-sim" ctl "$inst" status 2>&1 || true)
         case "$now" in *"$text"*) return 0 ;; esac
         sleep 0.1
     done
-    fail "ctl status of $inst never showed '$text': $("$bin/rig-sim" ctl "$inst" status 2>&1)"
+    fail "ctl status of $inst never showed '$text'; its last answer: $now"
 }
 
 # tick_of INSTANCE: the daemon's tick now (from `rig-sim ctl INSTANCE status`), 0 if no answer.
