@@ -108,6 +108,9 @@ mod daemon_loop {
     /// watching (the feeding itself is not the loop's work, so it is not watched).
     struct Feeder<'a> {
         can: &'a CanLink,
+        /// The other end of the loop's own socket (the write-from-loop design).
+        peer: Option<i32>,
+        frames_written: u64,
         commands: &'a ipc::CommandPublisher,
         counter: u8,
         ctl: &'a CtlLink,
@@ -128,6 +131,15 @@ mod daemon_loop {
             }
             // Drain what the bus would have taken, so the queue never fills.
             while self.can.take_sent().is_some() {}
+            if let Some(fd) = self.peer {
+                let mut frame = [0_u8; 64];
+                // SAFETY: reading datagrams into a local buffer from our own socketpair.
+                while unsafe { libc::recv(fd, frame.as_mut_ptr().cast(), 64, libc::MSG_DONTWAIT) }
+                    > 0
+                {
+                    self.frames_written += 1;
+                }
+            }
             while self.ctl.replies.pop().is_some() {
                 self.replies += 1;
             }
@@ -156,8 +168,26 @@ mod daemon_loop {
         }
     }
 
+    /// Both CAN designs: frames queued for the CAN thread, and frames the loop writes itself
+    /// (`can.write-from-loop`, here on a socketpair: the same non-blocking send). One test, so
+    /// the one real-time pool has one owner at a time.
     #[test]
     fn a_daemon_tick_allocates_nothing() {
+        rt_alloc::set_up(1 << 20).unwrap();
+        watched_run(&CanLink::unconnected(1024), None, "queue");
+        let (ours, peer) = std::os::unix::net::UnixDatagram::pair().unwrap();
+        peer.set_nonblocking(true).unwrap();
+        let written = watched_run(
+            &CanLink::writing_to(ours.into(), 1024),
+            Some(std::os::fd::AsRawFd::as_raw_fd(&peer)),
+            "direct",
+        );
+        assert!(written > TICKS, "{written} frames written by the loop");
+    }
+
+    /// One watched run of the whole loop on `can`; returns the frames the loop wrote on its
+    /// own socket (`peer`'s end).
+    fn watched_run(can: &CanLink, peer: Option<i32>, tag: &str) -> u64 {
         let config = RigConfig::default();
         let model = RigModel::default();
         let setup = config.gimbal.setup();
@@ -165,8 +195,8 @@ mod daemon_loop {
         let mut rig = Rig::from_config(&config, model, setup, &plan);
         rig.run_at(3.0);
 
-        let instance = format!("noalloc-{}", std::process::id());
-        let node = ipc::node(&format!("no-alloc-{}", std::process::id())).unwrap();
+        let instance = format!("noalloc-{}-{tag}", std::process::id());
+        let node = ipc::node(&format!("no-alloc-{}-{tag}", std::process::id())).unwrap();
         let sub = ipc::state_subscriber(&node, &instance, 16_384).unwrap();
         // The daemon's sample sink: the loop (this thread) publishes itself.
         let publisher = SamplePublisher::create(&node, &instance, 16_384, true).unwrap();
@@ -176,7 +206,6 @@ mod daemon_loop {
             .create()
             .unwrap();
         let commands = ipc::command_publisher(&node, &instance).unwrap();
-        let can = CanLink::unconnected(1024);
         let stop = AtomicBool::new(false);
         let settings = LoopSettings {
             period_ns: 1_000_000,
@@ -215,12 +244,13 @@ mod daemon_loop {
             parse("fault rotor noise 0.5 for 0.1"),
             parse("set speed 2.5"),
         ];
-        let dir = std::env::temp_dir().join(format!("rig-sim-noalloc-{}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("rig-sim-noalloc-{}-{tag}", std::process::id()));
         let recorder = Recorder::start(&dir, "vcan0", 0, true).unwrap();
         let ports = Ports {
             commands: Some(command_sub),
             publisher: Some(&publisher),
-            can: Some(&can),
+            can: Some(can),
             ctl: Some(&ctl),
             record: Some(&recorder),
             wake_every_ticks: 1,
@@ -228,7 +258,9 @@ mod daemon_loop {
         let clock = Clock::start(ClockKind::Virtual { time_scale: 0.0 });
         let mut lp = TickLoop::new(rig, clock, settings, ports, &stop, player);
         let mut feeder = Feeder {
-            can: &can,
+            can,
+            peer,
+            frames_written: 0,
             commands: &commands,
             counter: 0,
             ctl: &ctl,
@@ -237,7 +269,6 @@ mod daemon_loop {
             pool_before: 0,
             pool_changed: Vec::new(),
         };
-        rt_alloc::set_up(1 << 20).unwrap();
         let pool_start = rt_alloc::stats();
         let guard = rt_alloc::enter().unwrap();
         let before = ALLOCATIONS.load(Ordering::SeqCst);
@@ -321,5 +352,6 @@ mod daemon_loop {
             pool_end.allocations + 1,
             "the Vec came from the pool"
         );
+        feeder.frames_written
     }
 }

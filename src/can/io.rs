@@ -13,7 +13,10 @@ use socketcan::{
 };
 use std::io;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicI32, AtomicU64, Ordering::Relaxed};
+use std::sync::atomic::{
+    AtomicBool, AtomicI32, AtomicU64,
+    Ordering::{Acquire, Relaxed, Release},
+};
 use std::thread;
 use std::time::{Duration, Instant};
 
@@ -74,6 +77,15 @@ struct DirectSocket {
 
 const NO_FD: i32 = -1;
 
+impl Drop for DirectSocket {
+    /// Runs once the loop's link and the CAN thread have both let go: nothing writes any more.
+    fn drop(&mut self) {
+        for fd in [&self.current, &self.next, &self.retired] {
+            close_fd(fd.swap(NO_FD, Relaxed));
+        }
+    }
+}
+
 /// The real-time thread's end of the link. Every method is wait-free and allocation-free.
 pub struct CanLink {
     tx: Arc<ArrayQueue<RawFrame>>,
@@ -99,10 +111,13 @@ impl CanLink {
     }
 
     fn write_now(&self, d: &DirectSocket, f: RawFrame) {
-        let offered = d.next.swap(NO_FD, Relaxed);
+        // Clearing `next` is the hand-over's last step: the CAN thread offers a new socket
+        // only once it is clear, and by then the old one is in `retired`.
+        let offered = d.next.load(Acquire);
         if offered != NO_FD {
-            d.retired.store(d.current.swap(offered, Relaxed), Relaxed);
+            d.retired.store(d.current.swap(offered, Relaxed), Release);
             d.broken.store(false, Relaxed);
+            d.next.store(NO_FD, Release);
         }
         let fd = d.current.load(Relaxed);
         let Some(frame) = to_socket_frame(&f) else {
@@ -116,18 +131,19 @@ impl CanLink {
         // SAFETY: `fd` is an open CAN socket that only the I/O thread closes, and only after
         // the loop has handed it back (see DirectSocket); the pointer and size are the kernel's
         // `struct can_frame` inside socketcan's frame, fully initialised.
+        let size = socketcan::frame::AsPtr::size(&frame);
         let written = unsafe {
             libc::send(
                 fd,
                 socketcan::frame::AsPtr::as_ptr(&frame).cast(),
-                socketcan::frame::AsPtr::size(&frame),
+                size,
                 libc::MSG_DONTWAIT,
             )
         };
-        let result = if written < 0 {
-            Err(io::Error::last_os_error())
-        } else {
-            Ok(())
+        let result = match written {
+            n if n < 0 => Err(io::Error::last_os_error()),
+            n if n as usize != size => Err(io::Error::from_raw_os_error(libc::EIO)),
+            _ => Ok(()),
         };
         match result {
             Ok(()) => {
@@ -202,6 +218,21 @@ impl CanLink {
         }
     }
 
+    /// The loop writing its frames itself on `fd` (any datagram socket: tests and benches use a
+    /// socketpair), with no I/O thread; the link closes `fd` when dropped.
+    pub fn writing_to(fd: std::os::fd::OwnedFd, queue_frames: usize) -> Self {
+        let fd = std::os::fd::IntoRawFd::into_raw_fd(fd);
+        Self {
+            direct: Some(Arc::new(DirectSocket {
+                current: AtomicI32::new(fd),
+                next: AtomicI32::new(NO_FD),
+                retired: AtomicI32::new(NO_FD),
+                broken: AtomicBool::new(false),
+            })),
+            ..Self::unconnected(queue_frames)
+        }
+    }
+
     /// The I/O thread's ends of the queues (for the unconnected link: what the bus would see).
     pub fn take_sent(&self) -> Option<RawFrame> {
         self.tx.pop()
@@ -248,6 +279,7 @@ pub fn start(
         interface: interface.to_owned(),
         socket: Some(socket),
         last_open_try: Instant::now(),
+        last_direct_try: Instant::now(),
         tx: tx.clone(),
         rx: rx.clone(),
         direct: direct.clone(),
@@ -270,6 +302,8 @@ struct IoLoop {
     interface: String,
     socket: Option<CanSocket>,
     last_open_try: Instant,
+    /// When a socket for the loop was last tried (its own pace, beside `last_open_try`).
+    last_direct_try: Instant,
     tx: Arc<ArrayQueue<RawFrame>>,
     rx: Arc<ArrayQueue<RawFrame>>,
     direct: Option<Arc<DirectSocket>>,
@@ -285,25 +319,20 @@ impl IoLoop {
             self.receive();
             thread::park_timeout(IDLE_WAKE);
         }
-        // Whatever the real-time thread queued last still goes out.
+        // Whatever the real-time thread queued last still goes out. (The loop's own socket
+        // is closed when the last of its two holders lets go: DirectSocket's drop.)
         self.transmit();
-        if let Some(d) = &self.direct {
-            for fd in [d.current.swap(NO_FD, Relaxed), d.next.swap(NO_FD, Relaxed)] {
-                close_fd(fd);
-            }
-        }
     }
 
     /// The loop's own socket: closes what it handed back, offers a fresh one when its
     /// interface went away (every REOPEN_EVERY until one opens).
     fn serve_direct(&mut self) {
         let Some(d) = self.direct.clone() else { return };
-        close_fd(d.retired.swap(NO_FD, Relaxed));
-        if d.broken.load(Relaxed)
-            && d.next.load(Relaxed) == NO_FD
-            && self.last_open_try.elapsed() >= REOPEN_EVERY
-        {
-            self.last_open_try = Instant::now();
+        // `next` clear first: then whatever the loop handed back is in `retired` already.
+        let free = d.next.load(Acquire) == NO_FD;
+        close_fd(d.retired.swap(NO_FD, Acquire));
+        if free && d.broken.load(Relaxed) && self.last_direct_try.elapsed() >= REOPEN_EVERY {
+            self.last_direct_try = Instant::now();
             if let Ok(fd) = open_for_writing(&self.interface) {
                 d.next.store(fd, Relaxed);
                 self.stats.reopened.fetch_add(1, Relaxed);
@@ -428,6 +457,7 @@ mod tests {
             interface: "none".into(),
             socket: None,
             last_open_try: Instant::now(),
+            last_direct_try: Instant::now(),
             tx: Arc::new(ArrayQueue::new(8)),
             rx: Arc::new(ArrayQueue::new(8)),
             direct: None,

@@ -79,8 +79,13 @@ fn on_pool() -> bool {
 }
 
 fn in_pool(p: *mut u8) -> bool {
+    // `end` first: its Release store in `set_up` publishes `start`.
+    let end = SHARED.end.load(Ordering::Acquire);
+    if end == 0 {
+        return false;
+    }
     let a = p as usize;
-    a >= SHARED.start.load(Ordering::Relaxed) && a < SHARED.end.load(Ordering::Relaxed)
+    a >= SHARED.start.load(Ordering::Relaxed) && a < end
 }
 
 /// The pool's payload layout of a request: at least [`MIN_BLOCK_BYTES`].
@@ -191,22 +196,35 @@ pub enum PoolError {
     AlreadyOwned,
     #[error("no real-time pool: call rt_alloc::set_up first")]
     NoPool,
+    #[error("a real-time pool of {0} bytes is not a size: give at least one page")]
+    BadSize(usize),
 }
+
+/// Set once, by the first `set_up` (so two calls can never both insert memory).
+static SETTING_UP: AtomicBool = AtomicBool::new(false);
 
 /// Allocates the pool (`bytes`, rounded up to pages) from the system, writes every page so
 /// that none faults later, and locks it in memory (a refusal of mlock is returned as a
 /// warning, as the rest of the real-time set-up does). Once per process; the pool is never
 /// given back.
 pub fn set_up(bytes: usize) -> Result<Option<String>, PoolError> {
-    if SHARED.end.load(Ordering::Acquire) != 0 {
+    let rounded = bytes
+        .checked_next_multiple_of(PAGE_BYTES)
+        .filter(|&b| b > 0)
+        .ok_or(PoolError::BadSize(bytes))?;
+    let layout =
+        Layout::from_size_align(rounded, PAGE_BYTES).map_err(|_| PoolError::BadSize(bytes))?;
+    if SETTING_UP
+        .compare_exchange(false, true, Ordering::AcqRel, Ordering::Acquire)
+        .is_err()
+    {
         return Err(PoolError::AlreadySetUp);
     }
-    let bytes = bytes.div_ceil(PAGE_BYTES) * PAGE_BYTES;
-    let layout =
-        Layout::from_size_align(bytes, PAGE_BYTES).map_err(|_| PoolError::NoMemory(bytes))?;
+    let bytes = rounded;
     // SAFETY: a non-zero layout; the memory lives for the rest of the process.
     let base = unsafe { System.alloc(layout) };
     if base.is_null() {
+        SETTING_UP.store(false, Ordering::Release);
         return Err(PoolError::NoMemory(bytes));
     }
     // Pre-fault: touch every page now, not in the loop.
@@ -279,8 +297,9 @@ pub struct PoolStats {
 }
 
 pub fn stats() -> PoolStats {
+    let end = SHARED.end.load(Ordering::Acquire);
     PoolStats {
-        size_bytes: SHARED.end.load(Ordering::Relaxed) - SHARED.start.load(Ordering::Relaxed),
+        size_bytes: end.saturating_sub(SHARED.start.load(Ordering::Relaxed)),
         in_use_bytes: SHARED.in_use_bytes.load(Ordering::Relaxed),
         allocations: SHARED.allocations.load(Ordering::Relaxed),
         fallbacks: SHARED.fallbacks.load(Ordering::Relaxed),

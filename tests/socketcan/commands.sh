@@ -14,10 +14,15 @@ mkdir -p "$out"
 pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
 trap cleanup EXIT
-enc() { python3 tests/socketcan/encode.py "$@"; }
-duration_s=12
+# The firmware's frames, encoded by cantools before anything runs (one Python start).
+python3 tests/socketcan/encode.py \
+    "GIMBAL_CMD clamp=1 rotor_mode=0 rotor_speed=0 counter=1" \
+    "GIMBAL_CMD clamp=0 rotor_mode=1 rotor_speed=100 counter=2" \
+    "RESET_CMD confirm=165 counter=1" > "$out/firmware-frames.txt"
+mapfile -t cmd < "$out/firmware-frames.txt"
+[ "${#cmd[@]}" = 3 ] || fail "encode.py gave ${#cmd[@]} frames"
 
-"$bin/rig-probe" ipc --instance vcan-cmd --csv "$out/ipc.csv" --count $((duration_s * 1000)) --timeout 30 2> "$out/probe.err" &
+"$bin/rig-probe" ipc --instance vcan-cmd --csv "$out/ipc.csv" --timeout 5 2> "$out/probe.err" &
 probe=$!; pids+=("$probe")
 for _ in $(seq 100); do grep -q subscribed "$out/probe.err" && break; sleep 0.1; done
 grep -q subscribed "$out/probe.err" || fail "rig-probe ipc did not subscribe: $(cat "$out/probe.err")"
@@ -26,23 +31,24 @@ probe_can=$!; pids+=("$probe_can")
 dump_start "$out/candump.log"
 
 "$bin/rig-sim" run --config tests/socketcan/vcan-suite.toml --can vcan0 --clock virtual --time-scale 1 \
-    --duration "$duration_s" --speed 2 --kick-y 0.002 --instance vcan-cmd \
+    --duration 300 --speed 2 --kick-y 0.002 --instance vcan-cmd \
     --report-json "$out/report.json" --record "$out/rec" 2> "$out/daemon.err" &
 daemon=$!; pids+=("$daemon")
 for _ in $(seq 300); do grep -q "publishing on iceoryx2" "$out/daemon.err" && break; sleep 0.1; done
 grep -q "publishing on iceoryx2" "$out/daemon.err" || fail "the daemon did not start: $(cat "$out/daemon.err")"
 
-cansend vcan0 "$(enc GIMBAL_CMD clamp=1 rotor_mode=0 rotor_speed=0 counter=1)"
+cansend vcan0 "${cmd[0]}"
 until_status vcan-cmd "gimbal locked, rotor passive"
-cansend vcan0 "$(enc GIMBAL_CMD clamp=0 rotor_mode=1 rotor_speed=100 counter=2)"
+cansend vcan0 "${cmd[1]}"
 until_status vcan-cmd "gimbal free, rotor driven at 100.00 rad/s"
 "$bin/rig-probe" send --can vcan0 --counter 3 free 2>> "$out/send.err"
 until_status vcan-cmd "gimbal free, rotor passive"
 "$bin/rig-probe" send --can vcan0 --counter 1 speed 1.5 2>> "$out/send.err"
 until_status vcan-cmd "setpoint 1.500 m/s"
-cansend vcan0 "$(enc RESET_CMD confirm=165 counter=1)"
+cansend vcan0 "${cmd[2]}"
 until_status vcan-cmd "wheelset y 0.000000 m"
-
+# Every step seen: end the run (its report and recording are written on SIGTERM).
+kill -TERM "$daemon"
 wait "$daemon" || fail "the daemon exited with $? ($(tail -5 "$out/daemon.err"))"
 wait "$probe" || fail "rig-probe ipc exited with $?"
 wait "$probe_can" || fail "rig-probe can exited with $? ($(cat "$out/probe-can.err"))"
@@ -79,5 +85,5 @@ for which in received all; do
     dump_stop "$out/replay-$which.log"
 done
 
-python3 tests/socketcan/commands_check.py "$out" $((duration_s * 1000)) || fail "commands_check.py failed"
+python3 tests/socketcan/commands_check.py "$out" || fail "commands_check.py failed"
 echo "socketcan: commands check passed"

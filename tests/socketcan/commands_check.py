@@ -4,11 +4,16 @@ counts, and what replay put on the bus."""
 import csv
 import json
 import pathlib
-import subprocess
 import sys
 
+import cantools
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from encode import frame  # noqa: E402
+
 out = pathlib.Path(sys.argv[1])
-TICKS = int(sys.argv[2])
+# The run ended on SIGTERM once every command was seen: its report says how many ticks.
+TICKS = json.loads((out / "report.json").read_text())["ticks"]
 GIMBAL_LOCKED, ROTOR_DRIVEN = 1, 2
 failures = []
 
@@ -25,9 +30,11 @@ def frames_of(log):
             if l.strip() and not l.split()[2].startswith("7FE#")]
 
 
+db = cantools.database.load_file("config/rig.dbc")
+
+
 def enc(*args):
-    return subprocess.run([sys.executable, "tests/socketcan/encode.py", *args],
-                          check=True, capture_output=True, text=True).stdout.strip()
+    return frame(db, " ".join(args))
 
 
 samples = {}
@@ -127,7 +134,6 @@ direct = {}
 with open(out / "direct-ipc.csv") as f:
     for row in csv.DictReader(f):
         direct[int(row["sequence"])] = row
-db = __import__("cantools").database.load_file("config/rig.dbc")
 dr = json.loads((out / "direct.json").read_text())["can"]
 bus = [f for f in frames_of("direct-candump.log") if int(f.split("#")[0], 16) < 0x200]
 last_seq, bad, matched = {}, [], 0

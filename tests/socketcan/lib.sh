@@ -20,7 +20,8 @@ sentinel() {
 
 # dump_start LOG [IFACE]: candump -L into LOG, returns once it logs; sets $dump.
 dump_start() {
-    candump -L "${2:-vcan0}" > "$1" 2>> "$1.err" &
+    # A large receive buffer (-r, forced as root): a busy VM must not make candump drop frames.
+    candump -r 8388608 -L "${2:-vcan0}" > "$1" 2>> "$1.err" &
     dump=$!
     pids+=("$dump")
     sentinel "$1" 5E
