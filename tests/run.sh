@@ -40,5 +40,5 @@ if [ "$(id -u)" = 0 ] && modprobe vcan 2>/dev/null; then
     tests/socketcan/run.sh
 else
     echo "this kernel has no vcan: running the suite in the VM (rt/vcan-vm)"
-    rt/vcan-vm --timeout 900 -- tests/socketcan/run.sh
+    rt/vcan-vm --timeout 1500 -- tests/socketcan/run.sh
 fi

@@ -22,7 +22,8 @@ python3 tests/socketcan/encode.py \
 mapfile -t cmd < "$out/firmware-frames.txt"
 [ "${#cmd[@]}" = 3 ] || fail "encode.py gave ${#cmd[@]} frames"
 
-"$bin/rig-probe" ipc --instance vcan-cmd --csv "$out/ipc.csv" --timeout 5 2> "$out/probe.err" &
+# Until stopped: the daemon's publisher lingers after its last sample, then it is gone.
+"$bin/rig-probe" ipc --instance vcan-cmd --csv "$out/ipc.csv" --timeout 300 2> "$out/probe.err" &
 probe=$!; pids+=("$probe")
 for _ in $(seq 100); do grep -q subscribed "$out/probe.err" && break; sleep 0.1; done
 grep -q subscribed "$out/probe.err" || fail "rig-probe ipc did not subscribe: $(cat "$out/probe.err")"
@@ -50,6 +51,7 @@ until_status vcan-cmd "wheelset y 0.000000 m"
 # Every step seen: end the run (its report and recording are written on SIGTERM).
 kill -TERM "$daemon"
 wait "$daemon" || fail "the daemon exited with $? ($(tail -5 "$out/daemon.err"))"
+kill -TERM "$probe"
 wait "$probe" || fail "rig-probe ipc exited with $?"
 wait "$probe_can" || fail "rig-probe can exited with $? ($(cat "$out/probe-can.err"))"
 dump_stop "$out/candump.log"
