@@ -173,10 +173,14 @@ impl CanLink {
         self.rx.pop()
     }
 
-    /// Tells the I/O thread that frames are waiting.
+    /// Tells the I/O thread that frames are waiting (none are when the loop writes its own:
+    /// then the thread keeps its own 1 ms pace for commands and reopening, and the loop makes
+    /// no wake-up call).
     #[inline]
     pub fn wake(&self) {
-        self.io_thread.wake();
+        if self.direct.is_none() {
+            self.io_thread.wake();
+        }
     }
 }
 

@@ -215,8 +215,9 @@ pub struct CanConfig {
     pub status_rate_hz: f64,
     /// Frames waiting for the I/O thread; more are dropped and counted.
     pub tx_queue_frames: usize,
-    /// The loop writes its frames itself (a non-blocking raw socket of its own) instead of
-    /// handing them to the CAN thread (docs/performance.md measures both).
+    /// The loop writes its frames itself (a non-blocking raw socket of its own; the default,
+    /// about 3x faster to the bus) instead of handing them to the CAN thread
+    /// (docs/performance.md measures both).
     pub write_from_loop: bool,
 }
 
@@ -229,7 +230,7 @@ impl Default for CanConfig {
             gimbal_rate_hz: 100.0,
             status_rate_hz: 10.0,
             tx_queue_frames: 1024,
-            write_from_loop: false,
+            write_from_loop: true,
         }
     }
 }

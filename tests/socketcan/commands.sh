@@ -3,7 +3,8 @@
 # and sent with cansend, SPEED_CMD and GIMBAL_CMD from `rig-probe send --can`, each seen by
 # `rig-sim ctl status` before the next; `rig-probe can` decodes the daemon's frames beside
 # rig-probe ipc. Then full queues both ways (tx-queue-frames = 1, cangen flooding the command
-# block) counted exactly, and `rig-sim replay --frames received|all` of the recording.
+# block) counted exactly, the CAN-thread design beside the default (the loop writing its own
+# frames), and `rig-sim replay --frames received|all` of the recording.
 # commands_check.py checks it all. Needs vcan0 up; run by run.sh.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -67,16 +68,16 @@ cangen vcan0 -I 20F -L 8 -D i -g 0 -n 3000 || fail "cangen failed"
 kill -TERM "$daemon"
 wait "$daemon" || fail "the queue daemon exited with $? ($(tail -5 "$out/queue.err"))"
 
-# The loop writing its own frames (write-from-loop): every frame on the bus, equal to the
-# samples of its tick (checked by commands_check.py).
+# The other CAN design, frames handed to the CAN thread (write-from-loop = false): every
+# frame on the bus, equal to the samples of its tick (checked by commands_check.py).
 "$bin/rig-probe" ipc --instance vcan-direct --csv "$out/direct-ipc.csv" --count 3000 --timeout 30 2> "$out/direct-probe.err" &
 probe=$!; pids+=("$probe")
 for _ in $(seq 100); do grep -q subscribed "$out/direct-probe.err" && break; sleep 0.1; done
 dump_start "$out/direct-candump.log"
-"$bin/rig-sim" run --config tests/socketcan/vcan-direct.toml --can vcan0 --clock virtual --time-scale 1 \
+"$bin/rig-sim" run --config tests/socketcan/vcan-thread.toml --can vcan0 --clock virtual --time-scale 1 \
     --duration 3 --speed 2 --kick-y 0.002 --instance vcan-direct --report-json "$out/direct.json" \
-    2> "$out/direct.err" || fail "the write-from-loop daemon exited with $? ($(tail -5 "$out/direct.err"))"
-wait "$probe" || fail "rig-probe ipc (write-from-loop) exited with $?"
+    2> "$out/direct.err" || fail "the CAN-thread daemon exited with $? ($(tail -5 "$out/direct.err"))"
+wait "$probe" || fail "rig-probe ipc (CAN thread) exited with $?"
 dump_stop "$out/direct-candump.log"
 
 # Replay the commands run's recording: the received frames alone, then every frame.

@@ -131,7 +131,7 @@ check(frames_of("replay-received.log") == received, "replay --frames received se
 check(frames_of("replay-all.log") == [f for _, _, f, _ in recorded],
       f"replay --frames all sent all {len(recorded)} frames ({len(sent)} sent, {len(received)} received) in order")
 
-# write-from-loop: the loop's own socket put every frame on the bus, equal to the samples.
+# write-from-loop = false: the CAN thread put every frame on the bus, equal to the samples.
 direct = {}
 with open(out / "direct-ipc.csv") as f:
     for row in csv.DictReader(f):
@@ -153,8 +153,8 @@ for f in bus:
         bad.append(f"ENCODER tick {seq}: {d} vs {s}")
     matched += 1
 check(dr["sent"] == len(bus) and dr["dropped"] == 0,
-      f"write-from-loop: the loop sent {dr['sent']} frames, candump saw {len(bus)}, dropped {dr['dropped']}")
-check(not bad and matched == 750, f"write-from-loop: {matched} ENCODER frames equal the samples of their ticks: {bad[:3]}")
+      f"CAN thread: it sent {dr['sent']} frames, candump saw {len(bus)}, dropped {dr['dropped']}")
+check(not bad and matched == 750, f"CAN thread: {matched} ENCODER frames equal the samples of their ticks: {bad[:3]}")
 
 if failures:
     print("daemon stderr:", (out / "daemon.err").read_text()[-2000:])
