@@ -260,17 +260,35 @@ fn a_killed_daemon_leaves_nothing_that_stops_the_next_one() {
     let out = lockstep(&inst, "0", "0.5", &[]).output().unwrap();
     let err = stderr(&out);
     assert!(out.status.success(), "{err}");
-    // This instance's own two nodes (the loop's, the control thread's), by name: only a
-    // daemon of this instance cleans them, so no other test's daemon can have done it (or
-    // claimed it) instead.
-    let line = err
-        .lines()
-        .find(|l| l.contains("removed the iceoryx2 resources of"))
-        .unwrap_or_else(|| panic!("no cleanup line: {err}"));
-    let names: Vec<&str> = line.rsplit(": ").next().unwrap().split(", ").collect();
-    for own in [format!("rig-sim-{inst}"), format!("rig-sim-{inst}-ctl")] {
-        assert!(names.contains(&own.as_str()), "{own} not cleaned: {line}");
-    }
+    // This instance's own nodes (the loop's, the control thread's) are gone afterwards, dead or
+    // alive: whoever cleaned them (the daemon names what it cleaned; iceoryx2 also cleans dead
+    // nodes when any process creates a node), another test's nodes cannot make this pass.
+    let own = [format!("rig-sim-{inst}"), format!("rig-sim-{inst}-ctl")];
+    let left = nodes_named(&own);
+    assert!(left.is_empty(), "still there after the next run: {left:?}");
+}
+
+/// The iceoryx2 nodes on this machine with one of `names`, with their state.
+fn nodes_named(names: &[String]) -> Vec<String> {
+    use iceoryx2::node::NodeView;
+    use iceoryx2::prelude::*;
+    set_log_level(LogLevel::Error);
+    let mut found = Vec::new();
+    Node::<ipc::Service>::list(Config::global_config(), |state| {
+        let (kind, name) = match &state {
+            NodeState::Alive(v) => ("alive", v.details().as_ref().map(|d| d.name().to_string())),
+            NodeState::Dead(v) => ("dead", v.details().as_ref().map(|d| d.name().to_string())),
+            _ => ("other", None),
+        };
+        if let Some(n) = name
+            && names.contains(&n)
+        {
+            found.push(format!("{n} ({kind})"));
+        }
+        CallbackProgression::Continue
+    })
+    .unwrap();
+    found
 }
 
 #[test]

@@ -87,6 +87,7 @@ mod daemon_loop {
     use rig_sim::daemon::limits;
     use rig_sim::daemon::player::Player;
     use rig_sim::daemon::tick::{FrameDividers, LoopSettings, Observer, Ports, TickLoop};
+    use rig_sim::ipc::handoff::Handoff;
     use rig_sim::ipc::publisher::SamplePublisher;
     use rig_sim::ipc::{self, CommandMessage};
     use rig_sim::model::RigModel;
@@ -168,26 +169,31 @@ mod daemon_loop {
         }
     }
 
-    /// Both CAN designs: frames queued for the CAN thread, and frames the loop writes itself
-    /// (`can.write-from-loop`, here on a socketpair: the same non-blocking send). One test, so
-    /// the one real-time pool has one owner at a time.
+    /// Every path of the loop: both CAN designs (frames queued for the CAN thread, and frames
+    /// the loop writes itself, `can.write-from-loop`, here on a socketpair: the same
+    /// non-blocking send), and both sample paths (published from the loop; handed to the
+    /// publisher thread of an as-fast-as-possible lockstep run). One test, so the one
+    /// real-time pool has one owner at a time.
     #[test]
     fn a_daemon_tick_allocates_nothing() {
         rt_alloc::set_up(1 << 20).unwrap();
-        watched_run(&CanLink::unconnected(1024), None, "queue");
+        watched_run(&CanLink::unconnected(1024), None, false, "queue");
         let (ours, peer) = std::os::unix::net::UnixDatagram::pair().unwrap();
         peer.set_nonblocking(true).unwrap();
         let written = watched_run(
             &CanLink::writing_to(ours.into(), 1024),
             Some(std::os::fd::AsRawFd::as_raw_fd(&peer)),
+            false,
             "direct",
         );
         assert!(written > TICKS, "{written} frames written by the loop");
+        watched_run(&CanLink::unconnected(1024), None, true, "handoff");
     }
 
-    /// One watched run of the whole loop on `can`; returns the frames the loop wrote on its
-    /// own socket (`peer`'s end).
-    fn watched_run(can: &CanLink, peer: Option<i32>, tag: &str) -> u64 {
+    /// One watched run of the whole loop on `can`, publishing itself or (`handoff`) through
+    /// the lockstep publisher thread; returns the frames the loop wrote on its own socket
+    /// (`peer`'s end).
+    fn watched_run(can: &CanLink, peer: Option<i32>, handoff: bool, tag: &str) -> u64 {
         let config = RigConfig::default();
         let model = RigModel::default();
         let setup = config.gimbal.setup();
@@ -199,7 +205,9 @@ mod daemon_loop {
         let node = ipc::node(&format!("no-alloc-{}-{tag}", std::process::id())).unwrap();
         let sub = ipc::state_subscriber(&node, &instance, 16_384).unwrap();
         // The daemon's sample sink: the loop (this thread) publishes itself.
-        let publisher = SamplePublisher::create(&node, &instance, 16_384, true).unwrap();
+        let publisher =
+            (!handoff).then(|| SamplePublisher::create(&node, &instance, 16_384, true).unwrap());
+        let handoff = handoff.then(|| Handoff::start(&instance, 16_384, true).unwrap());
         let command_sub = ipc::command_service(&node, &instance)
             .unwrap()
             .subscriber_builder()
@@ -249,7 +257,8 @@ mod daemon_loop {
         let recorder = Recorder::start(&dir, "vcan0", 0, true).unwrap();
         let ports = Ports {
             commands: Some(command_sub),
-            publisher: Some(&publisher),
+            publisher: publisher.as_ref(),
+            handoff: handoff.as_ref(),
             can: Some(can),
             ctl: Some(&ctl),
             record: Some(&recorder),
@@ -295,8 +304,22 @@ mod daemon_loop {
         let record_stats = recorder.stats.clone();
         drop(recorder);
         let _ = std::fs::remove_dir_all(&dir);
-        assert_eq!(publisher.stats.published.load(Ordering::SeqCst), TICKS);
-        assert_eq!(publisher.stats.notified.load(Ordering::SeqCst), TICKS);
+        let stats = match (&publisher, &handoff) {
+            (Some(p), _) => p.stats.clone(),
+            (None, Some(h)) => h.stats.clone(),
+            (None, None) => unreachable!(),
+        };
+        // The publisher thread sends beside the loop: wait for it (a count, not a time).
+        while stats.published.load(Ordering::SeqCst) < TICKS {
+            if let Some(h) = &handoff {
+                h.wake();
+            }
+            std::thread::yield_now();
+        }
+        assert_eq!(stats.published.load(Ordering::SeqCst), TICKS);
+        if publisher.is_some() {
+            assert_eq!(stats.notified.load(Ordering::SeqCst), TICKS);
+        }
 
         // The loop really did its work while watched.
         assert_eq!(counters.ticks, TICKS);
@@ -336,11 +359,14 @@ mod daemon_loop {
             "system allocations during {} watched ticks",
             TICKS - WARM_UP_TICKS
         );
-        // iceoryx2 allocated per sample, from the pool, and gave it all back each tick.
-        assert!(
-            pool_end.allocations - pool_start.allocations >= TICKS - WARM_UP_TICKS,
-            "{pool_start:?} -> {pool_end:?}"
-        );
+        // Publishing itself, iceoryx2 allocated per sample, from the pool, and gave it all back
+        // each tick.
+        if publisher.is_some() {
+            assert!(
+                pool_end.allocations - pool_start.allocations >= TICKS - WARM_UP_TICKS,
+                "{pool_start:?} -> {pool_end:?}"
+            );
+        }
         assert_eq!(pool_end.fallbacks, 0, "{pool_end:?}");
         assert_eq!(
             feeder.pool_changed,

@@ -16,6 +16,7 @@ use crate::config::RigConfig;
 use crate::ctl::link::CtlLink;
 use crate::ctl::server::{self as ctl_server, ServerOptions};
 use crate::ipc;
+use crate::ipc::handoff::Handoff;
 use crate::ipc::publisher::{PublishStats, SamplePublisher};
 use crate::model::RigModel;
 use crate::model::rig::Setup;
@@ -281,6 +282,17 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
             Err(e) => anyhow::bail!("{e}"),
         }
     }
+    // As fast as possible in lockstep, a publisher thread sends beside the loop.
+    let fast_lockstep =
+        matches!(opts.clock, ClockKind::Virtual { time_scale } if time_scale <= 0.0);
+    let handoff = match fast_lockstep {
+        true => Some(Handoff::start(
+            &opts.instance,
+            c.iceoryx2.subscriber_buffer,
+            c.iceoryx2.tick_event,
+        )?),
+        false => None,
+    };
     started_up_so_far(stop)?;
     let thread_opts = ThreadOptions {
         cpu: c.realtime.cpu,
@@ -297,6 +309,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
             .stack_size(RT_STACK_BYTES)
             .spawn_scoped(scope, || {
                 let out = LoopOutputs {
+                    handoff: handoff.as_ref(),
                     can: link.as_ref(),
                     ctl: &ctl_link,
                     record: recorder.as_ref(),
@@ -327,7 +340,15 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         drop(r);
         report.record = Some(RecordSummary::of(&dir, &stats));
     }
-    report.ipc = IpcSummary::of(&result.published);
+    match handoff {
+        Some(h) => {
+            let stats = h.stats.clone();
+            // Dropping it publishes what is queued.
+            drop(h);
+            report.ipc = IpcSummary::of(&stats);
+        }
+        None => report.ipc = IpcSummary::of(&result.published),
+    }
     if let Some(l) = link {
         let (iface, stats) = (l.interface.clone(), l.stats.clone());
         drop(l);
@@ -391,6 +412,7 @@ struct ThreadOptions {
 
 /// Where the loop's output goes (besides its own iceoryx2 ports).
 struct LoopOutputs<'a> {
+    handoff: Option<&'a Handoff>,
     can: Option<&'a CanLink>,
     ctl: &'a CtlLink,
     record: Option<&'a Recorder>,
@@ -431,7 +453,7 @@ fn loop_thread(
         }
         realtime::prefault_stack(PREFAULT_STACK_BYTES);
     }
-    let (node, commands, publisher) = match loop_ports(&t) {
+    let (node, commands, publisher) = match loop_ports(&t, out.handoff.is_none()) {
         Ok(p) => p,
         Err(e) => return failed(rt, e),
     };
@@ -457,7 +479,8 @@ fn loop_thread(
     );
     let ports = Ports {
         commands: Some(commands),
-        publisher: Some(&publisher),
+        publisher: publisher.as_ref(),
+        handoff: out.handoff,
         can: out.can,
         ctl: Some(out.ctl),
         record: out.record,
@@ -474,9 +497,13 @@ fn loop_thread(
     };
     drop(pool);
     // iceoryx2 takes back what a publisher sent when the publisher goes away: stay a moment
-    // so subscribers can read the last samples.
-    std::thread::sleep(ipc::PUBLISHER_LINGER);
-    let published = publisher.stats.clone();
+    // so subscribers can read the last samples (the lockstep publisher thread lingers itself).
+    if publisher.is_some() {
+        std::thread::sleep(ipc::PUBLISHER_LINGER);
+    }
+    let published = publisher
+        .as_ref()
+        .map_or_else(Default::default, |p| p.stats.clone());
     drop(publisher);
     drop(node);
     LoopResult {
@@ -501,17 +528,25 @@ fn routes_to_pool() -> bool {
 type LoopPorts = (
     iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
     ipc::CommandSubscriber,
-    SamplePublisher,
+    Option<SamplePublisher>,
 );
 
-fn loop_ports(t: &ThreadOptions) -> anyhow::Result<LoopPorts> {
-    let [name, _] = ipc::daemon_node_names(&t.instance);
+fn loop_ports(t: &ThreadOptions, publish: bool) -> anyhow::Result<LoopPorts> {
+    let [name, _, _] = ipc::daemon_node_names(&t.instance);
     let node = ipc::node(&name)?;
     let commands = ipc::command_service(&node, &t.instance)?
         .subscriber_builder()
         .create()
         .map_err(|e| anyhow::anyhow!("iceoryx2 command subscriber: {e:?}"))?;
-    let publisher = SamplePublisher::create(&node, &t.instance, t.subscriber_buffer, t.tick_event)?;
+    let publisher = match publish {
+        true => Some(SamplePublisher::create(
+            &node,
+            &t.instance,
+            t.subscriber_buffer,
+            t.tick_event,
+        )?),
+        false => None,
+    };
     Ok((node, commands, publisher))
 }
 

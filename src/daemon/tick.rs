@@ -22,6 +22,7 @@ use crate::can::frames::{self, StatusInfo};
 use crate::can::io::CanLink;
 use crate::ctl::link::{CtlLink, REQUESTS_PER_TICK};
 use crate::faults::BusVerdict;
+use crate::ipc::handoff::Handoff;
 use crate::ipc::publisher::SamplePublisher;
 use crate::ipc::{CommandSubscriber, StateSample};
 use crate::model::plant::idx;
@@ -56,8 +57,10 @@ pub struct LoopSettings {
 /// absent.
 pub struct Ports<'a> {
     pub commands: Option<CommandSubscriber>,
-    /// The sample sink: every step's sample, published from this thread.
+    /// The sample sink: every step's sample, published from this thread ...
     pub publisher: Option<&'a SamplePublisher>,
+    /// ... or, as fast as possible in lockstep, handed to a publisher thread.
+    pub handoff: Option<&'a Handoff>,
     pub can: Option<&'a CanLink>,
     /// `rig-sim ctl` requests from the control thread.
     pub ctl: Option<&'a CtlLink>,
@@ -185,6 +188,9 @@ impl<'a> TickLoop<'a> {
                 .ticks
                 .is_multiple_of(self.ports.wake_every_ticks.max(1))
             {
+                if let Some(h) = self.ports.handoff {
+                    h.wake();
+                }
                 if let Some(can) = self.ports.can
                     && std::mem::take(&mut self.can_pending)
                 {
@@ -286,7 +292,9 @@ impl<'a> TickLoop<'a> {
         let started = monotonic_ns();
         let tick = self.counters.ticks;
         let sample = StateSample::new(r, tick, started, self.seen_overruns(), late);
-        if let Some(p) = self.ports.publisher {
+        if let Some(h) = self.ports.handoff {
+            h.push_waiting(sample);
+        } else if let Some(p) = self.ports.publisher {
             p.publish(sample);
         }
         if let Some(rec) = self.ports.record {

@@ -4,6 +4,7 @@
 //! services through these functions, so their settings always agree.
 
 pub mod csv;
+pub mod handoff;
 pub mod payload;
 pub mod publisher;
 
@@ -138,11 +139,14 @@ pub fn command_publisher(
 }
 
 /// The node names of one daemon instance: its loop (which publishes the samples and reads
-/// the commands) and its control thread.
-pub fn daemon_node_names(instance: &str) -> [String; 2] {
+/// the commands), its control thread and, in an as-fast-as-possible lockstep run, its
+/// publisher thread.
+pub fn daemon_node_names(instance: &str) -> [String; 3] {
     [
         format!("rig-sim-{instance}"),
         format!("rig-sim-{instance}-ctl"),
+        // As fast as possible in lockstep only (docs/realtime.md).
+        format!("rig-sim-{instance}-publish"),
     ]
 }
 

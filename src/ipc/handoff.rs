@@ -1,0 +1,91 @@
+//! Lockstep as fast as possible (`--clock virtual --time-scale 0`): the loop hands its samples
+//! to a publisher thread instead of sending them itself. There no deadline is kept, and a send
+//! to a subscriber reading on the other CPU costs the loop about 1 us, more than the rest of
+//! the tick; on its own thread the sends run beside the loop (docs/performance.md: about 650x
+//! real time with a subscriber attached against 450x sending from the loop). The hand-off is
+//! lossless: the loop waits for room in the queue. On the wall clock the loop publishes itself
+//! ([`super::publisher`]).
+
+use super::publisher::{PublishStats, SamplePublisher};
+use super::{PUBLISHER_LINGER, StateSample, node};
+use crate::worker::Worker;
+use crossbeam::queue::ArrayQueue;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
+
+/// Samples between the loop and the publisher thread.
+const QUEUE_SAMPLES: usize = 4096;
+
+pub struct Handoff {
+    queue: Arc<ArrayQueue<StateSample>>,
+    pub stats: Arc<PublishStats>,
+    /// Dropped last: the thread publishes what is queued, lingers, then stops.
+    thread: Worker,
+}
+
+impl Handoff {
+    /// Starts the publisher thread and waits until its ports exist (an error names the
+    /// problem, as [`SamplePublisher::create`]'s do).
+    pub fn start(instance: &str, subscriber_buffer: usize, tick: bool) -> anyhow::Result<Self> {
+        let queue = Arc::new(ArrayQueue::new(QUEUE_SAMPLES));
+        let stats = Arc::new(PublishStats::default());
+        let (q, st, inst) = (queue.clone(), stats.clone(), instance.to_owned());
+        let thread = Worker::spawn_after(
+            "rig-sim-publish",
+            move || {
+                let [_, _, name] = super::daemon_node_names(&inst);
+                let node = node(&name)?;
+                let publisher = SamplePublisher::create(&node, &inst, subscriber_buffer, tick)?;
+                Ok((node, publisher))
+            },
+            move |(_node, publisher), stop| publish_loop(&publisher, &q, stop, &st),
+        )?;
+        Ok(Self {
+            queue,
+            stats,
+            thread,
+        })
+    }
+
+    /// Waits for room (lockstep keeps no deadline); allocation-free.
+    pub fn push_waiting(&self, sample: StateSample) {
+        self.thread.push_waiting(&self.queue, sample);
+    }
+
+    #[inline]
+    pub fn wake(&self) {
+        self.thread.wake();
+    }
+}
+
+fn publish_loop(
+    publisher: &SamplePublisher,
+    queue: &ArrayQueue<StateSample>,
+    stop: &AtomicBool,
+    stats: &PublishStats,
+) {
+    loop {
+        let stopping = stop.load(Relaxed);
+        let mut any = false;
+        while let Some(sample) = queue.pop() {
+            any = true;
+            publisher.publish(sample);
+        }
+        if any {
+            publisher.notify();
+        }
+        for (mine, theirs) in [
+            (&stats.published, &publisher.stats.published),
+            (&stats.errors, &publisher.stats.errors),
+            (&stats.notified, &publisher.stats.notified),
+        ] {
+            mine.store(theirs.load(Relaxed), Relaxed);
+        }
+        if stopping {
+            // iceoryx2 takes back what a publisher sent when it goes away.
+            std::thread::sleep(PUBLISHER_LINGER);
+            return;
+        }
+        std::thread::park();
+    }
+}
