@@ -51,6 +51,24 @@ pub struct CanStats {
 }
 
 impl CanStats {
+    /// Counts a failed write by kind; true when the interface is down or gone (ENETDOWN,
+    /// ENODEV, ENXIO, EBADF: the socket must be replaced). A full kernel queue (ENOBUFS,
+    /// EAGAIN) and any other error only lose the frame.
+    fn count_write_error(&self, e: &io::Error) -> bool {
+        let errno = e.raw_os_error().unwrap_or(0);
+        self.last_errno.store(errno, Relaxed);
+        let counter = match errno {
+            libc::ENOBUFS | libc::EAGAIN => &self.dropped_no_buffer,
+            libc::ENETDOWN | libc::ENODEV | libc::ENXIO | libc::EBADF => {
+                self.dropped_interface_down.fetch_add(1, Relaxed);
+                return true;
+            }
+            _ => &self.dropped_other,
+        };
+        counter.fetch_add(1, Relaxed);
+        false
+    }
+
     pub fn dropped(&self) -> u64 {
         self.dropped_queue_full.load(Relaxed)
             + self.dropped_no_buffer.load(Relaxed)
@@ -150,19 +168,8 @@ impl CanLink {
                 self.stats.sent.fetch_add(1, Relaxed);
             }
             Err(e) => {
-                let errno = e.raw_os_error().unwrap_or(0);
-                self.stats.last_errno.store(errno, Relaxed);
-                match errno {
-                    libc::ENOBUFS | libc::EAGAIN => {
-                        self.stats.dropped_no_buffer.fetch_add(1, Relaxed);
-                    }
-                    libc::ENETDOWN | libc::ENODEV | libc::ENXIO | libc::EBADF => {
-                        self.stats.dropped_interface_down.fetch_add(1, Relaxed);
-                        d.broken.store(true, Relaxed);
-                    }
-                    _ => {
-                        self.stats.dropped_other.fetch_add(1, Relaxed);
-                    }
+                if self.stats.count_write_error(&e) {
+                    d.broken.store(true, Relaxed);
                 }
             }
         }
@@ -380,20 +387,9 @@ impl IoLoop {
     /// its interface go down does not always send again once it is back up, so a fresh one is
     /// the reliable way back. Any other error drops the frame and keeps the socket.
     fn count_error(&mut self, e: &io::Error) {
-        let errno = e.raw_os_error().unwrap_or(0);
-        self.stats.last_errno.store(errno, Relaxed);
-        match errno {
-            libc::ENOBUFS | libc::EAGAIN => {
-                self.stats.dropped_no_buffer.fetch_add(1, Relaxed);
-            }
-            libc::ENETDOWN | libc::ENODEV | libc::ENXIO | libc::EBADF => {
-                self.stats.dropped_interface_down.fetch_add(1, Relaxed);
-                self.socket = None;
-                self.last_open_try = Instant::now();
-            }
-            _ => {
-                self.stats.dropped_other.fetch_add(1, Relaxed);
-            }
+        if self.stats.count_write_error(e) {
+            self.socket = None;
+            self.last_open_try = Instant::now();
         }
     }
 
