@@ -313,7 +313,11 @@ fn ctl_changes_a_running_daemon_and_says_what_it_did() {
         "{}",
         text(&cleared)
     );
-    std::thread::sleep(Duration::from_millis(300));
+    // Let the laser read again for 100 ticks after the clear before stopping the run.
+    let cleared_at = tick_of(&text(&cleared));
+    while tick_of(&text(&ctl("status"))) < cleared_at + 100 {
+        std::thread::sleep(Duration::from_millis(20));
+    }
 
     unsafe { libc::kill(daemon.id() as i32, libc::SIGTERM) };
     assert!(daemon.wait().unwrap().success());
