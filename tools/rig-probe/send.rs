@@ -28,7 +28,8 @@ pub struct SendArgs {
 enum What {
     /// Roller speed setpoint, m/s.
     Speed { speed_m_s: f64 },
-    /// Clamp the gimbal.
+    /// Clamp the gimbal (over iceoryx2 the rotor keeps its mode; GIMBAL_CMD always carries
+    /// one, passive here).
     Lock,
     /// Release the gimbal, rotor passive through the gear.
     Free,
