@@ -42,16 +42,28 @@ for line in (out / "candump.log").read_text().split("\n"):
 names = {n for _, n, _ in frames}
 check(names == {"ENCODER", "LASER", "GIMBAL", "STATUS"}, f"every sensor frame seen: {sorted(names)}")
 
-# Sensor frames carry the tick modulo 4096: unwrap it along the recording.
+# Sensor frames carry the tick modulo 4096. Each is placed by the STATUS frame that follows it
+# (STATUS carries the simulated time in ms, so its tick, and comes at most 100 ticks later; a
+# frame shares or precedes its tick), or by the last STATUS before it at the end: so even an
+# outage longer than 4096 ticks cannot shift a frame by a whole wrap.
+status_ticks = [(i, round(d["sim_time"] * 1000)) for i, (_, n, d) in enumerate(frames) if n == "STATUS"]
+
+
+def tick_of(i, wrapped):
+    after = next((t for j, t in status_ticks if j > i), None)
+    if after is not None:
+        return after - ((after - wrapped) % 4096)
+    before = max((t for j, t in status_ticks if j < i), default=0)
+    return before + ((wrapped - before) % 4096)
+
+
+seq_of = {i: tick_of(i, int(d["tick"])) for i, (_, n, d) in enumerate(frames) if n != "STATUS"}
 matched = {"ENCODER": 0, "LASER": 0, "GIMBAL": 0}
-last_seq = {}
 bad = []
-for _, name, d in frames:
+for i, (_, name, d) in enumerate(frames):
     if name == "STATUS":
         continue
-    prev = last_seq.get(name, 0)
-    seq = prev + ((int(d["tick"]) - prev) % 4096)
-    last_seq[name] = seq
+    seq = seq_of[i]
     s = samples.get(seq)
     if s is None:
         bad.append(f"{name} tick {seq} has no iceoryx2 sample")
@@ -77,16 +89,12 @@ r = json.loads((out / "report.json").read_text())
 can = r["can"]
 
 # The interface went down for about a second: a gap of many ticks, then frames again.
-seqs = []
-prev = 0
-for _, n, d in frames:
-    if n == "ENCODER":
-        prev = prev + ((int(d["tick"]) - prev) % 4096)
-        seqs.append(prev)
+seqs = [seq_of[i] for i, (_, n, _) in enumerate(frames) if n == "ENCODER"]
 gaps = [b - a for a, b in zip(seqs, seqs[1:])]
 biggest = max(gaps)
 after = len(seqs) - gaps.index(biggest) - 1
 check(biggest >= 100, f"a gap of {biggest} ticks while vcan0 was down")
+check(seqs[-1] >= TICKS - 100, f"ENCODER frames ran to the end of the run (the last at tick {seqs[-1]} of {TICKS})")
 check(can["reopened"] >= 1 and after >= 50,
       f"frames resumed after the interface came back ({after} ENCODER frames, {can['reopened']} reopen(s))")
 check(can["enabled"] and can["interface"] == "vcan0", "the report names vcan0")

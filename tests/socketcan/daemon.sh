@@ -9,7 +9,7 @@ cd "$(dirname "$0")/../.."
 out=$1
 bin=${RIG_SIM_BIN:-target/release}
 . tests/socketcan/lib.sh
-duration_s=16   # long enough for start-up, the commands and the down/up under TCG
+duration_s=24   # long enough for start-up, the commands, the outage and the recovery under TCG
 pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
 trap cleanup EXIT
