@@ -345,40 +345,30 @@ fn bad_options_and_config_give_named_errors() {
         assert!(err.contains(needle), "{args:?}: {err}");
     }
     let bad = temp("bad.toml");
-    std::fs::write(&bad, "[realtime]\nrate-hz = 1000\npriority = 0\n").unwrap();
-    let out = output(
-        RIG_SIM,
-        &[
-            "run",
-            "--config",
-            bad.to_str().unwrap(),
-            "--no-can",
-            "--duration",
-            "1",
-            "--instance",
-            &inst,
-        ],
-    );
+    let run_bad = |text: &str| {
+        std::fs::write(&bad, text).unwrap();
+        output(
+            RIG_SIM,
+            &[
+                "run",
+                "--config",
+                bad.to_str().unwrap(),
+                "--no-can",
+                "--duration",
+                "1",
+                "--instance",
+                &inst,
+            ],
+        )
+    };
+    let out = run_bad("[realtime]\nrate-hz = 1000\npriority = 0\n");
     assert_eq!(out.status.code(), Some(1));
     assert!(
         stderr(&out).contains("realtime.priority"),
         "{}",
         stderr(&out)
     );
-    std::fs::write(&bad, "[can]\nbitrate = 5\n").unwrap();
-    let out = output(
-        RIG_SIM,
-        &[
-            "run",
-            "--config",
-            bad.to_str().unwrap(),
-            "--no-can",
-            "--duration",
-            "1",
-            "--instance",
-            &inst,
-        ],
-    );
+    let out = run_bad("[can]\nbitrate = 5\n");
     assert!(stderr(&out).contains("bitrate"), "{}", stderr(&out));
 }
 

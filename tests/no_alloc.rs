@@ -86,7 +86,9 @@ mod daemon_loop {
     use rig_sim::ctl::link::CtlLink;
     use rig_sim::daemon::limits;
     use rig_sim::daemon::player::Player;
-    use rig_sim::daemon::tick::{FrameDividers, LoopSettings, Observer, Ports, TickLoop};
+    use rig_sim::daemon::tick::{
+        FrameDividers, LoopSettings, Observer, Ports, SampleSink, TickLoop,
+    };
     use rig_sim::ipc::handoff::Handoff;
     use rig_sim::ipc::publisher::SamplePublisher;
     use rig_sim::ipc::{self, CommandMessage};
@@ -257,8 +259,11 @@ mod daemon_loop {
         let recorder = Recorder::start(&dir, "vcan0", 0, true).unwrap();
         let ports = Ports {
             commands: Some(command_sub),
-            publisher: publisher.as_ref(),
-            handoff: handoff.as_ref(),
+            samples: match (&publisher, &handoff) {
+                (Some(p), _) => Some(SampleSink::Publish(p)),
+                (None, Some(h)) => Some(SampleSink::Handoff(h)),
+                (None, None) => None,
+            },
             can: Some(can),
             ctl: Some(&ctl),
             record: Some(&recorder),

@@ -37,7 +37,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::{Instant, SystemTime};
-use tick::{FrameDividers, LoopSettings, NoObserver, Observer, Ports, TickLoop};
+use tick::{FrameDividers, LoopSettings, NoObserver, Observer, Ports, SampleSink, TickLoop};
 
 /// Where CAN comes from.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -479,8 +479,11 @@ fn loop_thread(
     );
     let ports = Ports {
         commands: Some(commands),
-        publisher: publisher.as_ref(),
-        handoff: out.handoff,
+        samples: match (&publisher, out.handoff) {
+            (Some(p), _) => Some(SampleSink::Publish(p)),
+            (None, Some(h)) => Some(SampleSink::Handoff(h)),
+            (None, None) => None,
+        },
         can: out.can,
         ctl: Some(out.ctl),
         record: out.record,

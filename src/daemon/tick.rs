@@ -57,10 +57,8 @@ pub struct LoopSettings {
 /// absent.
 pub struct Ports<'a> {
     pub commands: Option<CommandSubscriber>,
-    /// The sample sink: every step's sample, published from this thread ...
-    pub publisher: Option<&'a SamplePublisher>,
-    /// ... or, as fast as possible in lockstep, handed to a publisher thread.
-    pub handoff: Option<&'a Handoff>,
+    /// Where every step's sample goes.
+    pub samples: Option<SampleSink<'a>>,
     pub can: Option<&'a CanLink>,
     /// `rig-sim ctl` requests from the control thread.
     pub ctl: Option<&'a CtlLink>,
@@ -70,6 +68,40 @@ pub struct Ports<'a> {
     /// an as-fast-as-possible lockstep run, where a wake-up per tick would cost more than the
     /// tick itself). The recorder wakes its thread itself when its queue is full.
     pub wake_every_ticks: u64,
+}
+
+/// The sample sink: published from this thread, or (as fast as possible in lockstep) handed
+/// to a publisher thread.
+#[derive(Clone, Copy)]
+pub enum SampleSink<'a> {
+    Publish(&'a SamplePublisher),
+    Handoff(&'a Handoff),
+}
+
+impl SampleSink<'_> {
+    #[inline]
+    fn send(self, sample: StateSample) {
+        match self {
+            Self::Publish(p) => p.publish(sample),
+            Self::Handoff(h) => h.push_waiting(sample),
+        }
+    }
+
+    /// Once per tick: the tick event (the publisher thread notifies per batch itself).
+    #[inline]
+    fn end_of_tick(self) {
+        if let Self::Publish(p) = self {
+            p.notify();
+        }
+    }
+
+    /// With the other helper threads, every `wake_every_ticks`.
+    #[inline]
+    fn wake(self) {
+        if let Self::Handoff(h) = self {
+            h.wake();
+        }
+    }
 }
 
 /// Called after every tick (a no-op in the daemon; tests use it to watch the loop).
@@ -180,16 +212,16 @@ impl<'a> TickLoop<'a> {
                 // Lockstep: the rig's software runs on simulated time too (see seen_overruns).
                 publish_ns += self.publish(&reading, late && self.clock.is_wall());
             }
-            if let Some(p) = self.ports.publisher {
-                p.notify();
+            if let Some(s) = self.ports.samples {
+                s.end_of_tick();
             }
             if self
                 .counters
                 .ticks
                 .is_multiple_of(self.ports.wake_every_ticks.max(1))
             {
-                if let Some(h) = self.ports.handoff {
-                    h.wake();
+                if let Some(s) = self.ports.samples {
+                    s.wake();
                 }
                 if let Some(can) = self.ports.can
                     && std::mem::take(&mut self.can_pending)
@@ -292,10 +324,8 @@ impl<'a> TickLoop<'a> {
         let started = monotonic_ns();
         let tick = self.counters.ticks;
         let sample = StateSample::new(r, tick, started, self.seen_overruns(), late);
-        if let Some(h) = self.ports.handoff {
-            h.push_waiting(sample);
-        } else if let Some(p) = self.ports.publisher {
-            p.publish(sample);
+        if let Some(s) = self.ports.samples {
+            s.send(sample);
         }
         if let Some(rec) = self.ports.record {
             rec.push(Record::Sample(sample));

@@ -35,10 +35,12 @@ impl Handoff {
             move || {
                 let [_, _, name] = super::daemon_node_names(&inst);
                 let node = node(&name)?;
-                let publisher = SamplePublisher::create(&node, &inst, subscriber_buffer, tick)?;
+                let mut publisher = SamplePublisher::create(&node, &inst, subscriber_buffer, tick)?;
+                // Its counters are the ones the daemon reads.
+                publisher.stats = st;
                 Ok((node, publisher))
             },
-            move |(_node, publisher), stop| publish_loop(&publisher, &q, stop, &st),
+            move |(_node, publisher), stop| publish_loop(&publisher, &q, stop),
         )?;
         Ok(Self {
             queue,
@@ -58,12 +60,7 @@ impl Handoff {
     }
 }
 
-fn publish_loop(
-    publisher: &SamplePublisher,
-    queue: &ArrayQueue<StateSample>,
-    stop: &AtomicBool,
-    stats: &PublishStats,
-) {
+fn publish_loop(publisher: &SamplePublisher, queue: &ArrayQueue<StateSample>, stop: &AtomicBool) {
     loop {
         let stopping = stop.load(Relaxed);
         let mut any = false;
@@ -73,13 +70,6 @@ fn publish_loop(
         }
         if any {
             publisher.notify();
-        }
-        for (mine, theirs) in [
-            (&stats.published, &publisher.stats.published),
-            (&stats.errors, &publisher.stats.errors),
-            (&stats.notified, &publisher.stats.notified),
-        ] {
-            mine.store(theirs.load(Relaxed), Relaxed);
         }
         if stopping {
             // iceoryx2 takes back what a publisher sent when it goes away.

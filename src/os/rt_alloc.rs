@@ -115,6 +115,10 @@ impl RtAllocator<System> {
 /// # Safety
 /// The caller owns the pool (its thread's `ON_POOL` is set).
 unsafe fn drain_foreign(pool: &mut Pool) {
+    // Nearly always empty: a plain load, no read-modify-write, on every allocation.
+    if SHARED.foreign.load(Ordering::Relaxed).is_null() {
+        return;
+    }
     let mut p = SHARED.foreign.swap(ptr::null_mut(), Ordering::Acquire);
     while !p.is_null() {
         // SAFETY: every entry is a pool block another thread wrote a ForeignFree into.
