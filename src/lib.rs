@@ -5,6 +5,7 @@
 //! - [`integrator`]: the fixed-step RK4 the daemon and the offline simulator share.
 //! - [`analysis`]: eigenvalues, critical speed, stability maps, gear-ratio design.
 //! - [`config`]: `config/rig.toml`, loaded and validated.
+//! - [`layout`]: the iceoryx2 payloads' layouts as data (`rig-sim ipc layout`).
 
 pub mod analysis;
 pub mod can;
@@ -15,6 +16,7 @@ pub mod daemon;
 pub mod faults;
 pub mod integrator;
 pub mod ipc;
+pub mod layout;
 pub mod model;
 pub mod os;
 pub mod plot;

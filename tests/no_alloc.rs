@@ -86,6 +86,7 @@ mod daemon_loop {
     use rig_sim::ctl::link::CtlLink;
     use rig_sim::daemon::limits;
     use rig_sim::daemon::player::Player;
+    use rig_sim::daemon::stats::{self, StatsLink, StatsOptions};
     use rig_sim::daemon::tick::{
         FrameDividers, LoopSettings, Observer, Ports, SampleSink, TickLoop,
     };
@@ -257,6 +258,25 @@ mod daemon_loop {
         let dir =
             std::env::temp_dir().join(format!("rig-sim-noalloc-{}-{tag}", std::process::id()));
         let recorder = Recorder::start(&dir, "vcan0", 0, true).unwrap();
+        // Statistics every 100 ticks: the loop hands intervals over 83 times, faster than the
+        // statistics thread takes them back, so it also runs out of empty boxes.
+        let stats_link = std::sync::Arc::new(StatsLink::new(100.0));
+        let stats_sub = ipc::stats_service(&node, &instance)
+            .unwrap()
+            .subscriber_builder()
+            .create()
+            .unwrap();
+        let stats_thread = stats::start(
+            StatsOptions {
+                instance: instance.clone(),
+                rate_hz: 100.0,
+                wall_clock: false,
+                can: None,
+                published: None,
+            },
+            stats_link.clone(),
+        )
+        .unwrap();
         let ports = Ports {
             commands: Some(command_sub),
             samples: match (&publisher, &handoff) {
@@ -268,6 +288,7 @@ mod daemon_loop {
             ctl: Some(&ctl),
             record: Some(&recorder),
             wake_every_ticks: 1,
+            stats: Some(&stats_link),
         };
         let clock = Clock::start(ClockKind::Virtual { time_scale: 0.0 });
         let mut lp = TickLoop::new(rig, clock, settings, ports, &stop, player);
@@ -306,6 +327,23 @@ mod daemon_loop {
         let counters = lp.counters;
         let faults = lp.player.counts;
         drop(lp);
+        // The statistics thread publishes beside the loop: wait for a message (a count).
+        let waited = std::time::Instant::now();
+        let mut last_stats = None;
+        while last_stats.is_none() && waited.elapsed() < std::time::Duration::from_secs(30) {
+            while let Ok(Some(m)) = stats_sub.receive() {
+                last_stats = Some(*m.payload());
+            }
+            std::thread::yield_now();
+        }
+        drop(stats_thread);
+        let last_stats = last_stats.expect("the statistics thread published");
+        assert!(
+            last_stats.ticks >= 100 && last_stats.ticks.is_multiple_of(100),
+            "{}",
+            last_stats.ticks
+        );
+        assert_eq!(last_stats.since_start[0].count, last_stats.ticks);
         let record_stats = recorder.stats.clone();
         drop(recorder);
         let _ = std::fs::remove_dir_all(&dir);

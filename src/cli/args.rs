@@ -29,6 +29,23 @@ pub enum Command {
     Ctl(CtlArgs),
     /// Send a recorded session's frames (a candump log) onto a CAN interface.
     Replay(ReplayArgs),
+    /// The iceoryx2 interfaces: `ipc layout` prints every payload's layout.
+    #[command(subcommand)]
+    Ipc(Ipc),
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Ipc {
+    /// Every iceoryx2 payload: type name, size, alignment and each field's offset, size and
+    /// type (what a C, C++ or Python client must declare).
+    Layout(LayoutArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct LayoutArgs {
+    /// JSON instead of the table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args, Debug)]

@@ -14,8 +14,9 @@ use crate::config::RigConfig;
 use crate::model::RigModel;
 use crate::model::Rotor;
 use crate::model::rig::Setup;
-use args::{Analyze, Cli, Command, ModelArgs, SetupArgs};
+use args::{Analyze, Cli, Command, Ipc, ModelArgs, SetupArgs};
 use clap::Parser;
+use std::io::Write;
 use std::process::ExitCode;
 
 /// Exit codes (also in the README).
@@ -65,10 +66,22 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Analyze(Analyze::Campbell(a)) => nonlinear::campbell(&a),
         Command::Simulate(a) => simulate::run(&a),
         Command::Replay(a) => replay::run(&a),
+        Command::Ipc(Ipc::Layout(a)) => layout(&a),
         Command::Run(_) | Command::Ctl(_) => {
             unreachable!("handled in main: they have their own exit codes")
         }
     }
+}
+
+fn layout(a: &args::LayoutArgs) -> anyhow::Result<()> {
+    let l = crate::layout::all();
+    let text = match a.json {
+        true => serde_json::to_string_pretty(&l)? + "\n",
+        false => crate::layout::table(&l),
+    };
+    let mut out = output::create(std::path::Path::new("-"))?;
+    out.write_all(text.as_bytes())?;
+    Ok(out.flush()?)
 }
 
 /// The config and the model it describes, with the command line's overrides.

@@ -36,7 +36,7 @@ pub fn start(o: ServerOptions, link: Arc<CtlLink>) -> anyhow::Result<Worker> {
     Worker::spawn_after(
         "rig-sim-ctl",
         move || {
-            let [_, name, _] = ipc::daemon_node_names(&instance);
+            let [_, name, ..] = ipc::daemon_node_names(&instance);
             let node = ipc::node(&name)?;
             let server = control_service(&node, &instance, true)?
                 .server_builder()

@@ -38,7 +38,47 @@ impl Default for Histograms {
     }
 }
 
+/// What one tick measured, ns.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct TickTimes {
+    pub wakeup_latency: u64,
+    /// None for the first tick.
+    pub period: Option<u64>,
+    pub compute: u64,
+    pub publish: u64,
+}
+
 impl Histograms {
+    /// Records one tick (no allocation: saturating at the top of the range).
+    #[inline]
+    pub fn record(&mut self, t: &TickTimes) {
+        self.wakeup_latency.saturating_record(t.wakeup_latency);
+        if let Some(p) = t.period {
+            self.period.saturating_record(p);
+        }
+        self.compute.saturating_record(t.compute);
+        self.publish.saturating_record(t.publish);
+    }
+
+    pub fn reset(&mut self) {
+        self.wakeup_latency.reset();
+        self.period.reset();
+        self.compute.reset();
+        self.publish.reset();
+    }
+
+    /// Adds another run's counts (same bounds: no allocation).
+    pub fn add(&mut self, other: &Self) {
+        for (mine, theirs) in [
+            (&mut self.wakeup_latency, &other.wakeup_latency),
+            (&mut self.period, &other.period),
+            (&mut self.compute, &other.compute),
+            (&mut self.publish, &other.publish),
+        ] {
+            mine.add(theirs).expect("histograms of the same bounds add");
+        }
+    }
+
     pub fn get(&self, name: &str) -> Option<&Histogram<u64>> {
         match name {
             "wakeup_latency" => Some(&self.wakeup_latency),

@@ -5,6 +5,7 @@ pub mod budget;
 pub mod histograms;
 pub mod player;
 pub mod report;
+pub mod stats;
 pub mod tick;
 
 mod plan;
@@ -33,6 +34,7 @@ use budget::Budget;
 use player::Player;
 use report::RecordSummary;
 use report::{CanSummary, IpcSummary, Report};
+use stats::{StatsLink, StatsOptions};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -293,6 +295,17 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         )?),
         false => None,
     };
+    let stats_link = Arc::new(StatsLink::new(c.realtime.rate_hz));
+    let stats_thread = stats::start(
+        StatsOptions {
+            instance: opts.instance.clone(),
+            rate_hz: c.realtime.rate_hz,
+            wall_clock,
+            can: link.as_ref().map(|l| l.stats.clone()),
+            published: handoff.as_ref().map(|h| h.stats.clone()),
+        },
+        stats_link.clone(),
+    )?;
     started_up_so_far(stop)?;
     let thread_opts = ThreadOptions {
         cpu: c.realtime.cpu,
@@ -313,6 +326,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
                     can: link.as_ref(),
                     ctl: &ctl_link,
                     record: recorder.as_ref(),
+                    stats: &stats_link,
                 };
                 loop_thread(
                     rig,
@@ -334,6 +348,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     report.realtime = result.realtime;
     report.faults = result.faults;
     drop(ctl_thread);
+    drop(stats_thread);
     if let Some(r) = recorder {
         let (dir, stats) = (r.dir.clone(), r.stats.clone());
         // Dropping it writes what is queued and flushes the files.
@@ -416,6 +431,7 @@ struct LoopOutputs<'a> {
     can: Option<&'a CanLink>,
     ctl: &'a CtlLink,
     record: Option<&'a Recorder>,
+    stats: &'a StatsLink,
 }
 
 /// The real-time thread: enter real time, open the iceoryx2 ports here (their node belongs to
@@ -472,6 +488,10 @@ fn loop_thread(
             None
         }
     };
+    let _ = out.stats.realtime.set(rt.clone());
+    if let Some(p) = &publisher {
+        let _ = out.stats.published.set(p.stats.clone());
+    }
     eprintln!(
         "rig-sim: publishing on iceoryx2 service {}, commands on {}",
         ipc::service_name(&t.instance, "state"),
@@ -487,6 +507,7 @@ fn loop_thread(
         can: out.can,
         ctl: Some(out.ctl),
         record: out.record,
+        stats: Some(out.stats),
         wake_every_ticks: match t.clock {
             ClockKind::Virtual { time_scale } if time_scale <= 0.0 => LOCKSTEP_WAKE_EVERY_TICKS,
             _ => 1,
@@ -535,7 +556,7 @@ type LoopPorts = (
 );
 
 fn loop_ports(t: &ThreadOptions, publish: bool) -> anyhow::Result<LoopPorts> {
-    let [name, _, _] = ipc::daemon_node_names(&t.instance);
+    let [name, ..] = ipc::daemon_node_names(&t.instance);
     let node = ipc::node(&name)?;
     let commands = ipc::command_service(&node, &t.instance)?
         .subscriber_builder()

@@ -14,8 +14,9 @@
 //! stay contiguous), at most `max_catch_up_steps`; periods beyond that are skipped and counted,
 //! and the deadline moves to the next period still ahead, as cyclictest does.
 
-use super::histograms::Histograms;
+use super::histograms::{Histograms, TickTimes};
 use super::player::Player;
+use super::stats::{Interval, StatsLink};
 use crate::can::CommandDecoder;
 use crate::can::RawFrame;
 use crate::can::frames::{self, StatusInfo};
@@ -68,6 +69,8 @@ pub struct Ports<'a> {
     /// an as-fast-as-possible lockstep run, where a wake-up per tick would cost more than the
     /// tick itself). The recorder wakes its thread itself when its queue is full.
     pub wake_every_ticks: u64,
+    /// The live statistics: a second's histograms and a snapshot, handed over each second.
+    pub stats: Option<&'a StatsLink>,
 }
 
 /// The sample sink: published from this thread, or (as fast as possible in lockstep) handed
@@ -127,6 +130,10 @@ pub struct TickLoop<'a> {
     last: Reading,
     frame_counters: [u8; 4],
     dropped_at_last_status: u64,
+    /// The statistics interval now filling, and the tick that ends it.
+    interval: Option<Box<Interval>>,
+    interval_ends: u64,
+    interval_started: u64,
     /// Frames queued since the CAN thread was last woken (at 10 kHz with 1 kHz frames, nine
     /// ticks in ten queue none and need no wake-up system call).
     can_pending: bool,
@@ -141,6 +148,8 @@ impl<'a> TickLoop<'a> {
         stop: &'a AtomicBool,
         player: Player,
     ) -> Self {
+        let interval = ports.stats.and_then(|l| l.empty.pop());
+        let interval_ends = ports.stats.map_or(u64::MAX, |l| l.ticks_per_interval);
         Self {
             player,
             last: Reading::default(),
@@ -155,6 +164,9 @@ impl<'a> TickLoop<'a> {
             frame_counters: [0; 4],
             dropped_at_last_status: 0,
             can_pending: false,
+            interval,
+            interval_ends,
+            interval_started: 0,
         }
     }
 
@@ -175,12 +187,11 @@ impl<'a> TickLoop<'a> {
             deadline += period;
             let woke = self.clock.wait_until(deadline);
             let started = monotonic_ns();
-            let h = &mut self.histograms;
-            h.wakeup_latency
-                .saturating_record(woke.saturating_sub(deadline));
-            if let Some(previous) = last_wake {
-                h.period.saturating_record(woke - previous);
-            }
+            let mut times = TickTimes {
+                wakeup_latency: woke.saturating_sub(deadline),
+                period: last_wake.map(|previous| woke - previous),
+                ..TickTimes::default()
+            };
             last_wake = Some(woke);
 
             let mut steps = 1;
@@ -232,13 +243,38 @@ impl<'a> TickLoop<'a> {
                     r.wake();
                 }
             }
-            self.histograms.publish.saturating_record(publish_ns);
-            self.histograms
-                .compute
-                .saturating_record(monotonic_ns() - started);
+            times.publish = publish_ns;
+            times.compute = monotonic_ns() - started;
+            self.histograms.record(&times);
+            if let Some(i) = &mut self.interval {
+                i.histograms.record(&times);
+            }
+            if self.counters.ticks >= self.interval_ends {
+                self.end_interval();
+            }
             observer.after_tick(self.counters.ticks);
         }
         self.counters.loop_wall_ns = monotonic_ns() - loop_started;
+    }
+
+    /// Hands the full statistics interval over and takes an empty one; when the statistics
+    /// thread has none to give back yet, this interval goes on filling until the next.
+    fn end_interval(&mut self) {
+        let Some(link) = self.ports.stats else {
+            return;
+        };
+        self.interval_ends = self.counters.ticks + link.ticks_per_interval;
+        let Some(fresh) = link.empty.pop() else {
+            return;
+        };
+        let snapshot = self.snapshot();
+        if let Some(mut full) = self.interval.replace(fresh) {
+            full.snapshot = snapshot;
+            full.ticks = self.counters.ticks - self.interval_started;
+            // Cannot fail: the queues hold every box there is.
+            let _ = link.full.push(full);
+        }
+        self.interval_started = self.counters.ticks;
     }
 
     fn take_commands(&mut self) {

@@ -33,7 +33,7 @@ impl Handoff {
         let thread = Worker::spawn_after(
             "rig-sim-publish",
             move || {
-                let [_, _, name] = super::daemon_node_names(&inst);
+                let [_, _, name, _] = super::daemon_node_names(&inst);
                 let node = node(&name)?;
                 let mut publisher = SamplePublisher::create(&node, &inst, subscriber_buffer, tick)?;
                 // Its counters are the ones the daemon reads.

@@ -1,12 +1,14 @@
 //! iceoryx2 services of one rig-sim instance: `rig-sim/<instance>/state` (a sample per tick),
 //! `rig-sim/<instance>/command` (commands the daemon reads each tick) and
-//! `rig-sim/<instance>/tick` (an optional event per tick). The daemon and every peer build the
+//! `rig-sim/<instance>/tick` (an optional event per tick), `rig-sim/<instance>/stats` (the
+//! live statistics, once a second). The daemon and every peer build the
 //! services through these functions, so their settings always agree.
 
 pub mod csv;
 pub mod handoff;
 pub mod payload;
 pub mod publisher;
+pub mod stats;
 
 pub use payload::{CommandMessage, StateSample};
 
@@ -30,6 +32,8 @@ pub const PUBLISHER_LINGER: std::time::Duration = std::time::Duration::from_mill
 /// Room for peers: DAQ tools, probes, recorders.
 const MAX_SUBSCRIBERS: usize = 16;
 const MAX_COMMAND_PUBLISHERS: usize = 16;
+/// Statistics messages a subscriber may fall behind.
+const STATS_BUFFER: usize = 8;
 /// Commands queued between two ticks before the oldest is lost.
 const COMMAND_BUFFER: usize = 64;
 
@@ -105,6 +109,15 @@ pub fn command_service(
     )
 }
 
+/// The statistics service: one publisher (the daemon's statistics thread); a subscriber
+/// that falls more than a few messages behind loses the oldest.
+pub fn stats_service(
+    node: &Node<ipc::Service>,
+    instance: &str,
+) -> anyhow::Result<PortFactory<ipc::Service, stats::StatsMessage, ()>> {
+    pubsub_service(node, instance, "stats", 1, STATS_BUFFER)
+}
+
 pub fn tick_event(
     node: &Node<ipc::Service>,
     instance: &str,
@@ -140,13 +153,14 @@ pub fn command_publisher(
 
 /// The node names of one daemon instance: its loop (which publishes the samples and reads
 /// the commands), its control thread and, in an as-fast-as-possible lockstep run, its
-/// publisher thread.
-pub fn daemon_node_names(instance: &str) -> [String; 3] {
+/// publisher thread, and its statistics thread.
+pub fn daemon_node_names(instance: &str) -> [String; 4] {
     [
         format!("rig-sim-{instance}"),
         format!("rig-sim-{instance}-ctl"),
         // As fast as possible in lockstep only (docs/realtime.md).
         format!("rig-sim-{instance}-publish"),
+        format!("rig-sim-{instance}-stats"),
     ]
 }
 

@@ -1,0 +1,250 @@
+//! The live statistics: every second of loop time the real-time loop hands its interval's
+//! histograms and a snapshot to the statistics thread (a swap of preallocated boxes through
+//! lock-free queues: no allocation, no lock on the loop), which adds them to its totals and
+//! publishes one [`StatsMessage`] on `rig-sim/<instance>/stats`.
+
+use super::histograms::Histograms;
+use crate::can::io::CanStats;
+use crate::ipc::publisher::PublishStats;
+use crate::ipc::stats::{
+    CanCounters, FaultStats, HistogramStats, MAX_FAULTS, StatsMessage, flags, wakeup_bucket,
+};
+use crate::ipc::{self, stats_service};
+use crate::os::clock::monotonic_ns;
+use crate::os::realtime::RtStatus;
+use crate::telemetry::Snapshot;
+use crate::worker::Worker;
+use crossbeam::queue::ArrayQueue;
+use std::sync::atomic::Ordering::Relaxed;
+use std::sync::{Arc, OnceLock};
+use std::time::Duration;
+
+/// Interval boxes in circulation: one filling on the loop, the rest full or empty. The
+/// queues hold them all, so the loop's pushes never fail (and never drop a box there).
+const BOXES: usize = 4;
+/// How often the thread looks for full intervals.
+const POLL: Duration = Duration::from_millis(20);
+
+/// One interval's measurements, filled by the loop.
+pub struct Interval {
+    pub histograms: Histograms,
+    pub snapshot: Snapshot,
+    /// Ticks it covers.
+    pub ticks: u64,
+}
+
+/// The queues between the loop and the statistics thread, and what the loop thread learns
+/// before its first tick.
+pub struct StatsLink {
+    pub full: ArrayQueue<Box<Interval>>,
+    pub empty: ArrayQueue<Box<Interval>>,
+    /// Ticks per interval: the rate, one second of loop time.
+    pub ticks_per_interval: u64,
+    /// The real-time set-up the loop thread got.
+    pub realtime: OnceLock<RtStatus>,
+    /// The counters of the loop's own publisher (set before the first tick).
+    pub published: OnceLock<Arc<PublishStats>>,
+}
+
+impl StatsLink {
+    pub fn new(rate_hz: f64) -> Self {
+        let empty = ArrayQueue::new(BOXES);
+        for _ in 0..BOXES {
+            let _ = empty.push(Box::new(Interval {
+                histograms: Histograms::default(),
+                snapshot: Snapshot::default(),
+                ticks: 0,
+            }));
+        }
+        Self {
+            full: ArrayQueue::new(BOXES),
+            empty,
+            ticks_per_interval: rate_hz.round().max(1.0) as u64,
+            realtime: OnceLock::new(),
+            published: OnceLock::new(),
+        }
+    }
+}
+
+/// What the statistics thread knows from the start.
+pub struct StatsOptions {
+    pub instance: String,
+    pub rate_hz: f64,
+    pub wall_clock: bool,
+    pub can: Option<Arc<CanStats>>,
+    /// The lockstep publisher thread's counters (else the loop's, through the link).
+    pub published: Option<Arc<PublishStats>>,
+}
+
+/// Starts the statistics thread and waits until its publisher exists.
+pub fn start(o: StatsOptions, link: Arc<StatsLink>) -> anyhow::Result<Worker> {
+    let instance = o.instance.clone();
+    Worker::spawn_after(
+        "rig-sim-stats",
+        move || {
+            let [.., name] = ipc::daemon_node_names(&instance);
+            let node = ipc::node(&name)?;
+            let publisher = stats_service(&node, &instance)?
+                .publisher_builder()
+                .create()
+                .map_err(|e| anyhow::anyhow!("iceoryx2 stats publisher: {e:?}"))?;
+            Ok((node, publisher))
+        },
+        move |(_node, publisher), stop| {
+            let mut totals = Totals::new();
+            while !stop.load(Relaxed) {
+                if let Some(m) = totals.take(&link, &o) {
+                    let _ = publisher.send_copy(m);
+                }
+                std::thread::park_timeout(POLL);
+            }
+            // The last interval's totals, for a subscriber still reading.
+            if let Some(m) = totals.take(&link, &o) {
+                let _ = publisher.send_copy(m);
+            }
+            std::thread::sleep(ipc::PUBLISHER_LINGER);
+        },
+    )
+}
+
+struct Totals {
+    since_start: Histograms,
+    sequence: u64,
+    buckets: [u64; crate::ipc::stats::WAKEUP_BUCKETS],
+}
+
+fn stats_of(h: &hdrhistogram::Histogram<u64>) -> HistogramStats {
+    let at = |q: f64| {
+        if h.is_empty() {
+            0
+        } else {
+            h.value_at_quantile(q)
+        }
+    };
+    HistogramStats {
+        count: h.len(),
+        p50_ns: at(0.5),
+        p90_ns: at(0.9),
+        p99_ns: at(0.99),
+        p999_ns: at(0.999),
+        max_ns: if h.is_empty() { 0 } else { h.max() },
+    }
+}
+
+fn all_stats(h: &Histograms) -> [HistogramStats; 4] {
+    h.all().map(|(_, h)| stats_of(h))
+}
+
+impl Totals {
+    fn new() -> Self {
+        Self {
+            since_start: Histograms::default(),
+            sequence: 0,
+            buckets: [0; crate::ipc::stats::WAKEUP_BUCKETS],
+        }
+    }
+
+    /// Takes every full interval back from the loop; the message for the newest, if any.
+    fn take(&mut self, link: &StatsLink, o: &StatsOptions) -> Option<StatsMessage> {
+        let mut newest = None;
+        while let Some(mut interval) = link.full.pop() {
+            self.since_start.add(&interval.histograms);
+            for v in interval.histograms.wakeup_latency.iter_recorded() {
+                self.buckets[wakeup_bucket(v.value_iterated_to())] += v.count_at_value();
+            }
+            newest = Some((
+                all_stats(&interval.histograms),
+                interval.snapshot,
+                interval.ticks,
+            ));
+            interval.histograms.reset();
+            let _ = link.empty.push(interval);
+        }
+        let (last, snapshot, interval_ticks) = newest?;
+        self.sequence += 1;
+        Some(self.message(link, o, last, &snapshot, interval_ticks))
+    }
+
+    fn message(
+        &self,
+        link: &StatsLink,
+        o: &StatsOptions,
+        last: [HistogramStats; 4],
+        s: &Snapshot,
+        interval_ticks: u64,
+    ) -> StatsMessage {
+        let c = &s.counters;
+        let published = o.published.as_ref().or(link.published.get());
+        let mut m = StatsMessage {
+            sequence: self.sequence,
+            wall_time_ns: monotonic_ns(),
+            ticks: s.tick,
+            sim_time_s: s.sim_time_s,
+            rate_hz: o.rate_hz,
+            interval_ticks,
+            since_start: all_stats(&self.since_start),
+            last_interval: last,
+            overruns: c.overruns,
+            catch_up_steps: c.catch_up_steps,
+            skipped_periods: c.skipped_periods,
+            commands_applied: c.commands_applied,
+            commands_rejected_ipc: c.commands_rejected_ipc,
+            commands_rejected_can: c.commands_rejected_can,
+            samples_published: published.map_or(0, |p| p.published.load(Relaxed)),
+            samples_publish_errors: published.map_or(0, |p| p.errors.load(Relaxed)),
+            can: o.can.as_deref().map_or_else(Default::default, can_counters),
+            speed_m_s: s.speed_m_s,
+            setpoint_m_s: s.setpoint_m_s,
+            rotor_rad_s: s.rotor_rad_s,
+            wakeup_buckets: self.buckets,
+            ..StatsMessage::default()
+        };
+        m.flags = state_flags(o, link.realtime.get(), s);
+        m.cpu = link
+            .realtime
+            .get()
+            .and_then(|r| r.pinned_cpu)
+            .map_or(-1, |c| c as i32);
+        let active = s.faults.iter().flatten().take(MAX_FAULTS);
+        for (slot, a) in m.faults.iter_mut().zip(active) {
+            let remaining_s = a
+                .until_tick
+                .map_or(-1.0, |t| t.saturating_sub(s.tick) as f64 / o.rate_hz);
+            let label = format!("{} {}", a.fault.target(), a.fault.kind());
+            *slot = FaultStats::new(a.id, &label, remaining_s);
+            m.faults_active += 1;
+        }
+        m
+    }
+}
+
+fn state_flags(o: &StatsOptions, rt: Option<&RtStatus>, s: &Snapshot) -> u32 {
+    let rt = rt.cloned().unwrap_or_default();
+    [
+        (o.wall_clock, flags::WALL_CLOCK),
+        (rt.memory_locked, flags::MEMORY_LOCKED),
+        (rt.sched_fifo, flags::SCHED_FIFO),
+        (rt.pinned_cpu.is_some(), flags::PINNED),
+        (rt.cpu_dma_latency_zero, flags::CPU_DMA_LATENCY_ZERO),
+        (o.can.is_some(), flags::CAN_ENABLED),
+        (s.gimbal_locked, flags::GIMBAL_LOCKED),
+        (s.rotor_driven, flags::ROTOR_DRIVEN),
+    ]
+    .into_iter()
+    .filter(|(on, _)| *on)
+    .fold(0, |f, (_, bit)| f | bit)
+}
+
+fn can_counters(c: &CanStats) -> CanCounters {
+    CanCounters {
+        sent: c.sent.load(Relaxed),
+        received: c.received.load(Relaxed),
+        dropped_queue_full: c.dropped_queue_full.load(Relaxed),
+        dropped_no_buffer: c.dropped_no_buffer.load(Relaxed),
+        dropped_interface_down: c.dropped_interface_down.load(Relaxed),
+        dropped_other: c.dropped_other.load(Relaxed),
+        dropped_unencodable: c.dropped_unencodable.load(Relaxed),
+        received_dropped_queue_full: c.received_dropped_queue_full.load(Relaxed),
+        reopened: c.reopened.load(Relaxed),
+    }
+}
