@@ -30,4 +30,7 @@ tests/socketcan/scenario.sh "$out"
 #    full queues both ways, replay of received and all frames.
 tests/socketcan/commands.sh "$out"
 
-echo "socketcan: 4 passed, 0 failed"
+# 5. The client kit's CanRig (Python): decoding and commands.
+tests/socketcan/clients.sh "$out"
+
+echo "socketcan: 5 passed, 0 failed"

@@ -1,0 +1,151 @@
+"""The daemon's CAN side, from Python: its frames on a SocketCAN interface, decoded with its
+DBC, and command frames encoded from the same DBC with each message's rolling counter."""
+
+import os
+import time
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python < 3.11
+    import tomli as tomllib
+
+import can
+import cantools
+
+from .errors import RigSimError
+
+#: The DBC the daemon uses unless its config names another (`[can] dbc`).
+DEFAULT_DBC = "rig.dbc"
+
+
+def _dbc_of(config):
+    """The DBC path a daemon config names, relative to the config file."""
+    with open(config, "rb") as f:
+        try:
+            c = tomllib.load(f)
+        except tomllib.TOMLDecodeError as e:
+            raise RigSimError(f"{config}: {e}") from None
+    name = c.get("can", {}).get("dbc", DEFAULT_DBC)
+    return os.path.join(os.path.dirname(os.path.abspath(config)), name), c.get("can", {}).get("interface")
+
+
+class CanRig:
+    """A python-can bus on ``iface`` and the cantools database of the daemon's config.
+
+    ``frames()`` yields each frame as a dict: ``name``, ``id``, ``timestamp`` and every
+    signal's value (scaled, in the DBC's units). The command methods encode from the DBC
+    and set the ``counter`` signal of each message to the next value of its rolling counter
+    (the daemon rejects a repeated one as stale). The daemon's default DBC carries no
+    checksum signal; a DBC whose command messages have one is refused here rather than
+    sent wrong.
+    """
+
+    def __init__(self, iface=None, config="config/rig.toml", dbc=None, fd=False):
+        path, configured_iface = _dbc_of(config) if dbc is None else (dbc, None)
+        try:
+            self.db = cantools.database.load_file(path)
+        except (OSError, cantools.database.UnsupportedDatabaseFormatError) as e:
+            raise RigSimError(f"cannot load the DBC {path}: {e}") from None
+        self.iface = iface or configured_iface or "vcan0"
+        try:
+            self.bus = can.Bus(interface="socketcan", channel=self.iface, fd=fd)
+        except (OSError, can.CanError) as e:
+            raise RigSimError(f"cannot open CAN interface {self.iface}: {e}") from None
+        self._counters = {}
+        self.sent = 0
+        self.received = 0
+        self.unknown = 0
+
+    # -- receiving -----------------------------------------------------------------------
+
+    def decode(self, msg):
+        """A python-can message as a dict, or None when its ID is not in the DBC."""
+        try:
+            m = self.db.get_message_by_frame_id(msg.arbitration_id)
+        except KeyError:
+            return None
+        values = m.decode(msg.data, decode_choices=False)
+        return {"name": m.name, "id": msg.arbitration_id, "timestamp": msg.timestamp, **values}
+
+    def frames(self, timeout=2.0, count=None, names=None):
+        """Decoded frames as they arrive (only the DBC messages in ``names``, if given);
+        ends after ``count`` frames or when none came for ``timeout`` seconds."""
+        taken = 0
+        while count is None or taken < count:
+            msg = self.bus.recv(timeout)
+            if msg is None:
+                return
+            d = self.decode(msg)
+            if d is None:
+                self.unknown += 1
+                continue
+            self.received += 1
+            if names is not None and d["name"] not in names:
+                continue
+            taken += 1
+            yield d
+
+    # -- sending -------------------------------------------------------------------------
+
+    def send(self, message, **signals):
+        """Encodes ``message`` (a DBC message name) with ``signals`` and the next rolling
+        counter, and sends it. Signals left out take 0 (or their DBC minimum)."""
+        m = self.db.get_message_by_name(message)
+        if any(s.name in ("crc", "checksum") for s in m.signals):
+            raise RigSimError(f"{message}: checksum signals are not supported by this client yet")
+        values = {}
+        for s in m.signals:
+            if s.name == "counter":
+                width = s.length
+                n = (self._counters.get(m.frame_id, -1) + 1) % (1 << width)
+                self._counters[m.frame_id] = n
+                values["counter"] = n
+            elif s.name in signals:
+                values[s.name] = signals.pop(s.name)
+            else:
+                values[s.name] = s.minimum if s.minimum is not None and s.minimum > 0 else 0
+        if signals:
+            raise RigSimError(f"{message} has no signal(s) {', '.join(sorted(signals))}")
+        data = m.encode(values, strict=True)
+        self.bus.send(
+            can.Message(
+                arbitration_id=m.frame_id,
+                is_extended_id=m.is_extended_frame,
+                is_fd=m.is_fd,
+                data=data,
+            )
+        )
+        self.sent += 1
+        return data
+
+    def set_speed(self, speed_m_s):
+        return self.send("SPEED_CMD", speed_setpoint=speed_m_s)
+
+    def gimbal(self, locked, rotor="passive", rotor_rad_s=0.0):
+        mode = {"passive": 0, "driven": 1}[rotor]
+        return self.send("GIMBAL_CMD", clamp=int(bool(locked)), rotor_mode=mode, rotor_speed=rotor_rad_s)
+
+    def kick(self, y_m, psi_rad=0.0):
+        return self.send("KICK_CMD", kick_y=y_m, kick_psi=psi_rad)
+
+    def reset(self):
+        return self.send("RESET_CMD", confirm=0xA5)
+
+    def close(self):
+        self.bus.shutdown()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def wait_for(rig, predicate, timeout=5.0):
+    """Reads decoded frames until ``predicate(frame)`` holds; the frame, or None."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for f in rig.frames(timeout=max(0.01, deadline - time.monotonic()), count=1):
+            if predicate(f):
+                return f
+    return None

@@ -1,0 +1,350 @@
+"""The daemon's iceoryx2 services, from Python: samples, statistics, commands, control."""
+
+import ctypes
+import os
+import time
+from dataclasses import dataclass
+
+import iceoryx2 as iox2
+import numpy as np
+
+from . import payloads as p
+from .errors import RigSimError
+
+#: iceoryx2 takes back what a publisher sent when it goes away; the command publisher stays
+#: this long after its last command (as the daemon's own tools do).
+PUBLISHER_LINGER_S = 0.2
+
+
+def service_name(instance, what):
+    return f"rig-sim/{instance}/{what}"
+
+
+def _node():
+    iox2.set_log_level(iox2.LogLevel.Error)
+    # rig-probe-*: the daemon removes what such a node leaves behind when it dies.
+    name = iox2.NodeName.new(f"rig-probe-py-{os.getpid()}-{time.monotonic_ns() % 1000000}")
+    return (
+        iox2.NodeBuilder.new()
+        .name(name)
+        .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
+        .create(iox2.ServiceType.Ipc)
+    )
+
+
+def _explain(instance, what, payload, error):
+    full = service_name(instance, what)
+    text = repr(error)
+    if "DoesNotExist" in text:
+        return f"no rig-sim daemon with instance `{instance}` is running (no iceoryx2 service {full})"
+    if "IncompatibleTypes" in text or "IncompatibleMessagingPattern" in text:
+        return (
+            f"iceoryx2 service {full} carries another payload than {payload.type_name()} "
+            f"({ctypes.sizeof(payload)} bytes, layout version {p.LAYOUT_VERSION}): the daemon "
+            f"and this client disagree on the layout (compare `rig-sim ipc layout`)"
+        )
+    return f"iceoryx2 service {full}: {text}"
+
+
+def open_publish_subscribe(node, instance, what, payload):
+    """Opens one of the daemon's publish-subscribe services (it must be running)."""
+    builder = node.service_builder(iox2.ServiceName.new(service_name(instance, what)))
+    try:
+        return builder.publish_subscribe(payload).open()
+    except Exception as e:  # the binding raises its own error classes
+        raise RigSimError(_explain(instance, what, payload, e)) from None
+
+
+def open_request_response(node, instance, what, request, response):
+    builder = node.service_builder(iox2.ServiceName.new(service_name(instance, what)))
+    try:
+        return builder.request_response(request, response).open()
+    except Exception as e:
+        raise RigSimError(_explain(instance, what, request, e)) from None
+
+
+@dataclass(frozen=True)
+class Answer:
+    """The daemon's answer to a control request."""
+
+    status: int
+    text: str
+
+    @property
+    def ok(self):
+        return self.status == p.DONE
+
+    def __str__(self):
+        return self.text
+
+
+def _text(buf, n):
+    return bytes(buf[: min(n, len(buf))]).decode("utf-8", "replace")
+
+
+def sample_dict(s):
+    """A StateSample as a dict of plain Python values (every field, the state by name)."""
+    d = {name: getattr(s, name) for name, _ in p.StateSample._fields_ if not name.startswith("_")}
+    d["state"] = list(s.state)
+    for name, value in zip(p.STATE_NAMES, s.state):
+        d[name] = value
+    d["gimbal_locked"] = bool(s.flags & p.GIMBAL_LOCKED)
+    d["rotor_driven"] = bool(s.flags & p.ROTOR_DRIVEN)
+    d["laser_out_of_range"] = bool(s.flags & p.LASER_OUT_OF_RANGE)
+    d["overrun"] = bool(s.flags & p.OVERRUN)
+    return d
+
+
+def _histogram(h):
+    us = lambda ns: ns / 1000.0  # noqa: E731
+    return {
+        "count": h.count,
+        "p50_us": us(h.p50_ns),
+        "p90_us": us(h.p90_ns),
+        "p99_us": us(h.p99_ns),
+        "p999_us": us(h.p999_ns),
+        "max_us": us(h.max_ns),
+    }
+
+
+def stats_dict(m):
+    """A StatsMessage as a dict (histograms in µs, as in the daemon's report)."""
+    d = {
+        name: getattr(m, name)
+        for name in (
+            "sequence",
+            "wall_time_ns",
+            "ticks",
+            "sim_time_s",
+            "rate_hz",
+            "interval_ticks",
+            "overruns",
+            "catch_up_steps",
+            "skipped_periods",
+            "commands_applied",
+            "commands_rejected_ipc",
+            "samples_published",
+            "samples_publish_errors",
+            "speed_m_s",
+            "setpoint_m_s",
+            "rotor_rad_s",
+            "cpu",
+        )
+    }
+    d["since_start"] = {n: _histogram(h) for n, h in zip(p.HISTOGRAMS, m.since_start)}
+    d["last_interval"] = {n: _histogram(h) for n, h in zip(p.HISTOGRAMS, m.last_interval)}
+    d["commands_rejected_can"] = dict(zip(p.CAN_REJECT_REASONS, m.commands_rejected_can))
+    d["can"] = {name: getattr(m.can, name) for name, _ in p.CanCounters._fields_}
+    d["flags"] = {name: bool(m.flags & bit) for name, bit in p.STATS_FLAGS.items()}
+    d["faults"] = [
+        {"id": f.id, "label": _text(f.label, f.label_len), "remaining_s": f.remaining_s}
+        for f in list(m.faults)[: m.faults_active]
+    ]
+    d["wakeup_buckets"] = list(m.wakeup_buckets)
+    return d
+
+
+class Rig:
+    """A running daemon's iceoryx2 services.
+
+    ``Rig("default")`` subscribes to ``rig-sim/default/state`` at once (samples published
+    before that are not seen); the other services open when first used. Every sample taken
+    updates :attr:`received` and :attr:`gaps` (sequence numbers skipped: samples lost because
+    this reader fell more than the buffer behind), as ``rig-probe ipc`` counts them.
+    """
+
+    def __init__(self, instance="default", buffer=None):
+        self.instance = instance
+        self._node = _node()
+        state = open_publish_subscribe(self._node, instance, "state", p.StateSample)
+        limit = state.static_config.subscriber_max_buffer_size
+        self.buffer = limit if buffer is None else min(int(buffer), limit)
+        self._state = state.subscriber_builder().buffer_size(self.buffer).create()
+        self._stats = None
+        self._commands = None
+        self._client = None
+        self._last_command_ns = 0
+        self.received = 0
+        self.gaps = 0
+        self.last_sequence = None
+        self._raw = bytearray()
+
+    # -- samples -------------------------------------------------------------------------
+
+    def _count(self, seq):
+        if self.last_sequence is not None and seq > self.last_sequence + 1:
+            self.gaps += seq - self.last_sequence - 1
+        self.last_sequence = seq
+        self.received += 1
+
+    def poll(self):
+        """The next sample (a :class:`payloads.StateSample` copy), or None if none is waiting."""
+        sample = self._state.receive()
+        if sample is None:
+            return None
+        s = p.StateSample.from_address(sample.payload_ptr)
+        copy = p.StateSample.from_buffer_copy(s)
+        sample.delete()
+        self._count(copy.sequence)
+        return copy
+
+    def samples(self, timeout=5.0, count=None, as_dict=True):
+        """Samples as they arrive: dicts with every field of StateSample (or the ctypes
+        structs with ``as_dict=False``). Ends after ``count`` samples, or when none came for
+        ``timeout`` seconds (the daemon stopped)."""
+        taken = 0
+        idle_since = time.monotonic()
+        while count is None or taken < count:
+            s = self.poll()
+            if s is None:
+                if time.monotonic() - idle_since > timeout:
+                    return
+                time.sleep(0.0005)
+                continue
+            idle_since = time.monotonic()
+            taken += 1
+            yield sample_dict(s) if as_dict else s
+
+    def batch(self, max_samples=None):
+        """Every sample now waiting (at most ``max_samples``), as one numpy structured array
+        of :data:`payloads.SAMPLE_DTYPE` (fields as in StateSample; ``state`` is (n, 6))."""
+        size = ctypes.sizeof(p.StateSample)
+        limit = self.buffer if max_samples is None else int(max_samples)
+        if len(self._raw) < limit * size:
+            self._raw = bytearray(limit * size)
+        raw = self._raw
+        n = 0
+        while n < limit:
+            sample = self._state.receive()
+            if sample is None:
+                break
+            ctypes.memmove((ctypes.c_char * size).from_buffer(raw, n * size), sample.payload_ptr, size)
+            sample.delete()
+            n += 1
+        out = np.frombuffer(bytes(raw[: n * size]), dtype=p.SAMPLE_DTYPE)
+        if n:
+            seq = out["sequence"]
+            if self.last_sequence is not None and seq[0] > self.last_sequence + 1:
+                self.gaps += int(seq[0] - self.last_sequence - 1)
+            steps = np.diff(seq.astype(np.int64))
+            self.gaps += int(np.sum(steps[steps > 1] - 1))
+            self.last_sequence = int(seq[-1])
+            self.received += n
+        return out
+
+    def latest(self, timeout=2.0):
+        """The newest sample (a dict), reading everything waiting; None if none came within
+        ``timeout`` seconds."""
+        deadline = time.monotonic() + timeout
+        newest = None
+        while True:
+            s = self.poll()
+            if s is not None:
+                newest = s
+                continue
+            if newest is not None:
+                return sample_dict(newest)
+            if time.monotonic() > deadline:
+                return None
+            time.sleep(0.0005)
+
+    # -- statistics ----------------------------------------------------------------------
+
+    def stats(self, timeout=3.0):
+        """The daemon's newest statistics (a dict; see docs/ipc.md), waiting up to
+        ``timeout`` seconds for the next message (one a second); None if none came."""
+        if self._stats is None:
+            service = open_publish_subscribe(self._node, self.instance, "stats", p.StatsMessage)
+            self._stats = service.subscriber_builder().create()
+        deadline = time.monotonic() + timeout
+        newest = None
+        while True:
+            m = self._stats.receive()
+            if m is not None:
+                newest = p.StatsMessage.from_buffer_copy(p.StatsMessage.from_address(m.payload_ptr))
+                m.delete()
+                continue
+            if newest is not None:
+                return stats_dict(newest)
+            if time.monotonic() > deadline:
+                return None
+            time.sleep(0.01)
+
+    # -- commands ------------------------------------------------------------------------
+
+    def command(self, kind, a=0.0, b=0.0):
+        """Sends one command message (``payloads.SET_SPEED`` ... ``GIMBAL_FREE``); the loop
+        applies it at its next tick, or rejects and counts it."""
+        if self._commands is None:
+            service = open_publish_subscribe(self._node, self.instance, "command", p.CommandMessage)
+            self._commands = service.publisher_builder().create()
+        self._commands.send_copy(p.CommandMessage(kind=kind, a=float(a), b=float(b)))
+        self._last_command_ns = time.monotonic_ns()
+
+    def set_speed(self, speed_m_s):
+        self.command(p.SET_SPEED, speed_m_s)
+
+    def lock(self):
+        self.command(p.GIMBAL_LOCK)
+
+    def release(self, rotor=None, rotor_rad_s=0.0):
+        """Releases the clamp; ``rotor``: None (its mode unchanged), "passive" or "driven"."""
+        kind = {None: p.GIMBAL_FREE, "passive": p.GIMBAL_FREE_PASSIVE, "driven": p.GIMBAL_FREE_DRIVEN}
+        self.command(kind[rotor], rotor_rad_s)
+
+    def kick(self, y_m, psi_rad=0.0):
+        self.command(p.KICK, y_m, psi_rad)
+
+    def reset(self):
+        self.command(p.RESET)
+
+    # -- control -------------------------------------------------------------------------
+
+    def ctl(self, words, timeout=5.0):
+        """Sends the words ``rig-sim ctl`` takes (``"set speed 2.5"``, ``"fault laser stuck"``,
+        ``"status"``) and returns the daemon's :class:`Answer` (``.ok``, ``.status``,
+        ``.text``: what changed, at which tick)."""
+        data = words.encode("utf-8")
+        if len(data) > p.REQUEST_BYTES:
+            raise RigSimError(f"ctl request of {len(data)} bytes: at most {p.REQUEST_BYTES}")
+        if self._client is None:
+            service = open_request_response(
+                self._node, self.instance, "control", p.ControlRequest, p.ControlResponse
+            )
+            self._client = service.client_builder().create()
+        request = p.ControlRequest(len=len(data))
+        ctypes.memmove(request.text, data, len(data))
+        pending = self._client.send_copy(request)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            response = pending.receive()
+            if response is not None:
+                r = p.ControlResponse.from_address(response.payload_ptr)
+                answer = Answer(r.status, _text(r.text, r.len))
+                response.delete()
+                pending.delete()
+                return answer
+            time.sleep(0.001)
+        pending.delete()
+        raise RigSimError(f"no answer from {service_name(self.instance, 'control')} within {timeout} s")
+
+    # -- lifetime ------------------------------------------------------------------------
+
+    def close(self):
+        """Releases the ports (waiting so the last command is read first)."""
+        if self._commands is not None:
+            left = PUBLISHER_LINGER_S - (time.monotonic_ns() - self._last_command_ns) / 1e9
+            if left > 0:
+                time.sleep(left)
+            self._commands.delete()
+            self._commands = None
+        for port in ("_state", "_stats", "_client"):
+            if getattr(self, port) is not None:
+                getattr(self, port).delete()
+                setattr(self, port, None)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

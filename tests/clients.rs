@@ -1,0 +1,135 @@
+//! The client kit's C header against the daemon's own layouts: a C11 program generated from
+//! `rig-sim ipc layout --json` asserts every struct's size and alignment and every field's
+//! offset, size and element type (`_Generic`) against clients/c/rig_sim.h, and checks the
+//! type-name strings; `cc -std=c11 -Wall -Werror` compiles it and the program runs.
+
+mod common;
+
+use common::{RIG_SIM, output};
+use serde_json::Value;
+use std::fmt::Write;
+use std::path::Path;
+use std::process::Command;
+
+fn c_scalar(ty: &str) -> Option<&'static str> {
+    Some(match ty {
+        "u8" => "uint8_t",
+        "u32" => "uint32_t",
+        "i32" => "int32_t",
+        "u64" => "uint64_t",
+        "f64" => "double",
+        _ => return None,
+    })
+}
+
+/// The macro the header names each service payload's iceoryx2 type name with.
+fn type_name_macro(name: &str) -> Option<&'static str> {
+    Some(match name {
+        "StateSample" => "RIG_SIM_STATE_SAMPLE_TYPE_NAME",
+        "CommandMessage" => "RIG_SIM_COMMAND_TYPE_NAME",
+        "ControlRequest" => "RIG_SIM_CONTROL_REQUEST_TYPE_NAME",
+        "ControlResponse" => "RIG_SIM_CONTROL_RESPONSE_TYPE_NAME",
+        "StatsMessage" => "RIG_SIM_STATS_TYPE_NAME",
+        _ => return None,
+    })
+}
+
+fn checks(layouts: &Value) -> String {
+    let mut c = String::from(
+        "#include \"rig_sim.h\"\n#include <stdio.h>\n#include <string.h>\n\n\
+         _Static_assert(RIG_SIM_LAYOUT_VERSION == ",
+    );
+    writeln!(c, "{}, \"layout version\");", layouts["layout_version"]).unwrap();
+    let mut names = String::new();
+    for t in layouts["types"].as_array().unwrap() {
+        let name = t["name"].as_str().unwrap();
+        let s = format!("RigSim{name}");
+        writeln!(c, "_Static_assert(sizeof({s}) == {}, \"{s} size\");", t["size"]).unwrap();
+        writeln!(c, "_Static_assert(_Alignof({s}) == {}, \"{s} align\");", t["align"]).unwrap();
+        for f in t["fields"].as_array().unwrap() {
+            let (field, ty) = (f["name"].as_str().unwrap(), f["type"].as_str().unwrap());
+            let at = format!("{s}.{field}");
+            writeln!(
+                c,
+                "_Static_assert(offsetof({s}, {field}) == {}, \"{at} offset\");",
+                f["offset"]
+            )
+            .unwrap();
+            writeln!(
+                c,
+                "_Static_assert(sizeof((({s} *)0)->{field}) == {}, \"{at} size\");",
+                f["size"]
+            )
+            .unwrap();
+            let element = c_scalar(ty).map_or(format!("RigSim{ty}"), str::to_string);
+            let expr = match f["count"].as_u64().unwrap() {
+                1 => format!("(({s} *)0)->{field}"),
+                _ => format!("(({s} *)0)->{field}[0]"),
+            };
+            writeln!(
+                c,
+                "_Static_assert(_Generic({expr}, {element}: 1, default: 0), \"{at} is {element}\");"
+            )
+            .unwrap();
+        }
+        if let Some(m) = type_name_macro(name) {
+            writeln!(
+                names,
+                "    if (strcmp({m}, {}) != 0) {{ puts(\"{m}\"); bad++; }}",
+                t["type_name"]
+            )
+            .unwrap();
+        }
+    }
+    c + "\nint main(void) {\n    int bad = 0;\n" + &names + "    return bad;\n}\n"
+}
+
+#[test]
+fn the_c_header_matches_the_daemons_layouts() {
+    let out = output(RIG_SIM, &["ipc", "layout", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let layouts: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(layouts["types"].as_array().unwrap().len(), 8);
+    let dir = std::env::temp_dir().join(format!("rig-sim-c-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let source = dir.join("layout_check.c");
+    std::fs::write(&source, checks(&layouts)).unwrap();
+    let exe = dir.join("layout_check");
+    let header_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("clients/c");
+    let cc = Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()))
+        .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic", "-I"])
+        .arg(&header_dir)
+        .arg(&source)
+        .arg("-o")
+        .arg(&exe)
+        .output()
+        .expect("a C compiler (cc) is installed");
+    assert!(
+        cc.status.success(),
+        "clients/c/rig_sim.h disagrees with `rig-sim ipc layout`:\n{}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
+    let run = Command::new(&exe).output().unwrap();
+    assert!(
+        run.status.success(),
+        "type names differ: {}",
+        String::from_utf8_lossy(&run.stdout)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_layout_table_names_every_payload() {
+    let out = output(RIG_SIM, &["ipc", "layout"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    for type_name in [
+        "RigSimStateSampleV1",
+        "RigSimCommandV1",
+        "RigSimControlRequestV1",
+        "RigSimControlResponseV1",
+        "RigSimStatsV1",
+    ] {
+        assert!(text.contains(type_name), "{type_name} missing:\n{text}");
+    }
+    assert!(text.contains("rig-sim/<instance>/stats"));
+}
