@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The one test command (README): installs what the tests need, builds once, runs every suite.
 #   tests/run.sh            everything
-# Needs: cargo, python3; numpy, cantools, python-can, hdrhistogram (pip) and can-utils, rt-tests,
-# systemd (apt) are installed when missing.
+# Needs: cargo, python3, a C compiler (cc); numpy, cantools, python-can, hdrhistogram and the
+# client kit (pip), can-utils, rt-tests, systemd (apt) are installed when missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -13,6 +13,10 @@ if ! python3 -c 'import numpy, cantools, can, hdrh' 2>/dev/null; then
     python3 -m pip install --quiet --disable-pip-version-check numpy cantools python-can hdrhistogram
 fi
 python3 -c 'import numpy, cantools; print("numpy", numpy.__version__, "cantools", cantools.__version__)'
+
+step "the client kit: pip install ./clients/python (rigsim, with iceoryx2's binding and pytest)"
+python3 -m pip install --quiet --disable-pip-version-check "./clients/python[test]"
+python3 -c 'import rigsim, iceoryx2; print("rigsim", rigsim.__file__)'
 
 step "system packages: can-utils (candump, cansend, cangen), rt-tests (cyclictest), systemd (systemd-analyze)"
 need=()
@@ -33,6 +37,9 @@ cargo test --release --no-run --locked
 
 step "cargo test"
 cargo test --release --locked
+
+step "client kit: pytest against real daemons (clients/python/tests)"
+python3 -m pytest -q clients/python/tests
 
 step "SocketCAN suite (real vcan: natively where the kernel has it, else in rt/vcan-vm)"
 if [ "$(id -u)" = 0 ] && modprobe vcan 2>/dev/null; then
