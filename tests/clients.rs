@@ -44,8 +44,18 @@ fn checks(layouts: &Value) -> String {
     for t in layouts["types"].as_array().unwrap() {
         let name = t["name"].as_str().unwrap();
         let s = format!("RigSim{name}");
-        writeln!(c, "_Static_assert(sizeof({s}) == {}, \"{s} size\");", t["size"]).unwrap();
-        writeln!(c, "_Static_assert(_Alignof({s}) == {}, \"{s} align\");", t["align"]).unwrap();
+        writeln!(
+            c,
+            "_Static_assert(sizeof({s}) == {}, \"{s} size\");",
+            t["size"]
+        )
+        .unwrap();
+        writeln!(
+            c,
+            "_Static_assert(_Alignof({s}) == {}, \"{s} align\");",
+            t["align"]
+        )
+        .unwrap();
         for f in t["fields"].as_array().unwrap() {
             let (field, ty) = (f["name"].as_str().unwrap(), f["type"].as_str().unwrap());
             let at = format!("{s}.{field}");
@@ -87,7 +97,11 @@ fn checks(layouts: &Value) -> String {
 #[test]
 fn the_c_header_matches_the_daemons_layouts() {
     let out = output(RIG_SIM, &["ipc", "layout", "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let layouts: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(layouts["types"].as_array().unwrap().len(), 8);
     let dir = std::env::temp_dir().join(format!("rig-sim-c-{}", std::process::id()));
