@@ -87,7 +87,13 @@ pub fn start(o: StatsOptions, link: Arc<StatsLink>) -> anyhow::Result<Worker> {
             let publisher = stats_service(&node, &instance)?
                 .publisher_builder()
                 .create()
-                .map_err(|e| anyhow::anyhow!("iceoryx2 stats publisher: {e:?}"))?;
+                .map_err(|e| {
+                    anyhow::anyhow!(
+                        "cannot publish on {} ({e:?}): is another rig-sim with instance \
+                         {instance:?} running? Give this one another name with --instance",
+                        ipc::service_name(&instance, "stats"),
+                    )
+                })?;
             Ok((node, publisher))
         },
         move |(_node, publisher), stop| {
