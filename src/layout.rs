@@ -4,7 +4,7 @@
 
 use crate::ctl::payload::{ControlRequest, ControlResponse};
 use crate::ipc::payload::{CommandMessage, StateSample};
-use crate::ipc::stats::{CanCounters, FaultStats, HistogramStats, StatsMessage};
+use crate::ipc::stats::{BudgetStats, CanCounters, FaultStats, HistogramStats, StatsMessage};
 use std::mem::{align_of, offset_of, size_of};
 
 /// Bumped when a payload's layout changes (with the `V1` in its type name).
@@ -91,6 +91,9 @@ pub fn all() -> Layouts {
             layout!(FaultStats, "FaultStats", "RigSimFaultStatsV1", "", {
                 id: "u32", label_len: "u32", remaining_s: "f64", label: "u8" * 24,
             }),
+            layout!(BudgetStats, "BudgetStats", "RigSimBudgetStatsV1", "", {
+                histogram: "u32", _reserved: "u32", quantile: "f64", limit_ns: "u64",
+            }),
             layout!(CanCounters, "CanCounters", "RigSimCanStatsV1", "", {
                 sent: "u64", received: "u64", dropped_queue_full: "u64", dropped_no_buffer: "u64",
                 dropped_interface_down: "u64", dropped_other: "u64", dropped_unencodable: "u64",
@@ -105,8 +108,9 @@ pub fn all() -> Layouts {
                 commands_rejected_can: "u64" * 4,
                 samples_published: "u64", samples_publish_errors: "u64",
                 can: "CanCounters", speed_m_s: "f64", setpoint_m_s: "f64", rotor_rad_s: "f64",
-                flags: "u32", cpu: "i32", faults_active: "u32", _reserved: "u32",
+                flags: "u32", cpu: "i32", faults_active: "u32", budgets_active: "u32",
                 faults: "FaultStats" * 16, wakeup_buckets: "u64" * 128,
+                budgets: "BudgetStats" * 8,
             }),
         ],
     }

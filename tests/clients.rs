@@ -103,7 +103,7 @@ fn the_c_header_matches_the_daemons_layouts() {
         String::from_utf8_lossy(&out.stderr)
     );
     let layouts: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(layouts["types"].as_array().unwrap().len(), 8);
+    assert_eq!(layouts["types"].as_array().unwrap().len(), 9);
     let dir = std::env::temp_dir().join(format!("rig-sim-c-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let source = dir.join("layout_check.c");

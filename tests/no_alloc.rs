@@ -273,6 +273,7 @@ mod daemon_loop {
                 wall_clock: false,
                 can: None,
                 published: None,
+                budgets: Vec::new(),
             },
             stats_link.clone(),
         )

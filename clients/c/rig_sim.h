@@ -109,6 +109,16 @@ typedef struct RigSimFaultStats {
     uint8_t label[RIG_SIM_FAULT_LABEL_BYTES]; /* "laser stuck", "LASER drop", UTF-8 */
 } RigSimFaultStats;
 
+/* One --budget limit of the run. */
+typedef struct RigSimBudgetStats {
+    uint32_t histogram; /* enum RigSimHistogram */
+    uint32_t _reserved;
+    double quantile; /* 0.99 for p99; negative for the maximum */
+    uint64_t limit_ns;
+} RigSimBudgetStats;
+
+#define RIG_SIM_MAX_BUDGETS 8
+
 typedef struct RigSimCanCounters {
     uint64_t sent;
     uint64_t received;
@@ -167,9 +177,10 @@ typedef struct RigSimStatsMessage {
     uint32_t flags; /* RIG_SIM_STATS_* */
     int32_t cpu;    /* the loop's CPU when pinned, else -1 */
     uint32_t faults_active;
-    uint32_t _reserved;
+    uint32_t budgets_active;
     RigSimFaultStats faults[RIG_SIM_MAX_FAULTS];
     uint64_t wakeup_buckets[RIG_SIM_WAKEUP_BUCKETS];
+    RigSimBudgetStats budgets[RIG_SIM_MAX_BUDGETS];
 } RigSimStatsMessage;
 
 _Static_assert(sizeof(RigSimStateSample) == 144, "RigSimStateSampleV1 size");
@@ -186,12 +197,14 @@ _Static_assert(offsetof(RigSimControlResponse, text) == 8, "text");
 _Static_assert(sizeof(RigSimHistogramStats) == 48, "RigSimHistogramStatsV1 size");
 _Static_assert(sizeof(RigSimFaultStats) == 40, "RigSimFaultStatsV1 size");
 _Static_assert(sizeof(RigSimCanCounters) == 72, "RigSimCanStatsV1 size");
-_Static_assert(sizeof(RigSimStatsMessage) == 2296, "RigSimStatsV1 size");
+_Static_assert(sizeof(RigSimBudgetStats) == 24, "RigSimBudgetStatsV1 size");
+_Static_assert(sizeof(RigSimStatsMessage) == 2488, "RigSimStatsV1 size");
 _Static_assert(offsetof(RigSimStatsMessage, since_start) == 48, "since_start");
 _Static_assert(offsetof(RigSimStatsMessage, overruns) == 432, "overruns");
 _Static_assert(offsetof(RigSimStatsMessage, can) == 520, "can");
 _Static_assert(offsetof(RigSimStatsMessage, flags) == 616, "flags");
 _Static_assert(offsetof(RigSimStatsMessage, faults) == 632, "faults");
 _Static_assert(offsetof(RigSimStatsMessage, wakeup_buckets) == 1272, "wakeup_buckets");
+_Static_assert(offsetof(RigSimStatsMessage, budgets) == 2296, "budgets");
 
 #endif /* RIG_SIM_H */

@@ -303,6 +303,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
             wall_clock,
             can: link.as_ref().map(|l| l.stats.clone()),
             published: handoff.as_ref().map(|h| h.stats.clone()),
+            budgets: opts.budgets.clone(),
         },
         stats_link.clone(),
     )?;

@@ -3,11 +3,13 @@
 //! lock-free queues: no allocation, no lock on the loop), which adds them to its totals and
 //! publishes one [`StatsMessage`] on `rig-sim/<instance>/stats`.
 
-use super::histograms::Histograms;
+use super::budget::Budget;
+use super::histograms::{Histograms, NAMES};
 use crate::can::io::CanStats;
 use crate::ipc::publisher::PublishStats;
 use crate::ipc::stats::{
-    CanCounters, FaultStats, HistogramStats, MAX_FAULTS, StatsMessage, flags, wakeup_bucket,
+    BudgetStats, CanCounters, FaultStats, HistogramStats, MAX_BUDGETS, MAX_FAULTS, StatsMessage,
+    flags, wakeup_bucket,
 };
 use crate::ipc::{self, stats_service};
 use crate::os::clock::monotonic_ns;
@@ -74,6 +76,8 @@ pub struct StatsOptions {
     pub can: Option<Arc<CanStats>>,
     /// The lockstep publisher thread's counters (else the loop's, through the link).
     pub published: Option<Arc<PublishStats>>,
+    /// `--budget`: the first [`MAX_BUDGETS`] are published.
+    pub budgets: Vec<Budget>,
 }
 
 /// Starts the statistics thread and waits until its publisher exists.
@@ -211,6 +215,15 @@ impl Totals {
             .get()
             .and_then(|r| r.pinned_cpu)
             .map_or(-1, |c| c as i32);
+        for (slot, b) in m.budgets.iter_mut().zip(o.budgets.iter().take(MAX_BUDGETS)) {
+            *slot = BudgetStats {
+                histogram: NAMES.iter().position(|n| *n == b.histogram).unwrap_or(0) as u32,
+                _reserved: 0,
+                quantile: b.quantile.unwrap_or(-1.0),
+                limit_ns: b.limit_ns,
+            };
+            m.budgets_active += 1;
+        }
         let active = s.faults.iter().flatten().take(MAX_FAULTS);
         for (slot, a) in m.faults.iter_mut().zip(active) {
             let remaining_s = a

@@ -8,6 +8,8 @@ use iceoryx2::prelude::ZeroCopySend;
 pub const MAX_FAULTS: usize = 16;
 /// Bytes of a fault's label (`laser stuck`, `LASER drop`), UTF-8, zero padded.
 pub const FAULT_LABEL_BYTES: usize = 24;
+/// `--budget` limits listed, at most.
+pub const MAX_BUDGETS: usize = 8;
 /// Buckets of [`StatsMessage::wakeup_buckets`]: four per octave of ns, from 1 ns.
 pub const WAKEUP_BUCKETS: usize = 128;
 pub const BUCKETS_PER_OCTAVE: f64 = 4.0;
@@ -53,6 +55,19 @@ pub struct FaultStats {
     /// Seconds until it ends; negative = until cleared.
     pub remaining_s: f64,
     pub label: [u8; FAULT_LABEL_BYTES],
+}
+
+/// One `--budget` limit of the run.
+#[repr(C)]
+#[derive(ZeroCopySend, Clone, Copy, Debug, Default, PartialEq)]
+#[type_name("RigSimBudgetStatsV1")]
+pub struct BudgetStats {
+    /// Index into [`HISTOGRAMS`].
+    pub histogram: u32,
+    pub _reserved: u32,
+    /// The quantile (0.99 for p99); negative for the maximum.
+    pub quantile: f64,
+    pub limit_ns: u64,
 }
 
 /// The CAN counters (all 0 without CAN), as in the report.
@@ -106,11 +121,13 @@ pub struct StatsMessage {
     /// The loop's CPU (when pinned), else -1.
     pub cpu: i32,
     pub faults_active: u32,
-    pub _reserved: u32,
+    pub budgets_active: u32,
     pub faults: [FaultStats; MAX_FAULTS],
     /// The wake-up latency since start: bucket k counts wake-ups in
     /// [2^(k/4), 2^((k+1)/4)) ns (bucket 0 also holds 0 ns; the last holds everything above).
     pub wakeup_buckets: [u64; WAKEUP_BUCKETS],
+    /// The run's `--budget` limits, `budgets_active` of them.
+    pub budgets: [BudgetStats; MAX_BUDGETS],
 }
 
 impl Default for StatsMessage {
@@ -139,9 +156,10 @@ impl Default for StatsMessage {
             flags: 0,
             cpu: -1,
             faults_active: 0,
-            _reserved: 0,
+            budgets_active: 0,
             faults: [FaultStats::default(); MAX_FAULTS],
             wakeup_buckets: [0; WAKEUP_BUCKETS],
+            budgets: [BudgetStats::default(); MAX_BUDGETS],
         }
     }
 }

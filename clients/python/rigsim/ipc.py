@@ -141,6 +141,14 @@ def stats_dict(m):
         for f in list(m.faults)[: m.faults_active]
     ]
     d["wakeup_buckets"] = list(m.wakeup_buckets)
+    d["budgets"] = [
+        {
+            "histogram": p.HISTOGRAMS[b.histogram],
+            "quantile": None if b.quantile < 0 else b.quantile,
+            "limit_us": b.limit_ns / 1000.0,
+        }
+        for b in list(m.budgets)[: m.budgets_active]
+    ]
     return d
 
 

@@ -107,6 +107,14 @@ class FaultStats(_Payload):
     ]
 
 
+class BudgetStats(_Payload):
+    TYPE_NAME = "RigSimBudgetStatsV1"
+    _fields_ = [("histogram", c_u32), ("_reserved", c_u32), ("quantile", c_f64), ("limit_ns", c_u64)]
+
+
+MAX_BUDGETS = 8
+
+
 class CanCounters(_Payload):
     TYPE_NAME = "RigSimCanStatsV1"
     _fields_ = [
@@ -172,9 +180,10 @@ class StatsMessage(_Payload):
         ("flags", c_u32),
         ("cpu", c_i32),
         ("faults_active", c_u32),
-        ("_reserved", c_u32),
+        ("budgets_active", c_u32),
         ("faults", FaultStats * MAX_FAULTS),
         ("wakeup_buckets", c_u64 * WAKEUP_BUCKETS),
+        ("budgets", BudgetStats * MAX_BUDGETS),
     ]
 
 
@@ -185,6 +194,7 @@ ALL = (
     ControlResponse,
     HistogramStats,
     FaultStats,
+    BudgetStats,
     CanCounters,
     StatsMessage,
 )

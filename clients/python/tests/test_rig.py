@@ -92,7 +92,7 @@ def test_ctl_and_command_change_the_setpoint(daemon):
 
 
 def test_stats_parse(daemon):
-    d = daemon(6)
+    d = daemon(6, "--budget", "wakeup_latency.p99=900ms,compute.max=2s")
     rig = rigsim.Rig(d.instance)
     st = rig.stats(timeout=5)
     assert st is not None
@@ -107,6 +107,10 @@ def test_stats_parse(daemon):
     assert 0 < st2["last_interval"]["compute"]["count"] <= st2["interval_ticks"]
     assert st2["flags"]["wall_clock"] is False and st2["flags"]["can_enabled"] is False
     assert st2["can"]["sent"] == 0 and st2["faults"] == []
+    assert st2["budgets"] == [
+        {"histogram": "wakeup_latency", "quantile": 0.99, "limit_us": 900000.0},
+        {"histogram": "compute", "quantile": None, "limit_us": 2000000.0},
+    ]
     answer = rig.ctl("fault laser stuck for 3")
     assert answer.ok, answer
     st3 = rig.stats(timeout=5)
