@@ -18,6 +18,7 @@ pub mod integrator;
 pub mod ipc;
 pub mod layout;
 pub mod model;
+pub mod monitor;
 pub mod os;
 pub mod plot;
 pub mod record;

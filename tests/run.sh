@@ -15,14 +15,16 @@ fi
 python3 -c 'import numpy, cantools; print("numpy", numpy.__version__, "cantools", cantools.__version__)'
 
 step "the client kit: pip install ./clients/python (rigsim, with iceoryx2's binding and pytest)"
-python3 -m pip install --quiet --disable-pip-version-check "./clients/python[test]"
+python3 -m pip install --quiet --disable-pip-version-check "./clients/python[test]" selenium
 python3 -c 'import rigsim, iceoryx2; print("rigsim", rigsim.__file__)'
 
-step "system packages: can-utils (candump, cansend, cangen), rt-tests (cyclictest), systemd (systemd-analyze)"
+step "system packages: can-utils (candump, cansend, cangen), rt-tests (cyclictest), systemd (systemd-analyze), chromium"
 need=()
 command -v candump >/dev/null && command -v cansend >/dev/null && command -v cangen >/dev/null || need+=(can-utils)
 command -v cyclictest >/dev/null || need+=(rt-tests)
 command -v systemd-analyze >/dev/null || need+=(systemd)
+# The monitor's browser tests: Debian's headless Chromium and its WebDriver.
+{ [ -x /usr/bin/chromium ] && [ -x /usr/bin/chromedriver ]; } || need+=(chromium chromium-driver)
 if [ ${#need[@]} -gt 0 ]; then
     if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
         { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need[@]}"; } >/dev/null
@@ -40,6 +42,9 @@ cargo test --release --locked
 
 step "client kit: pytest against real daemons (clients/python/tests)"
 python3 -m pytest -q clients/python/tests
+
+step "monitor: headless Chromium against rig-sim monitor (tests/browser)"
+python3 -m pytest -q tests/browser
 
 step "SocketCAN suite (real vcan: natively where the kernel has it, else in rt/vcan-vm)"
 if [ "$(id -u)" = 0 ] && modprobe vcan 2>/dev/null; then

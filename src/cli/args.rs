@@ -29,9 +29,43 @@ pub enum Command {
     Ctl(CtlArgs),
     /// Send a recorded session's frames (a candump log) onto a CAN interface.
     Replay(ReplayArgs),
+    /// A live instrument panel in the browser: charts, latency histogram, counters, controls.
+    Monitor(MonitorArgs),
     /// The iceoryx2 interfaces: `ipc layout` prints every payload's layout.
     #[command(subcommand)]
     Ipc(Ipc),
+}
+
+#[derive(Args, Debug)]
+pub struct MonitorArgs {
+    /// The daemon's iceoryx2 instance (`rig-sim run --instance`).
+    #[arg(long, value_name = "NAME", default_value = "default", value_parser = instance_name)]
+    pub instance: String,
+    /// Address and port to serve the page on; beyond loopback the controls need a token.
+    #[arg(long, value_name = "ADDR:PORT", default_value = "127.0.0.1:8080")]
+    pub listen: std::net::SocketAddr,
+    /// The token the page must send with each control request (needed on a non-loopback
+    /// address for the controls to work at all).
+    #[arg(long, value_name = "TOKEN", conflicts_with = "control_token_file")]
+    pub control_token: Option<String>,
+    /// Read the control token from FILE (its first line).
+    #[arg(long, value_name = "FILE")]
+    pub control_token_file: Option<PathBuf>,
+    /// Seconds of samples kept for the CSV download.
+    #[arg(long, value_name = "S", default_value = "60", value_parser = history_seconds)]
+    pub history: f64,
+    /// Stop after S seconds (default: until SIGINT or SIGTERM).
+    #[arg(long, value_name = "S", value_parser = positive)]
+    pub duration: Option<f64>,
+}
+
+fn history_seconds(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
+    if (1.0..=600.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} s: must lie in [1, 600] s"))
+    }
 }
 
 #[derive(Subcommand, Debug)]

@@ -3,6 +3,7 @@
 mod analyze;
 pub mod args;
 mod ctl;
+mod monitor;
 mod nonlinear;
 mod output;
 mod replay;
@@ -67,6 +68,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Simulate(a) => simulate::run(&a),
         Command::Replay(a) => replay::run(&a),
         Command::Ipc(Ipc::Layout(a)) => layout(&a),
+        Command::Monitor(a) => monitor::run(&a),
         Command::Run(_) | Command::Ctl(_) => {
             unreachable!("handled in main: they have their own exit codes")
         }

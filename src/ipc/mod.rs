@@ -87,6 +87,29 @@ where
         .map_err(|e| anyhow::anyhow!("iceoryx2 service {}: {e:?}", service_name(instance, what)))
 }
 
+/// Opens a service of a running daemon without creating it (a reader started first must not
+/// create it with settings the daemon would then refuse); Err names the instance when no
+/// daemon runs.
+pub fn open_service<T>(
+    node: &Node<ipc::Service>,
+    instance: &str,
+    what: &str,
+) -> anyhow::Result<PortFactory<ipc::Service, T, ()>>
+where
+    T: ZeroCopySend + std::fmt::Debug + 'static,
+{
+    let full = service_name(instance, what);
+    node.service_builder(&name(instance, what)?)
+        .publish_subscribe::<T>()
+        .open()
+        .map_err(|e| match e {
+            iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError::DoesNotExist => {
+                anyhow::anyhow!("no rig-sim daemon with instance `{instance}` is running (no iceoryx2 service {full})")
+            }
+            e => anyhow::anyhow!("iceoryx2 service {full}: {e:?}"),
+        })
+}
+
 /// The state service. `buffer` is how many samples a slow subscriber may fall behind.
 pub fn state_service(
     node: &Node<ipc::Service>,

@@ -12,7 +12,7 @@ import rigsim
 from rigsim import payloads as p
 from rigsim.ipc import open_publish_subscribe, _node
 
-from conftest import binary
+from rigdaemon import binary
 
 
 def probe_csv(instance, count, path):

@@ -1,0 +1,200 @@
+//! The monitor's reader: one more iceoryx2 subscriber of the daemon's samples and statistics.
+//! It never makes the daemon wait (the services drop a slow subscriber's oldest samples, and
+//! it counts the gaps); it bins the samples for the page, keeps the last seconds of samples
+//! for the CSV download, and broadcasts at most [`UPDATES_PER_S`] updates a second.
+
+use super::bins::{BIN_VALUES, Binner};
+use crate::ipc::stats::StatsMessage;
+use crate::ipc::{self, StateSample};
+use crate::os::clock::monotonic_ns;
+use iceoryx2::service::port_factory::PortFactory as _;
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+use tokio::sync::broadcast;
+
+pub const UPDATES_PER_S: u64 = 30;
+/// Wire format version of the binary updates (docs/monitor.md).
+pub const WIRE_VERSION: f64 = 1.0;
+/// Values in an update's header.
+pub const HEADER_VALUES: usize = 9;
+
+/// What goes to every page: binary sample updates and statistics as JSON text.
+#[derive(Clone, Debug)]
+pub enum Update {
+    Samples(Arc<Vec<u8>>),
+    Stats(Arc<String>),
+}
+
+/// The reader's counters and the last seconds of samples, shared with the web side.
+#[derive(Default)]
+pub struct Shared {
+    pub received: AtomicU64,
+    pub gaps: AtomicU64,
+    pub last_sequence: AtomicU64,
+    pub connected: AtomicBool,
+    pub history: Mutex<VecDeque<StateSample>>,
+    /// The newest statistics as JSON (for a page that connects between two messages).
+    pub stats: Mutex<Option<Arc<String>>>,
+    pub rate_hz: Mutex<f64>,
+}
+
+pub struct FeedOptions {
+    pub instance: String,
+    pub history_s: f64,
+}
+
+/// Runs until `stop`: waits for the daemon's services, then reads them.
+pub fn run(
+    o: FeedOptions,
+    shared: Arc<Shared>,
+    tx: broadcast::Sender<Update>,
+    stop: Arc<AtomicBool>,
+) {
+    let node = match ipc::node(&format!("rig-probe-monitor-{}", std::process::id())) {
+        Ok(n) => n,
+        Err(e) => {
+            eprintln!("rig-sim monitor: {e:#}");
+            return;
+        }
+    };
+    let mut announced = false;
+    let (state, stats) = loop {
+        if stop.load(Relaxed) {
+            return;
+        }
+        match open(&node, &o.instance) {
+            Ok(ports) => break ports,
+            Err(e) if !announced => {
+                eprintln!("rig-sim monitor: waiting for the daemon ({e:#})");
+                announced = true;
+            }
+            Err(_) => {}
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    shared.connected.store(true, Relaxed);
+    eprintln!(
+        "rig-sim monitor: subscribed to {}",
+        ipc::service_name(&o.instance, "state")
+    );
+    let mut reader = Reader {
+        binner: None,
+        pending: Vec::new(),
+        last_flush_ns: monotonic_ns(),
+        newest: StateSample::default(),
+        capacity: 0,
+        history_s: o.history_s,
+    };
+    while !stop.load(Relaxed) {
+        let mut got = 0;
+        while let Ok(Some(s)) = state.receive() {
+            reader.take(&shared, s.payload());
+            got += 1;
+        }
+        while let Ok(Some(m)) = stats.receive() {
+            let text = Arc::new(super::json::stats(m.payload()));
+            *shared.stats.lock().unwrap() = Some(text.clone());
+            let _ = tx.send(Update::Stats(text));
+        }
+        let now = monotonic_ns();
+        if now - reader.last_flush_ns >= 1_000_000_000 / UPDATES_PER_S {
+            reader.last_flush_ns = now;
+            if let Some(u) = reader.update(&shared) {
+                // No page connected is not an error.
+                let _ = tx.send(Update::Samples(Arc::new(u)));
+            }
+        }
+        if got == 0 {
+            std::thread::sleep(Duration::from_micros(500));
+        }
+    }
+}
+
+type Ports = (
+    ipc::StateSubscriber,
+    iceoryx2::port::subscriber::Subscriber<iceoryx2::prelude::ipc::Service, StatsMessage, ()>,
+);
+
+fn open(
+    node: &iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
+    instance: &str,
+) -> anyhow::Result<Ports> {
+    let service = ipc::open_service::<StateSample>(node, instance, "state")?;
+    let buffer = service.static_config().subscriber_max_buffer_size();
+    let state = service
+        .subscriber_builder()
+        .buffer_size(buffer)
+        .create()
+        .map_err(|e| anyhow::anyhow!("iceoryx2 state subscriber: {e:?}"))?;
+    let stats = ipc::open_service::<StatsMessage>(node, instance, "stats")?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow::anyhow!("iceoryx2 stats subscriber: {e:?}"))?;
+    Ok((state, stats))
+}
+
+struct Reader {
+    binner: Option<Binner>,
+    pending: Vec<f64>,
+    last_flush_ns: u64,
+    newest: StateSample,
+    capacity: usize,
+    history_s: f64,
+}
+
+impl Reader {
+    fn take(&mut self, shared: &Shared, s: &StateSample) {
+        let last = shared.last_sequence.load(Relaxed);
+        if last != 0 && s.sequence > last + 1 {
+            shared.gaps.fetch_add(s.sequence - last - 1, Relaxed);
+        }
+        shared.last_sequence.store(s.sequence, Relaxed);
+        shared.received.fetch_add(1, Relaxed);
+        if self.binner.is_none() && s.sequence > 0 && s.sim_time_s > 0.0 {
+            // The rate from the sample itself: sim time = sequence x step.
+            let rate = (s.sequence as f64 / s.sim_time_s).round();
+            *shared.rate_hz.lock().unwrap() = rate;
+            self.binner = Some(Binner::new(rate));
+            self.capacity = (rate * self.history_s).ceil() as usize;
+        }
+        if let Some(b) = &mut self.binner {
+            b.push(s);
+            for bin in b.take() {
+                self.pending.extend_from_slice(&bin.values());
+            }
+        }
+        let mut h = shared.history.lock().unwrap();
+        if h.len() >= self.capacity.max(1) {
+            h.pop_front();
+        }
+        h.push_back(*s);
+        self.newest = *s;
+    }
+
+    /// The binary update of the bins since the last one: a header of [`HEADER_VALUES`] f64
+    /// then the bins, little-endian.
+    fn update(&mut self, shared: &Shared) -> Option<Vec<u8>> {
+        if self.pending.is_empty() {
+            return None;
+        }
+        let header = [
+            WIRE_VERSION,
+            self.newest.sequence as f64,
+            self.newest.wall_time_ns as f64,
+            monotonic_ns() as f64,
+            shared.received.load(Relaxed) as f64,
+            shared.gaps.load(Relaxed) as f64,
+            (self.pending.len() / BIN_VALUES) as f64,
+            BIN_VALUES as f64,
+            self.newest.flags as f64,
+        ];
+        let mut out = Vec::with_capacity(8 * (header.len() + self.pending.len()));
+        for v in header.iter().chain(self.pending.iter()) {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        self.pending.clear();
+        Some(out)
+    }
+}
