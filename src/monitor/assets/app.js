@@ -96,10 +96,13 @@ function setup(canvas) {
 }
 
 const LEFT = 56, TOP = 18, BOTTOM = 14;
+// The window's time span and the first bin in it (bins are in time order: binary search).
 function visible() {
   if (!count) return null;
-  const tEnd = state.paused ? state.pausedAt : ring[binAt(count - 1) + V.t];
-  return { tEnd, tStart: tEnd - state.windowS };
+  const tEnd = state.paused ? state.pausedAt : ring[binAt(count - 1) + V.t], tStart = tEnd - state.windowS;
+  let lo = 0, hi = count;
+  while (lo < hi) { const mid = (lo + hi) >> 1; if (ring[binAt(mid) + V.t] < tStart) lo = mid + 1; else hi = mid; }
+  return { tEnd, tStart, first: lo };
 }
 
 // Each series: [channel, scale, colour]. One pixel column = min and max of every bin in it.
@@ -110,9 +113,9 @@ function strip(id, series) {
   const lo = series.map(() => new Float64Array(cols).fill(Infinity));
   const hi = series.map(() => new Float64Array(cols).fill(-Infinity));
   let ymin = Infinity, ymax = -Infinity, drawn = 0;
-  for (let k = 0; k < count; k++) {
+  for (let k = win.first; k < count; k++) {
     const b = binAt(k), t = ring[b + V.t];
-    if (t < win.tStart || t > win.tEnd) continue;
+    if (t > win.tEnd) break;
     const col = Math.min(cols - 1, Math.floor(((t - win.tStart) / state.windowS) * cols));
     series.forEach(([ch, scale], s) => {
       const a = ring[b + minOf(ch)] * scale, z = ring[b + maxOf(ch)] * scale;
@@ -149,9 +152,9 @@ function phase() {
   if (!win) return;
   let m = 1e-9;
   const pts = [];
-  for (let k = 0; k < count; k++) {
+  for (let k = win.first; k < count; k++) {
     const b = binAt(k), t = ring[b + V.t];
-    if (t < win.tStart || t > win.tEnd) continue;
+    if (t > win.tEnd) break;
     const y = ring[b + V.y] * 1e3, p = ring[b + V.psi] * 1e3;
     pts.push([p, y]); m = Math.max(m, Math.abs(y), Math.abs(p));
   }
@@ -213,12 +216,15 @@ function showStats(m) {
 
 function percentile(a, q) { if (!a.length) return NaN; const s = [...a].sort((x, y) => x - y); return s[Math.min(s.length - 1, Math.floor(q * s.length))]; }
 
-function frame() {
-  $("sequence").textContent = state.sequence; $("received").textContent = state.received; $("gaps").textContent = state.gaps;
+setInterval(() => {
   if (state.latencies.length) {
     $("lat50").textContent = `${(percentile(state.latencies, 0.5) / 1000).toFixed(1)} ms`;
     $("lat99").textContent = `${(percentile(state.latencies, 0.99) / 1000).toFixed(1)} ms`;
   }
+}, 1000);
+
+function frame() {
+  $("sequence").textContent = state.sequence; $("received").textContent = state.received; $("gaps").textContent = state.gaps;
   state.binsDrawn = strip("chart-y", [[CH.y_m, 1e3, "#f4a261"], [CH.laser_y_m, 1e3, "#1d3557"]]);
   strip("chart-psi", [[CH.psi_rad, 1e3, "#1d3557"]]);
   strip("chart-xi", [[CH.xi_rad, 1e3, "#1d3557"]]);
