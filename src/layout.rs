@@ -39,28 +39,100 @@ pub struct Layout {
 pub struct Layouts {
     pub layout_version: u32,
     pub types: Vec<Layout>,
+    /// The values of the flag bits and codes, per field (`StateSample.flags`: name -> value).
+    pub constants: std::collections::BTreeMap<&'static str, Vec<(&'static str, u32)>>,
 }
 
-fn field_size<T, F>(_: fn(&T) -> &F) -> usize {
-    size_of::<F>()
+fn constants() -> std::collections::BTreeMap<&'static str, Vec<(&'static str, u32)>> {
+    use crate::ctl::payload::status;
+    use crate::ipc::payload::{flags, kind};
+    use crate::ipc::stats::flags as stats;
+    [
+        (
+            "StateSample.flags",
+            vec![
+                ("GIMBAL_LOCKED", flags::GIMBAL_LOCKED),
+                ("ROTOR_DRIVEN", flags::ROTOR_DRIVEN),
+                ("LASER_OUT_OF_RANGE", flags::LASER_OUT_OF_RANGE),
+                ("OVERRUN", flags::OVERRUN),
+            ],
+        ),
+        (
+            "CommandMessage.kind",
+            vec![
+                ("SET_SPEED", kind::SET_SPEED),
+                ("GIMBAL_LOCK", kind::GIMBAL_LOCK),
+                ("GIMBAL_FREE_PASSIVE", kind::GIMBAL_FREE_PASSIVE),
+                ("GIMBAL_FREE_DRIVEN", kind::GIMBAL_FREE_DRIVEN),
+                ("KICK", kind::KICK),
+                ("RESET", kind::RESET),
+                ("GIMBAL_FREE", kind::GIMBAL_FREE),
+            ],
+        ),
+        (
+            "ControlResponse.status",
+            vec![
+                ("DONE", status::DONE),
+                ("REFUSED", status::REFUSED),
+                ("BAD_REQUEST", status::BAD_REQUEST),
+            ],
+        ),
+        (
+            "StatsMessage.flags",
+            vec![
+                ("WALL_CLOCK", stats::WALL_CLOCK),
+                ("MEMORY_LOCKED", stats::MEMORY_LOCKED),
+                ("SCHED_FIFO", stats::SCHED_FIFO),
+                ("PINNED", stats::PINNED),
+                ("CPU_DMA_LATENCY_ZERO", stats::CPU_DMA_LATENCY_ZERO),
+                ("CAN_ENABLED", stats::CAN_ENABLED),
+                ("GIMBAL_LOCKED", stats::GIMBAL_LOCKED),
+                ("ROTOR_DRIVEN", stats::ROTOR_DRIVEN),
+            ],
+        ),
+    ]
+    .into_iter()
+    .collect()
+}
+
+/// A field's element type name and element count, from its Rust type (so a layout listed
+/// here cannot say `f64` where the struct has a `u64`).
+trait Element {
+    const NAME: &'static str;
+    const COUNT: usize = 1;
+}
+
+macro_rules! element {
+    ($($t:ty => $n:literal),* $(,)?) => { $(impl Element for $t { const NAME: &'static str = $n; })* };
+}
+element!(u8 => "u8", u32 => "u32", i32 => "i32", u64 => "u64", f64 => "f64",
+    HistogramStats => "HistogramStats", FaultStats => "FaultStats", BudgetStats => "BudgetStats",
+    CanCounters => "CanCounters");
+
+impl<T: Element, const N: usize> Element for [T; N] {
+    const NAME: &'static str = T::NAME;
+    const COUNT: usize = N * T::COUNT;
+}
+
+fn field<T, F: Element>(name: &'static str, offset: usize, _: fn(&T) -> &F) -> Field {
+    Field {
+        name,
+        offset,
+        size: size_of::<F>(),
+        ty: F::NAME,
+        count: F::COUNT,
+    }
 }
 
 macro_rules! layout {
-    ($t:ty, $name:literal, $tn:literal, $service:literal,
-     { $($f:ident : $ty:literal $(* $n:literal)?),* $(,)? }) => {
+    ($t:ty, $name:literal, $tn:literal, $service:literal, { $($f:ident),* $(,)? }) => {
         Layout {
             name: $name,
             type_name: $tn,
             size: size_of::<$t>(),
             align: align_of::<$t>(),
             service: $service,
-            fields: vec![$(Field {
-                name: stringify!($f),
-                offset: offset_of!($t, $f),
-                size: field_size::<$t, _>(|s| &s.$f),
-                ty: $ty,
-                count: 1 $(* 0 + $n)?,
-            }),*],
+            fields: vec![$(field::<$t, _>(stringify!($f), offset_of!($t, $f), |s| &s.$f)),*],
         }
     };
 }
@@ -68,49 +140,50 @@ macro_rules! layout {
 pub fn all() -> Layouts {
     Layouts {
         layout_version: LAYOUT_VERSION,
+        constants: constants(),
         types: vec![
             layout!(StateSample, "StateSample", "RigSimStateSampleV1", "state", {
-                sequence: "u64", sim_time_s: "f64", wall_time_ns: "u64", overruns: "u64",
-                encoder_count: "u32", laser_counts: "i32", flags: "u32", _reserved: "u32",
-                roller_speed_m_s: "f64", roller_setpoint_m_s: "f64", roller_angle_rad: "f64",
-                laser_y_m: "f64", gimbal_xi_rad: "f64", rotor_rad_s: "f64", state: "f64" * 6,
+                sequence, sim_time_s, wall_time_ns, overruns,
+                encoder_count, laser_counts, flags, _reserved,
+                roller_speed_m_s, roller_setpoint_m_s, roller_angle_rad,
+                laser_y_m, gimbal_xi_rad, rotor_rad_s, state,
             }),
             layout!(CommandMessage, "CommandMessage", "RigSimCommandV1", "command", {
-                kind: "u32", _reserved: "u32", a: "f64", b: "f64",
+                kind, _reserved, a, b,
             }),
             layout!(ControlRequest, "ControlRequest", "RigSimControlRequestV1", "control", {
-                len: "u32", text: "u8" * 252,
+                len, text,
             }),
             layout!(ControlResponse, "ControlResponse", "RigSimControlResponseV1", "control", {
-                status: "u32", len: "u32", text: "u8" * 4088,
+                status, len, text,
             }),
             layout!(HistogramStats, "HistogramStats", "RigSimHistogramStatsV1", "", {
-                count: "u64", p50_ns: "u64", p90_ns: "u64", p99_ns: "u64", p999_ns: "u64",
-                max_ns: "u64",
+                count, p50_ns, p90_ns, p99_ns, p999_ns,
+                max_ns,
             }),
             layout!(FaultStats, "FaultStats", "RigSimFaultStatsV1", "", {
-                id: "u32", label_len: "u32", remaining_s: "f64", label: "u8" * 24,
+                id, label_len, remaining_s, label,
             }),
             layout!(BudgetStats, "BudgetStats", "RigSimBudgetStatsV1", "", {
-                histogram: "u32", _reserved: "u32", quantile: "f64", limit_ns: "u64",
+                histogram, _reserved, quantile, limit_ns,
             }),
             layout!(CanCounters, "CanCounters", "RigSimCanStatsV1", "", {
-                sent: "u64", received: "u64", dropped_queue_full: "u64", dropped_no_buffer: "u64",
-                dropped_interface_down: "u64", dropped_other: "u64", dropped_unencodable: "u64",
-                received_dropped_queue_full: "u64", reopened: "u64",
+                sent, received, dropped_queue_full, dropped_no_buffer,
+                dropped_interface_down, dropped_other, dropped_unencodable,
+                received_dropped_queue_full, reopened,
             }),
             layout!(StatsMessage, "StatsMessage", "RigSimStatsV1", "stats", {
-                sequence: "u64", wall_time_ns: "u64", ticks: "u64", sim_time_s: "f64",
-                rate_hz: "f64", interval_ticks: "u64",
-                since_start: "HistogramStats" * 4, last_interval: "HistogramStats" * 4,
-                overruns: "u64", catch_up_steps: "u64", skipped_periods: "u64",
-                commands_applied: "u64", commands_rejected_ipc: "u64",
-                commands_rejected_can: "u64" * 4,
-                samples_published: "u64", samples_publish_errors: "u64",
-                can: "CanCounters", speed_m_s: "f64", setpoint_m_s: "f64", rotor_rad_s: "f64",
-                flags: "u32", cpu: "i32", faults_active: "u32", budgets_active: "u32",
-                faults: "FaultStats" * 16, wakeup_buckets: "u64" * 128,
-                budgets: "BudgetStats" * 8,
+                sequence, wall_time_ns, ticks, sim_time_s,
+                rate_hz, interval_ticks,
+                since_start, last_interval,
+                overruns, catch_up_steps, skipped_periods,
+                commands_applied, commands_rejected_ipc,
+                commands_rejected_can,
+                samples_published, samples_publish_errors,
+                can, speed_m_s, setpoint_m_s, rotor_rad_s,
+                flags, cpu, faults_active, budgets_active,
+                faults, wakeup_buckets,
+                budgets,
             }),
         ],
     }

@@ -91,6 +91,24 @@ fn checks(layouts: &Value) -> String {
             .unwrap();
         }
     }
+    // The constants: flag bits, command kinds, statuses.
+    for (field, prefix) in [
+        ("StateSample.flags", "RIG_SIM_FLAG_"),
+        ("CommandMessage.kind", "RIG_SIM_CMD_"),
+        ("ControlResponse.status", "RIG_SIM_CONTROL_"),
+        ("StatsMessage.flags", "RIG_SIM_STATS_"),
+    ] {
+        let values = layouts["constants"][field].as_array().expect(field);
+        assert!(!values.is_empty(), "{field}");
+        for pair in values {
+            let (name, value) = (pair[0].as_str().unwrap(), &pair[1]);
+            writeln!(
+                c,
+                "_Static_assert({prefix}{name} == {value}u, \"{field} {name}\");"
+            )
+            .unwrap();
+        }
+    }
     c + "\nint main(void) {\n    int bad = 0;\n" + &names + "    return bad;\n}\n"
 }
 

@@ -255,6 +255,10 @@ impl<'a> TickLoop<'a> {
             observer.after_tick(self.counters.ticks);
         }
         self.counters.loop_wall_ns = monotonic_ns() - loop_started;
+        // The last, partial second's statistics too (the loop is done: no period to keep).
+        if self.counters.ticks > self.interval_started {
+            self.end_interval();
+        }
     }
 
     /// Hands the full statistics interval over and takes an empty one; when the statistics

@@ -106,7 +106,9 @@ impl Binner {
     pub fn push(&mut self, s: &StateSample) {
         let key = |seq: u64| seq.saturating_sub(1) / self.ticks_per_bin;
         match &mut self.open {
-            Some(b) if key(b.last_sequence) == key(s.sequence) && s.sequence > b.last_sequence => {
+            Some(b)
+                if key(b.last_sequence) == key(s.sequence) && s.sequence == b.last_sequence + 1 =>
+            {
                 b.add(s)
             }
             open => {
@@ -167,10 +169,14 @@ mod tests {
 
     #[test]
     fn a_gap_starts_a_new_bin() {
-        let mut b = Binner::new(1000.0);
-        b.push(&sample(1, 0.0));
-        b.push(&sample(5, 1.0));
-        b.push(&sample(9, 1.0));
-        assert_eq!(b.take().len(), 2);
+        // 20 ticks per bin: 1..=3, then a gap to 5 inside the same 20 ticks.
+        let mut b = Binner::new(10_000.0);
+        for k in [1, 2, 3, 5, 6, 21] {
+            b.push(&sample(k, k as f64));
+        }
+        let bins = b.take();
+        assert_eq!(bins.len(), 2);
+        assert_eq!((bins[0].last_sequence, bins[0].max[1]), (3, 3.0));
+        assert_eq!((bins[1].last_sequence, bins[1].min[1]), (6, 5.0));
     }
 }

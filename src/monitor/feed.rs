@@ -15,6 +15,8 @@ use std::time::Duration;
 use tokio::sync::broadcast;
 
 pub const UPDATES_PER_S: u64 = 30;
+/// Samples kept for the CSV download at most (144 MB): `--history` is bounded by it at high rates.
+pub const MAX_HISTORY_SAMPLES: usize = 1_000_000;
 /// Wire format version of the binary updates (docs/monitor.md).
 pub const WIRE_VERSION: f64 = 1.0;
 /// Values in an update's header.
@@ -90,7 +92,7 @@ pub fn run(
     while !stop.load(Relaxed) {
         let mut got = 0;
         while let Ok(Some(s)) = state.receive() {
-            reader.take(&shared, s.payload());
+            reader.take(&shared, &tx, s.payload());
             got += 1;
         }
         while let Ok(Some(m)) = stats.receive() {
@@ -145,8 +147,21 @@ struct Reader {
 }
 
 impl Reader {
-    fn take(&mut self, shared: &Shared, s: &StateSample) {
+    fn take(&mut self, shared: &Shared, tx: &broadcast::Sender<Update>, s: &StateSample) {
         let last = shared.last_sequence.load(Relaxed);
+        if s.sequence <= last {
+            // A new daemon of this instance: its run starts over (so do the pages' charts).
+            eprintln!(
+                "rig-sim monitor: the daemon restarted (sequence {last} -> {})",
+                s.sequence
+            );
+            self.binner = None;
+            self.pending.clear();
+            shared.history.lock().unwrap().clear();
+            shared.last_sequence.store(0, Relaxed);
+            let _ = tx.send(Update::Stats(Arc::new(r#"{"type":"restart"}"#.to_string())));
+            return self.take(shared, tx, s);
+        }
         if last != 0 && s.sequence > last + 1 {
             shared.gaps.fetch_add(s.sequence - last - 1, Relaxed);
         }
@@ -157,7 +172,7 @@ impl Reader {
             let rate = (s.sequence as f64 / s.sim_time_s).round();
             *shared.rate_hz.lock().unwrap() = rate;
             self.binner = Some(Binner::new(rate));
-            self.capacity = (rate * self.history_s).ceil() as usize;
+            self.capacity = ((rate * self.history_s).ceil() as usize).min(MAX_HISTORY_SAMPLES);
         }
         if let Some(b) = &mut self.binner {
             b.push(s);

@@ -53,6 +53,9 @@ pub struct App {
     pub access: Access,
     pub history_s: f64,
     pub clients: Mutex<Vec<Arc<ClientStats>>>,
+    pub next_client: AtomicU64,
+    /// Updates dropped for pages no longer listed.
+    pub dropped_by_closed: AtomicU64,
     /// Sample -> page latencies the pages report, µs.
     pub latency_us: Mutex<Histogram<u64>>,
 }
@@ -103,6 +106,8 @@ async fn ws(upgrade: WebSocketUpgrade, State(app): State<Arc<App>>) -> Response 
     upgrade.on_upgrade(move |socket| client(socket, app))
 }
 
+/// Pages listed in `/api/status` before closed ones are forgotten.
+const MAX_CLIENTS_LISTED: usize = 64;
 /// Updates queued for one page before the newest are dropped (about a second's worth).
 const PAGE_QUEUE: usize = 32;
 
@@ -113,8 +118,19 @@ const PAGE_QUEUE: usize = 32;
 async fn client(socket: WebSocket, app: Arc<App>) {
     let stats = {
         let mut all = app.clients.lock().unwrap();
+        // Closed pages are forgotten once many have come and gone (their drops stay counted).
+        if all.len() >= MAX_CLIENTS_LISTED {
+            let gone: u64 = all
+                .iter()
+                .filter(|c| !c.open.load(Relaxed))
+                .map(|c| c.dropped.load(Relaxed))
+                .sum();
+            all.retain(|c| c.open.load(Relaxed));
+            app.dropped_by_closed.fetch_add(gone, Relaxed);
+        }
+        let id = app.next_client.fetch_add(1, Relaxed) + 1;
         let s = Arc::new(ClientStats {
-            id: all.len() as u64 + 1,
+            id,
             sent: AtomicU64::new(0),
             dropped: AtomicU64::new(0),
             open: AtomicBool::new(true),
@@ -206,7 +222,23 @@ struct ControlBody {
     token: String,
 }
 
-async fn control(State(app): State<Arc<App>>, Json(body): Json<ControlBody>) -> Response {
+fn loopback_host(headers: &axum::http::HeaderMap) -> bool {
+    let host = headers
+        .get(header::HOST)
+        .and_then(|h| h.to_str().ok())
+        .unwrap_or("");
+    let name = match host.rsplit_once(':') {
+        Some((n, port)) if port.chars().all(|c| c.is_ascii_digit()) => n,
+        _ => host,
+    };
+    matches!(name, "127.0.0.1" | "localhost" | "[::1]")
+}
+
+async fn control(
+    State(app): State<Arc<App>>,
+    headers: axum::http::HeaderMap,
+    Json(body): Json<ControlBody>,
+) -> Response {
     let refuse = |code: StatusCode, text: &str| {
         (
             code,
@@ -215,6 +247,14 @@ async fn control(State(app): State<Arc<App>>, Json(body): Json<ControlBody>) -> 
             .into_response()
     };
     match &app.access {
+        // A page of another site that resolves its name to 127.0.0.1 (DNS rebinding) sends
+        // its own Host: only this machine's names may drive the rig.
+        Access::Local if !loopback_host(&headers) => {
+            return refuse(
+                StatusCode::FORBIDDEN,
+                "controls answer only to a loopback Host (127.0.0.1, localhost, [::1])",
+            );
+        }
         Access::Local => {}
         Access::Token(t) if *t == body.token => {}
         Access::Token(_) => return refuse(StatusCode::FORBIDDEN, "wrong or missing control token"),
@@ -249,13 +289,16 @@ async fn samples_csv(State(app): State<Arc<App>>, Query(q): Query<CsvQuery>) -> 
         let text = format!("seconds = {seconds}: must lie in (0, {}]", app.history_s);
         return (StatusCode::BAD_REQUEST, text).into_response();
     }
-    let mut out = csv::header(true) + "\n";
-    {
+    // Copied under the lock, written outside it: the reader never waits for a download.
+    let range: Vec<_> = {
         let h = app.shared.history.lock().unwrap();
         let newest = h.back().map_or(0.0, |s| s.sim_time_s);
-        for s in h.iter().filter(|s| s.sim_time_s > newest - seconds - 1e-9) {
-            csv::row(&mut out, s, true);
-        }
+        let first = h.partition_point(|s| s.sim_time_s <= newest - seconds - 1e-9);
+        h.range(first..).copied().collect()
+    };
+    let mut out = csv::header(true) + "\n";
+    for s in &range {
+        csv::row(&mut out, s, true);
     }
     let name = format!(
         "attachment; filename=\"rig-sim-{}-last-{seconds}s.csv\"",

@@ -50,6 +50,8 @@ pub fn run(o: MonitorOptions, stop: Arc<AtomicBool>) -> anyhow::Result<()> {
         access: access.clone(),
         history_s: o.history_s,
         clients: Default::default(),
+        next_client: Default::default(),
+        dropped_by_closed: Default::default(),
         latency_us: std::sync::Mutex::new(
             hdrhistogram::Histogram::new_with_bounds(1, 60_000_000, 3).expect("constant bounds"),
         ),
@@ -111,12 +113,13 @@ pub fn run(o: MonitorOptions, stop: Arc<AtomicBool>) -> anyhow::Result<()> {
         .unwrap()
         .iter()
         .map(|c| c.dropped.load(Relaxed))
-        .sum();
+        .sum::<u64>()
+        + app.dropped_by_closed.load(Relaxed);
     eprintln!(
         "rig-sim monitor: received {} samples (gaps {}), served {} page connection(s), {} update(s) dropped for pages that fell behind",
         shared.received.load(Relaxed),
         shared.gaps.load(Relaxed),
-        app.clients.lock().unwrap().len(),
+        app.next_client.load(Relaxed),
         dropped
     );
     served

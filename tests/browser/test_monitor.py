@@ -64,12 +64,14 @@ def until(driver, script, timeout=30, what=None):
         lambda d: d.execute_script(f"return {script}"), message=what or script)
 
 
-# Dark pixels in a canvas's plot area: the traces themselves, not the text.
-COUNT_INK = """
-const c = document.getElementById(arguments[0]), g = c.getContext('2d');
+# Pixels of one colour (a trace's or the histogram bars') in a canvas's plot area.
+COUNT_COLOUR = """
+const [id, r, g0, b] = arguments, c = document.getElementById(id), g = c.getContext('2d');
 const d = g.getImageData(60 * devicePixelRatio, 20 * devicePixelRatio, c.width - 64 * devicePixelRatio, c.height - 36 * devicePixelRatio).data;
-let n = 0; for (let i = 0; i < d.length; i += 4) if (d[i + 3] > 0 && d[i] + d[i + 1] + d[i + 2] < 600) n++;
+let n = 0; for (let i = 0; i < d.length; i += 4) if (Math.abs(d[i] - r) + Math.abs(d[i + 1] - g0) + Math.abs(d[i + 2] - b) < 40 && d[i + 3] > 200) n++;
 return n;"""
+LASER_TRACE = (0x1D, 0x35, 0x57)
+HISTOGRAM_BAR = (0x45, 0x7B, 0x9D)
 
 
 def errors(driver):
@@ -91,9 +93,9 @@ def test_the_page_shows_the_rig_and_drives_it(daemon):
         first = int(driver.find_element(By.ID, "sequence").text)
         until(driver, f"Number(document.getElementById('sequence').textContent) > {first + 500}", what="the sequence advances")
         until(driver, "window.rigsim.binsDrawn > 100", what="the laser chart has points")
-        assert driver.execute_script(COUNT_INK, "chart-y") > 200, "no trace drawn on the laser chart"
+        assert driver.execute_script(COUNT_COLOUR, "chart-y", *LASER_TRACE) > 200, "no laser trace drawn"
         until(driver, "window.rigsim.histogramDrawn", what="the histogram is drawn")
-        assert driver.execute_script(COUNT_INK, "histogram") > 100
+        assert driver.execute_script(COUNT_COLOUR, "histogram", *HISTOGRAM_BAR) > 500, "no histogram bars"
         until(driver, "window.rigsim.latencies.length > 30", what="latency figures")
         # The controls go through the daemon's control service; the daemon's answer is shown.
         speed = driver.find_element(By.ID, "speed")
@@ -137,6 +139,7 @@ def test_a_page_beyond_localhost_without_a_token_is_read_only(daemon):
         speed = driver.find_element(By.ID, "speed")
         speed.clear()
         speed.send_keys("1.75")
+        rig.batch()  # what the subscriber had before the click
         driver.find_element(By.ID, "set-speed").click()
         until(driver, "document.getElementById('answer').textContent.startsWith('refused')", what="a refusal")
         assert "read-only" in driver.find_element(By.ID, "answer").text
@@ -148,7 +151,9 @@ def test_a_page_beyond_localhost_without_a_token_is_read_only(daemon):
             urllib.request.urlopen(req, timeout=10)
         assert refused.value.code == 403 and "read-only" in json.load(refused.value)["text"]
         # The daemon never saw either: 2000 samples after the refusals still have setpoint 0.
-        assert all(s["roller_setpoint_m_s"] == 0.0 for s in rig.samples(count=2000))
+        rig.batch()  # up to the refusals
+        after = list(rig.samples(count=2000))
+        assert len(after) == 2000 and all(s["roller_setpoint_m_s"] == 0.0 for s in after)
         assert errors(driver) == [], errors(driver)
     finally:
         driver.quit()

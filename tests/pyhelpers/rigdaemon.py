@@ -5,6 +5,7 @@ fixture that stops every daemon a test started. Imported by the suites' conftest
 import os
 import signal
 import subprocess
+import threading
 import time
 from pathlib import Path
 
@@ -43,31 +44,35 @@ class Daemon:
         if rate_hz is not None:
             args += ["--rate", str(rate_hz)]
         self.instance = instance
-        self.proc = subprocess.Popen(args, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        self.proc = subprocess.Popen(args, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
         self.log = []
-        deadline = time.monotonic() + 60
+        self.ready = threading.Event()
+        # A reader thread: the readiness wait has a real deadline, and the pipe never fills.
+        self.reader = threading.Thread(target=self._read, daemon=True)
+        self.reader.start()
+        if not self.ready.wait(timeout=60):
+            self.proc.kill()
+            self.reader.join(timeout=10)
+            pytest.fail("the daemon did not get ready within 60 s:\n" + "".join(self.log))
+
+    def _read(self):
         for line in self.proc.stderr:
             self.log.append(line)
             if line.startswith(READY):
-                break
-            if time.monotonic() > deadline:
-                break
-        if not any(line.startswith(READY) for line in self.log):
-            self.proc.kill()
-            pytest.fail("the daemon did not get ready:\n" + "".join(self.log))
+                self.ready.set()
 
     def finish(self, timeout=120):
         """Stops it (SIGINT: its report is written on that exit too) and checks its exit."""
         self.proc.send_signal(signal.SIGINT)
-        out, err = self.proc.communicate(timeout=timeout)
-        self.log.append(err)
+        self.proc.wait(timeout=timeout)
+        self.reader.join(timeout=10)
         assert self.proc.returncode == 0, "".join(self.log)
-        return out, "".join(self.log)
+        return "".join(self.log)
 
     def kill(self):
         if self.proc.poll() is None:
             self.proc.kill()
-            self.proc.communicate()
+            self.proc.wait()
 
 
 @pytest.fixture

@@ -26,7 +26,7 @@ def main(out):
     bus = rigsim.CanRig("vcan0", config="config/rig.toml")
     daemon = subprocess.Popen(
         [f"{BIN}/rig-sim", "run", "--instance", INSTANCE, "--duration", "60", "--clock", "virtual",
-         "--time-scale", "1", "--can", "vcan0", "--speed", "2.0", "--kick-y", "0.001",
+         "--time-scale", "0.25", "--can", "vcan0", "--speed", "2.0", "--kick-y", "0.001",
          "--report-json", f"{out}/canrig-report.json"],
         stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
     log = []
@@ -38,15 +38,33 @@ def main(out):
         fail("the daemon did not get ready:\n" + "".join(log))
     rig = rigsim.Rig(INSTANCE)
 
-    # 1. Decoding: one second of frames, then the samples of the same ticks.
-    frames = list(bus.frames(timeout=5, count=1500, names={"LASER", "ENCODER"}))
-    samples = rig.batch()
+    # 1. Decoding: frames and samples read side by side (the daemon at a quarter of real
+    #    time, so Python under an emulated CPU keeps up), each frame placed by its 12-bit tick
+    #    within the samples seen when it was read: its sequence number is the one with that
+    #    residue in (newest - 3000, newest + 1000], unique in a 4096-tick window.
+    while bus.bus.recv(0) is not None:  # frames from before the subscription
+        pass
+    rig.batch()
+    samples, frames, newest = {}, [], 0
+
+    def drain():
+        nonlocal newest
+        for s in rig.batch():
+            samples[int(s["sequence"])] = s
+        newest = max(samples, default=newest)
+
+    for f in bus.frames(timeout=5, count=1500, names={"LASER", "ENCODER"}):
+        if len(frames) % 25 == 0:
+            drain()
+        frames.append((f, newest))
+    drain()
     if len(frames) < 1000 or len(samples) < 500:
         fail(f"{len(frames)} frames, {len(samples)} samples")
-    by_tick = {int(s["sequence"]) % 4096: s for s in samples}
     matched = 0
-    for f in frames:
-        s = by_tick.get(f["tick"])
+    for f, seen in frames:
+        low = seen - 3000
+        seq = low + ((f["tick"] - low) % 4096)
+        s = samples.get(seq)
         if s is None:
             continue
         matched += 1
@@ -58,9 +76,9 @@ def main(out):
                 fail(f"ENCODER tick {f['tick']}: {f['encoder_count']}, the sample {s['encoder_count']}")
             if abs(f["roller_speed"] - s["roller_speed_m_s"]) > 0.0005 + 1e-9:
                 fail(f"ENCODER tick {f['tick']}: {f['roller_speed']} m/s, the sample {s['roller_speed_m_s']}")
-    if matched < 500:
+    if matched < 900:
         fail(f"only {matched} frames matched a sample by tick")
-    moving = max(abs(s["laser_y_m"]) for s in samples)
+    moving = max(abs(s["laser_y_m"]) for s in samples.values())
     if moving < 1e-4:
         fail(f"the laser shows no motion ({moving} m)")
 

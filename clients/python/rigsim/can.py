@@ -2,6 +2,7 @@
 DBC, and command frames encoded from the same DBC with each message's rolling counter."""
 
 import os
+import random
 import time
 
 try:
@@ -25,8 +26,15 @@ def _dbc_of(config):
             c = tomllib.load(f)
         except tomllib.TOMLDecodeError as e:
             raise RigSimError(f"{config}: {e}") from None
-    name = c.get("can", {}).get("dbc", DEFAULT_DBC)
-    return os.path.join(os.path.dirname(os.path.abspath(config)), name), c.get("can", {}).get("interface")
+    here = os.path.dirname(os.path.abspath(config))
+    name = c.get("can", {}).get("dbc")
+    if name is not None:
+        return os.path.join(here, name), c.get("can", {}).get("interface")
+    # Today's daemon speaks config/rig.dbc: beside its config, or the repository's.
+    for candidate in (os.path.join(here, DEFAULT_DBC), os.path.join(here, "..", "..", "config", DEFAULT_DBC)):
+        if os.path.exists(candidate):
+            return os.path.normpath(candidate), c.get("can", {}).get("interface")
+    raise RigSimError(f"{config}: no {DEFAULT_DBC} beside it; pass dbc=PATH")
 
 
 class CanRig:
@@ -51,20 +59,32 @@ class CanRig:
             self.bus = can.Bus(interface="socketcan", channel=self.iface, fd=fd)
         except (OSError, can.CanError) as e:
             raise RigSimError(f"cannot open CAN interface {self.iface}: {e}") from None
-        self._counters = {}
+        # Each message's rolling counter starts at a random value: the daemon rejects a
+        # counter equal to the last one it saw of that ID, which may be another client's.
+        self._counters = {m.frame_id: random.randrange(1 << 16) for m in self.db.messages}
         self.sent = 0
         self.received = 0
         self.unknown = 0
+        self.undecodable = 0
+        self.last_error = None
 
     # -- receiving -----------------------------------------------------------------------
 
     def decode(self, msg):
-        """A python-can message as a dict, or None when its ID is not in the DBC."""
+        """A python-can message as a dict, or None when its ID is not in the DBC (counted in
+        ``unknown``) or its data do not decode (counted in ``undecodable``, the reason in
+        ``last_error``)."""
         try:
             m = self.db.get_message_by_frame_id(msg.arbitration_id)
         except KeyError:
+            self.unknown += 1
             return None
-        values = m.decode(msg.data, decode_choices=False)
+        try:
+            values = m.decode(msg.data, decode_choices=False)
+        except (cantools.database.DecodeError, ValueError) as e:
+            self.undecodable += 1
+            self.last_error = f"{m.name} ({msg.arbitration_id:#x}, {len(msg.data)} bytes): {e}"
+            return None
         return {"name": m.name, "id": msg.arbitration_id, "timestamp": msg.timestamp, **values}
 
     def frames(self, timeout=2.0, count=None, names=None):
@@ -77,7 +97,6 @@ class CanRig:
                 return
             d = self.decode(msg)
             if d is None:
-                self.unknown += 1
                 continue
             self.received += 1
             if names is not None and d["name"] not in names:
@@ -90,7 +109,10 @@ class CanRig:
     def send(self, message, **signals):
         """Encodes ``message`` (a DBC message name) with ``signals`` and the next rolling
         counter, and sends it. Signals left out take 0 (or their DBC minimum)."""
-        m = self.db.get_message_by_name(message)
+        try:
+            m = self.db.get_message_by_name(message)
+        except KeyError:
+            raise RigSimError(f"the DBC has no message {message!r}") from None
         if any(s.name in ("crc", "checksum") for s in m.signals):
             raise RigSimError(f"{message}: checksum signals are not supported by this client yet")
         values = {}

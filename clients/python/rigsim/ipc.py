@@ -229,7 +229,7 @@ class Rig:
             ctypes.memmove((ctypes.c_char * size).from_buffer(raw, n * size), sample.payload_ptr, size)
             sample.delete()
             n += 1
-        out = np.frombuffer(bytes(raw[: n * size]), dtype=p.SAMPLE_DTYPE)
+        out = np.frombuffer(raw, dtype=p.SAMPLE_DTYPE, count=n).copy()
         if n:
             seq = out["sequence"]
             if self.last_sequence is not None and seq[0] > self.last_sequence + 1:
@@ -259,7 +259,7 @@ class Rig:
     # -- statistics ----------------------------------------------------------------------
 
     def stats(self, timeout=3.0):
-        """The daemon's newest statistics (a dict; see docs/ipc.md), waiting up to
+        """The daemon's newest statistics (a dict; see docs/clients.md), waiting up to
         ``timeout`` seconds for the next message (one a second); None if none came."""
         if self._stats is None:
             service = open_publish_subscribe(self._node, self.instance, "stats", p.StatsMessage)
@@ -283,6 +283,8 @@ class Rig:
     def command(self, kind, a=0.0, b=0.0):
         """Sends one command message (``payloads.SET_SPEED`` ... ``GIMBAL_FREE``); the loop
         applies it at its next tick, or rejects and counts it."""
+        if kind not in p.COMMAND_KINDS:
+            raise RigSimError(f"command kind {kind!r}: not one of {sorted(p.COMMAND_KINDS)}")
         if self._commands is None:
             service = open_publish_subscribe(self._node, self.instance, "command", p.CommandMessage)
             self._commands = service.publisher_builder().create()
@@ -298,6 +300,8 @@ class Rig:
     def release(self, rotor=None, rotor_rad_s=0.0):
         """Releases the clamp; ``rotor``: None (its mode unchanged), "passive" or "driven"."""
         kind = {None: p.GIMBAL_FREE, "passive": p.GIMBAL_FREE_PASSIVE, "driven": p.GIMBAL_FREE_DRIVEN}
+        if rotor not in kind:
+            raise RigSimError(f"rotor {rotor!r}: None, 'passive' or 'driven'")
         self.command(kind[rotor], rotor_rad_s)
 
     def kick(self, y_m, psi_rad=0.0):

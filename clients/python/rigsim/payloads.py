@@ -69,6 +69,7 @@ class CommandMessage(_Payload):
 
 #: CommandMessage.kind values.
 SET_SPEED, GIMBAL_LOCK, GIMBAL_FREE_PASSIVE, GIMBAL_FREE_DRIVEN, KICK, RESET, GIMBAL_FREE = range(1, 8)
+COMMAND_KINDS = frozenset(range(1, 8))
 
 REQUEST_BYTES, RESPONSE_BYTES = 252, 4088
 

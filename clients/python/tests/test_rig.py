@@ -4,6 +4,7 @@ import csv
 import ctypes
 import json
 import subprocess
+import time
 
 import numpy as np
 import pytest
@@ -50,7 +51,9 @@ def test_batch_form_is_contiguous_and_matches(daemon):
     d = daemon(6, "--speed", "3.3", "--kick-y", "0.001")
     rig = rigsim.Rig(d.instance)
     got = []
+    deadline = time.monotonic() + 60
     while sum(len(b) for b in got) < 2000:
+        assert time.monotonic() < deadline, "2000 samples did not come within 60 s"
         b = rig.batch()
         if len(b):
             got.append(b)
@@ -139,6 +142,22 @@ def test_layouts_equal_the_daemons():
             assert ctypes.sizeof(ctype) == ctypes.sizeof(expected) and (
                 ctype is expected or getattr(ctype, "_type_", None) is getattr(expected, "_type_", None)
             ), (t["name"], name)
+
+
+def test_constants_equal_the_daemons():
+    out = subprocess.run([binary("rig-sim"), "ipc", "layout", "--json"], capture_output=True, text=True, check=True)
+    constants = json.loads(out.stdout)["constants"]
+    python = {
+        "StateSample.flags": lambda n: getattr(p, n),
+        "CommandMessage.kind": lambda n: getattr(p, n),
+        "ControlResponse.status": lambda n: getattr(p, n),
+        "StatsMessage.flags": lambda n: p.STATS_FLAGS[n.lower()],
+    }
+    assert sorted(constants) == sorted(python)
+    for field, pairs in constants.items():
+        assert pairs, field
+        for name, value in pairs:
+            assert python[field](name) == value, (field, name)
 
 
 def test_a_wrong_type_name_or_layout_is_refused(daemon):

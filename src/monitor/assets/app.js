@@ -62,6 +62,8 @@ function onText(m) {
     if (rtt <= state.bestRttMs) { state.bestRttMs = rtt; state.offsetMs = m.server_ns / 1e6 - (m.t0 + t1) / 2; }
   } else if (m.type === "stats") {
     state.stats = m; showStats(m); drawHistogram(m);
+  } else if (m.type === "restart") {
+    head = 0; count = 0;
   } else if (m.type === "dropped") {
     state.dropped = m.dropped; $("dropped").textContent = m.dropped;
   }
