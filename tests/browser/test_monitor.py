@@ -3,11 +3,10 @@ chromium and chromium-driver, installed by tests/run.sh), against a daemon in lo
 real-time pace. What the page shows is read from the page; what the daemon did is checked
 by an iceoryx2 subscriber of its own (rigsim.Rig), never by the page."""
 
-import base64
 import json
 import os
 import re
-import socket
+import signal
 import subprocess
 import time
 import urllib.error
@@ -161,61 +160,71 @@ def test_a_page_beyond_localhost_without_a_token_is_read_only(daemon):
     d.finish()
 
 
-def stalled_client(url):
-    """A WebSocket client that completes the handshake and then never reads its socket
-    (a browser whose tab hangs), with a small receive window."""
-    host, port = url.split("//")[1].rstrip("/").split(":")
-    s = socket.socket()
-    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
-    s.connect((host, int(port)))
-    key = base64.b64encode(os.urandom(16)).decode()
-    s.sendall(f"GET /ws HTTP/1.1\r\nHost: {host}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
-              f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n".encode())
-    head = b""
-    while b"\r\n\r\n" not in head:
-        head += s.recv(1)
-    assert head.startswith(b"HTTP/1.1 101"), head
-    return s
+def browser_processes(driver):
+    """The browser's own processes (every descendant of its chromedriver)."""
+    out = subprocess.run(["ps", "-e", "-o", "pid=,ppid="], capture_output=True, text=True, check=True).stdout.split()
+    children = {}
+    for pid, parent in zip(out[::2], out[1::2]):
+        children.setdefault(int(parent), []).append(int(pid))
+    todo, found = list(children.get(driver.service.process.pid, [])), []
+    while todo:
+        pid = todo.pop()
+        found.append(pid)
+        todo += children.get(pid, [])
+    return found
 
 
 def status(driver):
     return driver.execute_script("const r = await fetch('/api/status'); return await r.json();")
 
 
-def test_a_stalled_page_loses_updates_and_nobody_else_does(daemon):
+def test_a_stalled_browser_loses_updates_and_nobody_else_does(daemon):
     d = daemon(150)
     probe = subprocess.Popen([binary("rig-probe"), "ipc", "--instance", d.instance, "--count", "25000",
                               "--require-contiguous", "--timeout", "60"],
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     mon = Monitor(d.instance)
-    stalled = stalled_client(mon.url)
-    driver = browser()
+    live, stalled = browser(), browser()
+    frozen = []
     try:
-        driver.get(mon.url)
-        until(driver, "window.rigsim.sequence > 0")
-        # Until the monitor has dropped updates for the stalled page (60 s at most) ...
+        live.get(mon.url)
+        until(live, "window.rigsim.sequence > 0")
+        stalled.get(mon.url)
+        until(stalled, "window.rigsim.sequence > 0")
+        # The second browser stops dead (SIGSTOP on all its processes): it no longer reads
+        # its socket. Pages connected in order: the live one is client 1, the stalled one 2.
+        frozen = browser_processes(stalled)
+        assert frozen
+        for pid in frozen:
+            os.kill(pid, signal.SIGSTOP)
         deadline = time.monotonic() + 90
         seen = []
         while time.monotonic() < deadline:
-            st = status(driver)
-            seen.append(driver.execute_script("return window.rigsim.sequence"))
-            if any(c["dropped"] > 0 for c in st["clients"]):
+            st = status(live)
+            seen.append(live.execute_script("return window.rigsim.sequence"))
+            if any(c["id"] == 2 and c["dropped"] > 0 for c in st["clients"]):
                 break
-            time.sleep(0.5)
-        st = status(driver)
-        assert any(c["dropped"] > 0 for c in st["clients"]), st
-        # ... the other page kept updating all the while, and lost nothing,
-        mine = [c for c in st["clients"] if c["dropped"] == 0]
-        assert mine, st
-        before = driver.execute_script("return window.rigsim.sequence")
-        until(driver, f"window.rigsim.sequence > {before + 1000}", what="the live page still updates")
+            time.sleep(0.5)  # a poll within the deadline
+        st = status(live)
+        by_id = {c["id"]: c for c in st["clients"]}
+        # The monitor dropped updates for the stalled browser ...
+        assert by_id[2]["dropped"] > 0, st
+        # ... while the live one kept updating all along and lost nothing,
+        assert by_id[1]["dropped"] == 0, st
+        before = live.execute_script("return window.rigsim.sequence")
+        until(live, f"window.rigsim.sequence > {before + 1000}", what="the live page still updates")
         assert seen == sorted(seen) and seen[-1] > seen[0] + 1000
-        assert driver.execute_script("return window.rigsim.dropped") == 0
-        # ... the monitor itself had no gap, and the daemon's samples stayed contiguous.
+        assert live.execute_script("return window.rigsim.dropped") == 0
+        # ... the monitor had no gap, and the daemon's samples stayed contiguous.
         assert st["gaps"] == 0, st
     finally:
-        driver.quit()
-        stalled.close()
+        for pid in frozen:
+            try:
+                os.kill(pid, signal.SIGCONT)
+            except ProcessLookupError:
+                pass
+        live.quit()
+        stalled.quit()
     assert probe.wait(timeout=120) == 0, probe.stderr.read()
     mon.stop()
     d.finish()
