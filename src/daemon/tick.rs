@@ -267,7 +267,10 @@ impl<'a> TickLoop<'a> {
         let Some(link) = self.ports.stats else {
             return;
         };
-        self.interval_ends = self.counters.ticks + link.ticks_per_interval;
+        // On whole seconds of ticks (a catch-up step may pass one: the interval ends at the
+        // first tick after it).
+        let per = link.ticks_per_interval;
+        self.interval_ends = (self.counters.ticks / per + 1) * per;
         let Some(fresh) = link.empty.pop() else {
             return;
         };

@@ -101,7 +101,10 @@ def test_stats_parse(daemon):
     assert st is not None
     st2 = rig.stats(timeout=5)
     assert st2["sequence"] > st["sequence"] and st2["ticks"] > st["ticks"]
-    assert st2["rate_hz"] == 1000 and st2["ticks"] % 1000 == 0
+    # An interval is a second of ticks (it ends at the first tick on or after each whole
+    # second: a catch-up step can pass one).
+    assert st2["rate_hz"] == 1000 and st2["ticks"] % 1000 < 50
+    assert 900 <= st2["interval_ticks"] <= 2100
     wake = st2["since_start"]["wakeup_latency"]
     assert 0 < wake["count"] <= st2["ticks"]
     assert wake["p50_us"] <= wake["p99_us"] <= wake["max_us"]
