@@ -1,6 +1,7 @@
 //! The jitter histograms, allocated once before the loop starts. Values in ns; recording
 //! saturates at the top of the range instead of growing the histogram (no allocation).
 
+use crate::ipc::stats::HistogramStats;
 use hdrhistogram::Histogram;
 
 /// Up to a minute, three significant digits.
@@ -110,23 +111,37 @@ pub struct Summary {
     pub max_us: f64,
 }
 
+/// The percentiles of one histogram in ns (all 0 while empty): the report's and the live
+/// statistics' one reading.
+pub fn percentiles_ns(h: &Histogram<u64>) -> HistogramStats {
+    let at = |q: f64| {
+        if h.is_empty() {
+            0
+        } else {
+            h.value_at_quantile(q)
+        }
+    };
+    HistogramStats {
+        count: h.len(),
+        p50_ns: at(0.50),
+        p90_ns: at(0.90),
+        p99_ns: at(0.99),
+        p999_ns: at(0.999),
+        max_ns: if h.is_empty() { 0 } else { h.max() },
+    }
+}
+
 impl Summary {
     pub fn of(h: &Histogram<u64>) -> Self {
+        let p = percentiles_ns(h);
         let us = |ns: u64| ns as f64 / 1000.0;
-        let at = |q: f64| {
-            if h.is_empty() {
-                0.0
-            } else {
-                us(h.value_at_quantile(q))
-            }
-        };
         Self {
-            count: h.len(),
-            p50_us: at(0.50),
-            p90_us: at(0.90),
-            p99_us: at(0.99),
-            p999_us: at(0.999),
-            max_us: if h.is_empty() { 0.0 } else { us(h.max()) },
+            count: p.count,
+            p50_us: us(p.p50_ns),
+            p90_us: us(p.p90_ns),
+            p99_us: us(p.p99_ns),
+            p999_us: us(p.p999_ns),
+            max_us: us(p.max_ns),
         }
     }
 }

@@ -4,7 +4,8 @@
 //! publishes one [`StatsMessage`] on `rig-sim/<instance>/stats`.
 
 use super::budget::Budget;
-use super::histograms::{Histograms, NAMES};
+use super::histograms::{Histograms, NAMES, percentiles_ns};
+use super::report::CanSummary;
 use crate::can::io::CanStats;
 use crate::ipc::publisher::PublishStats;
 use crate::ipc::stats::{
@@ -123,26 +124,8 @@ struct Totals {
     buckets: [u64; crate::ipc::stats::WAKEUP_BUCKETS],
 }
 
-fn stats_of(h: &hdrhistogram::Histogram<u64>) -> HistogramStats {
-    let at = |q: f64| {
-        if h.is_empty() {
-            0
-        } else {
-            h.value_at_quantile(q)
-        }
-    };
-    HistogramStats {
-        count: h.len(),
-        p50_ns: at(0.5),
-        p90_ns: at(0.9),
-        p99_ns: at(0.99),
-        p999_ns: at(0.999),
-        max_ns: if h.is_empty() { 0 } else { h.max() },
-    }
-}
-
 fn all_stats(h: &Histograms) -> [HistogramStats; 4] {
-    h.all().map(|(_, h)| stats_of(h))
+    h.all().map(|(_, h)| percentiles_ns(h))
 }
 
 impl Totals {
@@ -254,16 +237,18 @@ fn state_flags(o: &StatsOptions, rt: Option<&RtStatus>, s: &Snapshot) -> u32 {
     .fold(0, |f, (_, bit)| f | bit)
 }
 
+/// The report's reading of the CAN counters, in the message's layout.
 fn can_counters(c: &CanStats) -> CanCounters {
+    let s = CanSummary::of("", c);
     CanCounters {
-        sent: c.sent.load(Relaxed),
-        received: c.received.load(Relaxed),
-        dropped_queue_full: c.dropped_queue_full.load(Relaxed),
-        dropped_no_buffer: c.dropped_no_buffer.load(Relaxed),
-        dropped_interface_down: c.dropped_interface_down.load(Relaxed),
-        dropped_other: c.dropped_other.load(Relaxed),
-        dropped_unencodable: c.dropped_unencodable.load(Relaxed),
-        received_dropped_queue_full: c.received_dropped_queue_full.load(Relaxed),
-        reopened: c.reopened.load(Relaxed),
+        sent: s.sent,
+        received: s.received,
+        dropped_queue_full: s.dropped_queue_full,
+        dropped_no_buffer: s.dropped_no_buffer,
+        dropped_interface_down: s.dropped_interface_down,
+        dropped_other: s.dropped_other,
+        dropped_unencodable: s.dropped_unencodable,
+        received_dropped_queue_full: s.received_dropped_queue_full,
+        reopened: s.reopened,
     }
 }

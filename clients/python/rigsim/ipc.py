@@ -152,6 +152,20 @@ def stats_dict(m):
     return d
 
 
+def _newest(take, timeout, poll_s):
+    """Everything ``take()`` has waiting, the newest kept; waits up to ``timeout`` s for one."""
+    deadline = time.monotonic() + timeout
+    newest = None
+    while True:
+        got = take()
+        if got is not None:
+            newest = got
+        elif newest is not None or time.monotonic() > deadline:
+            return newest
+        else:
+            time.sleep(poll_s)
+
+
 class Rig:
     """A running daemon's iceoryx2 services.
 
@@ -243,18 +257,8 @@ class Rig:
     def latest(self, timeout=2.0):
         """The newest sample (a dict), reading everything waiting; None if none came within
         ``timeout`` seconds."""
-        deadline = time.monotonic() + timeout
-        newest = None
-        while True:
-            s = self.poll()
-            if s is not None:
-                newest = s
-                continue
-            if newest is not None:
-                return sample_dict(newest)
-            if time.monotonic() > deadline:
-                return None
-            time.sleep(0.0005)
+        newest = _newest(self.poll, timeout, 0.0005)
+        return None if newest is None else sample_dict(newest)
 
     # -- statistics ----------------------------------------------------------------------
 
@@ -264,19 +268,16 @@ class Rig:
         if self._stats is None:
             service = open_publish_subscribe(self._node, self.instance, "stats", p.StatsMessage)
             self._stats = service.subscriber_builder().create()
-        deadline = time.monotonic() + timeout
-        newest = None
-        while True:
+        def take():
             m = self._stats.receive()
-            if m is not None:
-                newest = p.StatsMessage.from_buffer_copy(p.StatsMessage.from_address(m.payload_ptr))
-                m.delete()
-                continue
-            if newest is not None:
-                return stats_dict(newest)
-            if time.monotonic() > deadline:
+            if m is None:
                 return None
-            time.sleep(0.01)
+            copy = p.StatsMessage.from_buffer_copy(p.StatsMessage.from_address(m.payload_ptr))
+            m.delete()
+            return copy
+
+        newest = _newest(take, timeout, 0.01)
+        return None if newest is None else stats_dict(newest)
 
     # -- commands ------------------------------------------------------------------------
 
