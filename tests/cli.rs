@@ -92,10 +92,17 @@ fn critical_speed_options_change_the_answer() {
     ]));
     assert!(paper > locked + 0.02, "{paper} vs {locked}");
     assert!(passive > locked + 0.2, "{passive} vs {locked}");
+    // Driven at 400 rad/s the gimbal mode has a weak island from 1.16 m/s; the hunting
+    // boundary lies above it.
     assert!(
-        driven["critical_speed_m_s"].as_f64().unwrap() < 1.5,
+        driven["first_crossing_m_s"].as_f64().unwrap() < 1.5,
         "{driven}"
     );
+    assert!(
+        driven["critical_speed_m_s"].as_f64().unwrap() > 2.9,
+        "{driven}"
+    );
+    assert_eq!(driven["islands"].as_array().unwrap().len(), 1, "{driven}");
     assert_eq!(driven["omega_at_critical_rad_s"], 400.0);
 }
 
@@ -217,6 +224,8 @@ fn gear_ratio_finds_the_best_ratio() {
         "8",
         "--steps",
         "17",
+        "--definition",
+        "first-crossing",
         "--json",
     ]));
     let ratios = value["ratios"].as_array().unwrap();
@@ -226,6 +235,7 @@ fn gear_ratio_finds_the_best_ratio() {
     for ((r, n), want) in ratios.iter().zip(&grid).zip(&expected) {
         assert_eq!(r["gear_ratio"].as_f64(), Some(*n), "{value}");
         let got = r["critical_speed_m_s"].as_f64();
+        assert_eq!(got, r["first_crossing_m_s"].as_f64(), "{r}");
         match (got, want) {
             (Some(got), Some(want)) => assert!(
                 (got - want).abs() < 1e-7,
@@ -248,6 +258,129 @@ fn gear_ratio_finds_the_best_ratio() {
         (found_v - best_v).abs() < 1e-7,
         "{found_v} vs numpy {best_v}"
     );
+}
+
+/// Every unstable interval of each gear ratio by numpy (tools/crosscheck_critical.py
+/// --intervals: the same SI matrices, its own scan, bisection and trapezoid).
+fn numpy_intervals(ratios: &[f64]) -> Vec<serde_json::Value> {
+    let out = Command::new("python3")
+        .arg("tools/crosscheck_critical.py")
+        .arg("--intervals")
+        .args(ratios.iter().map(f64::to_string))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("python3 must be installed (the README's test command installs it)");
+    assert!(
+        out.status.success(),
+        "numpy oracle failed: {}",
+        stderr(&out)
+    );
+    serde_json::from_str(&stdout(&out)).expect("a JSON list")
+}
+
+/// The critical speed is the lowest crossing into an interval that amplifies; weaker islands
+/// below it are listed (n = 7 and 7.5 have a gimbal-mode island near 1.25 m/s), and the first
+/// crossing is kept by name. Each interval's edges, growth and amplification equal numpy's.
+#[test]
+fn critical_speed_is_the_hunting_boundary_and_islands_are_listed() {
+    let ratios = [6.0, 7.0, 7.1, 7.5];
+    let oracle = numpy_intervals(&ratios);
+    for (n, want) in ratios.iter().zip(&oracle) {
+        let n_arg = n.to_string();
+        let base = [
+            "analyze",
+            "critical-speed",
+            "--gear-ratio",
+            &n_arg,
+            "--json",
+        ];
+        let got = json(&rig_sim(&base));
+        let got_i = got["intervals"].as_array().unwrap();
+        let want_i = want["intervals"].as_array().unwrap();
+        assert_eq!(got_i.len(), want_i.len(), "n = {n}: {got} vs numpy {want}");
+        for (g, w) in got_i.iter().zip(want_i) {
+            for key in ["from_m_s", "to_m_s"] {
+                let (a, b) = (g[key].as_f64().unwrap(), w[key].as_f64().unwrap());
+                assert!((a - b).abs() < 1e-7, "n = {n} {key}: {a} vs numpy {b}");
+            }
+            let (a, b) = (
+                g["log_amplification"].as_f64().unwrap(),
+                w["log_amplification"].as_f64().unwrap(),
+            );
+            assert!(
+                (a - b).abs() <= 1e-3 * b.abs() + 1e-6,
+                "n = {n}: ln amplification {a} vs numpy {b}"
+            );
+            assert_eq!(g["hunting"], w["hunting"], "n = {n}: {g} vs {w}");
+            assert_eq!(g["open_ended"], w["open_ended"], "n = {n}");
+        }
+        let boundary = want["hunting_boundary_m_s"].as_f64().unwrap();
+        let critical = got["critical_speed_m_s"].as_f64().unwrap();
+        assert!(
+            (critical - boundary).abs() < 1e-7,
+            "n = {n}: {critical} vs numpy {boundary}"
+        );
+        assert_eq!(got["definition"], "hunting-boundary");
+        let islands = got["islands"].as_array().unwrap().len();
+        assert_eq!(
+            islands,
+            want_i.iter().filter(|i| i["hunting"] == false).count()
+        );
+        let first = json(&rig_sim(
+            &[&base[..], &["--definition", "first-crossing"]].concat(),
+        ));
+        let first_v = first["critical_speed_m_s"].as_f64().unwrap();
+        let lowest = want_i[0]["from_m_s"].as_f64().unwrap();
+        assert!(
+            (first_v - lowest).abs() < 1e-7,
+            "n = {n}: {first_v} vs {lowest}"
+        );
+    }
+    // What config/rig.toml says of the gear ratio: n = 6 has no island; n = 7.1 hunts from
+    // 3.20 m/s (the rig's measured value) and has an island that amplifies less than 1.01 times.
+    assert_eq!(oracle[0]["intervals"].as_array().unwrap().len(), 1);
+    let n71 = &oracle[2];
+    assert!(
+        (n71["hunting_boundary_m_s"].as_f64().unwrap() - 3.20).abs() < 0.005,
+        "{n71}"
+    );
+    assert!(n71["intervals"][0]["hunting"] == false);
+    assert!(n71["intervals"][0]["log_amplification"].as_f64().unwrap() < 1.01_f64.ln());
+}
+
+/// gear-ratio picks its best ratio by the hunting boundary: numpy's highest boundary.
+#[test]
+fn gear_ratio_picks_the_best_hunting_boundary() {
+    let value = json(&rig_sim(&[
+        "analyze",
+        "gear-ratio",
+        "--from",
+        "5",
+        "--to",
+        "8",
+        "--steps",
+        "13",
+        "--json",
+    ]));
+    let grid: Vec<f64> = (0..13).map(|i| 5.0 + 0.25 * f64::from(i)).collect();
+    let oracle = numpy_intervals(&grid);
+    let (best_n, best_v) = grid
+        .iter()
+        .zip(&oracle)
+        .filter_map(|(n, o)| o["hunting_boundary_m_s"].as_f64().map(|v| (*n, v)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    assert_eq!(value["best_gear_ratio"].as_f64(), Some(best_n), "{value}");
+    let got = value["best_critical_speed_m_s"].as_f64().unwrap();
+    assert!((got - best_v).abs() < 1e-7, "{got} vs numpy {best_v}");
+    for (row, o) in value["ratios"].as_array().unwrap().iter().zip(&oracle) {
+        let a = row["hunting_boundary_m_s"].as_f64();
+        let b = o["hunting_boundary_m_s"].as_f64();
+        assert!(
+            matches!((a, b), (Some(a), Some(b)) if (a - b).abs() < 1e-7),
+            "{row} vs numpy {o}"
+        );
+    }
 }
 
 #[test]

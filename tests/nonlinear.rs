@@ -218,11 +218,93 @@ fn klingel_frequency_hz(v_m_s: f64) -> f64 {
 }
 
 /// Regression value, recorded from `rig-sim analyze bifurcation --v 2.5:4.5:5 --settle 40`
-/// on 2026-12-14: the lowest grid speed where a start at 1.5 clearances holds a cycle. No
-/// independent oracle decides whether a large cycle survives below the linear critical speed
-/// (a subcritical Hopf): that depends on the assumed contact values. With them it does not,
-/// so this equals the first grid speed above v_c.
+/// on 2026-12-14: the lowest grid speed where a start on the cycle holds it. The grid is too
+/// coarse to see the subcritical window (the fold is 0.4 % below v_c): that is the
+/// continuation's job, checked against scipy below.
 const LOWEST_CYCLE_FROM_LARGE_M_S: f64 = 3.5;
+
+/// The continuation's fold against an independent integration (tools/continuation_oracle.py:
+/// scipy's DOP853 on docs/model.md's laws, the same stepping rule), at the assumed contact
+/// values and at half the friction coefficient, where the window is wider. Both step down the
+/// same speed grid, so the folds must fall on the same grid speed (within one step allowed).
+#[test]
+fn continuation_fold_agrees_with_scipy_at_two_parameter_sets() {
+    let dir = std::env::temp_dir().join(format!("rig-sim-fold-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let base =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.toml")).unwrap();
+    let low_mu = base.replace("friction-coefficient = 0.3 ", "friction-coefficient = 0.15");
+    assert_ne!(base, low_mu);
+    let low_mu_path = dir.join("mu015.toml");
+    std::fs::write(&low_mu_path, low_mu).unwrap();
+    let configs = [
+        concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.toml").to_string(),
+        low_mu_path.to_str().unwrap().to_string(),
+    ];
+    let results: Vec<(f64, f64, f64, f64)> = std::thread::scope(|scope| {
+        let runs: Vec<_> = configs
+            .iter()
+            .map(|cfg| {
+                scope.spawn(move || {
+                    let out = rig_sim(&[
+                        "analyze",
+                        "bifurcation",
+                        "--config",
+                        cfg,
+                        "--v",
+                        "3:3.5:2",
+                        "--settle",
+                        "10",
+                        "--measure",
+                        "4",
+                        "--json",
+                    ]);
+                    let err = String::from_utf8_lossy(&out.stderr);
+                    assert!(out.status.success(), "{err}");
+                    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+                    let c = &v["continuation"];
+                    let top = c["down"][0]["speed_m_s"].as_f64().unwrap();
+                    let step = c["step_m_s"].as_f64().unwrap();
+                    let fold = c["fold_m_s"].as_f64().expect("a fold");
+                    let oracle = Command::new("python3")
+                        .args(["tools/continuation_oracle.py", "--config", cfg, "--json"])
+                        .args(["--top", &top.to_string(), "--step", &step.to_string()])
+                        .current_dir(env!("CARGO_MANIFEST_DIR"))
+                        .output()
+                        .expect("python3 with scipy (the README's test command installs it)");
+                    let err = String::from_utf8_lossy(&oracle.stderr);
+                    assert!(oracle.status.success(), "scipy oracle failed: {err}");
+                    let o: serde_json::Value = serde_json::from_slice(&oracle.stdout).unwrap();
+                    let vc = v["linear_critical_speed_m_s"].as_f64().unwrap();
+                    (
+                        fold,
+                        o["fold_m_s"].as_f64().expect("scipy finds a fold"),
+                        step,
+                        vc,
+                    )
+                })
+            })
+            .collect();
+        runs.into_iter().map(|r| r.join().unwrap()).collect()
+    });
+    for (i, (fold, scipy_fold, step, vc)) in results.iter().enumerate() {
+        assert!(
+            (fold - scipy_fold).abs() <= step * 1.001,
+            "parameter set {i}: rig-sim fold {fold} m/s, scipy {scipy_fold} m/s, step {step}"
+        );
+        assert!(
+            (step - 0.002 * vc).abs() < 1e-12,
+            "default step is 0.2 % of v_c"
+        );
+        // Subcritical: the cycle survives below the linear critical speed.
+        assert!(
+            *fold < vc - 0.5 * step,
+            "parameter set {i}: fold {fold} vs v_c {vc}"
+        );
+    }
+    // A lower friction coefficient widens the window.
+    assert!(results[1].0 < results[0].0, "{results:?}");
+}
 
 #[test]
 fn simulate_uses_the_nonlinear_plant_when_the_config_enables_it() {

@@ -9,10 +9,10 @@ cd "$(dirname "$0")/.."
 step() { printf '\n== %s\n' "$*"; }
 
 step "python packages for the independent cross-checks"
-if ! python3 -c 'import numpy, cantools, can, hdrh' 2>/dev/null; then
-    python3 -m pip install --quiet --disable-pip-version-check numpy cantools python-can hdrhistogram
+if ! python3 -c 'import numpy, scipy, cantools, can, hdrh' 2>/dev/null; then
+    python3 -m pip install --quiet --disable-pip-version-check numpy scipy cantools python-can hdrhistogram
 fi
-python3 -c 'import numpy, cantools; print("numpy", numpy.__version__, "cantools", cantools.__version__)'
+python3 -c 'import numpy, scipy, cantools; print("numpy", numpy.__version__, "scipy", scipy.__version__, "cantools", cantools.__version__)'
 
 step "the client kit: pip install ./clients/python (rigsim, with iceoryx2's binding and pytest)"
 python3 -m pip install --quiet --disable-pip-version-check "./clients/python[test]" selenium

@@ -46,6 +46,16 @@ pub enum SearchError {
     )]
     NoCrossing { min_m_s: f64, max_m_s: f64 },
     #[error(
+        "no unstable interval between {min_m_s} and {max_m_s} m/s amplifies a disturbance {amplification} times crossing it at {acceleration_m_s2} m/s^2: {islands} weaker island(s) only (`--definition first-crossing` reports the lowest)"
+    )]
+    NoHuntingInterval {
+        min_m_s: f64,
+        max_m_s: f64,
+        amplification: f64,
+        acceleration_m_s2: f64,
+        islands: usize,
+    },
+    #[error(
         "the plant's eigenvalues could not be computed at {speed_m_s} m/s (extreme or non-finite matrix entries): check the wheelset and gyro values"
     )]
     NoSpectrum { speed_m_s: f64 },

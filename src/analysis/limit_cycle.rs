@@ -54,11 +54,35 @@ pub fn settle(
     y0_m: f64,
     run: &RunLength,
 ) -> Settled {
+    settle_from(model, setup, speed_m_s, State::ith(idx::Y, y0_m), run).0
+}
+
+/// Settles the cycle at `speed_m_s` from a lateral displacement `y0_m` and returns the state
+/// it ends in: a state on the cycle, to start other runs from.
+pub fn cycle_state(
+    model: &RigModel,
+    setup: &Setup,
+    speed_m_s: f64,
+    y0_m: f64,
+    run: &RunLength,
+) -> State {
+    settle_from(model, setup, speed_m_s, State::ith(idx::Y, y0_m), run).1
+}
+
+/// Runs the plant at `speed_m_s` from the whole state `start` and measures what it settles
+/// into; also returns the final state.
+pub fn settle_from(
+    model: &RigModel,
+    setup: &Setup,
+    speed_m_s: f64,
+    start: State,
+    run: &RunLength,
+) -> (Settled, State) {
     let mut sim = Simulation::new(
         model.plant,
         run.stepper,
         model.operating(setup, speed_m_s),
-        State::ith(idx::Y, y0_m),
+        start,
     );
     let dt = run.stepper.step_s;
     let settle_steps = (run.settle_s / dt).round() as u64;
@@ -93,11 +117,14 @@ pub fn settle(
     };
     let frequency_hz = (outcome != Outcome::Rest && crossings.len() >= 2)
         .then(|| (crossings.len() - 1) as f64 / (crossings[crossings.len() - 1] - crossings[0]));
-    Settled {
-        amplitude_m,
-        frequency_hz,
-        outcome,
-    }
+    (
+        Settled {
+            amplitude_m,
+            frequency_hz,
+            outcome,
+        },
+        sim.state,
+    )
 }
 
 /// One point of a slow ramp-down: the running speed and the peak |y| of the last second.

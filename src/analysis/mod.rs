@@ -1,7 +1,9 @@
 //! Linear stability analysis of the rig: eigenvalues, critical speed, stability maps and
 //! gear-ratio design. Pure computation; the CLI prints what these return.
 
+pub mod boundary;
 pub mod charpoly;
+pub mod continuation;
 pub mod critical;
 pub mod eigen;
 pub mod gear;

@@ -2,9 +2,10 @@
 
 use super::args::{CoefficientsArgs, CriticalArgs, GearArgs, MapArgs};
 use super::{load_model, output, resolve_setup};
+use crate::analysis::boundary::{Definition, Judgement, UnstableInterval, hunting_boundary};
 use crate::analysis::gear::gear_sweep;
 use crate::analysis::map::stability_map;
-use crate::analysis::{self, Grid, SpeedSearch};
+use crate::analysis::{self, Grid, SearchError, SpeedSearch};
 use crate::config::RigConfig;
 use crate::model::{CoefficientSet, Coefficients, RigModel};
 use crate::plot;
@@ -21,18 +22,63 @@ pub(super) fn search_of(config: &RigConfig) -> SpeedSearch {
     }
 }
 
+pub(super) fn judgement_of(config: &RigConfig) -> Judgement {
+    Judgement {
+        acceleration_m_s2: config.roller.max_acceleration_m_s2,
+        amplification: config.analysis.hunting_amplification,
+    }
+}
+
+fn interval_json(i: &UnstableInterval) -> serde_json::Value {
+    json!({
+        "from_m_s": i.from_m_s,
+        "to_m_s": i.to_m_s,
+        "open_ended": i.open_ended,
+        "peak_growth_per_s": i.peak_growth_per_s,
+        "peak_at_m_s": i.peak_at_m_s,
+        "frequency_hz": i.frequency_hz,
+        "log_amplification": i.log_amplification,
+        "amplification": i.amplification.is_finite().then_some(i.amplification),
+        "hunting": i.hunting,
+    })
+}
+
 pub fn critical_speed(args: &CriticalArgs) -> anyhow::Result<()> {
     let (config, model) = load_model(&args.model)?;
     let setup = resolve_setup(&config, &args.setup);
     let search = search_of(&config);
+    let judgement = judgement_of(&config);
     let wavelength_m = model.kinematic_wavelength_m();
-    let found = analysis::critical_speed(&model, &setup, &search).with_context(|| {
+    let context = || {
         format!(
             "no critical speed for {} ({} coefficients)",
             setup.describe(),
             model.set.name()
         )
-    })?;
+    };
+    let boundary = hunting_boundary(&model, &setup, &search, &judgement).with_context(context)?;
+    let found = match args.definition {
+        Definition::FirstCrossing => {
+            Some(analysis::critical_speed(&model, &setup, &search).with_context(context)?)
+        }
+        Definition::HuntingBoundary => {
+            boundary
+                .hunting_boundary_m_s
+                .map(|speed_m_s| analysis::CriticalSpeed {
+                    speed_m_s,
+                    frequency_hz: boundary.hunting_frequency_hz.unwrap_or(f64::NAN),
+                })
+        }
+    };
+    let found = found
+        .ok_or(SearchError::NoHuntingInterval {
+            min_m_s: search.min_m_s,
+            max_m_s: search.max_m_s,
+            amplification: judgement.amplification,
+            acceleration_m_s2: judgement.acceleration_m_s2,
+            islands: boundary.intervals.len(),
+        })
+        .with_context(context)?;
     let klingel_hz = found.speed_m_s / wavelength_m;
     let omega_rad_s = model.operating(&setup, found.speed_m_s).rotor_rad_s;
     let gear_ratio = setup.passive_gear_ratio();
@@ -48,10 +94,21 @@ pub fn critical_speed(args: &CriticalArgs) -> anyhow::Result<()> {
             "omega_at_critical_rad_s": omega_rad_s,
             "search_min_m_s": search.min_m_s,
             "search_max_m_s": search.max_m_s,
+            "definition": args.definition.name(),
+            "hunting_boundary_m_s": boundary.hunting_boundary_m_s,
+            "first_crossing_m_s": boundary.first_crossing_m_s,
+            "hunting_amplification": judgement.amplification,
+            "acceleration_m_s2": judgement.acceleration_m_s2,
+            "intervals": boundary.intervals.iter().map(interval_json).collect::<Vec<_>>(),
+            "islands": boundary.islands().map(interval_json).collect::<Vec<_>>(),
         });
         println!("{value}");
     } else {
-        println!("critical speed     {:.6} m/s", found.speed_m_s);
+        println!(
+            "critical speed     {:.6} m/s   ({})",
+            found.speed_m_s,
+            args.definition.name()
+        );
         println!(
             "hunting frequency  {:.4} Hz   (critical mode, |Im lambda| / 2 pi)",
             found.frequency_hz
@@ -63,6 +120,30 @@ pub fn critical_speed(args: &CriticalArgs) -> anyhow::Result<()> {
             setup.describe(),
             model.set.name()
         );
+        println!(
+            "unstable intervals between {} and {} m/s (amplification crossing at {} m/s^2; hunting from {}x):",
+            search.min_m_s, search.max_m_s, judgement.acceleration_m_s2, judgement.amplification
+        );
+        for i in &boundary.intervals {
+            println!(
+                "  {:>9.6} .. {:<9} peak {:>9.5} 1/s at {:.3} m/s, {:.4} Hz, amplification {}  {}",
+                i.from_m_s,
+                if i.open_ended {
+                    format!("{:.3}+", i.to_m_s)
+                } else {
+                    format!("{:.6}", i.to_m_s)
+                },
+                i.peak_growth_per_s,
+                i.peak_at_m_s,
+                i.frequency_hz,
+                if i.log_amplification > 20.0 {
+                    format!("e^{:.0}", i.log_amplification)
+                } else {
+                    format!("{:.4}", i.amplification)
+                },
+                if i.hunting { "hunting" } else { "island" }
+            );
+        }
     }
     Ok(())
 }
@@ -92,11 +173,34 @@ pub fn map(args: &MapArgs) -> anyhow::Result<()> {
     }
     if let Some(path) = &args.svg {
         let gear_ratio = args.gear_ratio.unwrap_or(config.gimbal.gear_ratio);
+        let line = match (
+            args.gimbal,
+            hunting_boundary(
+                &model,
+                &crate::model::rig::Setup::passive(gear_ratio),
+                &SpeedSearch {
+                    min_m_s: args.v.min.max(config.analysis.search_min_speed_m_s),
+                    max_m_s: args.v.max,
+                    ..search_of(&config)
+                },
+                &judgement_of(&config),
+            ),
+        ) {
+            (crate::model::Gimbal::Free, Ok(b)) => plot::GearLine {
+                islands: b
+                    .islands()
+                    .map(|i| (i.from_m_s, i.to_m_s, i.amplification))
+                    .collect(),
+                hunting_boundary_m_s: b.hunting_boundary_m_s,
+            },
+            _ => plot::GearLine::default(),
+        };
         let svg = plot::stability_map_svg(
             &map,
             gear_ratio,
             model.wheelset.rolling_radius_m,
             model.set.name(),
+            &line,
         );
         std::fs::write(path, svg).with_context(|| format!("cannot write {}", path.display()))?;
     }
@@ -136,41 +240,72 @@ pub fn gear_ratio(args: &GearArgs) -> anyhow::Result<()> {
         "--to must be greater than --from"
     );
     let ratios = Grid::new(args.from, args.to, args.steps);
-    let sweep = gear_sweep(&model, ratios, &search_of(&config));
+    let sweep = gear_sweep(
+        &model,
+        ratios,
+        &search_of(&config),
+        &judgement_of(&config),
+        args.definition,
+    );
     if args.json {
         let rows: Vec<_> = sweep
             .points
             .iter()
-            .map(|p| match &p.critical {
-                Ok(c) => json!({"gear_ratio": p.gear_ratio, "critical_speed_m_s": c.speed_m_s, "hunting_frequency_hz": c.frequency_hz}),
-                Err(e) => json!({"gear_ratio": p.gear_ratio, "critical_speed_m_s": null, "hunting_frequency_hz": null, "note": e.to_string()}),
+            .map(|p| match &p.boundary {
+                Ok(b) => json!({
+                    "gear_ratio": p.gear_ratio,
+                    "critical_speed_m_s": b.critical_m_s(args.definition),
+                    "hunting_boundary_m_s": b.hunting_boundary_m_s,
+                    "first_crossing_m_s": b.first_crossing_m_s,
+                    "hunting_frequency_hz": b.hunting_frequency_hz,
+                    "islands": b.islands().map(interval_json).collect::<Vec<_>>(),
+                }),
+                Err(e) => json!({"gear_ratio": p.gear_ratio, "critical_speed_m_s": null, "hunting_boundary_m_s": null, "first_crossing_m_s": null, "hunting_frequency_hz": null, "islands": [], "note": e.to_string()}),
             })
             .collect();
         let value = json!({
             "coefficients": model.set.name(),
+            "definition": args.definition.name(),
             "ratios": rows,
             "best_gear_ratio": sweep.best.map(|b| b.0),
-            "best_critical_speed_m_s": sweep.best.map(|b| b.1.speed_m_s),
+            "best_critical_speed_m_s": sweep.best.map(|b| b.1),
         });
         println!("{value}");
     } else {
         println!(
-            "{:>10}  {:>18}  {:>12}",
-            "gear ratio", "critical speed m/s", "frequency Hz"
+            "{:>10}  {:>16}  {:>14}  {:>12}  islands below the boundary",
+            "gear ratio", "hunting boundary", "first crossing", "frequency Hz"
         );
+        let show = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.6}"));
         for p in &sweep.points {
-            match &p.critical {
-                Ok(c) => println!(
-                    "{:>10.4}  {:>18.6}  {:>12.4}",
-                    p.gear_ratio, c.speed_m_s, c.frequency_hz
-                ),
-                Err(e) => println!("{:>10.4}  {:>18}  {}", p.gear_ratio, "-", e),
+            match &p.boundary {
+                Ok(b) => {
+                    let islands: Vec<String> = b
+                        .islands()
+                        .map(|i| {
+                            format!(
+                                "{:.3}-{:.3} m/s (x{:.4})",
+                                i.from_m_s, i.to_m_s, i.amplification
+                            )
+                        })
+                        .collect();
+                    println!(
+                        "{:>10.4}  {:>16}  {:>14}  {:>12}  {}",
+                        p.gear_ratio,
+                        show(b.hunting_boundary_m_s),
+                        show(b.first_crossing_m_s),
+                        b.hunting_frequency_hz
+                            .map_or("-".to_string(), |f| format!("{f:.4}")),
+                        islands.join(", ")
+                    )
+                }
+                Err(e) => println!("{:>10.4}  {:>16}  {}", p.gear_ratio, "-", e),
             }
         }
         match sweep.best {
-            Some((n, c)) => println!(
-                "best gear ratio {n:.4}: critical speed {:.6} m/s ({} coefficients)",
-                c.speed_m_s,
+            Some((n, v)) => println!(
+                "best gear ratio {n:.4}: critical speed {v:.6} m/s ({}, {} coefficients)",
+                args.definition.name(),
                 model.set.name()
             ),
             None => println!("no ratio in the range has a critical speed in the searched range"),

@@ -1,6 +1,7 @@
 //! What the user can type. Parsed by clap; turned into real objects in one place ([`super`]).
 
 use crate::analysis::Grid;
+use crate::analysis::boundary::Definition;
 use crate::model::{CoefficientSet, Gimbal};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
@@ -125,11 +126,14 @@ pub struct ReplayArgs {
 
 #[derive(Subcommand, Debug)]
 pub enum Analyze {
-    /// The lowest running speed where the leading eigenvalue crosses into the right half-plane.
+    /// The hunting boundary: every unstable speed interval, its growth and amplification, and
+    /// the critical speed (the lowest crossing that amplifies; `--definition first-crossing`:
+    /// the lowest of any eigenvalue).
     CriticalSpeed(CriticalArgs),
     /// The (v, Omega) stability map (the paper's Figure 3).
     Map(MapArgs),
-    /// Passive critical speed for each gear ratio, and the best ratio.
+    /// Passive critical speed (hunting boundary and first crossing) for each gear ratio, and the
+    /// best ratio.
     GearRatio(GearArgs),
     /// Dimensionless coefficients derived from the SI table beside the printed ones.
     Coefficients(CoefficientsArgs),
@@ -176,6 +180,10 @@ pub struct CriticalArgs {
     pub model: ModelArgs,
     #[command(flatten)]
     pub setup: SetupArgs,
+    /// Which crossing is the critical speed: the lowest into an interval that amplifies beyond
+    /// `analysis.hunting-amplification`, or the lowest of any eigenvalue (islands included).
+    #[arg(long, value_enum, default_value = "hunting-boundary")]
+    pub definition: Definition,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -223,6 +231,9 @@ pub struct GearArgs {
     /// Number of ratios from `--from` to `--to`, both included.
     #[arg(long, default_value_t = 41)]
     pub steps: usize,
+    /// Which critical speed picks the best ratio (both are reported).
+    #[arg(long, value_enum, default_value = "hunting-boundary")]
+    pub definition: Definition,
     #[arg(long)]
     pub json: bool,
 }
@@ -401,6 +412,13 @@ pub struct BifurcationArgs {
     /// Deceleration of the ramp-down, m/s^2.
     #[arg(long, value_name = "M_S2", default_value_t = 0.01)]
     pub ramp_rate: f64,
+    /// Speed step of the continuation near onset, m/s [default: 0.2 % of the linear critical
+    /// speed]: the fold and the onset are found to within one step.
+    #[arg(long, value_name = "M_S")]
+    pub step: Option<f64>,
+    /// Longest simulated time at each continuation speed before the cycle counts as lost, s.
+    #[arg(long, value_name = "S", default_value_t = 120.0)]
+    pub max_dwell: f64,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,

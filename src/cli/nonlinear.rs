@@ -4,9 +4,12 @@
 use super::analyze::search_of;
 use super::args::{BifurcationArgs, CampbellArgs, CycleArgs};
 use super::{load_model, output, resolve_setup};
+use crate::analysis::continuation::{ContinuationPlan, continue_cycle};
 use crate::analysis::critical_speed;
 use crate::analysis::eigen::leading_eigenvalue;
-use crate::analysis::limit_cycle::{Ramp, RunLength, Settled, ramp_down, settle};
+use crate::analysis::limit_cycle::{
+    Ramp, RunLength, Settled, cycle_state, ramp_down, settle, settle_from,
+};
 use crate::config::RigConfig;
 use crate::integrator::FixedStep;
 use crate::model::RigModel;
@@ -92,15 +95,43 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
         "--ramp-rate must be a deceleration greater than 0 m/s^2"
     );
     let p = prepare(&a.cycle)?;
+    let v_c = p.linear_critical_m_s.ok_or_else(|| {
+        anyhow::anyhow!(
+            "the linear plant has no critical speed in the searched range: no hunting to follow"
+        )
+    })?;
+    let step_m_s = a.step.unwrap_or(0.002 * v_c);
+    anyhow::ensure!(
+        step_m_s.is_finite() && step_m_s >= 1e-4 * v_c && step_m_s <= 0.2 * v_c,
+        "--step must lie between 0.01 % and 20 % of the linear critical speed ({v_c:.4} m/s)"
+    );
+    anyhow::ensure!(
+        a.max_dwell.is_finite() && (1.0..=3600.0).contains(&a.max_dwell),
+        "--max-dwell must lie between 1 and 3600 s"
+    );
+    // The large start: a state on the cycle, settled above the critical speed.
+    let cycle_top_m_s = a.cycle.v.max.max(1.1 * v_c);
+    let on_cycle = cycle_state(&p.model, &p.setup, cycle_top_m_s, p.large_m, &p.run);
     let speeds: Vec<f64> = a.cycle.v.values().collect();
     let points: Vec<(f64, Settled, Settled)> = speeds
         .par_iter()
         .map(|&v| {
             let from_rest = settle(&p.model, &p.setup, v, NEAR_REST_M, &p.run);
-            let from_large = settle(&p.model, &p.setup, v, p.large_m, &p.run);
+            let from_large = settle_from(&p.model, &p.setup, v, on_cycle, &p.run).0;
             (v, from_rest, from_large)
         })
         .collect();
+    let plan = ContinuationPlan {
+        stepper: p.run.stepper,
+        step_m_s,
+        top_m_s: 1.05 * v_c,
+        bottom_m_s: 0.3 * v_c,
+        window_s: 2.0,
+        max_dwell_s: a.max_dwell,
+        hold_m: 0.1 * p.config.contact.flange_clearance_m,
+        disturbance_m: NEAR_REST_M,
+    };
+    let continuation = continue_cycle(&p.model, &p.setup, &plan, p.large_m);
     let ramp = Ramp {
         from_m_s: a.cycle.v.max,
         to_m_s: a.cycle.v.min,
@@ -123,7 +154,9 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
         .iter()
         .find(|r| r.amplitude_m < 0.1 * clearance)
         .map(|r| r.speed_m_s);
-    let hysteresis = matches!((lowest_cycle, lowest_from_rest), (Some(l), Some(r)) if l < r);
+    // Hysteresis: the continued cycle survives below the speed where rest loses to it.
+    let hysteresis = matches!((lowest_cycle, lowest_from_rest), (Some(l), Some(r)) if l < r)
+        || continuation.window_m_s.is_some_and(|w| w > 0.0);
 
     if a.json {
         let value = json!({
@@ -141,6 +174,7 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
             "lowest_cycle_from_rest_m_s": lowest_from_rest,
             "ramp_down_loss_speed_m_s": ramp_loss,
             "hysteresis": hysteresis,
+            "continuation": continuation,
         });
         println!("{}", serde_json::to_string_pretty(&value)?);
     } else {
@@ -169,6 +203,17 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
             )?;
         }
         let show = |x: Option<f64>| x.map_or("none".to_string(), |v| format!("{v:.3} m/s"));
+        let fine = |x: Option<f64>| x.map_or("none".to_string(), |v| format!("{v:.4} m/s"));
+        writeln!(
+            out,
+            "continuation (step {:.4} m/s, {:.2} % of v_c): cycle held down to {}, lost at {}; rest loses to the cycle at {}; window {}",
+            continuation.step_m_s,
+            100.0 * continuation.step_m_s / v_c,
+            fine(continuation.fold_m_s),
+            fine(continuation.lost_m_s),
+            fine(continuation.onset_m_s),
+            fine(continuation.window_m_s)
+        )?;
         writeln!(
             out,
             "lowest speed holding a cycle: from a large start {}, from rest {}; ramp-down at {} m/s^2 loses it at {}",
@@ -188,7 +233,13 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
         )?;
     }
     if let Some(path) = &a.svg {
-        let svg = bifurcation_svg(&points, &ramp_points, p.linear_critical_m_s, clearance);
+        let svg = bifurcation_svg(
+            &points,
+            &ramp_points,
+            p.linear_critical_m_s,
+            clearance,
+            &continuation,
+        );
         std::fs::write(path, svg)?;
     }
     Ok(())

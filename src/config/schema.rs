@@ -263,6 +263,10 @@ pub struct AnalysisConfig {
     pub search_min_speed_m_s: f64,
     pub search_max_speed_m_s: f64,
     pub search_points: usize,
+    /// An unstable speed interval counts as hunting (sets the critical speed) when a
+    /// disturbance grows at least this many times while the roller crosses it at
+    /// `roller.max-acceleration-m-s2`; weaker intervals are islands.
+    pub hunting_amplification: f64,
 }
 
 impl Default for AnalysisConfig {
@@ -271,6 +275,7 @@ impl Default for AnalysisConfig {
             search_min_speed_m_s: 0.05,
             search_max_speed_m_s: 20.0,
             search_points: 2000,
+            hunting_amplification: 10.0,
         }
     }
 }

@@ -231,6 +231,11 @@ pub fn check(c: &RigConfig) -> Result<(), Violation> {
             range(2.0, 1e5, ""),
         ),
         (
+            "analysis.hunting-amplification",
+            a.hunting_amplification,
+            range(1.000_001, 1e100, ""),
+        ),
+        (
             "contact.flange-clearance-m",
             k.flange_clearance_m,
             range(1e-5, 0.1, "m"),

@@ -3,6 +3,7 @@
 //! against speed, marker area after amplitude, Klingel line and eigenvalue frequency).
 
 use super::svg::{Axes, Svg};
+use crate::analysis::continuation::Continuation;
 use crate::analysis::limit_cycle::{RampPoint, Settled};
 use std::fmt::Write;
 
@@ -58,6 +59,7 @@ pub fn bifurcation_svg(
     ramp: &[RampPoint],
     linear_critical_m_s: Option<f64>,
     clearance_m: f64,
+    continuation: &Continuation,
 ) -> String {
     let v_min = points.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
     let v_max = points.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
@@ -124,9 +126,83 @@ pub fn bifurcation_svg(
                 r##"<line x1="94" y1="{Y}" x2="114" y2="{Y}" stroke="#2a6f2a" stroke-width="1.5"/>"##,
                 "slow ramp-down",
             ),
+            (
+                r##"<line x1="94" y1="{Y}" x2="114" y2="{Y}" stroke="#d07000" stroke-width="2"/>"##,
+                "continuation down (inset)",
+            ),
+            (
+                r##"<line x1="94" y1="{Y}" x2="114" y2="{Y}" stroke="#7030a0" stroke-width="2"/>"##,
+                "continuation up from rest (inset)",
+            ),
         ],
     );
+    continuation_inset(&mut svg, continuation, linear_critical_m_s);
     svg.finish()
+}
+
+/// The continuation near onset, magnified: both branches and the window where the cycle and
+/// stable rest coexist (shaded).
+fn continuation_inset(svg: &mut Svg, c: &Continuation, linear_critical_m_s: Option<f64>) {
+    let all = || c.down.iter().chain(&c.up);
+    let lowest = all().map(|p| p.speed_m_s).fold(f64::INFINITY, f64::min);
+    let highest = all().map(|p| p.speed_m_s).fold(f64::NEG_INFINITY, f64::max);
+    if lowest.partial_cmp(&highest) != Some(std::cmp::Ordering::Less) {
+        return;
+    }
+    let a_max = all().map(|p| p.amplitude_m).fold(0.0, f64::max) * 1e3 * 1.15;
+    let ax = Axes {
+        x_range: (lowest, highest),
+        y_range: (0.0, a_max.max(1e-3)),
+        left_px: 450.0,
+        top_px: 250.0,
+        width_px: 230.0,
+        height_px: 130.0,
+    };
+    svg.raw(&format!(
+        r##"<rect x="{}" y="{}" width="{}" height="{}" fill="#fff" stroke="#888"/>
+"##,
+        ax.left_px - 40.0,
+        ax.top_px - 24.0,
+        ax.width_px + 52.0,
+        ax.height_px + 66.0
+    ));
+    if let (Some(fold), Some(onset)) = (c.fold_m_s, c.onset_m_s) {
+        let (x0, x1) = (ax.px(fold), ax.px(onset));
+        svg.raw(&format!(
+            r##"<rect class="window" x="{x0:.1}" y="{}" width="{:.1}" height="{}" fill="#f3d9a0"/>
+"##,
+            ax.top_px,
+            (x1 - x0).max(1.0),
+            ax.height_px
+        ));
+    }
+    svg.axes(&ax, "v [m/s]", "[mm]");
+    if let Some(v) = linear_critical_m_s
+        && (lowest..=highest).contains(&v)
+    {
+        let px = ax.px(v);
+        svg.raw(&format!(
+            r##"<line x1="{px:.1}" y1="{}" x2="{px:.1}" y2="{}" stroke="#555" stroke-dasharray="4 3"/>
+"##,
+            ax.top_px,
+            ax.top_px + ax.height_px
+        ));
+    }
+    svg.raw(&polyline(
+        c.down.iter().map(|p| (p.speed_m_s, p.amplitude_m * 1e3)),
+        &ax,
+        r##"class="down" stroke="#d07000" stroke-width="2""##,
+    ));
+    svg.raw(&polyline(
+        c.up.iter().map(|p| (p.speed_m_s, p.amplitude_m * 1e3)),
+        &ax,
+        r##"class="up" stroke="#7030a0" stroke-width="2""##,
+    ));
+    let label = match c.window_m_s {
+        Some(w) => format!("window {:.4} m/s (shaded)", w),
+        None => "no window found".into(),
+    };
+    svg.text(ax.left_px, ax.top_px - 8.0, "start", "", &label);
 }
 
 /// `(v, frequency, amplitude, klingel, eigen)` per speed.

@@ -5,5 +5,5 @@ pub mod limit_cycle;
 mod stability;
 mod svg;
 
-pub use stability::stability_map_svg;
+pub use stability::{GearLine, stability_map_svg};
 pub use svg::{Axes, Svg, nice_ticks};

@@ -5,11 +5,21 @@ use super::svg::{Axes, Svg};
 use crate::analysis::map::StabilityMap;
 use std::fmt::Write;
 
+/// What the gear line crosses: its weak islands and its hunting boundary (from
+/// [`crate::analysis::boundary`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GearLine {
+    /// (from, to, amplification) of each island, m/s.
+    pub islands: Vec<(f64, f64, f64)>,
+    pub hunting_boundary_m_s: Option<f64>,
+}
+
 pub fn stability_map_svg(
     map: &StabilityMap,
     gear_ratio: f64,
     rolling_radius_m: f64,
     coefficients: &str,
+    line: &GearLine,
 ) -> String {
     let (v, om) = (map.speeds_m_s, map.rotor_rad_s);
     let axes = Axes {
@@ -73,6 +83,39 @@ pub fn stability_map_svg(
         axes.px(v.max),
         axes.py(omega_of(v.max))
     ));
+    // Islands on the gear line: thick orange segments, labelled with their amplification; the
+    // hunting boundary: a filled dot.
+    for &(from, to, amplification) in &line.islands {
+        let (x0, y0, x1, y1) = (
+            axes.px(from),
+            axes.py(omega_of(from)),
+            axes.px(to),
+            axes.py(omega_of(to)),
+        );
+        svg.raw(&format!(
+            "<line class=\"island\" x1=\"{x0:.1}\" y1=\"{y0:.1}\" x2=\"{x1:.1}\" y2=\"{y1:.1}\" stroke=\"#e08000\" stroke-width=\"6\" stroke-linecap=\"round\" clip-path=\"url(#plot)\"/>\n"
+        ));
+        svg.text(
+            x1 + 6.0,
+            y1 - 6.0,
+            "start",
+            r##"fill="#a05000""##,
+            &format!("island x{amplification:.4}"),
+        );
+    }
+    if let Some(v_b) = line.hunting_boundary_m_s {
+        let (x, y) = (axes.px(v_b), axes.py(omega_of(v_b)));
+        svg.raw(&format!(
+            "<circle class=\"hunting-boundary\" cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"5\" fill=\"#2040a0\" clip-path=\"url(#plot)\"/>\n"
+        ));
+        svg.text(
+            x + 8.0,
+            y + 14.0,
+            "start",
+            r##"fill="#2040a0""##,
+            &format!("hunting boundary {v_b:.3} m/s"),
+        );
+    }
     svg.axes(&axes, "running speed v (m/s)", "rotor speed Omega (rad/s)");
     svg.text(
         390.0,

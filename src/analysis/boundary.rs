@@ -1,0 +1,210 @@
+//! The hunting boundary: every speed interval where the linear plant is unstable, how strongly,
+//! and how much a disturbance would grow while the roller is driven across it. The critical
+//! speed is the lowest crossing whose interval amplifies beyond a threshold; weaker intervals
+//! below it are islands, listed rather than hidden. [`super::critical`] keeps the first
+//! crossing of any eigenvalue (the old definition, by name `first-crossing`).
+
+use super::critical::{SearchError, SpeedSearch};
+use super::eigen::leading_eigenvalue;
+use crate::model::RigModel;
+use crate::model::rig::Setup;
+
+/// Points of the amplification integral and the peak search inside each interval.
+const INTERVAL_POINTS: usize = 200;
+
+/// Which definition of the critical speed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Definition {
+    /// The lowest crossing into an interval that amplifies beyond the threshold.
+    HuntingBoundary,
+    /// The lowest speed where any eigenvalue crosses zero (islands included).
+    FirstCrossing,
+}
+
+impl Definition {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::HuntingBoundary => "hunting-boundary",
+            Self::FirstCrossing => "first-crossing",
+        }
+    }
+}
+
+/// How an interval is judged.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Judgement {
+    /// The roller's acceleration while crossing an interval, m/s^2.
+    pub acceleration_m_s2: f64,
+    /// An interval counts as hunting when a disturbance grows at least this many times
+    /// crossing it at `acceleration_m_s2` (or when it is still unstable at the search's top).
+    pub amplification: f64,
+}
+
+/// One speed interval with a positive growth rate.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct UnstableInterval {
+    /// Where the growth rate crosses zero upwards, m/s (the search's minimum if unstable there).
+    pub from_m_s: f64,
+    /// Where it turns negative again, m/s (the search's maximum if it never does).
+    pub to_m_s: f64,
+    /// Still unstable at the search's top: the rig can run inside it for as long as it likes.
+    pub open_ended: bool,
+    /// Largest growth rate in the interval, 1/s, and where.
+    pub peak_growth_per_s: f64,
+    pub peak_at_m_s: f64,
+    /// The unstable mode's frequency at the peak, Hz.
+    pub frequency_hz: f64,
+    /// ln of the amplification of a disturbance crossing the interval at the judged
+    /// acceleration: the integral of the growth rate over speed divided by the acceleration.
+    pub log_amplification: f64,
+    /// `exp(log_amplification)` (infinite beyond f64).
+    pub amplification: f64,
+    /// Counts as hunting under the judgement (not an island).
+    pub hunting: bool,
+}
+
+/// All unstable intervals in the searched range and the two critical speeds.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Boundary {
+    pub intervals: Vec<UnstableInterval>,
+    /// The lowest crossing of any eigenvalue (`first-crossing`).
+    pub first_crossing_m_s: Option<f64>,
+    /// The lowest crossing into a hunting interval (`hunting-boundary`).
+    pub hunting_boundary_m_s: Option<f64>,
+    /// The hunting mode's frequency at the boundary, Hz.
+    pub hunting_frequency_hz: Option<f64>,
+}
+
+impl Boundary {
+    /// The intervals below the hunting boundary that do not amplify enough to count.
+    pub fn islands(&self) -> impl Iterator<Item = &UnstableInterval> {
+        self.intervals.iter().filter(|i| !i.hunting)
+    }
+
+    pub fn critical_m_s(&self, definition: Definition) -> Option<f64> {
+        match definition {
+            Definition::HuntingBoundary => self.hunting_boundary_m_s,
+            Definition::FirstCrossing => self.first_crossing_m_s,
+        }
+    }
+}
+
+/// Every unstable interval of `setup` in `search`'s range, judged by `judgement`.
+pub fn hunting_boundary(
+    model: &RigModel,
+    setup: &Setup,
+    search: &SpeedSearch,
+    judgement: &Judgement,
+) -> Result<Boundary, SearchError> {
+    let growth = |v: f64| -> Result<f64, SearchError> {
+        let g = leading_eigenvalue(model, setup, v).re;
+        if g.is_nan() {
+            Err(SearchError::NoSpectrum { speed_m_s: v })
+        } else {
+            Ok(g)
+        }
+    };
+    let n = search.points.max(2);
+    let at =
+        |i: usize| search.min_m_s + (search.max_m_s - search.min_m_s) * i as f64 / (n - 1) as f64;
+    // Refines a sign change of the growth rate between a and b (growth(a) and growth(b) of
+    // opposite signs) by bisection.
+    let crossing = |mut a: f64, mut b: f64| -> Result<f64, SearchError> {
+        let a_unstable = growth(a)? >= 0.0;
+        while (b - a).abs() > search.tolerance_m_s {
+            let mid = 0.5 * (a + b);
+            if (growth(mid)? >= 0.0) == a_unstable {
+                a = mid;
+            } else {
+                b = mid;
+            }
+        }
+        Ok(0.5 * (a + b))
+    };
+
+    let mut edges = Vec::new();
+    let mut previous = (search.min_m_s, growth(search.min_m_s)? >= 0.0);
+    let mut start = previous.1.then_some(search.min_m_s);
+    for i in 1..n {
+        let v = at(i);
+        let unstable = growth(v)? >= 0.0;
+        if unstable != previous.1 {
+            let edge = crossing(previous.0, v)?;
+            match start.take() {
+                None => start = Some(edge),
+                Some(from) => edges.push((from, edge, false)),
+            }
+        }
+        previous = (v, unstable);
+    }
+    if let Some(from) = start {
+        edges.push((from, search.max_m_s, true));
+    }
+
+    let mut intervals = Vec::with_capacity(edges.len());
+    for (from_m_s, to_m_s, open_ended) in edges {
+        intervals.push(judge(
+            model, setup, from_m_s, to_m_s, open_ended, judgement,
+        )?);
+    }
+    if intervals.is_empty() {
+        return Err(SearchError::NoCrossing {
+            min_m_s: search.min_m_s,
+            max_m_s: search.max_m_s,
+        });
+    }
+    let first_crossing_m_s = intervals.first().map(|i| i.from_m_s);
+    let hunting = intervals.iter().find(|i| i.hunting);
+    let hunting_frequency_hz = hunting
+        .map(|i| leading_eigenvalue(model, setup, i.from_m_s).im.abs() / std::f64::consts::TAU);
+    Ok(Boundary {
+        first_crossing_m_s,
+        hunting_boundary_m_s: hunting.map(|i| i.from_m_s),
+        hunting_frequency_hz,
+        intervals,
+    })
+}
+
+/// Peak growth and amplification of one interval (trapezoidal rule on INTERVAL_POINTS
+/// points, the growth rate clipped at zero at the edges).
+fn judge(
+    model: &RigModel,
+    setup: &Setup,
+    from_m_s: f64,
+    to_m_s: f64,
+    open_ended: bool,
+    judgement: &Judgement,
+) -> Result<UnstableInterval, SearchError> {
+    let step = (to_m_s - from_m_s) / (INTERVAL_POINTS - 1) as f64;
+    let mut integral = 0.0;
+    let mut peak = (f64::NEG_INFINITY, from_m_s, 0.0);
+    let mut last = 0.0_f64;
+    for k in 0..INTERVAL_POINTS {
+        let v = from_m_s + step * k as f64;
+        let mode = leading_eigenvalue(model, setup, v);
+        if mode.re.is_nan() {
+            return Err(SearchError::NoSpectrum { speed_m_s: v });
+        }
+        let g = mode.re.max(0.0);
+        if k > 0 {
+            integral += 0.5 * (g + last) * step;
+        }
+        if mode.re > peak.0 {
+            peak = (mode.re, v, mode.im.abs() / std::f64::consts::TAU);
+        }
+        last = g;
+    }
+    let log_amplification = integral / judgement.acceleration_m_s2;
+    Ok(UnstableInterval {
+        from_m_s,
+        to_m_s,
+        open_ended,
+        peak_growth_per_s: peak.0,
+        peak_at_m_s: peak.1,
+        frequency_hz: peak.2,
+        log_amplification,
+        amplification: log_amplification.exp(),
+        hunting: open_ended || log_amplification >= judgement.amplification.ln(),
+    })
+}
