@@ -138,8 +138,10 @@ fn every_mutation_is_loaded_and_bounded_or_refused_by_name() {
                 );
             }
         }
-        if c.what.ends_with("dropped") {
-            // Every key has a default.
+        // Every key has a default, except the fields of an array-of-tables entry
+        // (`[[uncertainty.parameter]]`: its `key` and `distribution`), whose drop is refused
+        // by name above.
+        if c.what.ends_with("dropped") && !c.key.starts_with('[') {
             assert!(
                 RigConfig::parse(&c.text, Path::new("fuzz.toml")).is_ok(),
                 "{}",

@@ -5,7 +5,7 @@
 //! crossing of any eigenvalue (the old definition, by name `first-crossing`).
 
 use super::critical::{SearchError, SpeedSearch};
-use super::eigen::leading_eigenvalue;
+use super::eigen::{SweepSpectrum, leading_eigenvalue};
 use crate::model::RigModel;
 use crate::model::rig::Setup;
 
@@ -207,4 +207,148 @@ fn judge(
         amplification: log_amplification.exp(),
         hunting: open_ended || log_amplification >= judgement.amplification.ln(),
     })
+}
+
+/// A coarse scan for many models: the growth rate from the characteristic polynomial with
+/// warm-started roots ([`super::eigen::SweepSpectrum`]), stopped as soon as an interval has
+/// amplified beyond the threshold. Islands narrower than `step_m_s` can be missed (they do not
+/// move the boundary unless they amplify).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FastScan {
+    pub min_m_s: f64,
+    pub max_m_s: f64,
+    pub step_m_s: f64,
+    pub tolerance_m_s: f64,
+}
+
+/// What the fast scan found.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FastBoundary {
+    pub first_crossing_m_s: Option<f64>,
+    pub hunting_boundary_m_s: Option<f64>,
+    /// Closed intervals below the boundary that did not amplify enough.
+    pub islands: u32,
+}
+
+/// The hunting boundary of `setup` by [`FastScan`]. NaN growth (no spectrum) counts as stable.
+pub fn fast_hunting_boundary(
+    model: &RigModel,
+    setup: &Setup,
+    scan: &FastScan,
+    judgement: &Judgement,
+) -> FastBoundary {
+    let mut sweep = SweepSpectrum::default();
+    let mut probe = SweepSpectrum::default();
+    let growth = |spectrum: &mut SweepSpectrum, v: f64| {
+        let op = model.operating(setup, v);
+        spectrum.max_real_part(&model.plant, op.gimbal, v, op.rotor_rad_s)
+    };
+    let threshold = judgement.amplification.ln() * judgement.acceleration_m_s2;
+    let points = ((scan.max_m_s - scan.min_m_s) / scan.step_m_s)
+        .ceil()
+        .max(1.0) as usize;
+    let at = |i: usize| (scan.min_m_s + scan.step_m_s * i as f64).min(scan.max_m_s);
+    let mut found = FastBoundary::default();
+    let mut previous = (scan.min_m_s, growth(&mut sweep, scan.min_m_s));
+    // The current unstable run: where it started and its growth integral so far (1/s * m/s).
+    let mut run = (previous.1 >= 0.0).then_some((scan.min_m_s, 0.0));
+    if run.is_some() {
+        found.first_crossing_m_s = Some(scan.min_m_s);
+    }
+    for i in 1..=points {
+        let v = at(i);
+        let g = growth(&mut sweep, v);
+        let unstable = g >= 0.0;
+        let was_unstable = previous.1 >= 0.0;
+        if unstable != was_unstable {
+            probe.restart();
+            let (mut a, mut b) = (previous.0, v);
+            while b - a > scan.tolerance_m_s {
+                let mid = 0.5 * (a + b);
+                if (growth(&mut probe, mid) >= 0.0) == was_unstable {
+                    a = mid;
+                } else {
+                    b = mid;
+                }
+            }
+            let edge = 0.5 * (a + b);
+            if unstable {
+                found.first_crossing_m_s.get_or_insert(edge);
+                run = Some((edge, 0.5 * g.max(0.0) * (v - edge)));
+            } else if let Some((_, integral)) = run.take() {
+                let integral = integral + 0.5 * previous.1.max(0.0) * (edge - previous.0);
+                if integral < threshold {
+                    found.islands += 1;
+                }
+            }
+        } else if let Some((_, integral)) = run.as_mut() {
+            *integral += 0.5 * (g.max(0.0) + previous.1.max(0.0)) * (v - previous.0);
+        }
+        if let Some((from, integral)) = run
+            && (integral >= threshold || i == points)
+        {
+            found.hunting_boundary_m_s = Some(from);
+            return found;
+        }
+        previous = (v, g);
+    }
+    found
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::rig::Rotor;
+    use crate::model::{CoefficientSet, Gimbal, GyroParams, WheelsetParams};
+
+    /// The fast scan finds the boundary, the first crossing and the islands the eigenvalue
+    /// path finds (passive n = 6, 7, 7.5, driven at 400 rad/s, clamped).
+    #[test]
+    fn fast_scan_agrees_with_the_eigenvalue_path() {
+        let model = RigModel::new(
+            WheelsetParams::default(),
+            GyroParams::default(),
+            CoefficientSet::Physical,
+            0.1,
+        );
+        let judgement = Judgement {
+            acceleration_m_s2: 1.0,
+            amplification: 10.0,
+        };
+        let search = SpeedSearch::default();
+        let scan = FastScan {
+            min_m_s: search.min_m_s,
+            max_m_s: search.max_m_s,
+            step_m_s: 0.02,
+            tolerance_m_s: 1e-9,
+        };
+        let setups = [
+            Setup::passive(6.0),
+            Setup::passive(7.0),
+            Setup::passive(7.5),
+            Setup {
+                gimbal: Gimbal::Free,
+                rotor: Rotor::Driven { rotor_rad_s: 400.0 },
+                gear_ratio: 6.0,
+            },
+            Setup::LOCKED,
+        ];
+        for setup in setups {
+            let slow = hunting_boundary(&model, &setup, &search, &judgement).unwrap();
+            let fast = fast_hunting_boundary(&model, &setup, &scan, &judgement);
+            let close = |a: Option<f64>, b: Option<f64>| match (a, b) {
+                (Some(a), Some(b)) => (a - b).abs() < 1e-7,
+                _ => a == b,
+            };
+            assert!(
+                close(fast.hunting_boundary_m_s, slow.hunting_boundary_m_s),
+                "{setup:?}: {fast:?} vs {slow:?}"
+            );
+            assert!(
+                close(fast.first_crossing_m_s, slow.first_crossing_m_s),
+                "{setup:?}"
+            );
+            assert_eq!(fast.islands as usize, slow.islands().count(), "{setup:?}");
+        }
+    }
 }

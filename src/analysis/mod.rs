@@ -12,6 +12,7 @@ pub mod limit_cycle;
 pub mod map;
 pub mod roots;
 pub mod substeps;
+pub mod uncertainty;
 
 pub use critical::{CriticalSpeed, SearchError, SpeedSearch, critical_speed};
 pub use grid::Grid;

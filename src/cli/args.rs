@@ -142,6 +142,72 @@ pub enum Analyze {
     Bifurcation(BifurcationArgs),
     /// Hunting frequency against speed from simulated runs (the paper's Figure 6).
     Campbell(CampbellArgs),
+    /// Monte Carlo over the `[[uncertainty.parameter]]` distributions: the distribution of the
+    /// hunting boundary and a sensitivity ranking; shards (`--shard K/N --out FILE`) merge
+    /// exactly (`--merge FILES`).
+    Uncertainty(UncertaintyArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct UncertaintyArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    #[command(flatten)]
+    pub setup: SetupArgs,
+    /// Number of samples of the whole study (a shard runs its part of them).
+    #[arg(long, value_name = "N", default_value_t = 10_000,
+          value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
+    pub samples: u64,
+    /// Seed of the study: sample i draws from a stream of (seed, i).
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    pub seed: u64,
+    /// Report the share of samples hunting below this speed, m/s [default: the config's
+    /// `uncertainty.below-m-s`].
+    #[arg(long, value_name = "M_S", value_parser = positive)]
+    pub below: Option<f64>,
+    /// Run only shard K of N (1-based; contiguous index ranges); needs --out.
+    #[arg(long, value_name = "K/N", value_parser = shard, requires = "out")]
+    pub shard: Option<(u64, u64)>,
+    /// Write every sample (drawn values and results) to FILE as JSON, for --merge.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Merge shard files written by --shard K/N --out into the study's result.
+    #[arg(long, value_name = "FILE", num_args = 1.., conflicts_with_all = ["shard", "out"])]
+    pub merge: Vec<PathBuf>,
+    /// Speed step of each sample's scan for the boundary, m/s.
+    #[arg(long, value_name = "M_S", default_value_t = 0.02, value_parser = scan_step)]
+    pub scan_step: f64,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the histogram and the sensitivity ranking as an SVG figure.
+    #[arg(long, value_name = "FILE")]
+    pub svg: Option<PathBuf>,
+}
+
+fn shard(s: &str) -> Result<(u64, u64), String> {
+    let (k, n) = s.split_once('/').ok_or("must be K/N, e.g. 3/8")?;
+    let (k, n): (u64, u64) = (
+        k.trim()
+            .parse()
+            .map_err(|_| format!("K in {s:?} is not a whole number"))?,
+        n.trim()
+            .parse()
+            .map_err(|_| format!("N in {s:?} is not a whole number"))?,
+    );
+    if n == 0 || n > 100_000 || k == 0 || k > n {
+        return Err(format!("{s:?}: need 1 <= K <= N <= 100000"));
+    }
+    Ok((k, n))
+}
+
+fn scan_step(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
+    if (1e-4..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} m/s: the scan step must lie in 0.0001..1 m/s"))
+    }
 }
 
 /// Options every model command takes.

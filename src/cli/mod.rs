@@ -9,6 +9,7 @@ mod output;
 mod replay;
 mod run;
 mod simulate;
+mod uncertainty;
 
 use crate::analysis::SearchError;
 use crate::config::RigConfig;
@@ -65,6 +66,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Analyze(Analyze::Coefficients(a)) => analyze::coefficients(&a),
         Command::Analyze(Analyze::Bifurcation(a)) => nonlinear::bifurcation(&a),
         Command::Analyze(Analyze::Campbell(a)) => nonlinear::campbell(&a),
+        Command::Analyze(Analyze::Uncertainty(a)) => uncertainty::run(&a),
         Command::Simulate(a) => simulate::run(&a),
         Command::Replay(a) => replay::run(&a),
         Command::Ipc(Ipc::Layout(a)) => layout(&a),

@@ -4,12 +4,15 @@
 //! and the allowed range. Every section has a documented `Default` (the paper's values, or a
 //! marked assumption), so a file need only hold what differs.
 
+pub mod parameters;
 mod schema;
 mod validate;
 
 pub use schema::{
-    AnalysisConfig, GimbalConfig, LaserConfig, ModelConfig, RealtimeConfig, RigConfig, RollerConfig,
+    AnalysisConfig, DistributionKind, GimbalConfig, LaserConfig, ModelConfig,
+    ParameterDistribution, RealtimeConfig, RigConfig, RollerConfig, UncertaintyConfig,
 };
+pub use validate::check as validate;
 
 use std::path::{Path, PathBuf};
 
@@ -26,7 +29,7 @@ pub enum ConfigError {
     OutOfRange {
         path: PathBuf,
         key: String,
-        value: f64,
+        value: String,
         rule: String,
     },
 }

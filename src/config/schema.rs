@@ -20,6 +20,57 @@ pub struct RigConfig {
     pub iceoryx2: IceoryxConfig,
     pub analysis: AnalysisConfig,
     pub contact: ContactConfig,
+    pub uncertainty: UncertaintyConfig,
+}
+
+/// `[uncertainty]`: what `rig-sim analyze uncertainty` varies, and how.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct UncertaintyConfig {
+    /// The report gives the share of samples whose hunting boundary lies below this speed.
+    pub below_m_s: f64,
+    /// One `[[uncertainty.parameter]]` table per varied parameter.
+    pub parameter: Vec<ParameterDistribution>,
+}
+
+impl Default for UncertaintyConfig {
+    fn default() -> Self {
+        Self {
+            below_m_s: 3.0,
+            parameter: Vec::new(),
+        }
+    }
+}
+
+/// The shape of one parameter's distribution.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DistributionKind {
+    /// `mean` (default: the config's value) and `sd`.
+    Normal,
+    /// Between `min` and `max`.
+    Uniform,
+    /// `mean` is the median (default: the config's value); `sigma-ln` the sd of its log.
+    LogNormal,
+}
+
+/// One varied parameter: a config key (`wheelset.conicity`, `gyro.gimbal-frequency-rad-s`,
+/// ...), its distribution and optional bounds (draws outside them are drawn again).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct ParameterDistribution {
+    pub key: String,
+    pub distribution: DistributionKind,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sd: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_ln: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max: Option<f64>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -8,7 +8,8 @@ use crate::model::Rotor;
 
 pub struct Violation {
     pub key: String,
-    pub value: f64,
+    /// The offending value as the file has it (a number, or a quoted string).
+    pub value: String,
     pub rule: String,
 }
 
@@ -35,7 +36,7 @@ fn check_one(key: &str, value: f64, r: &Range) -> Result<(), Violation> {
     };
     Err(Violation {
         key: key.to_string(),
-        value,
+        value: value.to_string(),
         rule: format!("must lie in [{}, {}]{unit}", r.lo, r.hi),
     })
 }
@@ -255,7 +256,107 @@ pub fn check(c: &RigConfig) -> Result<(), Violation> {
     checks
         .iter()
         .try_for_each(|(key, value, r)| check_one(key, *value, r))?;
-    relations(c)
+    check_one(
+        "uncertainty.below-m-s",
+        c.uncertainty.below_m_s,
+        &range(1e-3, 1e3, "m/s"),
+    )?;
+    relations(c)?;
+    uncertainty(c)
+}
+
+/// Each `[[uncertainty.parameter]]`: a variable key, the numbers its distribution needs, and
+/// bounds that hold its centre. Errors name `uncertainty.parameter[i].<field>`.
+fn uncertainty(c: &RigConfig) -> Result<(), Violation> {
+    use super::parameters;
+    use super::schema::DistributionKind as Kind;
+    for (i, p) in c.uncertainty.parameter.iter().enumerate() {
+        let field = |name: &str| format!("uncertainty.parameter[{i}].{name}");
+        let fail = |name: &str, value: String, rule: String| Violation {
+            key: field(name),
+            value,
+            rule,
+        };
+        let Some(slot) = parameters::slot(&p.key) else {
+            return Err(fail(
+                "key",
+                format!("{:?}", p.key),
+                format!(
+                    "not a parameter a study can vary; one of {}",
+                    parameters::names()
+                ),
+            ));
+        };
+        if c.uncertainty.parameter[..i].iter().any(|q| q.key == p.key) {
+            return Err(fail("key", format!("{:?}", p.key), "varied twice".into()));
+        }
+        let centre = p.mean.unwrap_or_else(|| *slot(&mut c.clone()));
+        let finite = |name: &str, v: Option<f64>| match v {
+            Some(x) if !x.is_finite() => Err(fail(name, x.to_string(), "must be finite".into())),
+            _ => Ok(()),
+        };
+        for (name, v) in [("mean", p.mean), ("sd", p.sd), ("sigma-ln", p.sigma_ln)] {
+            finite(name, v)?;
+        }
+        for (name, v) in [("min", p.min), ("max", p.max)] {
+            finite(name, v)?;
+        }
+        let needs = |name: &str, v: Option<f64>, lo: f64, hi: f64| match v {
+            None => Err(fail(
+                name,
+                "missing".into(),
+                format!("{:?} needs `{name}`", p.distribution),
+            )),
+            Some(x) if !(x > lo && x <= hi) => Err(fail(
+                name,
+                x.to_string(),
+                format!("must lie in ({lo}, {hi}]"),
+            )),
+            Some(_) => Ok(()),
+        };
+        match p.distribution {
+            Kind::Normal => needs("sd", p.sd, 0.0, 1e12)?,
+            Kind::LogNormal => {
+                needs("sigma-ln", p.sigma_ln, 0.0, 3.0)?;
+                if centre <= 0.0 {
+                    return Err(fail(
+                        "mean",
+                        centre.to_string(),
+                        format!(
+                            "a log-normal median ({} = {centre}) must be greater than 0",
+                            p.key
+                        ),
+                    ));
+                }
+            }
+            Kind::Uniform => {
+                needs("min", p.min, f64::MIN, f64::MAX)?;
+                needs("max", p.max, f64::MIN, f64::MAX)?;
+            }
+        }
+        if let (Some(lo), Some(hi)) = (p.min, p.max)
+            && lo >= hi
+        {
+            return Err(fail(
+                "max",
+                hi.to_string(),
+                format!("must be greater than min = {lo}"),
+            ));
+        }
+        if p.distribution != Kind::Uniform
+            && (p.min.is_some_and(|lo| centre < lo) || p.max.is_some_and(|hi| centre > hi))
+        {
+            return Err(fail(
+                "mean",
+                centre.to_string(),
+                format!(
+                    "the centre ({} = {centre}) must lie within min and max",
+                    p.key
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Rules between two keys, each error naming both.
@@ -288,7 +389,7 @@ fn relations(c: &RigConfig) -> Result<(), Violation> {
         if value <= other_value {
             return Err(Violation {
                 key: key.to_string(),
-                value,
+                value: value.to_string(),
                 rule: format!("must be greater than {other} = {other_value}"),
             });
         }

@@ -4,6 +4,8 @@
 pub mod limit_cycle;
 mod stability;
 mod svg;
+mod uncertainty;
 
 pub use stability::{GearLine, stability_map_svg};
 pub use svg::{Axes, Svg, nice_ticks};
+pub use uncertainty::uncertainty_svg;

@@ -1,0 +1,288 @@
+//! `rig-sim analyze uncertainty`: runs a Monte Carlo study (or one shard of it), or merges
+//! shard files, and prints the summary. The shard file holds every sample, so a merge
+//! recomputes exactly what the single run computes.
+
+use super::analyze::{judgement_of, search_of};
+use super::args::UncertaintyArgs;
+use super::{load_model, resolve_setup};
+use crate::analysis::boundary::{FastScan, Judgement};
+use crate::analysis::uncertainty::summary::{Summary, summarise};
+use crate::analysis::uncertainty::{SampleResult, draw, run as run_samples, shard_range};
+use crate::config::RigConfig;
+use crate::plot;
+use anyhow::{Context, bail, ensure};
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::Path;
+
+const FORMAT: &str = "rig-sim-uncertainty-shard-v1";
+/// Bisection of each crossing stops below this, m/s.
+const TOLERANCE_M_S: f64 = 1e-6;
+
+/// What identifies a study: shards merge only when all of this is equal.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct Study {
+    seed: u64,
+    samples: u64,
+    /// FNV-1a of the whole configuration (distributions included), hex.
+    config_digest: String,
+    setup: String,
+    coefficients: String,
+    scan_step_m_s: f64,
+    hunting_amplification: f64,
+    acceleration_m_s2: f64,
+    below_m_s: f64,
+    keys: Vec<String>,
+}
+
+/// A shard file: the study, which part, and every sample of it.
+#[derive(Debug, Serialize, Deserialize)]
+struct ShardFile {
+    format: String,
+    study: Study,
+    shard: (u64, u64),
+    first_index: u64,
+    values: Vec<Vec<f64>>,
+    hunting_boundary_m_s: Vec<Option<f64>>,
+    first_crossing_m_s: Vec<Option<f64>>,
+    islands: Vec<u32>,
+}
+
+fn digest(config: &RigConfig) -> anyhow::Result<String> {
+    let text = serde_json::to_string(config)?;
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+    }
+    Ok(format!("{h:016x}"))
+}
+
+pub fn run(a: &UncertaintyArgs) -> anyhow::Result<()> {
+    let (study, results) = if a.merge.is_empty() {
+        simulate(a)?
+    } else {
+        merge(&a.merge)?
+    };
+    let below_m_s = a.below.unwrap_or(study.below_m_s);
+    let values: Vec<Vec<f64>> = results.iter().map(|r| r.values.clone()).collect();
+    let boundary: Vec<Option<f64>> = results.iter().map(|r| r.hunting_boundary_m_s).collect();
+    let summary = summarise(&study.keys, &values, &boundary, below_m_s);
+    if a.json {
+        let islands: u64 = results.iter().map(|r| u64::from(r.islands)).sum();
+        let value = serde_json::json!({
+            "study": study,
+            "islands_below_boundary": islands,
+            "summary": summary,
+        });
+        println!("{}", serde_json::to_string_pretty(&value)?);
+    } else {
+        print_table(&study, &summary)?;
+    }
+    if let Some(path) = &a.svg {
+        std::fs::write(path, plot::uncertainty_svg(&summary, &study.setup))
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
+}
+
+fn simulate(a: &UncertaintyArgs) -> anyhow::Result<(Study, Vec<SampleResult>)> {
+    let (config, model) = load_model(&a.model)?;
+    ensure!(
+        !config.uncertainty.parameter.is_empty(),
+        "the config varies no parameter: add [[uncertainty.parameter]] tables (docs/model.md, \"Uncertainty\")"
+    );
+    let varied = draw::compile(&config)?;
+    let search = search_of(&config);
+    let judgement: Judgement = judgement_of(&config);
+    let scan = FastScan {
+        min_m_s: search.min_m_s,
+        max_m_s: search.max_m_s,
+        step_m_s: a.scan_step,
+        tolerance_m_s: TOLERANCE_M_S,
+    };
+    let setup = resolve_setup(&config, &a.setup);
+    let study = Study {
+        seed: a.seed,
+        samples: a.samples,
+        config_digest: digest(&config)?,
+        setup: setup.describe(),
+        coefficients: model.set.name().to_string(),
+        scan_step_m_s: a.scan_step,
+        hunting_amplification: judgement.amplification,
+        acceleration_m_s2: judgement.acceleration_m_s2,
+        below_m_s: a.below.unwrap_or(config.uncertainty.below_m_s),
+        keys: varied.iter().map(|v| v.key.clone()).collect(),
+    };
+    let (k, n) = a.shard.unwrap_or((1, 1));
+    let indices = shard_range(a.samples, k, n);
+    let first_index = indices.start;
+    let coefficients = a.model.coefficients;
+    let setup_args = a.setup.clone();
+    let setup_of = move |c: &RigConfig| resolve_setup(c, &setup_args);
+    let base = match coefficients {
+        Some(set) => {
+            let mut c = config.clone();
+            c.model.coefficients = set;
+            c
+        }
+        None => config.clone(),
+    };
+    let started = std::time::Instant::now();
+    let count = indices.end - indices.start;
+    let results = run_samples(
+        &base, &varied, &setup_of, &scan, &judgement, a.seed, indices,
+    )?;
+    let elapsed_s = started.elapsed().as_secs_f64();
+    eprintln!(
+        "uncertainty: {count} samples (shard {k}/{n} of {}) in {elapsed_s:.2} s, {:.0} samples/s on {} threads",
+        a.samples,
+        count as f64 / elapsed_s,
+        rayon::current_num_threads()
+    );
+    if let Some(path) = &a.out {
+        let file = ShardFile {
+            format: FORMAT.into(),
+            study: study.clone(),
+            shard: (k, n),
+            first_index,
+            values: results.iter().map(|r| r.values.clone()).collect(),
+            hunting_boundary_m_s: results.iter().map(|r| r.hunting_boundary_m_s).collect(),
+            first_crossing_m_s: results.iter().map(|r| r.first_crossing_m_s).collect(),
+            islands: results.iter().map(|r| r.islands).collect(),
+        };
+        let out = std::io::BufWriter::new(
+            std::fs::File::create(path)
+                .with_context(|| format!("cannot create {}", path.display()))?,
+        );
+        serde_json::to_writer(out, &file)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok((study, results))
+}
+
+fn read_shard(path: &Path) -> anyhow::Result<ShardFile> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let file: ShardFile = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{} is not a shard file of `analyze uncertainty --out`",
+            path.display()
+        )
+    })?;
+    ensure!(
+        file.format == FORMAT,
+        "{}: format {:?}, expected {FORMAT:?}",
+        path.display(),
+        file.format
+    );
+    let count = file.values.len();
+    ensure!(
+        file.hunting_boundary_m_s.len() == count
+            && file.first_crossing_m_s.len() == count
+            && file.islands.len() == count
+            && file.values.iter().all(|v| v.len() == file.study.keys.len()),
+        "{}: its sample columns differ in length",
+        path.display()
+    );
+    let (k, n) = file.shard;
+    ensure!(
+        n >= 1
+            && (1..=n).contains(&k)
+            && shard_range(file.study.samples, k, n)
+                == (file.first_index..file.first_index + count as u64),
+        "{}: shard {k}/{n} of {} samples should hold samples {:?}, it holds {} from {}",
+        path.display(),
+        file.study.samples,
+        shard_range(file.study.samples, k.max(1), n.max(1)),
+        count,
+        file.first_index
+    );
+    Ok(file)
+}
+
+fn merge(paths: &[std::path::PathBuf]) -> anyhow::Result<(Study, Vec<SampleResult>)> {
+    let mut shards = Vec::with_capacity(paths.len());
+    for path in paths {
+        shards.push((path, read_shard(path)?));
+    }
+    let (first_path, first) = &shards[0];
+    let study = first.study.clone();
+    let n = first.shard.1;
+    for (path, s) in &shards[1..] {
+        if s.study != study || s.shard.1 != n {
+            bail!(
+                "{} and {} belong to different studies (seed, samples, config, setup, scan step or shard count differ)",
+                first_path.display(),
+                path.display()
+            );
+        }
+    }
+    shards.sort_by_key(|(_, s)| s.shard.0);
+    for (expected, (path, s)) in (1..=n).zip(&shards) {
+        if s.shard.0 != expected {
+            bail!(
+                "shard {expected}/{n} is missing or given twice (found {} at {})",
+                s.shard.0,
+                path.display()
+            );
+        }
+    }
+    ensure!(
+        shards.len() as u64 == n,
+        "{} shard files for a study of {n} shards",
+        shards.len()
+    );
+    let mut results = Vec::with_capacity(study.samples as usize);
+    for (_, s) in shards {
+        for i in 0..s.values.len() {
+            results.push(SampleResult {
+                values: s.values[i].clone(),
+                hunting_boundary_m_s: s.hunting_boundary_m_s[i],
+                first_crossing_m_s: s.first_crossing_m_s[i],
+                islands: s.islands[i],
+            });
+        }
+    }
+    Ok((study, results))
+}
+
+fn print_table(study: &Study, s: &Summary) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    let show = |x: Option<f64>| x.map_or("above range".to_string(), |v| format!("{v:.4} m/s"));
+    writeln!(
+        out,
+        "{} samples (seed {}), {}, {} coefficients; hunting boundary (amplification {}x at {} m/s^2)",
+        s.samples,
+        study.seed,
+        study.setup,
+        study.coefficients,
+        study.hunting_amplification,
+        study.acceleration_m_s2
+    )?;
+    for (p, q) in &s.quantiles {
+        writeln!(out, "  {:>5.1} %  {}", p * 100.0, show(*q))?;
+    }
+    writeln!(
+        out,
+        "  mean {}  sd {}",
+        show(s.mean_m_s),
+        s.sd_m_s.map_or("-".into(), |v| format!("{v:.4} m/s"))
+    )?;
+    writeln!(
+        out,
+        "  share below {} m/s: {:.4} ({} of {}); no boundary in the searched range: {}",
+        s.below_m_s,
+        s.share_below,
+        (s.share_below * s.samples as f64).round(),
+        s.samples,
+        s.histogram.none
+    )?;
+    writeln!(
+        out,
+        "sensitivity (Spearman rank correlation with the boundary):"
+    )?;
+    for r in &s.sensitivity {
+        writeln!(out, "  {:>+7.4}  {}", r.spearman, r.key)?;
+    }
+    Ok(())
+}
