@@ -55,6 +55,9 @@ fn constants() -> std::collections::BTreeMap<&'static str, Vec<(&'static str, u3
                 ("ROTOR_DRIVEN", flags::ROTOR_DRIVEN),
                 ("LASER_OUT_OF_RANGE", flags::LASER_OUT_OF_RANGE),
                 ("OVERRUN", flags::OVERRUN),
+                ("ENCODER_INDEX", flags::ENCODER_INDEX),
+                ("ENCODER_A", flags::ENCODER_A),
+                ("ENCODER_B", flags::ENCODER_B),
             ],
         ),
         (
@@ -144,7 +147,7 @@ pub fn all() -> Layouts {
         types: vec![
             layout!(StateSample, "StateSample", "RigSimStateSampleV1", "state", {
                 sequence, sim_time_s, wall_time_ns, overruns,
-                encoder_count, laser_counts, flags, _reserved,
+                encoder_count, laser_counts, flags, encoder_index_count,
                 roller_speed_m_s, roller_setpoint_m_s, roller_angle_rad,
                 laser_y_m, gimbal_xi_rad, rotor_rad_s, state,
             }),

@@ -383,6 +383,54 @@ fn gear_ratio_picks_the_best_hunting_boundary() {
     }
 }
 
+/// Each reading of the lateral stiffness (`wheelset.lateral-stiffness`) gives the passive
+/// critical speed numpy gives for it, and the one config/rig.toml's comment states.
+#[test]
+fn each_lateral_stiffness_reading_matches_numpy_and_the_config_comment() {
+    let dir = temp_dir("lateral-stiffness");
+    let base =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.toml")).unwrap();
+    for (reading, stated_m_s) in [
+        ("spring-geometry", 3.0496),
+        ("printed-eq1", 3.0507),
+        ("measured-frequency", 3.2408),
+    ] {
+        let text = base.replace(
+            "lateral-stiffness = \"spring-geometry\"",
+            &format!("lateral-stiffness = \"{reading}\""),
+        );
+        assert!(text.contains(&format!("lateral-stiffness = \"{reading}\"")));
+        let path = dir.join(format!("{reading}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let path = path.to_str().unwrap();
+        let got = json(&rig_sim(&[
+            "analyze",
+            "critical-speed",
+            "--config",
+            path,
+            "--json",
+        ]))["critical_speed_m_s"]
+            .as_f64()
+            .unwrap();
+        let out = Command::new("python3")
+            .args(["tools/crosscheck_critical.py", "--config", path, "6"])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", stderr(&out));
+        let want: Vec<f64> = serde_json::from_str(&stdout(&out)).unwrap();
+        assert!(
+            (got - want[0]).abs() < 1e-7,
+            "{reading}: {got} vs numpy {}",
+            want[0]
+        );
+        assert!(
+            (got - stated_m_s).abs() < 5e-5,
+            "{reading}: {got} vs stated {stated_m_s}"
+        );
+    }
+}
+
 #[test]
 fn coefficients_show_the_printed_discrepancies() {
     let value = json(&rig_sim(&["analyze", "coefficients", "--json"]));

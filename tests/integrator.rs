@@ -99,6 +99,7 @@ fn one_rk4_step_at_rest_is_unstable_so_the_planned_substeps_are_needed() {
         speed_m_s: 0.0,
         rotor_rad_s: 0.0,
         gimbal: Gimbal::Free,
+        lateral_excitation_m_s2: 0.0,
     };
     let run = |substeps| {
         let mut sim = Simulation::new(

@@ -78,11 +78,12 @@ mod daemon_loop {
     //! real ipc service, a subscriber on the other end), CAN command frames in and sensor
     //! frames out through the lock-free queues, the plant, the sensors and the histograms;
     //! with config/scenarios/every-fault.toml playing (every fault kind, ramps, conicity
-    //! changes), `ctl` requests answered and `--record` taking every frame and sample.
+    //! changes), `ctl` requests answered (the lateral excitation switched on and off among
+    //! them), every sensor model on, and `--record` taking every frame and sample.
     use super::{ALLOCATIONS, watch};
     use rig_sim::can::frames::command;
     use rig_sim::can::io::CanLink;
-    use rig_sim::config::RigConfig;
+    use rig_sim::config::{Decoding, GimbalSensorModel, OutOfRange, RigConfig};
     use rig_sim::ctl::link::CtlLink;
     use rig_sim::daemon::limits;
     use rig_sim::daemon::player::Player;
@@ -118,7 +119,7 @@ mod daemon_loop {
         commands: &'a ipc::CommandPublisher,
         counter: u8,
         ctl: &'a CtlLink,
-        requests: [Request; 3],
+        requests: [Request; 5],
         replies: u64,
         /// The pool's occupancy when the last tick began (after the feeding), bytes.
         pool_before: usize,
@@ -148,7 +149,7 @@ mod daemon_loop {
                 self.replies += 1;
             }
             if ticks.is_multiple_of(250) {
-                let r = self.requests[(ticks / 250) as usize % 3];
+                let r = self.requests[(ticks / 250) as usize % 5];
                 assert!(self.ctl.requests.push((ticks, r)).is_ok());
             }
             if ticks.is_multiple_of(100) {
@@ -193,11 +194,28 @@ mod daemon_loop {
         watched_run(&CanLink::unconnected(1024), None, true, "handoff");
     }
 
+    /// Every sensor model on: x4 quadrature with the index and a random start, the laser's
+    /// response time, ADC, linearity, offset and hold alarm, the gimbal encoder with noise.
+    fn every_sensor_option() -> RigConfig {
+        let mut c = RigConfig::default();
+        c.roller.encoder_decoding = Decoding::X4;
+        c.roller.encoder_index = true;
+        c.roller.encoder_random_start = true;
+        c.laser.response_time_s = 2e-3;
+        c.laser.adc_bits = 16;
+        c.laser.linearity_error_fs = 1e-3;
+        c.laser.measuring_offset_m = 0.05;
+        c.laser.out_of_range = OutOfRange::Hold;
+        c.gimbal_sensor.model = GimbalSensorModel::Encoder;
+        c.gimbal_sensor.noise_sigma_rad = 1e-4;
+        c
+    }
+
     /// One watched run of the whole loop on `can`, publishing itself or (`handoff`) through
     /// the lockstep publisher thread; returns the frames the loop wrote on its own socket
     /// (`peer`'s end).
     fn watched_run(can: &CanLink, peer: Option<i32>, handoff: bool, tag: &str) -> u64 {
-        let config = RigConfig::default();
+        let config = every_sensor_option();
         let model = RigModel::default();
         let setup = config.gimbal.setup();
         let plan = substep_plan(&config, &model, setup, 0.0).unwrap();
@@ -254,6 +272,8 @@ mod daemon_loop {
             parse("status"),
             parse("fault rotor noise 0.5 for 0.1"),
             parse("set speed 2.5"),
+            parse("excite 0.3 5 seed 4"),
+            parse("excite off"),
         ];
         let dir =
             std::env::temp_dir().join(format!("rig-sim-noalloc-{}-{tag}", std::process::id()));

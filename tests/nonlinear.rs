@@ -48,6 +48,7 @@ proptest! {
             speed_m_s: v,
             rotor_rad_s: omega,
             gimbal: if free { Gimbal::Free } else { Gimbal::Locked },
+            lateral_excitation_m_s2: 0.0,
         };
         let s = State::from(x);
         let expected = if free {
@@ -78,7 +79,12 @@ proptest! {
         rest in prop::array::uniform5(-0.01f64..0.01),
         v in 0.5f64..8.0,
     ) {
-        let op = Operating { speed_m_s: v, rotor_rad_s: 100.0, gimbal: Gimbal::Free };
+        let op = Operating {
+            speed_m_s: v,
+            rotor_rad_s: 100.0,
+            gimbal: Gimbal::Free,
+            lateral_excitation_m_s2: 0.0,
+        };
         let s = State::from([y, rest[0], rest[1], rest[2], rest[3], rest[4]]);
         prop_assert_eq!(
             nonlinear(true, false).plant.derivative(&s, &op),
@@ -494,5 +500,83 @@ fn the_daemon_shows_bounded_hunting_on_the_laser_when_contact_is_on() {
         (crossings as f64 - expected).abs() <= 0.1 * expected + 1.0,
         "Klingel's {:.3} Hz for 5 s is {expected:.1} cycles: {crossings}",
         klingel_frequency_hz(4.5)
+    );
+}
+
+/// config/scenarios/subcritical-excitation.toml: in the subcritical window (3.043 m/s) 40 s of
+/// band-limited excitation leave a self-sustained hunting cycle behind; the same excitation
+/// below the fold (2.95 m/s) dies away once it stops; without it the wheelset stays at rest.
+#[test]
+fn excitation_in_the_subcritical_window_triggers_hunting_early() {
+    let dir = std::env::temp_dir().join(format!("rig-sim-excite-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let base =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.toml")).unwrap();
+    let contact = base
+        .replace("flange = false", "flange = true")
+        .replace("creep-saturation = false", "creep-saturation = true");
+    let cfg = dir.join("contact.toml");
+    std::fs::write(&cfg, contact).unwrap();
+    let scenario = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/config/scenarios/subcritical-excitation.toml"
+    ))
+    .unwrap();
+    let clearance = config().contact.flange_clearance_m;
+    let late_peak = |name: &str, text: String| -> f64 {
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let rec = dir.join(format!("rec-{name}"));
+        let out = rig_sim(&[
+            "run",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--clock",
+            "virtual",
+            "--time-scale",
+            "0",
+            "--no-can",
+            "--instance",
+            &format!("excite-{name}-{}", std::process::id()),
+            "--duration",
+            "120",
+            "--scenario",
+            path.to_str().unwrap(),
+            "--record",
+            rec.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = std::fs::read_to_string(rec.join("samples.csv")).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+        let (t, y) = (col("sim_time_s"), col("y_m"));
+        lines
+            .map(|l| l.split(',').collect::<Vec<_>>())
+            .filter(|f| f[t].parse::<f64>().unwrap() >= 100.0)
+            .map(|f| f[y].parse::<f64>().unwrap().abs())
+            .fold(0.0, f64::max)
+    };
+    let window = late_peak("window", scenario.clone());
+    let below = late_peak(
+        "below",
+        scenario.replace("speed-m-s = 3.043", "speed-m-s = 2.95"),
+    );
+    let quiet = late_peak("quiet", scenario.replace("rms-m-s2 = 0.3", "rms-m-s2 = 0"));
+    assert!(
+        window > 0.9 * clearance,
+        "hunting left behind in the window: {window} m"
+    );
+    assert!(
+        below < 0.1 * clearance,
+        "below the fold it dies away: {below} m"
+    );
+    assert!(
+        quiet < 1e-6,
+        "without excitation rest stays rest: {quiet} m"
     );
 }

@@ -6,7 +6,7 @@ numpy.linalg.eigvals, the scan of `[analysis]` (from the creep regularisation sp
 bisection to 1e-12 m/s. Prints a JSON list, null where nothing crosses. Run from the
 repository's root:
 
-    python3 tools/crosscheck_critical.py 5 6 7
+    python3 tools/crosscheck_critical.py [--config FILE] 5 6 7
 
 With --intervals, prints instead for each ratio every unstable speed interval (from, to, open
 at the scan's top, peak growth rate) and the ln of the amplification a ramp at
@@ -19,7 +19,11 @@ import numpy as np
 sys.path.insert(0, "tools")
 from crosscheck_map import matrices
 
-with open("config/rig.toml", "rb") as f:
+config_path = "config/rig.toml"
+if sys.argv[1:2] == ["--config"]:
+    config_path = sys.argv[2]
+    del sys.argv[1:3]
+with open(config_path, "rb") as f:
     cfg = tomllib.load(f)
 r0 = cfg["wheelset"]["rolling-radius-m"]
 v_reg = cfg["model"]["creep-regularisation-speed-m-s"]

@@ -35,7 +35,13 @@ def matrices(cfg, v, omega, mass_factor=1.0):
     d0, r0, gam = w["contact-spacing-m"] / 2, w["rolling-radius-m"], w["conicity"]
     kx, ky_creep = w["creep-longitudinal-n"], w["creep-lateral-n"]
     wy, wp = w["lateral-frequency-rad-s"], w["yaw-frequency-rad-s"]
-    k_lat = m * wy**2 * (1 - w["spring-natural-length-m"] / w["spring-length-m"])
+    tension = 1 - w["spring-natural-length-m"] / w["spring-length-m"]
+    # docs/model.md, "Lateral stiffness": the three readings of the paper's k_y.
+    k_lat = {
+        "spring-geometry": m * wy**2 * tension,
+        "printed-eq1": w["suspension-stiffness-n-m"] * tension,
+        "measured-frequency": m * wy**2,
+    }[w.get("lateral-stiffness", "spring-geometry")]
     k_yaw = j0 * wp**2
     jxi = g["rotor-transverse-inertia-kg-m2"] + g["gimbal-inertia-kg-m2"]
     k_xi = jxi * g["gimbal-frequency-rad-s"] ** 2

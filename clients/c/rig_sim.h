@@ -34,6 +34,10 @@
 #define RIG_SIM_FLAG_ROTOR_DRIVEN (1u << 1)
 #define RIG_SIM_FLAG_LASER_OUT_OF_RANGE (1u << 2)
 #define RIG_SIM_FLAG_OVERRUN (1u << 3)
+/* roller.encoder-index = true: the Z pulse passed in this tick; the A and B levels now */
+#define RIG_SIM_FLAG_ENCODER_INDEX (1u << 4)
+#define RIG_SIM_FLAG_ENCODER_A (1u << 5)
+#define RIG_SIM_FLAG_ENCODER_B (1u << 6)
 
 /* One sample per tick: the sensors as the DAQ sees them and the true state behind them. */
 typedef struct RigSimStateSample {
@@ -44,7 +48,7 @@ typedef struct RigSimStateSample {
     uint32_t encoder_count;
     int32_t laser_counts;
     uint32_t flags; /* RIG_SIM_FLAG_* */
-    uint32_t _reserved;
+    uint32_t encoder_index_count; /* count latched at the last Z pulse (encoder-index), else 0 */
     double roller_speed_m_s;
     double roller_setpoint_m_s;
     double roller_angle_rad;

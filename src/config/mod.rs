@@ -9,8 +9,9 @@ mod schema;
 mod validate;
 
 pub use schema::{
-    AnalysisConfig, DistributionKind, GimbalConfig, LaserConfig, ModelConfig,
-    ParameterDistribution, RealtimeConfig, RigConfig, RollerConfig, UncertaintyConfig,
+    AnalysisConfig, Decoding, DistributionKind, GimbalConfig, GimbalSensorConfig,
+    GimbalSensorModel, LaserConfig, ModelConfig, OutOfRange, ParameterDistribution, RealtimeConfig,
+    RigConfig, RollerConfig, UncertaintyConfig,
 };
 pub use validate::check as validate;
 

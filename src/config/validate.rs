@@ -169,6 +169,36 @@ pub fn check(c: &RigConfig) -> Result<(), Violation> {
         ),
         ("laser.range-m", c.laser.range_m, range(1e-5, 1.0, "m")),
         (
+            "laser.response-time-s",
+            c.laser.response_time_s,
+            range(0.0, 10.0, "s"),
+        ),
+        (
+            "laser.adc-bits",
+            f64::from(c.laser.adc_bits),
+            range(0.0, 31.0, "bits"),
+        ),
+        (
+            "laser.linearity-error-fs",
+            c.laser.linearity_error_fs,
+            range(0.0, 0.1, "of full scale"),
+        ),
+        (
+            "laser.measuring-offset-m",
+            c.laser.measuring_offset_m,
+            range(-1.0, 1.0, "m"),
+        ),
+        (
+            "gimbal-sensor.resolution-rad",
+            c.gimbal_sensor.resolution_rad,
+            range(1e-9, 1.0, "rad"),
+        ),
+        (
+            "gimbal-sensor.noise-sigma-rad",
+            c.gimbal_sensor.noise_sigma_rad,
+            range(0.0, 1.0, "rad"),
+        ),
+        (
             "laser.resolution-m",
             c.laser.resolution_m,
             range(1e-9, 1e-2, "m"),

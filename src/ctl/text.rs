@@ -94,6 +94,19 @@ pub fn describe(request: &Request, reply: &Reply, rate_hz: f64) -> String {
         ),
         Action::Reset => format!("reset {at}: wheelset at rest, roller stopped, encoder at 0"),
         Action::Conicity(_) => format!("conicity {} -> {} {at}", b.conicity, a.conicity),
+        Action::Excite {
+            rms_m_s2,
+            bandwidth_hz,
+            seed,
+        } => {
+            if rms_m_s2 > 0.0 {
+                format!(
+                    "lateral excitation on {at}: {rms_m_s2} m/s^2 RMS, band-limited to {bandwidth_hz} Hz, seed {seed}"
+                )
+            } else {
+                format!("lateral excitation off {at}")
+            }
+        }
         Action::FaultOn { fault: f, .. } => format!(
             "fault on {at}: {}; active faults: {}",
             fault(&f, rate_hz),

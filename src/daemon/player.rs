@@ -2,7 +2,7 @@
 //! the frames a delay fault holds back. Allocation-free once built.
 
 use crate::faults::{DelayLine, FaultSet};
-use crate::rig::{Command, Rig};
+use crate::rig::{Command, Excitation, Rig};
 use crate::scenario::{Action, Timeline};
 use crate::telemetry::FaultCounts;
 
@@ -11,6 +11,8 @@ use crate::telemetry::FaultCounts;
 const DELAY_LINE_FRAMES: usize = 8192;
 
 pub struct Player {
+    /// The scenario's seed (mixed into each excitation's).
+    seed: u64,
     pub timeline: Timeline,
     pub faults: FaultSet,
     pub delay: DelayLine,
@@ -20,6 +22,7 @@ pub struct Player {
 impl Player {
     pub fn new(timeline: Timeline, seed: u64, laser_resolution_m: f64) -> Self {
         Self {
+            seed,
             timeline,
             faults: FaultSet::new(seed, laser_resolution_m),
             delay: DelayLine::with_capacity(DELAY_LINE_FRAMES),
@@ -49,6 +52,17 @@ impl Player {
             Action::Kick { y_m, psi_rad } => rig.apply(&Command::Kick { y_m, psi_rad }),
             Action::Reset => rig.apply(&Command::Reset),
             Action::Conicity(c) => rig.set_conicity(c),
+            Action::Excite {
+                rms_m_s2,
+                bandwidth_hz,
+                seed,
+            } => {
+                let excitation = (rms_m_s2 > 0.0).then(|| {
+                    let seed = seed ^ self.seed.rotate_left(32) ^ 0x5eed_e8c1_7a71_0000;
+                    Excitation::new(rms_m_s2, bandwidth_hz, rig.step_s(), seed)
+                });
+                rig.set_excitation(excitation);
+            }
             Action::FaultOn { id, fault, ticks } => {
                 self.faults
                     .start(id, fault, ticks.map(|t| tick + t))

@@ -12,6 +12,12 @@ pub mod flags {
     pub const LASER_OUT_OF_RANGE: u32 = 1 << 2;
     /// The tick ran late (its wake-up passed the next deadline).
     pub const OVERRUN: u32 = 1 << 3;
+    /// The encoder's index pulse (Z) passed during this tick (`roller.encoder-index`).
+    pub const ENCODER_INDEX: u32 = 1 << 4;
+    /// The encoder's channel A level now (`roller.encoder-index`).
+    pub const ENCODER_A: u32 = 1 << 5;
+    /// The encoder's channel B level now (`roller.encoder-index`).
+    pub const ENCODER_B: u32 = 1 << 6;
 }
 
 /// One sample per tick: the sensors as the DAQ sees them and the true state behind them.
@@ -29,7 +35,8 @@ pub struct StateSample {
     pub encoder_count: u32,
     pub laser_counts: i32,
     pub flags: u32,
-    pub _reserved: u32,
+    /// The count latched at the encoder's last index pulse (`roller.encoder-index`; else 0).
+    pub encoder_index_count: u32,
     pub roller_speed_m_s: f64,
     pub roller_setpoint_m_s: f64,
     pub roller_angle_rad: f64,
@@ -48,6 +55,9 @@ impl StateSample {
             (r.rotor_driven, flags::ROTOR_DRIVEN),
             (r.laser.out_of_range, flags::LASER_OUT_OF_RANGE),
             (late, flags::OVERRUN),
+            (r.encoder.index, flags::ENCODER_INDEX),
+            (r.encoder.a, flags::ENCODER_A),
+            (r.encoder.b, flags::ENCODER_B),
         ] {
             if on {
                 f |= bit;
@@ -61,7 +71,7 @@ impl StateSample {
             encoder_count: r.encoder_count,
             laser_counts: r.laser.counts,
             flags: f,
-            _reserved: 0,
+            encoder_index_count: r.encoder.index_count,
             roller_speed_m_s: r.roller_speed_m_s,
             roller_setpoint_m_s: r.roller_setpoint_m_s,
             roller_angle_rad: r.roller_angle_rad,

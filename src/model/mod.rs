@@ -9,6 +9,6 @@ pub mod rig;
 
 pub use coefficients::{CoefficientSet, Coefficients};
 pub use contact::Contact;
-pub use params::{GyroParams, WheelsetParams};
+pub use params::{GyroParams, LateralStiffness, WheelsetParams};
 pub use plant::{Gimbal, LinearPlant, Operating, State};
 pub use rig::{RigModel, Rotor};

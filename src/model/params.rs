@@ -6,6 +6,30 @@
 
 use serde::{Deserialize, Serialize};
 
+/// How the paper's ambiguous lateral stiffness is read (docs/model.md, "Lateral stiffness").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LateralStiffness {
+    /// `M omega_y^2 (1 - l0/l)` = 17.7 N/m, the form the paper's `k_c11` uses (a 0.16 Hz
+    /// lateral mode).
+    #[default]
+    SpringGeometry,
+    /// `k_x (1 - l0/l)` = 23.4 N/m, eq. (1) as printed.
+    PrintedEq1,
+    /// `M omega_y^2` = 1049 N/m: the table's measured omega_y (1.25 Hz) as the lateral mode.
+    MeasuredFrequency,
+}
+
+impl LateralStiffness {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::SpringGeometry => "spring-geometry",
+            Self::PrintedEq1 => "printed-eq1",
+            Self::MeasuredFrequency => "measured-frequency",
+        }
+    }
+}
+
 /// Wheelset, suspension and contact parameters.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
@@ -33,6 +57,8 @@ pub struct WheelsetParams {
     pub yaw_frequency_rad_s: f64,
     /// Wheelset with gyro about the vertical, J0.
     pub yaw_inertia_kg_m2: f64,
+    /// Which reading of the lateral stiffness the plant uses.
+    pub lateral_stiffness: LateralStiffness,
 }
 
 /// Gyroscopic damper: rotor, internal gimbal and pendulum.
@@ -66,6 +92,7 @@ impl Default for WheelsetParams {
             lateral_frequency_rad_s: 7.8540,
             yaw_frequency_rad_s: 18.850,
             yaw_inertia_kg_m2: 0.06187,
+            lateral_stiffness: LateralStiffness::SpringGeometry,
         }
     }
 }
@@ -90,11 +117,16 @@ impl WheelsetParams {
         0.5 * self.contact_spacing_m
     }
 
-    /// Lateral stiffness k_y = M omega_y^2 (1 - l0/l), the form `k_c11` uses.
+    /// Lateral stiffness k_y as [`Self::lateral_stiffness`] reads it (by default
+    /// M omega_y^2 (1 - l0/l), the form `k_c11` uses).
     pub fn lateral_stiffness_n_m(&self) -> f64 {
-        self.mass_kg
-            * self.lateral_frequency_rad_s.powi(2)
-            * (1.0 - self.spring_natural_length_m / self.spring_length_m)
+        let tension = 1.0 - self.spring_natural_length_m / self.spring_length_m;
+        let m_omega2 = self.mass_kg * self.lateral_frequency_rad_s.powi(2);
+        match self.lateral_stiffness {
+            LateralStiffness::SpringGeometry => m_omega2 * tension,
+            LateralStiffness::PrintedEq1 => self.suspension_stiffness_n_m * tension,
+            LateralStiffness::MeasuredFrequency => m_omega2,
+        }
     }
 
     /// The lateral stiffness as eq. (1) prints it, k_x (1 - l0/l); kept for the comparison.

@@ -55,6 +55,9 @@ pub struct Operating {
     pub speed_m_s: f64,
     pub rotor_rad_s: f64,
     pub gimbal: Gimbal,
+    /// An external lateral acceleration on the wheelset, m/s^2 (the optional excitation; 0
+    /// leaves the law untouched).
+    pub lateral_excitation_m_s2: f64,
 }
 
 /// Acceleration gains in SI, one per term of the equations of motion.
@@ -175,6 +178,9 @@ impl LinearPlant {
             yaw_creep *= eps;
         }
         let mut y_acc = lateral_creep - g.lateral_stiffness_per_s2 * y;
+        if op.lateral_excitation_m_s2 != 0.0 {
+            y_acc += op.lateral_excitation_m_s2;
+        }
         if let Some(f) = &contact.flange {
             y_acc += f.acceleration_m_s2(y);
         }
@@ -200,6 +206,7 @@ impl LinearPlant {
             speed_m_s,
             rotor_rad_s,
             gimbal: Gimbal::Free,
+            lateral_excitation_m_s2: 0.0,
         };
         let mut damping = Matrix3::zeros();
         let mut stiffness = Matrix3::zeros();
@@ -232,6 +239,7 @@ impl LinearPlant {
             speed_m_s,
             rotor_rad_s: 0.0,
             gimbal: Gimbal::Locked,
+            lateral_excitation_m_s2: 0.0,
         };
         Matrix4::from_fn(|row, col| {
             self.linear_derivative(&State::ith(KEEP[col], 1.0), &op)[KEEP[row]]

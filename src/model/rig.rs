@@ -153,6 +153,7 @@ impl RigModel {
             speed_m_s,
             rotor_rad_s: setup.rotor_rad_s(speed_m_s, self.wheelset.rolling_radius_m),
             gimbal: setup.gimbal,
+            lateral_excitation_m_s2: 0.0,
         }
     }
 

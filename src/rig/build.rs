@@ -2,9 +2,9 @@
 //! `rig-sim simulate` both plan here, so a lockstep run and an offline run integrate with the
 //! same substeps and give the same samples.
 
-use super::{Encoder, Laser, Motor, Rig};
+use super::{Encoder, GimbalSensor, Laser, LaserOptions, Motor, Rig};
 use crate::analysis::substeps::{StepTooLong, plan_substeps};
-use crate::config::RigConfig;
+use crate::config::{GimbalSensorModel, RigConfig};
 use crate::integrator::{FixedStep, SubstepPlan};
 use crate::model::rig::Setup;
 use crate::model::{Gimbal, RigModel, Rotor};
@@ -64,11 +64,38 @@ impl Rig {
                 r.max_acceleration_m_s2,
                 r.max_speed_m_s,
             ),
-            Encoder {
-                pulses_per_rev: r.encoder_pulses_per_rev,
-                roller_radius_m: r.radius_m,
-            },
-            Laser::new(l.range_m, l.resolution_m, l.noise_sigma_m, l.noise_seed),
+            Encoder::build(
+                r.encoder_pulses_per_rev,
+                r.radius_m,
+                r.encoder_decoding,
+                r.encoder_random_start.then_some(r.encoder_seed),
+                r.encoder_index,
+            ),
+            Laser::with_options(
+                l.range_m,
+                l.resolution_m,
+                l.noise_sigma_m,
+                l.noise_seed,
+                LaserOptions {
+                    response_time_s: l.response_time_s,
+                    sample_period_s: plan.step_s,
+                    adc_bits: l.adc_bits,
+                    linearity_error_fs: l.linearity_error_fs,
+                    measuring_offset_m: l.measuring_offset_m,
+                    out_of_range: l.out_of_range,
+                },
+            ),
         )
+        .with_gimbal_sensor(gimbal_sensor(config))
+    }
+}
+
+fn gimbal_sensor(config: &RigConfig) -> GimbalSensor {
+    let g = &config.gimbal_sensor;
+    match g.model {
+        GimbalSensorModel::Truth => GimbalSensor::Truth,
+        GimbalSensorModel::Encoder => {
+            GimbalSensor::encoder(g.resolution_rad, g.noise_sigma_rad, g.noise_seed)
+        }
     }
 }

@@ -4,13 +4,15 @@
 
 pub mod build;
 pub mod commands;
+pub mod excitation;
 pub mod motor;
 pub mod sensors;
 
 pub use crate::model::Rotor;
 pub use commands::{Command, CommandLimits};
+pub use excitation::Excitation;
 pub use motor::Motor;
-pub use sensors::{Encoder, Laser, LaserReading};
+pub use sensors::{Encoder, EncoderReading, GimbalSensor, Laser, LaserOptions, LaserReading};
 
 use crate::integrator::FixedStep;
 use crate::model::plant::idx;
@@ -26,6 +28,8 @@ pub struct Reading {
     pub roller_setpoint_m_s: f64,
     pub roller_angle_rad: f64,
     pub encoder_count: u32,
+    /// The encoder's index and channel levels (published when `roller.encoder-index` is on).
+    pub encoder: EncoderReading,
     pub laser: LaserReading,
     pub gimbal_xi_rad: f64,
     pub rotor_rad_s: f64,
@@ -43,6 +47,8 @@ pub struct Rig {
     motor: Motor,
     encoder: Encoder,
     laser: Laser,
+    gimbal_sensor: GimbalSensor,
+    excitation: Option<Excitation>,
     roller_angle_rad: f64,
 }
 
@@ -64,8 +70,26 @@ impl Rig {
             motor,
             encoder,
             laser,
+            gimbal_sensor: GimbalSensor::Truth,
+            excitation: None,
             roller_angle_rad: 0.0,
         }
+    }
+
+    /// Measures the gimbal angle with `sensor` from now on (default: the true xi).
+    pub fn with_gimbal_sensor(mut self, sensor: GimbalSensor) -> Self {
+        self.gimbal_sensor = sensor;
+        self
+    }
+
+    /// A band-limited lateral excitation from the next step on, or none.
+    pub fn set_excitation(&mut self, excitation: Option<Excitation>) {
+        self.excitation = excitation;
+    }
+
+    /// The tick's length, s.
+    pub fn step_s(&self) -> f64 {
+        self.sim.stepper().step_s
     }
 
     pub fn apply(&mut self, command: &Command) {
@@ -148,6 +172,9 @@ impl Rig {
         self.roller_angle_rad +=
             0.5 * (speed_before + speed) * step_s / self.encoder.roller_radius_m;
         self.sim.operating = self.model.operating(&self.setup, speed);
+        if let Some(e) = &mut self.excitation {
+            self.sim.operating.lateral_excitation_m_s2 = e.sample_m_s2();
+        }
         self.sim.step();
         self.read()
     }
@@ -156,14 +183,16 @@ impl Rig {
     pub fn read(&mut self) -> Reading {
         let state = self.sim.state;
         let op = self.sim.operating;
+        let encoder = self.encoder.read(self.roller_angle_rad);
         Reading {
             sim_time_s: self.sim.time_s(),
             roller_speed_m_s: op.speed_m_s,
             roller_setpoint_m_s: self.motor.setpoint_m_s(),
             roller_angle_rad: self.roller_angle_rad,
-            encoder_count: self.encoder.count(self.roller_angle_rad),
-            laser: self.laser.read(state[idx::Y]),
-            gimbal_xi_rad: state[idx::XI],
+            encoder_count: encoder.count,
+            encoder,
+            laser: self.laser.read(state[idx::Y], state[idx::PSI]),
+            gimbal_xi_rad: self.gimbal_sensor.read(state[idx::XI]),
             rotor_rad_s: op.rotor_rad_s,
             gimbal_locked: op.gimbal == Gimbal::Locked,
             rotor_driven: self.setup.rotor.is_driven(),

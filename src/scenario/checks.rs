@@ -145,6 +145,30 @@ pub(super) fn event_action(
         let c = positive(src, &s.get_ref().conicity, &name("set.conicity"))?;
         found.push(("set", Action::Conicity(c)));
     }
+    if let Some(x) = &e.excite {
+        let x = x.get_ref();
+        let band = x.bandwidth_hz.as_ref();
+        let (rms_m_s2, bandwidth_hz) = rules::excitation(
+            *x.rms_m_s2.get_ref(),
+            band.map_or(rules::DEFAULT_EXCITATION_BANDWIDTH_HZ, |b| *b.get_ref()),
+            limits.rate_hz,
+        )
+        .map_err(|m| {
+            let (span, field) = match band {
+                Some(b) if m.contains("Hz") => (b.span(), "excite.bandwidth-hz"),
+                _ => (x.rms_m_s2.span(), "excite.rms-m-s2"),
+            };
+            src.error(span, &name(field), m)
+        })?;
+        found.push((
+            "excite",
+            Action::Excite {
+                rms_m_s2,
+                bandwidth_hz,
+                seed: x.seed.unwrap_or(0),
+            },
+        ));
+    }
     if let Some(r) = &e.reset {
         if !*r.get_ref() {
             return Err(src.error(

@@ -38,6 +38,13 @@ pub enum Action {
     Reset,
     /// The wheels' effective conicity from now on.
     Conicity(f64),
+    /// A band-limited random lateral acceleration on the wheelset from now on (0: off), drawn
+    /// from `seed` mixed with the scenario's.
+    Excite {
+        rms_m_s2: f64,
+        bandwidth_hz: f64,
+        seed: u64,
+    },
     /// Switch a fault on under `id`, for `ticks` (None: until ended or cleared).
     FaultOn {
         id: u32,

@@ -51,6 +51,15 @@ pub(super) struct EventToml {
     pub(super) kick: Option<Spanned<KickToml>>,
     pub(super) set: Option<Spanned<SetToml>>,
     pub(super) reset: Option<Spanned<bool>>,
+    pub(super) excite: Option<Spanned<ExciteToml>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub(super) struct ExciteToml {
+    pub(super) rms_m_s2: Spanned<f64>,
+    pub(super) bandwidth_hz: Option<Spanned<f64>>,
+    pub(super) seed: Option<u64>,
 }
 
 #[derive(Deserialize)]

@@ -4,6 +4,7 @@
 //! set speed V            set ramp V RATE        set gimbal locked|free
 //! set rotor passive      set rotor driven RAD_S set conicity X
 //! kick Y_M [PSI_RAD]     reset
+//! excite RMS_M_S2 [BANDWIDTH_HZ] [seed N]       excite off
 //! fault TARGET KIND [PARAMETER] [for S]         clear [TARGET]
 //! status
 //! ```
@@ -20,6 +21,7 @@ pub enum Request {
 
 pub const USAGE: &str = "set speed V | set ramp V RATE | set gimbal locked|free | \
 set rotor passive | set rotor driven RAD_S | set conicity X | kick Y_M [PSI_RAD] | reset | \
+excite RMS_M_S2 [BANDWIDTH_HZ] [seed N] | excite off | \
 fault TARGET KIND [PARAMETER] [for S] | clear [TARGET] | status";
 
 fn number(word: Option<&&str>, what: &str) -> Result<f64, String> {
@@ -97,6 +99,39 @@ pub fn parse(words: &[&str], limits: &Limits, fault_id: u32) -> Result<Request, 
         ["set", what, ..] => Err(format!(
             "cannot set `{what}`: speed, ramp, gimbal, rotor or conicity"
         )),
+        ["excite", "off", ..] => {
+            extra(2)?;
+            act(Action::Excite {
+                rms_m_s2: 0.0,
+                bandwidth_hz: rules::DEFAULT_EXCITATION_BANDWIDTH_HZ,
+                seed: 0,
+            })
+        }
+        ["excite", rest @ ..] => {
+            let rms = number(rest.first(), "excitation RMS (m/s^2)")?;
+            let (band, after) = match rest.get(1) {
+                Some(&w) if w != "seed" => (number(rest.get(1), "bandwidth (Hz)")?, 2),
+                _ => (rules::DEFAULT_EXCITATION_BANDWIDTH_HZ, 1),
+            };
+            let (seed, used) = match rest.get(after) {
+                Some(&"seed") => {
+                    let w = rest.get(after + 1).ok_or("missing the seed after `seed`")?;
+                    let seed = w
+                        .parse::<u64>()
+                        .map_err(|_| format!("seed `{w}` is not a whole number"))?;
+                    (seed, after + 2)
+                }
+                _ => (0, after),
+            };
+            extra(1 + used)?;
+            let (rms_m_s2, bandwidth_hz) =
+                rules::excitation(rms, band, limits.rate_hz).map_err(|m| format!("excite: {m}"))?;
+            act(Action::Excite {
+                rms_m_s2,
+                bandwidth_hz,
+                seed,
+            })
+        }
         ["kick", rest @ ..] => {
             let m = limits.max_kick;
             let y_m = value(rest.first(), "kick y", |x| rules::in_range(x, -m, m, "m"))?;
@@ -159,6 +194,33 @@ mod tests {
 
     fn p(s: &str) -> Result<Request, String> {
         parse(&s.split_whitespace().collect::<Vec<_>>(), &LIMITS, 9)
+    }
+
+    #[test]
+    fn excite_words_parse_and_bad_ones_are_named() {
+        let on = |rms_m_s2, bandwidth_hz, seed| {
+            Ok(Request::Act(Action::Excite {
+                rms_m_s2,
+                bandwidth_hz,
+                seed,
+            }))
+        };
+        assert_eq!(p("excite 0.3"), on(0.3, 5.0, 0));
+        assert_eq!(p("excite 0.3 8"), on(0.3, 8.0, 0));
+        assert_eq!(p("excite 0.3 8 seed 4"), on(0.3, 8.0, 4));
+        assert_eq!(p("excite 0.3 seed 4"), on(0.3, 5.0, 4));
+        assert_eq!(p("excite off"), on(0.0, 5.0, 0));
+        for (bad, needle) in [
+            ("excite 99", "m/s^2"),
+            ("excite 0.3 600", "Hz"),
+            ("excite 0.3 5 seed x", "seed"),
+            ("excite 0.3 5 seed", "seed"),
+            ("excite 0.3 5 seed 1 more", "unexpected"),
+            ("excite", "missing"),
+        ] {
+            let e = p(bad).unwrap_err();
+            assert!(e.contains(needle), "{bad}: {e}");
+        }
     }
 
     #[test]

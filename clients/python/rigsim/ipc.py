@@ -92,6 +92,7 @@ def sample_dict(s):
     d["rotor_driven"] = bool(s.flags & p.ROTOR_DRIVEN)
     d["laser_out_of_range"] = bool(s.flags & p.LASER_OUT_OF_RANGE)
     d["overrun"] = bool(s.flags & p.OVERRUN)
+    d["encoder_index"] = bool(s.flags & p.ENCODER_INDEX)
     return d
 
 

@@ -42,7 +42,7 @@ class StateSample(_Payload):
         ("encoder_count", c_u32),
         ("laser_counts", c_i32),
         ("flags", c_u32),
-        ("_reserved", c_u32),
+        ("encoder_index_count", c_u32),
         ("roller_speed_m_s", c_f64),
         ("roller_setpoint_m_s", c_f64),
         ("roller_angle_rad", c_f64),
@@ -55,6 +55,8 @@ class StateSample(_Payload):
 
 #: Bits of StateSample.flags.
 GIMBAL_LOCKED, ROTOR_DRIVEN, LASER_OUT_OF_RANGE, OVERRUN = 1, 2, 4, 8
+# roller.encoder-index = true: the Z pulse passed in this tick; the A and B levels now.
+ENCODER_INDEX, ENCODER_A, ENCODER_B = 16, 32, 64
 
 #: The true state's components, in the order of StateSample.state.
 STATE_NAMES = ("y_m", "psi_rad", "xi_rad", "y_dot_m_s", "psi_dot_rad_s", "xi_dot_rad_s")
