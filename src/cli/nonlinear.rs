@@ -228,7 +228,7 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
             if hysteresis {
                 "hysteresis: a large cycle survives below the speed where rest becomes unstable (subcritical Hopf)"
             } else {
-                "no hysteresis found on this grid (supercritical, or finer grid needed)"
+                "no hysteresis found: the continued cycle is lost at or above v_c (supercritical at this step; --step refines)"
             }
         )?;
     }

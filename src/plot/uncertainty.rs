@@ -23,7 +23,7 @@ pub fn uncertainty_svg(s: &Summary, setup: &str) -> String {
         height_px: 250.0,
     };
     let rows = s.sensitivity.len().max(1) as f64;
-    let mut svg = Svg::new(760.0, 400.0 + 22.0 * rows);
+    let mut svg = Svg::new(760.0, 435.0 + 22.0 * rows);
     svg.axes(&ax, "hunting boundary [m/s]", "samples");
     let mut bars = String::new();
     for (i, &c) in h.counts.iter().enumerate() {
@@ -80,7 +80,7 @@ pub fn uncertainty_svg(s: &Summary, setup: &str) -> String {
         &format!("Hunting boundary of {} samples, {setup}", s.samples),
     );
     // Sensitivity: bars from a zero line, -1..1.
-    let top = 350.0;
+    let top = 385.0;
     let (x_mid, half) = (480.0, 200.0);
     svg.text(
         80.0,
