@@ -345,7 +345,76 @@ fn critical_speed_is_the_hunting_boundary_and_islands_are_listed() {
         "{n71}"
     );
     assert!(n71["intervals"][0]["hunting"] == false);
-    assert!(n71["intervals"][0]["log_amplification"].as_f64().unwrap() < 1.01_f64.ln());
+    assert!(n71["intervals"][0]["log_amplification"].as_f64().unwrap() < 1.003_f64.ln());
+}
+
+/// docs/model.md's "+10 %" figures: omega_xi, n or J''y 10 % up alone moves the first crossing
+/// to an island near 1.3 m/s while the hunting boundary stays near 3.1 m/s; numpy agrees.
+#[test]
+fn ten_percent_changes_open_islands_but_barely_move_the_boundary() {
+    let dir = temp_dir("ten-percent");
+    let base =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.toml")).unwrap();
+    for (from, to, first, boundary) in [
+        (
+            "gimbal-frequency-rad-s = 6.2832",
+            "gimbal-frequency-rad-s = 6.91152",
+            1.37,
+            3.064,
+        ),
+        (
+            "rotor-spin-inertia-kg-m2 = 6e-5",
+            "rotor-spin-inertia-kg-m2 = 6.6e-5",
+            1.27,
+            3.125,
+        ),
+        ("gear-ratio = 6.0 ", "gear-ratio = 6.6 ", 1.27, 3.125),
+    ] {
+        assert!(base.contains(from), "{from}");
+        let path = dir.join("changed.toml");
+        std::fs::write(&path, base.replace(from, to)).unwrap();
+        let path = path.to_str().unwrap();
+        let got = json(&rig_sim(&[
+            "analyze",
+            "critical-speed",
+            "--config",
+            path,
+            "--json",
+        ]));
+        let out = Command::new("python3")
+            .args([
+                "tools/crosscheck_critical.py",
+                "--config",
+                path,
+                "--intervals",
+            ])
+            .arg(if to.starts_with("gear") { "6.6" } else { "6" })
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", stderr(&out));
+        let want: Vec<serde_json::Value> = serde_json::from_str(&stdout(&out)).unwrap();
+        let b = want[0]["hunting_boundary_m_s"].as_f64().unwrap();
+        let f = want[0]["intervals"][0]["from_m_s"].as_f64().unwrap();
+        let (gb, gf) = (
+            got["hunting_boundary_m_s"].as_f64().unwrap(),
+            got["first_crossing_m_s"].as_f64().unwrap(),
+        );
+        assert!(
+            (gb - b).abs() < 1e-7 && (gf - f).abs() < 1e-7,
+            "{to}: {got} vs numpy {want:?}"
+        );
+        assert!(
+            (gf - first).abs() < 0.005,
+            "{to}: first crossing {gf} vs stated {first}"
+        );
+        assert!(
+            (gb - boundary).abs() < 0.0005,
+            "{to}: boundary {gb} vs stated {boundary}"
+        );
+        let island = got["islands"][0]["amplification"].as_f64().unwrap();
+        assert!(island < 1.003, "{to}: island amplifies {island}");
+    }
 }
 
 /// gear-ratio picks its best ratio by the hunting boundary: numpy's highest boundary.

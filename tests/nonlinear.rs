@@ -503,6 +503,83 @@ fn the_daemon_shows_bounded_hunting_on_the_laser_when_contact_is_on() {
     );
 }
 
+/// docs/model.md's table of what widens the subcritical window: each contact parameter alone,
+/// the fold (the lowest speed holding the cycle) as stated there, and the direction it claims
+/// (a lower friction limit mu N or a wider clearance lowers the fold; the flange stiffness
+/// does not move it at this resolution).
+#[test]
+fn the_window_widens_as_docs_model_md_says() {
+    let dir = std::env::temp_dir().join(format!("rig-sim-window-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let base =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.toml")).unwrap();
+    let fold = |from: &str, to: &str| -> f64 {
+        assert!(base.contains(from), "{from}");
+        let path = dir.join("window.toml");
+        std::fs::write(&path, base.replace(from, to)).unwrap();
+        let out = rig_sim(&[
+            "analyze",
+            "bifurcation",
+            "--config",
+            path.to_str().unwrap(),
+            "--v",
+            "3:3.5:2",
+            "--settle",
+            "10",
+            "--measure",
+            "4",
+            "--json",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        v["continuation"]["fold_m_s"].as_f64().expect("a fold")
+    };
+    let near = |got: f64, stated: f64| (got - stated).abs() < 5e-5;
+    let assumed = fold("friction-coefficient = 0.3 ", "friction-coefficient = 0.3 ");
+    assert!(near(assumed, 3.0374), "{assumed}");
+    for (from, to, stated) in [
+        (
+            "friction-coefficient = 0.3 ",
+            "friction-coefficient = 0.2 ",
+            3.0313,
+        ),
+        (
+            "friction-coefficient = 0.3 ",
+            "friction-coefficient = 0.1 ",
+            3.0008,
+        ),
+        ("wheel-load-n = 83.385", "wheel-load-n = 41.69", 3.0252),
+        ("wheel-load-n = 83.385", "wheel-load-n = 166.77", 3.0435),
+        (
+            "flange-clearance-m = 0.002",
+            "flange-clearance-m = 0.001",
+            3.0435,
+        ),
+        (
+            "flange-clearance-m = 0.002",
+            "flange-clearance-m = 0.003",
+            3.0313,
+        ),
+        (
+            "flange-stiffness-n-m = 2.0e5",
+            "flange-stiffness-n-m = 1.0e5",
+            3.0374,
+        ),
+        (
+            "flange-stiffness-n-m = 2.0e5",
+            "flange-stiffness-n-m = 4.0e5",
+            3.0374,
+        ),
+    ] {
+        let got = fold(from, to);
+        assert!(near(got, stated), "{to}: fold {got} m/s, docs say {stated}");
+    }
+}
+
 /// config/scenarios/subcritical-excitation.toml: in the subcritical window (3.043 m/s) 40 s of
 /// band-limited excitation leave a self-sustained hunting cycle behind; the same excitation
 /// below the fold (2.95 m/s) dies away once it stops; without it the wheelset stays at rest.

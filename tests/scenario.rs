@@ -518,3 +518,24 @@ fn replay_refuses_bad_logs_before_touching_the_bus() {
         text(&out)
     );
 }
+
+/// SHA-256 of samples.csv of every-fault.toml played in lockstep by the version before the
+/// sensor models (commit f2f4947, 2026-12-15). The defaults keep recordings unchanged: with
+/// every new sensor option off, today's recording is the same bytes.
+const EVERY_FAULT_SAMPLES_SHA256: &str =
+    "e028a1d18babb58879b6fdec8f85ef3e60ba8648470115a2f214beacd843eff5";
+
+#[test]
+fn the_defaults_record_what_the_previous_version_recorded() {
+    let dir = play("golden");
+    let out = Command::new("sha256sum")
+        .arg(dir.join("samples.csv"))
+        .output()
+        .expect("sha256sum (coreutils)");
+    let digest = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        digest.split_whitespace().next(),
+        Some(EVERY_FAULT_SAMPLES_SHA256),
+        "samples.csv differs from the previous version's recording"
+    );
+}

@@ -158,7 +158,11 @@ fn a_bad_distribution_is_refused_by_name() {
             "[[uncertainty.parameter]]\nkey = \"wheelset.conicity\"\ndistribution = \"uniform\"\nmin = 0.05\nmax = 0.04\n",
             "uncertainty.parameter[0].max",
         ),
-        ("", "varies no parameter"),
+        (
+            "[[uncertainty.parameter]]\nkey = \"wheelset.conicity\"\ndistribution = \"uniform\"\nmin = 0.04\nmax = 0.05\nsd = 0.001\n",
+            "uncertainty.parameter[0].sd",
+        ),
+        ("[uncertainty]\nparameter = []\n", "varies no parameter"),
     ] {
         let path = dir.join("bad.toml");
         std::fs::write(&path, body).unwrap();

@@ -63,8 +63,12 @@ class Plant:
         self.gam = w["conicity"]                                # gamma_e [-]
         self.kap_x = w["creep-longitudinal-n"]                  # kappa_x [N]
         self.kap_y = w["creep-lateral-n"]                       # kappa_y [N]
-        self.k_y = self.m * w["lateral-frequency-rad-s"] ** 2 * (
-            1 - w["spring-natural-length-m"] / w["spring-length-m"])   # [N/m]
+        tension = 1 - w["spring-natural-length-m"] / w["spring-length-m"]
+        self.k_y = {                                            # docs/model.md, "Lateral stiffness" [N/m]
+            "spring-geometry": self.m * w["lateral-frequency-rad-s"] ** 2 * tension,
+            "printed-eq1": w["suspension-stiffness-n-m"] * tension,
+            "measured-frequency": self.m * w["lateral-frequency-rad-s"] ** 2,
+        }[w.get("lateral-stiffness", "spring-geometry")]
         self.k_psi = self.j0 * w["yaw-frequency-rad-s"] ** 2    # [N m/rad]
         self.j_xi = g["rotor-transverse-inertia-kg-m2"] + g["gimbal-inertia-kg-m2"]  # [kg m^2]
         self.k_xi = self.j_xi * g["gimbal-frequency-rad-s"] ** 2                    # [N m/rad]

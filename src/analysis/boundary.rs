@@ -79,7 +79,10 @@ pub struct Boundary {
 impl Boundary {
     /// The intervals below the hunting boundary that do not amplify enough to count.
     pub fn islands(&self) -> impl Iterator<Item = &UnstableInterval> {
-        self.intervals.iter().filter(|i| !i.hunting)
+        let below = self.hunting_boundary_m_s.unwrap_or(f64::INFINITY);
+        self.intervals
+            .iter()
+            .filter(move |i| !i.hunting && i.from_m_s < below)
     }
 
     pub fn critical_m_s(&self, definition: Definition) -> Option<f64> {
@@ -275,11 +278,13 @@ pub fn fast_hunting_boundary(
             if unstable {
                 found.first_crossing_m_s.get_or_insert(edge);
                 run = Some((edge, 0.5 * g.max(0.0) * (v - edge)));
-            } else if let Some((_, integral)) = run.take() {
+            } else if let Some((from, integral)) = run.take() {
                 let integral = integral + 0.5 * previous.1.max(0.0) * (edge - previous.0);
-                if integral < threshold {
-                    found.islands += 1;
+                if integral >= threshold {
+                    found.hunting_boundary_m_s = Some(from);
+                    return found;
                 }
+                found.islands += 1;
             }
         } else if let Some((_, integral)) = run.as_mut() {
             *integral += 0.5 * (g.max(0.0) + previous.1.max(0.0)) * (v - previous.0);

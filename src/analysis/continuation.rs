@@ -24,6 +24,8 @@ pub struct ContinuationPlan {
     pub window_s: f64,
     /// At most this long at each speed before it is judged, s.
     pub max_dwell_s: f64,
+    /// Both branches together stop after this much simulated time, s.
+    pub max_total_s: f64,
     /// A cycle is held while its amplitude stays above this, m (a tenth of the clearance).
     pub hold_m: f64,
     /// The up branch's disturbance at each speed, m.
@@ -61,6 +63,8 @@ pub struct Continuation {
     /// at this resolution).
     pub window_m_s: Option<f64>,
     pub step_m_s: f64,
+    /// The branches stopped at `max_total_s` before they ended.
+    pub budget_exhausted: bool,
 }
 
 /// Windows between the two peaks compared to call a cycle steady.
@@ -165,14 +169,21 @@ pub fn continue_cycle(
         model.operating(setup, plan.top_m_s),
         State::ith(idx::Y, large_start_m),
     );
+    let mut spent_s = 0.0;
+    let mut budget_exhausted = false;
     let mut down = Vec::new();
     for k in 0.. {
         let v = speed(plan.top_m_s, k, -1.0);
         if v < plan.bottom_m_s - 1e-12 {
             break;
         }
+        if spent_s >= plan.max_total_s {
+            budget_exhausted = true;
+            break;
+        }
         sim.operating = model.operating(setup, v);
         let point = dwell(&mut sim, plan, v);
+        spent_s += point.dwell_s;
         down.push(point);
         if !point.cycle {
             break;
@@ -196,6 +207,10 @@ pub fn continue_cycle(
         if v > plan.top_m_s + 1e-12 {
             break;
         }
+        if spent_s >= plan.max_total_s {
+            budget_exhausted = true;
+            break;
+        }
         sim.operating = model.operating(setup, v);
         // A fresh small disturbance at every speed: rest that has decayed to nothing would
         // otherwise take arbitrarily long to grow once it is unstable.
@@ -203,12 +218,20 @@ pub fn continue_cycle(
             sim.state[idx::Y] = plan.disturbance_m;
         }
         let point = dwell_up(&mut sim, plan, v);
+        spent_s += point.dwell_s;
         up.push(point);
         if point.cycle {
             break;
         }
     }
-    let fold_m_s = down.iter().rev().find(|p| p.cycle).map(|p| p.speed_m_s);
+    // A fold only where the cycle was lost: held down to the bottom is no fold.
+    let lost = down.iter().any(|p| !p.cycle);
+    let fold_m_s = down
+        .iter()
+        .rev()
+        .find(|p| p.cycle)
+        .map(|p| p.speed_m_s)
+        .filter(|_| lost);
     let lost_m_s = down.iter().find(|p| !p.cycle).map(|p| p.speed_m_s);
     let onset_m_s = up.iter().find(|p| p.cycle).map(|p| p.speed_m_s);
     let window_m_s = match (fold_m_s, onset_m_s) {
@@ -223,5 +246,6 @@ pub fn continue_cycle(
         onset_m_s,
         window_m_s,
         step_m_s: plan.step_m_s,
+        budget_exhausted,
     }
 }

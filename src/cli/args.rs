@@ -155,8 +155,9 @@ pub struct UncertaintyArgs {
     #[command(flatten)]
     pub setup: SetupArgs,
     /// Number of samples of the whole study (a shard runs its part of them).
+    /// (At most 10 million in one run: every sample is kept; split bigger studies into shards.)
     #[arg(long, value_name = "N", default_value_t = 10_000,
-          value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
+          value_parser = clap::value_parser!(u64).range(1..=10_000_000_000))]
     pub samples: u64,
     /// Seed of the study: sample i draws from a stream of (seed, i).
     #[arg(long, value_name = "S", default_value_t = 1)]
@@ -172,7 +173,8 @@ pub struct UncertaintyArgs {
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
     /// Merge shard files written by --shard K/N --out into the study's result.
-    #[arg(long, value_name = "FILE", num_args = 1.., conflicts_with_all = ["shard", "out"])]
+    #[arg(long, value_name = "FILE", num_args = 1..,
+          conflicts_with_all = ["shard", "out", "samples", "seed", "scan_step", "config"])]
     pub merge: Vec<PathBuf>,
     /// Speed step of each sample's scan for the boundary, m/s.
     #[arg(long, value_name = "M_S", default_value_t = 0.02, value_parser = scan_step)]

@@ -1,11 +1,11 @@
 //! `rig-sim analyze bifurcation` and `campbell`: limit cycles of the nonlinear plant. Both
 //! switch on flange contact and creep saturation with the config's `[contact]` parameters.
 
-use super::analyze::search_of;
+use super::analyze::{judgement_of, search_of};
 use super::args::{BifurcationArgs, CampbellArgs, CycleArgs};
 use super::{load_model, output, resolve_setup};
+use crate::analysis::boundary::hunting_boundary;
 use crate::analysis::continuation::{ContinuationPlan, continue_cycle};
-use crate::analysis::critical_speed;
 use crate::analysis::eigen::leading_eigenvalue;
 use crate::analysis::limit_cycle::{
     Ramp, RunLength, Settled, cycle_state, ramp_down, settle, settle_from,
@@ -19,6 +19,10 @@ use crate::rig::build::substep_plan;
 use rayon::prelude::*;
 use serde_json::json;
 use std::io::Write;
+
+/// The continuation's whole budget of simulated time, s (both branches): a fine step with a
+/// long dwell stops here instead of running for hours.
+const MAX_CONTINUATION_S: f64 = 20_000.0;
 
 /// "Near rest": a lateral displacement far inside every amplitude of interest, m.
 const NEAR_REST_M: f64 = 1e-5;
@@ -49,9 +53,11 @@ fn prepare(a: &CycleArgs) -> anyhow::Result<Prepared> {
         .plant
         .with_contact(config.contact.contact(&config.wheelset, true, true));
     let plan = substep_plan(&config, &model, setup, a.v.max)?;
-    let linear_critical_m_s = critical_speed(&linear, &setup, &search_of(&config))
-        .ok()
-        .map(|c| c.speed_m_s);
+    // The hunting boundary (not a weak island's first crossing) is where hunting starts.
+    let linear_critical_m_s =
+        hunting_boundary(&linear, &setup, &search_of(&config), &judgement_of(&config))
+            .ok()
+            .and_then(|b| b.hunting_boundary_m_s);
     eprintln!(
         "{}, {}, {} coefficients; step {} s in {} RK4 substeps; each run {} s + {} s measured",
         setup.describe(),
@@ -128,6 +134,7 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
         bottom_m_s: 0.3 * v_c,
         window_s: 2.0,
         max_dwell_s: a.max_dwell,
+        max_total_s: MAX_CONTINUATION_S,
         hold_m: 0.1 * p.config.contact.flange_clearance_m,
         disturbance_m: NEAR_REST_M,
     };
@@ -154,9 +161,13 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
         .iter()
         .find(|r| r.amplitude_m < 0.1 * clearance)
         .map(|r| r.speed_m_s);
-    // Hysteresis: the continued cycle survives below the speed where rest loses to it.
+    // Hysteresis: the continued cycle survives below the linear critical speed, and is lost
+    // within the continuation (a fold was found, not just the bottom of the range).
     let hysteresis = matches!((lowest_cycle, lowest_from_rest), (Some(l), Some(r)) if l < r)
-        || continuation.window_m_s.is_some_and(|w| w > 0.0);
+        || (continuation.lost_m_s.is_some()
+            && continuation
+                .fold_m_s
+                .is_some_and(|f| f < v_c - 0.5 * step_m_s));
 
     if a.json {
         let value = json!({
@@ -214,6 +225,12 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
             fine(continuation.onset_m_s),
             fine(continuation.window_m_s)
         )?;
+        if continuation.budget_exhausted {
+            writeln!(
+                out,
+                "continuation stopped: its budget of {MAX_CONTINUATION_S} simulated seconds ran out (a larger --step or a shorter --max-dwell)"
+            )?;
+        }
         writeln!(
             out,
             "lowest speed holding a cycle: from a large start {}, from rest {}; ramp-down at {} m/s^2 loses it at {}",

@@ -31,15 +31,19 @@ struct Study {
     scan_step_m_s: f64,
     hunting_amplification: f64,
     acceleration_m_s2: f64,
-    below_m_s: f64,
     keys: Vec<String>,
 }
+
+/// At most this many samples in one process (each is kept for the summary and the file).
+const MAX_SAMPLES_PER_RUN: u64 = 10_000_000;
 
 /// A shard file: the study, which part, and every sample of it.
 #[derive(Debug, Serialize, Deserialize)]
 struct ShardFile {
     format: String,
     study: Study,
+    /// The `--below` the shard ran with (the merge's own `--below` wins).
+    below_m_s: f64,
     shard: (u64, u64),
     first_index: u64,
     values: Vec<Vec<f64>>,
@@ -58,12 +62,12 @@ fn digest(config: &RigConfig) -> anyhow::Result<String> {
 }
 
 pub fn run(a: &UncertaintyArgs) -> anyhow::Result<()> {
-    let (study, results) = if a.merge.is_empty() {
+    let (study, results, below_m_s) = if a.merge.is_empty() {
         simulate(a)?
     } else {
         merge(&a.merge)?
     };
-    let below_m_s = a.below.unwrap_or(study.below_m_s);
+    let below_m_s = a.below.unwrap_or(below_m_s);
     let values: Vec<Vec<f64>> = results.iter().map(|r| r.values.clone()).collect();
     let boundary: Vec<Option<f64>> = results.iter().map(|r| r.hunting_boundary_m_s).collect();
     let summary = summarise(&study.keys, &values, &boundary, below_m_s);
@@ -85,13 +89,19 @@ pub fn run(a: &UncertaintyArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn simulate(a: &UncertaintyArgs) -> anyhow::Result<(Study, Vec<SampleResult>)> {
+fn simulate(a: &UncertaintyArgs) -> anyhow::Result<(Study, Vec<SampleResult>, f64)> {
     let (config, model) = load_model(&a.model)?;
     ensure!(
         !config.uncertainty.parameter.is_empty(),
         "the config varies no parameter: add [[uncertainty.parameter]] tables (docs/model.md, \"Uncertainty\")"
     );
     let varied = draw::compile(&config)?;
+    if a.setup.gear_ratio.is_some() || a.setup.omega.is_some() {
+        ensure!(
+            !varied.iter().any(|v| v.key == "gimbal.gear-ratio"),
+            "--gear-ratio/--omega would override the drawn gimbal.gear-ratio: drop one of them"
+        );
+    }
     let search = search_of(&config);
     let judgement: Judgement = judgement_of(&config);
     let scan = FastScan {
@@ -110,11 +120,16 @@ fn simulate(a: &UncertaintyArgs) -> anyhow::Result<(Study, Vec<SampleResult>)> {
         scan_step_m_s: a.scan_step,
         hunting_amplification: judgement.amplification,
         acceleration_m_s2: judgement.acceleration_m_s2,
-        below_m_s: a.below.unwrap_or(config.uncertainty.below_m_s),
         keys: varied.iter().map(|v| v.key.clone()).collect(),
     };
+    let below_m_s = a.below.unwrap_or(config.uncertainty.below_m_s);
     let (k, n) = a.shard.unwrap_or((1, 1));
     let indices = shard_range(a.samples, k, n);
+    ensure!(
+        indices.end - indices.start <= MAX_SAMPLES_PER_RUN,
+        "{} samples in one run: at most {MAX_SAMPLES_PER_RUN} (every sample is kept); split the study with --shard K/N",
+        indices.end - indices.start
+    );
     let first_index = indices.start;
     let coefficients = a.model.coefficients;
     let setup_args = a.setup.clone();
@@ -143,6 +158,7 @@ fn simulate(a: &UncertaintyArgs) -> anyhow::Result<(Study, Vec<SampleResult>)> {
         let file = ShardFile {
             format: FORMAT.into(),
             study: study.clone(),
+            below_m_s,
             shard: (k, n),
             first_index,
             values: results.iter().map(|r| r.values.clone()).collect(),
@@ -157,7 +173,7 @@ fn simulate(a: &UncertaintyArgs) -> anyhow::Result<(Study, Vec<SampleResult>)> {
         serde_json::to_writer(out, &file)
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
-    Ok((study, results))
+    Ok((study, results, below_m_s))
 }
 
 fn read_shard(path: &Path) -> anyhow::Result<ShardFile> {
@@ -200,13 +216,14 @@ fn read_shard(path: &Path) -> anyhow::Result<ShardFile> {
     Ok(file)
 }
 
-fn merge(paths: &[std::path::PathBuf]) -> anyhow::Result<(Study, Vec<SampleResult>)> {
+fn merge(paths: &[std::path::PathBuf]) -> anyhow::Result<(Study, Vec<SampleResult>, f64)> {
     let mut shards = Vec::with_capacity(paths.len());
     for path in paths {
         shards.push((path, read_shard(path)?));
     }
     let (first_path, first) = &shards[0];
     let study = first.study.clone();
+    let below_m_s = first.below_m_s;
     let n = first.shard.1;
     for (path, s) in &shards[1..] {
         if s.study != study || s.shard.1 != n {
@@ -243,7 +260,7 @@ fn merge(paths: &[std::path::PathBuf]) -> anyhow::Result<(Study, Vec<SampleResul
             });
         }
     }
-    Ok((study, results))
+    Ok((study, results, below_m_s))
 }
 
 fn print_table(study: &Study, s: &Summary) -> anyhow::Result<()> {

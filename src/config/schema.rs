@@ -35,10 +35,78 @@ pub struct UncertaintyConfig {
 }
 
 impl Default for UncertaintyConfig {
+    /// The shipped config's study (config/rig.toml, `[uncertainty]`; a test holds them equal).
     fn default() -> Self {
+        let p = |key: &str, distribution, sd, sigma_ln, min, max| ParameterDistribution {
+            key: key.into(),
+            distribution,
+            mean: None,
+            sd,
+            sigma_ln,
+            min,
+            max,
+        };
+        use DistributionKind::{LogNormal, Normal, Uniform};
         Self {
             below_m_s: 3.0,
-            parameter: Vec::new(),
+            parameter: vec![
+                p(
+                    "gyro.gimbal-frequency-rad-s",
+                    Normal,
+                    Some(0.126),
+                    None,
+                    Some(5.0),
+                    Some(7.5),
+                ),
+                p(
+                    "gyro.rotor-spin-inertia-kg-m2",
+                    Normal,
+                    Some(1.8e-6),
+                    None,
+                    Some(5.0e-5),
+                    Some(7.0e-5),
+                ),
+                p(
+                    "gyro.gimbal-damping-coefficient",
+                    LogNormal,
+                    None,
+                    Some(0.3),
+                    None,
+                    None,
+                ),
+                p(
+                    "wheelset.creep-longitudinal-n",
+                    Normal,
+                    Some(532.0),
+                    None,
+                    Some(3000.0),
+                    Some(8000.0),
+                ),
+                p(
+                    "wheelset.creep-lateral-n",
+                    Normal,
+                    Some(426.0),
+                    None,
+                    Some(2500.0),
+                    Some(6500.0),
+                ),
+                p(
+                    "wheelset.conicity",
+                    Uniform,
+                    None,
+                    None,
+                    Some(0.0419),
+                    Some(0.0513),
+                ),
+                p(
+                    "wheelset.yaw-frequency-rad-s",
+                    Normal,
+                    Some(0.377),
+                    None,
+                    None,
+                    None,
+                ),
+            ],
         }
     }
 }

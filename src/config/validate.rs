@@ -292,6 +292,13 @@ pub fn check(c: &RigConfig) -> Result<(), Violation> {
         &range(1e-3, 1e3, "m/s"),
     )?;
     relations(c)?;
+    if c.laser.adc_bits == 1 {
+        return Err(Violation {
+            key: "laser.adc-bits".into(),
+            value: "1".into(),
+            rule: "an ADC needs at least 2 bits (0 = none)".into(),
+        });
+    }
     uncertainty(c)
 }
 
@@ -344,6 +351,27 @@ fn uncertainty(c: &RigConfig) -> Result<(), Violation> {
             )),
             Some(_) => Ok(()),
         };
+        let unused = |name: &str, v: Option<f64>, kinds: &str| match v {
+            Some(x) => Err(fail(
+                name,
+                x.to_string(),
+                format!("`{name}` belongs to {kinds}, not {:?}", p.distribution),
+            )),
+            None => Ok(()),
+        };
+        match p.distribution {
+            Kind::Normal => unused("sigma-ln", p.sigma_ln, "log-normal")?,
+            Kind::LogNormal => unused("sd", p.sd, "normal")?,
+            Kind::Uniform => {
+                unused("sd", p.sd, "normal")?;
+                unused("sigma-ln", p.sigma_ln, "log-normal")?;
+                unused(
+                    "mean",
+                    p.mean,
+                    "normal and log-normal (a uniform takes min and max)",
+                )?;
+            }
+        }
         match p.distribution {
             Kind::Normal => needs("sd", p.sd, 0.0, 1e12)?,
             Kind::LogNormal => {

@@ -109,6 +109,7 @@ impl Rig {
                 self.sim.state = State::zeros();
                 self.motor.reset();
                 self.roller_angle_rad = 0.0;
+                self.encoder.reset();
             }
         }
     }

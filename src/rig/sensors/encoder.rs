@@ -106,6 +106,13 @@ impl Encoder {
         Self::wrap(self.edges(roller_angle_rad) - self.origin_edges)
     }
 
+    /// After a reset (the roller angle back to 0): the disk where it was at power-on, no
+    /// index latched.
+    pub fn reset(&mut self) {
+        self.last_revolution = (self.start_rad / TAU).floor();
+        self.index_count = 0;
+    }
+
     /// Reads the encoder at `roller_angle_rad`, latching the count of an index pulse passed
     /// since the last reading (in either direction).
     pub fn read(&mut self, roller_angle_rad: f64) -> EncoderReading {
@@ -119,9 +126,10 @@ impl Encoder {
         let revolution = (disk_rad / TAU).floor();
         let index = revolution != self.last_revolution;
         if index {
-            // The pulse sits at the revolution boundary crossed: the higher of the two.
-            let at_rad = revolution.max(self.last_revolution) * TAU - self.start_rad;
-            self.index_count = self.count(at_rad);
+            // The pulse sits at the revolution boundary crossed (the higher of the two): a
+            // whole number of revolutions of edges from the disk's zero.
+            let boundary = revolution.max(self.last_revolution);
+            self.index_count = Self::wrap(boundary * self.edges_per_rev() - self.origin_edges);
             self.last_revolution = revolution;
         }
         // Electrical phase within one pulse: A high in its first half, B a quarter later.
@@ -198,11 +206,11 @@ mod tests {
         assert_eq!(latched.len(), 2, "{latched:?}");
         assert_eq!(latched[1] - latched[0], 43_200);
         // The first pulse is where the disk passes its zero: 2 pi - start from power-on.
-        let expected = ((TAU - start) / TAU * 43_200.0).floor() as u32;
-        assert!(
-            latched[0].abs_diff(expected) <= 1,
-            "{} vs {expected}",
-            latched[0]
-        );
+        let expected = 43_200 - (start / TAU * 43_200.0).floor() as u32;
+        assert_eq!(latched[0], expected);
+        // A reset (roller angle back to 0) latches nothing and raises no index.
+        e.reset();
+        let r = e.read(0.0);
+        assert!(!r.index && r.index_count == 0 && r.count == 0);
     }
 }
