@@ -4,5 +4,7 @@ pub mod bits;
 pub mod dbc;
 pub mod frames;
 pub mod io;
+pub mod protect;
+pub mod signal;
 
 pub use frames::{CommandDecoder, RawFrame, Reject};
