@@ -1,6 +1,8 @@
 //! End-to-end runs of the real `rig-sim` executable on the default configuration, and its
 //! errors for bad input. Each test runs in the source tree (the default `config/rig.toml`).
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
@@ -196,12 +198,12 @@ fn map_rejects_a_malformed_grid_with_a_usage_error() {
     );
 }
 
-/// The passive critical speed of each gear ratio by numpy (tools/crosscheck_critical.py: the
-/// table's SI equations, no code shared with rig-sim).
-fn numpy_passive_critical_speeds(ratios: &[f64]) -> Vec<Option<f64>> {
+/// tools/crosscheck_critical.py (numpy: the table's SI equations, no code shared with
+/// rig-sim) with `args`, its JSON answer.
+fn crosscheck_critical<T: serde::de::DeserializeOwned>(args: &[String]) -> T {
     let out = Command::new("python3")
         .arg("tools/crosscheck_critical.py")
-        .args(ratios.iter().map(f64::to_string))
+        .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .expect("python3 must be installed (the README's test command installs it)");
@@ -210,7 +212,12 @@ fn numpy_passive_critical_speeds(ratios: &[f64]) -> Vec<Option<f64>> {
         "numpy oracle failed: {}",
         stderr(&out)
     );
-    serde_json::from_str::<Vec<Option<f64>>>(&stdout(&out)).expect("a JSON list")
+    serde_json::from_str(&stdout(&out)).expect("JSON")
+}
+
+/// The passive critical speed of each gear ratio by numpy.
+fn numpy_passive_critical_speeds(ratios: &[f64]) -> Vec<Option<f64>> {
+    crosscheck_critical(&ratios.iter().map(f64::to_string).collect::<Vec<_>>())
 }
 
 #[test]
@@ -260,22 +267,12 @@ fn gear_ratio_finds_the_best_ratio() {
     );
 }
 
-/// Every unstable interval of each gear ratio by numpy (tools/crosscheck_critical.py
-/// --intervals: the same SI matrices, its own scan, bisection and trapezoid).
+/// Every unstable interval of each gear ratio by numpy (`--intervals`: the same SI matrices,
+/// its own scan, bisection and trapezoid).
 fn numpy_intervals(ratios: &[f64]) -> Vec<serde_json::Value> {
-    let out = Command::new("python3")
-        .arg("tools/crosscheck_critical.py")
-        .arg("--intervals")
-        .args(ratios.iter().map(f64::to_string))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("python3 must be installed (the README's test command installs it)");
-    assert!(
-        out.status.success(),
-        "numpy oracle failed: {}",
-        stderr(&out)
-    );
-    serde_json::from_str(&stdout(&out)).expect("a JSON list")
+    let mut args = vec!["--intervals".to_string()];
+    args.extend(ratios.iter().map(f64::to_string));
+    crosscheck_critical(&args)
 }
 
 /// The critical speed is the lowest crossing into an interval that amplifies; weaker islands
@@ -353,8 +350,6 @@ fn critical_speed_is_the_hunting_boundary_and_islands_are_listed() {
 #[test]
 fn ten_percent_changes_open_islands_but_barely_move_the_boundary() {
     let dir = temp_dir("ten-percent");
-    let base =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.toml")).unwrap();
     for (from, to, first, boundary) in [
         (
             "gimbal-frequency-rad-s = 6.2832",
@@ -370,9 +365,8 @@ fn ten_percent_changes_open_islands_but_barely_move_the_boundary() {
         ),
         ("gear-ratio = 6.0 ", "gear-ratio = 6.6 ", 1.27, 3.125),
     ] {
-        assert!(base.contains(from), "{from}");
         let path = dir.join("changed.toml");
-        std::fs::write(&path, base.replace(from, to)).unwrap();
+        std::fs::write(&path, common::shipped_config_with(&[(from, to)])).unwrap();
         let path = path.to_str().unwrap();
         let got = json(&rig_sim(&[
             "analyze",
@@ -381,19 +375,9 @@ fn ten_percent_changes_open_islands_but_barely_move_the_boundary() {
             path,
             "--json",
         ]));
-        let out = Command::new("python3")
-            .args([
-                "tools/crosscheck_critical.py",
-                "--config",
-                path,
-                "--intervals",
-            ])
-            .arg(if to.starts_with("gear") { "6.6" } else { "6" })
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "{}", stderr(&out));
-        let want: Vec<serde_json::Value> = serde_json::from_str(&stdout(&out)).unwrap();
+        let ratio = if to.starts_with("gear") { "6.6" } else { "6" };
+        let want: Vec<serde_json::Value> =
+            crosscheck_critical(&["--config", path, "--intervals", ratio].map(String::from));
         let b = want[0]["hunting_boundary_m_s"].as_f64().unwrap();
         let f = want[0]["intervals"][0]["from_m_s"].as_f64().unwrap();
         let (gb, gf) = (
@@ -457,18 +441,16 @@ fn gear_ratio_picks_the_best_hunting_boundary() {
 #[test]
 fn each_lateral_stiffness_reading_matches_numpy_and_the_config_comment() {
     let dir = temp_dir("lateral-stiffness");
-    let base =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.toml")).unwrap();
     for (reading, stated_m_s) in [
         ("spring-geometry", 3.0496),
         ("printed-eq1", 3.0507),
         ("measured-frequency", 3.2408),
     ] {
-        let text = base.replace(
+        let reading_line = format!("lateral-stiffness = \"{reading}\"");
+        let text = common::shipped_config_with(&[(
             "lateral-stiffness = \"spring-geometry\"",
-            &format!("lateral-stiffness = \"{reading}\""),
-        );
-        assert!(text.contains(&format!("lateral-stiffness = \"{reading}\"")));
+            reading_line.as_str(),
+        )]);
         let path = dir.join(format!("{reading}.toml"));
         std::fs::write(&path, text).unwrap();
         let path = path.to_str().unwrap();
@@ -481,13 +463,7 @@ fn each_lateral_stiffness_reading_matches_numpy_and_the_config_comment() {
         ]))["critical_speed_m_s"]
             .as_f64()
             .unwrap();
-        let out = Command::new("python3")
-            .args(["tools/crosscheck_critical.py", "--config", path, "6"])
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "{}", stderr(&out));
-        let want: Vec<f64> = serde_json::from_str(&stdout(&out)).unwrap();
+        let want: Vec<f64> = crosscheck_critical(&["--config", path, "6"].map(String::from));
         assert!(
             (got - want[0]).abs() < 1e-7,
             "{reading}: {got} vs numpy {}",

@@ -2,6 +2,8 @@
 //! limit cycles are bounded by the flange and start at the eigenvalue's frequency, and the
 //! commands use them.
 
+mod common;
+
 use proptest::prelude::*;
 use rig_sim::analysis::eigen::leading_eigenvalue;
 use rig_sim::analysis::limit_cycle::{Outcome, RunLength, settle};
@@ -237,10 +239,10 @@ const LOWEST_CYCLE_FROM_LARGE_M_S: f64 = 3.5;
 fn continuation_fold_agrees_with_scipy_at_two_parameter_sets() {
     let dir = std::env::temp_dir().join(format!("rig-sim-fold-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let base =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.toml")).unwrap();
-    let low_mu = base.replace("friction-coefficient = 0.3 ", "friction-coefficient = 0.15");
-    assert_ne!(base, low_mu);
+    let low_mu = common::shipped_config_with(&[(
+        "friction-coefficient = 0.3 ",
+        "friction-coefficient = 0.15",
+    )]);
     let low_mu_path = dir.join("mu015.toml");
     std::fs::write(&low_mu_path, low_mu).unwrap();
     let configs = [
@@ -511,12 +513,9 @@ fn the_daemon_shows_bounded_hunting_on_the_laser_when_contact_is_on() {
 fn the_window_widens_as_docs_model_md_says() {
     let dir = std::env::temp_dir().join(format!("rig-sim-window-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let base =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.toml")).unwrap();
     let fold = |from: &str, to: &str| -> f64 {
-        assert!(base.contains(from), "{from}");
         let path = dir.join("window.toml");
-        std::fs::write(&path, base.replace(from, to)).unwrap();
+        std::fs::write(&path, common::shipped_config_with(&[(from, to)])).unwrap();
         let out = rig_sim(&[
             "analyze",
             "bifurcation",
@@ -585,14 +584,11 @@ fn the_window_widens_as_docs_model_md_says() {
 /// below the fold (2.95 m/s) dies away once it stops; without it the wheelset stays at rest.
 #[test]
 fn excitation_in_the_subcritical_window_triggers_hunting_early() {
-    let dir = std::env::temp_dir().join(format!("rig-sim-excite-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let base =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.toml")).unwrap();
-    let contact = base
-        .replace("flange = false", "flange = true")
-        .replace("creep-saturation = false", "creep-saturation = true");
-    let cfg = dir.join("contact.toml");
+    let contact = common::shipped_config_with(&[
+        ("flange = false", "flange = true"),
+        ("creep-saturation = false", "creep-saturation = true"),
+    ]);
+    let cfg = common::temp("excite-contact.toml");
     std::fs::write(&cfg, contact).unwrap();
     let scenario = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -601,41 +597,33 @@ fn excitation_in_the_subcritical_window_triggers_hunting_early() {
     .unwrap();
     let clearance = config().contact.flange_clearance_m;
     let late_peak = |name: &str, text: String| -> f64 {
-        let path = dir.join(format!("{name}.toml"));
+        let path = common::temp(&format!("excite-{name}.toml"));
         std::fs::write(&path, text).unwrap();
-        let rec = dir.join(format!("rec-{name}"));
-        let out = rig_sim(&[
-            "run",
-            "--config",
-            cfg.to_str().unwrap(),
-            "--clock",
-            "virtual",
-            "--time-scale",
+        let rec = common::temp(&format!("excite-rec-{name}"));
+        let out = common::lockstep(
+            &common::instance(&format!("excite-{name}")),
             "0",
-            "--no-can",
-            "--instance",
-            &format!("excite-{name}-{}", std::process::id()),
-            "--duration",
             "120",
-            "--scenario",
-            path.to_str().unwrap(),
-            "--record",
-            rec.to_str().unwrap(),
-        ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
+            &[
+                "--config",
+                cfg.to_str().unwrap(),
+                "--scenario",
+                path.to_str().unwrap(),
+            ],
+        )
+        .arg("--record")
+        .arg(&rec)
+        .output()
+        .unwrap();
+        assert!(out.status.success(), "{}", common::stderr(&out));
+        let (header, rows) = common::samples(&rec);
+        let (t, y) = (
+            common::column(&header, "sim_time_s"),
+            common::column(&header, "y_m"),
         );
-        let text = std::fs::read_to_string(rec.join("samples.csv")).unwrap();
-        let mut lines = text.lines();
-        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-        let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
-        let (t, y) = (col("sim_time_s"), col("y_m"));
-        lines
-            .map(|l| l.split(',').collect::<Vec<_>>())
-            .filter(|f| f[t].parse::<f64>().unwrap() >= 100.0)
-            .map(|f| f[y].parse::<f64>().unwrap().abs())
+        rows.iter()
+            .filter(|r| r[t] >= 100.0)
+            .map(|r| r[y].abs())
             .fold(0.0, f64::max)
     };
     let window = late_peak("window", scenario.clone());

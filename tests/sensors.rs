@@ -2,66 +2,44 @@
 //! the index, the laser's measuring point ahead of the axle and the gimbal encoder; every
 //! recorded sample is checked against docs/model.md's formulas applied to the recorded truth.
 
+mod common;
+
+use common::{column, lockstep, samples, shipped_config_with, stderr, temp};
 use std::f64::consts::TAU;
-use std::process::Command;
 
 #[test]
 fn quadrature_index_laser_offset_and_gimbal_encoder_follow_their_formulas() {
-    let dir = std::env::temp_dir().join(format!("rig-sim-sensors-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let base =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.toml")).unwrap();
-    let mut config = base.clone();
-    for (from, to) in [
+    let config = shipped_config_with(&[
         ("encoder-decoding = \"x1\"", "encoder-decoding = \"x4\""),
         ("encoder-index = false", "encoder-index = true"),
         ("measuring-offset-m = 0.0 ", "measuring-offset-m = 0.05 "),
         ("noise-sigma-m = 2e-6 ", "noise-sigma-m = 0 "),
         ("model = \"truth\"", "model = \"encoder\""),
         ("resolution-rad = 1e-4 ", "resolution-rad = 1e-3 "),
-    ] {
-        assert!(config.contains(from), "config/rig.toml has {from}");
-        config = config.replace(from, to);
-    }
-    let cfg = dir.join("sensors.toml");
+    ]);
+    let cfg = temp("sensors.toml");
     std::fs::write(&cfg, config).unwrap();
-    let rec = dir.join("rec");
-    let out = Command::new(env!("CARGO_BIN_EXE_rig-sim"))
-        .args([
-            "run",
+    let rec = temp("sensors-rec");
+    let out = lockstep(
+        &common::instance("sensors"),
+        "0",
+        "8",
+        &[
             "--config",
             cfg.to_str().unwrap(),
-            "--clock",
-            "virtual",
-        ])
-        .args([
-            "--time-scale",
-            "0",
-            "--no-can",
-            "--duration",
-            "8",
             "--speed",
             "2.0",
-        ])
-        .args(["--kick-y", "1e-3", "--instance"])
-        .arg(format!("sensors-{}", std::process::id()))
-        .arg("--record")
-        .arg(&rec)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = std::fs::read_to_string(rec.join("samples.csv")).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split(',').map(|f| f.parse().unwrap()).collect())
-        .collect();
+            "--kick-y",
+            "1e-3",
+        ],
+    )
+    .arg("--record")
+    .arg(&rec)
+    .output()
+    .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let (header, rows) = samples(&rec);
+    let col = |n: &str| column(&header, n);
     assert!(rows.len() > 7000, "{} samples", rows.len());
     let (count, flags, angle) = (col("encoder_count"), col("flags"), col("roller_angle_rad"));
     let (laser, y, psi) = (col("laser_y_m"), col("y_m"), col("psi_rad"));

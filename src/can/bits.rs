@@ -37,8 +37,9 @@ pub fn to_unsigned_raw(value: f64, factor: f64, bits: u32) -> u64 {
     (value / factor).round().clamp(0.0, low_mask(bits) as f64) as u64
 }
 
+/// The low `bits` bits set (1..=64).
 #[inline]
-fn low_mask(bits: u32) -> u64 {
+pub fn low_mask(bits: u32) -> u64 {
     if bits == 64 {
         u64::MAX
     } else {

@@ -7,6 +7,7 @@
 //! encodes and decodes them; tests/dbc_codec.rs holds it to python cantools on a firmware-style
 //! DBC (Motorola, extended IDs, CAN FD, float signals).
 
+use super::bits::low_mask;
 use can_dbc::{ByteOrder, Signal, SignalExtendedValueType, ValueType};
 
 /// The largest payload, bytes (CAN FD).
@@ -225,14 +226,6 @@ fn number(v: &can_dbc::NumericValue) -> f64 {
         can_dbc::NumericValue::Uint(u) => u as f64,
         can_dbc::NumericValue::Int(i) => i as f64,
         can_dbc::NumericValue::Double(d) => d,
-    }
-}
-
-fn low_mask(bits: u32) -> u64 {
-    if bits == 64 {
-        u64::MAX
-    } else {
-        (1 << bits) - 1
     }
 }
 

@@ -68,9 +68,7 @@ pub fn run(a: &UncertaintyArgs) -> anyhow::Result<()> {
         merge(&a.merge)?
     };
     let below_m_s = a.below.unwrap_or(below_m_s);
-    let values: Vec<Vec<f64>> = results.iter().map(|r| r.values.clone()).collect();
-    let boundary: Vec<Option<f64>> = results.iter().map(|r| r.hunting_boundary_m_s).collect();
-    let summary = summarise(&study.keys, &values, &boundary, below_m_s);
+    let summary = summarise(&study.keys, &results, below_m_s);
     if a.json {
         let islands: u64 = results.iter().map(|r| u64::from(r.islands)).sum();
         let value = serde_json::json!({
@@ -131,17 +129,12 @@ fn simulate(a: &UncertaintyArgs) -> anyhow::Result<(Study, Vec<SampleResult>, f6
         indices.end - indices.start
     );
     let first_index = indices.start;
-    let coefficients = a.model.coefficients;
-    let setup_args = a.setup.clone();
-    let setup_of = move |c: &RigConfig| resolve_setup(c, &setup_args);
-    let base = match coefficients {
-        Some(set) => {
-            let mut c = config.clone();
-            c.model.coefficients = set;
-            c
-        }
-        None => config.clone(),
-    };
+    let setup_of = |c: &RigConfig| resolve_setup(c, &a.setup);
+    // The samples are drawn from the config with the command line's coefficient set.
+    let mut base = config;
+    if let Some(set) = a.model.coefficients {
+        base.model.coefficients = set;
+    }
     let started = std::time::Instant::now();
     let count = indices.end - indices.start;
     let results = run_samples(
@@ -251,12 +244,19 @@ fn merge(paths: &[std::path::PathBuf]) -> anyhow::Result<(Study, Vec<SampleResul
     );
     let mut results = Vec::with_capacity(study.samples as usize);
     for (_, s) in shards {
-        for i in 0..s.values.len() {
+        let columns = s
+            .hunting_boundary_m_s
+            .into_iter()
+            .zip(s.first_crossing_m_s)
+            .zip(s.islands);
+        for (values, ((hunting_boundary_m_s, first_crossing_m_s), islands)) in
+            s.values.into_iter().zip(columns)
+        {
             results.push(SampleResult {
-                values: s.values[i].clone(),
-                hunting_boundary_m_s: s.hunting_boundary_m_s[i],
-                first_crossing_m_s: s.first_crossing_m_s[i],
-                islands: s.islands[i],
+                values,
+                hunting_boundary_m_s,
+                first_crossing_m_s,
+                islands,
             });
         }
     }

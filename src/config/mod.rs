@@ -13,7 +13,7 @@ pub use schema::{
     GimbalSensorModel, LaserConfig, ModelConfig, OutOfRange, ParameterDistribution, RealtimeConfig,
     RigConfig, RollerConfig, UncertaintyConfig,
 };
-pub use validate::check as validate;
+pub use validate::check_values as validate_values;
 
 use std::path::{Path, PathBuf};
 

@@ -3,18 +3,34 @@
 
 use super::RigConfig;
 
-/// Reads or writes one parameter of a config.
+/// Writes one parameter of a config.
 pub type Slot = fn(&mut RigConfig) -> &mut f64;
+
+/// One variable parameter: its config key, and where it lives.
+pub struct Parameter {
+    pub key: &'static str,
+    pub get: fn(&RigConfig) -> f64,
+    pub slot: Slot,
+}
 
 macro_rules! slots {
     ($($key:literal => $($field:ident).+;)*) => {
-        /// Every variable parameter: its config key and where it lives.
-        pub const PARAMETERS: &[(&str, Slot)] = &[$(($key, {
-            fn slot(c: &mut RigConfig) -> &mut f64 {
-                &mut c.$($field).+
-            }
-            slot
-        })),*];
+        /// Every variable parameter.
+        pub const PARAMETERS: &[Parameter] = &[$(Parameter {
+            key: $key,
+            get: {
+                fn get(c: &RigConfig) -> f64 {
+                    c.$($field).+
+                }
+                get
+            },
+            slot: {
+                fn slot(c: &mut RigConfig) -> &mut f64 {
+                    &mut c.$($field).+
+                }
+                slot
+            },
+        }),*];
     };
 }
 
@@ -39,16 +55,16 @@ slots! {
     "gimbal.gear-ratio" => gimbal.gear_ratio;
 }
 
-/// The slot of `key`, or None for a key no study may vary.
-pub fn slot(key: &str) -> Option<Slot> {
-    PARAMETERS.iter().find(|(k, _)| *k == key).map(|(_, s)| *s)
+/// The parameter of `key`, or None for a key no study may vary.
+pub fn find(key: &str) -> Option<&'static Parameter> {
+    PARAMETERS.iter().find(|p| p.key == key)
 }
 
 /// The names of every variable parameter, for error messages.
 pub fn names() -> String {
     PARAMETERS
         .iter()
-        .map(|(k, _)| *k)
+        .map(|p| p.key)
         .collect::<Vec<_>>()
         .join(", ")
 }
@@ -60,14 +76,15 @@ mod tests {
     #[test]
     fn each_slot_reaches_its_own_field() {
         let base = RigConfig::default();
-        for (key, slot) in PARAMETERS {
+        for p in PARAMETERS {
             let mut c = base.clone();
-            *slot(&mut c) += 1.0;
+            *(p.slot)(&mut c) += 1.0;
+            assert_eq!((p.get)(&c), (p.get)(&base) + 1.0, "{}", p.key);
             let changed = PARAMETERS
                 .iter()
-                .filter(|(_, s)| *s(&mut c.clone()) != *s(&mut base.clone()))
+                .filter(|q| (q.get)(&c) != (q.get)(&base))
                 .count();
-            assert_eq!(changed, 1, "{key}");
+            assert_eq!(changed, 1, "{}", p.key);
         }
     }
 }

@@ -41,8 +41,16 @@ fn check_one(key: &str, value: f64, r: &Range) -> Result<(), Violation> {
     })
 }
 
-/// Every numeric key with its range; the first violation is reported.
+/// Every numeric key with its range, and the uncertainty study's distributions; the first
+/// violation is reported.
 pub fn check(c: &RigConfig) -> Result<(), Violation> {
+    check_values(c)?;
+    uncertainty(c)
+}
+
+/// Every numeric key with its range and the rules between keys (what a drawn sample of a
+/// study must pass; its distributions are the validated file's).
+pub fn check_values(c: &RigConfig) -> Result<(), Violation> {
     let w = &c.wheelset;
     let g = &c.gyro;
     let r = &c.realtime;
@@ -299,7 +307,7 @@ pub fn check(c: &RigConfig) -> Result<(), Violation> {
             rule: "an ADC needs at least 2 bits (0 = none)".into(),
         });
     }
-    uncertainty(c)
+    Ok(())
 }
 
 /// Each `[[uncertainty.parameter]]`: a variable key, the numbers its distribution needs, and
@@ -314,7 +322,7 @@ fn uncertainty(c: &RigConfig) -> Result<(), Violation> {
             value,
             rule,
         };
-        let Some(slot) = parameters::slot(&p.key) else {
+        let Some(parameter) = parameters::find(&p.key) else {
             return Err(fail(
                 "key",
                 format!("{:?}", p.key),
@@ -327,7 +335,7 @@ fn uncertainty(c: &RigConfig) -> Result<(), Violation> {
         if c.uncertainty.parameter[..i].iter().any(|q| q.key == p.key) {
             return Err(fail("key", format!("{:?}", p.key), "varied twice".into()));
         }
-        let centre = p.mean.unwrap_or_else(|| *slot(&mut c.clone()));
+        let centre = p.mean.unwrap_or_else(|| (parameter.get)(c));
         let finite = |name: &str, v: Option<f64>| match v {
             Some(x) if !x.is_finite() => Err(fail(name, x.to_string(), "must be finite".into())),
             _ => Ok(()),

@@ -177,16 +177,8 @@ fn continuation_inset(svg: &mut Svg, c: &Continuation, linear_critical_m_s: Opti
         ));
     }
     svg.axes(&ax, "v [m/s]", "[mm]");
-    if let Some(v) = linear_critical_m_s
-        && (lowest..=highest).contains(&v)
-    {
-        let px = ax.px(v);
-        svg.raw(&format!(
-            r##"<line x1="{px:.1}" y1="{}" x2="{px:.1}" y2="{}" stroke="#555" stroke-dasharray="4 3"/>
-"##,
-            ax.top_px,
-            ax.top_px + ax.height_px
-        ));
+    if let Some(v) = linear_critical_m_s {
+        vertical_marker(svg, &ax, v, "v_c");
     }
     svg.raw(&polyline(
         c.down.iter().map(|p| (p.speed_m_s, p.amplitude_m * 1e3)),

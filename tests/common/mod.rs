@@ -158,6 +158,28 @@ pub fn column(header: &[String], name: &str) -> usize {
         .unwrap_or_else(|| panic!("no column {name}"))
 }
 
+/// config/rig.toml with each `(from, to)` replaced; panics if the file lacks a `from` (so a
+/// renamed key cannot leave a test running the defaults).
+pub fn shipped_config_with(changes: &[(&str, &str)]) -> String {
+    let mut text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.toml")).unwrap();
+    for (from, to) in changes {
+        assert!(text.contains(from), "config/rig.toml has no `{from}`");
+        text = text.replace(from, to);
+    }
+    text
+}
+
+/// samples.csv of a recording as numbers, and the index of each named column.
+pub fn samples(dir: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let (header, rows) = read_csv(&dir.join("samples.csv"));
+    let rows = rows
+        .iter()
+        .map(|r| r.iter().map(|f| f.parse().unwrap()).collect())
+        .collect();
+    (header, rows)
+}
+
 pub fn report(path: &std::path::Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("report written")).unwrap()
 }

@@ -57,8 +57,9 @@ fn compile_one(config: &RigConfig, p: &ParameterDistribution) -> Result<Varied, 
         key: p.key.clone(),
         reason,
     };
-    let slot = parameters::slot(&p.key).ok_or_else(|| fail("not a variable parameter".into()))?;
-    let centre = p.mean.unwrap_or_else(|| *slot(&mut config.clone()));
+    let parameter =
+        parameters::find(&p.key).ok_or_else(|| fail("not a variable parameter".into()))?;
+    let centre = p.mean.unwrap_or_else(|| (parameter.get)(config));
     let shape = match p.distribution {
         DistributionKind::Normal => Shape::Normal(
             Normal::new(centre, p.sd.unwrap_or(0.0)).map_err(|e| fail(e.to_string()))?,
@@ -74,7 +75,7 @@ fn compile_one(config: &RigConfig, p: &ParameterDistribution) -> Result<Varied, 
     };
     Ok(Varied {
         key: p.key.clone(),
-        slot,
+        slot: parameter.slot,
         shape,
         min: p.min.unwrap_or(f64::NEG_INFINITY),
         max: p.max.unwrap_or(f64::INFINITY),
@@ -116,7 +117,7 @@ pub fn sample(
             last_rule = "outside min..max".into();
             continue;
         }
-        match crate::config::validate(&config) {
+        match crate::config::validate_values(&config) {
             Ok(()) => return Ok((config, values)),
             Err(v) => last_rule = format!("{} = {}: {}", v.key, v.value, v.rule),
         }

@@ -3,6 +3,8 @@
 //! parameter with the boundary). A sample with no boundary in the searched range counts as
 //! above every speed.
 
+use super::SampleResult;
+
 /// Quantiles reported, as fractions.
 pub const QUANTILES: [f64; 7] = [0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99];
 /// Histogram bins between the lowest and the highest boundary found.
@@ -89,20 +91,17 @@ fn pearson(a: &[f64], b: &[f64]) -> f64 {
     }
 }
 
-/// The summary of `boundary` (one per sample, in index order) and the parameter columns
-/// `values[sample][parameter]` named by `keys`.
-pub fn summarise(
-    keys: &[String],
-    values: &[Vec<f64>],
-    boundary: &[Option<f64>],
-    below_m_s: f64,
-) -> Summary {
-    let n = boundary.len();
-    let as_speed: Vec<f64> = boundary
+/// The summary of `results` (in index order), whose drawn values are the parameters `keys`.
+pub fn summarise(keys: &[String], results: &[SampleResult], below_m_s: f64) -> Summary {
+    let n = results.len();
+    let as_speed: Vec<f64> = results
         .iter()
-        .map(|b| b.unwrap_or(f64::INFINITY))
+        .map(|r| r.hunting_boundary_m_s.unwrap_or(f64::INFINITY))
         .collect();
-    let finite: Vec<f64> = boundary.iter().flatten().copied().collect();
+    let finite: Vec<f64> = results
+        .iter()
+        .filter_map(|r| r.hunting_boundary_m_s)
+        .collect();
     let mut sorted = as_speed.clone();
     sorted.sort_by(f64::total_cmp);
     let quantiles = if n == 0 {
@@ -134,7 +133,7 @@ pub fn summarise(
         .iter()
         .enumerate()
         .map(|(k, key)| {
-            let column: Vec<f64> = values.iter().map(|v| v[k]).collect();
+            let column: Vec<f64> = results.iter().map(|r| r.values[k]).collect();
             Sensitivity {
                 key: key.clone(),
                 spearman: pearson(&ranks(&column), &boundary_ranks),
