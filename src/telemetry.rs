@@ -18,7 +18,7 @@ pub struct Counters {
     /// iceoryx2 commands with an unknown kind or a value out of range.
     pub commands_rejected_ipc: u64,
     /// CAN command frames rejected, by reason (indexed by [`crate::can::Reject`] `as usize`).
-    pub commands_rejected_can: [u64; 4],
+    pub commands_rejected_can: [u64; crate::can::Reject::COUNT],
     /// Wall time from the first wait to the end of the last tick, ns.
     pub loop_wall_ns: u64,
 }

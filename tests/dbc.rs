@@ -106,11 +106,7 @@ fn the_tests_decoder_reads_a_frame_built_by_hand() {
     let dbc = dbc();
     // ENCODER: encoder_count 0x12345678 in bytes 0-3 (least significant first), roller_speed
     // 2345 (2.345 m/s) = 0x0929 in bytes 4-5, tick 0xABC in bits 48-59, counter 0x5 in 60-63.
-    let encoder = RawFrame {
-        id: 0x100,
-        len: 8,
-        data: [0x78, 0x56, 0x34, 0x12, 0x29, 0x09, 0xBC, 0x5A],
-    };
+    let encoder = RawFrame::classic(0x100, &[0x78, 0x56, 0x34, 0x12, 0x29, 0x09, 0xBC, 0x5A]);
     let (name, v) = decode(&dbc, &encoder);
     assert_eq!(name, "ENCODER");
     assert_eq!(v["encoder_count"], f64::from(0x1234_5678));
@@ -118,11 +114,7 @@ fn the_tests_decoder_reads_a_frame_built_by_hand() {
     assert_eq!(v["tick"], f64::from(0xABC));
     assert_eq!(v["counter"], 5.0);
     // LASER: laser_y -12345 (two's complement 0xFFFFCFC7) = -1.2345 mm, out_of_range set.
-    let laser = RawFrame {
-        id: 0x101,
-        len: 8,
-        data: [0xC7, 0xCF, 0xFF, 0xFF, 0x01, 0x00, 0x00, 0xF0],
-    };
+    let laser = RawFrame::classic(0x101, &[0xC7, 0xCF, 0xFF, 0xFF, 0x01, 0x00, 0x00, 0xF0]);
     let (name, v) = decode(&dbc, &laser);
     assert_eq!(name, "LASER");
     assert!(close(v["laser_y"], -1.2345e-3, 1e-12), "{}", v["laser_y"]);
@@ -324,10 +316,6 @@ fn malformed_command_frames_are_rejected_by_reason() {
     let mut reset = command::encode(&Command::Reset, 1);
     reset.data[0] = 0;
     assert_eq!(d.decode(&reset), Err(Reject::OutOfRange));
-    let unknown = RawFrame {
-        id: 0x20F,
-        len: 8,
-        data: [0; 8],
-    };
+    let unknown = RawFrame::classic(0x20F, &[0; 8]);
     assert_eq!(d.decode(&unknown), Err(Reject::UnknownId));
 }

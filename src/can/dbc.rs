@@ -1,32 +1,19 @@
 //! Frame layouts read from a DBC file (parsed by can-dbc), and signal decoding with them: the
-//! DAQ side's view of the bus, independent of the encoders in [`super::frames`].
+//! DAQ side's view of the bus (`rig-probe can`), with every signal of every message (Intel or
+//! Motorola, signed, IEEE float, CAN FD payloads) through [`super::signal::SignalCodec`].
 
-use super::bits::{get, get_signed};
-use can_dbc::{ByteOrder, Dbc, ValueType};
+use super::signal::{MAX_PAYLOAD, SignalCodec};
 use std::collections::HashMap;
 use std::path::Path;
+
+/// The key of an extended ID in [`load`]'s map: the ID with SocketCAN's EFF flag.
+pub const EXTENDED_KEY: u32 = 0x8000_0000;
 
 /// One signal's layout.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SignalLayout {
     pub name: String,
-    pub start: u32,
-    pub bits: u32,
-    pub signed: bool,
-    pub factor: f64,
-    pub offset: f64,
-}
-
-impl SignalLayout {
-    /// The physical value of this signal in the payload `word` (little-endian bytes).
-    pub fn decode(&self, word: u64) -> f64 {
-        let raw = if self.signed {
-            get_signed(word, self.start, self.bits) as f64
-        } else {
-            get(word, self.start, self.bits) as f64
-        };
-        raw * self.factor + self.offset
-    }
+    pub codec: SignalCodec,
 }
 
 /// One frame's layout.
@@ -38,15 +25,11 @@ pub struct FrameLayout {
 }
 
 impl FrameLayout {
-    /// Every signal of the payload `data` (up to 8 bytes), in the DBC's order.
-    pub fn values<'a>(&'a self, data: &[u8]) -> impl Iterator<Item = (&'a str, f64)> + 'a {
-        let mut bytes = [0u8; 8];
-        let n = data.len().min(8);
-        bytes[..n].copy_from_slice(&data[..n]);
-        let word = u64::from_le_bytes(bytes);
+    /// Every signal of the payload `data`, in the DBC's order.
+    pub fn values<'a>(&'a self, data: &'a [u8]) -> impl Iterator<Item = (&'a str, f64)> + 'a {
         self.signals
             .iter()
-            .map(move |s| (s.name.as_str(), s.decode(word)))
+            .map(move |s| (s.name.as_str(), s.codec.decode(data)))
     }
 
     /// Every signal of the payload `data`, by name.
@@ -55,37 +38,36 @@ impl FrameLayout {
     }
 }
 
-/// Frame ID -> layout, for the little-endian (Intel) signals rig.dbc uses; a big-endian
-/// signal is an error that names it.
+/// Frame key (the ID; an extended one with [`EXTENDED_KEY`] set) -> layout.
 pub fn load(path: &Path) -> anyhow::Result<HashMap<u32, FrameLayout>> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| anyhow::anyhow!("cannot read DBC file {}: {e}", path.display()))?;
-    let dbc = Dbc::try_from(text.as_str())
-        .map_err(|e| anyhow::anyhow!("invalid DBC file {}: {e:?}", path.display()))?;
+    layouts(&text, &path.display().to_string())
+}
+
+/// The layouts of a DBC's text (`origin` names it in errors).
+pub fn layouts(text: &str, origin: &str) -> anyhow::Result<HashMap<u32, FrameLayout>> {
+    let dbc = super::plan::load::parse_dbc(text, origin).map_err(anyhow::Error::msg)?;
     let mut frames = HashMap::new();
-    for m in dbc.messages {
+    for m in &dbc.messages {
         let mut signals = Vec::new();
-        for s in m.signals {
-            anyhow::ensure!(
-                s.byte_order == ByteOrder::LittleEndian,
-                "{}: signal {}.{} is big-endian; only little-endian signals are decoded",
-                path.display(),
-                m.name,
-                s.name
-            );
+        for s in &m.signals {
+            let ext = dbc.extended_value_type_for_signal(m.id, &s.name).copied();
+            let codec = SignalCodec::compile(s, ext, (m.size as usize).min(MAX_PAYLOAD))
+                .map_err(|e| anyhow::anyhow!("{origin}: signal {}.{}: {e}", m.name, s.name))?;
             signals.push(SignalLayout {
-                name: s.name,
-                start: s.start_bit as u32,
-                bits: s.size as u32,
-                signed: s.value_type == ValueType::Signed,
-                factor: s.factor,
-                offset: s.offset,
+                name: s.name.clone(),
+                codec,
             });
         }
+        let key = match m.id {
+            can_dbc::MessageId::Standard(id) => u32::from(id),
+            can_dbc::MessageId::Extended(id) => id | EXTENDED_KEY,
+        };
         frames.insert(
-            m.id.raw(),
+            key,
             FrameLayout {
-                name: m.name,
+                name: m.name.clone(),
                 dlc: m.size,
                 signals,
             },

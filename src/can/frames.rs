@@ -3,6 +3,7 @@
 //! moves [`RawFrame`]s. A test checks every layout here against the DBC file itself.
 
 use super::bits::{get, get_signed, put, to_signed_raw, to_unsigned_raw};
+pub use super::frame::RawFrame;
 use crate::rig::{Command, Reading, Rotor};
 
 pub const ENCODER_ID: u16 = 0x100;
@@ -32,31 +33,13 @@ const SIM_TIME_S_PER_BIT: f64 = 0.001;
 const COUNTER_START: u32 = 60;
 const TICK_START: u32 = 48;
 
-/// A classic CAN frame as it crosses the lock-free queues: standard ID, length, payload.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct RawFrame {
-    pub id: u16,
-    pub len: u8,
-    pub data: [u8; 8],
+fn from_word(id: u16, word: u64) -> RawFrame {
+    RawFrame::classic(id, &word.to_le_bytes())
 }
 
-impl RawFrame {
-    fn from_word(id: u16, word: u64) -> Self {
-        Self {
-            id,
-            len: DLC,
-            data: word.to_le_bytes(),
-        }
-    }
-
-    fn word(&self) -> u64 {
-        u64::from_le_bytes(self.data)
-    }
-
-    /// The 4-bit rolling counter (bits 60-63).
-    pub fn counter(&self) -> u8 {
-        get(self.word(), COUNTER_START, 4) as u8
-    }
+/// The 4-bit rolling counter (bits 60-63) of a rig.dbc frame.
+pub fn counter(f: &RawFrame) -> u8 {
+    get(f.word(), COUNTER_START, 4) as u8
 }
 
 /// What the STATUS frame reports besides the reading.
@@ -82,7 +65,7 @@ pub fn encoder(r: &Reading, tick: u64, counter: u8) -> RawFrame {
         to_unsigned_raw(r.roller_speed_m_s, SPEED_M_S_PER_BIT, 16),
     );
     finish(&mut w, tick, counter);
-    RawFrame::from_word(ENCODER_ID, w)
+    from_word(ENCODER_ID, w)
 }
 
 pub fn laser(r: &Reading, tick: u64, counter: u8) -> RawFrame {
@@ -95,7 +78,7 @@ pub fn laser(r: &Reading, tick: u64, counter: u8) -> RawFrame {
     );
     put(&mut w, 32, 1, u64::from(r.laser.out_of_range));
     finish(&mut w, tick, counter);
-    RawFrame::from_word(LASER_ID, w)
+    from_word(LASER_ID, w)
 }
 
 pub fn gimbal(r: &Reading, tick: u64, counter: u8) -> RawFrame {
@@ -115,7 +98,7 @@ pub fn gimbal(r: &Reading, tick: u64, counter: u8) -> RawFrame {
     put(&mut w, 32, 1, u64::from(r.gimbal_locked));
     put(&mut w, 33, 1, u64::from(r.rotor_driven));
     finish(&mut w, tick, counter);
-    RawFrame::from_word(GIMBAL_ID, w)
+    from_word(GIMBAL_ID, w)
 }
 
 pub fn status(r: &Reading, info: &StatusInfo, counter: u8) -> RawFrame {
@@ -133,7 +116,7 @@ pub fn status(r: &Reading, info: &StatusInfo, counter: u8) -> RawFrame {
     put(&mut w, 58, 1, u64::from(r.laser.out_of_range));
     put(&mut w, 59, 1, u64::from(info.dropped_since_last));
     put(&mut w, COUNTER_START, 4, u64::from(counter));
-    RawFrame::from_word(STATUS_ID, w)
+    from_word(STATUS_ID, w)
 }
 
 /// Why a command frame was rejected (each kind is counted separately, at index `r as usize`).
@@ -143,14 +126,21 @@ pub enum Reject {
     WrongDlc = 1,
     OutOfRange = 2,
     StaleCounter = 3,
+    /// The checksum signal does not match the frame's other bytes.
+    BadChecksum = 4,
+    /// The multiplexor selects a page the mapping does not accept.
+    BadMux = 5,
 }
 
 impl Reject {
-    pub const ALL: [Reject; 4] = [
+    pub const COUNT: usize = 6;
+    pub const ALL: [Reject; Self::COUNT] = [
         Reject::UnknownId,
         Reject::WrongDlc,
         Reject::OutOfRange,
         Reject::StaleCounter,
+        Reject::BadChecksum,
+        Reject::BadMux,
     ];
 
     pub fn name(self) -> &'static str {
@@ -159,6 +149,8 @@ impl Reject {
             Reject::WrongDlc => "wrong_dlc",
             Reject::OutOfRange => "out_of_range",
             Reject::StaleCounter => "stale_counter",
+            Reject::BadChecksum => "bad_checksum",
+            Reject::BadMux => "bad_mux",
         }
     }
 }
@@ -181,23 +173,27 @@ impl CommandDecoder {
     }
 
     pub fn decode(&mut self, f: &RawFrame) -> Result<Command, Reject> {
-        let slot = match f.id {
+        let id = u16::try_from(f.id).unwrap_or(u16::MAX);
+        let slot = match id {
             SPEED_CMD_ID => 0,
             GIMBAL_CMD_ID => 1,
             KICK_CMD_ID => 2,
             RESET_CMD_ID => 3,
             _ => return Err(Reject::UnknownId),
         };
+        if f.extended || f.fd {
+            return Err(Reject::UnknownId);
+        }
         if f.len != DLC {
             return Err(Reject::WrongDlc);
         }
-        let counter = f.counter();
+        let counter = counter(f);
         let previous = self.last_counter[slot].replace(counter);
         if previous == Some(counter) {
             return Err(Reject::StaleCounter);
         }
         let w = f.word();
-        match f.id {
+        match id {
             SPEED_CMD_ID => {
                 let speed_m_s = get(w, 0, 16) as f64 * SPEED_M_S_PER_BIT;
                 if speed_m_s > self.max_speed_m_s {
@@ -239,7 +235,7 @@ pub mod command {
 
     fn frame(id: u16, mut w: u64, counter: u8) -> RawFrame {
         put(&mut w, COUNTER_START, 4, u64::from(counter));
-        RawFrame::from_word(id, w)
+        from_word(id, w)
     }
 
     pub fn encode(c: &Command, counter: u8) -> RawFrame {

@@ -5,11 +5,12 @@
 //! socket is reopened until the interface is back. Every frame lost on either way is counted
 //! by reason ([`CanStats`]).
 
-use super::frames::{COMMAND_BLOCK_ID, COMMAND_BLOCK_MASK, RawFrame};
+use super::frame::RawFrame;
 use crate::worker::Worker;
 use crossbeam::queue::ArrayQueue;
 use socketcan::{
-    CanFilter, CanFrame, CanSocket, EmbeddedFrame, Frame, Socket, SocketOptions, StandardId,
+    CanAnyFrame, CanDataFrame, CanFdFrame, CanFdSocket, CanFilter, EmbeddedFrame, ExtendedId,
+    Frame, Id, Socket, SocketOptions, StandardId,
 };
 use std::io;
 use std::sync::Arc;
@@ -20,9 +21,9 @@ use std::sync::atomic::{
 use std::thread;
 use std::time::{Duration, Instant};
 
-/// An ID no standard frame has: extended and remote frames are queued under it, so the
-/// command decoder rejects them as unknown.
-pub const NOT_A_STANDARD_ID: u16 = u16::MAX;
+/// An ID no data frame has: remote and error frames are queued under it, so the command
+/// decoder rejects them as unknown.
+pub const NOT_A_DATA_FRAME_ID: u32 = u32::MAX;
 /// How often the thread wakes when the real-time thread does not unpark it.
 const IDLE_WAKE: Duration = Duration::from_millis(1);
 const REOPEN_EVERY: Duration = Duration::from_millis(200);
@@ -205,14 +206,28 @@ pub fn explain_open_error(interface: &str, e: &io::Error) -> String {
     }
 }
 
-fn open(interface: &str) -> io::Result<CanSocket> {
-    let s = CanSocket::open(interface)?;
+/// The receive socket: CAN FD enabled (it takes classic frames too), non-blocking, hearing
+/// only the plan's command IDs.
+fn open(interface: &str, filters: &[(u32, u32)]) -> io::Result<CanFdSocket> {
+    let s = CanFdSocket::open(interface)?;
     s.set_nonblocking(true)?;
-    s.set_filters(&[CanFilter::new(
-        u32::from(COMMAND_BLOCK_ID),
-        u32::from(COMMAND_BLOCK_MASK),
-    )])?;
+    let filters: Vec<CanFilter> = filters
+        .iter()
+        .map(|&(id, mask)| CanFilter::new(id, mask))
+        .collect();
+    if filters.is_empty() {
+        s.set_filter_drop_all()?;
+    } else {
+        s.set_filters(&filters)?;
+    }
     Ok(s)
+}
+
+/// Whether `interface` carries CAN FD frames (its MTU is CANFD_MTU, 72); None when the
+/// kernel does not say.
+pub fn takes_fd(interface: &str) -> Option<bool> {
+    let mtu = std::fs::read_to_string(format!("/sys/class/net/{interface}/mtu")).ok()?;
+    Some(mtu.trim().parse::<u32>().ok()? >= 72)
 }
 
 impl CanLink {
@@ -256,7 +271,7 @@ impl CanLink {
 
 /// The loop's write-only socket: non-blocking, receiving nothing.
 fn open_for_writing(interface: &str) -> io::Result<i32> {
-    let s = CanSocket::open(interface)?;
+    let s = CanFdSocket::open(interface)?;
     s.set_nonblocking(true)?;
     s.set_filter_drop_all()?;
     Ok(std::os::fd::IntoRawFd::into_raw_fd(s))
@@ -269,8 +284,9 @@ pub fn start(
     interface: &str,
     queue_frames: usize,
     write_from_loop: bool,
+    filters: &[(u32, u32)],
 ) -> Result<CanLink, String> {
-    let socket = open(interface).map_err(|e| explain_open_error(interface, &e))?;
+    let socket = open(interface, filters).map_err(|e| explain_open_error(interface, &e))?;
     let direct = match write_from_loop {
         true => {
             let fd = open_for_writing(interface).map_err(|e| explain_open_error(interface, &e))?;
@@ -288,6 +304,7 @@ pub fn start(
     let stats = Arc::new(CanStats::default());
     let mut io = IoLoop {
         interface: interface.to_owned(),
+        filters: filters.to_vec(),
         socket: Some(socket),
         last_open_try: Instant::now(),
         last_direct_try: Instant::now(),
@@ -311,7 +328,8 @@ pub fn start(
 /// The I/O thread's state.
 struct IoLoop {
     interface: String,
-    socket: Option<CanSocket>,
+    filters: Vec<(u32, u32)>,
+    socket: Option<CanFdSocket>,
     last_open_try: Instant,
     /// When a socket for the loop was last tried (its own pace, beside `last_open_try`).
     last_direct_try: Instant,
@@ -356,7 +374,7 @@ impl IoLoop {
             return;
         }
         self.last_open_try = Instant::now();
-        if let Ok(s) = open(&self.interface) {
+        if let Ok(s) = open(&self.interface, &self.filters) {
             self.socket = Some(s);
             self.stats.reopened.fetch_add(1, Relaxed);
         }
@@ -426,26 +444,45 @@ fn close_fd(fd: i32) {
     }
 }
 
-/// A frame the socket can carry, or None (an ID beyond 11 bits, a length beyond 8).
-fn to_socket_frame(f: &RawFrame) -> Option<CanFrame> {
+/// A frame the socket can carry, or None (an ID beyond its 11 or 29 bits, a length no
+/// frame of its kind has).
+pub fn to_socket_frame(f: &RawFrame) -> Option<CanAnyFrame> {
     let data = f.data.get(..usize::from(f.len))?;
-    StandardId::new(f.id).and_then(|id| CanFrame::new(id, data))
+    let id: Id = if f.extended {
+        ExtendedId::new(f.id)?.into()
+    } else {
+        StandardId::new(u16::try_from(f.id).ok()?)?.into()
+    };
+    if f.fd {
+        if !super::frame::valid_length(data.len(), true) {
+            return None;
+        }
+        CanFdFrame::new(id, data).map(CanAnyFrame::Fd)
+    } else {
+        CanDataFrame::new(id, data).map(CanAnyFrame::Normal)
+    }
 }
 
-fn to_raw(frame: &CanFrame) -> RawFrame {
-    let mut data = [0; 8];
-    let bytes = frame.data();
-    data[..bytes.len()].copy_from_slice(bytes);
-    let standard_data = matches!(frame, CanFrame::Data(_)) && !frame.is_extended();
-    RawFrame {
-        id: if standard_data {
-            frame.raw_id() as u16
-        } else {
-            NOT_A_STANDARD_ID
-        },
-        len: frame.dlc() as u8,
-        data,
-    }
+fn to_raw(frame: &CanAnyFrame) -> RawFrame {
+    let (fd, extended, id, bytes) = match frame {
+        CanAnyFrame::Normal(d) => (false, d.is_extended(), d.raw_id(), d.data()),
+        CanAnyFrame::Fd(d) => (true, d.is_extended(), d.raw_id(), d.data()),
+        CanAnyFrame::Remote(_) | CanAnyFrame::Error(_) => {
+            return RawFrame {
+                id: NOT_A_DATA_FRAME_ID,
+                ..RawFrame::default()
+            };
+        }
+    };
+    let mut f = RawFrame {
+        id,
+        extended,
+        fd,
+        len: bytes.len().min(super::frame::MAX_DATA) as u8,
+        ..RawFrame::default()
+    };
+    f.data[..usize::from(f.len)].copy_from_slice(&bytes[..usize::from(f.len)]);
+    f
 }
 
 #[cfg(test)]
@@ -455,6 +492,7 @@ mod tests {
     fn unconnected_io() -> IoLoop {
         IoLoop {
             interface: "none".into(),
+            filters: Vec::new(),
             socket: None,
             last_open_try: Instant::now(),
             last_direct_try: Instant::now(),
@@ -471,11 +509,11 @@ mod tests {
         let frame = |id, len| RawFrame {
             id,
             len,
-            data: [0; 8],
+            ..RawFrame::default()
         };
         // An 11-bit ID and a length of 8 are encodable; this link has no socket.
         io.tx.push(frame(0x100, 8)).unwrap();
-        // No standard frame has these.
+        // No standard frame has these (a classic frame carries at most 8 bytes).
         io.tx.push(frame(0x800, 8)).unwrap();
         io.tx.push(frame(0x100, 9)).unwrap();
         io.transmit();

@@ -1,10 +1,14 @@
-//! SocketCAN: the frames of `config/rig.dbc` (pure) and the I/O thread that moves them.
+//! SocketCAN: the frames (pure), the plan that maps a DBC onto the rig (compiled at start),
+//! and the I/O thread that moves frames.
 
 pub mod bits;
 pub mod dbc;
+pub mod frame;
 pub mod frames;
 pub mod io;
+pub mod plan;
 pub mod protect;
 pub mod signal;
 
-pub use frames::{CommandDecoder, RawFrame, Reject};
+pub use frame::RawFrame;
+pub use frames::{CommandDecoder, Reject};

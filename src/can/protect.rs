@@ -22,6 +22,29 @@ impl Checksum {
             Self::Xor => bytes.iter().fold(0, |a, b| a ^ b),
         }
     }
+
+    /// The checksum of `payload` without its byte `skip` (where the checksum itself sits):
+    /// the bytes before it, then the bytes after it.
+    pub fn of_except(self, payload: &[u8], skip: usize) -> u8 {
+        let (before, after) = payload.split_at(skip.min(payload.len()));
+        let after = after.get(1..).unwrap_or(&[]);
+        match self {
+            Self::Crc8SaeJ1850 => {
+                let mut d = J1850.digest();
+                d.update(before);
+                d.update(after);
+                d.finalize()
+            }
+            Self::Xor => Self::Xor.of(before) ^ Self::Xor.of(after),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Crc8SaeJ1850 => "CRC-8 SAE J1850",
+            Self::Xor => "XOR",
+        }
+    }
 }
 
 /// The next value of a rolling counter `bits` wide (1..=32), wrapping at 2^bits.
@@ -40,6 +63,9 @@ mod tests {
     fn checksums_match_their_published_check_values() {
         assert_eq!(Checksum::Crc8SaeJ1850.of(b"123456789"), 0x4B);
         assert_eq!(Checksum::Xor.of(&[0x12, 0x34, 0x56]), 0x70);
+        let with_slot = *b"1234X56789";
+        assert_eq!(Checksum::Crc8SaeJ1850.of_except(&with_slot, 4), 0x4B);
+        assert_eq!(Checksum::Xor.of_except(&[0x12, 0xFF, 0x34, 0x56], 1), 0x70);
     }
 
     #[test]

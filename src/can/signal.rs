@@ -201,6 +201,51 @@ impl SignalCodec {
         clipped
     }
 
+    /// Writes `value` as a counter register would: the nearest raw integer modulo 2^bits
+    /// (a float signal takes the value as it is).
+    #[inline]
+    pub fn encode_wrapping(&self, data: &mut [u8], value: f64) {
+        match self.raw {
+            Raw::Float | Raw::Double => {
+                self.encode(data, value);
+            }
+            Raw::Unsigned | Raw::Signed => {
+                let scaled = ((value - self.offset) / self.factor).round();
+                let raw = if scaled.is_finite() {
+                    (scaled.rem_euclid(2f64.powi(self.bits as i32))) as u64
+                } else {
+                    0
+                };
+                self.put_raw(data, raw & low_mask(self.bits));
+            }
+        }
+    }
+
+    /// Writes the raw integer `raw` (its low `bits`).
+    #[inline]
+    pub fn put_raw_bits(&self, data: &mut [u8], raw: u64) {
+        self.put_raw(data, raw & low_mask(self.bits));
+    }
+
+    /// The bit positions this signal occupies (bit 0 = byte 0's least significant bit).
+    pub fn positions(&self) -> Vec<i64> {
+        let mut v = Vec::with_capacity(self.bits as usize);
+        self.for_each_bit(|pos, _| v.push(pos));
+        v
+    }
+
+    /// The physical range the signal's raw integer can hold (float: none).
+    pub fn representable(&self) -> Option<(f64, f64)> {
+        match self.raw {
+            Raw::Float | Raw::Double => None,
+            _ => {
+                let (lo, hi) = self.raw_limits();
+                let (a, b) = (lo * self.factor + self.offset, hi * self.factor + self.offset);
+                Some((a.min(b), a.max(b)))
+            }
+        }
+    }
+
     /// The raw integer's limits.
     fn raw_limits(&self) -> (f64, f64) {
         match self.raw {

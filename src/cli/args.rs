@@ -35,6 +35,24 @@ pub enum Command {
     /// The iceoryx2 interfaces: `ipc layout` prints every payload's layout.
     #[command(subcommand)]
     Ipc(Ipc),
+    /// The CAN side: `can check` loads the DBC and the mapping and prints the resolved plan.
+    #[command(subcommand)]
+    Can(Can),
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Can {
+    /// The DBC and mapping of a config, compiled: each message's ID, direction, cycle, DLC
+    /// and bound signals with their scale and unit conversion, the bus load at `can.bitrate`,
+    /// warnings and errors (exit 1 with any error: the daemon refuses the same mapping).
+    Check(CanCheckArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct CanCheckArgs {
+    /// The config file (default: config/rig.toml, else the built-in defaults).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]

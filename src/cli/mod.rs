@@ -70,11 +70,25 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Simulate(a) => simulate::run(&a),
         Command::Replay(a) => replay::run(&a),
         Command::Ipc(Ipc::Layout(a)) => layout(&a),
+        Command::Can(args::Can::Check(a)) => can_check(&a),
         Command::Monitor(a) => monitor::run(&a),
         Command::Run(_) | Command::Ctl(_) => {
             unreachable!("handled in main: they have their own exit codes")
         }
     }
+}
+
+fn can_check(a: &args::CanCheckArgs) -> anyhow::Result<()> {
+    let config = RigConfig::load_or_default(a.config.as_deref())?;
+    let compiled = crate::can::plan::load::load(&config).map_err(anyhow::Error::msg)?;
+    let text = crate::can::plan::check::text(&compiled, config.can.bitrate, config.can.data_bitrate);
+    let mut out = output::create(std::path::Path::new("-"))?;
+    out.write_all(text.as_bytes())?;
+    out.flush()?;
+    if !compiled.errors.is_empty() {
+        anyhow::bail!("the mapping has {} error(s)", compiled.errors.len());
+    }
+    Ok(())
 }
 
 fn layout(a: &args::LayoutArgs) -> anyhow::Result<()> {

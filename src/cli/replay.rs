@@ -5,7 +5,7 @@ use super::args::{ReplayArgs, ReplayFrames};
 use crate::can::io::explain_open_error;
 use crate::record::candump::{self, Direction, LogFrame};
 use anyhow::Context;
-use socketcan::{CanFrame, CanSocket, EmbeddedFrame, Socket, StandardId};
+use socketcan::{CanFdSocket, Socket};
 use std::time::{Duration, Instant};
 
 /// Retries of a frame the kernel's queue had no room for, 100 us apart.
@@ -51,7 +51,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
             ReplayFrames::All => "",
         }
     );
-    let socket = CanSocket::open(&args.can)
+    let socket = CanFdSocket::open(&args.can)
         .map_err(|e| anyhow::anyhow!(explain_open_error(&args.can, &e)))?;
     let started = Instant::now();
     let mut retried = 0_u64;
@@ -61,9 +61,8 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
         if due > now {
             std::thread::sleep(due - now);
         }
-        let frame = StandardId::new(f.frame.id)
-            .and_then(|id| CanFrame::new(id, &f.frame.data[..usize::from(f.frame.len)]))
-            .ok_or_else(|| anyhow::anyhow!("frame {:03X} cannot be built", f.frame.id))?;
+        let frame = crate::can::io::to_socket_frame(&f.frame)
+            .ok_or_else(|| anyhow::anyhow!("frame {} cannot be built", f.frame.id_text()))?;
         let mut tries = 0;
         loop {
             match socket.write_frame(&frame) {
@@ -99,7 +98,7 @@ mod tests {
     use super::*;
     use crate::can::RawFrame;
 
-    fn at(time_us: u64, id: u16, direction: Option<Direction>) -> LogFrame {
+    fn at(time_us: u64, id: u32, direction: Option<Direction>) -> LogFrame {
         LogFrame {
             time_us,
             frame: RawFrame {
@@ -119,7 +118,7 @@ mod tests {
             at(1_004_000, 0x102, None),
         ];
         let s = schedule(&log, ReplayFrames::Sent, 2.0);
-        let ids: Vec<u16> = s.iter().map(|(_, f)| f.frame.id).collect();
+        let ids: Vec<u32> = s.iter().map(|(_, f)| f.frame.id).collect();
         assert_eq!(ids, [0x100, 0x101, 0x102]);
         assert_eq!(
             s.iter().map(|(o, _)| *o).collect::<Vec<_>>(),

@@ -9,8 +9,9 @@ mod schema;
 mod validate;
 
 pub use schema::{
+    CanConfig,
     AnalysisConfig, Decoding, DistributionKind, GimbalConfig, GimbalSensorConfig,
-    GimbalSensorModel, LaserConfig, ModelConfig, OutOfRange, ParameterDistribution, RealtimeConfig,
+    GimbalSensorModel, LaserConfig, MapSource, ModelConfig, OutOfRange, ParameterDistribution, RealtimeConfig,
     RigConfig, RollerConfig, UncertaintyConfig,
 };
 pub use validate::check_values as validate_values;
@@ -45,7 +46,20 @@ impl RigConfig {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::parse(&text, path)
+        let mut c = Self::parse(&text, path)?;
+        // The DBC and a mapping file are named relative to the config file.
+        let dir = path.parent().unwrap_or(Path::new(""));
+        if let Some(d) = &mut c.can.dbc
+            && d.is_relative()
+        {
+            *d = dir.join(&*d);
+        }
+        if let Some(schema::MapSource::File(m)) = &mut c.can.map
+            && m.is_relative()
+        {
+            *m = dir.join(&*m);
+        }
+        Ok(c)
     }
 
     /// Parses and validates config text; `path` only names the source in errors.

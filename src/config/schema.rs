@@ -433,6 +433,24 @@ pub struct CanConfig {
     /// about 3x faster to the bus) instead of handing them to the CAN thread
     /// (docs/performance.md measures both).
     pub write_from_loop: bool,
+    /// The device under test's DBC (relative to the config file); None: config/rig.dbc
+    /// with its built-in mapping (docs/dbc.md).
+    pub dbc: Option<std::path::PathBuf>,
+    /// The mapping of rig quantities to the DBC's signals: a file (relative to the config
+    /// file) or an inline table `[can.map]`.
+    pub map: Option<MapSource>,
+    /// Nominal bit rate, bit/s (the bus load `rig-sim can check` reports).
+    pub bitrate: f64,
+    /// CAN FD data-phase bit rate, bit/s.
+    pub data_bitrate: f64,
+}
+
+/// Where a mapping comes from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum MapSource {
+    File(std::path::PathBuf),
+    Inline(toml::Table),
 }
 
 impl Default for CanConfig {
@@ -445,6 +463,10 @@ impl Default for CanConfig {
             status_rate_hz: 10.0,
             tx_queue_frames: 1024,
             write_from_loop: true,
+            dbc: None,
+            map: None,
+            bitrate: 500_000.0,
+            data_bitrate: 2_000_000.0,
         }
     }
 }

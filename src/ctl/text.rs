@@ -116,7 +116,7 @@ pub fn describe(request: &Request, reply: &Reply, rate_hz: f64) -> String {
             let n = b.faults.iter().flatten().count() - a.faults.iter().flatten().count();
             format!(
                 "cleared {n} fault(s) on {} {at}; active faults: {}",
-                target.unwrap_or("every target"),
+                target.as_ref().map_or("every target", |t| t.as_str()),
                 active_faults(a, rate_hz)
             )
         }

@@ -13,7 +13,8 @@ mod plan;
 pub use plan::limits;
 
 use crate::can::io::{self as can_io, CanLink};
-use crate::config::RigConfig;
+use crate::can::plan::CanPlan;
+use crate::config::{CanConfig, RigConfig};
 use crate::ctl::link::CtlLink;
 use crate::ctl::server::{self as ctl_server, ServerOptions};
 use crate::ipc;
@@ -39,7 +40,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::{Instant, SystemTime};
-use tick::{FrameDividers, LoopSettings, NoObserver, Observer, Ports, SampleSink, TickLoop};
+use tick::{LoopSettings, NoObserver, Observer, Ports, SampleSink, TickLoop};
 
 /// Where CAN comes from.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -86,6 +87,7 @@ struct LoopResult {
     histograms: histograms::Histograms,
     realtime: RtStatus,
     published: Arc<PublishStats>,
+    can_messages: Vec<report::MessageCounts>,
     error: Option<anyhow::Error>,
 }
 
@@ -109,6 +111,7 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>) -> (Report, Option<anyhow::E
         counters: Counters::default(),
         histograms: Default::default(),
         can: None,
+        can_messages: Vec::new(),
         ipc: IpcSummary::default(),
         realtime: RtStatus::default(),
         scenario: opts.scenario.as_ref().map(|s| s.name.clone()),
@@ -195,7 +198,8 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     }
 
     started_up_so_far(stop)?;
-    let link = open_can(&opts.can, c.can.tx_queue_frames, c.can.write_from_loop)?;
+    let can_plan = can_plan(opts)?;
+    let link = open_can(&opts.can, &c.can, &can_plan)?;
     if let Some(l) = &link {
         eprintln!("rig-sim: CAN on {}", l.interface);
     }
@@ -209,7 +213,6 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         None
     };
 
-    let dividers = dividers(c)?;
     let max_ticks = opts
         .duration_s
         .or(opts.scenario.as_ref().and_then(|s| s.duration_s))
@@ -219,7 +222,6 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         period_ns: (1e9 / c.realtime.rate_hz).round() as u64,
         max_catch_up_steps: u64::from(c.realtime.max_catch_up_steps),
         max_ticks,
-        dividers,
         limits: limits.commands(),
     };
     let mut rig = Rig::from_config(c, opts.model, opts.setup, &plan);
@@ -332,6 +334,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
                 loop_thread(
                     rig,
                     player,
+                    can_plan,
                     settings,
                     thread_opts,
                     out,
@@ -348,6 +351,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     report.histograms = result.histograms;
     report.realtime = result.realtime;
     report.faults = result.faults;
+    report.can_messages = result.can_messages;
     drop(ctl_thread);
     drop(stats_thread);
     if let Some(r) = recorder {
@@ -376,44 +380,70 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     }
 }
 
-fn open_can(
-    choice: &CanChoice,
-    queue_frames: usize,
-    write_from_loop: bool,
-) -> anyhow::Result<Option<CanLink>> {
-    match choice {
-        CanChoice::Off => Ok(None),
-        CanChoice::Required(iface) => can_io::start(iface, queue_frames, write_from_loop)
-            .map(Some)
-            .map_err(|e| anyhow::anyhow!("--can {iface}: {e}")),
-        CanChoice::IfAvailable(iface) => {
-            match can_io::start(iface, queue_frames, write_from_loop) {
-                Ok(l) => Ok(Some(l)),
-                Err(e) => {
-                    eprintln!(
-                        "rig-sim: warning: {e}; running on iceoryx2 only (--no-can silences this)"
-                    );
-                    Ok(None)
-                }
+/// The configuration's CAN plan, checked: every error refuses the start (all of them named),
+/// warnings are printed; a bus fault of the scenario must name a message the plan sends.
+fn can_plan(opts: &RunOptions) -> anyhow::Result<CanPlan> {
+    let c = &opts.config;
+    let compiled = plan::can_plan(c).map_err(anyhow::Error::msg)?;
+    for w in &compiled.warnings {
+        eprintln!("rig-sim: CAN warning: {w}");
+    }
+    if !compiled.errors.is_empty() {
+        bail!(
+            "the CAN mapping has {} error(s) (`rig-sim can check` shows the whole plan):\n  {}",
+            compiled.errors.len(),
+            compiled.errors.join("\n  ")
+        );
+    }
+    if let Some(s) = &opts.scenario {
+        for a in &s.actions {
+            if let crate::scenario::Action::FaultOn {
+                fault:
+                    crate::faults::Fault::Bus {
+                        frame: crate::faults::FrameSel::Named(n),
+                        ..
+                    },
+                ..
+            } = &a.action
+                && !compiled.plan.has_sent(n)
+            {
+                bail!(
+                    "scenario `{}` line {}: a bus fault on {n}, which is not among the frames the daemon sends ({})",
+                    s.name,
+                    a.line,
+                    compiled.plan.sent_names().join(", ")
+                );
             }
         }
     }
+    Ok(compiled.plan)
 }
 
-fn dividers(c: &RigConfig) -> anyhow::Result<FrameDividers> {
-    let rate = c.realtime.rate_hz;
-    let one = |name: &str, hz: f64| -> anyhow::Result<u64> {
-        if !(hz > 0.0 && hz <= rate) {
-            bail!("can.{name} = {hz} Hz: must lie in (0, realtime.rate-hz = {rate}]");
+fn open_can(choice: &CanChoice, c: &CanConfig, plan: &CanPlan) -> anyhow::Result<Option<CanLink>> {
+    let start = |iface: &str| -> Result<CanLink, String> {
+        if plan.fd && can_io::takes_fd(iface) == Some(false) {
+            return Err(format!(
+                "the DBC has CAN FD messages and {iface} takes classic frames only (MTU 16): \
+                 `ip link set {iface} mtu 72`"
+            ));
         }
-        Ok((rate / hz).round().max(1.0) as u64)
+        can_io::start(iface, c.tx_queue_frames, c.write_from_loop, &plan.filters)
     };
-    Ok(FrameDividers {
-        encoder: one("encoder-rate-hz", c.can.encoder_rate_hz)?,
-        laser: one("laser-rate-hz", c.can.laser_rate_hz)?,
-        gimbal: one("gimbal-rate-hz", c.can.gimbal_rate_hz)?,
-        status: one("status-rate-hz", c.can.status_rate_hz)?,
-    })
+    match choice {
+        CanChoice::Off => Ok(None),
+        CanChoice::Required(iface) => start(iface)
+            .map(Some)
+            .map_err(|e| anyhow::anyhow!("--can {iface}: {e}")),
+        CanChoice::IfAvailable(iface) => match start(iface) {
+            Ok(l) => Ok(Some(l)),
+            Err(e) => {
+                eprintln!(
+                    "rig-sim: warning: {e}; running on iceoryx2 only (--no-can silences this)"
+                );
+                Ok(None)
+            }
+        },
+    }
 }
 
 struct ThreadOptions {
@@ -441,6 +471,7 @@ struct LoopOutputs<'a> {
 fn loop_thread(
     rig: Rig,
     player: Player,
+    can_plan: CanPlan,
     settings: LoopSettings,
     t: ThreadOptions,
     out: LoopOutputs<'_>,
@@ -454,6 +485,7 @@ fn loop_thread(
         histograms: Default::default(),
         realtime: rt,
         published: Default::default(),
+        can_messages: Vec::new(),
         error: Some(e),
     };
     if t.clock == ClockKind::Wall {
@@ -515,10 +547,11 @@ fn loop_thread(
         },
     };
     let clock = Clock::start(t.clock);
-    let (counters, histograms, faults) = {
-        let mut lp = TickLoop::new(rig, clock, settings, ports, stop, player);
+    let (counters, histograms, faults, can_messages) = {
+        let mut lp = TickLoop::new(rig, clock, settings, ports, stop, player, can_plan);
         lp.run(observer);
-        (lp.counters, lp.histograms, lp.player.counts)
+        let messages = report::MessageCounts::of(&lp.plan);
+        (lp.counters, lp.histograms, lp.player.counts, messages)
     };
     drop(pool);
     // iceoryx2 takes back what a publisher sent when the publisher goes away: stay a moment
@@ -537,6 +570,7 @@ fn loop_thread(
         histograms,
         realtime: rt,
         published,
+        can_messages,
         error: None,
     }
 }

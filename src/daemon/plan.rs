@@ -9,6 +9,11 @@ use crate::model::rig::Setup;
 use crate::rig::build::{MAX_KICK, MAX_ROTOR_RAD_S, substep_plan};
 use crate::scenario::{Limits, Scenario};
 
+/// The configuration's CAN plan, compiled (with its warnings and errors).
+pub fn can_plan(c: &RigConfig) -> Result<crate::can::plan::compile::Compiled, String> {
+    crate::can::plan::load::load(c)
+}
+
 /// What scenario files and ctl requests may ask for under this configuration.
 pub fn limits(c: &RigConfig) -> Limits {
     Limits {

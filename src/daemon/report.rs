@@ -52,6 +52,56 @@ impl CanSummary {
     }
 }
 
+/// One mapped message's counters at the end of the run.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct MessageCounts {
+    pub name: String,
+    pub id: String,
+    pub direction: &'static str,
+    /// Sent: frames encoded (before bus faults); received: frames of this ID taken.
+    pub frames: u64,
+    /// Sent: values clipped to their signal's range.
+    pub clipped: u64,
+    /// Received: frames applied, and rejected by reason.
+    pub applied: u64,
+    pub rejected: serde_json::Map<String, Value>,
+}
+
+impl MessageCounts {
+    pub fn of(plan: &crate::can::plan::CanPlan) -> Vec<Self> {
+        let id = |i: &crate::can::plan::Identity| {
+            if i.extended {
+                format!("0x{:08X}", i.id)
+            } else {
+                format!("0x{:03X}", i.id)
+            }
+        };
+        let tx = plan.tx.iter().map(|m| Self {
+            name: m.identity.name.clone(),
+            id: id(&m.identity),
+            direction: "sent",
+            frames: m.encoded,
+            clipped: m.clipped,
+            applied: 0,
+            rejected: Default::default(),
+        });
+        let rx = plan.rx.iter().map(|m| Self {
+            name: m.identity.name.clone(),
+            id: id(&m.identity),
+            direction: "received",
+            frames: m.received,
+            clipped: 0,
+            applied: m.applied,
+            rejected: Reject::ALL
+                .iter()
+                .zip(m.rejected)
+                .map(|(r, n)| (r.name().to_owned(), json!(n)))
+                .collect(),
+        });
+        tx.chain(rx).collect()
+    }
+}
+
 /// The loop's iceoryx2 publisher's counters.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct IpcSummary {
@@ -108,6 +158,8 @@ pub struct Report {
     pub counters: Counters,
     pub histograms: Histograms,
     pub can: Option<CanSummary>,
+    /// Per mapped message (the DBC's names).
+    pub can_messages: Vec<MessageCounts>,
     pub ipc: IpcSummary,
     pub realtime: RtStatus,
     /// The scenario's name, if one ran.
@@ -192,6 +244,30 @@ impl Report {
                     can.reopened,
                     c.rejected_can()
                 );
+                for m in &self.can_messages {
+                    let detail = match m.direction {
+                        "sent" => format!("{} encoded, {} values clipped", m.frames, m.clipped),
+                        _ => {
+                            let rejected: Vec<String> = m
+                                .rejected
+                                .iter()
+                                .filter(|(_, n)| n.as_u64() != Some(0))
+                                .map(|(r, n)| format!("{r} {n}"))
+                                .collect();
+                            format!(
+                                "{} received, {} applied{}",
+                                m.frames,
+                                m.applied,
+                                if rejected.is_empty() {
+                                    String::new()
+                                } else {
+                                    format!(", rejected: {}", rejected.join(", "))
+                                }
+                            )
+                        }
+                    };
+                    let _ = writeln!(out, "  {} {} {}: {detail}", m.direction, m.name, m.id);
+                }
             }
             None => {
                 let _ = writeln!(out, "CAN: off");
@@ -261,6 +337,7 @@ impl Report {
                     .then(|| std::io::Error::from_raw_os_error(s.last_errno).to_string()),
                 "rejected": c.rejected_can(),
                 "rejected_by_reason": rejected_by_reason,
+                "messages": self.can_messages,
             }),
             None => json!({
                 "enabled": false, "sent": 0, "received": 0, "dropped": 0, "rejected": 0,

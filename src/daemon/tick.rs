@@ -17,10 +17,11 @@
 use super::histograms::{Histograms, TickTimes};
 use super::player::Player;
 use super::stats::{Interval, StatsLink};
-use crate::can::CommandDecoder;
 use crate::can::RawFrame;
-use crate::can::frames::{self, StatusInfo};
+use crate::can::frames::Reject;
 use crate::can::io::CanLink;
+use crate::can::plan::CanPlan;
+use crate::can::plan::quantity::Inputs;
 use crate::ctl::link::{CtlLink, REQUESTS_PER_TICK};
 use crate::faults::BusVerdict;
 use crate::ipc::handoff::Handoff;
@@ -35,22 +36,12 @@ use crate::scenario::words::Request;
 use crate::telemetry::{Counters, Reply, Snapshot};
 use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
 
-/// Ticks between two frames of each sensor frame (1 = every tick).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct FrameDividers {
-    pub encoder: u64,
-    pub laser: u64,
-    pub gimbal: u64,
-    pub status: u64,
-}
-
 #[derive(Clone, Copy, Debug)]
 pub struct LoopSettings {
     pub period_ns: u64,
     pub max_catch_up_steps: u64,
     /// Stop after this many ticks (`--duration`); None = until stopped.
     pub max_ticks: Option<u64>,
-    pub dividers: FrameDividers,
     pub limits: CommandLimits,
 }
 
@@ -125,11 +116,12 @@ pub struct TickLoop<'a> {
     pub histograms: Histograms,
     /// The scenario, the faults, the delayed frames.
     pub player: Player,
-    decoder: CommandDecoder,
+    /// The CAN plan: the DBC's messages the loop sends and accepts, compiled (its message
+    /// counters are the report's per-message figures).
+    pub plan: CanPlan,
     /// The last tick's reading (what `ctl status` reports).
     last: Reading,
-    frame_counters: [u8; 4],
-    dropped_at_last_status: u64,
+    dropped_at_last_frame: u64,
     /// The statistics interval now filling, and the tick that ends it.
     interval: Option<Box<Interval>>,
     interval_ends: u64,
@@ -147,13 +139,14 @@ impl<'a> TickLoop<'a> {
         ports: Ports<'a>,
         stop: &'a AtomicBool,
         player: Player,
+        plan: CanPlan,
     ) -> Self {
         let interval = ports.stats.and_then(|l| l.empty.pop());
         let interval_ends = ports.stats.map_or(u64::MAX, |l| l.ticks_per_interval);
         Self {
             player,
             last: Reading::default(),
-            decoder: CommandDecoder::new(settings.limits.max_speed_m_s),
+            plan,
             rig,
             clock,
             settings,
@@ -161,8 +154,7 @@ impl<'a> TickLoop<'a> {
             stop,
             counters: Counters::default(),
             histograms: Histograms::default(),
-            frame_counters: [0; 4],
-            dropped_at_last_status: 0,
+            dropped_at_last_frame: 0,
             can_pending: false,
             interval,
             interval_ends,
@@ -306,8 +298,23 @@ impl<'a> TickLoop<'a> {
                         frame,
                     });
                 }
-                match self.decoder.decode(&frame) {
-                    Ok(c) => apply(&mut self.rig, &mut self.counters, &c),
+                let decoded = match self.plan.rx_index(frame.id, frame.extended) {
+                    Some(i) => {
+                        let held = crate::can::plan::Held {
+                            locked: self.rig.gimbal_locked(),
+                            driven: self.last.rotor_driven,
+                            rotor_rad_s: self.last.rotor_rad_s,
+                        };
+                        self.plan.rx[i].decode(&frame, &self.settings.limits, &held)
+                    }
+                    None => Err(Reject::UnknownId),
+                };
+                match decoded {
+                    Ok(d) => {
+                        for c in d.commands.iter().flatten() {
+                            apply(&mut self.rig, &mut self.counters, c);
+                        }
+                    }
                     Err(r) => self.counters.commands_rejected_can[r as usize] += 1,
                 }
             }
@@ -324,6 +331,16 @@ impl<'a> TickLoop<'a> {
             let before = self.snapshot();
             let outcome = match request {
                 Request::Status => Ok(()),
+                Request::Act(crate::scenario::Action::FaultOn {
+                    fault:
+                        crate::faults::Fault::Bus {
+                            frame: crate::faults::FrameSel::Named(n),
+                            ..
+                        },
+                    ..
+                }) if !self.plan.has_sent(&n) => {
+                    Err("no message of that name among the frames the daemon sends (see `rig-sim can check`)")
+                }
                 Request::Act(a) => {
                     self.player.counts.ctl_actions += 1;
                     self.player.act(&a, self.counters.ticks, &mut self.rig)
@@ -374,39 +391,41 @@ impl<'a> TickLoop<'a> {
             rec.push(Record::Sample(sample));
         }
         if let Some(can) = self.ports.can {
-            self.queue_frames(can, r, tick);
+            self.queue_frames(can, &sample, tick);
         }
         monotonic_ns() - started
     }
 
-    fn queue_frames(&mut self, can: &CanLink, r: &Reading, tick: u64) {
+    fn queue_frames(&mut self, can: &CanLink, sample: &StateSample, tick: u64) {
+        let time_s = sample.sim_time_s;
         while let Some(f) = self.player.delay.release(tick) {
-            self.send(can, f, r.sim_time_s);
+            self.send(can, f, time_s);
         }
-        let d = self.settings.dividers;
-        let due = [d.encoder, d.laser, d.gimbal, d.status].map(|n| tick.is_multiple_of(n));
-        if due[0] {
-            let f = frames::encoder(r, tick, bump(&mut self.frame_counters, 0));
-            self.emit(can, 0, f, r.sim_time_s, tick);
+        if !self.plan.tx.iter().any(|m| m.due(tick)) {
+            return;
         }
-        if due[1] {
-            let f = frames::laser(r, tick, bump(&mut self.frame_counters, 1));
-            self.emit(can, 1, f, r.sim_time_s, tick);
-        }
-        if due[2] {
-            let f = frames::gimbal(r, tick, bump(&mut self.frame_counters, 2));
-            self.emit(can, 2, f, r.sim_time_s, tick);
-        }
-        if due[3] {
-            let dropped = can.stats.dropped();
-            let info = StatusInfo {
-                overruns: self.seen_overruns(),
-                rejected: self.counters.rejected_can() + self.counters.commands_rejected_ipc,
-                dropped_since_last: dropped > self.dropped_at_last_status,
+        // `can_dropped`: a frame was lost since the previous frame this loop encoded.
+        let dropped = can.stats.dropped();
+        let inputs = Inputs {
+            sample,
+            tick,
+            rejected: self.counters.rejected_can() + self.counters.commands_rejected_ipc,
+            can_dropped: dropped > self.dropped_at_last_frame,
+        };
+        let mut any_status = false;
+        for i in 0..self.plan.tx.len() {
+            if !self.plan.tx[i].due(tick) {
+                continue;
+            }
+            let Some(f) = self.plan.tx[i].encode(&inputs) else {
+                continue;
             };
-            self.dropped_at_last_status = dropped;
-            let f = frames::status(r, &info, bump(&mut self.frame_counters, 3));
-            self.emit(can, 3, f, r.sim_time_s, tick);
+            any_status |= self.plan.tx[i].carries_can_dropped();
+            let key = self.plan.tx[i].identity.key;
+            self.emit(can, &key, f, time_s, tick);
+        }
+        if any_status {
+            self.dropped_at_last_frame = dropped;
         }
     }
 
@@ -423,10 +442,17 @@ impl<'a> TickLoop<'a> {
         }
     }
 
-    /// A due sensor frame (slot 0 ENCODER .. 3 STATUS) through the bus faults.
-    fn emit(&mut self, can: &CanLink, slot: usize, f: RawFrame, time_s: f64, tick: u64) {
+    /// A due sensor frame (the sent message `key`) through the bus faults.
+    fn emit(
+        &mut self,
+        can: &CanLink,
+        key: &crate::faults::Name,
+        f: RawFrame,
+        time_s: f64,
+        tick: u64,
+    ) {
         let counts = &mut self.player.counts;
-        match self.player.faults.bus_verdict(slot) {
+        match self.player.faults.bus_verdict(key) {
             BusVerdict::Send => self.send(can, f, time_s),
             BusVerdict::Drop => counts.frames_dropped += 1,
             BusVerdict::Suppress => counts.frames_suppressed += 1,
@@ -457,11 +483,4 @@ impl<'a> TickLoop<'a> {
 fn apply(rig: &mut Rig, counters: &mut Counters, c: &Command) {
     rig.apply(c);
     counters.commands_applied += 1;
-}
-
-/// The rolling counter of one frame: returns the current value and advances it (4 bits).
-fn bump(counters: &mut [u8; 4], slot: usize) -> u8 {
-    let c = counters[slot];
-    counters[slot] = (c + 1) & 0xF;
-    c
 }

@@ -18,16 +18,16 @@ pub enum BusVerdict {
 }
 
 impl FaultSet {
-    /// The verdict for frame `slot` (0 ENCODER, 1 LASER, 2 GIMBAL, 3 STATUS). Bus-off and
+    /// The verdict for the sent message `key` ([`super::Name::frame`] of its name). Bus-off and
     /// stop win over drop, drop over delay; a drop draws from the fault set's seeded
     /// generator, so lockstep runs lose the same frames.
-    pub fn bus_verdict(&mut self, slot: usize) -> BusVerdict {
+    pub fn bus_verdict(&mut self, key: &super::Name) -> BusVerdict {
         let (mut share, mut delay, mut suppress) = (0.0_f64, 0_u64, false);
         for a in self.slots.iter().flatten() {
             let Fault::Bus { frame, fault } = a.fault else {
                 continue;
             };
-            if !(fault == BusFault::BusOff || frame.covers(slot)) {
+            if !(fault == BusFault::BusOff || frame.covers(key)) {
                 continue;
             }
             match fault {
@@ -101,7 +101,15 @@ impl DelayLine {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::faults::FrameSel;
+    use crate::faults::{FrameSel, Name};
+
+    fn sel(name: &str) -> FrameSel {
+        FrameSel::parse(name).unwrap()
+    }
+
+    fn key(name: &str) -> Name {
+        Name::frame(name)
+    }
 
     fn bus(frame: FrameSel, fault: BusFault) -> FaultSet {
         let mut f = FaultSet::new(3, 1e-7);
@@ -111,12 +119,16 @@ mod tests {
 
     #[test]
     fn stop_and_bus_off_suppress_their_frames_only() {
-        let mut f = bus(FrameSel::Laser, BusFault::Stop);
-        assert_eq!(f.bus_verdict(1), BusVerdict::Suppress);
-        assert_eq!(f.bus_verdict(0), BusVerdict::Send);
+        let mut f = bus(sel("laser"), BusFault::Stop);
+        assert_eq!(f.bus_verdict(&key("LASER")), BusVerdict::Suppress);
+        assert_eq!(f.bus_verdict(&key("ENCODER")), BusVerdict::Send);
         assert!(!f.bus_off());
-        let mut f = bus(FrameSel::Laser, BusFault::BusOff);
-        assert!((0..4).all(|s| f.bus_verdict(s) == BusVerdict::Suppress));
+        let mut f = bus(sel("LASER"), BusFault::BusOff);
+        assert!(
+            ["ENCODER", "LASER", "GIMBAL", "STATUS"]
+                .iter()
+                .all(|s| f.bus_verdict(&key(s)) == BusVerdict::Suppress)
+        );
         assert!(f.bus_off());
     }
 
@@ -125,7 +137,7 @@ mod tests {
         let count = || {
             let mut f = bus(FrameSel::All, BusFault::Drop { share: 0.3 });
             (0..10_000)
-                .filter(|_| f.bus_verdict(2) == BusVerdict::Drop)
+                .filter(|_| f.bus_verdict(&key("GIMBAL")) == BusVerdict::Drop)
                 .count()
         };
         let n = count();
@@ -135,8 +147,8 @@ mod tests {
 
     #[test]
     fn delay_line_releases_in_order_when_due() {
-        let mut f = bus(FrameSel::Encoder, BusFault::Delay { ticks: 5 });
-        assert_eq!(f.bus_verdict(0), BusVerdict::Delay(5));
+        let mut f = bus(sel("ENCODER"), BusFault::Delay { ticks: 5 });
+        assert_eq!(f.bus_verdict(&key("ENCODER")), BusVerdict::Delay(5));
         let mut line = DelayLine::with_capacity(2);
         let frame = |id| RawFrame {
             id,

@@ -54,48 +54,91 @@ impl Sensor {
     }
 }
 
-/// A sensor frame a bus fault can act on (the DBC's names).
+/// A fault target's name in a fixed buffer (no allocation, `Copy`): a sensor, `bus`, or a
+/// sent DBC message (upper case, so `laser` the sensor and `LASER` the frame stay apart only
+/// by kind, as before).
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Name {
+    bytes: [u8; Name::MAX],
+    len: u8,
+}
+
+impl Name {
+    /// The longest name kept (DBC names are at most 32 characters by Vector's rules).
+    pub const MAX: usize = 32;
+
+    /// `s` as it is (cut at [`Name::MAX`] bytes, at a character boundary).
+    pub fn new(s: &str) -> Self {
+        let mut end = s.len().min(Self::MAX);
+        while !s.is_char_boundary(end) {
+            end -= 1;
+        }
+        let mut bytes = [0; Self::MAX];
+        bytes[..end].copy_from_slice(&s.as_bytes()[..end]);
+        Self {
+            bytes,
+            len: end as u8,
+        }
+    }
+
+    /// A DBC message's name as faults match it (ASCII upper case).
+    pub fn frame(s: &str) -> Self {
+        let mut n = Self::new(s);
+        n.bytes[..usize::from(n.len)].make_ascii_uppercase();
+        n
+    }
+
+    pub fn as_str(&self) -> &str {
+        std::str::from_utf8(&self.bytes[..usize::from(self.len)]).unwrap_or("?")
+    }
+}
+
+impl std::fmt::Debug for Name {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:?}", self.as_str())
+    }
+}
+
+impl std::fmt::Display for Name {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// The sent frames a bus fault acts on: one DBC message, by name, or all.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FrameSel {
-    Encoder,
-    Laser,
-    Gimbal,
-    Status,
+    Named(Name),
     /// Every sensor frame.
     All,
 }
 
 impl FrameSel {
-    pub const ALL: [Self; 5] = [
-        Self::Encoder,
-        Self::Laser,
-        Self::Gimbal,
-        Self::Status,
-        Self::All,
-    ];
-
-    pub fn name(self) -> &'static str {
+    pub fn name(&self) -> &str {
         match self {
-            Self::Encoder => "ENCODER",
-            Self::Laser => "LASER",
-            Self::Gimbal => "GIMBAL",
-            Self::Status => "STATUS",
+            Self::Named(n) => n.as_str(),
             Self::All => "all",
         }
     }
 
-    /// Case-insensitive, as the DBC's frame names or `all`.
+    /// `all`, or a DBC message name (case-insensitive; whether the DBC has it is the
+    /// daemon's check, which knows the mapping).
     pub fn parse(s: &str) -> Option<Self> {
-        Self::ALL
-            .into_iter()
-            .find(|x| x.name().eq_ignore_ascii_case(s))
+        if s.eq_ignore_ascii_case("all") {
+            return Some(Self::All);
+        }
+        let identifier = s.len() <= Name::MAX
+            && s.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+        identifier.then(|| Self::Named(Name::frame(s)))
     }
 
-    /// Whether this selection covers frame `slot` (0 ENCODER, 1 LASER, 2 GIMBAL, 3 STATUS).
-    pub fn covers(self, slot: usize) -> bool {
+    /// Whether this selection covers the message `key` ([`Name::frame`] of its name).
+    #[inline]
+    pub fn covers(&self, key: &Name) -> bool {
         match self {
             Self::All => true,
-            other => other as usize == slot,
+            Self::Named(n) => n == key,
         }
     }
 }
@@ -163,7 +206,7 @@ pub enum Fault {
 
 impl Fault {
     /// `laser stuck`, `LASER drop`, `bus bus-off`.
-    pub fn target(&self) -> &'static str {
+    pub fn target(&self) -> &str {
         match self {
             Self::Sensor { sensor, .. } => sensor.name(),
             Self::Bus {
@@ -249,10 +292,10 @@ impl FaultSet {
 
     /// Ends every fault on `target` (a sensor, a frame, `bus`) or, for `None`, every fault;
     /// returns how many ended.
-    pub fn clear(&mut self, target: Option<&str>) -> usize {
+    pub fn clear(&mut self, target: Option<Name>) -> usize {
         let mut n = 0;
         for s in &mut self.slots {
-            if s.is_some_and(|a| target.is_none_or(|t| a.fault.target() == t)) {
+            if s.is_some_and(|a| target.is_none_or(|t| a.fault.target() == t.as_str())) {
                 *s = None;
                 n += 1;
             }

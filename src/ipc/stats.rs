@@ -108,7 +108,8 @@ pub struct StatsMessage {
     pub skipped_periods: u64,
     pub commands_applied: u64,
     pub commands_rejected_ipc: u64,
-    /// CAN command frames rejected: unknown ID, wrong DLC, value out of range, stale counter.
+    /// CAN command frames rejected: unknown ID, wrong DLC, value out of range, stale counter
+    /// (bad checksums and multiplexor values are in the run's report).
     pub commands_rejected_can: [u64; 4],
     pub samples_published: u64,
     pub samples_publish_errors: u64,

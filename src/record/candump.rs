@@ -35,19 +35,27 @@ pub struct LogFrame {
 pub fn write_line(out: &mut String, time_us: u64, interface: &str, dir: Direction, f: &RawFrame) {
     let _ = write!(
         out,
-        "({:010}.{:06}) {interface} {:03X}#",
+        "({:010}.{:06}) {interface} ",
         time_us / 1_000_000,
         time_us % 1_000_000,
-        f.id
     );
-    for b in &f.data[..usize::from(f.len.min(8))] {
+    if f.extended {
+        let _ = write!(out, "{:08X}#", f.id);
+    } else {
+        let _ = write!(out, "{:03X}#", f.id);
+    }
+    if f.fd {
+        // candump's CAN FD form: ID##<flags nibble><data>.
+        out.push_str("#0");
+    }
+    for b in f.payload() {
         let _ = write!(out, "{b:02X}");
     }
     let _ = writeln!(out, " {}", dir.flag());
 }
 
 /// Parses one line; `Ok(None)` for a blank line or a frame this daemon never handles
-/// (extended, remote, CAN FD, error frames).
+/// (remote and error frames).
 pub fn parse_line(line: &str) -> Result<Option<LogFrame>, String> {
     let line = line.trim();
     if line.is_empty() {
@@ -78,25 +86,40 @@ pub fn parse_line(line: &str) -> Result<Option<LogFrame>, String> {
     let (id, data) = frame
         .split_once('#')
         .ok_or_else(|| format!("frame `{frame}` is not ID#DATA"))?;
-    if id.len() > 3 || data.starts_with('#') || data.starts_with(['R', 'r']) {
+    if data.starts_with(['R', 'r']) || id.len() == 8 && id.starts_with(['2', '3']) {
         return Ok(None);
     }
-    let id = u16::from_str_radix(id, 16).map_err(|_| format!("bad CAN ID `{id}`"))?;
-    if id > 0x7FF || data.len() % 2 != 0 || data.len() > 16 {
-        return Err(format!("frame `{frame}` is not a classic CAN data frame"));
+    let extended = match id.len() {
+        3 => false,
+        8 => true,
+        _ => return Err(format!("bad CAN ID `{id}`: 3 hex digits (standard) or 8 (extended)")),
+    };
+    let id = u32::from_str_radix(id, 16).map_err(|_| format!("bad CAN ID `{id}`"))?;
+    let (fd, data) = match data.strip_prefix('#') {
+        // ID##<flags><data>: one hex digit of flags.
+        Some(rest) if !rest.is_empty() => (true, &rest[1..]),
+        Some(_) => return Err(format!("frame `{frame}`: a CAN FD frame needs its flags digit")),
+        None => (false, data),
+    };
+    let max_id = if extended { 0x1FFF_FFFF } else { 0x7FF };
+    let n = data.len() / 2;
+    if id > max_id || data.len() % 2 != 0 || !crate::can::frame::valid_length(n, fd) {
+        return Err(format!("frame `{frame}` is not a CAN data frame"));
     }
-    let mut bytes = [0u8; 8];
-    for (i, b) in bytes.iter_mut().enumerate().take(data.len() / 2) {
+    let mut f = RawFrame {
+        id,
+        extended,
+        fd,
+        len: n as u8,
+        ..RawFrame::default()
+    };
+    for (i, b) in f.data.iter_mut().enumerate().take(n) {
         *b = u8::from_str_radix(&data[2 * i..2 * i + 2], 16)
             .map_err(|_| format!("bad data `{data}`"))?;
     }
     Ok(Some(LogFrame {
         time_us: secs * 1_000_000 + micros,
-        frame: RawFrame {
-            id,
-            len: (data.len() / 2) as u8,
-            data: bytes,
-        },
+        frame: f,
         direction,
     }))
 }
@@ -120,11 +143,7 @@ mod tests {
 
     #[test]
     fn a_line_round_trips() {
-        let f = RawFrame {
-            id: 0x101,
-            len: 8,
-            data: [1, 2, 3, 4, 5, 6, 7, 0xAB],
-        };
+        let f = RawFrame::classic(0x101, &[1, 2, 3, 4, 5, 6, 7, 0xAB]);
         let mut s = String::new();
         write_line(&mut s, 1_700_000_000_123_456, "vcan0", Direction::Sent, &f);
         assert_eq!(s, "(1700000000.123456) vcan0 101#01020304050607AB T\n");
@@ -138,7 +157,14 @@ mod tests {
     fn plain_candump_lines_and_bad_lines() {
         let f = parse_line("(0.5) vcan0 200#00").unwrap().unwrap();
         assert_eq!((f.time_us, f.frame.len, f.direction), (500_000, 1, None));
-        assert_eq!(parse_line("(1.0) can0 12345678#00").unwrap(), None);
+        let ext = parse_line("(1.0) can0 12345678#00").unwrap().unwrap();
+        assert!(ext.frame.extended && ext.frame.id == 0x1234_5678 && !ext.frame.fd);
+        let fd = parse_line("(1.0) can0 18FF0102##1000102030405060708090A0B").unwrap().unwrap();
+        assert!(fd.frame.fd && fd.frame.len == 12 && fd.frame.data[11] == 0x0B);
+        let mut s = String::new();
+        write_line(&mut s, 1_000_000, "can0", Direction::Sent, &fd.frame);
+        assert_eq!(s, "(0000000001.000000) can0 18FF0102##0000102030405060708090A0B T\n");
+        assert!(parse_line("(1.0) can0 123##10011").is_err(), "3 bytes is no CAN FD length");
         assert!(
             parse_line("1.0 can0 100#00")
                 .unwrap_err()
@@ -147,7 +173,7 @@ mod tests {
         assert!(
             parse_line("(1.0) can0 100#0")
                 .unwrap_err()
-                .contains("classic")
+                .contains("not a CAN data frame")
         );
         assert!(
             parse_log("(1.0) can0 100#00\nnonsense\n")

@@ -11,7 +11,7 @@ pub mod words;
 pub use file::{load, parse};
 pub use raw::ScenarioError;
 
-use crate::faults::{BusFault, Fault, FrameSel, Sensor, SensorFault};
+use crate::faults::{BusFault, Fault, FrameSel, Name, Sensor, SensorFault};
 use crate::rig::{CommandLimits, Rotor};
 
 /// One thing done to the running rig.
@@ -53,7 +53,7 @@ pub enum Action {
     },
     /// End every fault on a target (a sensor, a frame, `bus`), or all of them.
     ClearFaults {
-        target: Option<&'static str>,
+        target: Option<Name>,
     },
 }
 
@@ -179,8 +179,8 @@ pub fn fault_from(
     let frame = || {
         FrameSel::parse(target).ok_or_else(|| {
             format!(
-                "unknown frame `{target}` for a {kind} fault: expected one of {}",
-                FrameSel::ALL.map(FrameSel::name).join(", ")
+                "unknown frame `{target}` for a {kind} fault: expected a sent DBC message's name \
+                 (ENCODER, LASER, GIMBAL, STATUS with the default DBC) or all"
             )
         })
     };
@@ -253,11 +253,11 @@ pub fn fault_from(
 }
 
 /// A target name as the fault set stores it (`laser`, `LASER`, `bus`), for clearing.
-pub fn target_name(target: &str) -> Option<&'static str> {
+pub fn target_name(target: &str) -> Option<Name> {
     if target.eq_ignore_ascii_case("bus") {
-        return Some("bus");
+        return Some(Name::new("bus"));
     }
     Sensor::parse(target)
-        .map(Sensor::name)
-        .or_else(|| FrameSel::parse(target).map(FrameSel::name))
+        .map(|s| Name::new(s.name()))
+        .or_else(|| FrameSel::parse(target).map(|f| Name::new(f.name())))
 }

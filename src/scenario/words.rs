@@ -250,7 +250,7 @@ mod tests {
             Ok(Request::Act(Action::FaultOn {
                 id: 9,
                 fault: Fault::Bus {
-                    frame: FrameSel::Laser,
+                    frame: FrameSel::parse("LASER").unwrap(),
                     fault: BusFault::Delay { ticks: 5 }
                 },
                 ticks: Some(2000)
@@ -260,7 +260,7 @@ mod tests {
         assert_eq!(
             p("clear LASER"),
             Ok(Request::Act(Action::ClearFaults {
-                target: Some("LASER")
+                target: Some(crate::faults::Name::new("LASER"))
             }))
         );
     }

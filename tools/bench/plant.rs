@@ -119,8 +119,8 @@ fn faults(c: &mut Criterion) {
             .unwrap();
     }
     let bus = [
-        (FrameSel::Laser, BusFault::Drop { share: 0.3 }),
-        (FrameSel::Encoder, BusFault::Delay { ticks: 5 }),
+        (FrameSel::parse("LASER").unwrap(), BusFault::Drop { share: 0.3 }),
+        (FrameSel::parse("ENCODER").unwrap(), BusFault::Delay { ticks: 5 }),
     ];
     for (i, (frame, fault)) in bus.into_iter().enumerate() {
         busy.start(10 + i as u32, Fault::Bus { frame, fault }, None)

@@ -1,7 +1,7 @@
 //! `rig-probe can`: frames from SocketCAN, decoded with the signals of the DBC file.
 
 use rig_sim::can::dbc;
-use socketcan::{CanSocket, EmbeddedFrame, Frame, Socket};
+use socketcan::{CanAnyFrame, CanFdSocket, EmbeddedFrame, Frame, Socket};
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::PathBuf;
@@ -12,9 +12,12 @@ use std::time::{Duration, Instant};
 pub struct CanArgs {
     #[arg(long, default_value = "vcan0")]
     iface: String,
-    /// The DBC file that describes the frames.
-    #[arg(long, default_value = "config/rig.dbc")]
-    dbc: PathBuf,
+    /// The DBC file that describes the frames (default: the one of --config).
+    #[arg(long)]
+    dbc: Option<PathBuf>,
+    /// The daemon's config: its `[can] dbc` (or rig-sim's own config/rig.dbc).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
     /// Write one row per decoded signal to FILE ("-" = stdout).
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
@@ -27,9 +30,18 @@ pub struct CanArgs {
 }
 
 pub fn run(a: &CanArgs) -> anyhow::Result<u8> {
-    let frames = dbc::load(&a.dbc)?;
+    let frames = match &a.dbc {
+        Some(path) => dbc::load(path)?,
+        None => {
+            let c = rig_sim::config::RigConfig::load_or_default(a.config.as_deref())?;
+            match &c.can.dbc {
+                Some(path) => dbc::load(path)?,
+                None => dbc::layouts(rig_sim::can::plan::load::RIG_DBC, "config/rig.dbc")?,
+            }
+        }
+    };
     let stop = super::stop_flag()?;
-    let socket = CanSocket::open(&a.iface)
+    let socket = CanFdSocket::open(&a.iface)
         .map_err(|e| anyhow::anyhow!("{}", rig_sim::can::io::explain_open_error(&a.iface, &e)))?;
     socket.set_read_timeout(Duration::from_millis(100))?;
     let mut out = super::csv_out(&a.csv)?;
@@ -58,20 +70,29 @@ pub fn run(a: &CanArgs) -> anyhow::Result<u8> {
         };
         last_frame = Instant::now();
         received += 1;
-        let Some(layout) = frames.get(&frame.raw_id()) else {
+        let (id, extended, data) = match &frame {
+            CanAnyFrame::Normal(f) => (f.raw_id(), f.is_extended(), f.data()),
+            CanAnyFrame::Fd(f) => (f.raw_id(), f.is_extended(), f.data()),
+            _ => {
+                unknown += 1;
+                continue;
+            }
+        };
+        let key = if extended { id | dbc::EXTENDED_KEY } else { id };
+        let Some(layout) = frames.get(&key) else {
             unknown += 1;
             continue;
         };
         *per_frame.entry(layout.name.clone()).or_default() += 1;
         if let Some(o) = out.as_mut() {
             let t = start.elapsed().as_secs_f64();
-            for (signal, value) in layout.values(frame.data()) {
-                writeln!(
-                    o,
-                    "{t:.6},0x{:03X},{},{signal},{value}",
-                    frame.raw_id(),
-                    layout.name
-                )?;
+            let id = if extended {
+                format!("0x{id:08X}")
+            } else {
+                format!("0x{id:03X}")
+            };
+            for (signal, value) in layout.values(data) {
+                writeln!(o, "{t:.6},{id},{},{signal},{value}", layout.name)?;
             }
         }
     }

@@ -1,10 +1,12 @@
 //! `rig-probe send`: one command to the daemon, over iceoryx2 (default) or CAN.
 
 use iceoryx2::port::update_connections::UpdateConnections;
-use rig_sim::can::frames::command;
+use rig_sim::can::plan::firmware;
+use rig_sim::can::plan::quantity::{Binding, Received};
 use rig_sim::ipc::{self, CommandMessage};
 use rig_sim::rig::{Command, Rotor};
-use socketcan::{CanFrame, CanSocket, EmbeddedFrame, Socket, StandardId};
+use socketcan::{CanFdSocket, Socket};
+use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct SendArgs {
@@ -14,9 +16,17 @@ pub struct SendArgs {
     /// Send as a CAN frame on IFACE instead of over iceoryx2.
     #[arg(long, value_name = "IFACE")]
     can: Option<String>,
-    /// The rolling counter of the CAN frame (0-15).
-    #[arg(long, default_value = "1", value_parser = clap::value_parser!(u8).range(0..=15))]
-    counter: u8,
+    /// The rolling counter of the CAN frame (its low bits, as wide as the DBC's counter).
+    #[arg(long, default_value = "1")]
+    counter: u64,
+    /// CAN: the daemon's config, whose DBC and mapping encode the frame (default: rig-sim's
+    /// own config/rig.dbc).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// CAN: a value for another command quantity the same message carries, in SI units
+    /// (`command.speed=1.5`); repeatable.
+    #[arg(long = "with", value_name = "QUANTITY=VALUE")]
+    with: Vec<String>,
     /// iceoryx2: how long to stay after sending, so the daemon reads the command, ms.
     #[arg(long, default_value_t = ipc::PUBLISHER_LINGER.as_millis() as u64)]
     linger_ms: u64,
@@ -71,18 +81,35 @@ pub fn run(a: &SendArgs) -> anyhow::Result<u8> {
     };
     match &a.can {
         Some(iface) => {
-            let f = command::encode(&c, a.counter);
-            let socket = CanSocket::open(iface).map_err(|e| {
+            let config = rig_sim::config::RigConfig::load_or_default(a.config.as_deref())?;
+            let compiled = rig_sim::can::plan::load::load(&config).map_err(anyhow::Error::msg)?;
+            anyhow::ensure!(
+                compiled.errors.is_empty(),
+                "the CAN mapping has errors (see `rig-sim can check`): {}",
+                compiled.errors.join("; ")
+            );
+            let with = a
+                .with
+                .iter()
+                .map(|w| parse_with(w))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            let frames =
+                firmware::frames(&compiled.plan, &firmware::quantities(&c), &with, a.counter)
+                    .map_err(anyhow::Error::msg)?;
+            let socket = CanFdSocket::open(iface).map_err(|e| {
                 anyhow::anyhow!("{}", rig_sim::can::io::explain_open_error(iface, &e))
             })?;
-            let id = StandardId::new(f.id).expect("command IDs are standard");
-            let frame = CanFrame::new(id, &f.data).expect("8 bytes fit");
-            socket.write_frame(&frame)?;
-            eprintln!(
-                "rig-probe: sent {c:?} as 0x{:03X}#{} on {iface}",
-                f.id,
-                hex(&f.data)
-            );
+            for f in frames {
+                let frame = rig_sim::can::io::to_socket_frame(&f)
+                    .ok_or_else(|| anyhow::anyhow!("frame {} cannot be built", f.id_text()))?;
+                socket.write_frame(&frame)?;
+                eprintln!(
+                    "rig-probe: sent {c:?} as {}#{}{} on {iface}",
+                    f.id_text(),
+                    if f.fd { "#0" } else { "" },
+                    hex(f.payload())
+                );
+            }
         }
         None => {
             let node = ipc::node(&format!("rig-probe-{}", std::process::id()))?;
@@ -103,6 +130,21 @@ pub fn run(a: &SendArgs) -> anyhow::Result<u8> {
         }
     }
     Ok(0)
+}
+
+/// `command.speed=1.5` -> the quantity and its value.
+fn parse_with(w: &str) -> anyhow::Result<(Received, f64)> {
+    let (name, value) = w
+        .split_once('=')
+        .ok_or_else(|| anyhow::anyhow!("--with {w}: expected QUANTITY=VALUE"))?;
+    let Some(Binding::Received(q)) = Binding::parse(name) else {
+        anyhow::bail!("--with {w}: `{name}` is not a command quantity (command.speed, command.clamp, ...)");
+    };
+    let v: f64 = value
+        .parse()
+        .map_err(|_| anyhow::anyhow!("--with {w}: `{value}` is not a number"))?;
+    anyhow::ensure!(v.is_finite(), "--with {w}: must be finite");
+    Ok((q, v))
 }
 
 fn hex(data: &[u8]) -> String {

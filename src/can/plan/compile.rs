@@ -1,0 +1,580 @@
+//! DBC + mapping -> [`CanPlan`], with every warning and error `rig-sim can check` reports.
+
+use super::mapping::{CycleOption, Mapping, MessageEntry};
+use super::quantity::{Binding, Sent};
+use super::rx::{RxMessage, RxSignal};
+use super::tx::{TxMessage, TxSignal};
+use super::{CanPlan, ChecksumSlot, Cycle, Identity, Mux, units};
+use crate::can::frame::{MAX_DATA, valid_length};
+use crate::can::signal::SignalCodec;
+use crate::faults::Name;
+use can_dbc::{AttributeValue, Dbc, Message, MessageId, MultiplexIndicator, Signal};
+use std::collections::BTreeMap;
+
+/// What the plan needs from the rest of the configuration.
+#[derive(Clone, Debug)]
+pub struct Context {
+    pub rate_hz: f64,
+    pub max_speed_m_s: f64,
+    pub laser_range_m: f64,
+    pub laser_resolution_m: f64,
+    /// Cycles (ms) for sent messages neither the mapping nor the DBC gives one (the default
+    /// DBC's four frames, from `can.*-rate-hz`).
+    pub fallback_cycles_ms: BTreeMap<String, f64>,
+    /// Listen to this (id, mask) block of standard IDs instead of the mapped IDs alone.
+    pub listen_block: Option<(u32, u32)>,
+}
+
+/// One bound signal as the plan reports it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SignalLine {
+    pub signal: String,
+    pub binding: String,
+    pub page: Option<u64>,
+    pub bits: String,
+    /// "raw * factor + offset unit", and the conversion from the quantity's SI unit.
+    pub scale: String,
+    pub conversion: String,
+}
+
+/// One mapped message as the plan reports it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MessageLine {
+    pub name: String,
+    pub id: u32,
+    pub extended: bool,
+    pub fd: bool,
+    pub send: bool,
+    pub dlc: u8,
+    /// Frames per second (None: not cyclic, not counted in the bus load).
+    pub rate_hz: Option<f64>,
+    pub cycle: String,
+    pub signals: Vec<SignalLine>,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Compiled {
+    pub plan: CanPlan,
+    pub messages: Vec<MessageLine>,
+    pub warnings: Vec<String>,
+    pub errors: Vec<String>,
+}
+
+const FD_FORMATS: [u64; 2] = [14, 15];
+
+fn is_fd(dbc: &Dbc, m: &Message) -> bool {
+    match dbc.resolved_message_attribute(m.id, "VFrameFormat") {
+        Some(AttributeValue::Uint(v)) => FD_FORMATS.contains(v),
+        Some(AttributeValue::Int(v)) => FD_FORMATS.contains(&(*v as u64)),
+        Some(AttributeValue::String(s)) => s.ends_with("_FD"),
+        _ => m.size > 8,
+    }
+}
+
+fn number(v: &AttributeValue) -> Option<f64> {
+    match v {
+        AttributeValue::Uint(u) => Some(*u as f64),
+        AttributeValue::Int(i) => Some(*i as f64),
+        AttributeValue::Double(d) => Some(*d),
+        AttributeValue::String(_) => None,
+    }
+}
+
+fn page_of(s: &Signal) -> Option<u64> {
+    match s.multiplexer_indicator {
+        MultiplexIndicator::MultiplexedSignal(p)
+        | MultiplexIndicator::MultiplexorAndMultiplexedSignal(p) => Some(p),
+        _ => None,
+    }
+}
+
+fn identity(m: &Message, fd: bool) -> Identity {
+    let (id, extended) = match m.id {
+        MessageId::Standard(id) => (u32::from(id), false),
+        MessageId::Extended(id) => (id, true),
+    };
+    Identity {
+        name: m.name.clone(),
+        key: Name::new(&m.name),
+        id,
+        extended,
+        fd,
+        len: m.size.min(MAX_DATA as u64) as u8,
+    }
+}
+
+fn bits_text(s: &Signal) -> String {
+    format!(
+        "{}|{}@{}{}",
+        s.start_bit,
+        s.size,
+        if s.byte_order == can_dbc::ByteOrder::LittleEndian { 1 } else { 0 },
+        if s.value_type == can_dbc::ValueType::Signed { '-' } else { '+' }
+    )
+}
+
+struct Builder<'a> {
+    dbc: &'a Dbc,
+    origin: &'a str,
+    ctx: &'a Context,
+    out: Compiled,
+    bound_commands: BTreeMap<&'static str, String>,
+}
+
+/// Compiles `mapping` against `dbc` (`origin` names the DBC in messages).
+pub fn compile(dbc: &Dbc, origin: &str, mapping: &Mapping, ctx: &Context) -> Compiled {
+    let mut b = Builder {
+        dbc,
+        origin,
+        ctx,
+        out: Compiled::default(),
+        bound_commands: BTreeMap::new(),
+    };
+    b.out.plan.dbc = origin.to_owned();
+    // In the DBC's order, so frames due in one tick leave in the file's order.
+    for m in &dbc.messages {
+        if let Some(e) = mapping.send.get(&m.name) {
+            b.message(m, e, true);
+        }
+        if let Some(e) = mapping.receive.get(&m.name) {
+            b.message(m, e, false);
+        }
+    }
+    for (dir, side) in [("send", &mapping.send), ("receive", &mapping.receive)] {
+        for name in side.keys() {
+            if !dbc.messages.iter().any(|m| &m.name == name) {
+                b.out
+                    .errors
+                    .push(format!("[{dir}.{name}]: no message {name} in {origin}"));
+            }
+        }
+    }
+    if b.out.plan.tx.is_empty() && b.out.plan.rx.is_empty() {
+        b.out
+            .warnings
+            .push("the mapping binds no message: the daemon sends and accepts no frame".into());
+    }
+    b.filters();
+    b.out
+}
+
+impl Builder<'_> {
+    fn error(&mut self, e: String) {
+        self.out.errors.push(e);
+    }
+
+    fn message(&mut self, m: &Message, e: &MessageEntry, send: bool) {
+        let dir = if send { "send" } else { "receive" };
+        let here = format!("{}.{}", dir, m.name);
+        let fd = is_fd(self.dbc, m);
+        if !valid_length(m.size as usize, fd) || m.size as usize > MAX_DATA {
+            self.error(format!(
+                "[{here}]: {} bytes is not a {} frame length",
+                m.size,
+                if fd { "CAN FD" } else { "classic CAN (0-8)" }
+            ));
+            return;
+        }
+        let id = identity(m, fd);
+        let payload = id.len as usize;
+        self.overlaps(m, &here);
+        let mut template = [0u8; MAX_DATA];
+        let mut codecs: Vec<(&Signal, SignalCodec)> = Vec::new();
+        for s in &m.signals {
+            let ext = self
+                .dbc
+                .extended_value_type_for_signal(m.id, &s.name)
+                .copied();
+            match SignalCodec::compile(s, ext, payload) {
+                Ok(c) => {
+                    // Unbound signals go out at their start value (raw, GenSigStartValue).
+                    let start = self
+                        .dbc
+                        .resolved_signal_attribute(m.id, &s.name, "GenSigStartValue")
+                        .and_then(number)
+                        .unwrap_or(0.0);
+                    c.put_raw_bits(&mut template, start as i64 as u64);
+                    codecs.push((s, c));
+                }
+                Err(err) => {
+                    if e.signals.contains_key(&s.name) {
+                        self.error(format!("{}.{}: {err}", m.name, s.name));
+                    }
+                }
+            }
+        }
+        for name in e.signals.keys() {
+            if !m.signals.iter().any(|s| &s.name == name) {
+                self.error(format!(
+                    "[{here}] {name}: no signal {name} in message {} of {}",
+                    m.name, self.origin
+                ));
+            }
+        }
+        let mux_signal = codecs
+            .iter()
+            .find(|(s, _)| s.multiplexer_indicator == MultiplexIndicator::Multiplexor)
+            .map(|(s, c)| ((*s).clone(), *c));
+        let mut counter = None;
+        let mut checksum = None;
+        let mut tx_signals = Vec::new();
+        let mut rx_signals = Vec::new();
+        let mut lines = Vec::new();
+        for (s, codec) in &codecs {
+            let Some(entry) = e.signals.get(&s.name) else {
+                let is_mux = mux_signal.as_ref().is_some_and(|(x, _)| x.name == s.name);
+                if send && !is_mux {
+                    self.out.warnings.push(format!(
+                        "{}.{}: not bound; sent as its DBC start value",
+                        m.name, s.name
+                    ));
+                }
+                continue;
+            };
+            let at = format!("{}.{}", m.name, s.name);
+            let Some(binding) = Binding::parse(&entry.quantity) else {
+                self.error(format!(
+                    "{at}: unknown quantity `{}` (one of {})",
+                    entry.quantity,
+                    Binding::all_names()
+                ));
+                continue;
+            };
+            let page = page_of(s);
+            let mut conversion = String::new();
+            let scale = match binding {
+                Binding::Counter => {
+                    if codec.raw != crate::can::signal::Raw::Unsigned || codec.bits > 32 {
+                        self.error(format!("{at}: a counter is an unsigned integer of 1 to 32 bits"));
+                    }
+                    counter = Some(*codec);
+                    conversion.push_str(&format!("rolling, wraps at {}", 1_u64 << codec.bits.min(32)));
+                    1.0
+                }
+                Binding::Checksum(kind) => {
+                    let positions = codec.positions();
+                    let byte = positions[0] / 8;
+                    if codec.bits != 8 || positions.iter().any(|p| p / 8 != byte) {
+                        self.error(format!("{at}: a checksum fills one whole byte (8 bits, byte-aligned)"));
+                    }
+                    checksum = Some(ChecksumSlot {
+                        kind,
+                        byte: byte as usize,
+                    });
+                    conversion.push_str(&format!("{} over the other bytes", kind.name()));
+                    1.0
+                }
+                Binding::Sent(_) if !send => {
+                    self.error(format!("{at}: `{}` is sent, not received", entry.quantity));
+                    continue;
+                }
+                Binding::Received(_) if send => {
+                    self.error(format!("{at}: `{}` is a command, received, not sent", entry.quantity));
+                    continue;
+                }
+                _ => {
+                    let dim = binding.dimension();
+                    match (entry.factor, units::scale(dim, &s.unit)) {
+                        (Some(f), _) if !(f.is_finite() && f != 0.0) => {
+                            self.error(format!("{at}: factor {f} must be finite and not 0"));
+                            continue;
+                        }
+                        (Some(f), _) => {
+                            conversion = format!("{} = {f} x {}", label(&s.unit), dim.si());
+                            f
+                        }
+                        (None, Ok(k)) => {
+                            conversion = if dim == units::Dimension::None {
+                                "as is".into()
+                            } else {
+                                format!("{} = {} x {}", label(&s.unit), short(k), dim.si())
+                            };
+                            k
+                        }
+                        (None, Err(err)) => {
+                            self.error(format!("{at}: {err}"));
+                            continue;
+                        }
+                    }
+                }
+            };
+            if let Binding::Received(r) = binding {
+                let name = binding.name();
+                if let Some(first) = self.bound_commands.insert(name, at.clone()) {
+                    self.error(format!("{at}: `{name}` is bound twice (also {first})"));
+                }
+                rx_signals.push(RxSignal {
+                    name: s.name.clone(),
+                    codec: *codec,
+                    quantity: r,
+                    scale,
+                    page,
+                    equals: entry.equals,
+                });
+            }
+            if let Binding::Sent(q) = binding {
+                self.fit(&at, q, codec, scale);
+                tx_signals.push(TxSignal {
+                    name: s.name.clone(),
+                    codec: *codec,
+                    quantity: q,
+                    scale,
+                    wraps: binding.wraps(),
+                    page,
+                });
+            }
+            if let Some(e) = entry.equals {
+                conversion.push_str(&format!("; acts when = {}", short(e)));
+            }
+            if entry.equals.is_some() && !matches!(binding, Binding::Received(_)) {
+                self.error(format!("{at}: `equals` is for received command signals"));
+            }
+            lines.push(SignalLine {
+                signal: s.name.clone(),
+                binding: binding.name().into(),
+                page,
+                bits: bits_text(s),
+                scale: format!(
+                    "raw x {} + {}{}",
+                    short(s.factor),
+                    short(s.offset),
+                    if s.unit.is_empty() { String::new() } else { format!(" {}", s.unit) }
+                ),
+                conversion,
+            });
+        }
+        let mux = mux_signal.map(|(s, codec)| {
+            let bound: Vec<u64> = {
+                let mut p: Vec<u64> = lines.iter().filter_map(|l| l.page).collect();
+                p.sort_unstable();
+                p.dedup();
+                p
+            };
+            let all: Vec<u64> = {
+                let mut p: Vec<u64> = m.signals.iter().filter_map(page_of).collect();
+                p.sort_unstable();
+                p.dedup();
+                p
+            };
+            let pages = e.pages.clone().unwrap_or_else(|| match (bound.is_empty(), all.is_empty()) {
+                (false, _) => bound,
+                (true, false) => all,
+                (true, true) => vec![0],
+            });
+            Mux {
+                codec,
+                signal: s.name.clone(),
+                pages,
+            }
+        });
+        if let Some(mx) = &mux {
+            if mx.pages.is_empty() {
+                self.error(format!("[{here}] mux-pages: at least one page"));
+                return;
+            }
+            let max = crate::can::bits::low_mask(mx.codec.bits);
+            if let Some(p) = mx.pages.iter().find(|p| **p > max) {
+                self.error(format!("[{here}] mux-pages: {p} does not fit {}'s {} bits", mx.signal, mx.codec.bits));
+            }
+        } else if e.pages.is_some() {
+            self.error(format!("[{here}] mux-pages: {} has no multiplexor", m.name));
+        }
+        let mut line = MessageLine {
+            name: m.name.clone(),
+            id: id.id,
+            extended: id.extended,
+            fd,
+            send,
+            dlc: id.len,
+            rate_hz: None,
+            cycle: String::new(),
+            signals: lines,
+        };
+        let dbc_cycle = self
+            .dbc
+            .message_attribute(m.id, "GenMsgCycleTime")
+            .or_else(|| self.dbc.attribute_default("GenMsgCycleTime"))
+            .and_then(number);
+        if send {
+            let cycle = match self.cycle(&here, e, dbc_cycle, &m.name) {
+                Some(c) => c,
+                None => return,
+            };
+            let period_s = 1.0 / self.ctx.rate_hz;
+            (line.rate_hz, line.cycle) = match cycle {
+                Cycle::Every(n) => (
+                    Some(1.0 / (n as f64 * period_s)),
+                    format!("{} ms", short(n as f64 * period_s * 1e3)),
+                ),
+                Cycle::OnChange { min_ticks } => (
+                    Some(1.0 / (min_ticks as f64 * period_s)),
+                    format!("on change, at most every {} ms", short(min_ticks as f64 * period_s * 1e3)),
+                ),
+            };
+            self.out.plan.tx.push(TxMessage::new(
+                id, cycle, template, tx_signals, counter, checksum, mux,
+            ));
+        } else {
+            let cycle_ms = match e.cycle {
+                Some(CycleOption::Ms(ms)) => Some(ms),
+                Some(CycleOption::OnChange) => None,
+                None => dbc_cycle.filter(|ms| *ms > 0.0),
+            };
+            line.rate_hz = cycle_ms.filter(|ms| *ms > 0.0).map(|ms| 1e3 / ms);
+            line.cycle = match cycle_ms {
+                Some(ms) => format!("{} ms (the sender's)", short(ms)),
+                None => "event (not in the load)".into(),
+            };
+            self.out
+                .plan
+                .rx
+                .push(RxMessage::new(id, cycle_ms, rx_signals, counter, checksum, mux));
+        }
+        if fd {
+            self.out.plan.fd = true;
+        }
+        self.out.messages.push(line);
+    }
+
+    /// A sent message's cycle in ticks: the mapping's, else the DBC's GenMsgCycleTime, else
+    /// the fallback; an error (and None) when none or it is not a whole number of ticks.
+    fn cycle(&mut self, here: &str, e: &MessageEntry, dbc_ms: Option<f64>, name: &str) -> Option<Cycle> {
+        let period_ms = 1e3 / self.ctx.rate_hz;
+        let ticks = |ms: f64, what: &str| -> Result<u64, String> {
+            if !(ms.is_finite() && ms > 0.0) {
+                return Err(format!("[{here}] {what}: a cycle of {ms} ms; it must be greater than 0"));
+            }
+            let n = ms / period_ms;
+            if (n - n.round()).abs() > 1e-6 * n.max(1.0) || n.round() < 1.0 || n > 1e9 {
+                return Err(format!(
+                    "[{here}] {what}: {ms} ms is not a whole number of ticks of {} ms (realtime.rate-hz)",
+                    short(period_ms)
+                ));
+            }
+            Ok(n.round() as u64)
+        };
+        let result = match e.cycle {
+            Some(CycleOption::Ms(ms)) => ticks(ms, "cycle-ms").map(Cycle::Every),
+            Some(CycleOption::OnChange) => match e.min_gap_ms {
+                Some(ms) => ticks(ms, "min-gap-ms").map(|min_ticks| Cycle::OnChange { min_ticks }),
+                None => Ok(Cycle::OnChange { min_ticks: 1 }),
+            },
+            None => match (dbc_ms, self.ctx.fallback_cycles_ms.get(name)) {
+                (_, Some(&ms)) => ticks(ms, "can rate").map(Cycle::Every),
+                (Some(ms), None) => ticks(ms, "GenMsgCycleTime").map(Cycle::Every),
+                (None, None) => Err(format!(
+                    "[{here}]: no cycle: the DBC gives no GenMsgCycleTime; set cycle-ms (or \"on-change\")"
+                )),
+            },
+        };
+        match result {
+            Ok(c) => Some(c),
+            Err(err) => {
+                self.error(err);
+                None
+            }
+        }
+    }
+
+    /// Signals of one message sharing bits (in the same multiplexor page, or unmultiplexed).
+    fn overlaps(&mut self, m: &Message, here: &str) {
+        let payload = m.size as usize;
+        let placed: Vec<(&Signal, Vec<i64>)> = m
+            .signals
+            .iter()
+            .filter_map(|s| {
+                SignalCodec::compile(s, None, payload.max(MAX_DATA))
+                    .ok()
+                    .map(|c| (s, c.positions()))
+            })
+            .collect();
+        for (i, (a, pa)) in placed.iter().enumerate() {
+            for (b, pb) in &placed[i + 1..] {
+                let (x, y) = (page_of(a), page_of(b));
+                if x.is_some() && y.is_some() && x != y {
+                    continue;
+                }
+                if let Some(bit) = pa.iter().find(|p| pb.contains(p)) {
+                    self.error(format!(
+                        "[{here}]: signals {} and {} of {} overlap (bit {bit})",
+                        a.name, b.name, m.name
+                    ));
+                }
+            }
+        }
+    }
+
+    /// Warnings: a signal that cannot hold the quantity's range, or is coarser than it needs.
+    fn fit(&mut self, at: &str, q: Sent, codec: &SignalCodec, scale: f64) {
+        let c = self.ctx;
+        let (lo, hi, fine) = match q {
+            Sent::RollerSpeed | Sent::RollerSetpoint => (0.0, c.max_speed_m_s, 1e-3),
+            Sent::LaserY => (-c.laser_range_m, c.laser_range_m, c.laser_resolution_m),
+            Sent::TrueY => (-c.laser_range_m, c.laser_range_m, 1e-7),
+            Sent::RollerAngle => (0.0, std::f64::consts::TAU, 1e-3),
+            Sent::SimTime => (0.0, 3600.0, 1e-3),
+            _ => return,
+        };
+        let (slo, shi) = codec
+            .range
+            .or(codec.representable())
+            .unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+        let (qlo, qhi) = (lo * scale, hi * scale);
+        if slo > qlo.min(qhi) + 1e-12 * qlo.abs() || shi < qlo.max(qhi) - 1e-12 * qhi.abs() {
+            self.out.warnings.push(format!(
+                "{at}: too narrow: it holds {}..{} and {} spans {}..{} {}",
+                short(slo / scale),
+                short(shi / scale),
+                Binding::Sent(q).name(),
+                short(lo),
+                short(hi),
+                Binding::Sent(q).dimension().si()
+            ));
+        }
+        let step = codec.resolution() / scale.abs();
+        if step > fine * (1.0 + 1e-9) {
+            self.out.warnings.push(format!(
+                "{at}: too coarse: one step is {} {} and {} resolves {}",
+                short(step),
+                Binding::Sent(q).dimension().si(),
+                Binding::Sent(q).name(),
+                short(fine)
+            ));
+        }
+    }
+
+    fn filters(&mut self) {
+        const EFF: u32 = 0x8000_0000;
+        const EFF_MASK: u32 = 0x1FFF_FFFF;
+        let plan = &mut self.out.plan;
+        plan.filters = match self.ctx.listen_block {
+            Some(block) => vec![block],
+            None => plan
+                .rx
+                .iter()
+                .map(|m| match m.identity.extended {
+                    true => (m.identity.id | EFF, EFF_MASK | EFF),
+                    false => (m.identity.id, 0x7FF | EFF),
+                })
+                .collect(),
+        };
+    }
+}
+
+fn label(unit: &str) -> &str {
+    if unit.is_empty() { "value" } else { unit }
+}
+
+/// A number in the shortest form that reads back the same.
+pub fn short(x: f64) -> String {
+    let s = format!("{x}");
+    if s.len() <= 12 {
+        return s;
+    }
+    if (1e-3..1e7).contains(&x.abs()) {
+        let fixed = format!("{x:.7}");
+        fixed.trim_end_matches('0').trim_end_matches('.').to_owned()
+    } else {
+        format!("{x:.6e}")
+    }
+}

@@ -1,0 +1,127 @@
+//! The firmware's side of a plan: command frames encoded as the device under test would send
+//! them (for `rig-probe send` and the tests). Not on the real-time path.
+
+use super::quantity::{Binding, Received};
+use super::{CanPlan, RxMessage};
+use crate::can::frame::RawFrame;
+use crate::rig::{Command, Rotor};
+
+/// The quantities a command sets.
+pub fn quantities(c: &Command) -> Vec<(Received, f64)> {
+    match *c {
+        Command::SetSpeed { speed_m_s } => vec![(Received::Speed, speed_m_s)],
+        Command::Gimbal { locked, rotor } => {
+            let mut v = vec![(Received::Clamp, f64::from(u8::from(locked)))];
+            match rotor {
+                Some(Rotor::Passive) => v.push((Received::RotorMode, 0.0)),
+                Some(Rotor::Driven { rotor_rad_s }) => {
+                    v.push((Received::RotorMode, 1.0));
+                    v.push((Received::RotorSpeed, rotor_rad_s));
+                }
+                None => {}
+            }
+            v
+        }
+        Command::Kick { y_m, psi_rad } => vec![(Received::KickY, y_m), (Received::KickPsi, psi_rad)],
+        Command::Reset => vec![(Received::Reset, f64::NAN)],
+    }
+}
+
+/// Values a frame gets for bound quantities the command does not set.
+fn default_of(q: Received) -> Option<f64> {
+    match q {
+        Received::RotorMode | Received::RotorSpeed | Received::KickY | Received::KickPsi => Some(0.0),
+        _ => None,
+    }
+}
+
+/// The frames that carry `values` (SI units), each with rolling counter `counter` and its
+/// checksum. `with` gives the other quantities of the same messages; one missing is an error
+/// that names it.
+pub fn frames(
+    plan: &CanPlan,
+    values: &[(Received, f64)],
+    with: &[(Received, f64)],
+    counter: u64,
+) -> Result<Vec<RawFrame>, String> {
+    let mut out: Vec<(usize, Option<u64>, Vec<(Received, f64)>)> = Vec::new();
+    for &(q, v) in values {
+        let found = plan.rx.iter().enumerate().find_map(|(i, m)| {
+            m.signals.iter().find(|s| s.quantity == q).map(|s| (i, s.page))
+        });
+        let Some((i, page)) = found else {
+            // A rotor mode or a psi kick the DBC has no signal for is simply not sent.
+            if default_of(q).is_some() && q != Received::KickY {
+                continue;
+            }
+            return Err(format!("the mapping binds no signal to `{}`", Binding::Received(q).name()));
+        };
+        match out.iter_mut().find(|(j, p, _)| *j == i && (p.is_none() || page.is_none() || *p == page)) {
+            Some(entry) => {
+                entry.1 = entry.1.or(page);
+                entry.2.push((q, v));
+            }
+            None => out.push((i, page, vec![(q, v)])),
+        }
+    }
+    out.into_iter()
+        .map(|(i, page, vals)| encode(&plan.rx[i], page, &vals, with, counter))
+        .collect()
+}
+
+fn encode(
+    m: &RxMessage,
+    page: Option<u64>,
+    values: &[(Received, f64)],
+    with: &[(Received, f64)],
+    counter: u64,
+) -> Result<RawFrame, String> {
+    let id = &m.identity;
+    let mut f = RawFrame {
+        id: id.id,
+        extended: id.extended,
+        fd: id.fd,
+        len: id.len,
+        ..RawFrame::default()
+    };
+    let page = page.or_else(|| m.mux.as_ref().map(|x| x.pages[0]));
+    if let (Some(x), Some(p)) = (&m.mux, page) {
+        x.codec.put_raw_bits(&mut f.data, p);
+    }
+    for s in &m.signals {
+        if s.page.is_some() && s.page != page {
+            continue;
+        }
+        let given = values.iter().chain(with).find(|(q, _)| *q == s.quantity).map(|x| x.1);
+        let si = match given.or_else(|| default_of(s.quantity)) {
+            Some(v) => v,
+            None => {
+                return Err(format!(
+                    "{}.{} also carries `{}`: give its value (rig-probe send --with {}=VALUE)",
+                    id.name,
+                    s.name,
+                    Binding::Received(s.quantity).name(),
+                    Binding::Received(s.quantity).name()
+                ));
+            }
+        };
+        let raw_value = match (s.quantity, s.equals) {
+            (Received::Reset, Some(e)) => e,
+            (Received::Reset, None) => 1.0,
+            _ => si * s.scale,
+        };
+        if s.codec.encode(&mut f.data, raw_value) {
+            return Err(format!(
+                "{}.{}: {raw_value} lies outside the signal's range",
+                id.name, s.name
+            ));
+        }
+    }
+    if let Some(c) = &m.counter {
+        c.put_raw_bits(&mut f.data, counter);
+    }
+    if let Some(c) = m.checksum {
+        f.data[c.byte] = c.kind.of_except(f.payload(), c.byte);
+    }
+    Ok(f)
+}

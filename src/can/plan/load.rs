@@ -1,0 +1,96 @@
+//! The plan of a configuration: its DBC and mapping read, parsed and compiled.
+
+use super::compile::{Compiled, Context, compile};
+use super::mapping::Mapping;
+use crate::config::{MapSource, RigConfig};
+use std::collections::BTreeMap;
+
+/// rig-sim's own DBC and its mapping, built in (used when the config names no DBC).
+pub const RIG_DBC: &str = include_str!("../../../config/rig.dbc");
+pub const RIG_MAP: &str = include_str!("../../../config/rig-map.toml");
+
+/// The standard IDs the default plan listens to: the command block 0x200-0x20F (IDs in it
+/// the DBC does not define are rejected as unknown).
+pub const COMMAND_BLOCK: (u32, u32) = (0x200, 0x7F0 | 0x8000_0000);
+
+/// A DBC's text parsed; a parse error names the file, line and column.
+pub fn parse_dbc(text: &str, origin: &str) -> Result<can_dbc::Dbc, String> {
+    can_dbc::Dbc::try_from(text).map_err(|e| match e {
+        can_dbc::DbcError::Pest(p) => {
+            let (line, col) = match p.line_col {
+                pest::error::LineColLocation::Pos(lc) => lc,
+                pest::error::LineColLocation::Span(lc, _) => lc,
+            };
+            let text_line = text.lines().nth(line.saturating_sub(1)).unwrap_or("");
+            format!("{origin}:{line}:{col}: not a valid DBC line: `{}`", text_line.trim())
+        }
+        other => format!("{origin}: invalid DBC: {other}"),
+    })
+}
+
+/// Compiles the configuration's CAN plan (errors are in the result, not raised: `can check`
+/// prints them all; the daemon refuses to start with any).
+pub fn load(c: &RigConfig) -> Result<Compiled, String> {
+    let n = &c.can;
+    let (dbc_text, origin, default) = match &n.dbc {
+        None => (RIG_DBC.to_owned(), "config/rig.dbc (built in)".to_owned(), true),
+        Some(p) => (
+            std::fs::read_to_string(p)
+                .map_err(|e| format!("cannot read the DBC {}: {e}", p.display()))?,
+            p.display().to_string(),
+            false,
+        ),
+    };
+    let dbc = parse_dbc(&dbc_text, &origin)?;
+    let mapping = match (&n.map, default) {
+        (Some(MapSource::File(p)), _) => {
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| format!("cannot read the mapping {}: {e}", p.display()))?;
+            Mapping::parse(&text, &p.display().to_string())?
+        }
+        (Some(MapSource::Inline(t)), _) => {
+            Mapping::from_value(toml::Value::Table(t.clone()), "[can.map]")?
+        }
+        (None, true) => Mapping::parse(RIG_MAP, "config/rig-map.toml (built in)")?,
+        (None, false) => {
+            return Err(format!(
+                "can.dbc = {origin} needs a mapping: `map = \"FILE.toml\"` or a [can.map] table (docs/dbc.md)"
+            ));
+        }
+    };
+    let mut fallback = BTreeMap::new();
+    if default && n.map.is_none() {
+        for (name, hz) in [
+            ("ENCODER", n.encoder_rate_hz),
+            ("LASER", n.laser_rate_hz),
+            ("GIMBAL", n.gimbal_rate_hz),
+            ("STATUS", n.status_rate_hz),
+        ] {
+            fallback.insert(name.to_owned(), 1e3 / hz);
+        }
+    }
+    let ctx = Context {
+        rate_hz: c.realtime.rate_hz,
+        max_speed_m_s: c.roller.max_speed_m_s,
+        laser_range_m: c.laser.range_m,
+        laser_resolution_m: c.laser.resolution_m,
+        fallback_cycles_ms: fallback,
+        listen_block: default.then_some(COMMAND_BLOCK),
+    };
+    let mut compiled = compile(&dbc, &origin, &mapping, &ctx);
+    let load = super::check::bus_load(&compiled.messages, n.bitrate, n.data_bitrate);
+    if load.share > 1.0 {
+        compiled.errors.push(format!(
+            "bus load {:.1} % at {} bit/s: more than the bus carries",
+            load.share * 100.0,
+            n.bitrate
+        ));
+    } else if load.share > 0.7 {
+        compiled.warnings.push(format!(
+            "bus load {:.1} % at {} bit/s: above 70 %",
+            load.share * 100.0,
+            n.bitrate
+        ));
+    }
+    Ok(compiled)
+}
