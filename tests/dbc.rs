@@ -85,13 +85,18 @@ fn extract(s: &Signal, data: &[u8; 8]) -> f64 {
 /// Every signal of `frame`, decoded with can-dbc's layouts and [`extract`].
 fn decode(dbc: &HashMap<u32, Frame>, frame: &RawFrame) -> (String, HashMap<String, f64>) {
     let m = dbc
-        .get(&u32::from(frame.id))
+        .get(&frame.id)
         .unwrap_or_else(|| panic!("0x{:03X} is not in rig.dbc", frame.id));
     assert_eq!(m.dlc, u64::from(frame.len), "{} DLC", m.name);
     let values = m
         .signals
         .iter()
-        .map(|s| (s.name.clone(), extract(s, &frame.data)))
+        .map(|s| {
+            (
+                s.name.clone(),
+                extract(s, frame.data[..8].try_into().unwrap()),
+            )
+        })
         .collect();
     (m.name.clone(), values)
 }
@@ -187,7 +192,7 @@ fn the_daq_side_dbc_decoder_agrees_with_the_tests_own() {
         frames::status(&r, &info, 2),
     ] {
         let (name, expected) = decode(&ours, &f);
-        let layout = &theirs[&u32::from(f.id)];
+        let layout = &theirs[&f.id];
         assert_eq!(layout.name, name);
         assert_eq!(layout.decode(&f.data), expected, "{name}");
     }

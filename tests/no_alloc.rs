@@ -79,18 +79,22 @@ mod daemon_loop {
     //! frames out through the lock-free queues, the plant, the sensors and the histograms;
     //! with config/scenarios/every-fault.toml playing (every fault kind, ramps, conicity
     //! changes), `ctl` requests answered (the lateral excitation switched on and off among
-    //! them), every sensor model on, and `--record` taking every frame and sample.
+    //! them), every sensor model on, and `--record` taking every frame and sample; once with
+    //! rig-sim's own DBC and once with a firmware team's (tests/data/firmware.dbc: Motorola
+    //! signals, CRC-8 and XOR checksums, counters, multiplexed and CAN FD messages), fed good
+    //! command frames and bad ones of every kind the plan rejects.
     use super::{ALLOCATIONS, watch};
-    use rig_sim::can::frames::command;
+    use rig_sim::can::RawFrame;
+    use rig_sim::can::Reject;
     use rig_sim::can::io::CanLink;
+    use rig_sim::can::plan::quantity::Received;
+    use rig_sim::can::plan::{CanPlan, firmware};
     use rig_sim::config::{Decoding, GimbalSensorModel, OutOfRange, RigConfig};
     use rig_sim::ctl::link::CtlLink;
     use rig_sim::daemon::limits;
     use rig_sim::daemon::player::Player;
     use rig_sim::daemon::stats::{self, StatsLink, StatsOptions};
-    use rig_sim::daemon::tick::{
-        FrameDividers, LoopSettings, Observer, Ports, SampleSink, TickLoop,
-    };
+    use rig_sim::daemon::tick::{LoopSettings, Observer, Ports, SampleSink, TickLoop};
     use rig_sim::ipc::handoff::Handoff;
     use rig_sim::ipc::publisher::SamplePublisher;
     use rig_sim::ipc::{self, CommandMessage};
@@ -117,7 +121,11 @@ mod daemon_loop {
         peer: Option<i32>,
         frames_written: u64,
         commands: &'a ipc::CommandPublisher,
-        counter: u8,
+        counter: u64,
+        /// The plan's received messages, to encode command frames as the firmware would.
+        plan: CanPlan,
+        /// The firmware DBC: also bad frames of every kind.
+        dut: bool,
         ctl: &'a CtlLink,
         requests: [Request; 5],
         replies: u64,
@@ -125,6 +133,45 @@ mod daemon_loop {
         pool_before: usize,
         /// Watched ticks after which the pool held more or less than before them.
         pool_changed: Vec<(u64, usize, usize)>,
+    }
+
+    impl Feeder<'_> {
+        /// A wrong checksum, a repeated counter, a multiplexor page the mapping does not
+        /// accept, a classic frame where the DBC has CAN FD; and good rotor-mode and kick
+        /// frames (multiplexed, XOR; CAN FD, CRC-8).
+        fn bad_and_other_frames(&mut self, good: &RawFrame, ticks: u64) {
+            let mut wrong_crc = *good;
+            wrong_crc.data[0] ^= 0x40;
+            let stale = *good;
+            let mode = [(Received::RotorMode, 0.0)];
+            let [mode_frame] = firmware::frames(&self.plan, &mode, &[], self.counter).unwrap()[..]
+            else {
+                panic!("one MODE_CMD frame")
+            };
+            // Page 2 under a fresh counter, its XOR checksum (byte 7) made right again.
+            let [mut bad_mux] =
+                firmware::frames(&self.plan, &mode, &[], self.counter + 8).unwrap()[..]
+            else {
+                panic!("one MODE_CMD frame")
+            };
+            bad_mux.data[0] = 2;
+            bad_mux.data[7] ^= 2;
+            let kick = Command::Kick {
+                y_m: 1e-4,
+                psi_rad: -2e-4,
+            };
+            let [kick_frame] =
+                firmware::frames(&self.plan, &firmware::quantities(&kick), &[], ticks).unwrap()[..]
+            else {
+                panic!("one KICK_FD frame")
+            };
+            let mut classic = kick_frame;
+            classic.fd = false;
+            classic.len = 8;
+            for f in [wrong_crc, stale, mode_frame, bad_mux, kick_frame, classic] {
+                assert!(self.can.inject_received(f));
+            }
+        }
     }
 
     impl Observer for Feeder<'_> {
@@ -156,8 +203,17 @@ mod daemon_loop {
                 let c = Command::SetSpeed {
                     speed_m_s: (ticks % 600) as f64 / 100.0,
                 };
-                self.counter = (self.counter + 1) & 0xF;
-                assert!(self.can.inject_received(command::encode(&c, self.counter)));
+                self.counter += 1;
+                let with = [(Received::Clamp, 0.0)];
+                let frames =
+                    firmware::frames(&self.plan, &firmware::quantities(&c), &with, self.counter)
+                        .unwrap();
+                for f in &frames {
+                    assert!(self.can.inject_received(*f));
+                }
+                if self.dut {
+                    self.bad_and_other_frames(&frames[0], ticks);
+                }
                 let kick = Command::Kick {
                     y_m: 1e-4,
                     psi_rad: 0.0,
@@ -181,7 +237,8 @@ mod daemon_loop {
     #[test]
     fn a_daemon_tick_allocates_nothing() {
         rt_alloc::set_up(1 << 20).unwrap();
-        watched_run(&CanLink::unconnected(1024), None, false, "queue");
+        watched_run(&CanLink::unconnected(1024), None, false, "queue", false);
+        watched_run(&CanLink::unconnected(1024), None, false, "dut", true);
         let (ours, peer) = std::os::unix::net::UnixDatagram::pair().unwrap();
         peer.set_nonblocking(true).unwrap();
         let written = watched_run(
@@ -189,9 +246,10 @@ mod daemon_loop {
             Some(std::os::fd::AsRawFd::as_raw_fd(&peer)),
             false,
             "direct",
+            false,
         );
         assert!(written > TICKS, "{written} frames written by the loop");
-        watched_run(&CanLink::unconnected(1024), None, true, "handoff");
+        watched_run(&CanLink::unconnected(1024), None, true, "handoff", false);
     }
 
     /// Every sensor model on: x4 quadrature with the index and a random start, the laser's
@@ -214,8 +272,26 @@ mod daemon_loop {
     /// One watched run of the whole loop on `can`, publishing itself or (`handoff`) through
     /// the lockstep publisher thread; returns the frames the loop wrote on its own socket
     /// (`peer`'s end).
-    fn watched_run(can: &CanLink, peer: Option<i32>, handoff: bool, tag: &str) -> u64 {
-        let config = every_sensor_option();
+    fn watched_run(can: &CanLink, peer: Option<i32>, handoff: bool, tag: &str, dut: bool) -> u64 {
+        let mut config = every_sensor_option();
+        let mut scenario_text = include_str!("../config/scenarios/every-fault.toml").to_owned();
+        if dut {
+            let data = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/");
+            config.can.dbc = Some(format!("{data}firmware.dbc").into());
+            config.can.map = Some(rig_sim::config::MapSource::File(
+                format!("{data}firmware-map.toml").into(),
+            ));
+            for (ours, theirs) in [
+                ("\"LASER\"", "\"WHEELSET_STATE\""),
+                ("\"ENCODER\"", "\"ROLLER\""),
+                ("\"GIMBAL\"", "\"TRUTH_FD\""),
+            ] {
+                scenario_text = scenario_text.replace(ours, theirs);
+            }
+        }
+        let compiled = rig_sim::can::plan::load::load(&config).unwrap();
+        assert!(compiled.errors.is_empty(), "{:?}", compiled.errors);
+        let can_plan = compiled.plan;
         let model = RigModel::default();
         let setup = config.gimbal.setup();
         let plan = substep_plan(&config, &model, setup, 0.0).unwrap();
@@ -240,12 +316,6 @@ mod daemon_loop {
             period_ns: 1_000_000,
             max_catch_up_steps: 10,
             max_ticks: Some(TICKS),
-            dividers: FrameDividers {
-                encoder: 1,
-                laser: 1,
-                gimbal: 10,
-                status: 100,
-            },
             limits: CommandLimits {
                 max_speed_m_s: 6.0,
                 max_rotor_rad_s: 300.0,
@@ -253,12 +323,7 @@ mod daemon_loop {
             },
         };
         let limits = limits(&config);
-        let every_fault = scenario::parse(
-            include_str!("../config/scenarios/every-fault.toml"),
-            "every-fault.toml",
-            &limits,
-        )
-        .unwrap();
+        let every_fault = scenario::parse(&scenario_text, "every-fault.toml", &limits).unwrap();
         let player = Player::new(
             Timeline::new(every_fault.actions.clone()),
             every_fault.seed,
@@ -312,13 +377,15 @@ mod daemon_loop {
             stats: Some(&stats_link),
         };
         let clock = Clock::start(ClockKind::Virtual { time_scale: 0.0 });
-        let mut lp = TickLoop::new(rig, clock, settings, ports, &stop, player);
+        let mut lp = TickLoop::new(rig, clock, settings, ports, &stop, player, can_plan.clone());
         let mut feeder = Feeder {
             can,
             peer,
             frames_written: 0,
             commands: &commands,
             counter: 0,
+            plan: can_plan,
+            dut,
             ctl: &ctl,
             requests,
             replies: 0,
@@ -347,6 +414,7 @@ mod daemon_loop {
         drop(guard);
         let counters = lp.counters;
         let faults = lp.player.counts;
+        let ran_plan = std::mem::take(&mut lp.plan);
         drop(lp);
         // The statistics thread publishes beside the loop: wait for a message (a count).
         let waited = std::time::Instant::now();
@@ -387,12 +455,35 @@ mod daemon_loop {
 
         // The loop really did its work while watched.
         assert_eq!(counters.ticks, TICKS);
-        assert_eq!(
-            counters.commands_applied,
-            2 * (TICKS / 100) - 2 - faults.received_while_bus_off,
-            "{counters:?}"
-        );
-        assert_eq!(counters.rejected_can(), 0);
+        if dut {
+            // Every message went out (both multiplexor pages), every command message was
+            // applied, and every kind of bad frame was rejected for its own reason.
+            for m in &ran_plan.tx {
+                assert!(m.encoded > 0, "{} never sent", m.identity.name);
+            }
+            for m in &ran_plan.rx {
+                assert!(m.applied > 0, "{}: {:?}", m.identity.name, m.rejected);
+            }
+            for r in [
+                Reject::BadChecksum,
+                Reject::StaleCounter,
+                Reject::BadMux,
+                Reject::WrongDlc,
+            ] {
+                assert!(
+                    counters.commands_rejected_can[r as usize] > 0,
+                    "{}: {counters:?}",
+                    r.name()
+                );
+            }
+        } else {
+            assert_eq!(
+                counters.commands_applied,
+                2 * (TICKS / 100) - 2 - faults.received_while_bus_off,
+                "{counters:?}"
+            );
+            assert_eq!(counters.rejected_can(), 0);
+        }
         // The scenario, its faults, ctl and the recorder did their work too.
         assert_eq!(faults.scenario_actions, every_fault.actions.len() as u64);
         assert!(faults.ctl_actions >= 20, "{faults:?}");

@@ -240,7 +240,10 @@ impl SignalCodec {
             Raw::Float | Raw::Double => None,
             _ => {
                 let (lo, hi) = self.raw_limits();
-                let (a, b) = (lo * self.factor + self.offset, hi * self.factor + self.offset);
+                let (a, b) = (
+                    lo * self.factor + self.offset,
+                    hi * self.factor + self.offset,
+                );
                 Some((a.min(b), a.max(b)))
             }
         }

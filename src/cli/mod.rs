@@ -81,7 +81,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 fn can_check(a: &args::CanCheckArgs) -> anyhow::Result<()> {
     let config = RigConfig::load_or_default(a.config.as_deref())?;
     let compiled = crate::can::plan::load::load(&config).map_err(anyhow::Error::msg)?;
-    let text = crate::can::plan::check::text(&compiled, config.can.bitrate, config.can.data_bitrate);
+    let text =
+        crate::can::plan::check::text(&compiled, config.can.bitrate, config.can.data_bitrate);
     let mut out = output::create(std::path::Path::new("-"))?;
     out.write_all(text.as_bytes())?;
     out.flush()?;

@@ -9,10 +9,9 @@ mod schema;
 mod validate;
 
 pub use schema::{
-    CanConfig,
-    AnalysisConfig, Decoding, DistributionKind, GimbalConfig, GimbalSensorConfig,
-    GimbalSensorModel, LaserConfig, MapSource, ModelConfig, OutOfRange, ParameterDistribution, RealtimeConfig,
-    RigConfig, RollerConfig, UncertaintyConfig,
+    AnalysisConfig, CanConfig, Decoding, DistributionKind, GimbalConfig, GimbalSensorConfig,
+    GimbalSensorModel, LaserConfig, MapSource, ModelConfig, OutOfRange, ParameterDistribution,
+    RealtimeConfig, RigConfig, RollerConfig, UncertaintyConfig,
 };
 pub use validate::check_values as validate_values;
 

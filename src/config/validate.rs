@@ -245,7 +245,11 @@ pub fn check_values(c: &RigConfig) -> Result<(), Violation> {
             range(0.01, 1e5, "Hz"),
         ),
         ("can.bitrate", n.bitrate, range(1e4, 1e6, "bit/s")),
-        ("can.data-bitrate", n.data_bitrate, range(1e4, 1.6e7, "bit/s")),
+        (
+            "can.data-bitrate",
+            n.data_bitrate,
+            range(1e4, 1.6e7, "bit/s"),
+        ),
         (
             "can.tx-queue-frames",
             n.tx_queue_frames as f64,

@@ -28,6 +28,8 @@ pub struct ServerOptions {
     pub instance: String,
     pub limits: Limits,
     pub check_conicity: ConicityCheck,
+    /// The names of the messages the daemon sends (bus fault targets), upper case.
+    pub sent_frames: Vec<crate::faults::Name>,
 }
 
 /// Starts the control thread and waits until its server exists.
@@ -84,6 +86,25 @@ fn answer(
         Ok(r) => r,
         Err(e) => return ControlResponse::new(status::BAD_REQUEST, &format!("`{line}`: {e}")),
     };
+    if let Request::Act(Action::FaultOn {
+        fault:
+            crate::faults::Fault::Bus {
+                frame: crate::faults::FrameSel::Named(n),
+                ..
+            },
+        ..
+    }) = request
+        && !o.sent_frames.contains(&n)
+    {
+        let names: Vec<&str> = o.sent_frames.iter().map(|n| n.as_str()).collect();
+        return ControlResponse::new(
+            status::BAD_REQUEST,
+            &format!(
+                "`{line}`: no sent message {n} in the DBC: one of {} or all",
+                names.join(", ")
+            ),
+        );
+    }
     if let Request::Act(Action::Conicity(c)) = request
         && let Err(e) = (o.check_conicity)(c)
     {

@@ -268,6 +268,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         ServerOptions {
             instance: opts.instance.clone(),
             limits,
+            sent_frames: can_plan.tx.iter().map(|m| m.identity.key).collect(),
             check_conicity: plan::conicity_check(
                 c,
                 &opts.model,

@@ -338,9 +338,9 @@ impl<'a> TickLoop<'a> {
                             ..
                         },
                     ..
-                }) if !self.plan.has_sent(&n) => {
-                    Err("no message of that name among the frames the daemon sends (see `rig-sim can check`)")
-                }
+                }) if !self.plan.has_sent(&n) => Err(
+                    "no message of that name among the frames the daemon sends (see `rig-sim can check`)",
+                ),
                 Request::Act(a) => {
                     self.player.counts.ctl_actions += 1;
                     self.player.act(&a, self.counters.ticks, &mut self.rig)

@@ -128,7 +128,9 @@ impl FrameSel {
             return Some(Self::All);
         }
         let identifier = s.len() <= Name::MAX
-            && s.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            && s.chars()
+                .next()
+                .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
             && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
         identifier.then(|| Self::Named(Name::frame(s)))
     }

@@ -92,13 +92,21 @@ pub fn parse_line(line: &str) -> Result<Option<LogFrame>, String> {
     let extended = match id.len() {
         3 => false,
         8 => true,
-        _ => return Err(format!("bad CAN ID `{id}`: 3 hex digits (standard) or 8 (extended)")),
+        _ => {
+            return Err(format!(
+                "bad CAN ID `{id}`: 3 hex digits (standard) or 8 (extended)"
+            ));
+        }
     };
     let id = u32::from_str_radix(id, 16).map_err(|_| format!("bad CAN ID `{id}`"))?;
     let (fd, data) = match data.strip_prefix('#') {
         // ID##<flags><data>: one hex digit of flags.
         Some(rest) if !rest.is_empty() => (true, &rest[1..]),
-        Some(_) => return Err(format!("frame `{frame}`: a CAN FD frame needs its flags digit")),
+        Some(_) => {
+            return Err(format!(
+                "frame `{frame}`: a CAN FD frame needs its flags digit"
+            ));
+        }
         None => (false, data),
     };
     let max_id = if extended { 0x1FFF_FFFF } else { 0x7FF };
@@ -159,12 +167,20 @@ mod tests {
         assert_eq!((f.time_us, f.frame.len, f.direction), (500_000, 1, None));
         let ext = parse_line("(1.0) can0 12345678#00").unwrap().unwrap();
         assert!(ext.frame.extended && ext.frame.id == 0x1234_5678 && !ext.frame.fd);
-        let fd = parse_line("(1.0) can0 18FF0102##1000102030405060708090A0B").unwrap().unwrap();
+        let fd = parse_line("(1.0) can0 18FF0102##1000102030405060708090A0B")
+            .unwrap()
+            .unwrap();
         assert!(fd.frame.fd && fd.frame.len == 12 && fd.frame.data[11] == 0x0B);
         let mut s = String::new();
         write_line(&mut s, 1_000_000, "can0", Direction::Sent, &fd.frame);
-        assert_eq!(s, "(0000000001.000000) can0 18FF0102##0000102030405060708090A0B T\n");
-        assert!(parse_line("(1.0) can0 123##10011").is_err(), "3 bytes is no CAN FD length");
+        assert_eq!(
+            s,
+            "(0000000001.000000) can0 18FF0102##0000102030405060708090A0B T\n"
+        );
+        assert!(
+            parse_line("(1.0) can0 123##1001122334455667788").is_err(),
+            "9 bytes is no CAN FD length"
+        );
         assert!(
             parse_line("1.0 can0 100#00")
                 .unwrap_err()

@@ -71,33 +71,66 @@ fn map(c: &mut Criterion) {
 }
 
 /// One daemon tick without its I/O: motor, plant (5 substeps), encoder, laser (with noise),
-/// and the sample and the four CAN frames encoded.
+/// the sample, and the CAN frames due at that tick encoded by the compiled plan, with rig-sim's
+/// own DBC and with the firmware-style test DBC (tests/data/firmware.dbc: Motorola signals, a
+/// CRC-8, a 64-byte CAN FD frame, a multiplexed one), side by side; and the frames alone.
 fn rig_tick(c: &mut Criterion) {
-    use rig_sim::can::frames;
+    use rig_sim::can::plan::load::load;
+    use rig_sim::can::plan::quantity::Inputs;
     use rig_sim::config::RigConfig;
     use rig_sim::ipc::StateSample;
     use rig_sim::rig::Rig;
     use rig_sim::rig::build::substep_plan;
-    let config = RigConfig::default();
-    let model = config.model(None);
-    let setup = config.gimbal.setup();
-    let plan = substep_plan(&config, &model, setup, 0.0).unwrap();
-    let mut rig = Rig::from_config(&config, model, setup, &plan);
-    rig.run_at(3.0);
-    let mut n = 0_u64;
-    c.bench_function("rig_tick/1khz_sensors_and_frames", |b| {
-        b.iter(|| {
-            n += 1;
-            let r = rig.tick();
-            let sample = StateSample::new(&r, n, 0, 0, false);
-            let f = [
-                frames::encoder(&r, n, 0),
-                frames::laser(&r, n, 0),
-                frames::gimbal(&r, n, 0),
-            ];
-            std::hint::black_box((sample, f))
-        })
-    });
+    fn encode(can: &mut rig_sim::can::plan::CanPlan, sample: &StateSample, n: u64) -> u32 {
+        let x = Inputs {
+            sample,
+            tick: n,
+            rejected: 0,
+            can_dropped: false,
+        };
+        let mut sent = 0_u32;
+        for m in can.tx.iter_mut() {
+            if m.due(n)
+                && let Some(f) = m.encode(&x)
+            {
+                sent += u32::from(f.len);
+            }
+        }
+        sent
+    }
+    let firmware = RigConfig::load(std::path::Path::new("tests/data/firmware.toml")).unwrap();
+    let mut group = c.benchmark_group("rig_tick");
+    for (name, config) in [
+        ("rig_dbc", RigConfig::default()),
+        ("firmware_dbc", firmware),
+    ] {
+        let model = config.model(None);
+        let setup = config.gimbal.setup();
+        let plan = substep_plan(&config, &model, setup, 0.0).unwrap();
+        let mut rig = Rig::from_config(&config, model, setup, &plan);
+        rig.run_at(3.0);
+        let compiled = load(&config).unwrap();
+        assert!(compiled.errors.is_empty(), "{:?}", compiled.errors);
+        let mut can = compiled.plan;
+        let mut n = 0_u64;
+        group.bench_function(BenchmarkId::new("plant_sensors_and_frames", name), |b| {
+            b.iter(|| {
+                n += 1;
+                let r = rig.tick();
+                let sample = StateSample::new(&r, n, 0, 0, false);
+                let bytes = encode(&mut can, &sample, n);
+                std::hint::black_box((sample, bytes))
+            })
+        });
+        let sample = StateSample::new(&rig.tick(), 1, 0, 0, false);
+        group.bench_function(BenchmarkId::new("frames_only", name), |b| {
+            b.iter(|| {
+                n += 1;
+                std::hint::black_box(encode(&mut can, &sample, n))
+            })
+        });
+    }
+    group.finish();
 }
 
 /// The faults' share of a tick: six sensor faults and a drop and a delay fault active, their
@@ -119,14 +152,21 @@ fn faults(c: &mut Criterion) {
             .unwrap();
     }
     let bus = [
-        (FrameSel::parse("LASER").unwrap(), BusFault::Drop { share: 0.3 }),
-        (FrameSel::parse("ENCODER").unwrap(), BusFault::Delay { ticks: 5 }),
+        (
+            FrameSel::parse("LASER").unwrap(),
+            BusFault::Drop { share: 0.3 },
+        ),
+        (
+            FrameSel::parse("ENCODER").unwrap(),
+            BusFault::Delay { ticks: 5 },
+        ),
     ];
     for (i, (frame, fault)) in bus.into_iter().enumerate() {
         busy.start(10 + i as u32, Fault::Bus { frame, fault }, None)
             .unwrap();
     }
     let mut idle = FaultSet::new(1, 1e-6);
+    let keys = ["ENCODER", "LASER", "GIMBAL", "STATUS"].map(rig_sim::faults::Name::frame);
     let mut group = c.benchmark_group("faults_per_tick");
     for (name, set) in [("none_active", &mut idle), ("eight_active", &mut busy)] {
         group.bench_function(name, |b| {
@@ -135,7 +175,7 @@ fn faults(c: &mut Criterion) {
                 if !set.is_empty() {
                     set.apply_sensors(&mut r);
                 }
-                let v = [0, 1, 2, 3].map(|slot| set.bus_verdict(slot));
+                let v = keys.map(|k| set.bus_verdict(&k));
                 std::hint::black_box((r, v))
             })
         });

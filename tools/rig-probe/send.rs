@@ -138,7 +138,9 @@ fn parse_with(w: &str) -> anyhow::Result<(Received, f64)> {
         .split_once('=')
         .ok_or_else(|| anyhow::anyhow!("--with {w}: expected QUANTITY=VALUE"))?;
     let Some(Binding::Received(q)) = Binding::parse(name) else {
-        anyhow::bail!("--with {w}: `{name}` is not a command quantity (command.speed, command.clamp, ...)");
+        anyhow::bail!(
+            "--with {w}: `{name}` is not a command quantity (command.speed, command.clamp, ...)"
+        );
     };
     let v: f64 = value
         .parse()

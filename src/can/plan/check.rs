@@ -72,7 +72,11 @@ pub fn text(c: &Compiled, bitrate: f64, data_bitrate: f64) -> String {
             if m.fd { " bytes" } else { "" },
             m.cycle,
             nominal + data,
-            if m.fd { format!(", {data} at the data rate") } else { String::new() }
+            if m.fd {
+                format!(", {data} at the data rate")
+            } else {
+                String::new()
+            }
         );
         for l in &m.signals {
             let page = l.page.map(|p| format!(" [page {p}]")).unwrap_or_default();
@@ -89,7 +93,11 @@ pub fn text(c: &Compiled, bitrate: f64, data_bitrate: f64) -> String {
         "\nbus load: {:.1} % of {} bit/s{} (worst-case bit stuffing; messages without a cycle not counted)",
         load.share * 100.0,
         short(bitrate),
-        if c.plan.fd { format!(", CAN FD data phase {} bit/s", short(data_bitrate)) } else { String::new() }
+        if c.plan.fd {
+            format!(", CAN FD data phase {} bit/s", short(data_bitrate))
+        } else {
+            String::new()
+        }
     );
     for w in &c.warnings {
         let _ = writeln!(s, "warning: {w}");

@@ -108,8 +108,16 @@ fn bits_text(s: &Signal) -> String {
         "{}|{}@{}{}",
         s.start_bit,
         s.size,
-        if s.byte_order == can_dbc::ByteOrder::LittleEndian { 1 } else { 0 },
-        if s.value_type == can_dbc::ValueType::Signed { '-' } else { '+' }
+        if s.byte_order == can_dbc::ByteOrder::LittleEndian {
+            1
+        } else {
+            0
+        },
+        if s.value_type == can_dbc::ValueType::Signed {
+            '-'
+        } else {
+            '+'
+        }
     )
 }
 
@@ -245,17 +253,24 @@ impl Builder<'_> {
             let scale = match binding {
                 Binding::Counter => {
                     if codec.raw != crate::can::signal::Raw::Unsigned || codec.bits > 32 {
-                        self.error(format!("{at}: a counter is an unsigned integer of 1 to 32 bits"));
+                        self.error(format!(
+                            "{at}: a counter is an unsigned integer of 1 to 32 bits"
+                        ));
                     }
                     counter = Some(*codec);
-                    conversion.push_str(&format!("rolling, wraps at {}", 1_u64 << codec.bits.min(32)));
+                    conversion.push_str(&format!(
+                        "rolling, wraps at {}",
+                        1_u64 << codec.bits.min(32)
+                    ));
                     1.0
                 }
                 Binding::Checksum(kind) => {
                     let positions = codec.positions();
                     let byte = positions[0] / 8;
                     if codec.bits != 8 || positions.iter().any(|p| p / 8 != byte) {
-                        self.error(format!("{at}: a checksum fills one whole byte (8 bits, byte-aligned)"));
+                        self.error(format!(
+                            "{at}: a checksum fills one whole byte (8 bits, byte-aligned)"
+                        ));
                     }
                     checksum = Some(ChecksumSlot {
                         kind,
@@ -269,7 +284,10 @@ impl Builder<'_> {
                     continue;
                 }
                 Binding::Received(_) if send => {
-                    self.error(format!("{at}: `{}` is a command, received, not sent", entry.quantity));
+                    self.error(format!(
+                        "{at}: `{}` is a command, received, not sent",
+                        entry.quantity
+                    ));
                     continue;
                 }
                 _ => {
@@ -338,7 +356,11 @@ impl Builder<'_> {
                     "raw x {} + {}{}",
                     short(s.factor),
                     short(s.offset),
-                    if s.unit.is_empty() { String::new() } else { format!(" {}", s.unit) }
+                    if s.unit.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" {}", s.unit)
+                    }
                 ),
                 conversion,
             });
@@ -356,11 +378,14 @@ impl Builder<'_> {
                 p.dedup();
                 p
             };
-            let pages = e.pages.clone().unwrap_or_else(|| match (bound.is_empty(), all.is_empty()) {
-                (false, _) => bound,
-                (true, false) => all,
-                (true, true) => vec![0],
-            });
+            let pages =
+                e.pages
+                    .clone()
+                    .unwrap_or_else(|| match (bound.is_empty(), all.is_empty()) {
+                        (false, _) => bound,
+                        (true, false) => all,
+                        (true, true) => vec![0],
+                    });
             Mux {
                 codec,
                 signal: s.name.clone(),
@@ -374,7 +399,10 @@ impl Builder<'_> {
             }
             let max = crate::can::bits::low_mask(mx.codec.bits);
             if let Some(p) = mx.pages.iter().find(|p| **p > max) {
-                self.error(format!("[{here}] mux-pages: {p} does not fit {}'s {} bits", mx.signal, mx.codec.bits));
+                self.error(format!(
+                    "[{here}] mux-pages: {p} does not fit {}'s {} bits",
+                    mx.signal, mx.codec.bits
+                ));
             }
         } else if e.pages.is_some() {
             self.error(format!("[{here}] mux-pages: {} has no multiplexor", m.name));
@@ -408,7 +436,10 @@ impl Builder<'_> {
                 ),
                 Cycle::OnChange { min_ticks } => (
                     Some(1.0 / (min_ticks as f64 * period_s)),
-                    format!("on change, at most every {} ms", short(min_ticks as f64 * period_s * 1e3)),
+                    format!(
+                        "on change, at most every {} ms",
+                        short(min_ticks as f64 * period_s * 1e3)
+                    ),
                 ),
             };
             self.out.plan.tx.push(TxMessage::new(
@@ -425,10 +456,9 @@ impl Builder<'_> {
                 Some(ms) => format!("{} ms (the sender's)", short(ms)),
                 None => "event (not in the load)".into(),
             };
-            self.out
-                .plan
-                .rx
-                .push(RxMessage::new(id, cycle_ms, rx_signals, counter, checksum, mux));
+            self.out.plan.rx.push(RxMessage::new(
+                id, cycle_ms, rx_signals, counter, checksum, mux,
+            ));
         }
         if fd {
             self.out.plan.fd = true;
@@ -438,11 +468,19 @@ impl Builder<'_> {
 
     /// A sent message's cycle in ticks: the mapping's, else the DBC's GenMsgCycleTime, else
     /// the fallback; an error (and None) when none or it is not a whole number of ticks.
-    fn cycle(&mut self, here: &str, e: &MessageEntry, dbc_ms: Option<f64>, name: &str) -> Option<Cycle> {
+    fn cycle(
+        &mut self,
+        here: &str,
+        e: &MessageEntry,
+        dbc_ms: Option<f64>,
+        name: &str,
+    ) -> Option<Cycle> {
         let period_ms = 1e3 / self.ctx.rate_hz;
         let ticks = |ms: f64, what: &str| -> Result<u64, String> {
             if !(ms.is_finite() && ms > 0.0) {
-                return Err(format!("[{here}] {what}: a cycle of {ms} ms; it must be greater than 0"));
+                return Err(format!(
+                    "[{here}] {what}: a cycle of {ms} ms; it must be greater than 0"
+                ));
             }
             let n = ms / period_ms;
             if (n - n.round()).abs() > 1e-6 * n.max(1.0) || n.round() < 1.0 || n > 1e9 {

@@ -22,7 +22,9 @@ pub fn quantities(c: &Command) -> Vec<(Received, f64)> {
             }
             v
         }
-        Command::Kick { y_m, psi_rad } => vec![(Received::KickY, y_m), (Received::KickPsi, psi_rad)],
+        Command::Kick { y_m, psi_rad } => {
+            vec![(Received::KickY, y_m), (Received::KickPsi, psi_rad)]
+        }
         Command::Reset => vec![(Received::Reset, f64::NAN)],
     }
 }
@@ -30,7 +32,9 @@ pub fn quantities(c: &Command) -> Vec<(Received, f64)> {
 /// Values a frame gets for bound quantities the command does not set.
 fn default_of(q: Received) -> Option<f64> {
     match q {
-        Received::RotorMode | Received::RotorSpeed | Received::KickY | Received::KickPsi => Some(0.0),
+        Received::RotorMode | Received::RotorSpeed | Received::KickY | Received::KickPsi => {
+            Some(0.0)
+        }
         _ => None,
     }
 }
@@ -44,19 +48,30 @@ pub fn frames(
     with: &[(Received, f64)],
     counter: u64,
 ) -> Result<Vec<RawFrame>, String> {
-    let mut out: Vec<(usize, Option<u64>, Vec<(Received, f64)>)> = Vec::new();
+    // (received message, its multiplexor page, the values it carries)
+    type Group = (usize, Option<u64>, Vec<(Received, f64)>);
+    let mut out: Vec<Group> = Vec::new();
     for &(q, v) in values {
         let found = plan.rx.iter().enumerate().find_map(|(i, m)| {
-            m.signals.iter().find(|s| s.quantity == q).map(|s| (i, s.page))
+            m.signals
+                .iter()
+                .find(|s| s.quantity == q)
+                .map(|s| (i, s.page))
         });
         let Some((i, page)) = found else {
             // A rotor mode or a psi kick the DBC has no signal for is simply not sent.
             if default_of(q).is_some() && q != Received::KickY {
                 continue;
             }
-            return Err(format!("the mapping binds no signal to `{}`", Binding::Received(q).name()));
+            return Err(format!(
+                "the mapping binds no signal to `{}`",
+                Binding::Received(q).name()
+            ));
         };
-        match out.iter_mut().find(|(j, p, _)| *j == i && (p.is_none() || page.is_none() || *p == page)) {
+        match out
+            .iter_mut()
+            .find(|(j, p, _)| *j == i && (p.is_none() || page.is_none() || *p == page))
+        {
             Some(entry) => {
                 entry.1 = entry.1.or(page);
                 entry.2.push((q, v));
@@ -92,7 +107,11 @@ fn encode(
         if s.page.is_some() && s.page != page {
             continue;
         }
-        let given = values.iter().chain(with).find(|(q, _)| *q == s.quantity).map(|x| x.1);
+        let given = values
+            .iter()
+            .chain(with)
+            .find(|(q, _)| *q == s.quantity)
+            .map(|x| x.1);
         let si = match given.or_else(|| default_of(s.quantity)) {
             Some(v) => v,
             None => {

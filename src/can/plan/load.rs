@@ -22,7 +22,10 @@ pub fn parse_dbc(text: &str, origin: &str) -> Result<can_dbc::Dbc, String> {
                 pest::error::LineColLocation::Span(lc, _) => lc,
             };
             let text_line = text.lines().nth(line.saturating_sub(1)).unwrap_or("");
-            format!("{origin}:{line}:{col}: not a valid DBC line: `{}`", text_line.trim())
+            format!(
+                "{origin}:{line}:{col}: not a valid DBC line: `{}`",
+                text_line.trim()
+            )
         }
         other => format!("{origin}: invalid DBC: {other}"),
     })
@@ -33,7 +36,11 @@ pub fn parse_dbc(text: &str, origin: &str) -> Result<can_dbc::Dbc, String> {
 pub fn load(c: &RigConfig) -> Result<Compiled, String> {
     let n = &c.can;
     let (dbc_text, origin, default) = match &n.dbc {
-        None => (RIG_DBC.to_owned(), "config/rig.dbc (built in)".to_owned(), true),
+        None => (
+            RIG_DBC.to_owned(),
+            "config/rig.dbc (built in)".to_owned(),
+            true,
+        ),
         Some(p) => (
             std::fs::read_to_string(p)
                 .map_err(|e| format!("cannot read the DBC {}: {e}", p.display()))?,

@@ -85,9 +85,9 @@ impl Mapping {
         let side = |m: BTreeMap<String, BTreeMap<String, toml::Value>>, dir: &str| {
             m.into_iter()
                 .map(|(name, t)| {
-                    message(t).map(|e| (name.clone(), e)).map_err(|e| {
-                        format!("{origin}: [{dir}.{name}]: {e}")
-                    })
+                    message(t)
+                        .map(|e| (name.clone(), e))
+                        .map_err(|e| format!("{origin}: [{dir}.{name}]: {e}"))
                 })
                 .collect::<Result<BTreeMap<_, _>, _>>()
         };
@@ -110,7 +110,11 @@ fn message(table: BTreeMap<String, toml::Value>) -> Result<MessageEntry, String>
             "cycle-ms" => {
                 e.cycle = Some(match value.as_str() {
                     Some("on-change") => CycleOption::OnChange,
-                    Some(s) => return Err(format!("cycle-ms = \"{s}\": a number of ms or \"on-change\"")),
+                    Some(s) => {
+                        return Err(format!(
+                            "cycle-ms = \"{s}\": a number of ms or \"on-change\""
+                        ));
+                    }
                     None => CycleOption::Ms(number(&value)?),
                 })
             }
@@ -123,7 +127,9 @@ fn message(table: BTreeMap<String, toml::Value>) -> Result<MessageEntry, String>
                             .map(|v| v.as_integer().and_then(|i| u64::try_from(i).ok()))
                             .collect::<Option<Vec<_>>>()
                     })
-                    .ok_or_else(|| format!("mux-pages = {value}: expected a list of multiplexor values"))?;
+                    .ok_or_else(|| {
+                        format!("mux-pages = {value}: expected a list of multiplexor values")
+                    })?;
                 e.pages = Some(pages);
             }
             k if k.contains('-') => {

@@ -109,7 +109,12 @@ impl Binding {
         SENT.iter()
             .find(|q| q.0 == name)
             .map(|q| Self::Sent(q.1))
-            .or_else(|| RECEIVED.iter().find(|q| q.0 == name).map(|q| Self::Received(q.1)))
+            .or_else(|| {
+                RECEIVED
+                    .iter()
+                    .find(|q| q.0 == name)
+                    .map(|q| Self::Received(q.1))
+            })
             .or_else(|| PROTECTION.iter().find(|q| q.0 == name).map(|q| q.1))
     }
 

@@ -188,8 +188,8 @@ fn commands(v: &Values, limits: &CommandLimits, held: &Held) -> Result<Decoded, 
         let rotor = match v.mode {
             None if held.driven => v.rotor.map(|rotor_rad_s| Rotor::Driven { rotor_rad_s }),
             None => None,
-            Some(m) if m == 0.0 => Some(Rotor::Passive),
-            Some(m) if m == 1.0 => {
+            Some(0.0) => Some(Rotor::Passive),
+            Some(1.0) => {
                 let rotor_rad_s = v.rotor.unwrap_or(held.rotor_rad_s);
                 Some(Rotor::Driven { rotor_rad_s })
             }
@@ -205,7 +205,9 @@ fn commands(v: &Values, limits: &CommandLimits, held: &Held) -> Result<Decoded, 
     }
     if v.kick_y.is_some() || v.kick_psi.is_some() {
         let (y_m, psi_rad) = (v.kick_y.unwrap_or(0.0), v.kick_psi.unwrap_or(0.0));
-        if y_m.abs() > limits.max_kick * LIMIT_SLACK || psi_rad.abs() > limits.max_kick * LIMIT_SLACK {
+        if y_m.abs() > limits.max_kick * LIMIT_SLACK
+            || psi_rad.abs() > limits.max_kick * LIMIT_SLACK
+        {
             return Err(Reject::OutOfRange);
         }
         d.commands[2] = Some(Command::Kick { y_m, psi_rad });

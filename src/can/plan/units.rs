@@ -38,7 +38,11 @@ const UNITS: [(&str, Dimension, f64); 11] = [
     ("rad", Dimension::Angle, 1.0),
     ("deg", Dimension::Angle, 180.0 / std::f64::consts::PI),
     ("rad/s", Dimension::AngularSpeed, 1.0),
-    ("rpm", Dimension::AngularSpeed, 60.0 / (2.0 * std::f64::consts::PI)),
+    (
+        "rpm",
+        Dimension::AngularSpeed,
+        60.0 / (2.0 * std::f64::consts::PI),
+    ),
     ("m/s", Dimension::Speed, 1.0),
     ("km/h", Dimension::Speed, 3.6),
     ("s", Dimension::Time, 1.0),
@@ -87,11 +91,22 @@ mod tests {
         assert_eq!(scale(Dimension::Length, "mm"), Ok(1000.0));
         assert_eq!(scale(Dimension::Speed, "km/h"), Ok(3.6));
         // 1 rad/s is 60 / (2 pi) rpm; 1 rad is 57.29... deg.
-        assert!((scale(Dimension::AngularSpeed, "rpm").unwrap() - 9.549_296_585_513_72).abs() < 1e-12);
+        assert!(
+            (scale(Dimension::AngularSpeed, "rpm").unwrap() - 9.549_296_585_513_72).abs() < 1e-12
+        );
         assert!((scale(Dimension::Angle, "deg").unwrap() - 57.295_779_513_082_32).abs() < 1e-12);
         assert_eq!(scale(Dimension::None, "pulses"), Ok(1.0));
-        assert!(matches!(scale(Dimension::Length, "deg"), Err(UnitError::Mismatch { .. })));
-        assert!(matches!(scale(Dimension::Length, "inch"), Err(UnitError::Unknown { .. })));
-        assert!(matches!(scale(Dimension::Length, ""), Err(UnitError::Unknown { .. })));
+        assert!(matches!(
+            scale(Dimension::Length, "deg"),
+            Err(UnitError::Mismatch { .. })
+        ));
+        assert!(matches!(
+            scale(Dimension::Length, "inch"),
+            Err(UnitError::Unknown { .. })
+        ));
+        assert!(matches!(
+            scale(Dimension::Length, ""),
+            Err(UnitError::Unknown { .. })
+        ));
     }
 }

@@ -1,0 +1,451 @@
+//! The CAN plan (a DBC and a mapping compiled): the default one sends today's frames bit for
+//! bit and decides every command frame as the hand-coded decoder does; the firmware-style
+//! test DBC's frames decode in python cantools to the samples they were encoded from
+//! (tools/dut_check.py, which reads none of rig-sim's code); `rig-sim can check` prints the
+//! plan and names every error.
+
+mod common;
+
+use common::{RIG_SIM, output, stderr, temp};
+use rand::{Rng, SeedableRng};
+use rig_sim::can::RawFrame;
+use rig_sim::can::frames::{self, CommandDecoder, StatusInfo};
+use rig_sim::can::plan::load::load;
+use rig_sim::can::plan::quantity::Inputs;
+use rig_sim::can::plan::{CanPlan, Held};
+use rig_sim::config::RigConfig;
+use rig_sim::ipc::StateSample;
+use rig_sim::rig::{CommandLimits, LaserReading, Reading, Rig};
+use std::path::Path;
+
+fn default_plan() -> CanPlan {
+    let compiled = load(&RigConfig::default()).unwrap();
+    assert!(compiled.errors.is_empty() && compiled.warnings.is_empty());
+    compiled.plan
+}
+
+fn random_reading(rng: &mut impl Rng) -> Reading {
+    // Values inside and well outside every signal's range (clipping must match too).
+    let wide = |rng: &mut dyn rand::RngCore, span: f64| (rng.random::<f64>() * 2.0 - 1.0) * span;
+    Reading {
+        sim_time_s: rng.random::<f64>() * 5e6,
+        roller_speed_m_s: wide(rng, 80.0),
+        roller_angle_rad: rng.random::<f64>() * 6.3,
+        encoder_count: rng.random(),
+        laser: LaserReading {
+            y_m: wide(rng, 0.3),
+            counts: 0,
+            out_of_range: rng.random(),
+        },
+        gimbal_xi_rad: wide(rng, 4.0),
+        rotor_rad_s: wide(rng, 400.0),
+        gimbal_locked: rng.random(),
+        rotor_driven: rng.random(),
+        ..Default::default()
+    }
+}
+
+/// The default DBC and mapping against the hand-coded encoders of src/can/frames.rs (which
+/// tests/dbc.rs holds to rig.dbc itself): 20 000 ticks of random readings, every due frame
+/// byte for byte, counters and the 12-bit tick included.
+#[test]
+fn the_default_mapping_sends_todays_frames_bit_for_bit() {
+    let mut plan = default_plan();
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+    let dividers = [1, 1, 10, 100];
+    let mut counters = [0_u8; 4];
+    let mut compared = 0;
+    for tick in 1..=20_000_u64 {
+        let r = random_reading(&mut rng);
+        let overruns = rng.random_range(0..100_000);
+        let info = StatusInfo {
+            overruns,
+            rejected: rng.random_range(0..400),
+            dropped_since_last: rng.random(),
+        };
+        let sample = StateSample::new(&r, tick, 0, overruns, false);
+        let x = Inputs {
+            sample: &sample,
+            tick,
+            rejected: info.rejected,
+            can_dropped: info.dropped_since_last,
+        };
+        let mut expected = Vec::new();
+        for (slot, d) in dividers.iter().enumerate() {
+            if tick.is_multiple_of(*d) {
+                let c = counters[slot];
+                counters[slot] = (c + 1) & 0xF;
+                expected.push(match slot {
+                    0 => frames::encoder(&r, tick, c),
+                    1 => frames::laser(&r, tick, c),
+                    2 => frames::gimbal(&r, tick, c),
+                    _ => frames::status(&r, &info, c),
+                });
+            }
+        }
+        let got: Vec<RawFrame> = plan
+            .tx
+            .iter_mut()
+            .filter(|m| m.due(tick))
+            .filter_map(|m| m.encode(&x))
+            .collect();
+        assert_eq!(got, expected, "tick {tick}, {r:?}");
+        compared += got.len();
+    }
+    assert_eq!(compared, 20_000 * 2 + 2_000 + 200);
+}
+
+/// Command frames of random bytes, lengths and IDs in the command block (and repeated
+/// counters): the plan accepts, rejects (for the same reason) and decodes exactly as the
+/// hand-coded decoder.
+#[test]
+fn the_default_mapping_decides_every_command_frame_as_before() {
+    let mut plan = default_plan();
+    let limits = CommandLimits {
+        max_speed_m_s: 6.0,
+        max_rotor_rad_s: 327.67,
+        max_kick: 0.32767,
+    };
+    let mut old = CommandDecoder::new(limits.max_speed_m_s);
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+    let mut outcomes = std::collections::BTreeMap::<String, u32>::new();
+    for _ in 0..200_000 {
+        let id = 0x200 + rng.random_range(0..6);
+        let mut bytes = [0_u8; 8];
+        rng.fill(&mut bytes);
+        // Mostly plausible frames: small speeds, modes 0-3, the reset key, few counters.
+        bytes[1] &= 0x03;
+        if rng.random::<f64>() < 0.5 {
+            bytes[0] = 0xA5;
+        }
+        bytes[7] &= 0x1F;
+        let len = if rng.random::<f64>() < 0.05 { 7 } else { 8 };
+        let f = RawFrame::classic(id, &bytes[..len]);
+        let before = old.decode(&f);
+        let held = Held::default();
+        let now = match plan.rx_index(f.id, f.extended) {
+            Some(i) => plan.rx[i].decode(&f, &limits, &held),
+            None => Err(rig_sim::can::Reject::UnknownId),
+        };
+        match (before, now) {
+            (Ok(c), Ok(d)) => {
+                let cs: Vec<_> = d.commands.iter().flatten().copied().collect();
+                assert_eq!(cs, [c], "{f:?}");
+                *outcomes.entry("applied".into()).or_default() += 1;
+            }
+            (Err(a), Err(b)) => {
+                assert_eq!(a, b, "{f:?}");
+                *outcomes.entry(a.name().into()).or_default() += 1;
+            }
+            (a, b) => panic!("{f:?}: before {a:?}, now {b:?}"),
+        }
+    }
+    for kind in [
+        "applied",
+        "unknown_id",
+        "wrong_dlc",
+        "out_of_range",
+        "stale_counter",
+    ] {
+        assert!(
+            outcomes.get(kind).copied().unwrap_or(0) > 100,
+            "{outcomes:?}"
+        );
+    }
+}
+
+fn firmware_config() -> RigConfig {
+    RigConfig::load(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/firmware.toml"
+    )))
+    .unwrap()
+}
+
+/// The firmware DBC's frames from 30 s of the real rig (hunting at 3.2 m/s after a kick, the
+/// rotor driven, the roller ramping) through the plan, written as a recording; python
+/// cantools decodes every frame to its sample's values within each signal's resolution, and
+/// the CRC-8 and XOR, counters and multiplexor pages are checked by tools/dut_check.py.
+#[test]
+fn firmware_frames_decode_in_cantools_to_their_samples() {
+    let config = firmware_config();
+    let compiled = load(&config).unwrap();
+    assert!(compiled.errors.is_empty(), "{:?}", compiled.errors);
+    let mut plan = compiled.plan;
+    let model = config.model(None);
+    let setup = config.gimbal.setup();
+    let substeps = rig_sim::rig::build::substep_plan(&config, &model, setup, 3.2).unwrap();
+    let mut rig = Rig::from_config(&config, model, setup, &substeps);
+    rig.run_at(3.2);
+    rig.apply(&rig_sim::rig::Command::Kick {
+        y_m: 2e-3,
+        psi_rad: 0.0,
+    });
+    let (mut log, mut csv) = (String::new(), rig_sim::ipc::csv::header(false) + "\n");
+    for tick in 1..=30_000_u64 {
+        if tick == 10_000 {
+            rig.apply(&rig_sim::rig::Command::Gimbal {
+                locked: false,
+                rotor: Some(rig_sim::rig::Rotor::Driven {
+                    rotor_rad_s: -120.0,
+                }),
+            });
+            rig.apply(&rig_sim::rig::Command::SetSpeed { speed_m_s: 1.0 });
+        }
+        let r = rig.tick();
+        let sample = StateSample::new(&r, tick, 0, 0, false);
+        rig_sim::ipc::csv::row(&mut csv, &sample, false);
+        let x = Inputs {
+            sample: &sample,
+            tick,
+            rejected: 0,
+            can_dropped: false,
+        };
+        for m in plan.tx.iter_mut() {
+            if m.due(tick)
+                && let Some(f) = m.encode(&x)
+            {
+                let us = (r.sim_time_s * 1e6).round() as u64;
+                rig_sim::record::candump::write_line(
+                    &mut log,
+                    us,
+                    "vcan0",
+                    rig_sim::record::candump::Direction::Sent,
+                    &f,
+                );
+            }
+        }
+    }
+    let (log_path, csv_path) = (temp("firmware-can.log"), temp("firmware-samples.csv"));
+    std::fs::write(&log_path, log).unwrap();
+    std::fs::write(&csv_path, csv).unwrap();
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/");
+    let out = std::process::Command::new("python3")
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/tools/dut_check.py"))
+        .args(["--dbc", &format!("{data}firmware.dbc")])
+        .args(["--map", &format!("{data}firmware-map.toml")])
+        .arg("--samples")
+        .arg(&csv_path)
+        .arg("--log")
+        .arg(&log_path)
+        .output()
+        .expect("python3 with cantools (the README's test command installs them)");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    // Every message, both multiplexor pages (MUX_STATUS alternates), checked.
+    assert_eq!(v["frames"]["WHEELSET_STATE"], 30_000);
+    assert_eq!(v["frames"]["TRUTH_FD"], 3_000);
+    assert_eq!(v["frames"]["MUX_STATUS"], 300);
+}
+
+/// `rig-sim can check` on both DBCs: the plan (IDs, direction, cycle, DLC, scale and
+/// conversion), the bus load, which equals this test's own count of worst-case frame bits.
+#[test]
+fn can_check_prints_the_plan_and_the_bus_load() {
+    let out = output(RIG_SIM, &["can", "check"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", stderr(&out));
+    assert!(
+        text.contains("send ENCODER 0x100  classic  DLC 8  cycle 1 ms"),
+        "{text}"
+    );
+    assert!(text.contains("receive RESET_CMD 0x203"), "{text}");
+    // 2110 frames/s of 8-byte standard frames, 135 bits each at worst (111 + 24 stuff bits).
+    let load = 2110.0 * 135.0 / 500_000.0 * 100.0;
+    assert!(text.contains(&format!("bus load: {load:.1} %")), "{text}");
+    assert!(text.contains("0 error(s), 0 warning(s)"), "{text}");
+
+    let out = output(
+        RIG_SIM,
+        &["can", "check", "--config", "tests/data/firmware.toml"],
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", stderr(&out));
+    for line in [
+        "send WHEELSET_STATE 0x18FF0100 (extended)  classic  DLC 8  cycle 1 ms",
+        "send TRUTH_FD 0x18FF0102 (extended)  CAN FD  DLC 64 bytes  cycle 10 ms",
+        "mm = 1000 x m",
+        "km/h = 3.6 x m/s",
+        "mrad = 1000 x rad",
+        "CRC-8 SAE J1850 over the other bytes",
+        "[page 1]",
+        "warning: ROLLER.speed_kmh: too coarse",
+    ] {
+        assert!(text.contains(line), "missing `{line}` in\n{text}");
+    }
+    // Extended 8-byte frames: 160 bits; the 64-byte CAN FD frame: 57 nominal + 678 data bits.
+    let classic = (1000.0 + 1000.0 + 10.0 + 10.0 + 10.0) * 160.0 / 500_000.0;
+    let fd = 100.0 * (57.0 / 500_000.0 + 678.0 / 2_000_000.0);
+    // KICK_FD, 12 bytes at 10 Hz: 57 nominal, 5 + 96 + 25 + 4 + 17 + 6 data bits.
+    let kick = 10.0 * (57.0 / 500_000.0 + 153.0 / 2_000_000.0);
+    let load = (classic + fd + kick) * 100.0;
+    assert!(
+        text.contains(&format!("bus load: {load:.1} %")),
+        "{load}\n{text}"
+    );
+}
+
+/// Writes a config with `[can]` lines `can` (and the firmware mapping and DBC copied beside
+/// it, the DBC after `dbc_edit`), and returns `rig-sim can check`'s exit code and output.
+fn check_with(
+    name: &str,
+    can: &str,
+    dbc_edit: impl Fn(String) -> String,
+    map_edit: impl Fn(String) -> String,
+) -> (i32, String) {
+    let dir = temp(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let dbc = std::fs::read_to_string(data.join("firmware.dbc")).unwrap();
+    let map = std::fs::read_to_string(data.join("firmware-map.toml")).unwrap();
+    std::fs::write(dir.join("fw.dbc"), dbc_edit(dbc)).unwrap();
+    std::fs::write(dir.join("fw-map.toml"), map_edit(map)).unwrap();
+    std::fs::write(
+        dir.join("rig.toml"),
+        format!("[can]\ndbc = \"fw.dbc\"\nmap = \"fw-map.toml\"\n{can}\n"),
+    )
+    .unwrap();
+    let out = output(
+        RIG_SIM,
+        &[
+            "can",
+            "check",
+            "--config",
+            dir.join("rig.toml").to_str().unwrap(),
+        ],
+    );
+    (
+        out.status.code().unwrap_or(-1),
+        format!("{}{}", String::from_utf8_lossy(&out.stdout), stderr(&out)),
+    )
+}
+
+/// Each kind of bad input is refused with the file, line, message or signal named.
+#[test]
+fn bad_dbcs_and_mappings_are_named() {
+    let same = |s: String| s;
+    type Edit = Box<dyn Fn(String) -> String>;
+    let cases: Vec<(&str, &str, Edit, Edit, &str)> = vec![
+        (
+            "parse",
+            "",
+            Box::new(|d: String| d.replace(" SG_ alive : 51|4@0+", " SG_ alive 51|4@0+")),
+            Box::new(same),
+            "fw.dbc:18:12: not a valid DBC line",
+        ),
+        (
+            "missing-signal",
+            "",
+            Box::new(same),
+            Box::new(|m: String| m.replace("laser_alarm =", "laser_alarum =")),
+            "no signal laser_alarum in message WHEELSET_STATE",
+        ),
+        (
+            "missing-message",
+            "",
+            Box::new(same),
+            Box::new(|m: String| m.replace("[send.ROLLER]", "[send.ROLLERS]")),
+            "no message ROLLERS",
+        ),
+        (
+            "unit",
+            "",
+            Box::new(same),
+            Box::new(|m: String| {
+                m.replace(
+                    "kick_psi = { quantity = \"command.kick-psi\", factor = 1000 }",
+                    "kick_psi = \"command.kick-psi\"",
+                )
+            }),
+            "KICK_FD.kick_psi: unit \"mrad\" is not one rig-sim knows",
+        ),
+        (
+            "wrong-unit",
+            "",
+            Box::new(|d: String| d.replace("\"km/h\" FW", "\"rpm\" FW")),
+            Box::new(same),
+            "ROLLER.speed_kmh: unit \"rpm\" measures another thing",
+        ),
+        (
+            "cycle-0",
+            "",
+            Box::new(same),
+            Box::new(|m: String| m.replace("[send.ROLLER]", "[send.ROLLER]\ncycle-ms = 0")),
+            "a cycle of 0 ms",
+        ),
+        (
+            "overlap",
+            "",
+            Box::new(|d: String| {
+                d.replace("SG_ laser_alarm : 39|1@0+", "SG_ laser_alarm : 30|1@0+")
+            }),
+            Box::new(same),
+            "signals yaw_angle and laser_alarm of WHEELSET_STATE overlap",
+        ),
+        (
+            "twice",
+            "",
+            Box::new(same),
+            Box::new(|m: String| {
+                m.replace(
+                    "rotor_mode = \"command.rotor-mode\"",
+                    "rotor_mode = \"command.clamp\"",
+                )
+            }),
+            "`command.clamp` is bound twice (also DRIVE_CMD.clamp)",
+        ),
+        (
+            "load",
+            "bitrate = 125000",
+            Box::new(same),
+            Box::new(same),
+            "bus load 268.3 % at 125000 bit/s: more than the bus carries",
+        ),
+        (
+            "direction",
+            "",
+            Box::new(same),
+            Box::new(|m: String| {
+                m.replace(
+                    "speed_set = \"command.speed\"",
+                    "speed_set = \"roller.speed\"",
+                )
+            }),
+            "`roller.speed` is sent, not received",
+        ),
+    ];
+    for (name, can, dbc_edit, map_edit, expected) in cases {
+        let (code, text) = check_with(name, can, dbc_edit, map_edit);
+        assert_ne!(code, 0, "{name}: {text}");
+        assert!(
+            text.contains(expected),
+            "{name}: expected `{expected}` in\n{text}"
+        );
+    }
+    // The daemon refuses the same mapping at start, naming the error.
+    let dir = temp("twice");
+    let out = output(
+        RIG_SIM,
+        &[
+            "run",
+            "--config",
+            dir.join("rig.toml").to_str().unwrap(),
+            "--clock",
+            "virtual",
+            "--time-scale",
+            "0",
+            "--duration",
+            "0.1",
+            "--no-can",
+            "--instance",
+            &common::instance("refused"),
+        ],
+    );
+    assert!(!out.status.success());
+    assert!(
+        stderr(&out).contains("`command.clamp` is bound twice"),
+        "{}",
+        stderr(&out)
+    );
+}

@@ -1,0 +1,197 @@
+#!/usr/bin/env python3
+"""An independent check of the frames rig-sim sends with a device's own DBC and mapping.
+
+Reads the DBC with python cantools, the mapping (TOML) with tomllib, and a recording (a
+candump log of the frames, `T` = sent by the daemon, and the samples of the same run as CSV).
+Every sent frame is decoded by cantools and each bound signal compared with the sample of
+its tick, converted with this file's own unit table and rounded as the DBC says: equal
+within the signal's resolution (clipped to its range; counters wrap). Rolling counters must
+step by one per message, checksums (CRC-8 SAE J1850, XOR; computed here bit by bit) must
+match, multiplexed messages must carry a mapped page. Optionally `--bus` is a candump log
+of the real bus: its frames must be the recording's sent frames, in order per ID.
+Exit 1 on any mismatch. Nothing here reads rig-sim's source."""
+
+import argparse
+import csv
+import json
+import math
+import sys
+import tomllib
+
+import cantools
+
+# Value in the signal's unit of 1 SI unit (docs/dbc.md's table).
+UNITS = {
+    "m": 1.0, "mm": 1e3, "um": 1e6, "rad": 1.0, "deg": 180.0 / math.pi, "rad/s": 1.0,
+    "rpm": 60.0 / (2.0 * math.pi), "m/s": 1.0, "km/h": 3.6, "s": 1.0, "ms": 1e3,
+}
+# Quantities with a dimension (the rest are counts and flags, carried as they are).
+DIMENSIONED = {
+    "roller.speed", "roller.setpoint", "roller.angle", "laser.y", "gimbal.xi", "rotor.speed",
+    "sim.time", "true.y", "true.psi", "true.xi", "true.y-rate", "true.psi-rate", "true.xi-rate",
+}
+WRAPPING = {"encoder.count", "encoder.index-count", "sim.tick", "counter"}
+FLAG_BITS = {"gimbal.clamp": 0, "rotor.driven": 1, "laser.out-of-range": 2}
+COLUMNS = {
+    "encoder.count": "encoder_count", "roller.speed": "roller_speed_m_s",
+    "roller.setpoint": "roller_setpoint_m_s", "roller.angle": "roller_angle_rad",
+    "laser.y": "laser_y_m", "gimbal.xi": "gimbal_xi_rad", "rotor.speed": "rotor_rad_s",
+    "sim.time": "sim_time_s", "sim.tick": "sequence", "status.flags": "flags",
+    "true.y": "y_m", "true.psi": "psi_rad", "true.xi": "xi_rad", "true.y-rate": "y_dot_m_s",
+    "true.psi-rate": "psi_dot_rad_s", "true.xi-rate": "xi_dot_rad_s",
+}
+
+
+def crc8_sae_j1850(data):
+    """Polynomial 0x1D, initial value 0xFF, no reflection, final XOR 0xFF."""
+    crc = 0xFF
+    for b in data:
+        crc ^= b
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+    return crc ^ 0xFF
+
+
+assert crc8_sae_j1850(b"123456789") == 0x4B
+
+
+def parse_log(path):
+    frames = []
+    for line in open(path):
+        parts = line.split()
+        if len(parts) < 3:
+            continue
+        t = float(parts[0].strip("()"))
+        ident, data = parts[2].split("#", 1)
+        fd = data.startswith("#")
+        if fd:
+            data = data[2:]
+        direction = parts[3] if len(parts) > 3 else "T"
+        frames.append((round(t * 1e6), int(ident, 16), len(ident) == 8, fd, bytes.fromhex(data), direction))
+    return frames
+
+
+def binding(entry):
+    if isinstance(entry, str):
+        return entry, None
+    return entry["quantity"], entry.get("factor")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--dbc", required=True)
+    ap.add_argument("--map", required=True)
+    ap.add_argument("--samples", required=True)
+    ap.add_argument("--log", required=True)
+    ap.add_argument("--bus")
+    ap.add_argument("--min-frames", type=int, default=10)
+    a = ap.parse_args()
+
+    db = cantools.database.load_file(a.dbc)
+    mapping = tomllib.load(open(a.map, "rb"))
+    sent = mapping.get("send", {})
+    rows = list(csv.DictReader(open(a.samples)))
+    by_time = {round(float(r["sim_time_s"]) * 1e6): r for r in rows}
+    log = [f for f in parse_log(a.log) if f[5] == "T"]
+    problems = []
+    checked = {}
+    last_counter = {}
+    worst = {}
+
+    for t_us, ident, ext, fd, data, _ in log:
+        m = db.get_message_by_frame_id(ident)
+        if m.name not in sent:
+            problems.append(f"{m.name}: sent but not mapped")
+            continue
+        if m.is_extended_frame != ext or len(data) != m.length:
+            problems.append(f"{m.name}: extended {ext} length {len(data)} against the DBC's {m.is_extended_frame} {m.length}")
+            continue
+        row = by_time.get(t_us)
+        if row is None:
+            problems.append(f"{m.name} at {t_us} us: no sample of that time")
+            continue
+        decoded = m.decode(data, decode_choices=False, scaling=True)
+        raw = m.decode(data, decode_choices=False, scaling=False)
+        checked[m.name] = checked.get(m.name, 0) + 1
+        entries = {k: v for k, v in sent[m.name].items() if "-" not in k}
+        for sig_name, entry in entries.items():
+            q, factor = binding(entry)
+            s = m.get_signal_by_name(sig_name)
+            if sig_name not in decoded:
+                continue  # another multiplexor page
+            got = decoded[sig_name]
+            if q == "counter":
+                key = m.name
+                if key in last_counter and raw[sig_name] != (last_counter[key] + 1) % (1 << s.length):
+                    problems.append(f"{m.name}.{sig_name}: counter {raw[sig_name]} after {last_counter[key]}")
+                last_counter[key] = raw[sig_name]
+                continue
+            if q.startswith("checksum."):
+                byte = s.start // 8 if s.byte_order == "little_endian" else s.start // 8
+                others = data[:byte] + data[byte + 1:]
+                want = crc8_sae_j1850(others) if q == "checksum.crc8-sae-j1850" else _xor(others)
+                if raw[sig_name] != want:
+                    problems.append(f"{m.name}.{sig_name}: checksum {raw[sig_name]:#04x}, computed {want:#04x}")
+                continue
+            if q in ("status.rejected", "status.overruns", "status.can-dropped"):
+                continue  # not in the samples; checked against the report by the caller
+            if q in FLAG_BITS:
+                si = float((int(row["flags"]) >> FLAG_BITS[q]) & 1)
+            else:
+                si = float(row[COLUMNS[q]])
+            k = factor if factor is not None else (UNITS[s.unit] if q in DIMENSIONED else 1.0)
+            v = si * k
+            if q in WRAPPING:
+                want_raw = round((v - s.offset) / s.scale) % (1 << s.length)
+                if raw[sig_name] != want_raw:
+                    problems.append(f"{m.name}.{sig_name} at {t_us} us: raw {raw[sig_name]}, expected {want_raw}")
+                continue
+            if s.is_float:
+                tol = abs(v) * (1.2e-7 if s.length == 32 else 1e-15) + 1e-300
+            else:
+                lo, hi = s.minimum, s.maximum
+                if lo is not None and hi is not None and lo < hi:
+                    v = min(max(v, lo), hi)
+                tol = abs(s.scale) / 2 * (1 + 1e-9) + 1e-12 * abs(v)
+            err = abs(got - v)
+            worst[f"{m.name}.{sig_name}"] = max(worst.get(f"{m.name}.{sig_name}", 0.0), err / tol if tol else 0.0)
+            if err > tol:
+                problems.append(f"{m.name}.{sig_name} at {t_us} us: {got} {s.unit}, expected {v} (+- {tol})")
+        if m.is_multiplexed():
+            mux = [s for s in m.signals if s.is_multiplexer][0]
+            if raw[mux.name] not in {k2 for s2 in m.signals for k2 in (s2.multiplexer_ids or [])}:
+                problems.append(f"{m.name}: multiplexor {raw[mux.name]}")
+
+    for name in sent:
+        if checked.get(name, 0) < a.min_frames:
+            problems.append(f"{name}: only {checked.get(name, 0)} frames checked")
+    if a.bus:
+        bus = parse_log(a.bus)
+        for ident in {f[1] for f in log}:
+            mine = [f[4] for f in log if f[1] == ident]
+            seen = [f[4] for f in bus if f[1] == ident]
+            # The capture may start after the first frames and end before the last.
+            if not seen or not _contiguous(seen, mine):
+                problems.append(f"{ident:#x}: the bus's {len(seen)} frames are not a run of the {len(mine)} recorded")
+    print(json.dumps({"frames": checked, "worst_error_over_tolerance": worst, "problems": problems[:20],
+                      "problem_count": len(problems)}, indent=1))
+    sys.exit(1 if problems else 0)
+
+
+def _xor(bs):
+    x = 0
+    for b in bs:
+        x ^= b
+    return x
+
+
+def _contiguous(seen, mine):
+    try:
+        i = mine.index(seen[0])
+    except ValueError:
+        return False
+    return mine[i:i + len(seen)] == seen
+
+
+if __name__ == "__main__":
+    main()
