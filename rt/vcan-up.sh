@@ -12,6 +12,8 @@ fi
 for iface in "$@"; do
     if ! ip link show dev "$iface" >/dev/null 2>&1; then
         ip link add dev "$iface" type vcan || die "cannot create $iface (ip link add dev $iface type vcan)"
+        # CAN FD too (MTU 72; classic frames as ever), for DBCs with CAN FD messages.
+        ip link set dev "$iface" mtu 72 || die "cannot give $iface the CAN FD MTU (72)"
     fi
     ip link set up "$iface" || die "cannot raise $iface"
     echo "vcan-up: $iface is up"

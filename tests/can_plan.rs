@@ -20,7 +20,11 @@ use std::path::Path;
 
 fn default_plan() -> CanPlan {
     let compiled = load(&RigConfig::default()).unwrap();
-    assert!(compiled.errors.is_empty() && compiled.warnings.is_empty());
+    assert!(compiled.errors.is_empty(), "{:?}", compiled.errors);
+    // rig.dbc's rotor_speed (0.01 rad/s in 16 bits) holds 327.67 rad/s; the passive rotor
+    // passes that above 1.99 m/s (n = 6, r0 = 36.4 mm), and the frame saturates, as ever.
+    assert_eq!(compiled.warnings.len(), 1, "{:?}", compiled.warnings);
+    assert!(compiled.warnings[0].starts_with("GIMBAL.rotor_speed: too narrow"));
     compiled.plan
 }
 
@@ -55,20 +59,25 @@ fn the_default_mapping_sends_todays_frames_bit_for_bit() {
     let dividers = [1, 1, 10, 100];
     let mut counters = [0_u8; 4];
     let mut compared = 0;
+    // Frames lost on the bus so far, and when the last STATUS frame went out.
+    let (mut dropped, mut dropped_at_status) = (0_u64, 0_u64);
     for tick in 1..=20_000_u64 {
         let r = random_reading(&mut rng);
         let overruns = rng.random_range(0..100_000);
+        if rng.random::<f64>() < 0.005 {
+            dropped += rng.random_range(1..5);
+        }
         let info = StatusInfo {
             overruns,
             rejected: rng.random_range(0..400),
-            dropped_since_last: rng.random(),
+            dropped_since_last: dropped > dropped_at_status,
         };
         let sample = StateSample::new(&r, tick, 0, overruns, false);
         let x = Inputs {
             sample: &sample,
             tick,
             rejected: info.rejected,
-            can_dropped: info.dropped_since_last,
+            dropped_total: dropped,
         };
         let mut expected = Vec::new();
         for (slot, d) in dividers.iter().enumerate() {
@@ -79,7 +88,10 @@ fn the_default_mapping_sends_todays_frames_bit_for_bit() {
                     0 => frames::encoder(&r, tick, c),
                     1 => frames::laser(&r, tick, c),
                     2 => frames::gimbal(&r, tick, c),
-                    _ => frames::status(&r, &info, c),
+                    _ => {
+                        dropped_at_status = dropped;
+                        frames::status(&r, &info, c)
+                    }
                 });
             }
         }
@@ -199,7 +211,7 @@ fn firmware_frames_decode_in_cantools_to_their_samples() {
             sample: &sample,
             tick,
             rejected: 0,
-            can_dropped: false,
+            dropped_total: 0,
         };
         for m in plan.tx.iter_mut() {
             if m.due(tick)
@@ -254,7 +266,11 @@ fn can_check_prints_the_plan_and_the_bus_load() {
     // 2110 frames/s of 8-byte standard frames, 135 bits each at worst (111 + 24 stuff bits).
     let load = 2110.0 * 135.0 / 500_000.0 * 100.0;
     assert!(text.contains(&format!("bus load: {load:.1} %")), "{text}");
-    assert!(text.contains("0 error(s), 0 warning(s)"), "{text}");
+    assert!(
+        text.contains("warning: GIMBAL.rotor_speed: too narrow: it holds -327.68..327.67 and rotor.speed spans"),
+        "{text}"
+    );
+    assert!(text.contains("0 error(s), 1 warning(s)"), "{text}");
 
     let out = output(
         RIG_SIM,
@@ -448,4 +464,78 @@ fn bad_dbcs_and_mappings_are_named() {
         "{}",
         stderr(&out)
     );
+}
+
+/// A small DBC of its own: an on-change message (sent when its payload changes, counter aside,
+/// at most every 2 ms), a mode signal with a value table, and a start value for an unbound
+/// signal.
+#[test]
+fn on_change_messages_value_tables_and_start_values() {
+    use rig_sim::can::plan::compile::{Context, compile};
+    use rig_sim::can::plan::load::parse_dbc;
+    use rig_sim::can::plan::mapping::Mapping;
+    let dbc = parse_dbc(
+        r#"VERSION ""
+NS_ :
+BS_:
+BU_: A B
+BO_ 16 CHG: 2 A
+ SG_ mode : 0|2@1+ (1,0) [0|3] "" B
+ SG_ spare : 2|6@1+ (1,0) [0|63] "" B
+ SG_ cnt : 8|4@1+ (1,0) [0|15] "" B
+BA_DEF_ SG_ "GenSigStartValue" INT 0 100;
+BA_ "GenSigStartValue" SG_ 16 spare 42;
+VAL_ 16 mode 1 "Passive" 2 "Driven" ;
+"#,
+        "small.dbc",
+    )
+    .unwrap();
+    let mapping = Mapping::parse(
+        "[send.CHG]\ncycle-ms = \"on-change\"\nmin-gap-ms = 2\nmode = \"rotor.driven\"\ncnt = \"counter\"\n",
+        "small.toml",
+    )
+    .unwrap();
+    let ctx = Context {
+        rate_hz: 1000.0,
+        max_speed_m_s: 6.0,
+        laser_range_m: 0.01,
+        laser_resolution_m: 1e-6,
+        fallback_rates: Default::default(),
+        max_rotor_rad_s: 1000.0,
+        angle_resolution_rad: 1e-4,
+        listen_block: None,
+    };
+    let c = compile(&dbc, "small.dbc", &mapping, &ctx);
+    assert!(c.errors.is_empty(), "{:?}", c.errors);
+    assert!(
+        c.warnings
+            .iter()
+            .any(|w| w.contains("CHG.spare: not bound")),
+        "{:?}",
+        c.warnings
+    );
+    let mut plan = c.plan;
+    let mut sent = Vec::new();
+    for tick in 1..=12_u64 {
+        let r = Reading {
+            // Driven at tick 5 only: passive again at 6 is too soon (2 ms gap), sent at 7.
+            rotor_driven: tick == 5,
+            ..Default::default()
+        };
+        let sample = StateSample::new(&r, tick, 0, 0, false);
+        let x = Inputs {
+            sample: &sample,
+            tick,
+            rejected: 0,
+            dropped_total: 0,
+        };
+        let m = &mut plan.tx[0];
+        if m.due(tick)
+            && let Some(f) = m.encode(&x)
+        {
+            sent.push((tick, f.data[0] & 3, f.data[0] >> 2, f.data[1]));
+        }
+    }
+    // (tick, mode raw from the value table, the start value 42, the counter)
+    assert_eq!(sent, [(1, 1, 42, 0), (5, 2, 42, 1), (7, 1, 42, 2)]);
 }

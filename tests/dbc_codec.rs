@@ -30,7 +30,7 @@ fn decodes_and_encodes_what_cantools_does() {
         String::from_utf8_lossy(&out.stderr)
     );
     let messages: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(messages.len(), 5);
+    assert_eq!(messages.len(), 7);
     let mut checked = 0;
     for m in &messages {
         let name = m["name"].as_str().unwrap();

@@ -41,7 +41,8 @@ def main():
                 page = rng.choice(sorted({i for s in m.signals for i in (s.multiplexer_ids or [])}))
                 values[mux.name] = page
                 for s in m.signals:
-                    if s.multiplexer_ids and page in s.multiplexer_ids:
+                    plain = not s.multiplexer_ids and not s.is_multiplexer
+                    if plain or (s.multiplexer_ids and page in s.multiplexer_ids):
                         values[s.name] = value_for(s, rng)
             else:
                 for s in m.signals:

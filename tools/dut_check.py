@@ -85,6 +85,8 @@ def main():
     ap.add_argument("--log", required=True)
     ap.add_argument("--bus")
     ap.add_argument("--min-frames", type=int, default=10)
+    ap.add_argument("--counter-gaps", action="append", default=[],
+                    help="a message whose frames a bus fault held back: its counter may jump")
     a = ap.parse_args()
 
     db = cantools.database.load_file(a.dbc)
@@ -97,6 +99,7 @@ def main():
     checked = {}
     last_counter = {}
     worst = {}
+    seen_rejected = {}
 
     for t_us, ident, ext, fd, data, _ in log:
         m = db.get_message_by_frame_id(ident)
@@ -122,19 +125,33 @@ def main():
             got = decoded[sig_name]
             if q == "counter":
                 key = m.name
-                if key in last_counter and raw[sig_name] != (last_counter[key] + 1) % (1 << s.length):
+                if (key in last_counter and m.name not in a.counter_gaps
+                        and raw[sig_name] != (last_counter[key] + 1) % (1 << s.length)):
                     problems.append(f"{m.name}.{sig_name}: counter {raw[sig_name]} after {last_counter[key]}")
                 last_counter[key] = raw[sig_name]
                 continue
             if q.startswith("checksum."):
-                byte = s.start // 8 if s.byte_order == "little_endian" else s.start // 8
+                byte = s.start // 8  # an 8-bit byte-aligned signal: its byte either way
                 others = data[:byte] + data[byte + 1:]
                 want = crc8_sae_j1850(others) if q == "checksum.crc8-sae-j1850" else _xor(others)
                 if raw[sig_name] != want:
                     problems.append(f"{m.name}.{sig_name}: checksum {raw[sig_name]:#04x}, computed {want:#04x}")
                 continue
-            if q in ("status.rejected", "status.overruns", "status.can-dropped"):
-                continue  # not in the samples; checked against the report by the caller
+            if q == "status.overruns":
+                # Lockstep (the suites' runs): the rig's software sees no overrun.
+                if got != 0:
+                    problems.append(f"{m.name}.{sig_name}: {got} overruns in a lockstep run")
+                continue
+            if q == "status.rejected":
+                last = seen_rejected.get(m.name, 0)
+                if got < last:
+                    problems.append(f"{m.name}.{sig_name}: rejected count fell from {last} to {got}")
+                seen_rejected[m.name] = got
+                continue
+            if q == "status.can-dropped":
+                if got not in (0, 1):
+                    problems.append(f"{m.name}.{sig_name}: {got} is no flag")
+                continue
             if q in FLAG_BITS:
                 si = float((int(row["flags"]) >> FLAG_BITS[q]) & 1)
             else:
@@ -173,7 +190,7 @@ def main():
             # The capture may start after the first frames and end before the last.
             if not seen or not _contiguous(seen, mine):
                 problems.append(f"{ident:#x}: the bus's {len(seen)} frames are not a run of the {len(mine)} recorded")
-    print(json.dumps({"frames": checked, "worst_error_over_tolerance": worst, "problems": problems[:20],
+    print(json.dumps({"frames": checked, "rejected_seen": seen_rejected, "worst_error_over_tolerance": worst, "problems": problems[:20],
                       "problem_count": len(problems)}, indent=1))
     sys.exit(1 if problems else 0)
 

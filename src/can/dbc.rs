@@ -14,6 +14,8 @@ pub const EXTENDED_KEY: u32 = 0x8000_0000;
 pub struct SignalLayout {
     pub name: String,
     pub codec: SignalCodec,
+    /// The multiplexor page it belongs to (None: every page).
+    pub page: Option<u64>,
 }
 
 /// One frame's layout.
@@ -22,13 +24,18 @@ pub struct FrameLayout {
     pub name: String,
     pub dlc: u64,
     pub signals: Vec<SignalLayout>,
+    /// The multiplexor switch, if the message has one.
+    pub mux: Option<SignalCodec>,
 }
 
 impl FrameLayout {
-    /// Every signal of the payload `data`, in the DBC's order.
+    /// Every signal of the payload `data` (of a multiplexed message, the switch and the
+    /// signals of the page it selects), in the DBC's order.
     pub fn values<'a>(&'a self, data: &'a [u8]) -> impl Iterator<Item = (&'a str, f64)> + 'a {
+        let page = self.mux.map(|m| m.get_raw(data));
         self.signals
             .iter()
+            .filter(move |s| s.page.is_none() || s.page == page)
             .map(move |s| (s.name.as_str(), s.codec.decode(data)))
     }
 
@@ -51,13 +58,24 @@ pub fn layouts(text: &str, origin: &str) -> anyhow::Result<HashMap<u32, FrameLay
     let mut frames = HashMap::new();
     for m in &dbc.messages {
         let mut signals = Vec::new();
+        let mut mux = None;
         for s in &m.signals {
             let ext = dbc.extended_value_type_for_signal(m.id, &s.name).copied();
             let codec = SignalCodec::compile(s, ext, (m.size as usize).min(MAX_PAYLOAD))
                 .map_err(|e| anyhow::anyhow!("{origin}: signal {}.{}: {e}", m.name, s.name))?;
+            let page = match s.multiplexer_indicator {
+                can_dbc::MultiplexIndicator::MultiplexedSignal(p)
+                | can_dbc::MultiplexIndicator::MultiplexorAndMultiplexedSignal(p) => Some(p),
+                can_dbc::MultiplexIndicator::Multiplexor => {
+                    mux = Some(codec);
+                    None
+                }
+                can_dbc::MultiplexIndicator::Plain => None,
+            };
             signals.push(SignalLayout {
                 name: s.name.clone(),
                 codec,
+                page,
             });
         }
         let key = match m.id {
@@ -70,6 +88,7 @@ pub fn layouts(text: &str, origin: &str) -> anyhow::Result<HashMap<u32, FrameLay
                 name: m.name.clone(),
                 dlc: m.size,
                 signals,
+                mux,
             },
         );
     }

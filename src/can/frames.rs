@@ -1,6 +1,7 @@
-//! The frames of `config/rig.dbc`: sensor frames the daemon sends, command frames it accepts.
-//! Pure and allocation-free: the real-time thread encodes and validates, the I/O thread only
-//! moves [`RawFrame`]s. A test checks every layout here against the DBC file itself.
+//! The frames of `config/rig.dbc`, hand-coded: the reference the compiled plan
+//! ([`super::plan`], which the daemon runs) is held to. tests/dbc.rs checks every layout here
+//! against the DBC file itself, and tests/can_plan.rs the default plan's frames and command
+//! decisions against these, bit for bit. Also the rejection reasons ([`Reject`]) both share.
 
 use super::bits::{get, get_signed, put, to_signed_raw, to_unsigned_raw};
 pub use super::frame::RawFrame;

@@ -121,7 +121,6 @@ pub struct TickLoop<'a> {
     pub plan: CanPlan,
     /// The last tick's reading (what `ctl status` reports).
     last: Reading,
-    dropped_at_last_frame: u64,
     /// The statistics interval now filling, and the tick that ends it.
     interval: Option<Box<Interval>>,
     interval_ends: u64,
@@ -154,7 +153,6 @@ impl<'a> TickLoop<'a> {
             stop,
             counters: Counters::default(),
             histograms: Histograms::default(),
-            dropped_at_last_frame: 0,
             can_pending: false,
             interval,
             interval_ends,
@@ -404,15 +402,12 @@ impl<'a> TickLoop<'a> {
         if !self.plan.tx.iter().any(|m| m.due(tick)) {
             return;
         }
-        // `can_dropped`: a frame was lost since the previous frame this loop encoded.
-        let dropped = can.stats.dropped();
         let inputs = Inputs {
             sample,
             tick,
             rejected: self.counters.rejected_can() + self.counters.commands_rejected_ipc,
-            can_dropped: dropped > self.dropped_at_last_frame,
+            dropped_total: can.stats.dropped(),
         };
-        let mut any_status = false;
         for i in 0..self.plan.tx.len() {
             if !self.plan.tx[i].due(tick) {
                 continue;
@@ -420,12 +415,8 @@ impl<'a> TickLoop<'a> {
             let Some(f) = self.plan.tx[i].encode(&inputs) else {
                 continue;
             };
-            any_status |= self.plan.tx[i].carries_can_dropped();
             let key = self.plan.tx[i].identity.key;
             self.emit(can, &key, f, time_s, tick);
-        }
-        if any_status {
-            self.dropped_at_last_frame = dropped;
         }
     }
 

@@ -112,7 +112,8 @@ pub fn parse_line(line: &str) -> Result<Option<LogFrame>, String> {
     let max_id = if extended { 0x1FFF_FFFF } else { 0x7FF };
     let n = data.len() / 2;
     if id > max_id || data.len() % 2 != 0 || !crate::can::frame::valid_length(n, fd) {
-        return Err(format!("frame `{frame}` is not a CAN data frame"));
+        let kind = if fd { "CAN FD" } else { "classic CAN" };
+        return Err(format!("frame `{frame}` is not a {kind} data frame"));
     }
     let mut f = RawFrame {
         id,
@@ -189,7 +190,7 @@ mod tests {
         assert!(
             parse_line("(1.0) can0 100#0")
                 .unwrap_err()
-                .contains("not a CAN data frame")
+                .contains("not a classic CAN data frame")
         );
         assert!(
             parse_log("(1.0) can0 100#00\nnonsense\n")

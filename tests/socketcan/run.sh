@@ -33,4 +33,7 @@ tests/socketcan/commands.sh "$out"
 # 5. The client kit's CanRig (Python): decoding and commands.
 tests/socketcan/clients.sh "$out"
 
-echo "socketcan: 5 passed, 0 failed"
+# 6. The device under test's own DBC: extended IDs, Motorola, CAN FD, checksums, multiplexing.
+tests/socketcan/dut.sh "$out"
+
+echo "socketcan: 6 passed, 0 failed"

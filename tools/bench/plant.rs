@@ -86,7 +86,7 @@ fn rig_tick(c: &mut Criterion) {
             sample,
             tick: n,
             rejected: 0,
-            can_dropped: false,
+            dropped_total: 0,
         };
         let mut sent = 0_u32;
         for m in can.tx.iter_mut() {

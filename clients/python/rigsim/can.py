@@ -19,6 +19,52 @@ from .errors import RigSimError
 DEFAULT_DBC = "rig.dbc"
 
 
+def crc8_sae_j1850(data):
+    """CRC-8 SAE J1850: polynomial 0x1D, initial value and final XOR 0xFF (check: 0x4B)."""
+    crc = 0xFF
+    for b in data:
+        crc ^= b
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+    return crc ^ 0xFF
+
+
+def _xor(data):
+    x = 0
+    for b in data:
+        x ^= b
+    return x
+
+
+CHECKSUMS = {"checksum.crc8-sae-j1850": crc8_sae_j1850, "checksum.xor": _xor}
+
+
+def _protection_of(config):
+    """Per received message of the config's mapping: its counter signal and its checksum
+    (signal, function). Without a mapping: rig.dbc's `counter` signals, no checksum."""
+    if config is None:
+        return None
+    with open(config, "rb") as f:
+        c = tomllib.load(f)
+    source = c.get("can", {}).get("map")
+    if source is None:
+        return None
+    if isinstance(source, str):
+        with open(os.path.join(os.path.dirname(os.path.abspath(config)), source), "rb") as f:
+            source = tomllib.load(f)
+    out = {}
+    for name, entries in source.get("receive", {}).items():
+        counter, checksum = None, None
+        for signal, entry in entries.items():
+            q = entry if isinstance(entry, str) else entry.get("quantity") if isinstance(entry, dict) else None
+            if q == "counter":
+                counter = signal
+            elif q in CHECKSUMS:
+                checksum = (signal, CHECKSUMS[q])
+        out[name] = (counter, checksum)
+    return out
+
+
 def _dbc_of(config):
     """The DBC path a daemon config names, relative to the config file."""
     with open(config, "rb") as f:
@@ -42,14 +88,17 @@ class CanRig:
 
     ``frames()`` yields each frame as a dict: ``name``, ``id``, ``timestamp`` and every
     signal's value (scaled, in the DBC's units). The command methods encode from the DBC
-    and set the ``counter`` signal of each message to the next value of its rolling counter
-    (the daemon rejects a repeated one as stale). The daemon's default DBC carries no
-    checksum signal; a DBC whose command messages have one is refused here rather than
+    and set each message's rolling counter to its next value (the daemon rejects a
+    repeated one as stale) and its checksum (CRC-8 SAE J1850 or XOR over the other bytes),
+    where the config's mapping (`[can] map`) places them; without a mapping, rig.dbc's
+    `counter` signals. A DBC with checksum signals and no mapping is refused rather than
     sent wrong.
     """
 
     def __init__(self, iface=None, config="config/rig.toml", dbc=None, fd=False):
         path, configured_iface = _dbc_of(config) if dbc is None else (dbc, None)
+        # Counters and checksums as the daemon's mapping places them (its `[can] map`).
+        self._protection = _protection_of(config) if dbc is None else None
         try:
             self.db = cantools.database.load_file(path)
         except (OSError, cantools.database.UnsupportedDatabaseFormatError) as e:
@@ -113,22 +162,33 @@ class CanRig:
             m = self.db.get_message_by_name(message)
         except KeyError:
             raise RigSimError(f"the DBC has no message {message!r}") from None
-        if any(s.name in ("crc", "checksum") for s in m.signals):
-            raise RigSimError(f"{message}: checksum signals are not supported by this client yet")
+        if self._protection is None:
+            counter_name, checksum = "counter", None
+            if any(s.name in ("crc", "checksum") for s in m.signals):
+                raise RigSimError(f"{message}: a checksum signal, and no mapping says which: "
+                                  "pass the daemon's config (its [can] map)")
+        else:
+            counter_name, checksum = self._protection.get(message, (None, None))
         values = {}
         for s in m.signals:
-            if s.name == "counter":
+            if s.name == counter_name:
                 width = s.length
                 n = (self._counters.get(m.frame_id, -1) + 1) % (1 << width)
                 self._counters[m.frame_id] = n
-                values["counter"] = n
+                values[s.name] = n
+            elif checksum is not None and s.name == checksum[0]:
+                values[s.name] = 0
             elif s.name in signals:
                 values[s.name] = signals.pop(s.name)
             else:
                 values[s.name] = s.minimum if s.minimum is not None and s.minimum > 0 else 0
         if signals:
             raise RigSimError(f"{message} has no signal(s) {', '.join(sorted(signals))}")
-        data = m.encode(values, strict=True)
+        data = bytearray(m.encode(values, strict=True))
+        if checksum is not None:
+            byte = m.get_signal_by_name(checksum[0]).start // 8
+            data[byte] = checksum[1](bytes(data[:byte] + data[byte + 1:]))
+        data = bytes(data)
         self.bus.send(
             can.Message(
                 arbitration_id=m.frame_id,

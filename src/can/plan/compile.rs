@@ -1,6 +1,6 @@
 //! DBC + mapping -> [`CanPlan`], with every warning and error `rig-sim can check` reports.
 
-use super::mapping::{CycleOption, Mapping, MessageEntry};
+use super::mapping::{CycleOption, Equals, Mapping, MessageEntry};
 use super::quantity::{Binding, Sent};
 use super::rx::{RxMessage, RxSignal};
 use super::tx::{TxMessage, TxSignal};
@@ -18,9 +18,13 @@ pub struct Context {
     pub max_speed_m_s: f64,
     pub laser_range_m: f64,
     pub laser_resolution_m: f64,
-    /// Cycles (ms) for sent messages neither the mapping nor the DBC gives one (the default
-    /// DBC's four frames, from `can.*-rate-hz`).
-    pub fallback_cycles_ms: BTreeMap<String, f64>,
+    /// Cycles for sent messages the mapping gives none (the default DBC's four frames, from
+    /// `can.*-rate-hz`): the config key and its rate, Hz (rounded to whole ticks, as ever).
+    pub fallback_rates: BTreeMap<String, (&'static str, f64)>,
+    /// The fastest rotor the rig can turn, rad/s (the passive rotor at the top speed).
+    pub max_rotor_rad_s: f64,
+    /// The angle resolution a gimbal or yaw signal should have (`gimbal-sensor.resolution-rad`).
+    pub angle_resolution_rad: f64,
     /// Listen to this (id, mask) block of standard IDs instead of the mapped IDs alone.
     pub listen_block: Option<(u32, u32)>,
 }
@@ -95,7 +99,7 @@ fn identity(m: &Message, fd: bool) -> Identity {
     };
     Identity {
         name: m.name.clone(),
-        key: Name::new(&m.name),
+        key: Name::frame(&m.name),
         id,
         extended,
         fd,
@@ -316,6 +320,40 @@ impl Builder<'_> {
                     }
                 }
             };
+            let table = self.dbc.value_descriptions_for_signal(m.id, &s.name);
+            let equals = match &entry.equals {
+                None => None,
+                Some(Equals::Number(v)) => Some(*v),
+                Some(Equals::Name(n)) => {
+                    match table.and_then(|t| t.iter().find(|d| &d.description == n)) {
+                        Some(d) => Some(d.id as f64),
+                        None => {
+                            self.error(format!("{at}: equals = \"{n}\": no such value in the signal's value table (VAL_)"));
+                            continue;
+                        }
+                    }
+                }
+            };
+            // A mode signal with a value table naming "passive" and "driven" uses its values.
+            let modes = match binding {
+                Binding::Received(super::quantity::Received::RotorMode)
+                | Binding::Sent(Sent::RotorDriven) => table.and_then(|t| {
+                    let find = |name: &str| {
+                        t.iter()
+                            .find(|d| d.description.eq_ignore_ascii_case(name))
+                            .map(|d| d.id as f64)
+                    };
+                    Some((find("passive")?, find("driven")?))
+                }),
+                _ => None,
+            };
+            if let Some((p, d)) = modes {
+                conversion = format!(
+                    "passive = {}, driven = {} (value table)",
+                    short(p),
+                    short(d)
+                );
+            }
             if let Binding::Received(r) = binding {
                 let name = binding.name();
                 if let Some(first) = self.bound_commands.insert(name, at.clone()) {
@@ -327,7 +365,8 @@ impl Builder<'_> {
                     quantity: r,
                     scale,
                     page,
-                    equals: entry.equals,
+                    equals,
+                    modes,
                 });
             }
             if let Binding::Sent(q) = binding {
@@ -339,9 +378,10 @@ impl Builder<'_> {
                     scale,
                     wraps: binding.wraps(),
                     page,
+                    modes,
                 });
             }
-            if let Some(e) = entry.equals {
+            if let Some(e) = equals {
                 conversion.push_str(&format!("; acts when = {}", short(e)));
             }
             if entry.equals.is_some() && !matches!(binding, Binding::Received(_)) {
@@ -428,6 +468,12 @@ impl Builder<'_> {
                 Some(c) => c,
                 None => return,
             };
+            if matches!(cycle, Cycle::OnChange { .. }) && mux.is_some() {
+                self.error(format!(
+                    "[{here}] cycle-ms: a multiplexed message goes out page by page, not on change"
+                ));
+                return;
+            }
             let period_s = 1.0 / self.ctx.rate_hz;
             (line.rate_hz, line.cycle) = match cycle {
                 Cycle::Every(n) => (
@@ -446,6 +492,16 @@ impl Builder<'_> {
                 id, cycle, template, tx_signals, counter, checksum, mux,
             ));
         } else {
+            if let Some(CycleOption::Ms(ms)) = e.cycle
+                && !(ms.is_finite() && ms > 0.0)
+            {
+                self.error(format!(
+                    "[{here}] cycle-ms: a cycle of {ms} ms; it must be greater than 0"
+                ));
+            }
+            if e.min_gap_ms.is_some() {
+                self.error(format!("[{here}] min-gap-ms: only for sent messages"));
+            }
             let cycle_ms = match e.cycle {
                 Some(CycleOption::Ms(ms)) => Some(ms),
                 Some(CycleOption::OnChange) => None,
@@ -491,14 +547,29 @@ impl Builder<'_> {
             }
             Ok(n.round() as u64)
         };
+        if e.min_gap_ms.is_some() && e.cycle != Some(CycleOption::OnChange) {
+            self.error(format!(
+                "[{here}] min-gap-ms: only for cycle-ms = \"on-change\""
+            ));
+            return None;
+        }
         let result = match e.cycle {
             Some(CycleOption::Ms(ms)) => ticks(ms, "cycle-ms").map(Cycle::Every),
             Some(CycleOption::OnChange) => match e.min_gap_ms {
                 Some(ms) => ticks(ms, "min-gap-ms").map(|min_ticks| Cycle::OnChange { min_ticks }),
                 None => Ok(Cycle::OnChange { min_ticks: 1 }),
             },
-            None => match (dbc_ms, self.ctx.fallback_cycles_ms.get(name)) {
-                (_, Some(&ms)) => ticks(ms, "can rate").map(Cycle::Every),
+            None => match (dbc_ms, self.ctx.fallback_rates.get(name)) {
+                (_, Some(&(key, hz))) => {
+                    let rate = self.ctx.rate_hz;
+                    if hz > 0.0 && hz <= rate {
+                        Ok(Cycle::Every((rate / hz).round().max(1.0) as u64))
+                    } else {
+                        Err(format!(
+                            "{key} = {hz} Hz: must lie in (0, realtime.rate-hz = {rate}]"
+                        ))
+                    }
+                }
                 (Some(ms), None) => ticks(ms, "GenMsgCycleTime").map(Cycle::Every),
                 (None, None) => Err(format!(
                     "[{here}]: no cycle: the DBC gives no GenMsgCycleTime; set cycle-ms (or \"on-change\")"
@@ -551,6 +622,9 @@ impl Builder<'_> {
             Sent::TrueY => (-c.laser_range_m, c.laser_range_m, 1e-7),
             Sent::RollerAngle => (0.0, std::f64::consts::TAU, 1e-3),
             Sent::SimTime => (0.0, 3600.0, 1e-3),
+            Sent::RotorSpeed => (-c.max_rotor_rad_s, c.max_rotor_rad_s, 0.01),
+            Sent::GimbalXi | Sent::TrueXi => (-0.5, 0.5, c.angle_resolution_rad),
+            Sent::TruePsi => (-0.05, 0.05, c.angle_resolution_rad),
             _ => return,
         };
         let (slo, shi) = codec

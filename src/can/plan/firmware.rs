@@ -124,9 +124,16 @@ fn encode(
                 ));
             }
         };
-        let raw_value = match (s.quantity, s.equals) {
-            (Received::Reset, Some(e)) => e,
-            (Received::Reset, None) => 1.0,
+        let raw_value = match (s.quantity, s.equals, s.modes) {
+            (Received::Reset, Some(e), _) => e,
+            (Received::Reset, None, _) => 1.0,
+            (Received::RotorMode, _, Some((passive, driven))) => {
+                if si == 0.0 {
+                    passive
+                } else {
+                    driven
+                }
+            }
             _ => si * s.scale,
         };
         if s.codec.encode(&mut f.data, raw_value) {

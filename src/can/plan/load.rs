@@ -66,14 +66,14 @@ pub fn load(c: &RigConfig) -> Result<Compiled, String> {
         }
     };
     let mut fallback = BTreeMap::new();
-    if default && n.map.is_none() {
-        for (name, hz) in [
-            ("ENCODER", n.encoder_rate_hz),
-            ("LASER", n.laser_rate_hz),
-            ("GIMBAL", n.gimbal_rate_hz),
-            ("STATUS", n.status_rate_hz),
+    if default {
+        for (name, key, hz) in [
+            ("ENCODER", "can.encoder-rate-hz", n.encoder_rate_hz),
+            ("LASER", "can.laser-rate-hz", n.laser_rate_hz),
+            ("GIMBAL", "can.gimbal-rate-hz", n.gimbal_rate_hz),
+            ("STATUS", "can.status-rate-hz", n.status_rate_hz),
         ] {
-            fallback.insert(name.to_owned(), 1e3 / hz);
+            fallback.insert(name.to_owned(), (key, hz));
         }
     }
     let ctx = Context {
@@ -81,7 +81,9 @@ pub fn load(c: &RigConfig) -> Result<Compiled, String> {
         max_speed_m_s: c.roller.max_speed_m_s,
         laser_range_m: c.laser.range_m,
         laser_resolution_m: c.laser.resolution_m,
-        fallback_cycles_ms: fallback,
+        fallback_rates: fallback,
+        angle_resolution_rad: c.gimbal_sensor.resolution_rad,
+        max_rotor_rad_s: c.gimbal.gear_ratio * c.roller.max_speed_m_s / c.wheelset.rolling_radius_m,
         listen_block: default.then_some(COMMAND_BLOCK),
     };
     let mut compiled = compile(&dbc, &origin, &mapping, &ctx);

@@ -31,7 +31,15 @@ pub struct SignalEntry {
     pub factor: Option<f64>,
     /// Received: the value that triggers the command (e.g. a reset's confirm byte); any
     /// other is rejected as out of range.
-    pub equals: Option<f64>,
+    pub equals: Option<Equals>,
+}
+
+/// A signal value as a mapping gives it: a number, or a name of the signal's value table.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum Equals {
+    Number(f64),
+    Name(String),
 }
 
 /// One message's entry as written.
@@ -65,7 +73,7 @@ struct RawMapping {
 struct RawSignal {
     quantity: String,
     factor: Option<f64>,
-    equals: Option<f64>,
+    equals: Option<Equals>,
 }
 
 impl Mapping {
@@ -181,7 +189,10 @@ mod tests {
         .unwrap();
         assert_eq!(m.send["A"].cycle, Some(CycleOption::Ms(10.0)));
         assert_eq!(m.send["A"].signals["y"].factor, Some(2.0));
-        assert_eq!(m.receive["B"].signals["r"].equals, Some(165.0));
+        assert_eq!(
+            m.receive["B"].signals["r"].equals,
+            Some(Equals::Number(165.0))
+        );
         let e = Mapping::parse("[send.A]\ncycle-time = 1\n", "t.toml").unwrap_err();
         assert!(e.contains("[send.A]") && e.contains("cycle-time"), "{e}");
     }

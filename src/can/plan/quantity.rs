@@ -174,7 +174,9 @@ pub struct Inputs<'a> {
     pub sample: &'a StateSample,
     pub tick: u64,
     pub rejected: u64,
-    pub can_dropped: bool,
+    /// Frames lost on the bus so far (each message carrying `status.can-dropped` compares it
+    /// with what it saw when it last went out).
+    pub dropped_total: u64,
 }
 
 impl Sent {
@@ -200,7 +202,8 @@ impl Sent {
             Self::Tick => x.tick as f64,
             Self::Overruns => s.overruns as f64,
             Self::Rejected => x.rejected as f64,
-            Self::CanDropped => f64::from(u8::from(x.can_dropped)),
+            // Per message: see TxMessage::encode.
+            Self::CanDropped => 0.0,
             Self::Flags => f64::from(s.flags),
             Self::TrueY => s.state[0],
             Self::TruePsi => s.state[1],

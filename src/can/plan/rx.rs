@@ -18,6 +18,8 @@ pub struct RxSignal {
     pub page: Option<u64>,
     /// The value that triggers the command; any other is out of range.
     pub equals: Option<f64>,
+    /// A rotor mode's (passive, driven) values from the signal's value table (else 0, 1).
+    pub modes: Option<(f64, f64)>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -154,7 +156,14 @@ impl RxMessage {
             match s.quantity {
                 Received::Speed => v.speed = Some(si),
                 Received::Clamp => v.clamp = Some(si),
-                Received::RotorMode => v.mode = Some(si),
+                Received::RotorMode => {
+                    v.mode = Some(match s.modes {
+                        Some((passive, _)) if value == passive => 0.0,
+                        Some((_, driven)) if value == driven => 1.0,
+                        Some(_) => return Err(Reject::OutOfRange),
+                        None => si,
+                    })
+                }
                 Received::RotorSpeed => v.rotor = Some(si),
                 Received::KickY => v.kick_y = Some(si),
                 Received::KickPsi => v.kick_psi = Some(si),

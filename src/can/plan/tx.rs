@@ -17,6 +17,8 @@ pub struct TxSignal {
     pub wraps: bool,
     /// The multiplexor page it belongs to (None: every page).
     pub page: Option<u64>,
+    /// The rotor mode's (passive, driven) values from the signal's value table.
+    pub modes: Option<(f64, f64)>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -33,6 +35,8 @@ pub struct TxMessage {
     next_page: usize,
     last_payload: Option<[u8; MAX_DATA]>,
     last_sent_tick: u64,
+    /// The bus's lost frames when this message last went out (`status.can-dropped`).
+    dropped_seen: u64,
     /// Frames encoded (before bus faults).
     pub encoded: u64,
     /// Values clipped to their signal's range.
@@ -61,15 +65,10 @@ impl TxMessage {
             next_page: 0,
             last_payload: None,
             last_sent_tick: 0,
+            dropped_seen: 0,
             encoded: 0,
             clipped: 0,
         }
-    }
-
-    /// Whether this message reports lost frames (`status.can-dropped`).
-    #[inline]
-    pub fn carries_can_dropped(&self) -> bool {
-        self.signals.iter().any(|s| s.quantity == Sent::CanDropped)
     }
 
     /// Whether a cyclic message is due at `tick`.
@@ -102,7 +101,16 @@ impl TxMessage {
             if s.page.is_some() && s.page != page {
                 continue;
             }
-            let v = s.quantity.value(x) * s.scale;
+            let v = match s.modes {
+                Some((passive, driven)) => match s.quantity.value(x) {
+                    0.0 => passive,
+                    _ => driven,
+                },
+                None if s.quantity == Sent::CanDropped => {
+                    f64::from(u8::from(x.dropped_total > self.dropped_seen))
+                }
+                None => s.quantity.value(x) * s.scale,
+            };
             if s.wraps {
                 s.codec.encode_wrapping(&mut f.data, v);
             } else if s.codec.encode(&mut f.data, v) {
@@ -119,6 +127,7 @@ impl TxMessage {
         if let Some(m) = &self.mux {
             self.next_page = (self.next_page + 1) % m.pages.len();
         }
+        self.dropped_seen = x.dropped_total;
         if let Some(c) = &self.counter {
             c.put_raw_bits(&mut f.data, self.next_counter);
             self.next_counter = next_counter(self.next_counter, c.bits.min(32));
