@@ -156,6 +156,8 @@ def main():
                 si = float((int(row["flags"]) >> FLAG_BITS[q]) & 1)
             else:
                 si = float(row[COLUMNS[q]])
+            if q == "roller.angle":
+                si = math.fmod(si, 2.0 * math.pi) % (2.0 * math.pi)  # within one revolution
             k = factor if factor is not None else (UNITS[s.unit] if q in DIMENSIONED else 1.0)
             v = si * k
             if q in WRAPPING:

@@ -191,7 +191,8 @@ impl Sent {
             Self::EncoderIndexCount => f64::from(s.encoder_index_count),
             Self::RollerSpeed => s.roller_speed_m_s,
             Self::RollerSetpoint => s.roller_setpoint_m_s,
-            Self::RollerAngle => s.roller_angle_rad,
+            // Within one revolution, as an angle sensor reports it (the sample's angle counts on).
+            Self::RollerAngle => s.roller_angle_rad.rem_euclid(std::f64::consts::TAU),
             Self::LaserY => s.laser_y_m,
             Self::LaserOutOfRange => flag(flags::LASER_OUT_OF_RANGE),
             Self::GimbalXi => s.gimbal_xi_rad,
