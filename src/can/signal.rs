@@ -123,31 +123,59 @@ impl SignalCodec {
         }
     }
 
+    /// The bytes the signal spans (first, last) and the shift of its least significant bit
+    /// in the window of those bytes read as one integer: little-endian for Intel, big-endian
+    /// for Motorola (whose DBC start bit is the most significant bit, counted 7..0 in each
+    /// byte). At most 9 bytes, so the window fits a u128.
+    #[inline]
+    fn window(&self) -> (usize, usize, u32) {
+        let (start, n) = (self.start_bit as usize, self.bits as usize);
+        if self.motorola {
+            let msb = (start / 8) * 8 + (7 - start % 8);
+            let lsb = msb + n - 1;
+            (msb / 8, lsb / 8, (7 - lsb % 8) as u32)
+        } else {
+            (start / 8, (start + n - 1) / 8, (start % 8) as u32)
+        }
+    }
+
+    #[inline]
+    fn read_window(&self, data: &[u8], first: usize, last: usize) -> u128 {
+        let mut w = 0_u128;
+        for i in first..=last {
+            let b = u128::from(data.get(i).copied().unwrap_or(0));
+            if self.motorola {
+                w = (w << 8) | b;
+            } else {
+                w |= b << (8 * (i - first));
+            }
+        }
+        w
+    }
+
     /// The raw bits of this signal in `data`.
     #[inline]
     pub fn get_raw(&self, data: &[u8]) -> u64 {
-        let mut raw = 0_u64;
-        self.for_each_bit(|pos, k| {
-            let byte = data.get((pos / 8) as usize).copied().unwrap_or(0);
-            if byte >> (pos % 8) & 1 == 1 {
-                raw |= 1 << k;
-            }
-        });
-        raw
+        let (first, last, shift) = self.window();
+        ((self.read_window(data, first, last) >> shift) as u64) & low_mask(self.bits)
     }
 
     #[inline]
     fn put_raw(&self, data: &mut [u8], raw: u64) {
-        self.for_each_bit(|pos, k| {
-            if let Some(byte) = data.get_mut((pos / 8) as usize) {
-                let mask = 1_u8 << (pos % 8);
-                if raw >> k & 1 == 1 {
-                    *byte |= mask;
+        let (first, last, shift) = self.window();
+        let mask = u128::from(low_mask(self.bits)) << shift;
+        let w = (self.read_window(data, first, last) & !mask) | ((u128::from(raw) << shift) & mask);
+        let n = last - first;
+        for i in first..=last {
+            if let Some(byte) = data.get_mut(i) {
+                let k = if self.motorola {
+                    n - (i - first)
                 } else {
-                    *byte &= !mask;
-                }
+                    i - first
+                };
+                *byte = (w >> (8 * k)) as u8;
             }
-        });
+        }
     }
 
     /// The physical value in `data`.
