@@ -8,7 +8,8 @@ its tick, converted with this file's own unit table and rounded as the DBC says:
 within the signal's resolution (clipped to its range; counters wrap). Rolling counters must
 step by one per message, checksums (CRC-8 SAE J1850, XOR; computed here bit by bit) must
 match, multiplexed messages must carry a mapped page. Optionally `--bus` is a candump log
-of the real bus: its frames must be the recording's sent frames, in order per ID.
+of the real bus: its frames must be the recording's sent frames, in order per ID. `--every N`
+checks every Nth frame of each message (the counters then step by N).
 Exit 1 on any mismatch. Nothing here reads rig-sim's source."""
 
 import argparse
@@ -85,6 +86,8 @@ def main():
     ap.add_argument("--log", required=True)
     ap.add_argument("--bus")
     ap.add_argument("--min-frames", type=int, default=10)
+    ap.add_argument("--every", type=int, default=1,
+                    help="check every Nth frame of each message (counters then step by N)")
     ap.add_argument("--counter-gaps", action="append", default=[],
                     help="a message whose frames a bus fault held back: its counter may jump")
     a = ap.parse_args()
@@ -101,8 +104,12 @@ def main():
     worst = {}
     seen_rejected = {}
 
+    index = {}
     for t_us, ident, ext, fd, data, _ in log:
         m = db.get_message_by_frame_id(ident)
+        index[m.name] = index.get(m.name, -1) + 1
+        if index[m.name] % a.every:
+            continue
         if m.name not in sent:
             problems.append(f"{m.name}: sent but not mapped")
             continue
@@ -113,8 +120,13 @@ def main():
         if row is None:
             problems.append(f"{m.name} at {t_us} us: no sample of that time")
             continue
-        decoded = m.decode(data, decode_choices=False, scaling=True)
         raw = m.decode(data, decode_choices=False, scaling=False)
+        # Physical values from the raw ones, as the DBC defines them (float signals carry
+        # the value itself).
+        decoded = {}
+        for k, v in raw.items():
+            sig = m.get_signal_by_name(k)
+            decoded[k] = v if sig.is_float else v * sig.scale + sig.offset
         checked[m.name] = checked.get(m.name, 0) + 1
         entries = {k: v for k, v in sent[m.name].items() if "-" not in k}
         for sig_name, entry in entries.items():
@@ -126,7 +138,7 @@ def main():
             if q == "counter":
                 key = m.name
                 if (key in last_counter and m.name not in a.counter_gaps
-                        and raw[sig_name] != (last_counter[key] + 1) % (1 << s.length)):
+                        and raw[sig_name] != (last_counter[key] + a.every) % (1 << s.length)):
                     problems.append(f"{m.name}.{sig_name}: counter {raw[sig_name]} after {last_counter[key]}")
                 last_counter[key] = raw[sig_name]
                 continue
