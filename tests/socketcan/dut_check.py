@@ -1,7 +1,6 @@
-"""Checks tests/socketcan/dut.sh: the frames the daemon sent with the firmware DBC (every third
-of each message, decoded by cantools through tools/dut_check.py, against the recorded samples:
-cantools is slow in the emulated VM, and cargo test checks every frame offline; all of them
-byte for byte between the bus capture and the recording), the commands' effects in the samples, each bad frame rejected for its
+"""Checks tests/socketcan/dut.sh: every frame the daemon sent with the firmware DBC (decoded by
+cantools through tools/dut_check.py, against the recorded samples; and byte for byte between
+the bus capture and the recording), the commands' effects in the samples, each bad frame rejected for its
 reason in the report, the bus fault by DBC name, and rig-probe can's decoding."""
 import csv
 import json
@@ -28,15 +27,15 @@ r = subprocess.run(
     [sys.executable, "tools/dut_check.py", "--dbc", "tests/data/firmware.dbc",
      "--map", "tests/data/firmware-map.toml", "--samples", str(rec / "samples.csv"),
      "--log", str(rec / "can.log"), "--bus", str(out / "candump.log"),
-     "--counter-gaps", "WHEELSET_STATE", "--every", "3"],
+     "--counter-gaps", "WHEELSET_STATE"],
     capture_output=True, text=True)
 print(r.stdout[-3000:], r.stderr[-2000:])
 check(r.returncode == 0,
-      "every third sent frame of each message decodes (cantools) to its sample; CRCs, counters, "
-      "pages; the bus capture = the recording")
+      "every sent frame decodes (cantools) to its sample; CRCs, counters, pages; the bus "
+      "capture = the recording")
 checked = json.loads(r.stdout)["frames"] if r.stdout.strip().startswith("{") else {}
 for name in ["WHEELSET_STATE", "ROLLER", "TRUTH_FD", "MUX_STATUS"]:
-    check(checked.get(name, 0) > 10, f"{name}: {checked.get(name, 0)} frames checked (every 3rd: both MUX_STATUS pages)")
+    check(checked.get(name, 0) > 10, f"{name}: {checked.get(name, 0)} frames checked")
 
 can = report["can"]
 reasons = can["rejected_by_reason"]
