@@ -302,34 +302,39 @@ fn can_check_prints_the_plan_and_the_bus_load() {
     );
 }
 
-/// Writes a config with `[can]` lines `can` (and the firmware mapping and DBC copied beside
-/// it, the DBC after `dbc_edit`), and returns `rig-sim can check`'s exit code and output.
-fn check_with(
-    name: &str,
-    can: &str,
-    dbc_edit: impl Fn(String) -> String,
-    map_edit: impl Fn(String) -> String,
-) -> (i32, String) {
+/// Which copied file a case edits.
+#[derive(Clone, Copy)]
+enum Edit {
+    None,
+    Dbc(&'static str, &'static str),
+    Map(&'static str, &'static str),
+}
+
+/// Writes a config with `[can]` lines `can` and the firmware DBC and mapping copied beside it
+/// (one of them with `edit`'s text replaced), and returns `rig-sim can check`'s exit code and
+/// output.
+fn check_with(name: &str, can: &str, edit: Edit) -> (i32, String) {
     let dir = temp(name);
     std::fs::create_dir_all(&dir).unwrap();
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
-    let dbc = std::fs::read_to_string(data.join("firmware.dbc")).unwrap();
-    let map = std::fs::read_to_string(data.join("firmware-map.toml")).unwrap();
-    std::fs::write(dir.join("fw.dbc"), dbc_edit(dbc)).unwrap();
-    std::fs::write(dir.join("fw-map.toml"), map_edit(map)).unwrap();
+    let mut dbc = std::fs::read_to_string(data.join("firmware.dbc")).unwrap();
+    let mut map = std::fs::read_to_string(data.join("firmware-map.toml")).unwrap();
+    match edit {
+        Edit::None => {}
+        Edit::Dbc(from, to) => dbc = dbc.replace(from, to),
+        Edit::Map(from, to) => map = map.replace(from, to),
+    }
+    std::fs::write(dir.join("fw.dbc"), dbc).unwrap();
+    std::fs::write(dir.join("fw-map.toml"), map).unwrap();
     std::fs::write(
         dir.join("rig.toml"),
         format!("[can]\ndbc = \"fw.dbc\"\nmap = \"fw-map.toml\"\n{can}\n"),
     )
     .unwrap();
+    let config = dir.join("rig.toml");
     let out = output(
         RIG_SIM,
-        &[
-            "can",
-            "check",
-            "--config",
-            dir.join("rig.toml").to_str().unwrap(),
-        ],
+        &["can", "check", "--config", config.to_str().unwrap()],
     );
     (
         out.status.code().unwrap_or(-1),
@@ -340,99 +345,80 @@ fn check_with(
 /// Each kind of bad input is refused with the file, line, message or signal named.
 #[test]
 fn bad_dbcs_and_mappings_are_named() {
-    let same = |s: String| s;
-    type Edit = Box<dyn Fn(String) -> String>;
-    let cases: Vec<(&str, &str, Edit, Edit, &str)> = vec![
+    use Edit::{Dbc, Map};
+    let cases = [
         (
             "parse",
             "",
-            Box::new(|d: String| d.replace(" SG_ alive : 51|4@0+", " SG_ alive 51|4@0+")),
-            Box::new(same),
+            Dbc(" SG_ alive : 51|4@0+", " SG_ alive 51|4@0+"),
             "fw.dbc:18:12: not a valid DBC line",
         ),
         (
             "missing-signal",
             "",
-            Box::new(same),
-            Box::new(|m: String| m.replace("laser_alarm =", "laser_alarum =")),
+            Map("laser_alarm =", "laser_alarum ="),
             "no signal laser_alarum in message WHEELSET_STATE",
         ),
         (
             "missing-message",
             "",
-            Box::new(same),
-            Box::new(|m: String| m.replace("[send.ROLLER]", "[send.ROLLERS]")),
+            Map("[send.ROLLER]", "[send.ROLLERS]"),
             "no message ROLLERS",
         ),
         (
             "unit",
             "",
-            Box::new(same),
-            Box::new(|m: String| {
-                m.replace(
-                    "kick_psi = { quantity = \"command.kick-psi\", factor = 1000 }",
-                    "kick_psi = \"command.kick-psi\"",
-                )
-            }),
+            Map(
+                "kick_psi = { quantity = \"command.kick-psi\", factor = 1000 }",
+                "kick_psi = \"command.kick-psi\"",
+            ),
             "KICK_FD.kick_psi: unit \"mrad\" is not one rig-sim knows",
         ),
         (
             "wrong-unit",
             "",
-            Box::new(|d: String| d.replace("\"km/h\" FW", "\"rpm\" FW")),
-            Box::new(same),
+            Dbc("\"km/h\" FW", "\"rpm\" FW"),
             "ROLLER.speed_kmh: unit \"rpm\" measures another thing",
         ),
         (
             "cycle-0",
             "",
-            Box::new(same),
-            Box::new(|m: String| m.replace("[send.ROLLER]", "[send.ROLLER]\ncycle-ms = 0")),
+            Map("[send.ROLLER]", "[send.ROLLER]\ncycle-ms = 0"),
             "a cycle of 0 ms",
         ),
         (
             "overlap",
             "",
-            Box::new(|d: String| {
-                d.replace("SG_ laser_alarm : 39|1@0+", "SG_ laser_alarm : 30|1@0+")
-            }),
-            Box::new(same),
+            Dbc("SG_ laser_alarm : 39|1@0+", "SG_ laser_alarm : 30|1@0+"),
             "signals yaw_angle and laser_alarm of WHEELSET_STATE overlap",
         ),
         (
             "twice",
             "",
-            Box::new(same),
-            Box::new(|m: String| {
-                m.replace(
-                    "rotor_mode = \"command.rotor-mode\"",
-                    "rotor_mode = \"command.clamp\"",
-                )
-            }),
+            Map(
+                "rotor_mode = \"command.rotor-mode\"",
+                "rotor_mode = \"command.clamp\"",
+            ),
             "`command.clamp` is bound twice (also DRIVE_CMD.clamp)",
         ),
         (
             "load",
             "bitrate = 125000",
-            Box::new(same),
-            Box::new(same),
+            Edit::None,
             "bus load 268.3 % at 125000 bit/s: more than the bus carries",
         ),
         (
             "direction",
             "",
-            Box::new(same),
-            Box::new(|m: String| {
-                m.replace(
-                    "speed_set = \"command.speed\"",
-                    "speed_set = \"roller.speed\"",
-                )
-            }),
+            Map(
+                "speed_set = \"command.speed\"",
+                "speed_set = \"roller.speed\"",
+            ),
             "`roller.speed` is sent, not received",
         ),
     ];
-    for (name, can, dbc_edit, map_edit, expected) in cases {
-        let (code, text) = check_with(name, can, dbc_edit, map_edit);
+    for (name, can, edit, expected) in cases {
+        let (code, text) = check_with(name, can, edit);
         assert_ne!(code, 0, "{name}: {text}");
         assert!(
             text.contains(expected),

@@ -6,11 +6,12 @@ candump log of the frames, `T` = sent by the daemon, and the samples of the same
 Every sent frame is decoded by cantools and each bound signal compared with the sample of
 its tick, converted with this file's own unit table and rounded as the DBC says: equal
 within the signal's resolution (clipped to its range; counters wrap). Rolling counters must
-step by one per message, checksums (CRC-8 SAE J1850, XOR; computed here bit by bit) must
+step by one per message, checksums (CRC-8 SAE J1850, XOR: plain Python, the client kit's
+rigsim.can) must
 match, multiplexed messages must carry a mapped page. Optionally `--bus` is a candump log
 of the real bus: its frames must be the recording's sent frames, in order per ID. `--every N`
 checks every Nth frame of each message (the counters then step by N).
-Exit 1 on any mismatch. Nothing here reads rig-sim's source."""
+Exit 1 on any mismatch. Nothing here reads rig-sim's Rust source."""
 
 import argparse
 import csv
@@ -20,6 +21,9 @@ import sys
 import tomllib
 
 import cantools
+# The client kit's CRC-8 and XOR (plain Python from the published algorithm, not rig-sim's
+# Rust), checked against the catalogue's check value here.
+from rigsim.can import crc8_sae_j1850, xor8
 
 # Value in the signal's unit of 1 SI unit (docs/dbc.md's table).
 UNITS = {
@@ -41,16 +45,6 @@ COLUMNS = {
     "true.y": "y_m", "true.psi": "psi_rad", "true.xi": "xi_rad", "true.y-rate": "y_dot_m_s",
     "true.psi-rate": "psi_dot_rad_s", "true.xi-rate": "xi_dot_rad_s",
 }
-
-
-def crc8_sae_j1850(data):
-    """Polynomial 0x1D, initial value 0xFF, no reflection, final XOR 0xFF."""
-    crc = 0xFF
-    for b in data:
-        crc ^= b
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc ^ 0xFF
 
 
 assert crc8_sae_j1850(b"123456789") == 0x4B
@@ -145,7 +139,7 @@ def main():
             if q.startswith("checksum."):
                 byte = s.start // 8  # an 8-bit byte-aligned signal: its byte either way
                 others = data[:byte] + data[byte + 1:]
-                want = crc8_sae_j1850(others) if q == "checksum.crc8-sae-j1850" else _xor(others)
+                want = crc8_sae_j1850(others) if q == "checksum.crc8-sae-j1850" else xor8(others)
                 if raw[sig_name] != want:
                     problems.append(f"{m.name}.{sig_name}: checksum {raw[sig_name]:#04x}, computed {want:#04x}")
                 continue
@@ -207,13 +201,6 @@ def main():
     print(json.dumps({"frames": checked, "rejected_seen": seen_rejected, "worst_error_over_tolerance": worst, "problems": problems[:20],
                       "problem_count": len(problems)}, indent=1))
     sys.exit(1 if problems else 0)
-
-
-def _xor(bs):
-    x = 0
-    for b in bs:
-        x ^= b
-    return x
 
 
 def _contiguous(seen, mine):

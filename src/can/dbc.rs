@@ -63,19 +63,13 @@ pub fn layouts(text: &str, origin: &str) -> anyhow::Result<HashMap<u32, FrameLay
             let ext = dbc.extended_value_type_for_signal(m.id, &s.name).copied();
             let codec = SignalCodec::compile(s, ext, (m.size as usize).min(MAX_PAYLOAD))
                 .map_err(|e| anyhow::anyhow!("{origin}: signal {}.{}: {e}", m.name, s.name))?;
-            let page = match s.multiplexer_indicator {
-                can_dbc::MultiplexIndicator::MultiplexedSignal(p)
-                | can_dbc::MultiplexIndicator::MultiplexorAndMultiplexedSignal(p) => Some(p),
-                can_dbc::MultiplexIndicator::Multiplexor => {
-                    mux = Some(codec);
-                    None
-                }
-                can_dbc::MultiplexIndicator::Plain => None,
-            };
+            if s.multiplexer_indicator == can_dbc::MultiplexIndicator::Multiplexor {
+                mux = Some(codec);
+            }
             signals.push(SignalLayout {
                 name: s.name.clone(),
                 codec,
-                page,
+                page: super::plan::compile::page_of(s),
             });
         }
         let key = match m.id {

@@ -329,16 +329,6 @@ impl<'a> TickLoop<'a> {
             let before = self.snapshot();
             let outcome = match request {
                 Request::Status => Ok(()),
-                Request::Act(crate::scenario::Action::FaultOn {
-                    fault:
-                        crate::faults::Fault::Bus {
-                            frame: crate::faults::FrameSel::Named(n),
-                            ..
-                        },
-                    ..
-                }) if !self.plan.has_sent(&n) => Err(
-                    "no message of that name among the frames the daemon sends (see `rig-sim can check`)",
-                ),
                 Request::Act(a) => {
                     self.player.counts.ctl_actions += 1;
                     self.player.act(&a, self.counters.ticks, &mut self.rig)
@@ -398,9 +388,6 @@ impl<'a> TickLoop<'a> {
         let time_s = sample.sim_time_s;
         while let Some(f) = self.player.delay.release(tick) {
             self.send(can, f, time_s);
-        }
-        if !self.plan.tx.iter().any(|m| m.due(tick)) {
-            return;
         }
         let inputs = Inputs {
             sample,

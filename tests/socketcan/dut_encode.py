@@ -1,18 +1,15 @@
 """Command frames of the firmware-style test DBC (tests/data/firmware.dbc) for cansend, encoded
-by cantools, with their rolling counters and checksums computed here (CRC-8 SAE J1850 bit by
-bit, XOR), the way the device's firmware would: independent of rig-sim's encoder. One frame
+by cantools, with their rolling counters and checksums (CRC-8 SAE J1850 bit by bit and XOR, from
+the client kit's rigsim.can: plain Python), the way the device's firmware would: independent of rig-sim's encoder. One frame
 per argument, one per line; `#fd` frames come out in cansend's CAN FD form `ID##<flags><data>`.
     python3 tests/socketcan/dut_encode.py "DRIVE_CMD speed_set=5.4 clamp=1 rotor_rpm=0 alive=1" ...
 A trailing `!crc` makes the checksum wrong on purpose; `len=N` cuts the payload to N bytes;
 `classic` sends a CAN FD message as a classic 8-byte frame; `byte0=N` overwrites byte 0 (the
 multiplexor of MODE_CMD: a page cantools would refuse) before the checksum."""
-import pathlib
 import sys
 
 import cantools
-
-sys.path.insert(0, str(pathlib.Path(__file__).parents[2] / "tools"))
-from dut_check import crc8_sae_j1850  # noqa: E402
+from rigsim.can import crc8_sae_j1850, xor8
 
 CHECKSUMS = {"DRIVE_CMD": ("crc", "crc8"), "MODE_CMD": ("chk", "xor"), "KICK_FD": ("crc", "crc8")}
 
@@ -33,7 +30,7 @@ def frame(db, spec):
         data[0] = byte0[0]
     byte = msg.get_signal_by_name(signal).start // 8
     others = bytes(data[:byte] + data[byte + 1:])
-    want = crc8_sae_j1850(others) if kind == "crc8" else _xor(others)
+    want = crc8_sae_j1850(others) if kind == "crc8" else xor8(others)
     data[byte] = want ^ (0x5A if "!crc" in flags else 0)
     if cut:
         data = data[:cut[0]]
@@ -42,13 +39,6 @@ def frame(db, spec):
     ident = f"{msg.frame_id:08X}" if msg.is_extended_frame else f"{msg.frame_id:03X}"
     fd = msg.is_fd and "classic" not in flags
     return f"{ident}##0{data.hex().upper()}" if fd else f"{ident}#{data.hex().upper()}"
-
-
-def _xor(bs):
-    x = 0
-    for b in bs:
-        x ^= b
-    return x
 
 
 if __name__ == "__main__":

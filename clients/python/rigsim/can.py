@@ -29,14 +29,15 @@ def crc8_sae_j1850(data):
     return crc ^ 0xFF
 
 
-def _xor(data):
+def xor8(data):
+    """The XOR of the bytes."""
     x = 0
     for b in data:
         x ^= b
     return x
 
 
-CHECKSUMS = {"checksum.crc8-sae-j1850": crc8_sae_j1850, "checksum.xor": _xor}
+CHECKSUMS = {"checksum.crc8-sae-j1850": crc8_sae_j1850, "checksum.xor": xor8}
 
 
 def _protection_of(config):

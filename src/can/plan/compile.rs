@@ -84,7 +84,8 @@ fn number(v: &AttributeValue) -> Option<f64> {
     }
 }
 
-fn page_of(s: &Signal) -> Option<u64> {
+/// The multiplexor page a signal belongs to (None: plain, or the switch itself).
+pub fn page_of(s: &Signal) -> Option<u64> {
     match s.multiplexer_indicator {
         MultiplexIndicator::MultiplexedSignal(p)
         | MultiplexIndicator::MultiplexorAndMultiplexedSignal(p) => Some(p),
@@ -189,7 +190,6 @@ impl Builder<'_> {
         }
         let id = identity(m, fd);
         let payload = id.len as usize;
-        self.overlaps(m, &here);
         let mut template = [0u8; MAX_DATA];
         let mut codecs: Vec<(&Signal, SignalCodec)> = Vec::new();
         for s in &m.signals {
@@ -215,6 +215,7 @@ impl Builder<'_> {
                 }
             }
         }
+        self.overlaps(m, &codecs, &here);
         for name in e.signals.keys() {
             if !m.signals.iter().any(|s| &s.name == name) {
                 self.error(format!(
@@ -586,17 +587,9 @@ impl Builder<'_> {
     }
 
     /// Signals of one message sharing bits (in the same multiplexor page, or unmultiplexed).
-    fn overlaps(&mut self, m: &Message, here: &str) {
-        let payload = m.size as usize;
-        let placed: Vec<(&Signal, Vec<i64>)> = m
-            .signals
-            .iter()
-            .filter_map(|s| {
-                SignalCodec::compile(s, None, payload.max(MAX_DATA))
-                    .ok()
-                    .map(|c| (s, c.positions()))
-            })
-            .collect();
+    fn overlaps(&mut self, m: &Message, codecs: &[(&Signal, SignalCodec)], here: &str) {
+        let placed: Vec<(&Signal, Vec<i64>)> =
+            codecs.iter().map(|(s, c)| (*s, c.positions())).collect();
         for (i, (a, pa)) in placed.iter().enumerate() {
             for (b, pb) in &placed[i + 1..] {
                 let (x, y) = (page_of(a), page_of(b));

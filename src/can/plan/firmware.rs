@@ -39,6 +39,14 @@ fn default_of(q: Received) -> Option<f64> {
     }
 }
 
+/// Parts of a command a DBC may lack (a rotor mode, a rotor speed, a yaw kick): not sent then.
+fn optional(q: Received) -> bool {
+    matches!(
+        q,
+        Received::RotorMode | Received::RotorSpeed | Received::KickPsi
+    )
+}
+
 /// The frames that carry `values` (SI units), each with rolling counter `counter` and its
 /// checksum. `with` gives the other quantities of the same messages; one missing is an error
 /// that names it.
@@ -59,8 +67,7 @@ pub fn frames(
                 .map(|s| (i, s.page))
         });
         let Some((i, page)) = found else {
-            // A rotor mode or a psi kick the DBC has no signal for is simply not sent.
-            if default_of(q).is_some() && q != Received::KickY {
+            if optional(q) {
                 continue;
             }
             return Err(format!(
