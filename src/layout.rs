@@ -58,6 +58,7 @@ fn constants() -> std::collections::BTreeMap<&'static str, Vec<(&'static str, u3
                 ("ENCODER_INDEX", flags::ENCODER_INDEX),
                 ("ENCODER_A", flags::ENCODER_A),
                 ("ENCODER_B", flags::ENCODER_B),
+                ("PLANT_FAULT", flags::PLANT_FAULT),
             ],
         ),
         (
@@ -91,6 +92,7 @@ fn constants() -> std::collections::BTreeMap<&'static str, Vec<(&'static str, u3
                 ("CAN_ENABLED", stats::CAN_ENABLED),
                 ("GIMBAL_LOCKED", stats::GIMBAL_LOCKED),
                 ("ROTOR_DRIVEN", stats::ROTOR_DRIVEN),
+                ("PLANT_FAULT", stats::PLANT_FAULT),
             ],
         ),
     ]

@@ -15,6 +15,9 @@ pub struct Counters {
     /// Periods dropped when catching up would have taken more than the bound.
     pub skipped_periods: u64,
     pub commands_applied: u64,
+    /// Valid commands the rig refused: a kick that would start beyond a stop, a speed or a
+    /// kick while the plant guard is tripped.
+    pub commands_refused: u64,
     /// iceoryx2 commands with an unknown kind or a value out of range.
     pub commands_rejected_ipc: u64,
     /// CAN command frames rejected, by reason (indexed by [`crate::can::Reject`] `as usize`).
@@ -46,6 +49,9 @@ pub struct FaultCounts {
     pub received_while_bus_off: u64,
     /// Faults refused because every slot was in use.
     pub faults_refused: u64,
+    /// Scenario actions the rig refused (a kick beyond a stop, a speed while the plant guard
+    /// is tripped).
+    pub actions_refused: u64,
 }
 
 /// The rig as the loop saw it at one tick.
@@ -63,6 +69,10 @@ pub struct Snapshot {
     pub y_m: f64,
     pub psi_rad: f64,
     pub xi_rad: f64,
+    /// The plant guard's latched trip, if any.
+    pub plant_fault: Option<crate::rig::Trip>,
+    /// Trips of the plant guard so far.
+    pub plant_faults: u64,
     pub faults: [Option<Active>; MAX_ACTIVE],
     pub counters: Counters,
     pub fault_counts: FaultCounts,

@@ -192,7 +192,8 @@ fn firmware_frames_decode_in_cantools_to_their_samples() {
     rig.apply(&rig_sim::rig::Command::Kick {
         y_m: 2e-3,
         psi_rad: 0.0,
-    });
+    })
+    .unwrap();
     let (mut log, mut csv) = (String::new(), rig_sim::ipc::csv::header(false) + "\n");
     for tick in 1..=30_000_u64 {
         if tick == 10_000 {
@@ -201,8 +202,10 @@ fn firmware_frames_decode_in_cantools_to_their_samples() {
                 rotor: Some(rig_sim::rig::Rotor::Driven {
                     rotor_rad_s: -120.0,
                 }),
-            });
-            rig.apply(&rig_sim::rig::Command::SetSpeed { speed_m_s: 1.0 });
+            })
+            .unwrap();
+            rig.apply(&rig_sim::rig::Command::SetSpeed { speed_m_s: 1.0 })
+                .unwrap();
         }
         let r = rig.tick();
         let sample = StateSample::new(&r, tick, 0, 0, false);

@@ -62,8 +62,19 @@ proptest! {
             State::new(r[0], r[1], 0.0, r[2], r[3], 0.0)
         };
         let off = nonlinear(false, false).plant;
-        // The shipped config has both off too: the daemon's plant is the paper's.
-        for plant in [off, config().model(None).plant] {
+        // The config with both switched off: the paper's law, and the end stops, which add
+        // nothing while every displacement is inside them.
+        let mut c = config();
+        c.contact.flange = false;
+        c.contact.creep_saturation = false;
+        let within = s[0].abs() <= c.stops.lateral_m
+            && s[1].abs() <= c.stops.yaw_rad
+            && s[2].abs() <= c.stops.gimbal_roll_rad;
+        let configured = c.model(None).plant;
+        for plant in [off, configured] {
+            if plant == configured && !within {
+                continue;
+            }
             let got = plant.derivative(&s, &op);
             for i in 0..6 {
                 let scale = expected[i].abs().max(1e-9);
@@ -315,11 +326,20 @@ fn continuation_fold_agrees_with_scipy_at_two_parameter_sets() {
 }
 
 #[test]
-fn simulate_uses_the_nonlinear_plant_when_the_config_enables_it() {
+fn simulate_uses_the_nonlinear_plant_unless_the_config_switches_it_off() {
+    // The default plant is the bounded one; `[contact]` off is the paper's linear law, which
+    // grows until the lateral end stop holds it.
     let dir = std::env::temp_dir().join(format!("rig-sim-nonlinear-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let cfg = dir.join("contact.toml");
-    std::fs::write(&cfg, "[contact]\nflange = true\ncreep-saturation = true\n").unwrap();
+    let cfg = dir.join("linear.toml");
+    std::fs::write(
+        &cfg,
+        common::shipped_config_with(&[
+            ("flange = true ", "flange = false "),
+            ("creep-saturation = true ", "creep-saturation = false "),
+        ]),
+    )
+    .unwrap();
     let args = [
         "simulate",
         "--speed",
@@ -329,8 +349,8 @@ fn simulate_uses_the_nonlinear_plant_when_the_config_enables_it() {
         "--kick-y",
         "1e-3",
     ];
-    let on = rig_sim(&[&args[..], &["--config", cfg.to_str().unwrap()]].concat());
-    let off = rig_sim(&args);
+    let off = rig_sim(&[&args[..], &["--config", cfg.to_str().unwrap()]].concat());
+    let on = rig_sim(&args);
     let late_peak = |o: &std::process::Output| -> f64 {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(o.status.success(), "{err}");
@@ -342,9 +362,10 @@ fn simulate_uses_the_nonlinear_plant_when_the_config_enables_it() {
         bounded > 0.002 && bounded < 0.003,
         "hunting on the flanges: {bounded} m"
     );
+    let stop = config().stops.lateral_m;
     assert!(
-        unbounded > 1.0,
-        "the linear plant grows without bound: {unbounded} m"
+        unbounded > 0.95 * stop && unbounded < 1.25 * stop,
+        "the linear plant grows onto the lateral stop ({stop} m): {unbounded} m"
     );
 }
 
@@ -584,9 +605,10 @@ fn the_window_widens_as_docs_model_md_says() {
 /// below the fold (2.95 m/s) dies away once it stops; without it the wheelset stays at rest.
 #[test]
 fn excitation_in_the_subcritical_window_triggers_hunting_early() {
+    // The shipped config's plant: flange contact and creep saturation are on by default.
     let contact = common::shipped_config_with(&[
-        ("flange = false", "flange = true"),
-        ("creep-saturation = false", "creep-saturation = true"),
+        ("flange = true ", "flange = true "),
+        ("creep-saturation = true ", "creep-saturation = true "),
     ]);
     let cfg = common::temp("excite-contact.toml");
     std::fs::write(&cfg, contact).unwrap();

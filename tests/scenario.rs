@@ -520,22 +520,62 @@ fn replay_refuses_bad_logs_before_touching_the_bus() {
 }
 
 /// SHA-256 of samples.csv of every-fault.toml played in lockstep by the version before the
-/// sensor models (commit f2f4947, 2026-12-15). The defaults keep recordings unchanged: with
-/// every new sensor option off, today's recording is the same bytes.
-const EVERY_FAULT_SAMPLES_SHA256: &str =
+/// sensor models (commit f2f4947, 2026-12-15), whose default plant was the paper's linear law.
+/// With `[contact]` switched back to that law the recording is still the same bytes: every
+/// sensor option off, and the end stops (always on now) never touched by this scenario.
+const EVERY_FAULT_LINEAR_SAMPLES_SHA256: &str =
     "e028a1d18babb58879b6fdec8f85ef3e60ba8648470115a2f214beacd843eff5";
 
-#[test]
-fn the_defaults_record_what_the_previous_version_recorded() {
-    let dir = play("golden");
+/// The same scenario on today's default, the bounded nonlinear plant (flange contact and creep
+/// saturation on by default since the bounded-plant change): the kicks at 2 m/s stay inside
+/// the flange clearance at first but the creep saturation changes every sample after the first
+/// kick, so the recording differs from the linear one. Recorded by that change; it holds later
+/// versions to it.
+const EVERY_FAULT_SAMPLES_SHA256: &str =
+    "36a7e08364b9d8e55ffd2a468939e49dfe50abbc36ed1db19291df07fda8e774";
+
+fn samples_sha256(dir: &Path) -> String {
     let out = Command::new("sha256sum")
         .arg(dir.join("samples.csv"))
         .output()
         .expect("sha256sum (coreutils)");
     let digest = String::from_utf8_lossy(&out.stdout);
+    digest.split_whitespace().next().unwrap_or("").to_string()
+}
+
+#[test]
+fn the_defaults_record_what_the_previous_version_recorded() {
+    let linear = temp("linear.toml");
+    std::fs::write(
+        &linear,
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.toml"))
+            .unwrap()
+            .replacen("flange = true ", "flange = false ", 1)
+            .replacen("creep-saturation = true ", "creep-saturation = false ", 1),
+    )
+    .unwrap();
+    let dir = temp("golden-linear");
+    let instance = format!("s{}-golden-linear", std::process::id());
+    let out = run_scenario(
+        EVERY_FAULT,
+        &[
+            "--instance",
+            &instance,
+            "--record",
+            dir.to_str().unwrap(),
+            "--config",
+            linear.to_str().unwrap(),
+        ],
+    );
+    assert!(out.status.success(), "{}", text(&out));
     assert_eq!(
-        digest.split_whitespace().next(),
-        Some(EVERY_FAULT_SAMPLES_SHA256),
-        "samples.csv differs from the previous version's recording"
+        samples_sha256(&dir),
+        EVERY_FAULT_LINEAR_SAMPLES_SHA256,
+        "the linear law's samples.csv differs from the previous version's recording"
+    );
+    assert_eq!(
+        samples_sha256(&play("golden")),
+        EVERY_FAULT_SAMPLES_SHA256,
+        "samples.csv of the default plant differs from its reference"
     );
 }

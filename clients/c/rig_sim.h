@@ -38,6 +38,8 @@
 #define RIG_SIM_FLAG_ENCODER_INDEX (1u << 4)
 #define RIG_SIM_FLAG_ENCODER_A (1u << 5)
 #define RIG_SIM_FLAG_ENCODER_B (1u << 6)
+/* The plant guard has tripped: the wheelset is held, the roller comes to rest (until a reset) */
+#define RIG_SIM_FLAG_PLANT_FAULT (1u << 7)
 
 /* One sample per tick: the sensors as the DAQ sees them and the true state behind them. */
 typedef struct RigSimStateSample {
@@ -152,6 +154,7 @@ enum RigSimHistogram {
 #define RIG_SIM_STATS_CAN_ENABLED (1u << 5)
 #define RIG_SIM_STATS_GIMBAL_LOCKED (1u << 6)
 #define RIG_SIM_STATS_ROTOR_DRIVEN (1u << 7)
+#define RIG_SIM_STATS_PLANT_FAULT (1u << 8)
 
 #define RIG_SIM_MAX_FAULTS 16
 /* Bucket k counts wake-ups in [2^(k/4), 2^((k+1)/4)) ns. */

@@ -36,6 +36,36 @@ pub fn eigenvalues(model: &RigModel, setup: &Setup, speed_m_s: f64) -> Vec<Compl
     }
 }
 
+/// The eigenvalues (1/s) of `setup` at `speed_m_s` with every contact spring and damper
+/// engaged at once ([`LinearPlant::engaged_springs`]): the stiffest spectrum the plant meets in
+/// contact, for the substep rule. None when the plant has no such springs.
+pub fn engaged_eigenvalues(
+    model: &RigModel,
+    setup: &Setup,
+    speed_m_s: f64,
+) -> Option<Vec<Complex<f64>>> {
+    let (stiffness, damping) = model.plant.engaged_springs()?;
+    let op = model.operating(setup, speed_m_s);
+    Some(match op.gimbal {
+        Gimbal::Locked => {
+            let mut a = model.plant.locked_matrix(speed_m_s);
+            for i in 0..2 {
+                a[(2 + i, i)] -= stiffness[i];
+                a[(2 + i, 2 + i)] -= damping[i];
+            }
+            bounded_eigenvalues(&a)
+        }
+        Gimbal::Free => {
+            let mut a = model.plant.free_matrix(speed_m_s, op.rotor_rad_s);
+            for i in 0..3 {
+                a[(3 + i, i)] -= stiffness[i];
+                a[(3 + i, 3 + i)] -= damping[i];
+            }
+            bounded_eigenvalues(&a)
+        }
+    })
+}
+
 /// The eigenvalue with the largest real part: the mode that decides stability (NaN when the
 /// spectrum could not be computed).
 pub fn leading_eigenvalue(model: &RigModel, setup: &Setup, speed_m_s: f64) -> Complex<f64> {

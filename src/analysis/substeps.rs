@@ -1,6 +1,6 @@
 //! Picks the RK4 substep count for a plant and step from the spectra it can meet in operation.
 
-use super::eigen::eigenvalues;
+use super::eigen::{eigenvalues, engaged_eigenvalues};
 use super::grid::Grid;
 use crate::integrator::{SubstepPlan, stable_substeps};
 use crate::model::RigModel;
@@ -13,7 +13,7 @@ pub const MAX_SUBSTEPS: u32 = 4096;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error(
-    "a step of {step_s} s needs more than {MAX_SUBSTEPS} RK4 substeps at {speed_m_s} m/s (spectral radius {radius_per_s:.3e} 1/s): the stiffest mode is the creep damping kappa / (M v) near rest, so raise realtime.rate-hz or model.creep-regularisation-speed-m-s, or check wheelset.creep-longitudinal-n, wheelset.creep-lateral-n, wheelset.mass-kg and wheelset.yaw-inertia-kg-m2"
+    "a step of {step_s} s needs more than {MAX_SUBSTEPS} RK4 substeps at {speed_m_s} m/s (spectral radius {radius_per_s:.3e} 1/s): the stiffest mode is the creep damping kappa / (M v) near rest, so raise realtime.rate-hz or model.creep-regularisation-speed-m-s, or check wheelset.creep-longitudinal-n, wheelset.creep-lateral-n, wheelset.mass-kg and wheelset.yaw-inertia-kg-m2; in contact, contact.flange-stiffness-n-m and stops.buffer-frequency-hz"
 )]
 pub struct StepTooLong {
     pub step_s: f64,
@@ -22,7 +22,8 @@ pub struct StepTooLong {
 }
 
 /// The fewest equal substeps that keep every decaying mode decaying for each `setup` at every
-/// running speed from rest to `max_speed_m_s` (the stiffest point is at rest).
+/// running speed from rest to `max_speed_m_s` (the stiffest point is at rest), free of contact
+/// and with every flange and end-stop spring engaged (their stiffness can dominate).
 pub fn plan_substeps(
     model: &RigModel,
     setups: &[Setup],
@@ -42,7 +43,10 @@ pub fn plan_substeps(
     };
     for setup in setups {
         for v in speeds.values() {
-            let values = eigenvalues(model, setup, v);
+            let mut values = eigenvalues(model, setup, v);
+            if let Some(engaged) = engaged_eigenvalues(model, setup, v) {
+                values.extend(engaged);
+            }
             // NaN (no spectrum) fails the max and the stability check alike.
             let radius = values.iter().map(|z| z.norm()).fold(0.0, |a: f64, b| {
                 if b.is_nan() { f64::NAN } else { a.max(b) }

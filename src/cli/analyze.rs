@@ -43,6 +43,10 @@ fn interval_json(i: &UnstableInterval) -> serde_json::Value {
     })
 }
 
+/// What every eigenvalue command says of its model: the analysis linearises the plant, so the
+/// contact terms and the end stops the daemon plays do not enter it.
+pub const LINEAR_MODEL: &str = "linear (eigenvalues of the linearised plant: the flange contact, creep saturation and end stops the daemon plays do not enter)";
+
 pub fn critical_speed(args: &CriticalArgs) -> anyhow::Result<()> {
     let (config, model) = load_model(&args.model)?;
     let setup = resolve_setup(&config, &args.setup);
@@ -89,6 +93,7 @@ pub fn critical_speed(args: &CriticalArgs) -> anyhow::Result<()> {
             "klingel_frequency_hz": klingel_hz,
             "klingel_wavelength_m": wavelength_m,
             "coefficients": model.set.name(),
+            "model": "linear",
             "gimbal": setup.gimbal.name(),
             "gear_ratio": gear_ratio,
             "omega_at_critical_rad_s": omega_rad_s,
@@ -120,6 +125,7 @@ pub fn critical_speed(args: &CriticalArgs) -> anyhow::Result<()> {
             setup.describe(),
             model.set.name()
         );
+        println!("model              {LINEAR_MODEL}");
         println!(
             "unstable intervals between {} and {} m/s (amplification crossing at {} m/s^2; hunting from {}x):",
             search.min_m_s, search.max_m_s, judgement.acceleration_m_s2, judgement.amplification
@@ -205,7 +211,7 @@ pub fn map(args: &MapArgs) -> anyhow::Result<()> {
         std::fs::write(path, svg).with_context(|| format!("cannot write {}", path.display()))?;
     }
     eprintln!(
-        "map: {total} points ({} v x {} Omega), {unstable} unstable ({:.1} %), {:.3} s, {:.0} points/s, gimbal {}, {} coefficients",
+        "map: {total} points ({} v x {} Omega), {unstable} unstable ({:.1} %), {:.3} s, {:.0} points/s, gimbal {}, {} coefficients, linear model",
         args.v.points,
         args.omega.points,
         100.0 * unstable as f64 / total as f64,
@@ -265,6 +271,7 @@ pub fn gear_ratio(args: &GearArgs) -> anyhow::Result<()> {
             .collect();
         let value = json!({
             "coefficients": model.set.name(),
+            "model": "linear",
             "definition": args.definition.name(),
             "ratios": rows,
             "best_gear_ratio": sweep.best.map(|b| b.0),
@@ -304,7 +311,7 @@ pub fn gear_ratio(args: &GearArgs) -> anyhow::Result<()> {
         }
         match sweep.best {
             Some((n, v)) => println!(
-                "best gear ratio {n:.4}: critical speed {v:.6} m/s ({}, {} coefficients)",
+                "best gear ratio {n:.4}: critical speed {v:.6} m/s ({}, {} coefficients, linear model)",
                 args.definition.name(),
                 model.set.name()
             ),

@@ -76,6 +76,10 @@ pub struct MonitorArgs {
     /// Stop after S seconds (default: until SIGINT or SIGTERM).
     #[arg(long, value_name = "S", value_parser = positive)]
     pub duration: Option<f64>,
+    /// The daemon's configuration, for the envelope the charts draw (end stops, flange
+    /// clearance, laser range) [default: the built-in one, equal to config/rig.toml].
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
 }
 
 fn history_seconds(s: &str) -> Result<f64, String> {

@@ -29,6 +29,7 @@ pub fn run(a: &MonitorArgs) -> anyhow::Result<()> {
             "the control token must be at least 8 characters"
         );
     }
+    let config = crate::config::RigConfig::load_or_default(a.config.as_deref())?;
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
@@ -39,6 +40,7 @@ pub fn run(a: &MonitorArgs) -> anyhow::Result<()> {
             listen: a.listen,
             control_token: token,
             history_s: a.history,
+            envelope: monitor::Envelope::of(&config),
             duration: a.duration.map(Duration::from_secs_f64),
         },
         stop,

@@ -49,9 +49,7 @@ fn prepare(a: &CycleArgs) -> anyhow::Result<Prepared> {
     let (config, linear) = load_model(&a.model)?;
     let setup = resolve_setup(&config, &a.setup);
     let mut model = linear;
-    model.plant = model
-        .plant
-        .with_contact(config.contact.contact(&config.wheelset, true, true));
+    model.plant = model.plant.with_contact(config.contact_with(true, true));
     let plan = substep_plan(&config, &model, setup, a.v.max)?;
     // The hunting boundary (not a weak island's first crossing) is where hunting starts.
     let linear_critical_m_s =

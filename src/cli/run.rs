@@ -72,6 +72,12 @@ fn options(args: &RunArgs) -> anyhow::Result<RunOptions> {
         crate::rig::build::MAX_KICK
     );
     let (mut config, model) = load_model(&args.model)?;
+    anyhow::ensure!(
+        args.kick_y.abs() <= config.stops.lateral_m,
+        "--kick-y {}: the kick would start the wheelset beyond its lateral stop (stops.lateral-m = {} m)",
+        args.kick_y,
+        config.stops.lateral_m
+    );
     if let Some(rate) = args.rate {
         config.realtime.rate_hz = rate;
     }

@@ -1,6 +1,6 @@
 //! The sections of `config/rig.toml`. Keys are kebab-case and carry their unit.
 
-use crate::model::contact::{Contact, CreepSaturation, Flange};
+use crate::model::contact::{Contact, CreepSaturation, Flange, Stop, Stops};
 use crate::model::rig::{DEFAULT_GEAR_RATIO, DEFAULT_REGULARISATION_SPEED_M_S, Rotor, Setup};
 use crate::model::{CoefficientSet, Gimbal, GyroParams, RigModel, WheelsetParams};
 use serde::{Deserialize, Serialize};
@@ -21,6 +21,7 @@ pub struct RigConfig {
     pub iceoryx2: IceoryxConfig,
     pub analysis: AnalysisConfig,
     pub contact: ContactConfig,
+    pub stops: StopsConfig,
     pub uncertainty: UncertaintyConfig,
 }
 
@@ -516,8 +517,9 @@ impl Default for AnalysisConfig {
     }
 }
 
-/// The nonlinear contact terms (docs/model.md, "Nonlinear contact"). Both off by default:
-/// the plant is then exactly the linear model of the paper.
+/// The nonlinear contact terms (docs/model.md, "Nonlinear contact"). Both on by default: the
+/// wheelset the rig has, bounded above the critical speed. Both off: the paper's linear law
+/// (within the end stops).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
 pub struct ContactConfig {
@@ -538,22 +540,74 @@ pub struct ContactConfig {
 impl Default for ContactConfig {
     fn default() -> Self {
         Self {
-            flange: false,
+            flange: true,
             flange_clearance_m: 0.002,
             flange_stiffness_n_m: 2.0e5,
-            creep_saturation: false,
+            creep_saturation: true,
             friction_coefficient: 0.3,
             wheel_load_n: 83.385,
         }
     }
 }
 
+/// `[stops]`: the rig's mechanical end stops (docs/model.md, "End stops and the envelope").
+/// Always part of the plant; each is a damped buffer whose travel ends at the rig's frame.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct StopsConfig {
+    /// ASSUMPTION: the ball slide's lateral travel each side of the centre, m.
+    pub lateral_m: f64,
+    /// ASSUMPTION: the yaw stop each side, rad.
+    pub yaw_rad: f64,
+    /// ASSUMPTION: the gimbal's roll stop each side, rad.
+    pub gimbal_roll_rad: f64,
+    /// ASSUMPTION: the frequency a buffer rings at on the inertia it stops, Hz.
+    pub buffer_frequency_hz: f64,
+    /// ASSUMPTION: the buffers' damping ratio.
+    pub buffer_damping_ratio: f64,
+    /// ASSUMPTION: how far a buffer gives before the frame, as a fraction of its stop.
+    pub buffer_travel: f64,
+}
+
+impl Default for StopsConfig {
+    fn default() -> Self {
+        Self {
+            lateral_m: 0.004,
+            yaw_rad: 0.03,
+            gimbal_roll_rad: 0.35,
+            buffer_frequency_hz: 100.0,
+            buffer_damping_ratio: 0.2,
+            buffer_travel: 0.25,
+        }
+    }
+}
+
+impl StopsConfig {
+    pub fn stops(&self) -> Stops {
+        let stop = |position| {
+            Stop::buffer(
+                position,
+                self.buffer_travel,
+                self.buffer_frequency_hz,
+                self.buffer_damping_ratio,
+            )
+        };
+        Stops {
+            lateral: stop(self.lateral_m),
+            yaw: stop(self.yaw_rad),
+            gimbal: stop(self.gimbal_roll_rad),
+        }
+    }
+}
+
 impl ContactConfig {
     /// The contact terms for `wheelset`, with each term's switch as `flange` and `saturation`
-    /// say (the analysis commands turn both on; the daemon follows the config).
+    /// say (the analysis commands turn both on; the daemon follows the config). No stops:
+    /// [`RigConfig::contact_with`] adds the rig's.
     pub fn contact(&self, wheelset: &WheelsetParams, flange: bool, saturation: bool) -> Contact {
         let limit_n = self.friction_coefficient * self.wheel_load_n;
         Contact {
+            stops: None,
             flange: flange.then(|| Flange {
                 clearance_m: self.flange_clearance_m,
                 stiffness_per_s2: self.flange_stiffness_n_m / wheelset.mass_kg,
@@ -565,14 +619,18 @@ impl ContactConfig {
             }),
         }
     }
-
-    /// The terms the config switches on.
-    pub fn configured(&self, wheelset: &WheelsetParams) -> Contact {
-        self.contact(wheelset, self.flange, self.creep_saturation)
-    }
 }
 
 impl RigConfig {
+    /// The plant's nonlinear terms: flange and saturation as switched here, and the rig's end
+    /// stops, always.
+    pub fn contact_with(&self, flange: bool, saturation: bool) -> Contact {
+        Contact {
+            stops: Some(self.stops.stops()),
+            ..self.contact.contact(&self.wheelset, flange, saturation)
+        }
+    }
+
     /// The physics model this configuration describes, with `set` overriding the file's choice.
     pub fn model(&self, set: Option<CoefficientSet>) -> RigModel {
         let mut model = RigModel::new(
@@ -583,7 +641,7 @@ impl RigConfig {
         );
         model.plant = model
             .plant
-            .with_contact(self.contact.configured(&self.wheelset));
+            .with_contact(self.contact_with(self.contact.flange, self.contact.creep_saturation));
         model
     }
 }

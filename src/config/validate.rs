@@ -296,6 +296,28 @@ pub fn check_values(c: &RigConfig) -> Result<(), Violation> {
             range(0.01, 2.0, ""),
         ),
         ("contact.wheel-load-n", k.wheel_load_n, range(0.1, 1e6, "N")),
+        ("stops.lateral-m", c.stops.lateral_m, range(1e-4, 0.5, "m")),
+        ("stops.yaw-rad", c.stops.yaw_rad, range(1e-4, 0.5, "rad")),
+        (
+            "stops.gimbal-roll-rad",
+            c.stops.gimbal_roll_rad,
+            range(1e-3, std::f64::consts::FRAC_PI_2, "rad"),
+        ),
+        (
+            "stops.buffer-frequency-hz",
+            c.stops.buffer_frequency_hz,
+            range(0.1, 1e4, "Hz"),
+        ),
+        (
+            "stops.buffer-damping-ratio",
+            c.stops.buffer_damping_ratio,
+            range(0.0, 2.0, ""),
+        ),
+        (
+            "stops.buffer-travel",
+            c.stops.buffer_travel,
+            range(0.01, 1.0, ""),
+        ),
     ];
     checks
         .iter()

@@ -8,7 +8,7 @@ pub mod report;
 pub mod stats;
 pub mod tick;
 
-mod plan;
+pub mod plan;
 
 pub use plan::limits;
 
@@ -88,6 +88,7 @@ struct LoopResult {
     realtime: RtStatus,
     published: Arc<PublishStats>,
     can_messages: Vec<report::MessageCounts>,
+    guard: Option<crate::rig::Guard>,
     error: Option<anyhow::Error>,
 }
 
@@ -117,6 +118,10 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>) -> (Report, Option<anyhow::E
         scenario: opts.scenario.as_ref().map(|s| s.name.clone()),
         faults: Default::default(),
         record: None,
+        plant: report::PlantSummary {
+            model: opts.model.plant.contact().describe(),
+            ..Default::default()
+        },
     };
     let result = run_inner(&opts, &stop, &mut report);
     report.wall = wall.elapsed();
@@ -230,7 +235,8 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         rig.apply(&Command::Kick {
             y_m: opts.initial_kick_y_m,
             psi_rad: 0.0,
-        });
+        })
+        .map_err(|why| anyhow::anyhow!("--kick-y {}: {why}", opts.initial_kick_y_m))?;
     }
 
     let (actions, seed) = match &opts.scenario {
@@ -353,6 +359,12 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     report.realtime = result.realtime;
     report.faults = result.faults;
     report.can_messages = result.can_messages;
+    report.plant.commands_refused = result.counters.commands_refused;
+    if let Some(g) = result.guard {
+        report.plant.faults = g.trips;
+        report.plant.first_fault = g.first;
+        report.plant.fault_at_end = g.tripped();
+    }
     drop(ctl_thread);
     drop(stats_thread);
     if let Some(r) = recorder {
@@ -487,6 +499,7 @@ fn loop_thread(
         realtime: rt,
         published: Default::default(),
         can_messages: Vec::new(),
+        guard: None,
         error: Some(e),
     };
     if t.clock == ClockKind::Wall {
@@ -548,11 +561,18 @@ fn loop_thread(
         },
     };
     let clock = Clock::start(t.clock);
-    let (counters, histograms, faults, can_messages) = {
+    let (counters, histograms, faults, can_messages, guard) = {
         let mut lp = TickLoop::new(rig, clock, settings, ports, stop, player, can_plan);
         lp.run(observer);
         let messages = report::MessageCounts::of(&lp.plan);
-        (lp.counters, lp.histograms, lp.player.counts, messages)
+        let guard = *lp.rig.guard();
+        (
+            lp.counters,
+            lp.histograms,
+            lp.player.counts,
+            messages,
+            guard,
+        )
     };
     drop(pool);
     // iceoryx2 takes back what a publisher sent when the publisher goes away: stay a moment
@@ -572,6 +592,7 @@ fn loop_thread(
         realtime: rt,
         published,
         can_messages,
+        guard: Some(guard),
         error: None,
     }
 }

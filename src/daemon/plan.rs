@@ -21,6 +21,8 @@ pub fn limits(c: &RigConfig) -> Limits {
         max_speed_m_s: c.roller.max_speed_m_s,
         max_rotor_rad_s: MAX_ROTOR_RAD_S,
         max_kick: MAX_KICK,
+        max_kick_y_m: c.stops.lateral_m.min(MAX_KICK),
+        max_kick_psi_rad: c.stops.yaw_rad.min(MAX_KICK),
     }
 }
 

@@ -37,7 +37,11 @@ impl Player {
         while let Some(a) = self.timeline.due(tick) {
             self.counts.scenario_actions += 1;
             if self.act(&a, tick, rig).is_err() {
-                self.counts.faults_refused += 1;
+                if matches!(a, Action::FaultOn { .. }) {
+                    self.counts.faults_refused += 1;
+                } else {
+                    self.counts.actions_refused += 1;
+                }
             }
         }
     }
@@ -45,12 +49,12 @@ impl Player {
     /// One action, now. Err: why it was refused (nothing changed).
     pub fn act(&mut self, a: &Action, tick: u64, rig: &mut Rig) -> Result<(), &'static str> {
         match *a {
-            Action::SetSpeed { speed_m_s } => rig.apply(&Command::SetSpeed { speed_m_s }),
-            Action::Ramp { to_m_s, rate_m_s2 } => rig.ramp_speed(to_m_s, rate_m_s2),
+            Action::SetSpeed { speed_m_s } => rig.apply(&Command::SetSpeed { speed_m_s })?,
+            Action::Ramp { to_m_s, rate_m_s2 } => rig.ramp_speed(to_m_s, rate_m_s2)?,
             Action::Gimbal { locked } => rig.set_gimbal(locked),
             Action::Rotor(r) => rig.set_rotor(r),
-            Action::Kick { y_m, psi_rad } => rig.apply(&Command::Kick { y_m, psi_rad }),
-            Action::Reset => rig.apply(&Command::Reset),
+            Action::Kick { y_m, psi_rad } => rig.apply(&Command::Kick { y_m, psi_rad })?,
+            Action::Reset => rig.apply(&Command::Reset)?,
             Action::Conicity(c) => rig.set_conicity(c),
             Action::Excite {
                 rms_m_s2,

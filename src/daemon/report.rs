@@ -146,6 +146,21 @@ impl RecordSummary {
     }
 }
 
+/// The plant the run played and what its guard did.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct PlantSummary {
+    /// The plant's terms, e.g. "flange contact and creep saturation, end stops".
+    pub model: String,
+    /// Trips of the plant guard.
+    pub faults: u64,
+    /// The first trip: when, and why.
+    pub first_fault: Option<crate::rig::Trip>,
+    /// Whether the guard was still tripped when the run ended.
+    pub fault_at_end: bool,
+    /// Valid commands the rig refused (a kick beyond a stop; speed or kick while tripped).
+    pub commands_refused: u64,
+}
+
 pub struct Report {
     pub rate_hz: f64,
     pub clock: String,
@@ -166,6 +181,7 @@ pub struct Report {
     pub scenario: Option<String>,
     pub faults: FaultCounts,
     pub record: Option<RecordSummary>,
+    pub plant: PlantSummary,
 }
 
 /// The process's peak resident set (VmHWM) in KiB, from /proc/self/status.
@@ -278,6 +294,27 @@ impl Report {
             "iceoryx2: published {}, dropped {}, errors {}",
             self.ipc.published, self.ipc.dropped, self.ipc.errors
         );
+        let p = &self.plant;
+        let _ = writeln!(
+            out,
+            "plant: {}; plant faults {}{}; commands refused by the rig {}",
+            p.model,
+            p.faults,
+            match &p.first_fault {
+                Some(t) => format!(
+                    " (PLANT FAULT at {:.3} s: {}; the roller brought to rest{})",
+                    t.sim_time_s,
+                    t.breach.describe(),
+                    if p.fault_at_end {
+                        ", still tripped at the end"
+                    } else {
+                        ""
+                    }
+                ),
+                None => String::new(),
+            },
+            p.commands_refused
+        );
         if let Some(name) = &self.scenario {
             let _ = writeln!(out, "scenario: {name}");
         }
@@ -365,6 +402,7 @@ impl Report {
             "scenario": self.scenario,
             "faults": self.faults,
             "record": self.record,
+            "plant": self.plant,
         });
         for (name, h) in self.histograms.all() {
             v[name] = serde_json::to_value(Summary::of(h)).expect("plain numbers");

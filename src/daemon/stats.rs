@@ -232,6 +232,7 @@ fn state_flags(o: &StatsOptions, rt: Option<&RtStatus>, s: &Snapshot) -> u32 {
         (o.can.is_some(), flags::CAN_ENABLED),
         (s.gimbal_locked, flags::GIMBAL_LOCKED),
         (s.rotor_driven, flags::ROTOR_DRIVEN),
+        (s.plant_fault.is_some(), flags::PLANT_FAULT),
     ]
     .into_iter()
     .filter(|(on, _)| *on)

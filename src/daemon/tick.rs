@@ -359,6 +359,8 @@ impl<'a> TickLoop<'a> {
             y_m: x[idx::Y],
             psi_rad: x[idx::PSI],
             xi_rad: x[idx::XI],
+            plant_fault: self.rig.guard().active,
+            plant_faults: self.rig.guard().trips,
             faults: self.player.faults.slots(),
             counters: self.counters,
             fault_counts: self.player.counts,
@@ -457,8 +459,11 @@ impl<'a> TickLoop<'a> {
     }
 }
 
-/// A validated command, from either transport.
+/// A validated command, from either transport: applied, or refused by the rig (a kick
+/// beyond a stop, a speed while the plant guard is tripped) and counted.
 fn apply(rig: &mut Rig, counters: &mut Counters, c: &Command) {
-    rig.apply(c);
-    counters.commands_applied += 1;
+    match rig.apply(c) {
+        Ok(()) => counters.commands_applied += 1,
+        Err(_) => counters.commands_refused += 1,
+    }
 }

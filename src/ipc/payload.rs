@@ -18,6 +18,9 @@ pub mod flags {
     pub const ENCODER_A: u32 = 1 << 5;
     /// The encoder's channel B level now (`roller.encoder-index`).
     pub const ENCODER_B: u32 = 1 << 6;
+    /// The plant guard has tripped: the wheelset is held, the roller comes to rest (latched
+    /// until a reset).
+    pub const PLANT_FAULT: u32 = 1 << 7;
 }
 
 /// One sample per tick: the sensors as the DAQ sees them and the true state behind them.
@@ -58,6 +61,7 @@ impl StateSample {
             (r.encoder.index, flags::ENCODER_INDEX),
             (r.encoder.a, flags::ENCODER_A),
             (r.encoder.b, flags::ENCODER_B),
+            (r.plant_fault, flags::PLANT_FAULT),
         ] {
             if on {
                 f |= bit;

@@ -29,6 +29,8 @@ pub mod flags {
     pub const CAN_ENABLED: u32 = 1 << 5;
     pub const GIMBAL_LOCKED: u32 = 1 << 6;
     pub const ROTOR_DRIVEN: u32 = 1 << 7;
+    /// The plant guard has tripped (latched until a reset).
+    pub const PLANT_FAULT: u32 = 1 << 8;
 }
 
 /// One histogram's percentiles, in ns (all 0 while it is empty).

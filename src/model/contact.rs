@@ -10,8 +10,13 @@
 //!   `eps -> 1` as `|F| -> 0`. The lateral and longitudinal forces of the linear model are
 //!   the same on both wheels up to sign, so one factor scales them all.
 //!
+//! The rig's end stops ([`super::stops`]) ride along in [`Contact`]: the plant adds them
+//! to whichever contact law is on.
+//!
 //! Pure arithmetic on accelerations: the plant stores the limits already divided by the
 //! mass and the yaw inertia.
+
+pub use super::stops::{Stop, Stops};
 
 /// The flange law in acceleration form.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -61,29 +66,44 @@ impl CreepSaturation {
     }
 }
 
-/// The optional nonlinear terms of the plant.
+/// The nonlinear terms of the plant: the wheel-roller contact's (flange, creep saturation)
+/// and the rig's end stops ([`Stops`]). Every plant a configuration builds has the stops; the
+/// contact terms are optional.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Contact {
     pub flange: Option<Flange>,
     pub saturation: Option<CreepSaturation>,
+    pub stops: Option<Stops>,
 }
 
 impl Contact {
+    /// The paper's linear law alone: no contact terms and no stops (the eigenvalue analysis).
     pub const LINEAR: Self = Self {
         flange: None,
         saturation: None,
+        stops: None,
     };
 
+    /// No term at all: the derivative is the linear law everywhere.
     pub fn is_linear(&self) -> bool {
+        self.flange.is_none() && self.saturation.is_none() && self.stops.is_none()
+    }
+
+    /// Whether the wheel-roller contact is the linear one (stops aside).
+    pub fn linear_contact(&self) -> bool {
         self.flange.is_none() && self.saturation.is_none()
     }
 
     pub fn describe(&self) -> String {
-        match (self.flange, self.saturation) {
-            (None, None) => "linear contact".into(),
-            (Some(_), None) => "flange contact".into(),
-            (None, Some(_)) => "creep saturation".into(),
-            (Some(_), Some(_)) => "flange contact and creep saturation".into(),
+        let contact = match (self.flange, self.saturation) {
+            (None, None) => "linear contact",
+            (Some(_), None) => "flange contact",
+            (None, Some(_)) => "creep saturation",
+            (Some(_), Some(_)) => "flange contact and creep saturation",
+        };
+        match self.stops {
+            Some(_) => format!("{contact}, end stops"),
+            None => contact.into(),
         }
     }
 }

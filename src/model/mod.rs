@@ -6,6 +6,7 @@ pub mod dimensionless;
 pub mod params;
 pub mod plant;
 pub mod rig;
+pub mod stops;
 
 pub use coefficients::{CoefficientSet, Coefficients};
 pub use contact::Contact;

@@ -185,7 +185,7 @@ impl LinearPlant {
             y_acc += f.acceleration_m_s2(y);
         }
         let mut psi_acc = yaw_creep - g.yaw_stiffness_per_s2 * psi;
-        let (xi_rate, xi_acc) = match op.gimbal {
+        let (xi_rate, mut xi_acc) = match op.gimbal {
             Gimbal::Locked => (0.0, 0.0),
             Gimbal::Free => {
                 let omega = op.rotor_rad_s;
@@ -196,6 +196,13 @@ impl LinearPlant {
                 (xi_dot, acc)
             }
         };
+        if let Some(s) = &contact.stops {
+            y_acc += s.lateral.acceleration(y, y_dot);
+            psi_acc += s.yaw.acceleration(psi, psi_dot);
+            if op.gimbal == Gimbal::Free {
+                xi_acc += s.gimbal.acceleration(xi, xi_dot);
+            }
+        }
         State::new(y_dot, psi_dot, xi_rate, y_acc, psi_acc, xi_acc)
     }
 
@@ -244,6 +251,29 @@ impl LinearPlant {
         Matrix4::from_fn(|row, col| {
             self.linear_derivative(&State::ith(KEEP[col], 1.0), &op)[KEEP[row]]
         })
+    }
+
+    /// The contact springs and dampers that can engage (flange and end stops), summed per axis
+    /// `[y, psi, xi]`: stiffness in 1/s^2 and damping in 1/s on top of the linear law's. What
+    /// the substep rule adds to the state matrix to find the stiffest spectrum in contact.
+    /// None: the plant has no such springs.
+    pub fn engaged_springs(&self) -> Option<([f64; 3], [f64; 3])> {
+        let c = &self.contact;
+        if c.flange.is_none() && c.stops.is_none() {
+            return None;
+        }
+        let mut stiffness = [0.0; 3];
+        let mut damping = [0.0; 3];
+        if let Some(f) = &c.flange {
+            stiffness[0] += f.stiffness_per_s2;
+        }
+        if let Some(s) = &c.stops {
+            for (i, stop) in [s.lateral, s.yaw, s.gimbal].iter().enumerate() {
+                stiffness[i] += stop.stiffness_per_s2;
+                damping[i] += stop.damping_per_s;
+            }
+        }
+        Some((stiffness, damping))
     }
 
     /// A frequency scale of the plant's spectrum (omega_psi), for scaling root finders.

@@ -52,6 +52,7 @@ pub struct App {
     pub tx: broadcast::Sender<Update>,
     pub access: Access,
     pub history_s: f64,
+    pub envelope: super::Envelope,
     pub clients: Mutex<Vec<Arc<ClientStats>>>,
     pub next_client: AtomicU64,
     /// Updates dropped for pages no longer listed.
@@ -92,6 +93,7 @@ fn hello(app: &App) -> String {
         "instance": app.instance,
         "controls": match app.access { Access::Local => "open", Access::Token(_) => "token", Access::ReadOnly => "read-only" },
         "history_s": app.history_s,
+        "envelope": app.envelope,
         "wire_version": WIRE_VERSION,
         "header_values": HEADER_VALUES,
         "bin_values": BIN_VALUES,

@@ -88,6 +88,7 @@ pub fn stats(m: &StatsMessage) -> String {
             "can": on(flags::CAN_ENABLED),
             "gimbal_locked": on(flags::GIMBAL_LOCKED),
             "rotor_driven": on(flags::ROTOR_DRIVEN),
+            "plant_fault": on(flags::PLANT_FAULT),
         },
         "faults": faults,
         "budgets": budgets,

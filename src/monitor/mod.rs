@@ -25,8 +25,36 @@ pub struct MonitorOptions {
     pub listen: SocketAddr,
     pub control_token: Option<String>,
     pub history_s: f64,
+    /// The lines the charts draw.
+    pub envelope: Envelope,
     /// Stop after this long (for tests and scripts); None = until SIGINT or SIGTERM.
     pub duration: Option<Duration>,
+}
+
+/// Where the charts draw the rig's limits, in the charts' units.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Envelope {
+    pub lateral_stop_mm: f64,
+    pub yaw_stop_mrad: f64,
+    pub gimbal_stop_mrad: f64,
+    /// None with the flange off.
+    pub flange_clearance_mm: Option<f64>,
+    pub laser_range_mm: f64,
+}
+
+impl Envelope {
+    pub fn of(c: &crate::config::RigConfig) -> Self {
+        Self {
+            lateral_stop_mm: c.stops.lateral_m * 1e3,
+            yaw_stop_mrad: c.stops.yaw_rad * 1e3,
+            gimbal_stop_mrad: c.stops.gimbal_roll_rad * 1e3,
+            flange_clearance_mm: c
+                .contact
+                .flange
+                .then_some(c.contact.flange_clearance_m * 1e3),
+            laser_range_mm: c.laser.range_m * 1e3,
+        }
+    }
 }
 
 /// Who may use the controls: anyone on a loopback address, else only with the token.
@@ -49,6 +77,7 @@ pub fn run(o: MonitorOptions, stop: Arc<AtomicBool>) -> anyhow::Result<()> {
         tx: tx.clone(),
         access: access.clone(),
         history_s: o.history_s,
+        envelope: o.envelope,
         clients: Default::default(),
         next_client: Default::default(),
         dropped_by_closed: Default::default(),

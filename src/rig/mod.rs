@@ -5,12 +5,14 @@
 pub mod build;
 pub mod commands;
 pub mod excitation;
+pub mod guard;
 pub mod motor;
 pub mod sensors;
 
 pub use crate::model::Rotor;
 pub use commands::{Command, CommandLimits};
 pub use excitation::Excitation;
+pub use guard::{Breach, Guard, Trip};
 pub use motor::Motor;
 pub use sensors::{Encoder, EncoderReading, GimbalSensor, Laser, LaserOptions, LaserReading};
 
@@ -35,6 +37,9 @@ pub struct Reading {
     pub rotor_rad_s: f64,
     pub gimbal_locked: bool,
     pub rotor_driven: bool,
+    /// The plant guard has tripped (latched until a reset): the wheelset is held, the roller
+    /// comes to rest ([`guard`]).
+    pub plant_fault: bool,
     pub state: State,
 }
 
@@ -50,6 +55,7 @@ pub struct Rig {
     gimbal_sensor: GimbalSensor,
     excitation: Option<Excitation>,
     roller_angle_rad: f64,
+    guard: Guard,
 }
 
 impl Rig {
@@ -63,7 +69,9 @@ impl Rig {
     ) -> Self {
         let operating = model.operating(&setup, 0.0);
         let sim = Simulation::new(model.plant, stepper, operating, State::zeros());
+        let guard = Guard::new(model.plant.contact().stops);
         Self {
+            guard,
             model,
             sim,
             setup,
@@ -92,9 +100,14 @@ impl Rig {
         self.sim.stepper().step_s
     }
 
-    pub fn apply(&mut self, command: &Command) {
+    /// Acts on one command. Err: why the rig refused it (nothing changed): a kick that would
+    /// start beyond a stop, or a speed or kick while the plant guard is tripped.
+    pub fn apply(&mut self, command: &Command) -> Result<(), &'static str> {
         match *command {
-            Command::SetSpeed { speed_m_s } => self.motor.set_setpoint(speed_m_s),
+            Command::SetSpeed { speed_m_s } => {
+                self.refuse_when_tripped()?;
+                self.motor.set_setpoint(speed_m_s)
+            }
             Command::Gimbal { locked, rotor } => {
                 self.set_gimbal(locked);
                 if let Some(r) = rotor {
@@ -102,6 +115,8 @@ impl Rig {
                 }
             }
             Command::Kick { y_m, psi_rad } => {
+                self.refuse_when_tripped()?;
+                self.guard.kick_allowed(&self.sim.state, y_m, psi_rad)?;
                 self.sim.state[idx::Y] += y_m;
                 self.sim.state[idx::PSI] += psi_rad;
             }
@@ -110,8 +125,23 @@ impl Rig {
                 self.motor.reset();
                 self.roller_angle_rad = 0.0;
                 self.encoder.reset();
+                self.guard.reset();
             }
         }
+        Ok(())
+    }
+
+    fn refuse_when_tripped(&self) -> Result<(), &'static str> {
+        if self.guard.tripped() {
+            Err("plant fault: the rig is stopped until a reset")
+        } else {
+            Ok(())
+        }
+    }
+
+    /// The plant guard: its latched trip, the first trip and the count.
+    pub fn guard(&self) -> &Guard {
+        &self.guard
     }
 
     /// Clamps (the clamp holds the gimbal at its centre) or releases the gimbal; the rotor
@@ -130,8 +160,11 @@ impl Rig {
     }
 
     /// A setpoint ramp (scenarios and `rig-sim ctl`; the CAN and iceoryx2 commands set steps).
-    pub fn ramp_speed(&mut self, to_m_s: f64, rate_m_s2: f64) {
+    /// Refused while the plant guard is tripped.
+    pub fn ramp_speed(&mut self, to_m_s: f64, rate_m_s2: f64) -> Result<(), &'static str> {
+        self.refuse_when_tripped()?;
         self.motor.ramp_to(to_m_s, rate_m_s2);
+        Ok(())
     }
 
     /// Changes the wheels' conicity from the next step on ([`RigModel::with_conicity`]). The
@@ -176,7 +209,16 @@ impl Rig {
         if let Some(e) = &mut self.excitation {
             self.sim.operating.lateral_excitation_m_s2 = e.sample_m_s2();
         }
-        self.sim.step();
+        if self.guard.tripped() {
+            self.sim.hold();
+        } else {
+            let before = self.sim.state;
+            self.sim.step();
+            if let Some(breach) = self.guard.breach(&self.sim.state) {
+                self.sim.state = self.guard.trip(breach, self.sim.time_s(), &before);
+                self.motor.stop_on_ramp();
+            }
+        }
         self.read()
     }
 
@@ -197,6 +239,7 @@ impl Rig {
             rotor_rad_s: op.rotor_rad_s,
             gimbal_locked: op.gimbal == Gimbal::Locked,
             rotor_driven: self.setup.rotor.is_driven(),
+            plant_fault: self.guard.tripped(),
             state,
         }
     }

@@ -36,6 +36,12 @@ impl Motor {
         self.ramp = Some((to_m_s.clamp(0.0, self.max_speed_m_s), rate_m_s2.abs()));
     }
 
+    /// Brings the roller to rest on a ramp at the drive's acceleration limit (the plant
+    /// guard's stop).
+    pub fn stop_on_ramp(&mut self) {
+        self.ramp_to(0.0, self.max_acceleration_m_s2);
+    }
+
     pub fn ramping(&self) -> bool {
         self.ramp.is_some()
     }

@@ -130,13 +130,13 @@ pub(super) fn event_action(
     }
     if let Some(k) = &e.kick {
         let k = k.get_ref();
-        let m = limits.max_kick;
+        let (my, mp) = (limits.max_kick_y_m, limits.max_kick_psi_rad);
         let y_m = match &k.y_m {
-            Some(v) => within(src, v, &name("kick.y-m"), -m, m, "m")?,
+            Some(v) => within(src, v, &name("kick.y-m"), -my, my, "m")?,
             None => 0.0,
         };
         let psi_rad = match &k.psi_rad {
-            Some(v) => within(src, v, &name("kick.psi-rad"), -m, m, "rad")?,
+            Some(v) => within(src, v, &name("kick.psi-rad"), -mp, mp, "rad")?,
             None => 0.0,
         };
         found.push(("kick", Action::Kick { y_m, psi_rad }));

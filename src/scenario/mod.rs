@@ -96,7 +96,12 @@ pub struct Limits {
     pub rate_hz: f64,
     pub max_speed_m_s: f64,
     pub max_rotor_rad_s: f64,
+    /// The transports' kick range (CAN frames, iceoryx2 commands), m and rad.
     pub max_kick: f64,
+    /// A scenario's or ctl's kick from rest must stay within the stops, m ...
+    pub max_kick_y_m: f64,
+    /// ... and rad.
+    pub max_kick_psi_rad: f64,
 }
 
 impl Limits {

@@ -133,11 +133,11 @@ pub fn parse(words: &[&str], limits: &Limits, fault_id: u32) -> Result<Request, 
             })
         }
         ["kick", rest @ ..] => {
-            let m = limits.max_kick;
-            let y_m = value(rest.first(), "kick y", |x| rules::in_range(x, -m, m, "m"))?;
+            let (my, mp) = (limits.max_kick_y_m, limits.max_kick_psi_rad);
+            let y_m = value(rest.first(), "kick y", |x| rules::in_range(x, -my, my, "m"))?;
             let psi_rad = match rest.get(1) {
                 Some(_) => value(rest.get(1), "kick psi", |x| {
-                    rules::in_range(x, -m, m, "rad")
+                    rules::in_range(x, -mp, mp, "rad")
                 })?,
                 None => 0.0,
             };
@@ -190,6 +190,8 @@ mod tests {
         max_speed_m_s: 6.0,
         max_rotor_rad_s: 327.67,
         max_kick: 0.32767,
+        max_kick_y_m: 0.004,
+        max_kick_psi_rad: 0.03,
     };
 
     fn p(s: &str) -> Result<Request, String> {

@@ -41,6 +41,11 @@ impl Simulation {
         self.ticks += 1;
     }
 
+    /// Advances the time one step with the state held (the plant guard has tripped).
+    pub fn hold(&mut self) {
+        self.ticks += 1;
+    }
+
     pub fn ticks(&self) -> u64 {
         self.ticks
     }

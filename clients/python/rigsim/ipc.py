@@ -93,6 +93,7 @@ def sample_dict(s):
     d["laser_out_of_range"] = bool(s.flags & p.LASER_OUT_OF_RANGE)
     d["overrun"] = bool(s.flags & p.OVERRUN)
     d["encoder_index"] = bool(s.flags & p.ENCODER_INDEX)
+    d["plant_fault"] = bool(s.flags & p.PLANT_FAULT)
     return d
 
 

@@ -57,6 +57,8 @@ class StateSample(_Payload):
 GIMBAL_LOCKED, ROTOR_DRIVEN, LASER_OUT_OF_RANGE, OVERRUN = 1, 2, 4, 8
 # roller.encoder-index = true: the Z pulse passed in this tick; the A and B levels now.
 ENCODER_INDEX, ENCODER_A, ENCODER_B = 16, 32, 64
+# The plant guard has tripped: the wheelset is held, the roller comes to rest (until a reset).
+PLANT_FAULT = 128
 
 #: The true state's components, in the order of StateSample.state.
 STATE_NAMES = ("y_m", "psi_rad", "xi_rad", "y_dot_m_s", "psi_dot_rad_s", "xi_dot_rad_s")
@@ -152,6 +154,7 @@ STATS_FLAGS = {
     "can_enabled": 1 << 5,
     "gimbal_locked": 1 << 6,
     "rotor_driven": 1 << 7,
+    "plant_fault": 1 << 8,
 }
 
 

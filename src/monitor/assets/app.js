@@ -8,6 +8,7 @@ const state = {
   sequence: 0, received: 0, gaps: 0, dropped: 0, flags: 0,
   offsetMs: null, bestRttMs: Infinity, latencies: [], pendingLatencies: [],
   binsDrawn: 0, histogramDrawn: false, updates: 0, lastAnswer: null,
+  legends: {}, bands: {},
 };
 window.rigsim = state;
 
@@ -107,8 +108,11 @@ function visible() {
   return { tEnd, tStart, first: lo };
 }
 
-// Each series: [channel, scale, colour]. One pixel column = min and max of every bin in it.
-function strip(id, series) {
+// Each series: [channel, scale, colour, label]; a chart of two or more draws a legend of
+// their labels. Each band: [value, label, colour], drawn at +/- value where it lies in view
+// (an end stop, the flange clearance, the laser's range). One pixel column = min and max of
+// every bin in it.
+function strip(id, series, bands = []) {
   const c = $(id), { g, w, h } = setup(c), win = visible();
   if (!win) return 0;
   const cols = Math.max(1, Math.floor(w - LEFT - 4));
@@ -134,6 +138,26 @@ function strip(id, series) {
   const py = (v) => TOP + (h - TOP - BOTTOM) * (1 - (v - ymin) / (ymax - ymin));
   g.fillText(ymax.toPrecision(3), 2, TOP + 8); g.fillText(ymin.toPrecision(3), 2, h - BOTTOM);
   g.fillText(`-${state.windowS} s`, LEFT, h - 2); g.fillText("now", w - 26, h - 2);
+  const shown = [];
+  bands.forEach(([v, label, colour]) => {
+    [v, -v].forEach((b) => {
+      if (b < ymin || b > ymax) return;
+      g.save(); g.setLineDash([5, 4]); g.strokeStyle = colour; g.beginPath();
+      g.moveTo(LEFT, py(b)); g.lineTo(w - 4, py(b)); g.stroke(); g.restore();
+      g.fillStyle = colour; g.fillText(label, LEFT + 4, py(b) - 2); g.fillStyle = "#333";
+      if (!shown.includes(label)) shown.push(label);
+    });
+  });
+  state.bands[id] = shown;
+  if (series.length > 1) {
+    let x = w - 8;
+    [...series].reverse().forEach(([, , colour, label]) => {
+      const tw = g.measureText(label).width;
+      x -= tw + 22;
+      g.fillStyle = colour; g.fillRect(x, 5, 14, 3); g.fillStyle = "#333"; g.fillText(label, x + 18, 12);
+    });
+    state.legends[id] = series.map((s) => s[3]);
+  }
   series.forEach(([, , colour], s) => {
     g.strokeStyle = colour; g.lineWidth = 1; g.beginPath();
     let pLo = null, pHi = null;
@@ -203,7 +227,8 @@ function showStats(m) {
   const s = m.setup, yes = (v) => (v ? "yes" : "no");
   $("info").textContent = `instance ${state.hello ? state.hello.instance : "?"} | ${m.rate_hz} Hz | clock ${s.clock} | ` +
     `pinned ${s.pinned_cpu === null ? "no" : "CPU " + s.pinned_cpu} | FIFO ${yes(s.sched_fifo)} | memory locked ${yes(s.memory_locked)} | ` +
-    `gimbal ${s.gimbal_locked ? "clamped" : "free"}, rotor ${s.rotor_driven ? "driven" : "passive"} | t = ${m.sim_time_s.toFixed(1)} s`;
+    `gimbal ${s.gimbal_locked ? "clamped" : "free"}, rotor ${s.rotor_driven ? "driven" : "passive"} | t = ${m.sim_time_s.toFixed(1)} s` +
+    (s.plant_fault ? " | PLANT FAULT: the guard tripped, the roller comes to rest (reset to clear)" : "");
   const f = (v) => v.toFixed(1);
   rows("percentiles", [["histogram [us]", "p50", "p99", "p99.9", "max", "last s p99", "last s max"],
     ...Object.entries(m.since_start).map(([k, v]) => [k, f(v.p50_us), f(v.p99_us), f(v.p999_us), f(v.max_us), f(m.last_interval[k].p99_us), f(m.last_interval[k].max_us)])]);
@@ -227,11 +252,15 @@ setInterval(() => {
 
 function frame() {
   $("sequence").textContent = state.sequence; $("received").textContent = state.received; $("gaps").textContent = state.gaps;
-  state.binsDrawn = strip("chart-y", [[CH.y_m, 1e3, "#f4a261"], [CH.laser_y_m, 1e3, "#1d3557"]]);
-  strip("chart-psi", [[CH.psi_rad, 1e3, "#1d3557"]]);
-  strip("chart-xi", [[CH.xi_rad, 1e3, "#1d3557"]]);
-  strip("chart-speed", [[CH.roller_setpoint_m_s, 1, "#e63946"], [CH.roller_speed_m_s, 1, "#1d3557"]]);
-  strip("chart-rotor", [[CH.rotor_rad_s, 1, "#1d3557"]]);
+  const e = (state.hello && state.hello.envelope) || {};
+  const band = (v, label, colour) => (v ? [[v, label, colour]] : []);
+  state.binsDrawn = strip("chart-y", [[CH.y_m, 1e3, "#f4a261", "true y"], [CH.laser_y_m, 1e3, "#1d3557", "laser y (DAQ)"]],
+    [...band(e.flange_clearance_mm, "flange", "#8d99ae"), ...band(e.lateral_stop_mm, "stop", "#e63946"),
+      ...band(e.laser_range_mm, "laser range", "#2a9d8f")]);
+  strip("chart-psi", [[CH.psi_rad, 1e3, "#1d3557", "psi"]], band(e.yaw_stop_mrad, "stop", "#e63946"));
+  strip("chart-xi", [[CH.xi_rad, 1e3, "#1d3557", "xi"]], band(e.gimbal_stop_mrad, "stop", "#e63946"));
+  strip("chart-speed", [[CH.roller_setpoint_m_s, 1, "#e63946", "setpoint"], [CH.roller_speed_m_s, 1, "#1d3557", "roller speed"]]);
+  strip("chart-rotor", [[CH.rotor_rad_s, 1, "#1d3557", "rotor"]]);
   phase();
   requestAnimationFrame(frame);
 }
