@@ -44,33 +44,39 @@ static GLOBAL: RtAllocator<Counting> = RtAllocator::new(Counting);
 
 #[test]
 fn stepping_the_plant_allocates_nothing() {
-    let m = RigModel::default();
-    let setup = Setup::passive(6.0);
-    let mut sim = Simulation::new(
-        m.plant,
-        FixedStep::new(1e-3, 5),
-        m.operating(&setup, 0.0),
-        State::repeat(1e-3),
-    );
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
-    watch(true);
-    for n in 0..10_000 {
-        sim.operating = m.operating(&setup, n as f64 * 1e-4);
-        sim.step();
+    // The paper's linear law and the default plant (flange contact, creep saturation and end
+    // stops), from a state that reaches the stops.
+    for m in [
+        RigModel::default(),
+        rig_sim::config::RigConfig::default().model(None),
+    ] {
+        let setup = Setup::passive(6.0);
+        let mut sim = Simulation::new(
+            m.plant,
+            FixedStep::new(1e-3, 5),
+            m.operating(&setup, 0.0),
+            State::from([0.0039, 0.029, 0.3, 0.5, 1.0, 5.0]),
+        );
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        watch(true);
+        for n in 0..10_000 {
+            sim.operating = m.operating(&setup, n as f64 * 1e-4);
+            sim.step();
+        }
+        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        // The counter works: a Vec allocates, and is counted exactly once.
+        let v: Vec<u8> = Vec::with_capacity(16);
+        let with_vec = ALLOCATIONS.load(Ordering::SeqCst);
+        watch(false);
+        assert!(sim.state.iter().all(|x| x.is_finite()));
+        assert_eq!(after - before, 0, "allocations during 10 000 steps");
+        assert_eq!(
+            with_vec - after,
+            1,
+            "the counter missed a Vec ({})",
+            v.capacity()
+        );
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
-    // The counter works: a Vec allocates, and is counted exactly once.
-    let v: Vec<u8> = Vec::with_capacity(16);
-    let with_vec = ALLOCATIONS.load(Ordering::SeqCst);
-    watch(false);
-    assert!(sim.state.iter().all(|x| x.is_finite()));
-    assert_eq!(after - before, 0, "allocations during 10 000 steps");
-    assert_eq!(
-        with_vec - after,
-        1,
-        "the counter missed a Vec ({})",
-        v.capacity()
-    );
 }
 
 mod daemon_loop {
@@ -250,6 +256,9 @@ mod daemon_loop {
         );
         assert!(written > TICKS, "{written} frames written by the loop");
         watched_run(&CanLink::unconnected(1024), None, true, "handoff", false);
+        // The plant guard's path: it trips, holds the wheelset, ramps the roller down and
+        // refuses the speed and kick commands that follow.
+        watched_run(&CanLink::unconnected(1024), None, false, "guard", false);
     }
 
     /// Every sensor model on: x4 quadrature with the index and a random start, the laser's
@@ -274,6 +283,14 @@ mod daemon_loop {
     /// (`peer`'s end).
     fn watched_run(can: &CanLink, peer: Option<i32>, handoff: bool, tag: &str, dut: bool) -> u64 {
         let mut config = every_sensor_option();
+        // "guard": accepted but absurd, the paper's linear law against buffers that ring at
+        // 0.5 Hz, at 6 m/s: hunting pushes through the lateral buffer and the guard trips.
+        let trip = tag == "guard";
+        if trip {
+            config.contact.flange = false;
+            config.contact.creep_saturation = false;
+            config.stops.buffer_frequency_hz = 0.5;
+        }
         let mut scenario_text = include_str!("../config/scenarios/every-fault.toml").to_owned();
         if dut {
             let data = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/");
@@ -292,11 +309,12 @@ mod daemon_loop {
         let compiled = rig_sim::can::plan::load::load(&config).unwrap();
         assert!(compiled.errors.is_empty(), "{:?}", compiled.errors);
         let can_plan = compiled.plan;
-        let model = RigModel::default();
+        // The configured plant: the default's flange contact, creep saturation and end stops.
+        let model = config.model(None);
         let setup = config.gimbal.setup();
         let plan = substep_plan(&config, &model, setup, 0.0).unwrap();
         let mut rig = Rig::from_config(&config, model, setup, &plan);
-        rig.run_at(3.0);
+        rig.run_at(if trip { 6.0 } else { 3.0 });
 
         let instance = format!("noalloc-{}-{tag}", std::process::id());
         let node = ipc::node(&format!("no-alloc-{}-{tag}", std::process::id())).unwrap();
@@ -414,6 +432,7 @@ mod daemon_loop {
         drop(guard);
         let counters = lp.counters;
         let faults = lp.player.counts;
+        let plant_guard = *lp.rig.guard();
         let ran_plan = std::mem::take(&mut lp.plan);
         drop(lp);
         // The statistics thread publishes beside the loop: wait for a message (a count).
@@ -478,11 +497,17 @@ mod daemon_loop {
             }
         } else {
             assert_eq!(
-                counters.commands_applied,
+                counters.commands_applied + counters.commands_refused,
                 2 * (TICKS / 100) - 2 - faults.received_while_bus_off,
                 "{counters:?}"
             );
             assert_eq!(counters.rejected_can(), 0);
+        }
+        if trip {
+            assert!(plant_guard.trips >= 1, "{plant_guard:?}");
+            assert!(counters.commands_refused > 0, "{counters:?}");
+        } else {
+            assert_eq!(plant_guard.trips, 0, "{plant_guard:?}");
         }
         // The scenario, its faults, ctl and the recorder did their work too.
         assert_eq!(faults.scenario_actions, every_fault.actions.len() as u64);

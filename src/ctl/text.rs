@@ -148,14 +148,23 @@ pub fn status(s: &Snapshot, rate_hz: f64) -> String {
         "wheelset y {:.6} m, psi {:.6} rad, gimbal xi {:.6} rad",
         s.y_m, s.psi_rad, s.xi_rad
     );
+    if let Some(t) = &s.plant_fault {
+        let _ = writeln!(
+            out,
+            "PLANT FAULT since {:.3} s: {}; the roller comes to rest, speed and kick commands are refused until a reset",
+            t.sim_time_s,
+            t.breach.describe()
+        );
+    }
     let _ = writeln!(out, "faults: {}", active_faults(s, rate_hz));
     let _ = writeln!(
         out,
-        "commands applied {}, rejected {} (CAN) {} (iceoryx2); overruns {}",
+        "commands applied {}, rejected {} (CAN) {} (iceoryx2); overruns {}; refused by the rig {}",
         c.commands_applied,
         c.rejected_can(),
         c.commands_rejected_ipc,
-        c.overruns
+        c.overruns,
+        c.commands_refused
     );
     let _ = writeln!(
         out,

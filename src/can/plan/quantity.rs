@@ -25,6 +25,8 @@ pub enum Sent {
     CanDropped,
     /// The StateSample's flags word.
     Flags,
+    /// The plant guard has tripped (1; latched until a reset).
+    PlantFault,
     TrueY,
     TruePsi,
     TrueXi,
@@ -56,7 +58,7 @@ pub enum Binding {
     Checksum(crate::can::protect::Checksum),
 }
 
-pub const SENT: [(&str, Sent); 23] = [
+pub const SENT: [(&str, Sent); 24] = [
     ("encoder.count", Sent::EncoderCount),
     ("encoder.index-count", Sent::EncoderIndexCount),
     ("roller.speed", Sent::RollerSpeed),
@@ -74,6 +76,7 @@ pub const SENT: [(&str, Sent); 23] = [
     ("status.rejected", Sent::Rejected),
     ("status.can-dropped", Sent::CanDropped),
     ("status.flags", Sent::Flags),
+    ("status.plant-fault", Sent::PlantFault),
     ("true.y", Sent::TrueY),
     ("true.psi", Sent::TruePsi),
     ("true.xi", Sent::TrueXi),
@@ -206,6 +209,7 @@ impl Sent {
             // Per message: see TxMessage::encode.
             Self::CanDropped => 0.0,
             Self::Flags => f64::from(s.flags),
+            Self::PlantFault => flag(flags::PLANT_FAULT),
             Self::TrueY => s.state[0],
             Self::TruePsi => s.state[1],
             Self::TrueXi => s.state[2],
