@@ -308,3 +308,80 @@ proptest! {
         }
     }
 }
+
+/// Hunting as the rig shows it: daemon runs at three speeds (tools/hunting-campbell: a 2 mm
+/// kick, 60 s to settle, 10 s measured), clamped and free, settle on the cycle
+/// `analyze bifurcation` finds (amplitude within 2 %, frequency within 1 %), and on the one
+/// an independent scipy integration of docs/model.md's equations finds
+/// (tools/continuation_oracle.py --settle-at, DOP853 at rtol 1e-9).
+#[test]
+fn daemon_runs_settle_on_the_bifurcation_cycle_and_the_scipy_one() {
+    let speeds = "3.2,4.6,6.0";
+    let run = |args: &[&str]| -> serde_json::Value {
+        let out = std::process::Command::new("python3")
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .expect("python3 with numpy and scipy (the README's test command installs them)");
+        assert!(out.status.success(), "{args:?}: {}", stderr(&out));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let daemon = run(&[
+        "tools/hunting-campbell",
+        "--rig-sim",
+        common::RIG_SIM,
+        "--speeds",
+        speeds,
+        "--compare",
+        "--json",
+    ]);
+    let rows = daemon.as_array().unwrap();
+    assert_eq!(rows.len(), 6);
+    for gimbal in ["locked", "free"] {
+        let scipy = run(&[
+            "tools/continuation_oracle.py",
+            "--settle-at",
+            speeds,
+            "--gimbal",
+            gimbal,
+            "--json",
+        ]);
+        for (row, oracle) in rows
+            .iter()
+            .filter(|r| r["gimbal"] == gimbal)
+            .zip(scipy.as_array().unwrap())
+        {
+            let v = row["v_m_s"].as_f64().unwrap();
+            assert_eq!(row["outcome"], "cycle", "{gimbal} {v}: {row}");
+            let (y, f) = (
+                row["y_m"].as_f64().unwrap(),
+                row["frequency_hz"].as_f64().unwrap(),
+            );
+            let b = &row["bifurcation"];
+            let (by, bf) = (
+                b["amplitude_m"].as_f64().unwrap(),
+                b["frequency_hz"].as_f64().unwrap(),
+            );
+            assert!(
+                (y - by).abs() <= 0.02 * by,
+                "{gimbal} {v}: y {y} vs bifurcation {by}"
+            );
+            assert!(
+                (f - bf).abs() <= 0.01 * bf,
+                "{gimbal} {v}: f {f} vs bifurcation {bf}"
+            );
+            let (sy, sf) = (
+                oracle["y_m"].as_f64().unwrap(),
+                oracle["frequency_hz"].as_f64().unwrap(),
+            );
+            assert!(
+                (y - sy).abs() <= 0.02 * sy,
+                "{gimbal} {v}: y {y} vs scipy {sy}"
+            );
+            assert!(
+                (f - sf).abs() <= 0.01 * sf,
+                "{gimbal} {v}: f {f} vs scipy {sf}"
+            );
+        }
+    }
+}

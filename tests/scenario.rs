@@ -532,7 +532,7 @@ const EVERY_FAULT_LINEAR_SAMPLES_SHA256: &str =
 /// kick, so the recording differs from the linear one. Recorded by that change; it holds later
 /// versions to it.
 const EVERY_FAULT_SAMPLES_SHA256: &str =
-    "36a7e08364b9d8e55ffd2a468939e49dfe50abbc36ed1db19291df07fda8e774";
+    "81594a4228e92c62fd3a661ded923613364c3d918b5220c86433b090e3babf3c";
 
 fn samples_sha256(dir: &Path) -> String {
     let out = Command::new("sha256sum")

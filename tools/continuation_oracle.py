@@ -18,6 +18,13 @@ Run from the repository's root:
 
     python3 tools/continuation_oracle.py --config config/rig.toml --top 3.2020727 --step 0.0060992 [--json]
     python3 tools/continuation_oracle.py --config config/rig.toml --linear-check
+    python3 tools/continuation_oracle.py --config config/rig.toml --settle-at 3.2,4.4,6 \
+        [--gimbal locked|free] [--settle 60] [--measure 10] [--json]
+
+--settle-at runs the plant at each speed from a 2 mm kick (y = 0.002 m, all else 0) for
+--settle + --measure seconds and reports the peak |y|, |psi| and |xi| over the second half of
+the measured window and the frequency from the upward zero crossings of y (sampled every
+1 ms, linearly interpolated): the limit cycle a daemon run at that speed settles into.
 
 --linear-check compares the oracle's linear plant (contact off) at 3 m/s with the state matrix
 of tools/crosscheck_map.py (largest real part, 1e-9 relative) and exits 1 on a mismatch.
@@ -50,8 +57,9 @@ CHECK_REL = 1e-9            # linear check tolerance, relative
 class Plant:
     """Constants of docs/model.md's SI equations, from the config table."""
 
-    def __init__(self, cfg, flange=True, saturation=True):
+    def __init__(self, cfg, flange=True, saturation=True, locked=False):
         w, g, gb, c = cfg["wheelset"], cfg["gyro"], cfg["gimbal"], cfg["contact"]
+        st = cfg.get("stops", {})
         if cfg.get("model", {}).get("coefficients", "physical") != "physical":
             sys.exit("continuation_oracle: needs the physical coefficient set")
         if gb.get("rotor", "passive") != "passive" or gb.get("state", "free") != "free":
@@ -82,6 +90,13 @@ class Plant:
         mu_n = c["friction-coefficient"] * c["wheel-load-n"]    # mu N [N]
         self.lim_y = 2 * mu_n / self.m                          # lateral creep limit [m/s^2]
         self.lim_psi = 2 * self.d0 * mu_n / self.j0             # yaw creep limit [rad/s^2]
+        self.locked = locked                                    # gimbal clamped: xi = xi' = 0
+        # End stops (docs/model.md, "End stops and the envelope"): a buffer at q_s with
+        # k/I = (2 pi f)^2, c/I = 2 zeta 2 pi f, pushing back k (|q| - q_s) + c q' sign(q) >= 0.
+        om = 2 * math.pi * st.get("buffer-frequency-hz", 100.0)
+        self.stop_k, self.stop_c = om * om, 2 * st.get("buffer-damping-ratio", 0.2) * om
+        self.stops = (st.get("lateral-m", 0.004), st.get("yaw-rad", 0.03),
+                      st.get("gimbal-roll-rad", 0.35))
 
     def v_eff(self, v):
         """Effective creep speed of "Low speed" [m/s]."""
@@ -99,6 +114,15 @@ class Plant:
         h_jx, cx_j, kx_j = h / self.j_xi, self.c_xi / self.j_xi, self.k_xi / self.j_xi
         kf_m, delta, sat = self.k_f / self.m, self.clearance, self.saturation
         inv_ly, inv_lp = 1 / self.lim_y, 1 / self.lim_psi
+        sk, sc, (sy, sp, sx), locked = self.stop_k, self.stop_c, self.stops, self.locked
+
+        def stop(q, qd, at):
+            pen = abs(q) - at
+            if pen <= 0:
+                return 0.0
+            s = 1.0 if q > 0 else -1.0
+            push = sk * pen + sc * qd * s
+            return -s * push if push > 0 else 0.0
 
         def f(t, x):
             y, psi, xi, yd, psid, xid = x.tolist()
@@ -113,8 +137,11 @@ class Plant:
                 a_y -= kf_m * (y - delta)
             elif y < -delta:
                 a_y -= kf_m * (y + delta)
-            a_psi = eps * c_psi - kp_j * psi - h_j0 * xid
-            a_xi = h_jx * psid - cx_j * xid - kx_j * xi
+            a_y += stop(y, yd, sy)
+            if locked:
+                return [yd, psid, 0.0, a_y, eps * c_psi - kp_j * psi + stop(psi, psid, sp), 0.0]
+            a_psi = eps * c_psi - kp_j * psi - h_j0 * xid + stop(psi, psid, sp)
+            a_xi = h_jx * psid - cx_j * xid - kx_j * xi + stop(xi, xid, sx)
             return [yd, psid, xid, a_y, a_psi, a_xi]
         return f
 
@@ -151,6 +178,25 @@ def continuation(plant, top, step, max_dwell):
     return {"fold_m_s": fold, "lost_m_s": lost, "points": points}
 
 
+def settle_at(plant, v, settle_s, measure_s):
+    """From a 2 mm kick at speed v: the measured window's peaks and frequency."""
+    f, x0 = plant.rhs(v), [0.002, 0, 0, 0, 0, 0]
+    total = settle_s + measure_s
+    grid = np.linspace(settle_s, total, round(measure_s / SAMPLE_S) + 1)
+    sol = solve_ivp(f, (0.0, total), x0, method="DOP853", t_eval=grid, rtol=RTOL, atol=ATOL,
+                    max_step=MAX_STEP_S)
+    if not sol.success:
+        sys.exit(f"continuation_oracle: solve_ivp failed at v={v}: {sol.message}")
+    t, y = sol.t, sol.y[0]
+    half = len(t) // 2
+    up = np.nonzero((y[:-1] < 0) & (y[1:] >= 0))[0]
+    cross = t[up] - (t[up + 1] - t[up]) * y[up] / (y[up + 1] - y[up])
+    freq = (len(cross) - 1) / (cross[-1] - cross[0]) if len(cross) >= 2 else None
+    return {"v_m_s": v, "y_m": float(np.abs(y[half:]).max()),
+            "psi_rad": float(np.abs(sol.y[1][half:]).max()),
+            "xi_rad": float(np.abs(sol.y[2][half:]).max()), "frequency_hz": freq}
+
+
 def linear_check(cfg):
     """Largest real part at CHECK_SPEED_M_S, contact off, against tools/crosscheck_map.py."""
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -176,11 +222,26 @@ def main():
     p.add_argument("--max-dwell", type=float, default=120.0, help="longest dwell per speed [s]")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--linear-check", action="store_true", help="check the linear part and exit")
+    p.add_argument("--settle-at", help="speeds V1,V2,... to settle a kick at [m/s]")
+    p.add_argument("--gimbal", choices=["locked", "free"], default="free")
+    p.add_argument("--settle", type=float, default=60.0, help="settling time [s]")
+    p.add_argument("--measure", type=float, default=10.0, help="measured window [s]")
     args = p.parse_args()
     with open(args.config, "rb") as fh:
         cfg = tomllib.load(fh)
     if args.linear_check:
         return linear_check(cfg)
+    if args.settle_at:
+        plant = Plant(cfg, locked=args.gimbal == "locked")
+        res = [settle_at(plant, float(v), args.settle, args.measure)
+               for v in args.settle_at.split(",")]
+        if args.json:
+            print(json.dumps(res))
+        else:
+            for r in res:
+                print(f"{r['v_m_s']:8.3f} m/s  f {r['frequency_hz']:.5f} Hz  peak y {r['y_m'] * 1e3:.5f} mm"
+                      f"  psi {r['psi_rad'] * 1e3:.4f} mrad  xi {r['xi_rad']:.5f} rad")
+        return 0
     if args.top is None or args.step is None or args.step <= 0:
         p.error("--top and a positive --step are required")
     start = time.perf_counter()

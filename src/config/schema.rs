@@ -612,10 +612,11 @@ impl ContactConfig {
                 clearance_m: self.flange_clearance_m,
                 stiffness_per_s2: self.flange_stiffness_n_m / wheelset.mass_kg,
             }),
-            saturation: saturation.then(|| CreepSaturation {
-                lateral_limit_m_s2: 2.0 * limit_n / wheelset.mass_kg,
-                yaw_limit_rad_s2: 2.0 * wheelset.half_spacing_m() * limit_n
-                    / wheelset.yaw_inertia_kg_m2,
+            saturation: saturation.then(|| {
+                CreepSaturation::new(
+                    2.0 * limit_n / wheelset.mass_kg,
+                    2.0 * wheelset.half_spacing_m() * limit_n / wheelset.yaw_inertia_kg_m2,
+                )
             }),
         }
     }

@@ -42,26 +42,34 @@ impl Flange {
 /// Creep saturation in acceleration form.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CreepSaturation {
-    /// The lateral acceleration the two wheels' creep forces give at the friction limit:
-    /// 2 mu N / M.
-    pub lateral_limit_m_s2: f64,
-    /// The yaw acceleration the two wheels' longitudinal creep forces give at the limit:
+    /// 1 / the lateral acceleration the two wheels' creep forces give at the friction limit,
+    /// 2 mu N / M (stored inverted: the factor multiplies, once per RK4 stage).
+    per_lateral_limit_s2_m: f64,
+    /// 1 / the yaw acceleration the two wheels' longitudinal creep forces give at the limit,
     /// 2 d0 mu N / J0.
-    pub yaw_limit_rad_s2: f64,
+    per_yaw_limit_s2_rad: f64,
 }
 
 impl CreepSaturation {
-    /// The Shen-Hedrick-Elkins factor for the linear creep accelerations.
-    #[inline]
+    /// The limits `2 mu N / M` (m/s^2) and `2 d0 mu N / J0` (rad/s^2).
+    pub fn new(lateral_limit_m_s2: f64, yaw_limit_rad_s2: f64) -> Self {
+        Self {
+            per_lateral_limit_s2_m: 1.0 / lateral_limit_m_s2,
+            per_yaw_limit_s2_rad: 1.0 / yaw_limit_rad_s2,
+        }
+    }
+
+    /// The Shen-Hedrick-Elkins factor for the linear creep accelerations (1 at zero creep:
+    /// the polynomial's own value there).
+    #[inline(always)]
     pub fn factor(&self, lateral_m_s2: f64, yaw_rad_s2: f64) -> f64 {
-        let beta =
-            (lateral_m_s2 / self.lateral_limit_m_s2).hypot(yaw_rad_s2 / self.yaw_limit_rad_s2);
-        if beta < 1e-12 {
-            1.0
-        } else if beta < 3.0 {
-            1.0 - beta / 3.0 + beta * beta / 27.0
+        let a = lateral_m_s2 * self.per_lateral_limit_s2_m;
+        let b = yaw_rad_s2 * self.per_yaw_limit_s2_rad;
+        let beta2 = a * a + b * b;
+        if beta2 < 9.0 {
+            1.0 - beta2.sqrt() * (1.0 / 3.0) + beta2 * (1.0 / 27.0)
         } else {
-            1.0 / beta
+            1.0 / beta2.sqrt()
         }
     }
 }
@@ -125,10 +133,7 @@ mod tests {
 
     #[test]
     fn saturation_is_one_at_zero_continuous_at_three_and_bounded() {
-        let s = CreepSaturation {
-            lateral_limit_m_s2: 10.0,
-            yaw_limit_rad_s2: 100.0,
-        };
+        let s = CreepSaturation::new(10.0, 100.0);
         assert_eq!(s.factor(0.0, 0.0), 1.0);
         assert!((s.factor(1e-3, 0.0) - 1.0).abs() < 1e-4);
         let below = s.factor(29.999_999, 0.0) * 29.999_999;

@@ -133,6 +133,65 @@ fn rig_tick(c: &mut Criterion) {
     group.finish();
 }
 
+/// The plant law's share of a tick (plant and sensors, no frames), hunting at 3.3 m/s after a
+/// 2 mm kick: the paper's linear law as the daemon played it before the bounded plant (no
+/// stops), the linear law within the end stops, and the default (flange contact, creep
+/// saturation, end stops), side by side.
+fn plant_law(c: &mut Criterion) {
+    use rig_sim::config::RigConfig;
+    use rig_sim::rig::build::substep_plan;
+    use rig_sim::rig::{Command, Rig};
+    let mut linear_config = RigConfig::default();
+    linear_config.contact.flange = false;
+    linear_config.contact.creep_saturation = false;
+    let default_config = RigConfig::default();
+    let mut group = c.benchmark_group("plant_law");
+    for (name, config, model) in [
+        ("linear_no_stops", &linear_config, RigModel::default()),
+        (
+            "linear_with_stops",
+            &linear_config,
+            linear_config.model(None),
+        ),
+        (
+            "nonlinear_default",
+            &default_config,
+            default_config.model(None),
+        ),
+    ] {
+        let setup = config.gimbal.setup();
+        let plan = substep_plan(config, &model, setup, 0.0).unwrap();
+        let mut rig = Rig::from_config(config, model, setup, &plan);
+        rig.run_at(3.3);
+        rig.apply(&Command::Kick {
+            y_m: 0.002,
+            psi_rad: 0.0,
+        })
+        .unwrap();
+        for _ in 0..20_000 {
+            rig.tick();
+        }
+        // 1000 ticks from the same hunting state each time (the linear law without stops
+        // would otherwise grow without bound over the benchmark's millions of ticks).
+        group.bench_function(name, |b| {
+            b.iter_batched(
+                || rig.clone(),
+                |mut r| {
+                    for _ in 0..TICKS_PER_ITERATION {
+                        std::hint::black_box(r.tick());
+                    }
+                    r
+                },
+                criterion::BatchSize::SmallInput,
+            )
+        });
+    }
+    group.finish();
+}
+
+/// Ticks per iteration of [`plant_law`]: its times are per this many ticks.
+const TICKS_PER_ITERATION: usize = 1000;
+
 /// The faults' share of a tick: six sensor faults and a drop and a delay fault active, their
 /// effect on one reading and on the verdicts for four frames, beside an empty fault set.
 fn faults(c: &mut Criterion) {
@@ -183,5 +242,5 @@ fn faults(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, plant_step, eigen, map, rig_tick, faults);
+criterion_group!(benches, plant_step, eigen, map, rig_tick, plant_law, faults);
 criterion_main!(benches);
