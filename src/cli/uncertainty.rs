@@ -268,7 +268,7 @@ fn print_table(study: &Study, s: &Summary) -> anyhow::Result<()> {
     let show = |x: Option<f64>| x.map_or("above range".to_string(), |v| format!("{v:.4} m/s"));
     writeln!(
         out,
-        "{} samples (seed {}), {}, {} coefficients; hunting boundary (amplification {}x at {} m/s^2)",
+        "{} samples (seed {}), {}, {} coefficients, linear model; hunting boundary (amplification {}x at {} m/s^2)",
         s.samples,
         study.seed,
         study.setup,

@@ -183,11 +183,15 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     report.substeps = plan.substeps;
     started_up_so_far(stop)?;
     eprintln!(
-        "rig-sim: {} Hz, step in {} RK4 substeps, {}, {} coefficients",
+        "rig-sim: {} Hz, step in {} RK4 substeps, {}, {} coefficients; plant: {} (stops: y {} m, psi {} rad, xi {} rad)",
         c.realtime.rate_hz,
         plan.substeps,
         opts.setup.describe(),
-        opts.model.set.name()
+        opts.model.set.name(),
+        opts.model.plant.contact().describe(),
+        c.stops.lateral_m,
+        c.stops.yaw_rad,
+        c.stops.gimbal_roll_rad
     );
 
     match ipc::remove_stale_resources(&opts.instance) {

@@ -109,6 +109,16 @@ def test_the_page_shows_the_rig_and_drives_it(daemon):
         until(driver, "document.getElementById('answer').textContent.startsWith('done')")
         until(driver, "document.getElementById('faults').textContent.includes('laser stuck')", what="the fault listed")
         until(driver, "window.rigsim.stats && window.rigsim.stats.sim_time_s > 6", what="6 s of statistics")
+        # Charts of two lines tell them apart; the rig's limits are drawn where they apply
+        # (hunting at 3.3 m/s rides on the flanges: the clearance is in view on the y chart).
+        legends = driver.execute_script("return window.rigsim.legends")
+        assert legends.get("chart-y") == ["true y", "laser y (DAQ)"], legends
+        assert legends.get("chart-speed") == ["setpoint", "roller speed"], legends
+        assert "chart-psi" not in legends, legends
+        envelope = driver.execute_script("return window.rigsim.hello.envelope")
+        assert envelope["lateral_stop_mm"] == 4.0 and envelope["flange_clearance_mm"] == 2.0, envelope
+        until(driver, "(window.rigsim.bands['chart-y'] || []).includes('flange')",
+              what="the flange clearance drawn on the y chart")
         driver.execute_script("window.scrollTo(0, 0)")
         driver.save_screenshot(SCREENSHOT)
         # The CSV download: the last 2 s of samples, as rig-probe ipc writes them.
