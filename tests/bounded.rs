@@ -210,7 +210,7 @@ fn the_plant_guard_trips_brings_the_roller_to_rest_and_keeps_publishing() {
             // The drive's ramp: never faster than roller.max-acceleration-m-s2 (1 m/s^2).
             let decel = (a[speed] - b[speed]) / (b[t] - a[t]);
             assert!(
-                decel <= 1.0 + 1e-6 && decel >= -1e-9,
+                (-1e-9..=1.0 + 1e-6).contains(&decel),
                 "{decel} m/s^2 at {}",
                 b[t]
             );

@@ -104,7 +104,6 @@ mod daemon_loop {
     use rig_sim::ipc::handoff::Handoff;
     use rig_sim::ipc::publisher::SamplePublisher;
     use rig_sim::ipc::{self, CommandMessage};
-    use rig_sim::model::RigModel;
     use rig_sim::os::clock::{Clock, ClockKind};
     use rig_sim::os::rt_alloc;
     use rig_sim::record::Recorder;

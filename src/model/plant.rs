@@ -196,7 +196,12 @@ impl LinearPlant {
                 (xi_dot, acc)
             }
         };
-        if let Some(s) = &contact.stops {
+        // One branch for the common case, no stop touched (`|`, not `||`: no short cut).
+        if let Some(s) = &contact.stops
+            && ((y.abs() > s.lateral.position)
+                | (psi.abs() > s.yaw.position)
+                | (xi.abs() > s.gimbal.position))
+        {
             y_acc += s.lateral.acceleration(y, y_dot);
             psi_acc += s.yaw.acceleration(psi, psi_dot);
             if op.gimbal == Gimbal::Free {
