@@ -59,6 +59,7 @@ fn constants() -> std::collections::BTreeMap<&'static str, Vec<(&'static str, u3
                 ("ENCODER_A", flags::ENCODER_A),
                 ("ENCODER_B", flags::ENCODER_B),
                 ("PLANT_FAULT", flags::PLANT_FAULT),
+                ("FLANGE_CLIMB_RISK", flags::FLANGE_CLIMB_RISK),
             ],
         ),
         (
@@ -93,6 +94,7 @@ fn constants() -> std::collections::BTreeMap<&'static str, Vec<(&'static str, u3
                 ("GIMBAL_LOCKED", stats::GIMBAL_LOCKED),
                 ("ROTOR_DRIVEN", stats::ROTOR_DRIVEN),
                 ("PLANT_FAULT", stats::PLANT_FAULT),
+                ("FLANGE_CLIMB_RISK", stats::FLANGE_CLIMB_RISK),
             ],
         ),
     ]

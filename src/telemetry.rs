@@ -73,6 +73,9 @@ pub struct Snapshot {
     pub plant_fault: Option<crate::rig::Trip>,
     /// Trips of the plant guard so far.
     pub plant_faults: u64,
+    /// Y/Q above Nadal's limit now, and the run's flange contacts so far.
+    pub flange_climb_risk: bool,
+    pub climb: crate::model::climb::ClimbWatch,
     pub faults: [Option<Active>; MAX_ACTIVE],
     pub counters: Counters,
     pub fault_counts: FaultCounts,

@@ -385,3 +385,78 @@ fn daemon_runs_settle_on_the_bifurcation_cycle_and_the_scipy_one() {
         }
     }
 }
+
+/// Flange climb: on the clamped 6 m/s cycle (peak |y| 2.65 mm) the flange pushes
+/// k_f (|y| - delta) = 130 N against the 83.4 N wheel load, Y/Q 1.56, over Nadal's 1.342 at
+/// 70 deg and mu 0.3: counted as flange-climb risk events, flagged in the samples; at 3.3 m/s
+/// (peak 2.1 mm) Y/Q stays far below. The test computes Y/Q from samples.csv and the config's
+/// text, and Nadal's limit from its textbook form.
+#[test]
+fn flange_forces_beyond_nadals_limit_are_counted() {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.toml")).unwrap();
+    let v: toml::Table = toml::from_str(&text).unwrap();
+    let c = &v["contact"];
+    let f = |k: &str| c[k].as_float().unwrap();
+    let (delta, k_f, q, mu, angle) = (
+        f("flange-clearance-m"),
+        f("flange-stiffness-n-m"),
+        f("wheel-load-n"),
+        f("friction-coefficient"),
+        f("flange-angle-deg"),
+    );
+    let t = angle.to_radians().tan();
+    let nadal = (t - mu) / (1.0 + mu * t);
+    for (speed, over) in [("6", true), ("3.3", false)] {
+        let dir = temp(&format!("climb-{speed}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        let json = temp(&format!("climb-{speed}.json"));
+        let out = lockstep(
+            &common::instance(&format!("climb{}", speed.replace('.', ""))),
+            "0",
+            "30",
+            &["--speed", speed, "--gimbal", "locked", "--kick-y", "0.002"],
+        )
+        .arg("--record")
+        .arg(&dir)
+        .arg("--report-json")
+        .arg(&json)
+        .output()
+        .unwrap();
+        assert!(out.status.success(), "{}", stderr(&out));
+        let report: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        let p = &report["plant"];
+        let (header, rows) = samples(&dir);
+        let (y, flags) = (column(&header, "y_m"), column(&header, "flags"));
+        let peak_y = rows.iter().map(|r| r[y].abs()).fold(0.0, f64::max);
+        let peak = k_f * (peak_y - delta).max(0.0) / q;
+        let got = p["peak_flange_y_over_q"].as_f64().unwrap();
+        assert!(
+            (got - peak).abs() <= 1e-9 * peak.max(1.0),
+            "peak Y/Q {got} vs {peak}"
+        );
+        assert!((p["nadal_limit"].as_f64().unwrap() - nadal).abs() < 1e-12);
+        const FLANGE_CLIMB_RISK: u32 = 1 << 8; // docs/clients.md, StateSample.flags
+        let flagged = rows
+            .iter()
+            .filter(|r| (r[flags] as u32) & FLANGE_CLIMB_RISK != 0)
+            .count();
+        let over_ticks = rows
+            .iter()
+            .filter(|r| k_f * (r[y].abs() - delta).max(0.0) / q > nadal)
+            .count();
+        assert_eq!(flagged, over_ticks, "flagged exactly where Y/Q > Nadal");
+        let events = p["flange_climb_events"].as_u64().unwrap();
+        if over {
+            assert!(peak > nadal && events > 10 && flagged > 0, "{p}");
+            assert!(
+                stderr(&out).contains("flange-climb risk events"),
+                "{}",
+                stderr(&out)
+            );
+        } else {
+            assert!(peak < 0.5 * nadal && events == 0 && flagged == 0, "{p}");
+        }
+    }
+}

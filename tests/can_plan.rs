@@ -45,6 +45,7 @@ fn random_reading(rng: &mut impl Rng) -> Reading {
         rotor_rad_s: wide(rng, 400.0),
         gimbal_locked: rng.random(),
         rotor_driven: rng.random(),
+        plant_fault: rng.random(),
         ..Default::default()
     }
 }
@@ -78,6 +79,7 @@ fn the_default_mapping_sends_todays_frames_bit_for_bit() {
             tick,
             rejected: info.rejected,
             dropped_total: dropped,
+            flange_y_over_q: 0.0,
         };
         let mut expected = Vec::new();
         for (slot, d) in dividers.iter().enumerate() {
@@ -215,6 +217,7 @@ fn firmware_frames_decode_in_cantools_to_their_samples() {
             tick,
             rejected: 0,
             dropped_total: 0,
+            flange_y_over_q: 0.0,
         };
         for m in plan.tx.iter_mut() {
             if m.due(tick)
@@ -517,6 +520,7 @@ VAL_ 16 mode 1 "Passive" 2 "Driven" ;
             tick,
             rejected: 0,
             dropped_total: 0,
+            flange_y_over_q: 0.0,
         };
         let m = &mut plan.tx[0];
         if m.due(tick)

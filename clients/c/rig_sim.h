@@ -40,6 +40,8 @@
 #define RIG_SIM_FLAG_ENCODER_B (1u << 6)
 /* The plant guard has tripped: the wheelset is held, the roller comes to rest (until a reset) */
 #define RIG_SIM_FLAG_PLANT_FAULT (1u << 7)
+/* The flange contact's Y/Q is above Nadal's limit now: a flange-climb risk */
+#define RIG_SIM_FLAG_FLANGE_CLIMB_RISK (1u << 8)
 
 /* One sample per tick: the sensors as the DAQ sees them and the true state behind them. */
 typedef struct RigSimStateSample {
@@ -155,6 +157,7 @@ enum RigSimHistogram {
 #define RIG_SIM_STATS_GIMBAL_LOCKED (1u << 6)
 #define RIG_SIM_STATS_ROTOR_DRIVEN (1u << 7)
 #define RIG_SIM_STATS_PLANT_FAULT (1u << 8)
+#define RIG_SIM_STATS_FLANGE_CLIMB_RISK (1u << 9)
 
 #define RIG_SIM_MAX_FAULTS 16
 /* Bucket k counts wake-ups in [2^(k/4), 2^((k+1)/4)) ns. */

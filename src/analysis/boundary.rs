@@ -6,6 +6,7 @@
 
 use super::critical::{SearchError, SpeedSearch};
 use super::eigen::{SweepSpectrum, leading_eigenvalue};
+use super::mode::{Mode, leading_mode};
 use crate::model::RigModel;
 use crate::model::rig::Setup;
 
@@ -20,6 +21,9 @@ pub enum Definition {
     HuntingBoundary,
     /// The lowest speed where any eigenvalue crosses zero (islands included).
     FirstCrossing,
+    /// The lowest speed where a rig held there sees a disturbance grow more than the
+    /// threshold within the dwell: growth rate above `ln(amplification) / dwell`.
+    ConstantSpeed,
 }
 
 impl Definition {
@@ -27,6 +31,7 @@ impl Definition {
         match self {
             Self::HuntingBoundary => "hunting-boundary",
             Self::FirstCrossing => "first-crossing",
+            Self::ConstantSpeed => "constant-speed",
         }
     }
 }
@@ -39,6 +44,16 @@ pub struct Judgement {
     /// An interval counts as hunting when a disturbance grows at least this many times
     /// crossing it at `acceleration_m_s2` (or when it is still unstable at the search's top).
     pub amplification: f64,
+    /// How long a rig is held at one speed, s (`analysis.dwell-s`): the constant-speed view.
+    pub dwell_s: f64,
+}
+
+impl Judgement {
+    /// The growth rate above which a rig held at one speed for the dwell sees a disturbance
+    /// grow more than the threshold, 1/s.
+    pub fn constant_speed_growth_per_s(&self) -> f64 {
+        self.amplification.ln() / self.dwell_s
+    }
 }
 
 /// One speed interval with a positive growth rate.
@@ -62,6 +77,15 @@ pub struct UnstableInterval {
     pub amplification: f64,
     /// Counts as hunting under the judgement (not an island).
     pub hunting: bool,
+    /// At the peak, for a rig held at that speed: the time a disturbance takes to grow e
+    /// times, s (`1 / peak_growth_per_s`) ...
+    pub e_folding_s: f64,
+    /// ... ln of its growth over the judged dwell (`peak_growth_per_s * dwell_s`) ...
+    pub log_dwell_growth: f64,
+    /// ... and that growth (infinite beyond f64).
+    pub dwell_growth: f64,
+    /// Which body's mode is unstable at the peak.
+    pub mode: Mode,
 }
 
 /// All unstable intervals in the searched range and the two critical speeds.
@@ -74,6 +98,10 @@ pub struct Boundary {
     pub hunting_boundary_m_s: Option<f64>,
     /// The hunting mode's frequency at the boundary, Hz.
     pub hunting_frequency_hz: Option<f64>,
+    /// The lowest speed where the growth rate exceeds the constant-speed threshold
+    /// (`constant-speed`), and the leading mode's frequency there, Hz.
+    pub constant_speed_m_s: Option<f64>,
+    pub constant_speed_frequency_hz: Option<f64>,
 }
 
 impl Boundary {
@@ -89,6 +117,7 @@ impl Boundary {
         match definition {
             Definition::HuntingBoundary => self.hunting_boundary_m_s,
             Definition::FirstCrossing => self.first_crossing_m_s,
+            Definition::ConstantSpeed => self.constant_speed_m_s,
         }
     }
 }
@@ -126,12 +155,29 @@ pub fn hunting_boundary(
         Ok(0.5 * (a + b))
     };
 
+    let held = judgement.constant_speed_growth_per_s();
     let mut edges = Vec::new();
-    let mut previous = (search.min_m_s, growth(search.min_m_s)? >= 0.0);
+    let g0 = growth(search.min_m_s)?;
+    let mut previous = (search.min_m_s, g0 >= 0.0);
     let mut start = previous.1.then_some(search.min_m_s);
+    let mut constant_speed_m_s = (g0 >= held).then_some(search.min_m_s);
     for i in 1..n {
         let v = at(i);
-        let unstable = growth(v)? >= 0.0;
+        let g = growth(v)?;
+        let unstable = g >= 0.0;
+        if constant_speed_m_s.is_none() && g >= held {
+            // The first scan point above the threshold: bisect growth - threshold below it.
+            let (mut a, mut b) = (previous.0, v);
+            while (b - a).abs() > search.tolerance_m_s {
+                let mid = 0.5 * (a + b);
+                if growth(mid)? >= held {
+                    b = mid;
+                } else {
+                    a = mid;
+                }
+            }
+            constant_speed_m_s = Some(0.5 * (a + b));
+        }
         if unstable != previous.1 {
             let edge = crossing(previous.0, v)?;
             match start.take() {
@@ -151,7 +197,7 @@ pub fn hunting_boundary(
             model, setup, from_m_s, to_m_s, open_ended, judgement,
         )?);
     }
-    if intervals.is_empty() {
+    if intervals.is_empty() && constant_speed_m_s.is_none() {
         return Err(SearchError::NoCrossing {
             min_m_s: search.min_m_s,
             max_m_s: search.max_m_s,
@@ -161,10 +207,14 @@ pub fn hunting_boundary(
     let hunting = intervals.iter().find(|i| i.hunting);
     let hunting_frequency_hz = hunting
         .map(|i| leading_eigenvalue(model, setup, i.from_m_s).im.abs() / std::f64::consts::TAU);
+    let constant_speed_frequency_hz = constant_speed_m_s
+        .map(|v| leading_eigenvalue(model, setup, v).im.abs() / std::f64::consts::TAU);
     Ok(Boundary {
         first_crossing_m_s,
         hunting_boundary_m_s: hunting.map(|i| i.from_m_s),
         hunting_frequency_hz,
+        constant_speed_m_s,
+        constant_speed_frequency_hz,
         intervals,
     })
 }
@@ -199,7 +249,12 @@ fn judge(
         last = g;
     }
     let log_amplification = integral / judgement.acceleration_m_s2;
+    let log_dwell_growth = peak.0 * judgement.dwell_s;
     Ok(UnstableInterval {
+        mode: leading_mode(model, setup, peak.1).0,
+        e_folding_s: 1.0 / peak.0,
+        log_dwell_growth,
+        dwell_growth: log_dwell_growth.exp(),
         from_m_s,
         to_m_s,
         open_ended,
@@ -319,6 +374,7 @@ mod tests {
         let judgement = Judgement {
             acceleration_m_s2: 1.0,
             amplification: 10.0,
+            dwell_s: 60.0,
         };
         let search = SpeedSearch::default();
         let scan = FastScan {

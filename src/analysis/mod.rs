@@ -10,6 +10,7 @@ pub mod gear;
 pub mod grid;
 pub mod limit_cycle;
 pub mod map;
+pub mod mode;
 pub mod roots;
 pub mod substeps;
 pub mod uncertainty;

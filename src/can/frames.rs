@@ -78,6 +78,7 @@ pub fn laser(r: &Reading, tick: u64, counter: u8) -> RawFrame {
         to_signed_raw(r.laser.y_m, LASER_M_PER_BIT, 32),
     );
     put(&mut w, 32, 1, u64::from(r.laser.out_of_range));
+    put(&mut w, 33, 1, u64::from(r.plant_fault));
     finish(&mut w, tick, counter);
     from_word(LASER_ID, w)
 }

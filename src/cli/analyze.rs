@@ -26,6 +26,7 @@ pub(super) fn judgement_of(config: &RigConfig) -> Judgement {
     Judgement {
         acceleration_m_s2: config.roller.max_acceleration_m_s2,
         amplification: config.analysis.hunting_amplification,
+        dwell_s: config.analysis.dwell_s,
     }
 }
 
@@ -40,7 +41,20 @@ fn interval_json(i: &UnstableInterval) -> serde_json::Value {
         "log_amplification": i.log_amplification,
         "amplification": i.amplification.is_finite().then_some(i.amplification),
         "hunting": i.hunting,
+        "mode": i.mode,
+        "e_folding_s": i.e_folding_s,
+        "log_dwell_growth": i.log_dwell_growth,
+        "dwell_growth": i.dwell_growth.is_finite().then_some(i.dwell_growth),
     })
+}
+
+/// A growth factor for people: 4 significant digits, or e^N beyond e^20.
+fn factor(log: f64) -> String {
+    if log > 20.0 {
+        format!("e^{log:.0}")
+    } else {
+        format!("{:.4}", log.exp())
+    }
 }
 
 /// What every eigenvalue command says of its model: the analysis linearises the plant, so the
@@ -73,6 +87,14 @@ pub fn critical_speed(args: &CriticalArgs) -> anyhow::Result<()> {
                     frequency_hz: boundary.hunting_frequency_hz.unwrap_or(f64::NAN),
                 })
         }
+        Definition::ConstantSpeed => {
+            boundary
+                .constant_speed_m_s
+                .map(|speed_m_s| analysis::CriticalSpeed {
+                    speed_m_s,
+                    frequency_hz: boundary.constant_speed_frequency_hz.unwrap_or(f64::NAN),
+                })
+        }
     };
     let found = found
         .ok_or(SearchError::NoHuntingInterval {
@@ -83,7 +105,10 @@ pub fn critical_speed(args: &CriticalArgs) -> anyhow::Result<()> {
             islands: boundary.intervals.len(),
         })
         .with_context(context)?;
-    let klingel_hz = found.speed_m_s / wavelength_m;
+    // Klingel's v / S1 describes the wheelset's kinematic oscillation: only for that mode.
+    let (mode, _) = crate::analysis::mode::leading_mode(&model, &setup, found.speed_m_s);
+    let klingel_hz =
+        (mode == crate::analysis::mode::Mode::Wheelset).then(|| found.speed_m_s / wavelength_m);
     let omega_rad_s = model.operating(&setup, found.speed_m_s).rotor_rad_s;
     let gear_ratio = setup.passive_gear_ratio();
     if args.json {
@@ -91,6 +116,7 @@ pub fn critical_speed(args: &CriticalArgs) -> anyhow::Result<()> {
             "critical_speed_m_s": found.speed_m_s,
             "hunting_frequency_hz": found.frequency_hz,
             "klingel_frequency_hz": klingel_hz,
+            "mode": mode,
             "klingel_wavelength_m": wavelength_m,
             "coefficients": model.set.name(),
             "model": "linear",
@@ -102,6 +128,8 @@ pub fn critical_speed(args: &CriticalArgs) -> anyhow::Result<()> {
             "definition": args.definition.name(),
             "hunting_boundary_m_s": boundary.hunting_boundary_m_s,
             "first_crossing_m_s": boundary.first_crossing_m_s,
+            "constant_speed_m_s": boundary.constant_speed_m_s,
+            "dwell_s": judgement.dwell_s,
             "hunting_amplification": judgement.amplification,
             "acceleration_m_s2": judgement.acceleration_m_s2,
             "intervals": boundary.intervals.iter().map(interval_json).collect::<Vec<_>>(),
@@ -118,7 +146,16 @@ pub fn critical_speed(args: &CriticalArgs) -> anyhow::Result<()> {
             "hunting frequency  {:.4} Hz   (critical mode, |Im lambda| / 2 pi)",
             found.frequency_hz
         );
-        println!("Klingel frequency  {klingel_hz:.4} Hz   (v_c / S1, S1 = {wavelength_m:.5} m)");
+        match klingel_hz {
+            Some(k) => {
+                println!("Klingel frequency  {k:.4} Hz   (v_c / S1, S1 = {wavelength_m:.5} m)")
+            }
+            None => println!(
+                "mode               {} at v_c ({:.4} Hz): no Klingel frequency, which belongs to the wheelset's hunting mode",
+                mode.name(),
+                found.frequency_hz
+            ),
+        }
         println!("rotor speed        {omega_rad_s:.2} rad/s at v_c");
         println!(
             "setup              {}, {} coefficients",
@@ -142,12 +179,17 @@ pub fn critical_speed(args: &CriticalArgs) -> anyhow::Result<()> {
                 i.peak_growth_per_s,
                 i.peak_at_m_s,
                 i.frequency_hz,
-                if i.log_amplification > 20.0 {
-                    format!("e^{:.0}", i.log_amplification)
-                } else {
-                    format!("{:.4}", i.amplification)
-                },
+                factor(i.log_amplification),
                 if i.hunting { "hunting" } else { "island" }
+            );
+            println!(
+                "  {:>9} {} mode; held at {:.3} m/s: e-folding {:.1} s, x{} in {} s",
+                "",
+                i.mode.name(),
+                i.peak_at_m_s,
+                i.e_folding_s,
+                factor(i.log_dwell_growth),
+                judgement.dwell_s
             );
         }
     }
@@ -263,10 +305,11 @@ pub fn gear_ratio(args: &GearArgs) -> anyhow::Result<()> {
                     "critical_speed_m_s": b.critical_m_s(args.definition),
                     "hunting_boundary_m_s": b.hunting_boundary_m_s,
                     "first_crossing_m_s": b.first_crossing_m_s,
+                    "constant_speed_m_s": b.constant_speed_m_s,
                     "hunting_frequency_hz": b.hunting_frequency_hz,
                     "islands": b.islands().map(interval_json).collect::<Vec<_>>(),
                 }),
-                Err(e) => json!({"gear_ratio": p.gear_ratio, "critical_speed_m_s": null, "hunting_boundary_m_s": null, "first_crossing_m_s": null, "hunting_frequency_hz": null, "islands": [], "note": e.to_string()}),
+                Err(e) => json!({"gear_ratio": p.gear_ratio, "critical_speed_m_s": null, "hunting_boundary_m_s": null, "first_crossing_m_s": null, "constant_speed_m_s": null, "hunting_frequency_hz": null, "islands": [], "note": e.to_string()}),
             })
             .collect();
         let value = json!({
@@ -280,8 +323,8 @@ pub fn gear_ratio(args: &GearArgs) -> anyhow::Result<()> {
         println!("{value}");
     } else {
         println!(
-            "{:>10}  {:>16}  {:>14}  {:>12}  islands below the boundary",
-            "gear ratio", "hunting boundary", "first crossing", "frequency Hz"
+            "{:>10}  {:>16}  {:>14}  {:>14}  {:>12}  islands below the boundary",
+            "gear ratio", "hunting boundary", "first crossing", "constant speed", "frequency Hz"
         );
         let show = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.6}"));
         for p in &sweep.points {
@@ -297,10 +340,11 @@ pub fn gear_ratio(args: &GearArgs) -> anyhow::Result<()> {
                         })
                         .collect();
                     println!(
-                        "{:>10.4}  {:>16}  {:>14}  {:>12}  {}",
+                        "{:>10.4}  {:>16}  {:>14}  {:>14}  {:>12}  {}",
                         p.gear_ratio,
                         show(b.hunting_boundary_m_s),
                         show(b.first_crossing_m_s),
+                        show(b.constant_speed_m_s),
                         b.hunting_frequency_hz
                             .map_or("-".to_string(), |f| format!("{f:.4}")),
                         islands.join(", ")

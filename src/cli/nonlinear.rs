@@ -146,6 +146,11 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
     };
     let ramp_points = ramp_down(&p.model, &p.setup, &ramp, p.run.stepper);
     let clearance = p.config.contact.flange_clearance_m;
+    // Y/Q on the cycle's peak |y| (the flange on; bifurcation always switches it on).
+    let mut flanged = p.config.clone();
+    flanged.contact.flange = true;
+    let climb = flanged.flange_climb().expect("the flange is on");
+    let y_over_q = |s: &Settled| climb.y_over_q(s.amplitude_m);
     let lowest = |start: fn(&(f64, Settled, Settled)) -> &Settled| {
         points
             .iter()
@@ -177,7 +182,9 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
                 "v_m_s": v,
                 "from_rest": settled_json(r),
                 "from_large": settled_json(l),
+                "y_over_q": y_over_q(l),
             })).collect::<Vec<_>>(),
+            "nadal_limit": climb.nadal_limit,
             "ramp_down": ramp_points,
             "lowest_cycle_speed_m_s": lowest_cycle,
             "lowest_cycle_from_rest_m_s": lowest_from_rest,
@@ -198,19 +205,32 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
         )?;
         writeln!(
             out,
-            "{:>8}  {:>16} {:<9}  {:>17} {:<9}",
-            "v [m/s]", "from rest [mm]", "", "from large [mm]", ""
+            "{:>8}  {:>16} {:<9}  {:>17} {:<9}  {:>6}",
+            "v [m/s]", "from rest [mm]", "", "from large [mm]", "", "Y/Q"
         )?;
         for (v, r, l) in &points {
             writeln!(
                 out,
-                "{v:>8.3}  {:>16.4} {:<9}  {:>17.4} {:<9}",
+                "{v:>8.3}  {:>16.4} {:<9}  {:>17.4} {:<9}  {:>6.3}{}",
                 r.amplitude_m * 1e3,
                 format!("{:?}", r.outcome).to_lowercase(),
                 l.amplitude_m * 1e3,
-                format!("{:?}", l.outcome).to_lowercase()
+                format!("{:?}", l.outcome).to_lowercase(),
+                y_over_q(l),
+                if y_over_q(l) > climb.nadal_limit {
+                    "  flange-climb risk"
+                } else {
+                    ""
+                }
             )?;
         }
+        writeln!(
+            out,
+            "Y/Q: the flange force at the cycle's peak |y| over the wheel load; Nadal's limit {:.3} (flange angle {} deg, mu {})",
+            climb.nadal_limit,
+            p.config.contact.flange_angle_deg,
+            p.config.contact.friction_coefficient
+        )?;
         let show = |x: Option<f64>| x.map_or("none".to_string(), |v| format!("{v:.3} m/s"));
         let fine = |x: Option<f64>| x.map_or("none".to_string(), |v| format!("{v:.4} m/s"));
         writeln!(

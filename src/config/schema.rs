@@ -504,6 +504,9 @@ pub struct AnalysisConfig {
     /// disturbance grows at least this many times while the roller crosses it at
     /// `roller.max-acceleration-m-s2`; weaker intervals are islands.
     pub hunting_amplification: f64,
+    /// ASSUMPTION: how long a rig is typically held at one speed, s: each unstable interval's
+    /// growth over it, and the `constant-speed` definition.
+    pub dwell_s: f64,
 }
 
 impl Default for AnalysisConfig {
@@ -513,6 +516,7 @@ impl Default for AnalysisConfig {
             search_max_speed_m_s: 20.0,
             search_points: 2000,
             hunting_amplification: 10.0,
+            dwell_s: 60.0,
         }
     }
 }
@@ -535,6 +539,8 @@ pub struct ContactConfig {
     pub friction_coefficient: f64,
     /// ASSUMPTION: normal load per wheel: the wheelset's weight on two contacts.
     pub wheel_load_n: f64,
+    /// ASSUMPTION: the flange angle for Nadal's flange-climb limit, degrees.
+    pub flange_angle_deg: f64,
 }
 
 impl Default for ContactConfig {
@@ -546,6 +552,7 @@ impl Default for ContactConfig {
             creep_saturation: true,
             friction_coefficient: 0.3,
             wheel_load_n: 83.385,
+            flange_angle_deg: 70.0,
         }
     }
 }
@@ -623,6 +630,21 @@ impl ContactConfig {
 }
 
 impl RigConfig {
+    /// Y/Q of the flange contact and Nadal's limit at `contact.flange-angle-deg` and
+    /// `contact.friction-coefficient`; None with the flange off.
+    pub fn flange_climb(&self) -> Option<crate::model::climb::FlangeClimb> {
+        let k = &self.contact;
+        k.flange.then(|| crate::model::climb::FlangeClimb {
+            clearance_m: k.flange_clearance_m,
+            stiffness_n_m: k.flange_stiffness_n_m,
+            wheel_load_n: k.wheel_load_n,
+            nadal_limit: crate::model::climb::nadal_limit(
+                k.flange_angle_deg.to_radians(),
+                k.friction_coefficient,
+            ),
+        })
+    }
+
     /// The plant's nonlinear terms: flange and saturation as switched here, and the rig's end
     /// stops, always.
     pub fn contact_with(&self, flange: bool, saturation: bool) -> Contact {

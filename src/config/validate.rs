@@ -280,6 +280,7 @@ pub fn check_values(c: &RigConfig) -> Result<(), Violation> {
             a.hunting_amplification,
             range(1.000_001, 1e100, ""),
         ),
+        ("analysis.dwell-s", a.dwell_s, range(0.1, 1e6, "s")),
         (
             "contact.flange-clearance-m",
             k.flange_clearance_m,
@@ -296,6 +297,11 @@ pub fn check_values(c: &RigConfig) -> Result<(), Violation> {
             range(0.01, 2.0, ""),
         ),
         ("contact.wheel-load-n", k.wheel_load_n, range(0.1, 1e6, "N")),
+        (
+            "contact.flange-angle-deg",
+            k.flange_angle_deg,
+            range(10.0, 89.0, "deg"),
+        ),
         ("stops.lateral-m", c.stops.lateral_m, range(1e-4, 0.5, "m")),
         ("stops.yaw-rad", c.stops.yaw_rad, range(1e-4, 0.5, "rad")),
         (

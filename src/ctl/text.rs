@@ -156,6 +156,19 @@ pub fn status(s: &Snapshot, rate_hz: f64) -> String {
             t.breach.describe()
         );
     }
+    if s.climb.peak_y_over_q > 0.0 {
+        let _ = writeln!(
+            out,
+            "flange contact: peak Y/Q {:.3}, flange-climb risk events {}{}",
+            s.climb.peak_y_over_q,
+            s.climb.events,
+            if s.flange_climb_risk {
+                " (over Nadal's limit now)"
+            } else {
+                ""
+            }
+        );
+    }
     let _ = writeln!(out, "faults: {}", active_faults(s, rate_hz));
     let _ = writeln!(
         out,

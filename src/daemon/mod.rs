@@ -89,6 +89,7 @@ struct LoopResult {
     published: Arc<PublishStats>,
     can_messages: Vec<report::MessageCounts>,
     guard: Option<crate::rig::Guard>,
+    climb: crate::model::climb::ClimbWatch,
     error: Option<anyhow::Error>,
 }
 
@@ -120,6 +121,7 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>) -> (Report, Option<anyhow::E
         record: None,
         plant: report::PlantSummary {
             model: opts.model.plant.contact().describe(),
+            nadal_limit: opts.config.flange_climb().map(|c| c.nadal_limit),
             ..Default::default()
         },
     };
@@ -369,6 +371,8 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         report.plant.first_fault = g.first;
         report.plant.fault_at_end = g.tripped();
     }
+    report.plant.peak_flange_y_over_q = result.climb.peak_y_over_q;
+    report.plant.flange_climb_events = result.climb.events;
     drop(ctl_thread);
     drop(stats_thread);
     if let Some(r) = recorder {
@@ -504,6 +508,7 @@ fn loop_thread(
         published: Default::default(),
         can_messages: Vec::new(),
         guard: None,
+        climb: Default::default(),
         error: Some(e),
     };
     if t.clock == ClockKind::Wall {
@@ -569,7 +574,7 @@ fn loop_thread(
         let mut lp = TickLoop::new(rig, clock, settings, ports, stop, player, can_plan);
         lp.run(observer);
         let messages = report::MessageCounts::of(&lp.plan);
-        let guard = *lp.rig.guard();
+        let guard = (*lp.rig.guard(), lp.rig.climb_watch());
         (
             lp.counters,
             lp.histograms,
@@ -578,6 +583,7 @@ fn loop_thread(
             guard,
         )
     };
+    let (guard, climb) = guard;
     drop(pool);
     // iceoryx2 takes back what a publisher sent when the publisher goes away: stay a moment
     // so subscribers can read the last samples (the lockstep publisher thread lingers itself).
@@ -597,6 +603,7 @@ fn loop_thread(
         published,
         can_messages,
         guard: Some(guard),
+        climb,
         error: None,
     }
 }

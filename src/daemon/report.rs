@@ -159,6 +159,11 @@ pub struct PlantSummary {
     pub fault_at_end: bool,
     /// Valid commands the rig refused (a kick beyond a stop; speed or kick while tripped).
     pub commands_refused: u64,
+    /// Nadal's Y/Q limit of the flange contact (None with the flange off).
+    pub nadal_limit: Option<f64>,
+    /// The run's peak Y/Q and its rises over the limit ("flange-climb risk" events).
+    pub peak_flange_y_over_q: f64,
+    pub flange_climb_events: u64,
 }
 
 pub struct Report {
@@ -315,6 +320,13 @@ impl Report {
             },
             p.commands_refused
         );
+        if let Some(limit) = p.nadal_limit {
+            let _ = writeln!(
+                out,
+                "flange contact: peak Y/Q {:.3} against Nadal's limit {:.3}; flange-climb risk events {}",
+                p.peak_flange_y_over_q, limit, p.flange_climb_events
+            );
+        }
         if let Some(name) = &self.scenario {
             let _ = writeln!(out, "scenario: {name}");
         }

@@ -233,6 +233,7 @@ fn state_flags(o: &StatsOptions, rt: Option<&RtStatus>, s: &Snapshot) -> u32 {
         (s.gimbal_locked, flags::GIMBAL_LOCKED),
         (s.rotor_driven, flags::ROTOR_DRIVEN),
         (s.plant_fault.is_some(), flags::PLANT_FAULT),
+        (s.flange_climb_risk, flags::FLANGE_CLIMB_RISK),
     ]
     .into_iter()
     .filter(|(on, _)| *on)

@@ -361,6 +361,8 @@ impl<'a> TickLoop<'a> {
             xi_rad: x[idx::XI],
             plant_fault: self.rig.guard().active,
             plant_faults: self.rig.guard().trips,
+            flange_climb_risk: self.last.flange_climb_risk,
+            climb: self.rig.climb_watch(),
             faults: self.player.faults.slots(),
             counters: self.counters,
             fault_counts: self.player.counts,
@@ -396,6 +398,7 @@ impl<'a> TickLoop<'a> {
             tick,
             rejected: self.counters.rejected_can() + self.counters.commands_rejected_ipc,
             dropped_total: can.stats.dropped(),
+            flange_y_over_q: self.last.flange_y_over_q,
         };
         for i in 0..self.plan.tx.len() {
             if !self.plan.tx[i].due(tick) {

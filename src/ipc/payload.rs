@@ -21,6 +21,8 @@ pub mod flags {
     /// The plant guard has tripped: the wheelset is held, the roller comes to rest (latched
     /// until a reset).
     pub const PLANT_FAULT: u32 = 1 << 7;
+    /// The flange contact's Y/Q is above Nadal's limit now: a flange-climb risk.
+    pub const FLANGE_CLIMB_RISK: u32 = 1 << 8;
 }
 
 /// One sample per tick: the sensors as the DAQ sees them and the true state behind them.
@@ -62,6 +64,7 @@ impl StateSample {
             (r.encoder.a, flags::ENCODER_A),
             (r.encoder.b, flags::ENCODER_B),
             (r.plant_fault, flags::PLANT_FAULT),
+            (r.flange_climb_risk, flags::FLANGE_CLIMB_RISK),
         ] {
             if on {
                 f |= bit;

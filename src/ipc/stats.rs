@@ -31,6 +31,8 @@ pub mod flags {
     pub const ROTOR_DRIVEN: u32 = 1 << 7;
     /// The plant guard has tripped (latched until a reset).
     pub const PLANT_FAULT: u32 = 1 << 8;
+    /// The flange contact's Y/Q is above Nadal's limit now.
+    pub const FLANGE_CLIMB_RISK: u32 = 1 << 9;
 }
 
 /// One histogram's percentiles, in ns (all 0 while it is empty).

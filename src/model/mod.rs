@@ -1,5 +1,6 @@
 //! The physics: parameters, coefficient sets and the plant. No I/O, no clocks, no threads.
 
+pub mod climb;
 pub mod coefficients;
 pub mod contact;
 pub mod dimensionless;

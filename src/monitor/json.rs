@@ -89,6 +89,7 @@ pub fn stats(m: &StatsMessage) -> String {
             "gimbal_locked": on(flags::GIMBAL_LOCKED),
             "rotor_driven": on(flags::ROTOR_DRIVEN),
             "plant_fault": on(flags::PLANT_FAULT),
+            "flange_climb_risk": on(flags::FLANGE_CLIMB_RISK),
         },
         "faults": faults,
         "budgets": budgets,

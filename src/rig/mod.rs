@@ -17,6 +17,7 @@ pub use motor::Motor;
 pub use sensors::{Encoder, EncoderReading, GimbalSensor, Laser, LaserOptions, LaserReading};
 
 use crate::integrator::FixedStep;
+use crate::model::climb::{ClimbWatch, FlangeClimb};
 use crate::model::plant::idx;
 use crate::model::rig::Setup;
 use crate::model::{Gimbal, RigModel, State};
@@ -40,6 +41,11 @@ pub struct Reading {
     /// The plant guard has tripped (latched until a reset): the wheelset is held, the roller
     /// comes to rest ([`guard`]).
     pub plant_fault: bool,
+    /// The flange contact's lateral force over the wheel load, Y/Q (0 with the flange off or
+    /// within the clearance; [`crate::model::climb`]).
+    pub flange_y_over_q: f64,
+    /// Y/Q above Nadal's limit now: a flange-climb risk.
+    pub flange_climb_risk: bool,
     pub state: State,
 }
 
@@ -56,6 +62,8 @@ pub struct Rig {
     excitation: Option<Excitation>,
     roller_angle_rad: f64,
     guard: Guard,
+    climb: Option<FlangeClimb>,
+    climb_watch: ClimbWatch,
 }
 
 impl Rig {
@@ -72,6 +80,8 @@ impl Rig {
         let guard = Guard::new(model.plant.contact().stops);
         Self {
             guard,
+            climb: None,
+            climb_watch: ClimbWatch::default(),
             model,
             sim,
             setup,
@@ -82,6 +92,17 @@ impl Rig {
             excitation: None,
             roller_angle_rad: 0.0,
         }
+    }
+
+    /// Watches the flange contact's Y/Q against Nadal's limit (None: no flange).
+    pub fn with_flange_climb(mut self, climb: Option<FlangeClimb>) -> Self {
+        self.climb = climb;
+        self
+    }
+
+    /// The run's flange contacts so far: peak Y/Q and flange-climb risk events.
+    pub fn climb_watch(&self) -> ClimbWatch {
+        self.climb_watch
     }
 
     /// Measures the gimbal angle with `sensor` from now on (default: the true xi).
@@ -219,6 +240,10 @@ impl Rig {
                 self.motor.stop_on_ramp();
             }
         }
+        if let Some(c) = &self.climb {
+            self.climb_watch
+                .observe(c.y_over_q(self.sim.state[idx::Y]), c.nadal_limit);
+        }
         self.read()
     }
 
@@ -240,6 +265,8 @@ impl Rig {
             gimbal_locked: op.gimbal == Gimbal::Locked,
             rotor_driven: self.setup.rotor.is_driven(),
             plant_fault: self.guard.tripped(),
+            flange_y_over_q: self.climb.map_or(0.0, |c| c.y_over_q(state[idx::Y])),
+            flange_climb_risk: self.climb_watch.over,
             state,
         }
     }

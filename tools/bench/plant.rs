@@ -87,6 +87,7 @@ fn rig_tick(c: &mut Criterion) {
             tick: n,
             rejected: 0,
             dropped_total: 0,
+            flange_y_over_q: 0.0,
         };
         let mut sent = 0_u32;
         for m in can.tx.iter_mut() {

@@ -94,6 +94,7 @@ def sample_dict(s):
     d["overrun"] = bool(s.flags & p.OVERRUN)
     d["encoder_index"] = bool(s.flags & p.ENCODER_INDEX)
     d["plant_fault"] = bool(s.flags & p.PLANT_FAULT)
+    d["flange_climb_risk"] = bool(s.flags & p.FLANGE_CLIMB_RISK)
     return d
 
 

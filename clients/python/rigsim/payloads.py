@@ -59,6 +59,8 @@ GIMBAL_LOCKED, ROTOR_DRIVEN, LASER_OUT_OF_RANGE, OVERRUN = 1, 2, 4, 8
 ENCODER_INDEX, ENCODER_A, ENCODER_B = 16, 32, 64
 # The plant guard has tripped: the wheelset is held, the roller comes to rest (until a reset).
 PLANT_FAULT = 128
+# The flange contact's Y/Q is above Nadal's limit now: a flange-climb risk.
+FLANGE_CLIMB_RISK = 256
 
 #: The true state's components, in the order of StateSample.state.
 STATE_NAMES = ("y_m", "psi_rad", "xi_rad", "y_dot_m_s", "psi_dot_rad_s", "xi_dot_rad_s")
@@ -155,6 +157,7 @@ STATS_FLAGS = {
     "gimbal_locked": 1 << 6,
     "rotor_driven": 1 << 7,
     "plant_fault": 1 << 8,
+    "flange_climb_risk": 1 << 9,
 }
 
 

@@ -27,6 +27,8 @@ pub enum Sent {
     Flags,
     /// The plant guard has tripped (1; latched until a reset).
     PlantFault,
+    /// The flange contact's lateral force over the wheel load.
+    FlangeYOverQ,
     TrueY,
     TruePsi,
     TrueXi,
@@ -58,7 +60,7 @@ pub enum Binding {
     Checksum(crate::can::protect::Checksum),
 }
 
-pub const SENT: [(&str, Sent); 24] = [
+pub const SENT: [(&str, Sent); 25] = [
     ("encoder.count", Sent::EncoderCount),
     ("encoder.index-count", Sent::EncoderIndexCount),
     ("roller.speed", Sent::RollerSpeed),
@@ -77,6 +79,7 @@ pub const SENT: [(&str, Sent); 24] = [
     ("status.can-dropped", Sent::CanDropped),
     ("status.flags", Sent::Flags),
     ("status.plant-fault", Sent::PlantFault),
+    ("contact.flange-y-over-q", Sent::FlangeYOverQ),
     ("true.y", Sent::TrueY),
     ("true.psi", Sent::TruePsi),
     ("true.xi", Sent::TrueXi),
@@ -180,6 +183,8 @@ pub struct Inputs<'a> {
     /// Frames lost on the bus so far (each message carrying `status.can-dropped` compares it
     /// with what it saw when it last went out).
     pub dropped_total: u64,
+    /// The flange contact's Y/Q this tick (`contact.flange-y-over-q`; not in the sample).
+    pub flange_y_over_q: f64,
 }
 
 impl Sent {
@@ -210,6 +215,7 @@ impl Sent {
             Self::CanDropped => 0.0,
             Self::Flags => f64::from(s.flags),
             Self::PlantFault => flag(flags::PLANT_FAULT),
+            Self::FlangeYOverQ => x.flange_y_over_q,
             Self::TrueY => s.state[0],
             Self::TruePsi => s.state[1],
             Self::TrueXi => s.state[2],

@@ -228,7 +228,8 @@ function showStats(m) {
   $("info").textContent = `instance ${state.hello ? state.hello.instance : "?"} | ${m.rate_hz} Hz | clock ${s.clock} | ` +
     `pinned ${s.pinned_cpu === null ? "no" : "CPU " + s.pinned_cpu} | FIFO ${yes(s.sched_fifo)} | memory locked ${yes(s.memory_locked)} | ` +
     `gimbal ${s.gimbal_locked ? "clamped" : "free"}, rotor ${s.rotor_driven ? "driven" : "passive"} | t = ${m.sim_time_s.toFixed(1)} s` +
-    (s.plant_fault ? " | PLANT FAULT: the guard tripped, the roller comes to rest (reset to clear)" : "");
+    (s.plant_fault ? " | PLANT FAULT: the guard tripped, the roller comes to rest (reset to clear)" : "") +
+    (s.flange_climb_risk ? " | FLANGE-CLIMB RISK: Y/Q above Nadal's limit" : "");
   const f = (v) => v.toFixed(1);
   rows("percentiles", [["histogram [us]", "p50", "p99", "p99.9", "max", "last s p99", "last s max"],
     ...Object.entries(m.since_start).map(([k, v]) => [k, f(v.p50_us), f(v.p99_us), f(v.p999_us), f(v.max_us), f(m.last_interval[k].p99_us), f(m.last_interval[k].max_us)])]);
