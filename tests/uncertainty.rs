@@ -181,3 +181,103 @@ fn a_bad_distribution_is_refused_by_name() {
         );
     }
 }
+
+/// At gear ratio 8 the gimbal's own tongue sets some samples' boundaries (near 1.2 m/s) and
+/// the wheelset's hunting the others (near 3 m/s): each of the first 60 samples' boundary and
+/// mode by numpy's eigenvectors (tools/crosscheck_uncertainty.py), both modes among them; the
+/// summary reports the distribution as multimodal, each mode's share as counted.
+#[test]
+fn samples_are_judged_by_the_mode_numpy_finds() {
+    let dir = temp_dir("mc-modes");
+    let config = dir.join("n8.toml");
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.toml")).unwrap();
+    assert!(text.contains("gear-ratio = 6.0 "));
+    std::fs::write(
+        &config,
+        text.replacen("gear-ratio = 6.0 ", "gear-ratio = 8.0 ", 1),
+    )
+    .unwrap();
+    let (samples, summary) = (dir.join("samples.json"), dir.join("summary.json"));
+    let text = ok(&rig_sim(&[
+        "analyze",
+        "uncertainty",
+        "--config",
+        config.to_str().unwrap(),
+        "--samples",
+        "300",
+        "--out",
+        samples.to_str().unwrap(),
+        "--json",
+    ]));
+    std::fs::write(&summary, &text).unwrap();
+    let out = Command::new("python3")
+        .args([
+            "tools/crosscheck_uncertainty.py",
+            "--boundaries",
+            "60",
+            "--config",
+        ])
+        .arg(&config)
+        .arg(&samples)
+        .arg(&summary)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("python3 with numpy and scipy (the README's test command installs them)");
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(out.status.success(), "numpy disagrees: {report}");
+    let modes: Vec<&str> = report["boundaries"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|b| b["numpy_mode"].as_str())
+        .collect();
+    let gimbal = modes.iter().filter(|m| **m == "gimbal").count();
+    assert!(gimbal >= 3 && modes.len() - gimbal >= 30, "{modes:?}");
+    let s: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let s = &s["summary"];
+    assert_eq!(s["multimodal"], true, "{s}");
+    let shards: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&samples).unwrap()).unwrap();
+    let counted = shards["mode"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|m| *m == "gimbal")
+        .count();
+    assert_eq!(s["by_mode"][1]["mode"], "gimbal");
+    assert_eq!(s["by_mode"][1]["samples"].as_u64().unwrap(), counted as u64);
+}
+
+/// The bootstrap intervals of a 2000-sample study contain the quantiles of a 40 000-sample
+/// study of the same model (another seed): 5 %, 50 % and 95 %.
+#[test]
+fn bootstrap_intervals_contain_the_quantiles_of_a_large_run() {
+    let summary = |samples: &str, seed: &str| -> serde_json::Value {
+        let text = ok(&rig_sim(&[
+            "analyze",
+            "uncertainty",
+            "--samples",
+            samples,
+            "--seed",
+            seed,
+            "--json",
+        ]));
+        serde_json::from_str::<serde_json::Value>(&text).unwrap()["summary"].clone()
+    };
+    let (small, large) = (summary("2000", "3"), summary("40000", "4"));
+    for (i, p) in [(1, 0.05), (3, 0.5), (5, 0.95)] {
+        let ci = &small["quantile_intervals"][i];
+        assert!((ci["fraction"].as_f64().unwrap() - p).abs() < 1e-12);
+        let (lo, hi) = (
+            ci["low_m_s"].as_f64().unwrap(),
+            ci["high_m_s"].as_f64().unwrap(),
+        );
+        let truth = large["quantiles"][i][1].as_f64().unwrap();
+        assert!(
+            lo <= truth && truth <= hi,
+            "{p}: [{lo}, {hi}] misses the large run's {truth}"
+        );
+        assert!(hi - lo < 0.2, "{p}: an interval of {} m/s", hi - lo);
+    }
+}

@@ -6,10 +6,12 @@ checks, without code shared with rig-sim:
   - the draws: each varied parameter's values against its configured distribution
     (config/rig.toml's [[uncertainty.parameter]]), by scipy.stats' Kolmogorov-Smirnov test
     (truncated normal, uniform, truncated log-normal); p must exceed 1e-3;
-  - the hunting boundary of the first --boundaries samples: each sample's values written into
-    the config, the state matrices of tools/crosscheck_map.py along Omega = n v / r0,
-    numpy.linalg.eigvals on a 0.005 m/s scan, bisection, and the trapezoid of the growth
-    rate over each unstable interval against ln(hunting-amplification) * acceleration;
+  - the hunting boundary of the first --boundaries samples and the mode that sets it: each
+    sample's values written into the config, the state matrices of tools/crosscheck_map.py
+    along Omega = n v / r0, numpy.linalg.eig on a 0.005 m/s scan, each eigenvalue given to
+    the wheelset or the gimbal by its eigenvector's kinetic energy, bisection of each body's
+    runs, and the trapezoid of its growth rate where it leads, against
+    ln(hunting-amplification) * acceleration;
   - the summary: numpy.quantile (linear), the share below, scipy.stats.spearmanr per parameter.
 
 usage: crosscheck_uncertainty.py SAMPLES.json SUMMARY.json [--config FILE] [--boundaries N]
@@ -37,46 +39,71 @@ def set_key(cfg, key, value):
 
 
 def growth(cfg, v):
-    w = cfg["wheelset"]
+    """Each body's largest real part at each speed of v, shape (len(v), 2): [wheelset, gimbal].
+
+    Each eigenvalue belongs to the body with the larger share of its mode's kinetic energy
+    (numpy's eigenvector: M |y'|^2 + J0 |psi'|^2 against J_xi |xi'|^2, the gimbal's above one
+    half), as docs/model.md, "Uncertainty", defines it."""
+    w, g = cfg["wheelset"], cfg["gyro"]
     n = cfg["gimbal"]["gear-ratio"]
     a = matrices(cfg, v, np.array([1.0]))
     omega = n * v / w["rolling-radius-m"]
     a[:, 4, 5] *= omega
     a[:, 5, 4] *= omega
-    return np.linalg.eigvals(a).real.max(axis=1)
+    lam, vec = np.linalg.eig(a)
+    inertia = np.array([w["mass-kg"], w["yaw-inertia-kg-m2"],
+                        g["rotor-transverse-inertia-kg-m2"] + g["gimbal-inertia-kg-m2"]])
+    energy = inertia[None, :, None] * np.abs(vec[:, 3:6, :]) ** 2   # (points, body, mode)
+    gimbal = energy[:, 2, :] / energy.sum(axis=1) > 0.5
+    out = np.full((v.size, 2), -np.inf)
+    out[:, 0] = np.where(~gimbal, lam.real, -np.inf).max(axis=1)
+    out[:, 1] = np.where(gimbal, lam.real, -np.inf).max(axis=1)
+    return out
 
 
 def boundary(cfg):
-    """The lowest crossing into an interval amplifying beyond the threshold (or open at the top)."""
+    """By mode: each body's unstable runs, each amplifying only where its mode leads (the
+    largest real part); the lowest run start amplifying beyond the threshold, or the
+    wheelset's run still open at the top. Returns (speed, mode) or (None, None)."""
     search = cfg["analysis"]
     lo_v = max(search["search-min-speed-m-s"], cfg["model"]["creep-regularisation-speed-m-s"])
     v = np.arange(lo_v, search["search-max-speed-m-s"] + 1e-12, SCAN_STEP_M_S)
     g = growth(cfg, v)
     threshold = np.log(search["hunting-amplification"]) * cfg["roller"]["max-acceleration-m-s2"]
+    best = (None, None)
 
-    def edge(a, b):
-        a_unstable = growth(cfg, np.array([a]))[0] >= 0
+    def edge(a, b, k):
+        a_unstable = growth(cfg, np.array([a]))[0, k] >= 0
         while b - a > 1e-9:
             mid = 0.5 * (a + b)
-            if (growth(cfg, np.array([mid]))[0] >= 0) == a_unstable:
+            if (growth(cfg, np.array([mid]))[0, k] >= 0) == a_unstable:
                 a = mid
             else:
                 b = mid
         return 0.5 * (a + b)
 
-    unstable = g >= 0
-    start = v[0] if unstable[0] else None
-    for i in range(1, v.size):
-        if unstable[i] and not unstable[i - 1]:
-            start = edge(v[i - 1], v[i])
-        elif unstable[i - 1] and not unstable[i]:
-            end = edge(v[i - 1], v[i])
-            x = np.linspace(start, end, 400)
-            gx = np.maximum(growth(cfg, x), 0)
-            if np.sum(0.5 * (gx[1:] + gx[:-1]) * np.diff(x)) >= threshold:
-                return start
-            start = None
-    return start
+    def amplifies(start, end, k):
+        x = np.linspace(start, end, 400)
+        gx = growth(cfg, x)
+        lead = gx[:, k] >= gx[:, 1 - k]
+        gk = np.where(lead, np.maximum(gx[:, k], 0), 0)
+        return np.sum(0.5 * (gk[1:] + gk[:-1]) * np.diff(x)) >= threshold
+
+    for k, mode in enumerate(["wheelset", "gimbal"]):
+        unstable = g[:, k] >= 0
+        start = v[0] if unstable[0] else None
+        for i in range(1, v.size):
+            if unstable[i] and not unstable[i - 1]:
+                start = edge(v[i - 1], v[i], k)
+            elif unstable[i - 1] and not unstable[i]:
+                end = edge(v[i - 1], v[i], k)
+                if amplifies(start, end, k) and (best[0] is None or start < best[0]):
+                    best = (start, mode)
+                start = None
+        if start is not None and (mode == "wheelset" or amplifies(start, v[-1], k)):
+            if best[0] is None or start < best[0]:
+                best = (start, mode)
+    return best
 
 
 def dist_cdf(p, centre):
@@ -124,12 +151,14 @@ def main():
         c = json.loads(json.dumps(cfg))
         for k, key in enumerate(keys):
             set_key(c, key, float(values[i, k]))
-        want = boundary(c)
+        want, want_mode = boundary(c)
         got = hb[i]
         agree = (want is None and got == np.inf) or (
-            want is not None and abs(got - want) < BOUNDARY_TOL_M_S)
+            want is not None and abs(got - want) < BOUNDARY_TOL_M_S
+            and shard["mode"][i] == want_mode)
         report["boundaries"].append({"index": i, "rig_sim": got if got != np.inf else None,
-                                     "numpy": want, "agree": bool(agree)})
+                                     "rig_sim_mode": shard["mode"][i], "numpy": want,
+                                     "numpy_mode": want_mode, "agree": bool(agree)})
         ok &= bool(agree)
 
     hb = np.array(hb)

@@ -6,7 +6,7 @@
 
 use super::critical::{SearchError, SpeedSearch};
 use super::eigen::{SweepSpectrum, leading_eigenvalue};
-use super::mode::{Mode, leading_mode};
+use super::mode::{Mode, growth_by_mode, inertia, leading_mode};
 use crate::model::RigModel;
 use crate::model::rig::Setup;
 
@@ -267,10 +267,14 @@ fn judge(
     })
 }
 
-/// A coarse scan for many models: the growth rate from the characteristic polynomial with
-/// warm-started roots ([`super::eigen::SweepSpectrum`]), stopped as soon as an interval has
-/// amplified beyond the threshold. Islands narrower than `step_m_s` can be missed (they do not
-/// move the boundary unless they amplify).
+/// A coarse scan for many models: each body's growth rate from the characteristic polynomial
+/// with warm-started roots, its roots sorted by mode shape ([`growth_by_mode`]), and each
+/// body's unstable runs judged on their own: a run amplifies only where its mode leads (has
+/// the largest real part), so a gimbal run that stays weakly unstable after the wheelset's
+/// mode has taken over never inherits the hunting mode's amplification (a run still open at
+/// the top of the range counts as hunting for the wheelset's mode only). Stopped as soon as the boundary is
+/// known. Islands narrower than `step_m_s` can be missed (they do not move the boundary unless
+/// they amplify).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FastScan {
     pub min_m_s: f64,
@@ -284,22 +288,34 @@ pub struct FastScan {
 pub struct FastBoundary {
     pub first_crossing_m_s: Option<f64>,
     pub hunting_boundary_m_s: Option<f64>,
-    /// Closed intervals below the boundary that did not amplify enough.
+    /// The mode whose run sets the boundary.
+    pub mode: Option<Mode>,
+    /// Closed runs below the boundary that did not amplify enough.
     pub islands: u32,
 }
 
-/// The hunting boundary of `setup` by [`FastScan`]. NaN growth (no spectrum) counts as stable.
+/// The hunting boundary of `setup` by [`FastScan`], judged by mode. NaN growth (no spectrum)
+/// counts as stable.
 pub fn fast_hunting_boundary(
     model: &RigModel,
     setup: &Setup,
     scan: &FastScan,
     judgement: &Judgement,
 ) -> FastBoundary {
+    const MODES: [Mode; 2] = [Mode::Wheelset, Mode::Gimbal];
+    let inertia = inertia(model);
     let mut sweep = SweepSpectrum::default();
     let mut probe = SweepSpectrum::default();
     let growth = |spectrum: &mut SweepSpectrum, v: f64| {
         let op = model.operating(setup, v);
-        spectrum.max_real_part(&model.plant, op.gimbal, v, op.rotor_rad_s)
+        growth_by_mode(
+            spectrum,
+            &model.plant,
+            op.gimbal,
+            v,
+            op.rotor_rad_s,
+            &inertia,
+        )
     };
     let threshold = judgement.amplification.ln() * judgement.acceleration_m_s2;
     let points = ((scan.max_m_s - scan.min_m_s) / scan.step_m_s)
@@ -308,50 +324,80 @@ pub fn fast_hunting_boundary(
     let at = |i: usize| (scan.min_m_s + scan.step_m_s * i as f64).min(scan.max_m_s);
     let mut found = FastBoundary::default();
     let mut previous = (scan.min_m_s, growth(&mut sweep, scan.min_m_s));
-    // The current unstable run: where it started and its growth integral so far (1/s * m/s).
-    let mut run = (previous.1 >= 0.0).then_some((scan.min_m_s, 0.0));
-    if run.is_some() {
-        found.first_crossing_m_s = Some(scan.min_m_s);
+    // Each body's current unstable run: where it started and its growth integral so far.
+    let mut runs: [Option<(f64, f64)>; 2] = [None; 2];
+    for (run, g) in runs.iter_mut().zip(previous.1) {
+        if g >= 0.0 {
+            *run = Some((scan.min_m_s, 0.0));
+            found.first_crossing_m_s = Some(scan.min_m_s);
+        }
     }
+    // The lowest run start that amplified beyond the threshold, and its body.
+    let mut best: Option<(f64, Mode)> = None;
+    let better = |from: f64, k: usize, best: &mut Option<(f64, Mode)>| {
+        if best.is_none_or(|(b, _)| from < b) {
+            *best = Some((from, MODES[k]));
+        }
+    };
     for i in 1..=points {
         let v = at(i);
         let g = growth(&mut sweep, v);
-        let unstable = g >= 0.0;
-        let was_unstable = previous.1 >= 0.0;
-        if unstable != was_unstable {
-            probe.restart();
-            let (mut a, mut b) = (previous.0, v);
-            while b - a > scan.tolerance_m_s {
-                let mid = 0.5 * (a + b);
-                if (growth(&mut probe, mid) >= 0.0) == was_unstable {
-                    a = mid;
-                } else {
-                    b = mid;
+        // A body's run amplifies only where its mode leads (the largest real part): where the
+        // other's mode is the faster-growing one, the disturbance is that mode's.
+        let leads = |k: usize, g: &[f64; 2]| g[k] >= g[1 - k];
+        for k in 0..2 {
+            let counts = |x: f64, g: &[f64; 2]| if leads(k, g) { x.max(0.0) } else { 0.0 };
+            let (was, now) = (previous.1[k] >= 0.0, g[k] >= 0.0);
+            if was != now {
+                probe.restart();
+                let (mut a, mut b) = (previous.0, v);
+                while b - a > scan.tolerance_m_s {
+                    let mid = 0.5 * (a + b);
+                    if (growth(&mut probe, mid)[k] >= 0.0) == was {
+                        a = mid;
+                    } else {
+                        b = mid;
+                    }
                 }
-            }
-            let edge = 0.5 * (a + b);
-            if unstable {
-                found.first_crossing_m_s.get_or_insert(edge);
-                run = Some((edge, 0.5 * g.max(0.0) * (v - edge)));
-            } else if let Some((from, integral)) = run.take() {
-                let integral = integral + 0.5 * previous.1.max(0.0) * (edge - previous.0);
-                if integral >= threshold {
-                    found.hunting_boundary_m_s = Some(from);
-                    return found;
+                let edge = 0.5 * (a + b);
+                if now {
+                    if found.first_crossing_m_s.is_none_or(|f| edge < f) {
+                        found.first_crossing_m_s = Some(edge);
+                    }
+                    runs[k] = Some((edge, 0.5 * counts(g[k], &g) * (v - edge)));
+                } else if let Some((from, integral)) = runs[k].take() {
+                    let integral =
+                        integral + 0.5 * counts(previous.1[k], &previous.1) * (edge - previous.0);
+                    if integral >= threshold {
+                        better(from, k, &mut best);
+                    } else if best.is_none_or(|(b, _)| from < b) {
+                        found.islands += 1;
+                    }
                 }
-                found.islands += 1;
+            } else if let Some((_, integral)) = runs[k].as_mut() {
+                *integral += 0.5
+                    * (counts(g[k], &g) + counts(previous.1[k], &previous.1))
+                    * (v - previous.0);
             }
-        } else if let Some((_, integral)) = run.as_mut() {
-            *integral += 0.5 * (g.max(0.0) + previous.1.max(0.0)) * (v - previous.0);
+            // Open at the top: the wheelset's hunting mode counts (a rig can run in it for as
+            // long as it likes); the gimbal's weak growth counts only by its amplification.
+            if let Some((from, integral)) = runs[k]
+                && (integral >= threshold || (i == points && MODES[k] == Mode::Wheelset))
+            {
+                better(from, k, &mut best);
+                runs[k] = None;
+            }
         }
-        if let Some((from, integral)) = run
-            && (integral >= threshold || i == points)
+        // Known once no open run of either body started below the best.
+        if let Some((b, _)) = best
+            && runs.iter().flatten().all(|(from, _)| *from >= b)
         {
-            found.hunting_boundary_m_s = Some(from);
-            return found;
+            break;
         }
         previous = (v, g);
     }
+    found.hunting_boundary_m_s = best.map(|b| b.0);
+    found.mode = best.map(|b| b.1);
     found
 }
 
@@ -362,7 +408,10 @@ mod tests {
     use crate::model::{CoefficientSet, Gimbal, GyroParams, WheelsetParams};
 
     /// The fast scan finds the boundary, the first crossing and the islands the eigenvalue
-    /// path finds (passive n = 6, 7, 7.5, driven at 400 rad/s, clamped).
+    /// path finds where each unstable interval is one mode's (passive n = 6, 7, driven at
+    /// 400 rad/s, clamped). At n = 7.5 the eigenvalue path's interval from 2.90 m/s starts with
+    /// the gimbal's weak growth and inherits the wheelset's hunting above it; judged by mode,
+    /// the boundary is where the wheelset's own run amplifies.
     #[test]
     fn fast_scan_agrees_with_the_eigenvalue_path() {
         let model = RigModel::new(
@@ -386,7 +435,6 @@ mod tests {
         let setups = [
             Setup::passive(6.0),
             Setup::passive(7.0),
-            Setup::passive(7.5),
             Setup {
                 gimbal: Gimbal::Free,
                 rotor: Rotor::Driven { rotor_rad_s: 400.0 },
@@ -411,5 +459,17 @@ mod tests {
             );
             assert_eq!(fast.islands as usize, slow.islands().count(), "{setup:?}");
         }
+        let merged = Setup::passive(7.5);
+        let slow = hunting_boundary(&model, &merged, &search, &judgement).unwrap();
+        let fast = fast_hunting_boundary(&model, &merged, &scan, &judgement);
+        let (s, f) = (
+            slow.hunting_boundary_m_s.unwrap(),
+            fast.hunting_boundary_m_s.unwrap(),
+        );
+        assert!(
+            s < 2.95 && f > 3.2,
+            "n = 7.5: {s} (largest real part) vs {f} (by mode)"
+        );
+        assert_eq!(fast.mode, Some(Mode::Wheelset));
     }
 }

@@ -4,7 +4,7 @@ use super::charpoly;
 use super::roots::RootTracker;
 use crate::model::rig::Setup;
 use crate::model::{Gimbal, LinearPlant, RigModel};
-use nalgebra::{Complex, DMatrix, Dim, Matrix, RawStorage};
+use nalgebra::{Complex, DMatrix, Dim, Matrix, Matrix3, RawStorage};
 
 /// Francis QR sweeps before the Schur decomposition gives up. The rig's matrices converge in
 /// a few dozen; nalgebra's own default never gives up, which hangs on a matrix with extreme or
@@ -113,6 +113,19 @@ impl SweepSpectrum {
         speed_m_s: f64,
         rotor_rad_s: f64,
     ) -> f64 {
+        let (roots, ..) = self.roots(plant, gimbal, speed_m_s, rotor_rad_s);
+        roots.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// Every root (1/s) at `speed_m_s` and `rotor_rad_s` (4 clamped, 6 free), with the
+    /// second-order form `(D, S)` they are the roots of.
+    pub fn roots(
+        &mut self,
+        plant: &LinearPlant,
+        gimbal: Gimbal,
+        speed_m_s: f64,
+        rotor_rad_s: f64,
+    ) -> (&[Complex<f64>], Matrix3<f64>, Matrix3<f64>) {
         let (damping, stiffness) = plant.second_order(speed_m_s, rotor_rad_s);
         let scale = plant.frequency_scale_rad_s();
         let roots = match gimbal {
@@ -123,6 +136,6 @@ impl SweepSpectrum {
                 .roots
                 .solve(&charpoly::sextic(&damping, &stiffness), scale),
         };
-        roots.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max)
+        (roots, damping, stiffness)
     }
 }

@@ -3,13 +3,13 @@
 //! it, so the Klingel frequency (a property of the wheelset's kinematic oscillation) is given
 //! only where that mode is the wheelset's.
 
-use super::eigen::leading_eigenvalue;
+use super::eigen::{SweepSpectrum, leading_eigenvalue};
 use crate::model::rig::Setup;
-use crate::model::{Gimbal, RigModel};
-use nalgebra::{Complex, Matrix6, Vector6};
+use crate::model::{Gimbal, LinearPlant, RigModel};
+use nalgebra::{Complex, Matrix3};
 
 /// Which body carries the mode.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Mode {
     /// The wheelset's lateral and yaw motion: hunting (Klingel's kinematic oscillation).
@@ -28,53 +28,110 @@ impl Mode {
 }
 
 /// The leading mode at `speed_m_s` and the gimbal's share of its kinetic energy (0..1):
-/// `J_xi |xi'|^2 / (M |y'|^2 + J0 |psi'|^2 + J_xi |xi'|^2)` of the eigenvector, found by
-/// inverse iteration on the 6x6 state matrix. With the gimbal clamped every mode is the
-/// wheelset's.
+/// `J_xi |xi'|^2 / (M |y'|^2 + J0 |psi'|^2 + J_xi |xi'|^2)` of the eigenvector
+/// ([`gimbal_share`]). With the gimbal clamped every mode is the wheelset's.
 pub fn leading_mode(model: &RigModel, setup: &Setup, speed_m_s: f64) -> (Mode, f64) {
     let op = model.operating(setup, speed_m_s);
     if op.gimbal == Gimbal::Locked {
         return (Mode::Wheelset, 0.0);
     }
     let lambda = leading_eigenvalue(model, setup, speed_m_s);
-    let a = model.plant.free_matrix(speed_m_s, op.rotor_rad_s);
-    let share = gimbal_share(&a, lambda, model);
-    let mode = if share > 0.5 {
-        Mode::Gimbal
-    } else {
-        Mode::Wheelset
-    };
-    (mode, share)
+    let (damping, stiffness) = model.plant.second_order(speed_m_s, op.rotor_rad_s);
+    let share = gimbal_share(&damping, &stiffness, lambda, &inertia(model));
+    (Mode::of_share(share), share)
 }
 
-fn gimbal_share(a: &Matrix6<f64>, lambda: Complex<f64>, model: &RigModel) -> f64 {
-    if !(lambda.re.is_finite() && lambda.im.is_finite()) {
-        return f64::NAN;
-    }
-    // Shifted just off the eigenvalue so the solve is regular; two steps converge (the
-    // shift's distance to the next eigenvalue is many orders larger).
-    let shift = lambda + Complex::new(1e-9 * lambda.norm().max(1.0), 0.0);
-    let m: Matrix6<Complex<f64>> = a.map(|x| Complex::new(x, 0.0)) - Matrix6::identity() * shift;
-    let lu = m.lu();
-    let mut x = Vector6::from_element(Complex::new(1.0, 0.0));
-    for _ in 0..3 {
-        let Some(next) = lu.solve(&x) else {
-            return f64::NAN;
-        };
-        let norm = next.norm();
-        if !(norm.is_finite() && norm > 0.0) {
-            return f64::NAN;
-        }
-        x = next / Complex::new(norm, 0.0);
-    }
-    let inertia = [
+/// `[M, J0, J_xi]`: what weighs each coordinate's kinetic energy.
+pub fn inertia(model: &RigModel) -> [f64; 3] {
+    [
         model.wheelset.mass_kg,
         model.wheelset.yaw_inertia_kg_m2,
         model.gyro.gimbal_total_inertia_kg_m2(),
+    ]
+}
+
+impl Mode {
+    /// The gimbal's above one half of the kinetic energy.
+    pub fn of_share(gimbal_share: f64) -> Self {
+        if gimbal_share > 0.5 {
+            Self::Gimbal
+        } else {
+            Self::Wheelset
+        }
+    }
+
+    /// Index in `[wheelset, gimbal]` arrays ([`growth_by_mode`]).
+    pub fn index(self) -> usize {
+        match self {
+            Self::Wheelset => 0,
+            Self::Gimbal => 1,
+        }
+    }
+}
+
+/// The largest real part (1/s) of each body's roots, `[wheelset, gimbal]` (-inf where a body
+/// has none), at `speed_m_s` and `rotor_rad_s`, from `spectrum`'s warm-started roots: each root
+/// is the wheelset's or the gimbal's by [`gimbal_share`] of its mode shape (above one half:
+/// the gimbal's). Clamped, every root is the wheelset's.
+pub fn growth_by_mode(
+    spectrum: &mut SweepSpectrum,
+    plant: &LinearPlant,
+    gimbal: Gimbal,
+    speed_m_s: f64,
+    rotor_rad_s: f64,
+    inertia: &[f64; 3],
+) -> [f64; 2] {
+    let (roots, damping, stiffness) = spectrum.roots(plant, gimbal, speed_m_s, rotor_rad_s);
+    let mut growth = [f64::NEG_INFINITY; 2];
+    for &z in roots {
+        let body = match gimbal {
+            Gimbal::Locked => Mode::Wheelset,
+            Gimbal::Free => Mode::of_share(gimbal_share(&damping, &stiffness, z, inertia)),
+        };
+        growth[body.index()] = growth[body.index()].max(z.re);
+    }
+    growth
+}
+
+/// The gimbal's share of the kinetic energy of the mode `lambda` of `q'' = -D q' - S q`:
+/// `J_xi |q_xi|^2 / (M |q_y|^2 + J0 |q_psi|^2 + J_xi |q_xi|^2)` for the mode shape `q`, the
+/// null vector of `lambda^2 I + lambda D + S` (the rates are `lambda q`: the factor cancels).
+/// `inertia` is `[M, J0, J_xi]`.
+pub fn gimbal_share(
+    damping: &Matrix3<f64>,
+    stiffness: &Matrix3<f64>,
+    lambda: Complex<f64>,
+    inertia: &[f64; 3],
+) -> f64 {
+    let p = |i: usize, j: usize| {
+        let delta = if i == j { 1.0 } else { 0.0 };
+        lambda * lambda * delta + lambda * damping[(i, j)] + stiffness[(i, j)]
+    };
+    let row = |i: usize| [p(i, 0), p(i, 1), p(i, 2)];
+    let cross = |a: [Complex<f64>; 3], b: [Complex<f64>; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    // The null vector of a singular 3x3 matrix: the largest cross product of two of its rows.
+    let norm = |v: &[Complex<f64>; 3]| v.iter().map(|c| c.norm_sqr()).sum::<f64>();
+    let q = [
+        cross(row(0), row(1)),
+        cross(row(0), row(2)),
+        cross(row(1), row(2)),
+    ]
+    .into_iter()
+    .max_by(|a, b| norm(a).total_cmp(&norm(b)))
+    .expect("three candidates");
+    let energy = [
+        inertia[0] * q[0].norm_sqr(),
+        inertia[1] * q[1].norm_sqr(),
+        inertia[2] * q[2].norm_sqr(),
     ];
-    // The rates are the last three components of the state eigenvector.
-    let energy: Vec<f64> = (0..3).map(|i| inertia[i] * x[3 + i].norm_sqr()).collect();
-    energy[2] / energy.iter().sum::<f64>()
+    let total = energy[0] + energy[1] + energy[2];
+    if total > 0.0 { energy[2] / total } else { 0.0 }
 }
 
 #[cfg(test)]

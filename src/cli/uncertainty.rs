@@ -6,7 +6,8 @@ use super::analyze::{judgement_of, search_of};
 use super::args::UncertaintyArgs;
 use super::{load_model, resolve_setup};
 use crate::analysis::boundary::{FastScan, Judgement};
-use crate::analysis::uncertainty::summary::{Summary, summarise};
+use crate::analysis::mode::Mode;
+use crate::analysis::uncertainty::summary::{CONFIDENCE, QuantileInterval, Summary, summarise};
 use crate::analysis::uncertainty::{SampleResult, draw, run as run_samples, shard_range};
 use crate::config::RigConfig;
 use crate::plot;
@@ -15,7 +16,9 @@ use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::Path;
 
-const FORMAT: &str = "rig-sim-uncertainty-shard-v1";
+/// v2: each sample's boundary judged by mode, and the mode recorded (v1 files, judged on the
+/// largest real part alone, are refused).
+const FORMAT: &str = "rig-sim-uncertainty-shard-v2";
 /// Bisection of each crossing stops below this, m/s.
 const TOLERANCE_M_S: f64 = 1e-6;
 
@@ -50,6 +53,8 @@ struct ShardFile {
     hunting_boundary_m_s: Vec<Option<f64>>,
     first_crossing_m_s: Vec<Option<f64>>,
     islands: Vec<u32>,
+    /// The mode whose run sets each sample's boundary.
+    mode: Vec<Option<Mode>>,
 }
 
 fn digest(config: &RigConfig) -> anyhow::Result<String> {
@@ -158,6 +163,7 @@ fn simulate(a: &UncertaintyArgs) -> anyhow::Result<(Study, Vec<SampleResult>, f6
             hunting_boundary_m_s: results.iter().map(|r| r.hunting_boundary_m_s).collect(),
             first_crossing_m_s: results.iter().map(|r| r.first_crossing_m_s).collect(),
             islands: results.iter().map(|r| r.islands).collect(),
+            mode: results.iter().map(|r| r.mode).collect(),
         };
         let out = std::io::BufWriter::new(
             std::fs::File::create(path)
@@ -189,6 +195,7 @@ fn read_shard(path: &Path) -> anyhow::Result<ShardFile> {
         file.hunting_boundary_m_s.len() == count
             && file.first_crossing_m_s.len() == count
             && file.islands.len() == count
+            && file.mode.len() == count
             && file.values.iter().all(|v| v.len() == file.study.keys.len()),
         "{}: its sample columns differ in length",
         path.display()
@@ -248,8 +255,9 @@ fn merge(paths: &[std::path::PathBuf]) -> anyhow::Result<(Study, Vec<SampleResul
             .hunting_boundary_m_s
             .into_iter()
             .zip(s.first_crossing_m_s)
-            .zip(s.islands);
-        for (values, ((hunting_boundary_m_s, first_crossing_m_s), islands)) in
+            .zip(s.islands)
+            .zip(s.mode);
+        for (values, (((hunting_boundary_m_s, first_crossing_m_s), islands), mode)) in
             s.values.into_iter().zip(columns)
         {
             results.push(SampleResult {
@@ -257,6 +265,7 @@ fn merge(paths: &[std::path::PathBuf]) -> anyhow::Result<(Study, Vec<SampleResul
                 hunting_boundary_m_s,
                 first_crossing_m_s,
                 islands,
+                mode,
             });
         }
     }
@@ -276,8 +285,22 @@ fn print_table(study: &Study, s: &Summary) -> anyhow::Result<()> {
         study.hunting_amplification,
         study.acceleration_m_s2
     )?;
-    for (p, q) in &s.quantiles {
-        writeln!(out, "  {:>5.1} %  {}", p * 100.0, show(*q))?;
+    let interval = |q: &QuantileInterval| {
+        format!(
+            "[{} .. {}]",
+            q.low_m_s.map_or("above".into(), |v| format!("{v:.4}")),
+            q.high_m_s.map_or("above".into(), |v| format!("{v:.4}"))
+        )
+    };
+    for ((p, q), ci) in s.quantiles.iter().zip(&s.quantile_intervals) {
+        writeln!(
+            out,
+            "  {:>5.1} %  {}  {} ({:.0} % bootstrap)",
+            p * 100.0,
+            show(*q),
+            interval(ci),
+            CONFIDENCE * 100.0
+        )?;
     }
     writeln!(
         out,
@@ -294,6 +317,37 @@ fn print_table(study: &Study, s: &Summary) -> anyhow::Result<()> {
         s.samples,
         s.histogram.none
     )?;
+    writeln!(
+        out,
+        "by mode (the body whose own unstable run sets each boundary){}:",
+        if s.multimodal {
+            ": multimodal, each mode's quantiles apart"
+        } else {
+            ""
+        }
+    )?;
+    for m in &s.by_mode {
+        let q = |p: f64| {
+            m.quantiles
+                .iter()
+                .find(|q| (q.fraction - p).abs() < 1e-12)
+                .map_or("-".to_string(), |q| {
+                    format!("{} {}", show(q.speed_m_s), interval(q))
+                })
+        };
+        writeln!(
+            out,
+            "  {:<19} {:>6.2} % ({} samples){}",
+            m.mode.name(),
+            m.share * 100.0,
+            m.samples,
+            if m.samples > 0 {
+                format!("; 5 % {}, 50 % {}, 95 % {}", q(0.05), q(0.5), q(0.95))
+            } else {
+                String::new()
+            }
+        )?;
+    }
     writeln!(
         out,
         "sensitivity (Spearman rank correlation with the boundary):"

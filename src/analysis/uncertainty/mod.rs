@@ -19,6 +19,8 @@ pub struct SampleResult {
     pub hunting_boundary_m_s: Option<f64>,
     pub first_crossing_m_s: Option<f64>,
     pub islands: u32,
+    /// The mode whose unstable run sets the boundary.
+    pub mode: Option<crate::analysis::mode::Mode>,
 }
 
 /// Shard `k` of `n` (1-based) of `samples`: its contiguous index range.
@@ -48,6 +50,7 @@ pub fn run(
                 hunting_boundary_m_s: found.hunting_boundary_m_s,
                 first_crossing_m_s: found.first_crossing_m_s,
                 islands: found.islands,
+                mode: found.mode,
             })
         })
         .collect()

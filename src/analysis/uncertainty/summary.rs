@@ -4,6 +4,40 @@
 //! above every speed.
 
 use super::SampleResult;
+use crate::analysis::mode::Mode;
+use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
+
+/// Bootstrap resamples behind each quantile's confidence interval.
+pub const BOOTSTRAP_RESAMPLES: usize = 200;
+/// The intervals' confidence.
+pub const CONFIDENCE: f64 = 0.95;
+/// The resamples' stream (fixed: a summary is a function of its samples).
+const BOOTSTRAP_SEED: u64 = 0x0b00_7577_a9e5_0001;
+/// A mode holding at least this share of the samples with a boundary makes the distribution
+/// multimodal.
+pub const MODE_SHARE_REPORTED: f64 = 0.01;
+
+/// A quantile with its percentile-bootstrap confidence interval (None: above the searched
+/// range).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct QuantileInterval {
+    pub fraction: f64,
+    pub speed_m_s: Option<f64>,
+    pub low_m_s: Option<f64>,
+    pub high_m_s: Option<f64>,
+}
+
+/// The samples whose boundary one mode sets.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ModeSummary {
+    pub mode: Mode,
+    pub samples: u64,
+    /// Of all samples.
+    pub share: f64,
+    /// Quantiles within this mode's samples, with their intervals.
+    pub quantiles: Vec<QuantileInterval>,
+}
 
 /// Quantiles reported, as fractions.
 pub const QUANTILES: [f64; 7] = [0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99];
@@ -40,6 +74,56 @@ pub struct Summary {
     pub histogram: Histogram,
     /// Largest |rank correlation| first.
     pub sensitivity: Vec<Sensitivity>,
+    /// Each quantile of `quantiles` with its bootstrap interval.
+    pub quantile_intervals: Vec<QuantileInterval>,
+    /// The samples by the mode that sets their boundary.
+    pub by_mode: Vec<ModeSummary>,
+    /// Both modes set the boundary of at least [`MODE_SHARE_REPORTED`] of the samples.
+    pub multimodal: bool,
+}
+
+/// Every quantile of `values` (infinite: no boundary) with a percentile-bootstrap interval of
+/// [`CONFIDENCE`] from [`BOOTSTRAP_RESAMPLES`] resamples, deterministic.
+pub fn quantiles_with_intervals(values: &[f64], salt: u64) -> Vec<QuantileInterval> {
+    if values.is_empty() {
+        return Vec::new();
+    }
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let resampled: Vec<Vec<f64>> = (0..BOOTSTRAP_RESAMPLES)
+        .into_par_iter()
+        .map(|b| {
+            let mut rng =
+                rand_pcg::Pcg64::seed_from_u64(BOOTSTRAP_SEED ^ salt ^ ((b as u64) << 20));
+            let mut r: Vec<f64> = (0..values.len())
+                .map(|_| values[rng.random_range(0..values.len())])
+                .collect();
+            r.sort_by(f64::total_cmp);
+            QUANTILES
+                .iter()
+                .map(|&p| quantile(&r, p).unwrap_or(f64::INFINITY))
+                .collect()
+        })
+        .collect();
+    let tail = (1.0 - CONFIDENCE) / 2.0;
+    QUANTILES
+        .iter()
+        .enumerate()
+        .map(|(k, &p)| {
+            let mut q: Vec<f64> = resampled.iter().map(|r| r[k]).collect();
+            q.sort_by(f64::total_cmp);
+            let at = |f: f64| {
+                let v = q[((q.len() - 1) as f64 * f).round() as usize];
+                v.is_finite().then_some(v)
+            };
+            QuantileInterval {
+                fraction: p,
+                speed_m_s: quantile(&sorted, p),
+                low_m_s: at(tail),
+                high_m_s: at(1.0 - tail),
+            }
+        })
+        .collect()
 }
 
 /// Linear interpolation between order statistics (numpy's default "linear" method).
@@ -141,7 +225,33 @@ pub fn summarise(keys: &[String], results: &[SampleResult], below_m_s: f64) -> S
         })
         .collect();
     sensitivity.sort_by(|a, b| b.spearman.abs().total_cmp(&a.spearman.abs()));
+    let by_mode: Vec<ModeSummary> = [Mode::Wheelset, Mode::Gimbal]
+        .into_iter()
+        .map(|mode| {
+            let speeds: Vec<f64> = results
+                .iter()
+                .filter(|r| r.mode == Some(mode))
+                .filter_map(|r| r.hunting_boundary_m_s)
+                .collect();
+            ModeSummary {
+                mode,
+                samples: speeds.len() as u64,
+                share: if n == 0 {
+                    0.0
+                } else {
+                    speeds.len() as f64 / n as f64
+                },
+                quantiles: quantiles_with_intervals(&speeds, 1 + mode.index() as u64),
+            }
+        })
+        .collect();
+    let multimodal = by_mode.iter().all(|m| {
+        !finite.is_empty() && m.samples as f64 >= MODE_SHARE_REPORTED * finite.len() as f64
+    });
     Summary {
+        quantile_intervals: quantiles_with_intervals(&as_speed, 0),
+        by_mode,
+        multimodal,
         samples: n as u64,
         with_boundary: finite.len() as u64,
         quantiles,
