@@ -237,9 +237,10 @@ pub fn map(args: &MapArgs) -> anyhow::Result<()> {
             (crate::model::Gimbal::Free, Ok(b)) => plot::GearLine {
                 islands: b
                     .islands()
-                    .map(|i| (i.from_m_s, i.to_m_s, i.amplification))
+                    .map(|i| (i.from_m_s, i.to_m_s, i.amplification, i.e_folding_s))
                     .collect(),
                 hunting_boundary_m_s: b.hunting_boundary_m_s,
+                constant_speed_m_s: b.constant_speed_m_s,
             },
             _ => plot::GearLine::default(),
         };

@@ -9,9 +9,11 @@ use std::fmt::Write;
 /// [`crate::analysis::boundary`]).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct GearLine {
-    /// (from, to, amplification) of each island, m/s.
-    pub islands: Vec<(f64, f64, f64)>,
+    /// (from, to, amplification, e-folding time held at its peak in s) of each island, m/s.
+    pub islands: Vec<(f64, f64, f64, f64)>,
     pub hunting_boundary_m_s: Option<f64>,
+    /// Where a rig held at constant speed sees hunting (`--definition constant-speed`).
+    pub constant_speed_m_s: Option<f64>,
 }
 
 pub fn stability_map_svg(
@@ -85,7 +87,7 @@ pub fn stability_map_svg(
     ));
     // Islands on the gear line: thick orange segments, labelled with their amplification; the
     // hunting boundary: a filled dot.
-    for &(from, to, amplification) in &line.islands {
+    for &(from, to, amplification, e_folding_s) in &line.islands {
         let (x0, y0, x1, y1) = (
             axes.px(from),
             axes.py(omega_of(from)),
@@ -100,7 +102,20 @@ pub fn stability_map_svg(
             y1 - 6.0,
             "start",
             r##"fill="#a05000""##,
-            &format!("island x{amplification:.4}"),
+            &format!("island x{amplification:.4}; held: e-folding {e_folding_s:.0} s"),
+        );
+    }
+    if let Some(v_c) = line.constant_speed_m_s {
+        let (x, y) = (axes.px(v_c), axes.py(omega_of(v_c)));
+        svg.raw(&format!(
+            "<circle class=\"constant-speed\" cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"6\" fill=\"none\" stroke=\"#c02020\" stroke-width=\"2\" clip-path=\"url(#plot)\"/>\n"
+        ));
+        svg.text(
+            x + 8.0,
+            y - 10.0,
+            "start",
+            r##"fill="#c02020""##,
+            &format!("constant speed {v_c:.3} m/s"),
         );
     }
     if let Some(v_b) = line.hunting_boundary_m_s {
