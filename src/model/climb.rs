@@ -6,7 +6,9 @@
 //! normal force (both would raise Q on the flanging wheel). Nadal's criterion says a wheel
 //! may climb its flange when
 //!
-//!     Y / Q > (tan delta_f - mu) / (1 + mu tan delta_f)
+//! ```text
+//! Y / Q > (tan delta_f - mu) / (1 + mu tan delta_f)
+//! ```
 //!
 //! for a flange angle `delta_f` and a friction coefficient `mu` at the flange. Pure
 //! arithmetic.
