@@ -10,8 +10,8 @@ use proptest::prelude::*;
 use rig_sim::config::RigConfig;
 use rig_sim::daemon::player::Player;
 use rig_sim::model::rig::Setup;
-use rig_sim::rig::Rig;
 use rig_sim::rig::build::substep_plan;
+use rig_sim::rig::{Command, Rig};
 use rig_sim::scenario::Timeline;
 use rig_sim::scenario::words::{Request, parse};
 
@@ -252,6 +252,10 @@ fn request() -> impl Strategy<Value = String> {
         Just("fault LASER drop 0.5".to_string()),
         Just("fault bus bus-off for 0.2".to_string()),
         Just("clear".to_string()),
+        // A kick over CAN or iceoryx2: the frames' whole range, which the rig itself refuses
+        // beyond the stops.
+        (-0.3f64..0.3, -0.3f64..0.3).prop_map(|(y, p)| format!("transport kick {y} {p}")),
+        (0.0f64..=6.0).prop_map(|v| format!("transport speed {v}")),
     ]
 }
 
@@ -291,7 +295,13 @@ proptest! {
         let mut next = 0;
         for tick in 0..5000u64 {
             while next < requests.len() && requests[next].0 == tick {
-                if let Some(a) = word(&requests[next].1, &limits) {
+                let w = &requests[next].1;
+                let n: Vec<f64> = w.split_whitespace().filter_map(|x| x.parse().ok()).collect();
+                if w.starts_with("transport kick") {
+                    let _ = rig.apply(&Command::Kick { y_m: n[0], psi_rad: n[1] });
+                } else if w.starts_with("transport speed") {
+                    let _ = rig.apply(&Command::SetSpeed { speed_m_s: n[0] });
+                } else if let Some(a) = word(w, &limits) {
                     let _ = player.act(&a, tick, &mut rig);
                 }
                 next += 1;

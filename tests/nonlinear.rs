@@ -606,10 +606,7 @@ fn the_window_widens_as_docs_model_md_says() {
 #[test]
 fn excitation_in_the_subcritical_window_triggers_hunting_early() {
     // The shipped config's plant: flange contact and creep saturation are on by default.
-    let contact = common::shipped_config_with(&[
-        ("flange = true ", "flange = true "),
-        ("creep-saturation = true ", "creep-saturation = true "),
-    ]);
+    let contact = common::shipped_config_with(&[]);
     let cfg = common::temp("excite-contact.toml");
     std::fs::write(&cfg, contact).unwrap();
     let scenario = std::fs::read_to_string(concat!(

@@ -332,8 +332,10 @@ pub fn fast_hunting_boundary(
             found.first_crossing_m_s = Some(scan.min_m_s);
         }
     }
-    // The lowest run start that amplified beyond the threshold, and its body.
+    // The lowest run start that amplified beyond the threshold, and its body; where the runs
+    // that did not started.
     let mut best: Option<(f64, Mode)> = None;
+    let mut island_starts: Vec<f64> = Vec::new();
     let better = |from: f64, k: usize, best: &mut Option<(f64, Mode)>| {
         if best.is_none_or(|(b, _)| from < b) {
             *best = Some((from, MODES[k]));
@@ -370,8 +372,8 @@ pub fn fast_hunting_boundary(
                         integral + 0.5 * counts(previous.1[k], &previous.1) * (edge - previous.0);
                     if integral >= threshold {
                         better(from, k, &mut best);
-                    } else if best.is_none_or(|(b, _)| from < b) {
-                        found.islands += 1;
+                    } else {
+                        island_starts.push(from);
                     }
                 }
             } else if let Some((_, integral)) = runs[k].as_mut() {
@@ -398,6 +400,9 @@ pub fn fast_hunting_boundary(
     }
     found.hunting_boundary_m_s = best.map(|b| b.0);
     found.mode = best.map(|b| b.1);
+    // Islands below the boundary only (a run may close before a lower one amplifies).
+    let below = found.hunting_boundary_m_s.unwrap_or(f64::INFINITY);
+    found.islands = island_starts.iter().filter(|&&from| from < below).count() as u32;
     found
 }
 

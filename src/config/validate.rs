@@ -494,5 +494,17 @@ fn relations(c: &RigConfig) -> Result<(), Violation> {
             });
         }
     }
+    // Nadal's limit (tan d - mu) / (1 + mu tan d) must be positive: tan d > mu.
+    let k = &c.contact;
+    if k.flange_angle_deg.to_radians().tan() <= k.friction_coefficient {
+        return Err(Violation {
+            key: "contact.flange-angle-deg".into(),
+            value: k.flange_angle_deg.to_string(),
+            rule: format!(
+                "its tangent must exceed contact.friction-coefficient = {} (else Nadal's flange-climb limit is not positive)",
+                k.friction_coefficient
+            ),
+        });
+    }
     Ok(())
 }

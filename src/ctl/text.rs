@@ -148,6 +148,13 @@ pub fn status(s: &Snapshot, rate_hz: f64) -> String {
         "wheelset y {:.6} m, psi {:.6} rad, gimbal xi {:.6} rad",
         s.y_m, s.psi_rad, s.xi_rad
     );
+    if s.plant_faults > 0 {
+        let _ = writeln!(
+            out,
+            "plant faults {} (trips of the plant guard)",
+            s.plant_faults
+        );
+    }
     if let Some(t) = &s.plant_fault {
         let _ = writeln!(
             out,

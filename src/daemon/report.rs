@@ -302,7 +302,7 @@ impl Report {
         let p = &self.plant;
         let _ = writeln!(
             out,
-            "plant: {}; plant faults {}{}; commands refused by the rig {}",
+            "plant: {}; plant faults {}{}; commands refused by the rig {}, scenario actions refused {}",
             p.model,
             p.faults,
             match &p.first_fault {
@@ -318,7 +318,8 @@ impl Report {
                 ),
                 None => String::new(),
             },
-            p.commands_refused
+            p.commands_refused,
+            self.faults.actions_refused
         );
         if let Some(limit) = p.nadal_limit {
             let _ = writeln!(

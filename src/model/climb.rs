@@ -58,7 +58,8 @@ impl ClimbWatch {
     #[inline]
     pub fn observe(&mut self, y_over_q: f64, limit: f64) {
         self.peak_y_over_q = self.peak_y_over_q.max(y_over_q);
-        let over = y_over_q > limit;
+        // Only a flange in contact can climb (a limit at or below 0 is refused by the config).
+        let over = y_over_q > 0.0 && y_over_q > limit;
         if over && !self.over {
             self.events += 1;
         }

@@ -92,6 +92,10 @@ def test_the_page_shows_the_rig_and_drives_it(daemon):
         first = int(driver.find_element(By.ID, "sequence").text)
         until(driver, f"Number(document.getElementById('sequence').textContent) > {first + 500}", what="the sequence advances")
         until(driver, "window.rigsim.binsDrawn > 100", what="the laser chart has points")
+        # Hunting at 3.3 m/s grows onto the flanges within seconds: the clearance comes into
+        # view on the y chart (before the speed is lowered below).
+        until(driver, "(window.rigsim.bandsSeen['chart-y'] || []).includes('flange')",
+              what="the flange clearance drawn on the y chart")
         assert driver.execute_script(COUNT_COLOUR, "chart-y", *LASER_TRACE) > 200, "no laser trace drawn"
         until(driver, "window.rigsim.histogramDrawn", what="the histogram is drawn")
         assert driver.execute_script(COUNT_COLOUR, "histogram", *HISTOGRAM_BAR) > 500, "no histogram bars"
@@ -117,8 +121,6 @@ def test_the_page_shows_the_rig_and_drives_it(daemon):
         assert "chart-psi" not in legends, legends
         envelope = driver.execute_script("return window.rigsim.hello.envelope")
         assert envelope["lateral_stop_mm"] == 4.0 and envelope["flange_clearance_mm"] == 2.0, envelope
-        until(driver, "(window.rigsim.bands['chart-y'] || []).includes('flange')",
-              what="the flange clearance drawn on the y chart")
         driver.execute_script("window.scrollTo(0, 0)")
         driver.save_screenshot(SCREENSHOT)
         # The CSV download: the last 2 s of samples, as rig-probe ipc writes them.

@@ -8,7 +8,7 @@ const state = {
   sequence: 0, received: 0, gaps: 0, dropped: 0, flags: 0,
   offsetMs: null, bestRttMs: Infinity, latencies: [], pendingLatencies: [],
   binsDrawn: 0, histogramDrawn: false, updates: 0, lastAnswer: null,
-  legends: {}, bands: {},
+  legends: {}, bands: {}, bandsSeen: {},
 };
 window.rigsim = state;
 
@@ -149,6 +149,8 @@ function strip(id, series, bands = []) {
     });
   });
   state.bands[id] = shown;
+  const seen = (state.bandsSeen[id] = state.bandsSeen[id] || []);
+  shown.forEach((label) => { if (!seen.includes(label)) seen.push(label); });
   if (series.length > 1) {
     let x = w - 8;
     [...series].reverse().forEach(([, , colour, label]) => {
