@@ -7,6 +7,17 @@
 //! - [`config`]: `config/rig.toml`, loaded and validated.
 //! - [`layout`]: the iceoryx2 payloads' layouts as data (`rig-sim ipc layout`).
 
+/// `eprintln!` for the whole library, that never panics: a standard error closed under the
+/// process (`rig-sim run 2>&1 >/dev/null | head -c 10`, EPIPE) is not a crash. The message is
+/// lost, the run goes on, its report still goes to `--report-json` and the exit code stays
+/// the run's. (Defined before the modules, it shadows std's macro in all of them.)
+macro_rules! eprintln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 pub mod analysis;
 pub mod can;
 pub mod cli;

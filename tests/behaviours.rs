@@ -295,3 +295,25 @@ fn ctl_bus_faults_run_for_their_time_and_expire() {
     unsafe { libc::kill(daemon.id() as i32, libc::SIGTERM) };
     assert!(daemon.wait().unwrap().success(), "{}", rest.join().unwrap());
 }
+
+/// A closed standard error is not a crash (`rig-sim run ... 2>&1 >/dev/null | head -c 10`):
+/// every write to it fails with EPIPE, the run goes on, the report still reaches
+/// `--report-json` and the exit code stays the run's (0), not a panic's (101).
+#[test]
+fn a_closed_standard_error_is_not_a_crash() {
+    let json = temp("closed-stderr.json");
+    let _ = std::fs::remove_file(&json);
+    let mut child = lockstep(&instance("closed-stderr"), "0", "0.5", &["--report-json"])
+        .arg(&json)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Close the only reader before the daemon has written anything.
+    drop(child.stderr.take());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(0), "{status}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(report["ticks"], 500);
+}

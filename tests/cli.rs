@@ -748,3 +748,43 @@ fn the_svg_figures_are_written_with_their_content() {
     let text = check(&camp);
     assert!(text.contains("Klingel"), "the Klingel line is labelled");
 }
+
+/// A number that is not finite is a bad command line (exit 2) naming its flag, in every
+/// subcommand, and so is a budget list that does not parse.
+#[test]
+fn non_finite_numbers_and_bad_budgets_are_a_bad_command_line() {
+    let cases: [(&[&str], &str); 9] = [
+        (&["analyze", "critical-speed", "--omega", "nan"], "--omega"),
+        (
+            &["analyze", "critical-speed", "--gear-ratio", "inf"],
+            "--gear-ratio",
+        ),
+        (&["analyze", "gear-ratio", "--from", "nan"], "--from"),
+        (&["analyze", "map", "--gear-ratio=-inf"], "--gear-ratio"),
+        (&["analyze", "bifurcation", "--settle", "nan"], "--settle"),
+        (
+            &["simulate", "--speed", "nan", "--duration", "1"],
+            "--speed",
+        ),
+        (
+            &[
+                "simulate",
+                "--speed",
+                "2",
+                "--duration",
+                "1",
+                "--kick-y",
+                "inf",
+            ],
+            "--kick-y",
+        ),
+        (&["run", "--no-can", "--kick-y", "nan"], "--kick-y"),
+        (&["run", "--no-can", "--budget", "foo"], "--budget"),
+    ];
+    for (args, flag) in cases {
+        let out = rig_sim(args);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(flag), "{args:?} names {flag}: {err}");
+    }
+}

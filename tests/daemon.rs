@@ -307,9 +307,10 @@ fn bad_options_and_config_give_named_errors() {
             2,
             "cannot be used with",
         ),
+        // A budget list is checked as the command line is parsed: a bad one is exit 2.
         (
             &["run", "--budget", "latency.p99=1us", "--no-can"],
-            1,
+            2,
             "unknown histogram",
         ),
         (

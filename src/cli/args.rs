@@ -256,11 +256,12 @@ pub struct SetupArgs {
         long,
         value_name = "RAD_S",
         conflicts_with = "gear_ratio",
-        allow_negative_numbers = true
+        allow_negative_numbers = true,
+        value_parser = finite
     )]
     pub omega: Option<f64>,
     /// Rotor driven by the axle, Omega = N v / r0 (passive damper).
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = finite)]
     pub gear_ratio: Option<f64>,
 }
 
@@ -287,7 +288,7 @@ pub struct MapArgs {
     #[arg(long, value_enum, default_value = "free")]
     pub gimbal: Gimbal,
     /// Gear ratio of the line drawn on the SVG [default: the config's `gimbal.gear-ratio`].
-    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    #[arg(long, value_name = "N", allow_negative_numbers = true, value_parser = finite)]
     pub gear_ratio: Option<f64>,
     /// Running speeds, m/s.
     #[arg(long, value_name = "MIN:MAX:N", default_value = "0.2:6:200")]
@@ -313,10 +314,10 @@ pub struct GearArgs {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Smallest gear ratio.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = finite)]
     pub from: f64,
     /// Largest gear ratio.
-    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true, value_parser = finite)]
     pub to: f64,
     /// Number of ratios from `--from` to `--to`, both included.
     #[arg(long, default_value_t = 41)]
@@ -343,17 +344,18 @@ pub struct SimulateArgs {
     #[command(flatten)]
     pub setup: SetupArgs,
     /// Running speed, m/s.
-    #[arg(long, value_name = "V", allow_negative_numbers = true)]
+    #[arg(long, value_name = "V", allow_negative_numbers = true, value_parser = finite)]
     pub speed: f64,
     /// Simulated duration, s.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = positive)]
     pub duration: f64,
     /// Initial lateral displacement, m.
     #[arg(
         long,
         value_name = "M",
         default_value_t = 1e-3,
-        allow_negative_numbers = true
+        allow_negative_numbers = true,
+        value_parser = finite
     )]
     pub kick_y: f64,
     /// Write every step as CSV (`-` for standard output).
@@ -377,6 +379,23 @@ fn positive_rate(s: &str) -> Result<f64, String> {
     } else {
         Err(format!("{v} Hz: the rate must lie in (0, 100000] Hz"))
     }
+}
+
+/// Any finite number (NaN and the infinities are a bad command line, exit 2, naming the flag).
+fn finite(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!("{v}: must be a finite number"))
+    }
+}
+
+/// A `--budget` list that parses (checked again, with the run's histograms, at start).
+fn budget_list(s: &str) -> Result<String, String> {
+    crate::daemon::budget::parse(s)
+        .map(|_| s.to_string())
+        .map_err(|e| e.to_string())
 }
 
 fn non_negative(s: &str) -> Result<f64, String> {
@@ -455,7 +474,8 @@ pub struct RunArgs {
         long,
         value_name = "M",
         default_value = "0",
-        allow_negative_numbers = true
+        allow_negative_numbers = true,
+        value_parser = finite
     )]
     pub kick_y: f64,
     /// Write the report as JSON to FILE on exit.
@@ -465,7 +485,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "FILE")]
     pub hlog: Option<PathBuf>,
     /// Jitter budgets, e.g. wakeup_latency.p99=200us,compute.max=50us; exit code 4 if one fails.
-    #[arg(long, value_name = "LIST")]
+    #[arg(long, value_name = "LIST", value_parser = budget_list)]
     pub budget: Option<String>,
     /// Play a scenario file (config/scenarios/*.toml); its duration-s applies unless
     /// --duration is given.
@@ -488,10 +508,10 @@ pub struct CycleArgs {
     #[arg(long, value_name = "MIN:MAX:N", default_value = "1:6:26")]
     pub v: Grid,
     /// Simulated seconds each run settles before it is measured.
-    #[arg(long, value_name = "S", default_value_t = 60.0)]
+    #[arg(long, value_name = "S", default_value_t = 60.0, value_parser = non_negative)]
     pub settle: f64,
     /// Simulated seconds measured after settling.
-    #[arg(long, value_name = "S", default_value_t = 10.0)]
+    #[arg(long, value_name = "S", default_value_t = 10.0, value_parser = positive)]
     pub measure: f64,
 }
 
@@ -500,14 +520,14 @@ pub struct BifurcationArgs {
     #[command(flatten)]
     pub cycle: CycleArgs,
     /// Deceleration of the ramp-down, m/s^2.
-    #[arg(long, value_name = "M_S2", default_value_t = 0.01)]
+    #[arg(long, value_name = "M_S2", default_value_t = 0.01, value_parser = positive)]
     pub ramp_rate: f64,
     /// Speed step of the continuation near onset, m/s [default: 0.2 % of the linear critical
     /// speed]: the fold and the onset are found to within one step.
-    #[arg(long, value_name = "M_S")]
+    #[arg(long, value_name = "M_S", value_parser = positive)]
     pub step: Option<f64>,
     /// Longest simulated time at each continuation speed before the cycle counts as lost, s.
-    #[arg(long, value_name = "S", default_value_t = 120.0)]
+    #[arg(long, value_name = "S", default_value_t = 120.0, value_parser = positive)]
     pub max_dwell: f64,
     /// Print one JSON object instead of a table.
     #[arg(long)]

@@ -43,9 +43,9 @@ cansend vcan0 "${cmd[0]}"
 until_status vcan-cmd "gimbal locked, rotor passive"
 cansend vcan0 "${cmd[1]}"
 until_status vcan-cmd "gimbal free, rotor driven at 100.00 rad/s"
-"$bin/rig-probe" send --can vcan0 --counter 3 free 2>> "$out/send.err"
+"$bin/rig-probe" send --can vcan0 --counter 3 free 2>> "$out/send.err" || fail "rig-probe send failed: $(cat "$out/send.err")"
 until_status vcan-cmd "gimbal free, rotor passive"
-"$bin/rig-probe" send --can vcan0 --counter 1 speed 1.5 2>> "$out/send.err"
+"$bin/rig-probe" send --can vcan0 --counter 1 speed 1.5 2>> "$out/send.err" || fail "rig-probe send failed: $(cat "$out/send.err")"
 until_status vcan-cmd "setpoint 1.500 m/s"
 cansend vcan0 "${cmd[2]}"
 until_status vcan-cmd "wheelset y 0.000000 m"
@@ -73,6 +73,7 @@ wait "$daemon" || fail "the queue daemon exited with $? ($(tail -5 "$out/queue.e
 "$bin/rig-probe" ipc --instance vcan-direct --csv "$out/direct-ipc.csv" --count 3000 --timeout 30 2> "$out/direct-probe.err" &
 probe=$!; pids+=("$probe")
 for _ in $(seq 100); do grep -q subscribed "$out/direct-probe.err" && break; sleep 0.1; done
+grep -q subscribed "$out/direct-probe.err" || fail "rig-probe ipc (CAN thread) did not subscribe: $(cat "$out/direct-probe.err")"
 dump_start "$out/direct-candump.log"
 "$bin/rig-sim" run --config tests/socketcan/vcan-thread.toml --can vcan0 --clock virtual --time-scale 1 \
     --duration 3 --speed 2 --kick-y 0.002 --instance vcan-direct --report-json "$out/direct.json" \

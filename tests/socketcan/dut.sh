@@ -58,7 +58,7 @@ until_status vcan-dut "commands applied 4,"
 for i in 3 4 5 6 7; do cansend vcan0 "${cmd[$i]}"; done
 until_status vcan-dut "rejected 5 (CAN)"
 # rig-probe send, encoding from the same mapping (DRIVE_CMD also carries the clamp).
-"$bin/rig-probe" send --can vcan0 --config "$cfg" --counter 9 --with command.clamp=0 speed 0.5 2>> "$out/send.err"
+"$bin/rig-probe" send --can vcan0 --config "$cfg" --counter 9 --with command.clamp=0 speed 0.5 2>> "$out/send.err" || fail "rig-probe send failed: $(cat "$out/send.err")"
 until_status vcan-dut "setpoint 0.500 m/s"
 # The client kit's CanRig, with the CRC-8 and the counter where the mapping puts them (its
 # counter pinned past rig-probe's 9, so the run does not depend on its random start).
