@@ -12,6 +12,7 @@ pub mod limit_cycle;
 pub mod map;
 pub mod mode;
 pub mod roots;
+pub mod schur;
 pub mod substeps;
 pub mod uncertainty;
 

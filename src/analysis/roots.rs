@@ -201,7 +201,7 @@ fn companion_roots(b: &[f64], z: &mut [Complex<f64>]) {
     });
     for (slot, value) in z
         .iter_mut()
-        .zip(super::eigen::bounded_eigenvalues(&companion))
+        .zip(super::schur::bounded_eigenvalues(&companion))
     {
         *slot = value;
     }

@@ -6,6 +6,7 @@ pub mod dbc;
 pub mod frame;
 pub mod frames;
 pub mod io;
+pub mod name;
 pub mod plan;
 pub mod protect;
 pub mod signal;

@@ -6,8 +6,8 @@ use super::rx::{RxMessage, RxSignal};
 use super::tx::{TxMessage, TxSignal};
 use super::{CanPlan, ChecksumSlot, Cycle, Identity, Mux, units};
 use crate::can::frame::{MAX_DATA, valid_length};
+use crate::can::name::Name;
 use crate::can::signal::SignalCodec;
-use crate::faults::Name;
 use can_dbc::{AttributeValue, Dbc, Message, MessageId, MultiplexIndicator, Signal};
 use std::collections::BTreeMap;
 

@@ -13,7 +13,7 @@ pub mod tx;
 pub mod units;
 
 use super::signal::SignalCodec;
-use crate::faults::Name;
+use crate::can::name::Name;
 pub use rx::{Decoded, Held, RxMessage};
 pub use tx::TxMessage;
 
