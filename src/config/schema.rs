@@ -608,6 +608,21 @@ impl StopsConfig {
 }
 
 impl ContactConfig {
+    /// Y/Q of the flange contact these values describe, and Nadal's limit at
+    /// `flange-angle-deg` and `friction-coefficient`, whether or not `flange` is on (the
+    /// analysis commands switch it on).
+    pub fn flange_climb(&self) -> crate::model::climb::FlangeClimb {
+        crate::model::climb::FlangeClimb {
+            clearance_m: self.flange_clearance_m,
+            stiffness_n_m: self.flange_stiffness_n_m,
+            wheel_load_n: self.wheel_load_n,
+            nadal_limit: crate::model::climb::nadal_limit(
+                self.flange_angle_deg.to_radians(),
+                self.friction_coefficient,
+            ),
+        }
+    }
+
     /// The contact terms for `wheelset`, with each term's switch as `flange` and `saturation`
     /// say (the analysis commands turn both on; the daemon follows the config). No stops:
     /// [`RigConfig::contact_with`] adds the rig's.
@@ -633,16 +648,7 @@ impl RigConfig {
     /// Y/Q of the flange contact and Nadal's limit at `contact.flange-angle-deg` and
     /// `contact.friction-coefficient`; None with the flange off.
     pub fn flange_climb(&self) -> Option<crate::model::climb::FlangeClimb> {
-        let k = &self.contact;
-        k.flange.then(|| crate::model::climb::FlangeClimb {
-            clearance_m: k.flange_clearance_m,
-            stiffness_n_m: k.flange_stiffness_n_m,
-            wheel_load_n: k.wheel_load_n,
-            nadal_limit: crate::model::climb::nadal_limit(
-                k.flange_angle_deg.to_radians(),
-                k.friction_coefficient,
-            ),
-        })
+        self.contact.flange.then(|| self.contact.flange_climb())
     }
 
     /// The plant's nonlinear terms: flange and saturation as switched here, and the rig's end

@@ -570,7 +570,7 @@ fn loop_thread(
         },
     };
     let clock = Clock::start(t.clock);
-    let (counters, histograms, faults, can_messages, guard) = {
+    let (counters, histograms, faults, can_messages, (guard, climb)) = {
         let mut lp = TickLoop::new(rig, clock, settings, ports, stop, player, can_plan);
         lp.run(observer);
         let messages = report::MessageCounts::of(&lp.plan);
@@ -583,7 +583,6 @@ fn loop_thread(
             guard,
         )
     };
-    let (guard, climb) = guard;
     drop(pool);
     // iceoryx2 takes back what a publisher sent when the publisher goes away: stay a moment
     // so subscribers can read the last samples (the lockstep publisher thread lingers itself).
