@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{RIG_SIM, output, stderr, temp};
+use common::{Edit, RIG_SIM, check_with, output, stderr, temp};
 use rand::{Rng, SeedableRng};
 use rig_sim::can::RawFrame;
 use rig_sim::can::frames::{self, CommandDecoder, StatusInfo};
@@ -306,46 +306,6 @@ fn can_check_prints_the_plan_and_the_bus_load() {
         text.contains(&format!("bus load: {load:.1} %")),
         "{load}\n{text}"
     );
-}
-
-/// Which copied file a case edits.
-#[derive(Clone, Copy)]
-enum Edit {
-    None,
-    Dbc(&'static str, &'static str),
-    Map(&'static str, &'static str),
-}
-
-/// Writes a config with `[can]` lines `can` and the firmware DBC and mapping copied beside it
-/// (one of them with `edit`'s text replaced), and returns `rig-sim can check`'s exit code and
-/// output.
-fn check_with(name: &str, can: &str, edit: Edit) -> (i32, String) {
-    let dir = temp(name);
-    std::fs::create_dir_all(&dir).unwrap();
-    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
-    let mut dbc = std::fs::read_to_string(data.join("firmware.dbc")).unwrap();
-    let mut map = std::fs::read_to_string(data.join("firmware-map.toml")).unwrap();
-    match edit {
-        Edit::None => {}
-        Edit::Dbc(from, to) => dbc = dbc.replace(from, to),
-        Edit::Map(from, to) => map = map.replace(from, to),
-    }
-    std::fs::write(dir.join("fw.dbc"), dbc).unwrap();
-    std::fs::write(dir.join("fw-map.toml"), map).unwrap();
-    std::fs::write(
-        dir.join("rig.toml"),
-        format!("[can]\ndbc = \"fw.dbc\"\nmap = \"fw-map.toml\"\n{can}\n"),
-    )
-    .unwrap();
-    let config = dir.join("rig.toml");
-    let out = output(
-        RIG_SIM,
-        &["can", "check", "--config", config.to_str().unwrap()],
-    );
-    (
-        out.status.code().unwrap_or(-1),
-        format!("{}{}", String::from_utf8_lossy(&out.stdout), stderr(&out)),
-    )
 }
 
 /// Each kind of bad input is refused with the file, line, message or signal named.

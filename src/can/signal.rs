@@ -255,6 +255,85 @@ impl SignalCodec {
         self.put_raw(data, raw & low_mask(self.bits));
     }
 
+    /// Whether a decoded `value` lies in the signal's range, compared as the sender's raw
+    /// integer would be: half a step of slack at each end (a 10-bit raw 1023 at factor 0.1
+    /// decodes to 102.30000000000001 and is in [0|102.3]); an IEEE signal has the rounding of
+    /// its own precision. No range: always.
+    #[inline]
+    pub fn in_range(&self, value: f64) -> bool {
+        let Some((lo, hi)) = self.range else {
+            return true;
+        };
+        let slack = match self.raw {
+            Raw::Unsigned | Raw::Signed => 0.5 * self.factor.abs(),
+            Raw::Float => f64::from(f32::EPSILON) * lo.abs().max(hi.abs()),
+            Raw::Double => f64::EPSILON * lo.abs().max(hi.abs()),
+        };
+        value >= lo - slack && value <= hi + slack
+    }
+
+    /// Whether an integer quantity reaches the raw bits unchanged (an integer signal with
+    /// factor 1 and offset 0): then [`Self::encode_integer`] carries all 64 bits.
+    pub fn is_exact_integer(&self) -> bool {
+        matches!(self.raw, Raw::Unsigned | Raw::Signed) && self.factor == 1.0 && self.offset == 0.0
+    }
+
+    /// Writes the integer `v` without passing through f64: wrapped at the signal's width like
+    /// a hardware counter (`wraps`), else clipped to the range and the raw integer's limits
+    /// (returns true when clipped). For a signal that is not [`Self::is_exact_integer`], the
+    /// physical path.
+    #[inline]
+    pub fn encode_integer(&self, data: &mut [u8], v: u64, wraps: bool) -> bool {
+        if !self.is_exact_integer() {
+            return if wraps {
+                self.encode_wrapping(data, v as f64);
+                false
+            } else {
+                self.encode(data, v as f64)
+            };
+        }
+        if wraps {
+            self.put_raw(data, v & low_mask(self.bits));
+            return false;
+        }
+        let (mut lo, mut hi) = self.raw_integer_limits();
+        if let Some((a, b)) = self.range {
+            // f64 -> i128 saturates; the range's ends are whole for a factor of 1.
+            lo = lo.max(a.ceil() as i128);
+            hi = hi.min(b.floor() as i128);
+        }
+        let r = i128::from(v);
+        let c = r.clamp(lo, hi.max(lo));
+        self.put_raw(data, (c as u64) & low_mask(self.bits));
+        c != r
+    }
+
+    /// The raw integer in `data`, sign-extended for a signed signal (None for IEEE signals).
+    #[inline]
+    pub fn decode_integer(&self, data: &[u8]) -> Option<i128> {
+        let raw = self.get_raw(data);
+        match self.raw {
+            Raw::Unsigned => Some(i128::from(raw)),
+            Raw::Signed => {
+                let shift = 64 - self.bits;
+                Some(i128::from(((raw << shift) as i64) >> shift))
+            }
+            Raw::Float | Raw::Double => None,
+        }
+    }
+
+    /// The raw integer's limits, exactly (IEEE signals: none, the whole i128).
+    pub fn raw_integer_limits(&self) -> (i128, i128) {
+        match self.raw {
+            Raw::Signed => {
+                let half = 1_i128 << (self.bits - 1);
+                (-half, half - 1)
+            }
+            Raw::Unsigned => (0, i128::from(low_mask(self.bits))),
+            Raw::Float | Raw::Double => (i128::MIN, i128::MAX),
+        }
+    }
+
     /// The bit positions this signal occupies (bit 0 = byte 0's least significant bit).
     pub fn positions(&self) -> Vec<i64> {
         let mut v = Vec::with_capacity(self.bits as usize);

@@ -183,3 +183,62 @@ pub fn samples(dir: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
 pub fn report(path: &std::path::Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("report written")).unwrap()
 }
+
+/// Which copied file a case edits.
+#[derive(Clone, Copy)]
+pub enum Edit {
+    None,
+    Dbc(&'static str, &'static str),
+    Map(&'static str, &'static str),
+}
+
+/// Writes a config with `[can]` lines `can` and the firmware DBC and mapping copied beside it
+/// (one of them with `edit`'s text replaced), and returns `rig-sim can check`'s exit code and
+/// output.
+pub fn check_with(name: &str, can: &str, edit: Edit) -> (i32, String) {
+    check_edits(name, can, &[edit])
+}
+
+/// [`check_with`] with several edits.
+pub fn check_edits(name: &str, can: &str, edits: &[Edit]) -> (i32, String) {
+    let config = firmware_copy(name, can, edits);
+    let out = output(
+        RIG_SIM,
+        &["can", "check", "--config", config.to_str().unwrap()],
+    );
+    (
+        out.status.code().unwrap_or(-1),
+        format!("{}{}", String::from_utf8_lossy(&out.stdout), stderr(&out)),
+    )
+}
+
+/// A config with `[can]` lines `can` and the firmware DBC and mapping copied beside it (as
+/// fw.dbc and fw-map.toml, with `edits` applied); returns the config's path.
+pub fn firmware_copy(name: &str, can: &str, edits: &[Edit]) -> PathBuf {
+    let dir = temp(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let mut dbc = std::fs::read_to_string(data.join("firmware.dbc")).unwrap();
+    let mut map = std::fs::read_to_string(data.join("firmware-map.toml")).unwrap();
+    for edit in edits {
+        match *edit {
+            Edit::None => {}
+            Edit::Dbc(from, to) => {
+                assert!(dbc.contains(from), "the firmware DBC has no `{from}`");
+                dbc = dbc.replace(from, to)
+            }
+            Edit::Map(from, to) => {
+                assert!(map.contains(from), "the firmware mapping has no `{from}`");
+                map = map.replace(from, to)
+            }
+        }
+    }
+    std::fs::write(dir.join("fw.dbc"), dbc).unwrap();
+    std::fs::write(dir.join("fw-map.toml"), map).unwrap();
+    std::fs::write(
+        dir.join("rig.toml"),
+        format!("[can]\ndbc = \"fw.dbc\"\nmap = \"fw-map.toml\"\n{can}\n"),
+    )
+    .unwrap();
+    dir.join("rig.toml")
+}

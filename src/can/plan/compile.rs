@@ -8,7 +8,10 @@ use super::{CanPlan, ChecksumSlot, Cycle, Identity, Mux, units};
 use crate::can::frame::{MAX_DATA, valid_length};
 use crate::can::name::Name;
 use crate::can::signal::SignalCodec;
-use can_dbc::{AttributeValue, Dbc, Message, MessageId, MultiplexIndicator, Signal};
+use can_dbc::{
+    AttributeDefinition, AttributeValue, AttributeValueType, Dbc, Message, MessageId,
+    MultiplexIndicator, Signal,
+};
 use std::collections::BTreeMap;
 
 /// What the plan needs from the rest of the configuration.
@@ -64,15 +67,155 @@ pub struct Compiled {
     pub errors: Vec<String>,
 }
 
-const FD_FORMATS: [u64; 2] = [14, 15];
-
-fn is_fd(dbc: &Dbc, m: &Message) -> bool {
-    match dbc.resolved_message_attribute(m.id, "VFrameFormat") {
-        Some(AttributeValue::Uint(v)) => FD_FORMATS.contains(v),
-        Some(AttributeValue::Int(v)) => FD_FORMATS.contains(&(*v as u64)),
-        Some(AttributeValue::String(s)) => s.ends_with("_FD"),
-        _ => m.size > 8,
+/// Whether a message is CAN FD, from its `VFrameFormat`: an ENUM attribute whose index is
+/// resolved through the DBC's own `BA_DEF_ BO_ "VFrameFormat" ENUM ...` list, as cantools
+/// does (CANdb++ puts StandardCAN_FD at 14, other editors at 2); without the attribute, a
+/// payload above 8 bytes is FD.
+fn frame_format(dbc: &Dbc, m: &Message) -> Result<bool, String> {
+    let Some(v) = dbc.resolved_message_attribute(m.id, "VFrameFormat") else {
+        return Ok(m.size > 8);
+    };
+    let text = enum_text(dbc, "VFrameFormat", v)?;
+    match text.as_str() {
+        "StandardCAN_FD" | "ExtendedCAN_FD" => Ok(true),
+        "StandardCAN" | "ExtendedCAN" | "J1939PG" => Ok(false),
+        other => Err(format!(
+            "VFrameFormat \"{other}\": not a frame format rig-sim sends (StandardCAN, ExtendedCAN, J1939PG, StandardCAN_FD, ExtendedCAN_FD)"
+        )),
     }
+}
+
+/// An ENUM attribute's value as the text of its definition's list (a string value as is).
+pub fn enum_text(dbc: &Dbc, name: &str, v: &AttributeValue) -> Result<String, String> {
+    let list = dbc.attribute_definitions.iter().find_map(|d| match d {
+        AttributeDefinition::Message(n, AttributeValueType::Enum(list))
+        | AttributeDefinition::Signal(n, AttributeValueType::Enum(list))
+        | AttributeDefinition::Node(n, AttributeValueType::Enum(list))
+        | AttributeDefinition::Plain(n, AttributeValueType::Enum(list))
+            if n == name =>
+        {
+            Some(list)
+        }
+        _ => None,
+    });
+    let index = match v {
+        AttributeValue::String(s) => return Ok(s.clone()),
+        AttributeValue::Uint(u) => *u,
+        AttributeValue::Int(i) if *i >= 0 => *i as u64,
+        other => return Err(format!("{name} = {other:?}: not an index of its ENUM")),
+    };
+    let Some(list) = list else {
+        return Err(format!(
+            "{name} = {index}, but the DBC defines no ENUM for it (BA_DEF_ BO_ \"{name}\" ENUM ...): the index cannot be resolved"
+        ));
+    };
+    list.get(index as usize).cloned().ok_or_else(|| {
+        format!(
+            "{name} = {index}: its ENUM has {} values (0 to {})",
+            list.len(),
+            list.len().saturating_sub(1)
+        )
+    })
+}
+
+/// A start value's raw bits: an integer the raw type holds, or the IEEE value itself.
+fn start_raw(c: &SignalCodec, v: &AttributeValue) -> Result<u64, String> {
+    use crate::can::signal::Raw;
+    let exact = |v: &AttributeValue| -> Option<i128> {
+        match *v {
+            AttributeValue::Uint(u) => Some(i128::from(u)),
+            AttributeValue::Int(i) => Some(i128::from(i)),
+            AttributeValue::Double(d) if d.fract() == 0.0 && d.abs() < 1.8e19 => Some(d as i128),
+            _ => None,
+        }
+    };
+    match c.raw {
+        Raw::Float | Raw::Double => {
+            let x = number(v).ok_or_else(|| format!("{v:?} is not a number"))?;
+            Ok(match c.raw {
+                Raw::Float => u64::from((x as f32).to_bits()),
+                _ => x.to_bits(),
+            })
+        }
+        Raw::Unsigned | Raw::Signed => {
+            let (lo, hi) = c.raw_integer_limits();
+            match exact(v) {
+                Some(r) if (lo..=hi).contains(&r) => {
+                    Ok(r as u64 & crate::can::bits::low_mask(c.bits))
+                }
+                Some(r) => Err(format!(
+                    "{r} does not fit the signal's {} raw integer ({lo} to {hi})",
+                    if c.raw == Raw::Signed {
+                        "signed"
+                    } else {
+                        "unsigned"
+                    }
+                )),
+                None => Err(format!("{v:?} is not an integer raw value")),
+            }
+        }
+    }
+}
+
+/// Plain multiplexing only: one switch (`M`), each multiplexed signal on one page (`m<n>`);
+/// a nested switch (`m<n>M`) or an SG_MUL_VAL_ beyond that (ranges, another switch) is
+/// refused rather than mapped wrong.
+fn simple_multiplexing(dbc: &Dbc, m: &Message) -> Result<(), String> {
+    let switches: Vec<&Signal> = m
+        .signals
+        .iter()
+        .filter(|s| s.multiplexer_indicator == MultiplexIndicator::Multiplexor)
+        .collect();
+    if let Some(s) = m.signals.iter().find(|s| {
+        matches!(
+            s.multiplexer_indicator,
+            MultiplexIndicator::MultiplexorAndMultiplexedSignal(_)
+        )
+    }) {
+        return Err(format!(
+            "{} is a nested multiplexor switch (m<n>M, extended multiplexing): not supported; rig-sim maps one switch with one value per page",
+            s.name
+        ));
+    }
+    if switches.len() > 1 {
+        return Err(format!(
+            "{} multiplexor switches ({}): not supported; rig-sim maps one switch",
+            switches.len(),
+            switches
+                .iter()
+                .map(|s| s.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    for x in dbc
+        .extended_multiplex
+        .iter()
+        .filter(|x| x.message_id == m.id)
+    {
+        let signal = m.signals.iter().find(|s| s.name == x.signal_name);
+        let page = signal.and_then(page_of);
+        let plain = switches
+            .first()
+            .is_some_and(|s| s.name == x.multiplexor_signal_name)
+            && x.mappings.len() == 1
+            && x.mappings[0].min_value == x.mappings[0].max_value
+            && page == Some(x.mappings[0].min_value);
+        if !plain {
+            let ranges: Vec<String> = x
+                .mappings
+                .iter()
+                .map(|r| format!("{}-{}", r.min_value, r.max_value))
+                .collect();
+            return Err(format!(
+                "SG_MUL_VAL_ {} {} {}: extended multiplexing (a signal on a range of pages or under another switch) is not supported; rig-sim maps one switch with one value per page",
+                x.signal_name,
+                x.multiplexor_signal_name,
+                ranges.join(", ")
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn number(v: &AttributeValue) -> Option<f64> {
@@ -162,6 +305,7 @@ pub fn compile(dbc: &Dbc, origin: &str, mapping: &Mapping, ctx: &Context) -> Com
             }
         }
     }
+    b.duplicates();
     if b.out.plan.tx.is_empty() && b.out.plan.rx.is_empty() {
         b.out
             .warnings
@@ -179,7 +323,22 @@ impl Builder<'_> {
     fn message(&mut self, m: &Message, e: &MessageEntry, send: bool) {
         let dir = if send { "send" } else { "receive" };
         let here = format!("{}.{}", dir, m.name);
-        let fd = is_fd(self.dbc, m);
+        let fd = match frame_format(self.dbc, m) {
+            Ok(fd) => fd,
+            Err(err) => {
+                self.error(format!("[{here}]: {err}"));
+                return;
+            }
+        };
+        if let MessageId::Standard(raw) = m.id
+            && raw > 0x7FF
+        {
+            self.error(format!(
+                "[{here}]: ID {raw} (0x{raw:X}) is above 0x7FF, the largest standard ID; a 29-bit ID carries the extended flag, bit 31 ({})",
+                u32::from(raw) | 0x8000_0000
+            ));
+            return;
+        }
         if !valid_length(m.size as usize, fd) || m.size as usize > MAX_DATA {
             self.error(format!(
                 "[{here}]: {} bytes is not a {} frame length",
@@ -199,13 +358,17 @@ impl Builder<'_> {
                 .copied();
             match SignalCodec::compile(s, ext, payload) {
                 Ok(c) => {
-                    // Unbound signals go out at their start value (raw, GenSigStartValue).
-                    let start = self
-                        .dbc
-                        .resolved_signal_attribute(m.id, &s.name, "GenSigStartValue")
-                        .and_then(number)
-                        .unwrap_or(0.0);
-                    c.put_raw_bits(&mut template, start as i64 as u64);
+                    // Unbound signals go out at their start value (GenSigStartValue, the raw
+                    // value: an integer, or for an IEEE signal the float itself, as cantools).
+                    let start =
+                        self.dbc
+                            .resolved_signal_attribute(m.id, &s.name, "GenSigStartValue");
+                    match start.map(|v| start_raw(&c, v)).transpose() {
+                        Ok(raw) => c.put_raw_bits(&mut template, raw.unwrap_or(0)),
+                        Err(err) => {
+                            self.error(format!("{}.{}: GenSigStartValue {err}", m.name, s.name))
+                        }
+                    }
                     codecs.push((s, c));
                 }
                 Err(err) => {
@@ -223,6 +386,10 @@ impl Builder<'_> {
                     m.name, self.origin
                 ));
             }
+        }
+        if let Err(err) = simple_multiplexing(self.dbc, m) {
+            self.error(format!("[{here}]: {err}"));
+            return;
         }
         let mux_signal = codecs
             .iter()
@@ -245,6 +412,13 @@ impl Builder<'_> {
                 continue;
             };
             let at = format!("{}.{}", m.name, s.name);
+            if mux_signal.as_ref().is_some_and(|(x, _)| x.name == s.name) {
+                self.error(format!(
+                    "{at}: {} is the message's multiplexor switch: the plan writes the page number there (choose the pages with mux-pages), it cannot carry `{}`",
+                    s.name, entry.quantity
+                ));
+                continue;
+            }
             let Some(binding) = Binding::parse(&entry.quantity) else {
                 self.error(format!(
                     "{at}: unknown quantity `{}` (one of {})",
@@ -646,6 +820,36 @@ impl Builder<'_> {
                 short(fine)
             ));
         }
+    }
+
+    /// Two mapped messages of one direction with one ID (and frame format): a frame could
+    /// only ever be taken for the first.
+    fn duplicates(&mut self) {
+        let plan = &self.out.plan;
+        let mut errors = Vec::new();
+        for (dir, ids) in [
+            (
+                "send",
+                plan.tx.iter().map(|m| &m.identity).collect::<Vec<_>>(),
+            ),
+            ("receive", plan.rx.iter().map(|m| &m.identity).collect()),
+        ] {
+            for (i, a) in ids.iter().enumerate() {
+                if let Some(b) = ids[i + 1..]
+                    .iter()
+                    .find(|b| b.id == a.id && b.extended == a.extended)
+                {
+                    errors.push(format!(
+                        "[{dir}.{}]: ID 0x{:X}{} is also [{dir}.{}]'s: a frame can only be one message",
+                        b.name,
+                        a.id,
+                        if a.extended { " (extended)" } else { "" },
+                        a.name
+                    ));
+                }
+            }
+        }
+        self.out.errors.extend(errors);
     }
 
     fn filters(&mut self) {

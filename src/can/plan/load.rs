@@ -87,6 +87,13 @@ pub fn load(c: &RigConfig) -> Result<Compiled, String> {
         listen_block: default.then_some(COMMAND_BLOCK),
     };
     let mut compiled = compile(&dbc, &origin, &mapping, &ctx);
+    for (name, err) in raw_id_errors(&dbc_text, &origin) {
+        if mapping.send.contains_key(&name) || mapping.receive.contains_key(&name) {
+            compiled.errors.push(err);
+        } else {
+            compiled.warnings.push(format!("{err} (not mapped)"));
+        }
+    }
     let load = super::check::bus_load(&compiled.messages, n.bitrate, n.data_bitrate);
     if load.share > 1.0 {
         compiled.errors.push(format!(
@@ -102,4 +109,46 @@ pub fn load(c: &RigConfig) -> Result<Compiled, String> {
         ));
     }
     Ok(compiled)
+}
+
+/// IDs the DBC parser would truncate (to 16 or 29 bits), read from the text before it does:
+/// a `BO_` ID without the extended flag (bit 31) above 0xFFFF, or with it above 29 bits. (message name, error
+/// naming the file and line)
+pub fn raw_id_errors(text: &str, origin: &str) -> Vec<(String, String)> {
+    const EXTENDED: u64 = 0x8000_0000;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        if words.next() != Some("BO_") {
+            continue;
+        }
+        let (Some(id), Some(name)) = (words.next(), words.next()) else {
+            continue;
+        };
+        let Ok(raw) = id.parse::<u64>() else { continue };
+        let name = name.trim_end_matches(':').to_owned();
+        let at = format!("{origin}:{}: BO_ {raw} {name}", i + 1);
+        // 0x800..=0xFFFF survive the parser as Standard IDs; compile refuses those itself.
+        let problem = if raw & EXTENDED == 0 && raw > 0xFFFF {
+            Some(if raw <= 0x1FFF_FFFF {
+                format!(
+                    "ID 0x{raw:X} is above 0x7FF, the largest standard ID; a 29-bit ID carries the extended flag, bit 31 ({})",
+                    raw | EXTENDED
+                )
+            } else {
+                format!("ID 0x{raw:X} is not a CAN ID (above 29 bits)")
+            })
+        } else if raw & EXTENDED != 0 && (raw & !EXTENDED) > 0x1FFF_FFFF {
+            Some(format!(
+                "extended ID 0x{:X} is wider than 29 bits",
+                raw & !EXTENDED
+            ))
+        } else {
+            None
+        };
+        if let Some(p) = problem {
+            out.push((name, format!("{at}: {p}")));
+        }
+    }
+    out
 }

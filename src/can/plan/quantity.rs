@@ -188,6 +188,23 @@ pub struct Inputs<'a> {
 }
 
 impl Sent {
+    /// The quantity as an integer, for those that are counts, ticks or flags (None: a
+    /// physical value). Carried to an integer signal without passing through f64, so all 64
+    /// bits arrive.
+    #[inline]
+    pub fn integer(self, x: &Inputs) -> Option<u64> {
+        let s = x.sample;
+        match self {
+            Self::EncoderCount => Some(u64::from(s.encoder_count)),
+            Self::EncoderIndexCount => Some(u64::from(s.encoder_index_count)),
+            Self::Tick => Some(x.tick),
+            Self::Overruns => Some(s.overruns),
+            Self::Rejected => Some(x.rejected),
+            Self::Flags => Some(u64::from(s.flags)),
+            _ => None,
+        }
+    }
+
     /// This quantity's SI value in `x`.
     #[inline]
     pub fn value(self, x: &Inputs) -> f64 {

@@ -144,9 +144,7 @@ impl RxMessage {
                 continue;
             }
             let value = s.codec.decode(data);
-            if let Some((lo, hi)) = s.codec.range
-                && !(lo..=hi).contains(&value)
-            {
+            if !s.codec.in_range(value) {
                 return Err(Reject::OutOfRange);
             }
             let si = value / s.scale;

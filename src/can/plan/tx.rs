@@ -101,6 +101,16 @@ impl TxMessage {
             if s.page.is_some() && s.page != page {
                 continue;
             }
+            if s.modes.is_none()
+                && s.scale == 1.0
+                && let Some(i) = s.quantity.integer(x)
+                && s.codec.is_exact_integer()
+            {
+                if s.codec.encode_integer(&mut f.data, i, s.wraps) {
+                    self.clipped += 1;
+                }
+                continue;
+            }
             let v = match s.modes {
                 Some((passive, driven)) => match s.quantity.value(x) {
                     0.0 => passive,
