@@ -64,12 +64,18 @@ pub struct MonitorArgs {
     #[arg(long, value_name = "ADDR:PORT", default_value = "127.0.0.1:8080")]
     pub listen: std::net::SocketAddr,
     /// The token the page must send with each control request (needed on a non-loopback
-    /// address for the controls to work at all).
+    /// address for the controls to work at all). A command line shows in `ps` to every user
+    /// of the machine: prefer --control-token-file.
     #[arg(long, value_name = "TOKEN", conflicts_with = "control_token_file")]
     pub control_token: Option<String>,
-    /// Read the control token from FILE (its first line).
+    /// Read the control token from FILE (its first line; keep the file private).
     #[arg(long, value_name = "FILE")]
     pub control_token_file: Option<PathBuf>,
+    /// A page origin besides the monitor's own that may open the live feed and send
+    /// controls, as scheme://host[:port] (a reverse proxy in front of the monitor); repeat
+    /// for several. On a loopback address its host is also accepted as the Host.
+    #[arg(long, value_name = "ORIGIN", value_parser = crate::monitor::gate::parse_origin)]
+    pub allow_origin: Vec<String>,
     /// Seconds of samples kept for the CSV download.
     #[arg(long, value_name = "S", default_value = "60", value_parser = history_seconds)]
     pub history: f64,

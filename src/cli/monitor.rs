@@ -39,6 +39,7 @@ pub fn run(a: &MonitorArgs) -> anyhow::Result<()> {
             instance: a.instance.clone(),
             listen: a.listen,
             control_token: token,
+            allowed_origins: a.allow_origin.clone(),
             history_s: a.history,
             envelope: monitor::Envelope::of(&config),
             duration: a.duration.map(Duration::from_secs_f64),

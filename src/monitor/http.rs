@@ -6,6 +6,7 @@
 
 use super::bins::{BIN_VALUES, CHANNELS};
 use super::feed::{HEADER_VALUES, Shared, UPDATES_PER_S, Update, WIRE_VERSION};
+use super::gate::{Gate, token_matches};
 use crate::ctl;
 use crate::ipc::csv;
 use crate::os::clock::monotonic_ns;
@@ -18,7 +19,7 @@ use axum::{Json, Router};
 use futures_util::{SinkExt, StreamExt};
 use hdrhistogram::Histogram;
 use serde_json::{Value, json};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering::Relaxed};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use tokio::sync::broadcast::{self, error::RecvError};
@@ -59,7 +60,34 @@ pub struct App {
     pub dropped_by_closed: AtomicU64,
     /// Sample -> page latencies the pages report, µs.
     pub latency_us: Mutex<Histogram<u64>>,
+    /// The Host and Origin allow-list.
+    pub gate: Gate,
+    /// Requests refused, by reason.
+    pub refused: Refused,
+    /// CSV downloads being written now.
+    pub downloads: AtomicUsize,
 }
+
+/// Requests the monitor refused, by reason (in `/api/status`).
+#[derive(Default)]
+pub struct Refused {
+    pub host: AtomicU64,
+    pub origin: AtomicU64,
+    pub token: AtomicU64,
+    pub pages: AtomicU64,
+    pub downloads: AtomicU64,
+    /// Latency entries beyond [`MAX_LATENCIES_PER_MESSAGE`] in one message, ignored.
+    pub latencies: AtomicU64,
+}
+
+/// Pages connected at once; one more is refused (503).
+pub const MAX_PAGES: usize = 16;
+/// The largest message a page may send (its clock syncs and latency lists are far smaller).
+pub const MAX_PAGE_MESSAGE_BYTES: usize = 64 * 1024;
+/// Latency entries taken from one message (a page sends about one per update, each second).
+pub const MAX_LATENCIES_PER_MESSAGE: usize = 1000;
+/// CSV downloads at once (each copies up to the whole history).
+pub const MAX_DOWNLOADS: usize = 2;
 
 pub fn router(app: Arc<App>) -> Router {
     let asset = |body: &'static str, kind: &'static str| {
@@ -84,7 +112,34 @@ pub fn router(app: Arc<App>) -> Router {
         .route("/api/ctl", post(control))
         .route("/api/samples.csv", get(samples_csv))
         .route("/api/status", get(status))
+        .layer(axum::middleware::from_fn_with_state(
+            app.clone(),
+            host_check,
+        ))
         .with_state(app)
+}
+
+fn forbidden(text: &str) -> Response {
+    (
+        StatusCode::FORBIDDEN,
+        Json(json!({"status": ctl::payload::status::REFUSED, "text": text})),
+    )
+        .into_response()
+}
+
+/// Every route: on a loopback address, only this machine's names (DNS rebinding).
+async fn host_check(
+    State(app): State<Arc<App>>,
+    request: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> Response {
+    match app.gate.host(request.headers()) {
+        Ok(()) => next.run(request).await,
+        Err(e) => {
+            app.refused.host.fetch_add(1, Relaxed);
+            forbidden(&e)
+        }
+    }
 }
 
 fn hello(app: &App) -> String {
@@ -104,8 +159,31 @@ fn hello(app: &App) -> String {
     .to_string()
 }
 
-async fn ws(upgrade: WebSocketUpgrade, State(app): State<Arc<App>>) -> Response {
-    upgrade.on_upgrade(move |socket| client(socket, app))
+async fn ws(
+    upgrade: WebSocketUpgrade,
+    State(app): State<Arc<App>>,
+    headers: axum::http::HeaderMap,
+) -> Response {
+    if let Err(e) = app.gate.origin(&headers) {
+        app.refused.origin.fetch_add(1, Relaxed);
+        return forbidden(&e);
+    }
+    let open = app
+        .clients
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|c| c.open.load(Relaxed))
+        .count();
+    if open >= MAX_PAGES {
+        app.refused.pages.fetch_add(1, Relaxed);
+        let text = format!("{open} pages are connected, the most the monitor serves at once");
+        return (StatusCode::SERVICE_UNAVAILABLE, text).into_response();
+    }
+    upgrade
+        .max_message_size(MAX_PAGE_MESSAGE_BYTES)
+        .max_frame_size(MAX_PAGE_MESSAGE_BYTES)
+        .on_upgrade(move |socket| client(socket, app))
 }
 
 /// Pages listed in `/api/status` before closed ones are forgotten.
@@ -205,8 +283,15 @@ fn from_page(app: &App, text: &str) -> Option<String> {
             Some(json!({"type": "sync", "t0": v["t0"], "server_ns": monotonic_ns()}).to_string())
         }
         "latency" => {
+            let entries = v["us"].as_array()?;
+            let beyond = entries.len().saturating_sub(MAX_LATENCIES_PER_MESSAGE);
+            app.refused.latencies.fetch_add(beyond as u64, Relaxed);
             let mut h = app.latency_us.lock().unwrap();
-            for us in v["us"].as_array()?.iter().filter_map(Value::as_f64) {
+            for us in entries
+                .iter()
+                .take(MAX_LATENCIES_PER_MESSAGE)
+                .filter_map(Value::as_f64)
+            {
                 if us.is_finite() && us >= 0.0 {
                     h.saturating_record(us.round() as u64);
                 }
@@ -224,18 +309,6 @@ struct ControlBody {
     token: String,
 }
 
-fn loopback_host(headers: &axum::http::HeaderMap) -> bool {
-    let host = headers
-        .get(header::HOST)
-        .and_then(|h| h.to_str().ok())
-        .unwrap_or("");
-    let name = match host.rsplit_once(':') {
-        Some((n, port)) if port.chars().all(|c| c.is_ascii_digit()) => n,
-        _ => host,
-    };
-    matches!(name, "127.0.0.1" | "localhost" | "[::1]")
-}
-
 async fn control(
     State(app): State<Arc<App>>,
     headers: axum::http::HeaderMap,
@@ -248,18 +321,19 @@ async fn control(
         )
             .into_response()
     };
+    // The Host was checked for every route (DNS rebinding); a page of another site may not
+    // drive the rig even where it can reach the monitor.
+    if let Err(e) = app.gate.origin(&headers) {
+        app.refused.origin.fetch_add(1, Relaxed);
+        return refuse(StatusCode::FORBIDDEN, &e);
+    }
     match &app.access {
-        // A page of another site that resolves its name to 127.0.0.1 (DNS rebinding) sends
-        // its own Host: only this machine's names may drive the rig.
-        Access::Local if !loopback_host(&headers) => {
-            return refuse(
-                StatusCode::FORBIDDEN,
-                "controls answer only to a loopback Host (127.0.0.1, localhost, [::1])",
-            );
-        }
         Access::Local => {}
-        Access::Token(t) if *t == body.token => {}
-        Access::Token(_) => return refuse(StatusCode::FORBIDDEN, "wrong or missing control token"),
+        Access::Token(t) if token_matches(t, &body.token) => {}
+        Access::Token(_) => {
+            app.refused.token.fetch_add(1, Relaxed);
+            return refuse(StatusCode::FORBIDDEN, "wrong or missing control token");
+        }
         Access::ReadOnly => {
             return refuse(
                 StatusCode::FORBIDDEN,
@@ -291,6 +365,20 @@ async fn samples_csv(State(app): State<Arc<App>>, Query(q): Query<CsvQuery>) -> 
         let text = format!("seconds = {seconds}: must lie in (0, {}]", app.history_s);
         return (StatusCode::BAD_REQUEST, text).into_response();
     }
+    // At most MAX_DOWNLOADS copies of the history at once.
+    if app.downloads.fetch_add(1, Relaxed) >= MAX_DOWNLOADS {
+        app.downloads.fetch_sub(1, Relaxed);
+        app.refused.downloads.fetch_add(1, Relaxed);
+        let text = format!("{MAX_DOWNLOADS} downloads are running; try again when one ends");
+        return (StatusCode::SERVICE_UNAVAILABLE, text).into_response();
+    }
+    struct Running<'a>(&'a AtomicUsize);
+    impl Drop for Running<'_> {
+        fn drop(&mut self) {
+            self.0.fetch_sub(1, Relaxed);
+        }
+    }
+    let _running = Running(&app.downloads);
     // Copied under the lock, written outside it: the reader never waits for a download.
     let range: Vec<_> = {
         let h = app.shared.history.lock().unwrap();
@@ -344,6 +432,14 @@ async fn status(State(app): State<Arc<App>>) -> Json<Value> {
         "last_sequence": s.last_sequence.load(Relaxed),
         "rate_hz": *s.rate_hz.lock().unwrap(),
         "clients": clients,
+        "refused": {
+            "host": app.refused.host.load(Relaxed),
+            "origin": app.refused.origin.load(Relaxed),
+            "token": app.refused.token.load(Relaxed),
+            "pages": app.refused.pages.load(Relaxed),
+            "downloads": app.refused.downloads.load(Relaxed),
+            "latencies": app.refused.latencies.load(Relaxed),
+        },
         "latency_us": {"count": h.len(), "p50": at(0.5), "p90": at(0.9), "p99": at(0.99), "max": if h.is_empty() { 0 } else { h.max() }},
     }))
 }

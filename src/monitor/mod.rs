@@ -6,6 +6,7 @@
 
 pub mod bins;
 pub mod feed;
+pub mod gate;
 pub mod http;
 pub mod json;
 
@@ -24,6 +25,8 @@ pub struct MonitorOptions {
     pub instance: String,
     pub listen: SocketAddr,
     pub control_token: Option<String>,
+    /// Origins besides the monitor's own that may use the feed and the controls (a proxy).
+    pub allowed_origins: Vec<String>,
     pub history_s: f64,
     /// The lines the charts draw.
     pub envelope: Envelope,
@@ -84,6 +87,12 @@ pub fn run(o: MonitorOptions, stop: Arc<AtomicBool>) -> anyhow::Result<()> {
         latency_us: std::sync::Mutex::new(
             hdrhistogram::Histogram::new_with_bounds(1, 60_000_000, 3).expect("constant bounds"),
         ),
+        gate: gate::Gate {
+            loopback: o.listen.ip().is_loopback(),
+            allowed_origins: o.allowed_origins.clone(),
+        },
+        refused: Default::default(),
+        downloads: Default::default(),
     });
     let feed = {
         let (stop, shared) = (stop.clone(), shared.clone());
