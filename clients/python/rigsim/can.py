@@ -14,6 +14,7 @@ import can
 import cantools
 
 from .errors import RigSimError
+from .ipc import number
 
 #: The DBC the daemon uses unless its config names another (`[can] dbc`).
 DEFAULT_DBC = "rig.dbc"
@@ -40,21 +41,25 @@ def xor8(data):
 CHECKSUMS = {"checksum.crc8-sae-j1850": crc8_sae_j1850, "checksum.xor": xor8}
 
 
-def _protection_of(config):
-    """Per received message of the config's mapping: its counter signal and its checksum
-    (signal, function). Without a mapping: rig.dbc's `counter` signals, no checksum."""
-    if config is None:
-        return None
-    with open(config, "rb") as f:
-        c = tomllib.load(f)
-    source = c.get("can", {}).get("map")
-    if source is None:
-        return None
-    if isinstance(source, str):
-        with open(os.path.join(os.path.dirname(os.path.abspath(config)), source), "rb") as f:
-            source = tomllib.load(f)
+#: The mapping the daemon uses with rig.dbc (its built-in `[can] map`), beside rig.dbc.
+DEFAULT_MAP = "rig-map.toml"
+
+
+def _load_toml(path):
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except OSError as e:
+        raise RigSimError(f"cannot read {path}: {e}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise RigSimError(f"{path}: {e}") from None
+
+
+def _protection(mapping):
+    """Per received message of a mapping: its counter signal and its checksum (signal,
+    function)."""
     out = {}
-    for name, entries in source.get("receive", {}).items():
+    for name, entries in mapping.get("receive", {}).items():
         counter, checksum = None, None
         for signal, entry in entries.items():
             q = entry if isinstance(entry, str) else entry.get("quantity") if isinstance(entry, dict) else None
@@ -62,17 +67,31 @@ def _protection_of(config):
                 counter = signal
             elif q in CHECKSUMS:
                 checksum = (signal, CHECKSUMS[q])
+            elif isinstance(q, str) and q.startswith("checksum."):
+                raise RigSimError(f"[receive.{name}] {signal}: checksum {q!r} is not one this kit computes")
         out[name] = (counter, checksum)
     return out
 
 
+def _mapping_of(config, dbc_path):
+    """The mapping a daemon config uses: its `[can] map` (a file relative to the config, or
+    inline), else, with rig.dbc, the rig-map.toml beside it."""
+    c = _load_toml(config).get("can", {})
+    source = c.get("map")
+    if isinstance(source, str):
+        return _load_toml(os.path.join(os.path.dirname(os.path.abspath(config)), source))
+    if isinstance(source, dict):
+        return source
+    if c.get("dbc") is None:
+        beside = os.path.join(os.path.dirname(dbc_path), DEFAULT_MAP)
+        if os.path.exists(beside):
+            return _load_toml(beside)
+    return None
+
+
 def _dbc_of(config):
     """The DBC path a daemon config names, relative to the config file."""
-    with open(config, "rb") as f:
-        try:
-            c = tomllib.load(f)
-        except tomllib.TOMLDecodeError as e:
-            raise RigSimError(f"{config}: {e}") from None
+    c = _load_toml(config)
     here = os.path.dirname(os.path.abspath(config))
     name = c.get("can", {}).get("dbc")
     if name is not None:
@@ -87,28 +106,45 @@ def _dbc_of(config):
 class CanRig:
     """A python-can bus on ``iface`` and the cantools database of the daemon's config.
 
+    ``interface`` is python-can's: "socketcan" (the default), or "virtual" for an in-process
+    bus without any CAN hardware (encoding and decoding work the same).
+
     ``frames()`` yields each frame as a dict: ``name``, ``id``, ``timestamp`` and every
     signal's value (scaled, in the DBC's units). The command methods encode from the DBC
     and set each message's rolling counter to its next value (the daemon rejects a
     repeated one as stale) and its checksum (CRC-8 SAE J1850 or XOR over the other bytes),
-    where the config's mapping (`[can] map`) places them; without a mapping, rig.dbc's
-    `counter` signals. A DBC with checksum signals and no mapping is refused rather than
-    sent wrong.
+    where the daemon's mapping places them: the config's `[can] map`, rig-map.toml beside
+    rig.dbc, or ``map=`` (a mapping TOML) with ``dbc=``. A message whose protection no
+    mapping gives (``dbc=`` alone) is refused rather than sent with a guessed counter.
     """
 
-    def __init__(self, iface=None, config="config/rig.toml", dbc=None, fd=False):
-        path, configured_iface = _dbc_of(config) if dbc is None else (dbc, None)
-        # Counters and checksums as the daemon's mapping places them (its `[can] map`).
-        self._protection = _protection_of(config) if dbc is None else None
+    def __init__(self, iface=None, config=None, dbc=None, fd=False, map=None, interface="socketcan"):
+        if config is None and dbc is None:
+            config = "config/rig.toml"
+        for name, value in (("iface", iface), ("config", config), ("dbc", dbc), ("map", map)):
+            if value is not None and not isinstance(value, (str, os.PathLike)):
+                raise RigSimError(f"{name} = {value!r}: a path or name (str) is needed")
+        if dbc is None:
+            path, configured_iface = _dbc_of(config)
+        else:
+            path, configured_iface = os.fspath(dbc), None
+        # Counters and checksums as the daemon's mapping places them.
+        if map is not None:
+            mapping = _load_toml(map)
+        elif config is not None:
+            mapping = _mapping_of(config, path)
+        else:
+            mapping = None
+        self._protection = None if mapping is None else _protection(mapping)
         try:
             self.db = cantools.database.load_file(path)
         except (OSError, cantools.database.UnsupportedDatabaseFormatError) as e:
             raise RigSimError(f"cannot load the DBC {path}: {e}") from None
         self.iface = iface or configured_iface or "vcan0"
         try:
-            self.bus = can.Bus(interface="socketcan", channel=self.iface, fd=fd)
-        except (OSError, can.CanError) as e:
-            raise RigSimError(f"cannot open CAN interface {self.iface}: {e}") from None
+            self.bus = can.Bus(interface=interface, channel=self.iface, fd=fd)
+        except (OSError, can.CanError, ValueError, ImportError, NotImplementedError) as e:
+            raise RigSimError(f"cannot open CAN interface {self.iface} ({interface}): {e}") from None
         # Each message's rolling counter starts at a random value: the daemon rejects a
         # counter equal to the last one it saw of that ID, which may be another client's.
         self._counters = {m.frame_id: random.randrange(1 << 16) for m in self.db.messages}
@@ -164,14 +200,26 @@ class CanRig:
         except KeyError:
             raise RigSimError(f"the DBC has no message {message!r}") from None
         if self._protection is None:
-            counter_name, checksum = "counter", None
-            if any(s.name in ("crc", "checksum") for s in m.signals):
-                raise RigSimError(f"{message}: a checksum signal, and no mapping says which: "
-                                  "pass the daemon's config (its [can] map)")
-        else:
-            counter_name, checksum = self._protection.get(message, (None, None))
+            raise RigSimError(
+                f"{message}: no mapping says where its counter and checksum are (dbc= alone): "
+                "pass config= (the daemon's config, its [can] map) or map= (the mapping TOML)"
+            )
+        if message not in self._protection:
+            raise RigSimError(
+                f"{message}: the daemon's mapping does not receive it ([receive.{message}] is "
+                f"not in it), so it would be rejected: one of {', '.join(sorted(self._protection))}"
+            )
+        counter_name, checksum = self._protection[message]
+        switch = next((s for s in m.signals if s.is_multiplexer), None)
+        if switch is not None and switch.name not in signals:
+            raise RigSimError(f"{message} is multiplexed: give its page, {switch.name}=N")
+        page = None if switch is None else signals[switch.name]
         values = {}
         for s in m.signals:
+            if s.multiplexer_ids is not None and page not in s.multiplexer_ids:
+                if s.name in signals:
+                    raise RigSimError(f"{message}.{s.name} is not on page {switch.name}={page}")
+                continue
             if s.name == counter_name:
                 width = s.length
                 n = (self._counters.get(m.frame_id, -1) + 1) % (1 << width)
@@ -185,7 +233,10 @@ class CanRig:
                 values[s.name] = s.minimum if s.minimum is not None and s.minimum > 0 else 0
         if signals:
             raise RigSimError(f"{message} has no signal(s) {', '.join(sorted(signals))}")
-        data = bytearray(m.encode(values, strict=True))
+        try:
+            data = bytearray(m.encode(values, strict=True))
+        except (cantools.database.EncodeError, ValueError, TypeError, KeyError) as e:
+            raise RigSimError(f"{message}: cannot encode {values}: {e}") from None
         if checksum is not None:
             byte = m.get_signal_by_name(checksum[0]).start // 8
             data[byte] = checksum[1](bytes(data[:byte] + data[byte + 1:]))
@@ -202,14 +253,18 @@ class CanRig:
         return data
 
     def set_speed(self, speed_m_s):
-        return self.send("SPEED_CMD", speed_setpoint=speed_m_s)
+        return self.send("SPEED_CMD", speed_setpoint=number("speed_m_s", speed_m_s, 0))
 
     def gimbal(self, locked, rotor="passive", rotor_rad_s=0.0):
-        mode = {"passive": 0, "driven": 1}[rotor]
-        return self.send("GIMBAL_CMD", clamp=int(bool(locked)), rotor_mode=mode, rotor_speed=rotor_rad_s)
+        modes = {"passive": 0, "driven": 1}
+        if not isinstance(rotor, str) or rotor not in modes:
+            raise RigSimError(f"rotor = {rotor!r}: 'passive' or 'driven'")
+        mode = modes[rotor]
+        return self.send("GIMBAL_CMD", clamp=int(bool(locked)), rotor_mode=mode,
+                         rotor_speed=number("rotor_rad_s", rotor_rad_s))
 
     def kick(self, y_m, psi_rad=0.0):
-        return self.send("KICK_CMD", kick_y=y_m, kick_psi=psi_rad)
+        return self.send("KICK_CMD", kick_y=number("y_m", y_m), kick_psi=number("psi_rad", psi_rad))
 
     def reset(self):
         return self.send("RESET_CMD", confirm=0xA5)

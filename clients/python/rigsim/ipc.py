@@ -1,7 +1,9 @@
 """The daemon's iceoryx2 services, from Python: samples, statistics, commands, control."""
 
 import ctypes
+import math
 import os
+import re
 import time
 from dataclasses import dataclass
 
@@ -14,6 +16,32 @@ from .errors import RigSimError
 #: iceoryx2 takes back what a publisher sent when it goes away; the command publisher stays
 #: this long after its last command (as the daemon's own tools do).
 PUBLISHER_LINGER_S = 0.2
+
+
+#: What `rig-sim run --instance` accepts.
+INSTANCE_NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
+
+
+def check_instance(instance):
+    """The instance name as the daemon accepts it, else RigSimError naming the rule."""
+    if not isinstance(instance, str) or not INSTANCE_NAME.fullmatch(instance):
+        raise RigSimError(
+            f"invalid instance name {instance!r}: 1 to 64 letters, digits, '-' or '_' "
+            "(as `rig-sim run --instance` takes it)"
+        )
+    return instance
+
+
+def number(name, value, minimum=None):
+    """A finite number (a bool is not one), else RigSimError naming the argument."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise RigSimError(f"{name} = {value!r}: a number is needed")
+    x = float(value)
+    if not math.isfinite(x):
+        raise RigSimError(f"{name} = {value!r}: must be finite")
+    if minimum is not None and x < minimum:
+        raise RigSimError(f"{name} = {value!r}: must be at least {minimum}")
+    return x
 
 
 def service_name(instance, what):
@@ -179,7 +207,10 @@ class Rig:
     """
 
     def __init__(self, instance="default", buffer=None):
-        self.instance = instance
+        self.instance = check_instance(instance)
+        if buffer is not None and (isinstance(buffer, bool) or not isinstance(buffer, int) or buffer < 1):
+            raise RigSimError(f"buffer = {buffer!r}: a whole number of samples, at least 1")
+        self._closed = False
         self._node = _node()
         state = open_publish_subscribe(self._node, instance, "state", p.StateSample)
         limit = state.static_config.subscriber_max_buffer_size
@@ -194,6 +225,10 @@ class Rig:
         self.last_sequence = None
         self._raw = bytearray()
 
+    def _open(self):
+        if self._closed:
+            raise RigSimError(f"this Rig ({self.instance}) is closed: open a new one")
+
     # -- samples -------------------------------------------------------------------------
 
     def _count(self, seq):
@@ -204,6 +239,7 @@ class Rig:
 
     def poll(self):
         """The next sample (a :class:`payloads.StateSample` copy), or None if none is waiting."""
+        self._open()
         sample = self._state.receive()
         if sample is None:
             return None
@@ -217,6 +253,10 @@ class Rig:
         """Samples as they arrive: dicts with every field of StateSample (or the ctypes
         structs with ``as_dict=False``). Ends after ``count`` samples, or when none came for
         ``timeout`` seconds (the daemon stopped)."""
+        self._open()
+        if count is not None and (isinstance(count, bool) or not isinstance(count, int) or count < 0):
+            raise RigSimError(f"count = {count!r}: a whole number of samples, or None")
+        timeout = number("timeout", timeout, 0)
         taken = 0
         idle_since = time.monotonic()
         while count is None or taken < count:
@@ -233,8 +273,13 @@ class Rig:
     def batch(self, max_samples=None):
         """Every sample now waiting (at most ``max_samples``), as one numpy structured array
         of :data:`payloads.SAMPLE_DTYPE` (fields as in StateSample; ``state`` is (n, 6))."""
+        self._open()
+        if max_samples is not None and (
+            isinstance(max_samples, bool) or not isinstance(max_samples, int) or max_samples < 1
+        ):
+            raise RigSimError(f"max_samples = {max_samples!r}: a whole number, at least 1, or None")
         size = ctypes.sizeof(p.StateSample)
-        limit = self.buffer if max_samples is None else int(max_samples)
+        limit = self.buffer if max_samples is None else max_samples
         if len(self._raw) < limit * size:
             self._raw = bytearray(limit * size)
         raw = self._raw
@@ -260,7 +305,7 @@ class Rig:
     def latest(self, timeout=2.0):
         """The newest sample (a dict), reading everything waiting; None if none came within
         ``timeout`` seconds."""
-        newest = _newest(self.poll, timeout, 0.0005)
+        newest = _newest(self.poll, number("timeout", timeout, 0), 0.0005)
         return None if newest is None else sample_dict(newest)
 
     # -- statistics ----------------------------------------------------------------------
@@ -268,6 +313,8 @@ class Rig:
     def stats(self, timeout=3.0):
         """The daemon's newest statistics (a dict; see docs/clients.md), waiting up to
         ``timeout`` seconds for the next message (one a second); None if none came."""
+        self._open()
+        timeout = number("timeout", timeout, 0)
         if self._stats is None:
             service = open_publish_subscribe(self._node, self.instance, "stats", p.StatsMessage)
             self._stats = service.subscriber_builder().create()
@@ -287,16 +334,18 @@ class Rig:
     def command(self, kind, a=0.0, b=0.0):
         """Sends one command message (``payloads.SET_SPEED`` ... ``GIMBAL_FREE``); the loop
         applies it at its next tick, or rejects and counts it."""
+        self._open()
         if kind not in p.COMMAND_KINDS:
             raise RigSimError(f"command kind {kind!r}: not one of {sorted(p.COMMAND_KINDS)}")
+        a, b = number("a", a), number("b", b)
         if self._commands is None:
             service = open_publish_subscribe(self._node, self.instance, "command", p.CommandMessage)
             self._commands = service.publisher_builder().create()
-        self._commands.send_copy(p.CommandMessage(kind=kind, a=float(a), b=float(b)))
+        self._commands.send_copy(p.CommandMessage(kind=kind, a=a, b=b))
         self._last_command_ns = time.monotonic_ns()
 
     def set_speed(self, speed_m_s):
-        self.command(p.SET_SPEED, speed_m_s)
+        self.command(p.SET_SPEED, number("speed_m_s", speed_m_s, 0))
 
     def lock(self):
         self.command(p.GIMBAL_LOCK)
@@ -304,12 +353,12 @@ class Rig:
     def release(self, rotor=None, rotor_rad_s=0.0):
         """Releases the clamp; ``rotor``: None (its mode unchanged), "passive" or "driven"."""
         kind = {None: p.GIMBAL_FREE, "passive": p.GIMBAL_FREE_PASSIVE, "driven": p.GIMBAL_FREE_DRIVEN}
-        if rotor not in kind:
-            raise RigSimError(f"rotor {rotor!r}: None, 'passive' or 'driven'")
-        self.command(kind[rotor], rotor_rad_s)
+        if not (rotor is None or isinstance(rotor, str)) or rotor not in kind:
+            raise RigSimError(f"rotor = {rotor!r}: None, 'passive' or 'driven'")
+        self.command(kind[rotor], number("rotor_rad_s", rotor_rad_s))
 
     def kick(self, y_m, psi_rad=0.0):
-        self.command(p.KICK, y_m, psi_rad)
+        self.command(p.KICK, number("y_m", y_m), number("psi_rad", psi_rad))
 
     def reset(self):
         self.command(p.RESET)
@@ -320,7 +369,13 @@ class Rig:
         """Sends the words ``rig-sim ctl`` takes (``"set speed 2.5"``, ``"fault laser stuck"``,
         ``"status"``) and returns the daemon's :class:`Answer` (``.ok``, ``.status``,
         ``.text``: what changed, at which tick)."""
+        self._open()
+        if not isinstance(words, str):
+            raise RigSimError(f"words = {words!r}: the request is a str, as `rig-sim ctl` takes it")
+        timeout = number("timeout", timeout, 0)
         data = words.encode("utf-8")
+        if not data.strip():
+            raise RigSimError("words = '': an empty request (try \"status\")")
         if len(data) > p.REQUEST_BYTES:
             raise RigSimError(f"ctl request of {len(data)} bytes: at most {p.REQUEST_BYTES}")
         if self._client is None:
@@ -347,7 +402,11 @@ class Rig:
     # -- lifetime ------------------------------------------------------------------------
 
     def close(self):
-        """Releases the ports (waiting so the last command is read first)."""
+        """Releases the ports and the iceoryx2 node (waiting so the last command is read
+        first). Using the Rig afterwards raises RigSimError; closing twice is harmless."""
+        if self._closed:
+            return
+        self._closed = True
         if self._commands is not None:
             left = PUBLISHER_LINGER_S - (time.monotonic_ns() - self._last_command_ns) / 1e9
             if left > 0:
@@ -358,6 +417,8 @@ class Rig:
             if getattr(self, port) is not None:
                 getattr(self, port).delete()
                 setattr(self, port, None)
+        # The node goes with its last reference (the binding has no delete for it).
+        self._node = None
 
     def __enter__(self):
         return self
