@@ -317,3 +317,37 @@ fn a_closed_standard_error_is_not_a_crash() {
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(report["ticks"], 500);
 }
+
+/// `--record DIR` never overwrites an earlier recording silently: a non-empty directory is
+/// refused at start (exit 1, naming it and --overwrite), and taken with --overwrite.
+#[test]
+fn a_recording_is_not_overwritten_without_overwrite() {
+    let dir = temp("record-twice");
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = |extra: &[&str]| {
+        lockstep(&instance("record-twice"), "0", "0.05", &["--record"])
+            .arg(&dir)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let first = run(&[]);
+    assert!(first.status.success(), "{}", stderr(&first));
+    let samples = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
+    assert_eq!(samples.lines().count(), 51);
+    let second = run(&[]);
+    assert_eq!(second.status.code(), Some(1), "{}", stderr(&second));
+    assert!(
+        stderr(&second).contains(
+            "the directory is not empty (an earlier recording?); choose another or add --overwrite"
+        ),
+        "{}",
+        stderr(&second)
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("samples.csv")).unwrap(),
+        samples
+    );
+    let third = run(&["--overwrite"]);
+    assert!(third.status.success(), "{}", stderr(&third));
+}

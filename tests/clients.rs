@@ -1,7 +1,9 @@
 //! The client kit's C header against the daemon's own layouts: a C11 program generated from
 //! `rig-sim ipc layout --json` asserts every struct's size and alignment and every field's
 //! offset, size and element type (`_Generic`) against clients/c/rig_sim.h, and checks the
-//! type-name strings; `cc -std=c11 -Wall -Werror` compiles it and the program runs.
+//! type-name strings; `cc -std=c11 -Wall -Werror` compiles it and the program runs. And
+//! librigsim (clients/c/librigsim, declared in clients/c/rigsim.h) linked into a C program
+//! that reads, commands and asks a real daemon.
 
 mod common;
 
@@ -164,4 +166,130 @@ fn the_layout_table_names_every_payload() {
         assert!(text.contains(type_name), "{type_name} missing:\n{text}");
     }
     assert!(text.contains("rig-sim/<instance>/stats"));
+}
+
+/// The directory of the build's binaries and libraries (target/release), from this test's
+/// own path (target/release/deps/clients-...).
+fn build_dir() -> std::path::PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    exe.parent().unwrap().parent().unwrap().to_path_buf()
+}
+
+/// clients/c/examples/receive.c, compiled with `cc` against librigsim (the shared library,
+/// as a DAQ program links it) and run against a real daemon: 3000 samples read in batches
+/// with no gap, the control service's status answered, a speed command applied (a sample
+/// shows the setpoint), statistics read, a refused request answered as refused.
+#[test]
+fn a_c_program_receives_and_commands_through_librigsim() {
+    let lib = build_dir().join("librigsim.so");
+    assert!(
+        lib.exists(),
+        "{} is missing: `cargo build --release -p librigsim` (tests/run.sh does)",
+        lib.display()
+    );
+    let dir = common::temp("c-program");
+    std::fs::create_dir_all(&dir).unwrap();
+    let exe = dir.join("receive");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let cc = Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()))
+        .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic", "-I"])
+        .arg(root.join("clients/c"))
+        .arg(root.join("clients/c/examples/receive.c"))
+        .arg("-L")
+        .arg(build_dir())
+        .arg("-lrigsim")
+        .arg(format!("-Wl,-rpath,{}", build_dir().display()))
+        .arg("-o")
+        .arg(&exe)
+        .output()
+        .expect("a C compiler (cc) is installed");
+    assert!(
+        cc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
+    let instance = common::instance("c-program");
+    // The program starts first: rigsim_open waits (up to 30 s) for the daemon to come up.
+    let program = Command::new(&exe)
+        .args([&instance, "3000", "1.25"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut daemon = common::lockstep(&instance, "1", "30", &[])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rest = common::until_ready(&mut daemon);
+    let out = program.wait_with_output().unwrap();
+    let _ = daemon.kill();
+    let _ = daemon.wait();
+    let _ = rest.join();
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let get = |key: &str| -> u64 {
+        text.lines()
+            .find_map(|l| l.strip_prefix(&format!("{key} ")))
+            .unwrap_or_else(|| panic!("no {key} in\n{text}"))
+            .parse()
+            .unwrap()
+    };
+    assert_eq!(get("layout_version"), 1);
+    assert_eq!(get("received"), 3000);
+    assert_eq!(get("gaps"), 0);
+    assert_eq!(get("last") - get("first"), 2999);
+    assert_eq!(get("ctl_status"), 0);
+    assert_eq!(get("setpoint_seen"), 1);
+    assert!(get("stats_commands_applied") >= 1, "{text}");
+    assert_ne!(get("rejected_status"), 0);
+}
+
+/// Without a daemon, opening waits its timeout and then names the instance.
+#[test]
+fn librigsim_without_a_daemon_is_a_clear_error() {
+    let lib = build_dir().join("librigsim.so");
+    assert!(lib.exists(), "{} is missing", lib.display());
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = common::temp("c-nodaemon");
+    std::fs::create_dir_all(&dir).unwrap();
+    let source = dir.join("open.c");
+    std::fs::write(
+        &source,
+        "#include <stdio.h>\n#include \"rigsim.h\"\nint main(void) {\n    RigSimHandle *h = NULL;\n    int s = rigsim_open(\"nobody-here-c\", 0.2, &h);\n    printf(\"%s %s\\n\", rigsim_status_name(s), rigsim_last_error());\n    int a = rigsim_open(\"a b\", 0.2, &h);\n    printf(\"%s %s\\n\", rigsim_status_name(a), rigsim_last_error());\n    rigsim_close(NULL);\n    return 0;\n}\n",
+    )
+    .unwrap();
+    let exe = dir.join("open");
+    let cc = Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()))
+        .args(["-std=c11", "-Wall", "-Werror", "-I"])
+        .arg(root.join("clients/c"))
+        .arg(&source)
+        .arg("-L")
+        .arg(build_dir())
+        .arg("-lrigsim")
+        .arg(format!("-Wl,-rpath,{}", build_dir().display()))
+        .arg("-o")
+        .arg(&exe)
+        .output()
+        .unwrap();
+    assert!(
+        cc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
+    let out = Command::new(&exe).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains(
+            "RIGSIM_E_NO_DAEMON no rig-sim daemon with instance `nobody-here-c` is running"
+        ),
+        "{text}"
+    );
+    assert!(
+        text.contains("RIGSIM_E_ARGUMENT invalid instance name \"a b\""),
+        "{text}"
+    );
 }

@@ -102,18 +102,40 @@ fn commands_over_iceoryx2_change_the_plant_and_bad_ones_are_counted() {
         .spawn()
         .unwrap();
     let _rest = until_ready(&mut daemon);
-    for args in [
-        &["speed", "2.5"][..],
-        &["kick", "0.002", "0.001"],
-        &["speed", "99"],
-        &["driven", "1e6"],
+    // Each send learns what became of its command: applied (exit 0) or rejected (exit 1).
+    for (args, applied) in [
+        (&["speed", "2.5"][..], true),
+        (&["kick", "0.002", "0.001"], true),
+        (&["speed", "99"], false),
+        (&["driven", "1e6"], false),
     ] {
         let out = output(
             RIG_PROBE,
             &[&["send", "--instance", &inst][..], args].concat(),
         );
-        assert!(out.status.success(), "{}", stderr(&out));
+        let text = stderr(&out);
+        if applied {
+            assert!(out.status.success(), "{args:?}: {text}");
+            assert!(text.contains(": applied by tick"), "{args:?}: {text}");
+        } else {
+            assert_eq!(out.status.code(), Some(1), "{args:?}: {text}");
+            assert!(
+                text.contains("REJECTED by the daemon at tick"),
+                "{args:?}: {text}"
+            );
+        }
     }
+    // No daemon of that instance: nothing is sent, and it says so.
+    let out = output(
+        RIG_PROBE,
+        &["send", "--instance", &instance("nobody"), "speed", "2"],
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("no rig-sim daemon with instance"),
+        "{}",
+        stderr(&out)
+    );
     assert!(daemon.wait().unwrap().success());
     let (code, probe_err) = finish(probe_child, err);
     assert_eq!(code, 0, "{probe_err}");

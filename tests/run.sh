@@ -34,8 +34,9 @@ if [ ${#need[@]} -gt 0 ]; then
     fi
 fi
 
-step "build (release, once; every suite reuses these binaries)"
+step "build (release, once; every suite reuses these binaries and librigsim)"
 cargo test --release --no-run --locked
+cargo build --release --locked -p librigsim
 
 step "cargo test"
 cargo test --release --locked

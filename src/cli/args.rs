@@ -498,9 +498,14 @@ pub struct RunArgs {
     #[arg(long, value_name = "FILE")]
     pub scenario: Option<PathBuf>,
     /// Record every CAN frame sent and received (DIR/can.log, candump format) and every
-    /// state sample (DIR/samples.csv).
+    /// state sample (DIR/samples.csv). An existing directory that is not empty is refused
+    /// (an earlier recording) unless --overwrite is given.
     #[arg(long, value_name = "DIR")]
     pub record: Option<PathBuf>,
+    /// Let --record write into a directory that already holds files (replacing can.log and
+    /// samples.csv).
+    #[arg(long, requires = "record")]
+    pub overwrite: bool,
 }
 
 /// Options of the limit-cycle commands.

@@ -118,6 +118,15 @@ fn options(args: &RunArgs) -> anyhow::Result<RunOptions> {
         .instance
         .clone()
         .unwrap_or_else(|| config.iceoryx2.instance.clone());
+    if let Some(dir) = &args.record
+        && !args.overwrite
+        && std::fs::read_dir(dir).is_ok_and(|mut entries| entries.next().is_some())
+    {
+        anyhow::bail!(
+            "--record {}: the directory is not empty (an earlier recording?); choose another or add --overwrite",
+            dir.display()
+        );
+    }
     Ok(RunOptions {
         config,
         model,

@@ -68,6 +68,7 @@ pub fn describe(request: &Request, reply: &Reply, rate_hz: f64) -> String {
     }
     let action = match request {
         Request::Status => return status(a, rate_hz),
+        Request::Counters => return counters(a),
         Request::Act(action) => action,
     };
     match *action {
@@ -121,6 +122,22 @@ pub fn describe(request: &Request, reply: &Reply, rate_hz: f64) -> String {
             )
         }
     }
+}
+
+/// `rig-sim ctl INSTANCE counters`: one line of `name=value` words, for programs that must
+/// learn whether a command they sent was taken (docs/clients.md): the tick, the commands the
+/// loop applied, those it rejected (CAN, iceoryx2: out of range or malformed) and those the
+/// rig refused (the plant guard).
+pub fn counters(s: &Snapshot) -> String {
+    let c = &s.counters;
+    format!(
+        "tick={} applied={} rejected-can={} rejected-ipc={} refused={}",
+        s.tick,
+        c.commands_applied,
+        c.rejected_can(),
+        c.commands_rejected_ipc,
+        c.commands_refused
+    )
 }
 
 /// `rig-sim ctl INSTANCE status`.

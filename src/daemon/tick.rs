@@ -328,7 +328,7 @@ impl<'a> TickLoop<'a> {
             };
             let before = self.snapshot();
             let outcome = match request {
-                Request::Status => Ok(()),
+                Request::Status | Request::Counters => Ok(()),
                 Request::Act(a) => {
                     self.player.counts.ctl_actions += 1;
                     self.player.act(&a, self.counters.ticks, &mut self.rig)

@@ -17,12 +17,14 @@ use crate::rig::Rotor;
 pub enum Request {
     Act(Action),
     Status,
+    /// The command counters on one line, for programs (`rig-probe send`, the kit).
+    Counters,
 }
 
 pub const USAGE: &str = "set speed V | set ramp V RATE | set gimbal locked|free | \
 set rotor passive | set rotor driven RAD_S | set conicity X | kick Y_M [PSI_RAD] | reset | \
 excite RMS_M_S2 [BANDWIDTH_HZ] [seed N] | excite off | \
-fault TARGET KIND [PARAMETER] [for S] | clear [TARGET] | status";
+fault TARGET KIND [PARAMETER] [for S] | clear [TARGET] | status | counters";
 
 fn number(word: Option<&&str>, what: &str) -> Result<f64, String> {
     let w = word.ok_or_else(|| format!("missing {what}"))?;
@@ -56,6 +58,7 @@ pub fn parse(words: &[&str], limits: &Limits, fault_id: u32) -> Result<Request, 
     };
     match words {
         ["status", ..] => extra(1).map(|()| Request::Status),
+        ["counters", ..] => extra(1).map(|()| Request::Counters),
         ["reset", ..] => extra(1).and_then(|()| act(Action::Reset)),
         ["set", "speed", rest @ ..] => {
             let v = value(rest.first(), "speed", |x| {

@@ -112,8 +112,15 @@ pub fn run(a: &SendArgs) -> anyhow::Result<u8> {
             }
         }
         None => {
+            use rig_sim::ctl::client::{Counters, Taken, taken};
+            let wait = std::time::Duration::from_secs(5);
             let node = ipc::node(&format!("rig-probe-{}", std::process::id()))?;
-            let publisher = ipc::command_publisher(&node, &a.instance)?;
+            // Open, never create: with no daemon there is nobody to send to.
+            let publisher = ipc::open_service::<CommandMessage>(&node, &a.instance, "command")?
+                .publisher_builder()
+                .create()
+                .map_err(|e| anyhow::anyhow!("iceoryx2 command publisher: {e:?}"))?;
+            let before = Counters::of(&a.instance, wait)?;
             // Connect to the daemon's subscriber before sending, and stay until it has read the
             // command: iceoryx2 takes back what a publisher sent when the publisher goes away.
             publisher
@@ -122,11 +129,27 @@ pub fn run(a: &SendArgs) -> anyhow::Result<u8> {
             publisher
                 .send_copy(CommandMessage::from_command(&c))
                 .map_err(|e| anyhow::anyhow!("sending the command: {e:?}"))?;
-            eprintln!(
-                "rig-probe: sent {c:?} on {}",
-                ipc::service_name(&a.instance, "command")
-            );
+            let service = ipc::service_name(&a.instance, "command");
+            let verdict = taken(&a.instance, before, wait);
             std::thread::sleep(std::time::Duration::from_millis(a.linger_ms));
+            match verdict? {
+                Taken::Applied { tick } => {
+                    eprintln!("rig-probe: sent {c:?} on {service}: applied by tick {tick}");
+                }
+                Taken::Rejected { tick } => {
+                    eprintln!(
+                        "rig-probe: sent {c:?} on {service}: REJECTED by the daemon at tick {tick} (out of the command's range; see `rig-sim ctl {} status`)",
+                        a.instance
+                    );
+                    return Ok(1);
+                }
+                Taken::Refused { tick } => {
+                    eprintln!(
+                        "rig-probe: sent {c:?} on {service}: REFUSED by the rig at tick {tick} (a kick beyond a stop, or the plant guard has tripped)",
+                    );
+                    return Ok(1);
+                }
+            }
         }
     }
     Ok(0)

@@ -260,6 +260,8 @@ class CanRig:
         if not isinstance(rotor, str) or rotor not in modes:
             raise RigSimError(f"rotor = {rotor!r}: 'passive' or 'driven'")
         mode = modes[rotor]
+        if locked not in (True, False, 0, 1) or isinstance(locked, str):
+            raise RigSimError(f"locked = {locked!r}: True or False")
         return self.send("GIMBAL_CMD", clamp=int(bool(locked)), rotor_mode=mode,
                          rotor_speed=number("rotor_rad_s", rotor_rad_s))
 

@@ -2,6 +2,8 @@
 
 import ctypes
 import math
+import numbers
+import operator
 import os
 import re
 import time
@@ -32,9 +34,23 @@ def check_instance(instance):
     return instance
 
 
+def whole(name, value, minimum):
+    """A whole number (an int, a numpy integer; not a bool) of at least ``minimum``."""
+    try:
+        if isinstance(value, (bool, np.bool_)):
+            raise TypeError
+        n = operator.index(value)
+    except TypeError:
+        raise RigSimError(f"{name} = {value!r}: a whole number is needed") from None
+    if n < minimum:
+        raise RigSimError(f"{name} = {value!r}: must be at least {minimum}")
+    return n
+
+
 def number(name, value, minimum=None):
-    """A finite number (a bool is not one), else RigSimError naming the argument."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    """A finite number (an int, a float, a numpy scalar; a bool is not one), else
+    RigSimError naming the argument."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
         raise RigSimError(f"{name} = {value!r}: a number is needed")
     x = float(value)
     if not math.isfinite(x):
@@ -208,8 +224,8 @@ class Rig:
 
     def __init__(self, instance="default", buffer=None):
         self.instance = check_instance(instance)
-        if buffer is not None and (isinstance(buffer, bool) or not isinstance(buffer, int) or buffer < 1):
-            raise RigSimError(f"buffer = {buffer!r}: a whole number of samples, at least 1")
+        if buffer is not None:
+            buffer = whole("buffer", buffer, 1)
         self._closed = False
         self._node = _node()
         state = open_publish_subscribe(self._node, instance, "state", p.StateSample)
@@ -253,10 +269,14 @@ class Rig:
         """Samples as they arrive: dicts with every field of StateSample (or the ctypes
         structs with ``as_dict=False``). Ends after ``count`` samples, or when none came for
         ``timeout`` seconds (the daemon stopped)."""
+        # Checked now, not at the first next(): a generator would defer the error.
         self._open()
-        if count is not None and (isinstance(count, bool) or not isinstance(count, int) or count < 0):
-            raise RigSimError(f"count = {count!r}: a whole number of samples, or None")
+        if count is not None:
+            count = whole("count", count, 0)
         timeout = number("timeout", timeout, 0)
+        return self._samples(timeout, count, as_dict)
+
+    def _samples(self, timeout, count, as_dict):
         taken = 0
         idle_since = time.monotonic()
         while count is None or taken < count:
@@ -274,10 +294,8 @@ class Rig:
         """Every sample now waiting (at most ``max_samples``), as one numpy structured array
         of :data:`payloads.SAMPLE_DTYPE` (fields as in StateSample; ``state`` is (n, 6))."""
         self._open()
-        if max_samples is not None and (
-            isinstance(max_samples, bool) or not isinstance(max_samples, int) or max_samples < 1
-        ):
-            raise RigSimError(f"max_samples = {max_samples!r}: a whole number, at least 1, or None")
+        if max_samples is not None:
+            max_samples = whole("max_samples", max_samples, 1)
         size = ctypes.sizeof(p.StateSample)
         limit = self.buffer if max_samples is None else max_samples
         if len(self._raw) < limit * size:
@@ -331,37 +349,76 @@ class Rig:
 
     # -- commands ------------------------------------------------------------------------
 
-    def command(self, kind, a=0.0, b=0.0):
+    def counters(self, timeout=5.0):
+        """The daemon's command counters (``rig-sim ctl INSTANCE counters``): a dict of
+        ``tick``, ``applied``, ``rejected-can``, ``rejected-ipc``, ``refused``."""
+        answer = self.ctl("counters", timeout=timeout)
+        try:
+            return {k: int(v) for k, v in (w.split("=") for w in answer.text.split())}
+        except ValueError:
+            raise RigSimError(f"the daemon's counters answer is not understood: {answer.text!r}") from None
+
+    def _taken(self, before, what, timeout):
+        """Waits until the counters move past ``before``; the tick it was applied at, or
+        RigSimError when the daemon rejected it or the rig refused it."""
+        deadline = time.monotonic() + timeout
+        while True:
+            now = self.counters(timeout=timeout)
+            if now["rejected-ipc"] > before["rejected-ipc"]:
+                raise RigSimError(f"{what}: rejected by the daemon at tick {now['tick']} "
+                                  "(outside the command's range)")
+            if now["refused"] > before["refused"]:
+                raise RigSimError(f"{what}: refused by the rig at tick {now['tick']} "
+                                  "(a kick beyond a stop, or the plant guard has tripped)")
+            if now["applied"] > before["applied"]:
+                return now["tick"]
+            if time.monotonic() > deadline:
+                raise RigSimError(f"{what}: the daemon did not take it within {timeout} s")
+            time.sleep(0.0005)
+
+    def command(self, kind, a=0.0, b=0.0, confirm=False, timeout=5.0):
         """Sends one command message (``payloads.SET_SPEED`` ... ``GIMBAL_FREE``); the loop
-        applies it at its next tick, or rejects and counts it."""
+        applies it at its next tick, or rejects and counts it. With ``confirm``, waits until
+        the daemon has taken it and returns the tick it was applied at, or raises
+        RigSimError when it was rejected or refused (learned from the control service's
+        counters: another sender's commands in the same ticks would be counted too)."""
         self._open()
+        if isinstance(kind, bool) or not isinstance(kind, int):
+            raise RigSimError(f"command kind {kind!r}: not one of {sorted(p.COMMAND_KINDS)}")
         if kind not in p.COMMAND_KINDS:
             raise RigSimError(f"command kind {kind!r}: not one of {sorted(p.COMMAND_KINDS)}")
         a, b = number("a", a), number("b", b)
+        before = self.counters(timeout=timeout) if confirm else None
         if self._commands is None:
             service = open_publish_subscribe(self._node, self.instance, "command", p.CommandMessage)
             self._commands = service.publisher_builder().create()
         self._commands.send_copy(p.CommandMessage(kind=kind, a=a, b=b))
         self._last_command_ns = time.monotonic_ns()
+        if confirm:
+            return self._taken(before, f"command {kind} ({a}, {b})", timeout)
+        return None
+
+    # The helpers confirm: each returns the tick its command was applied at, or raises.
 
     def set_speed(self, speed_m_s):
-        self.command(p.SET_SPEED, number("speed_m_s", speed_m_s, 0))
+        v = number("speed_m_s", speed_m_s, 0)
+        return self.command(p.SET_SPEED, v, confirm=True)
 
     def lock(self):
-        self.command(p.GIMBAL_LOCK)
+        return self.command(p.GIMBAL_LOCK, confirm=True)
 
     def release(self, rotor=None, rotor_rad_s=0.0):
         """Releases the clamp; ``rotor``: None (its mode unchanged), "passive" or "driven"."""
         kind = {None: p.GIMBAL_FREE, "passive": p.GIMBAL_FREE_PASSIVE, "driven": p.GIMBAL_FREE_DRIVEN}
         if not (rotor is None or isinstance(rotor, str)) or rotor not in kind:
             raise RigSimError(f"rotor = {rotor!r}: None, 'passive' or 'driven'")
-        self.command(kind[rotor], number("rotor_rad_s", rotor_rad_s))
+        return self.command(kind[rotor], number("rotor_rad_s", rotor_rad_s), confirm=True)
 
     def kick(self, y_m, psi_rad=0.0):
-        self.command(p.KICK, number("y_m", y_m), number("psi_rad", psi_rad))
+        return self.command(p.KICK, number("y_m", y_m), number("psi_rad", psi_rad), confirm=True)
 
     def reset(self):
-        self.command(p.RESET)
+        return self.command(p.RESET, confirm=True)
 
     # -- control -------------------------------------------------------------------------
 

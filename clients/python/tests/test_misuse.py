@@ -7,6 +7,7 @@ import math
 
 import can
 import cantools
+import numpy as np
 import iceoryx2 as iox2
 import pytest
 
@@ -61,7 +62,9 @@ def test_bad_arguments_are_refused_before_anything_is_sent(daemon):
         (lambda: rig.ctl("status", timeout=math.nan), "timeout = nan"),
         (lambda: rig.stats(timeout="1"), "timeout = '1'"),
         (lambda: rig.batch(max_samples=0), "max_samples = 0"),
-        (lambda: next(rig.samples(count=-1)), "count = -1"),
+        (lambda: rig.samples(count=-1), "count = -1"),
+        (lambda: rig.batch(max_samples=2.5), "max_samples = 2.5: a whole number"),
+        (lambda: rig.command(True), "command kind True"),
     ]
     for call, message in cases:
         with pytest.raises(rigsim.RigSimError, match=message.replace("(", r"\(").replace(")", r"\)")):
@@ -73,6 +76,15 @@ def test_bad_arguments_are_refused_before_anything_is_sent(daemon):
     rig.command(p.SET_SPEED, 1e6)
     after = stats_after(rig, before["ticks"])
     assert after["commands_rejected_ipc"] == 1, after
+    # The helpers learn what became of their command: no silent success.
+    with pytest.raises(rigsim.RigSimError, match="rejected by the daemon at tick"):
+        rig.set_speed(99)
+    tick = rig.set_speed(np.float64(0.5))
+    assert isinstance(tick, int) and tick > after["ticks"]
+    assert rig.latest()["roller_setpoint_m_s"] == 0.5
+    with pytest.raises(rigsim.RigSimError, match="refused by the rig at tick"):
+        rig.kick(0.05)  # beyond the 4 mm lateral stop
+    assert isinstance(rig.lock(), int)
     rig.close()
     d.finish()
 

@@ -1,0 +1,594 @@
+//! librigsim: a running rig-sim daemon's iceoryx2 services behind a C ABI, for C and C++
+//! programs and for what calls C libraries (MATLAB's `loadlibrary`, LabVIEW's Call Library
+//! Function Node, Python's ctypes). Declared in `clients/c/rigsim.h`; the payloads are those
+//! of `clients/c/rig_sim.h` (checked against `rig-sim ipc layout`).
+//!
+//! Every function returns a status: [`RIGSIM_OK`] (0), [`RIGSIM_NONE`] (1: nothing waiting)
+//! or a negative error whose text `rigsim_last_error()` gives (per thread). A handle is used
+//! by one thread at a time; different handles may be used by different threads at once.
+//! Nothing here panics across the boundary: a panic becomes [`RIGSIM_E_INTERNAL`].
+
+use iceoryx2::port::client::Client;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use rig_sim::ctl::control_service;
+use rig_sim::ctl::payload::{ControlRequest, ControlResponse, REQUEST_BYTES};
+use rig_sim::ipc::stats::StatsMessage;
+use rig_sim::ipc::{
+    self as rig_ipc, CommandMessage, CommandPublisher, StateSample, StateSubscriber,
+};
+use std::cell::RefCell;
+use std::ffi::{CStr, CString, c_char, c_int};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::time::{Duration, Instant};
+
+pub const RIGSIM_OK: c_int = 0;
+pub const RIGSIM_NONE: c_int = 1;
+pub const RIGSIM_E_ARGUMENT: c_int = -1;
+pub const RIGSIM_E_NO_DAEMON: c_int = -2;
+pub const RIGSIM_E_TIMEOUT: c_int = -3;
+pub const RIGSIM_E_IPC: c_int = -4;
+pub const RIGSIM_E_CLOSED: c_int = -5;
+pub const RIGSIM_E_INTERNAL: c_int = -6;
+
+thread_local! {
+    static LAST_ERROR: RefCell<CString> = RefCell::new(CString::default());
+}
+
+fn fail(code: c_int, text: impl Into<String>) -> c_int {
+    let text = text.into().replace('\0', " ");
+    LAST_ERROR.with(|e| *e.borrow_mut() = CString::new(text).unwrap_or_default());
+    code
+}
+
+/// Runs `f`, turning a panic into [`RIGSIM_E_INTERNAL`].
+fn guard(f: impl FnOnce() -> c_int) -> c_int {
+    catch_unwind(AssertUnwindSafe(f)).unwrap_or_else(|_| {
+        fail(
+            RIGSIM_E_INTERNAL,
+            "librigsim: internal error (a panic, caught)",
+        )
+    })
+}
+
+fn seconds(name: &str, s: f64) -> Result<Duration, c_int> {
+    if s.is_finite() && (0.0..=86_400.0).contains(&s) {
+        Ok(Duration::from_secs_f64(s))
+    } else {
+        Err(fail(
+            RIGSIM_E_ARGUMENT,
+            format!("{name} = {s}: seconds in [0, 86400]"),
+        ))
+    }
+}
+
+type ControlClient = Client<ipc::Service, ControlRequest, (), ControlResponse, ()>;
+type StatsSubscriber = Subscriber<ipc::Service, StatsMessage, ()>;
+
+/// An open instance: its node and the ports opened so far (state at once, the rest on first
+/// use).
+pub struct RigSimHandle {
+    instance: String,
+    state: Option<StateSubscriber>,
+    stats: Option<StatsSubscriber>,
+    commands: Option<CommandPublisher>,
+    client: Option<ControlClient>,
+    last_command: Option<Instant>,
+    last_sequence: Option<u64>,
+    received: u64,
+    gaps: u64,
+    // Dropped last (after the ports).
+    node: Node<ipc::Service>,
+}
+
+fn is_missing(e: &anyhow::Error) -> bool {
+    e.to_string().contains("no rig-sim daemon")
+}
+
+impl RigSimHandle {
+    fn open(instance: &str, timeout: Duration) -> Result<Self, c_int> {
+        let node = rig_ipc::node(&format!(
+            "rig-probe-c-{}-{}",
+            std::process::id(),
+            rig_sim::os::clock::monotonic_ns() % 1_000_000
+        ))
+        .map_err(|e| fail(RIGSIM_E_IPC, format!("{e:#}")))?;
+        let started = Instant::now();
+        let service = loop {
+            match rig_ipc::open_service::<StateSample>(&node, instance, "state") {
+                Ok(s) => break s,
+                Err(e) if is_missing(&e) && started.elapsed() < timeout => {
+                    std::thread::sleep(Duration::from_millis(10));
+                }
+                Err(e) if is_missing(&e) => {
+                    return Err(fail(
+                        RIGSIM_E_NO_DAEMON,
+                        format!("{e:#} (waited {:.1} s)", timeout.as_secs_f64()),
+                    ));
+                }
+                Err(e) => return Err(fail(RIGSIM_E_IPC, format!("{e:#}"))),
+            }
+        };
+        let buffer = service.static_config().subscriber_max_buffer_size();
+        let state = service
+            .subscriber_builder()
+            .buffer_size(buffer)
+            .create()
+            .map_err(|e| fail(RIGSIM_E_IPC, format!("iceoryx2 state subscriber: {e:?}")))?;
+        Ok(Self {
+            instance: instance.to_owned(),
+            state: Some(state),
+            stats: None,
+            commands: None,
+            client: None,
+            last_command: None,
+            last_sequence: None,
+            received: 0,
+            gaps: 0,
+            node,
+        })
+    }
+
+    fn count(&mut self, sequence: u64) {
+        if let Some(last) = self.last_sequence
+            && sequence > last + 1
+        {
+            self.gaps += sequence - last - 1;
+        }
+        self.last_sequence = Some(sequence);
+        self.received += 1;
+    }
+
+    fn receive(&mut self) -> Result<Option<StateSample>, c_int> {
+        let state = self
+            .state
+            .as_ref()
+            .ok_or_else(|| fail(RIGSIM_E_CLOSED, "the handle is closed"))?;
+        match state.receive() {
+            Ok(Some(s)) => {
+                let copy = *s.payload();
+                drop(s);
+                self.count(copy.sequence);
+                Ok(Some(copy))
+            }
+            Ok(None) => Ok(None),
+            Err(e) => Err(fail(RIGSIM_E_IPC, format!("iceoryx2 receive: {e:?}"))),
+        }
+    }
+
+    fn open_port<T>(
+        &self,
+        what: &str,
+    ) -> Result<
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+        c_int,
+    >
+    where
+        T: ZeroCopySend + std::fmt::Debug + 'static,
+    {
+        rig_ipc::open_service::<T>(&self.node, &self.instance, what).map_err(|e| {
+            let code = if is_missing(&e) {
+                RIGSIM_E_NO_DAEMON
+            } else {
+                RIGSIM_E_IPC
+            };
+            fail(code, format!("{e:#}"))
+        })
+    }
+}
+
+/// A handle's `&mut` from the caller's pointer.
+fn handle<'a>(h: *mut RigSimHandle) -> Result<&'a mut RigSimHandle, c_int> {
+    // SAFETY: the caller passes a pointer rigsim_open returned and has not closed (the
+    // header's contract); null is checked.
+    unsafe { h.as_mut() }.ok_or_else(|| fail(RIGSIM_E_ARGUMENT, "the handle is NULL"))
+}
+
+fn run(f: impl FnOnce() -> Result<c_int, c_int>) -> c_int {
+    guard(|| f().unwrap_or_else(|code| code))
+}
+
+/// Opens `instance`'s services, waiting up to `timeout_s` for its daemon to start.
+///
+/// # Safety
+/// `instance` is a NUL-terminated string; `out` points to writable storage for a pointer.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rigsim_open(
+    instance: *const c_char,
+    timeout_s: f64,
+    out: *mut *mut RigSimHandle,
+) -> c_int {
+    run(|| {
+        if instance.is_null() || out.is_null() {
+            return Err(fail(RIGSIM_E_ARGUMENT, "instance and out must not be NULL"));
+        }
+        // SAFETY: non-null, NUL-terminated by the contract.
+        let name = unsafe { CStr::from_ptr(instance) }
+            .to_str()
+            .map_err(|_| fail(RIGSIM_E_ARGUMENT, "the instance name is not UTF-8"))?;
+        let ok = !name.is_empty()
+            && name.len() <= 64
+            && name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+        if !ok {
+            return Err(fail(
+                RIGSIM_E_ARGUMENT,
+                format!("invalid instance name {name:?}: 1 to 64 letters, digits, '-' or '_'"),
+            ));
+        }
+        let timeout = seconds("timeout_s", timeout_s)?;
+        let h = RigSimHandle::open(name, timeout)?;
+        // SAFETY: checked non-null above.
+        unsafe { *out = Box::into_raw(Box::new(h)) };
+        Ok(RIGSIM_OK)
+    })
+}
+
+/// The next sample into `*out`: RIGSIM_OK, or RIGSIM_NONE when none is waiting.
+///
+/// # Safety
+/// `h` is an open handle; `out` points to a writable `RigSimStateSample`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rigsim_receive(h: *mut RigSimHandle, out: *mut StateSample) -> c_int {
+    run(|| {
+        let h = handle(h)?;
+        if out.is_null() {
+            return Err(fail(RIGSIM_E_ARGUMENT, "out must not be NULL"));
+        }
+        match h.receive()? {
+            Some(s) => {
+                // SAFETY: non-null and writable by the contract.
+                unsafe { out.write(s) };
+                Ok(RIGSIM_OK)
+            }
+            None => Ok(RIGSIM_NONE),
+        }
+    })
+}
+
+/// Every sample waiting, at most `capacity`, into the caller's array `out`; `*n` is how many.
+///
+/// # Safety
+/// `h` is an open handle; `out` points to `capacity` writable samples; `n` is writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rigsim_receive_batch(
+    h: *mut RigSimHandle,
+    out: *mut StateSample,
+    capacity: usize,
+    n: *mut usize,
+) -> c_int {
+    run(|| {
+        let h = handle(h)?;
+        if n.is_null() || (out.is_null() && capacity > 0) {
+            return Err(fail(RIGSIM_E_ARGUMENT, "out and n must not be NULL"));
+        }
+        let mut taken = 0;
+        while taken < capacity {
+            match h.receive()? {
+                // SAFETY: taken < capacity, within the caller's array.
+                Some(s) => unsafe { out.add(taken).write(s) },
+                None => break,
+            }
+            taken += 1;
+        }
+        // SAFETY: non-null by the check above.
+        unsafe { n.write(taken) };
+        Ok(if taken == 0 { RIGSIM_NONE } else { RIGSIM_OK })
+    })
+}
+
+/// The newest sample (everything waiting is read), waiting up to `timeout_s` for one.
+///
+/// # Safety
+/// As [`rigsim_receive`].
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rigsim_latest(
+    h: *mut RigSimHandle,
+    out: *mut StateSample,
+    timeout_s: f64,
+) -> c_int {
+    run(|| {
+        let h = handle(h)?;
+        if out.is_null() {
+            return Err(fail(RIGSIM_E_ARGUMENT, "out must not be NULL"));
+        }
+        let timeout = seconds("timeout_s", timeout_s)?;
+        let started = Instant::now();
+        let mut newest = None;
+        loop {
+            match h.receive()? {
+                Some(s) => newest = Some(s),
+                None if newest.is_some() => break,
+                None if started.elapsed() >= timeout => {
+                    return Err(fail(
+                        RIGSIM_E_TIMEOUT,
+                        format!("no sample within {timeout_s} s"),
+                    ));
+                }
+                None => std::thread::sleep(Duration::from_micros(200)),
+            }
+        }
+        // SAFETY: non-null and writable by the contract.
+        unsafe { out.write(newest.expect("set above")) };
+        Ok(RIGSIM_OK)
+    })
+}
+
+/// The daemon's newest statistics message (one a second), waiting up to `timeout_s`.
+///
+/// # Safety
+/// `h` is an open handle; `out` points to a writable `RigSimStatsMessage`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rigsim_stats(
+    h: *mut RigSimHandle,
+    out: *mut StatsMessage,
+    timeout_s: f64,
+) -> c_int {
+    run(|| {
+        let h = handle(h)?;
+        if out.is_null() {
+            return Err(fail(RIGSIM_E_ARGUMENT, "out must not be NULL"));
+        }
+        let timeout = seconds("timeout_s", timeout_s)?;
+        if h.state.is_none() {
+            return Err(fail(RIGSIM_E_CLOSED, "the handle is closed"));
+        }
+        if h.stats.is_none() {
+            let s = h
+                .open_port::<StatsMessage>("stats")?
+                .subscriber_builder()
+                .create()
+                .map_err(|e| fail(RIGSIM_E_IPC, format!("iceoryx2 stats subscriber: {e:?}")))?;
+            h.stats = Some(s);
+        }
+        let stats = h.stats.as_ref().expect("set above");
+        let started = Instant::now();
+        let mut newest = None;
+        loop {
+            match stats.receive() {
+                Ok(Some(m)) => newest = Some(*m.payload()),
+                Ok(None) if newest.is_some() => break,
+                Ok(None) if started.elapsed() >= timeout => {
+                    return Err(fail(
+                        RIGSIM_E_TIMEOUT,
+                        format!("no statistics within {timeout_s} s"),
+                    ));
+                }
+                Ok(None) => std::thread::sleep(Duration::from_millis(5)),
+                Err(e) => return Err(fail(RIGSIM_E_IPC, format!("iceoryx2 receive: {e:?}"))),
+            }
+        }
+        // SAFETY: non-null and writable by the contract.
+        unsafe { out.write(newest.expect("set above")) };
+        Ok(RIGSIM_OK)
+    })
+}
+
+/// Sends one command message (`RIG_SIM_CMD_*`, with its `a` and `b`); the loop applies it at
+/// its next tick or rejects and counts it (`commands_rejected_ipc` in the statistics; the
+/// control service's `set ...` words answer whether it was applied).
+///
+/// # Safety
+/// `h` is an open handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rigsim_command(h: *mut RigSimHandle, kind: u32, a: f64, b: f64) -> c_int {
+    run(|| {
+        let h = handle(h)?;
+        if !(1..=7).contains(&kind) {
+            return Err(fail(
+                RIGSIM_E_ARGUMENT,
+                format!("kind {kind}: one of RIG_SIM_CMD_* (1 to 7)"),
+            ));
+        }
+        if !a.is_finite() || !b.is_finite() {
+            return Err(fail(
+                RIGSIM_E_ARGUMENT,
+                format!("a = {a}, b = {b}: must be finite"),
+            ));
+        }
+        if h.state.is_none() {
+            return Err(fail(RIGSIM_E_CLOSED, "the handle is closed"));
+        }
+        if h.commands.is_none() {
+            let p = h
+                .open_port::<CommandMessage>("command")?
+                .publisher_builder()
+                .create()
+                .map_err(|e| fail(RIGSIM_E_IPC, format!("iceoryx2 command publisher: {e:?}")))?;
+            h.commands = Some(p);
+        }
+        let p = h.commands.as_ref().expect("set above");
+        // Connect to the daemon's subscriber first, so the message reaches it.
+        p.update_connections()
+            .map_err(|e| fail(RIGSIM_E_IPC, format!("iceoryx2 connections: {e:?}")))?;
+        p.send_copy(CommandMessage {
+            kind,
+            _reserved: 0,
+            a,
+            b,
+        })
+        .map_err(|e| fail(RIGSIM_E_IPC, format!("iceoryx2 send: {e:?}")))?;
+        h.last_command = Some(Instant::now());
+        Ok(RIGSIM_OK)
+    })
+}
+
+/// Sends the words `rig-sim ctl` takes and waits up to `timeout_s` for the daemon's answer:
+/// `*status` is RIG_SIM_CONTROL_DONE, _REFUSED or _BAD_REQUEST, `text` gets the answer
+/// (NUL-terminated, cut to `text_capacity`).
+///
+/// # Safety
+/// `h` is an open handle; `words` NUL-terminated; `status` writable; `text` has
+/// `text_capacity` writable bytes (or is NULL with 0).
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rigsim_ctl(
+    h: *mut RigSimHandle,
+    words: *const c_char,
+    timeout_s: f64,
+    status: *mut u32,
+    text: *mut c_char,
+    text_capacity: usize,
+) -> c_int {
+    run(|| {
+        let h = handle(h)?;
+        if words.is_null() || status.is_null() || (text.is_null() && text_capacity > 0) {
+            return Err(fail(RIGSIM_E_ARGUMENT, "words and status must not be NULL"));
+        }
+        // SAFETY: non-null, NUL-terminated by the contract.
+        let words = unsafe { CStr::from_ptr(words) }
+            .to_str()
+            .map_err(|_| fail(RIGSIM_E_ARGUMENT, "the words are not UTF-8"))?;
+        let request = ControlRequest::new(words).ok_or_else(|| {
+            fail(
+                RIGSIM_E_ARGUMENT,
+                format!(
+                    "the request is {} bytes; at most {REQUEST_BYTES}",
+                    words.len()
+                ),
+            )
+        })?;
+        let timeout = seconds("timeout_s", timeout_s)?;
+        if h.state.is_none() {
+            return Err(fail(RIGSIM_E_CLOSED, "the handle is closed"));
+        }
+        if h.client.is_none() {
+            let c = control_service(&h.node, &h.instance, false)
+                .map_err(|e| {
+                    let code = if is_missing(&e) {
+                        RIGSIM_E_NO_DAEMON
+                    } else {
+                        RIGSIM_E_IPC
+                    };
+                    fail(code, format!("{e:#}"))
+                })?
+                .client_builder()
+                .create()
+                .map_err(|e| fail(RIGSIM_E_IPC, format!("iceoryx2 control client: {e:?}")))?;
+            h.client = Some(c);
+        }
+        let pending = h
+            .client
+            .as_ref()
+            .expect("set above")
+            .send_copy(request)
+            .map_err(|e| fail(RIGSIM_E_IPC, format!("cannot send the request: {e:?}")))?;
+        let started = Instant::now();
+        let answer = loop {
+            match pending.receive() {
+                Ok(Some(r)) => break *r.payload(),
+                Ok(None) if started.elapsed() >= timeout => {
+                    return Err(fail(
+                        RIGSIM_E_TIMEOUT,
+                        format!(
+                            "no answer from instance `{}` within {timeout_s} s",
+                            h.instance
+                        ),
+                    ));
+                }
+                Ok(None) => std::thread::sleep(Duration::from_millis(1)),
+                Err(e) => {
+                    return Err(fail(
+                        RIGSIM_E_IPC,
+                        format!("cannot receive the answer: {e:?}"),
+                    ));
+                }
+            }
+        };
+        // SAFETY: writable by the contract.
+        unsafe { status.write(answer.status) };
+        if text_capacity > 0 {
+            let message = answer.message();
+            let n = message.len().min(text_capacity - 1);
+            // SAFETY: n + 1 <= text_capacity bytes of the caller's buffer.
+            unsafe {
+                std::ptr::copy_nonoverlapping(message.as_ptr().cast::<c_char>(), text, n);
+                text.add(n).write(0);
+            }
+        }
+        Ok(RIGSIM_OK)
+    })
+}
+
+/// Samples received through this handle and sequence numbers skipped (samples lost because
+/// the reader fell more than the buffer behind), as `rig-probe ipc` counts them.
+///
+/// # Safety
+/// `h` is an open handle; `received` and `gaps` are writable (either may be NULL).
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rigsim_counts(
+    h: *mut RigSimHandle,
+    received: *mut u64,
+    gaps: *mut u64,
+) -> c_int {
+    run(|| {
+        let h = handle(h)?;
+        // SAFETY: each is written only when non-null.
+        unsafe {
+            if let Some(r) = received.as_mut() {
+                *r = h.received;
+            }
+            if let Some(g) = gaps.as_mut() {
+                *g = h.gaps;
+            }
+        }
+        Ok(RIGSIM_OK)
+    })
+}
+
+/// Closes the handle: waits until the last command had time to be read (iceoryx2 takes back
+/// what a publisher sent when it goes away), releases every port and the node, frees the
+/// handle. NULL is ignored.
+///
+/// # Safety
+/// `h` is NULL or a handle from rigsim_open, not used again afterwards.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rigsim_close(h: *mut RigSimHandle) {
+    if h.is_null() {
+        return;
+    }
+    let _ = guard(|| {
+        // SAFETY: from Box::into_raw in rigsim_open, closed once by the contract.
+        let mut h = unsafe { Box::from_raw(h) };
+        if let Some(t) = h.last_command {
+            let left = rig_ipc::PUBLISHER_LINGER.saturating_sub(t.elapsed());
+            std::thread::sleep(left);
+        }
+        h.commands = None;
+        h.client = None;
+        h.stats = None;
+        h.state = None;
+        RIGSIM_OK
+    });
+}
+
+/// The text of the last error on this thread ("" if none); valid until the next call on
+/// this thread.
+#[unsafe(no_mangle)]
+pub extern "C" fn rigsim_last_error() -> *const c_char {
+    LAST_ERROR.with(|e| e.borrow().as_ptr())
+}
+
+/// A status code's name (static).
+#[unsafe(no_mangle)]
+pub extern "C" fn rigsim_status_name(code: c_int) -> *const c_char {
+    let s: &'static CStr = match code {
+        RIGSIM_OK => c"RIGSIM_OK",
+        RIGSIM_NONE => c"RIGSIM_NONE",
+        RIGSIM_E_ARGUMENT => c"RIGSIM_E_ARGUMENT",
+        RIGSIM_E_NO_DAEMON => c"RIGSIM_E_NO_DAEMON",
+        RIGSIM_E_TIMEOUT => c"RIGSIM_E_TIMEOUT",
+        RIGSIM_E_IPC => c"RIGSIM_E_IPC",
+        RIGSIM_E_CLOSED => c"RIGSIM_E_CLOSED",
+        RIGSIM_E_INTERNAL => c"RIGSIM_E_INTERNAL",
+        _ => c"unknown status",
+    };
+    s.as_ptr()
+}
+
+/// The payload layout version this library was built with (`RIG_SIM_LAYOUT_VERSION`).
+#[unsafe(no_mangle)]
+pub extern "C" fn rigsim_layout_version() -> u32 {
+    rig_sim::layout::LAYOUT_VERSION
+}
