@@ -149,7 +149,7 @@ fn frame_formats_resolve_through_the_dbcs_enum() {
 #[test]
 fn bad_and_duplicate_ids_are_refused() {
     use Edit::Dbc;
-    let cases: [(&str, &[Edit], &str); 4] = [
+    let cases: [(&str, &[Edit], &str); 5] = [
         (
             "std-above-7ff",
             &[Dbc("BO_ 2566848772 DRIVE_CMD", "BO_ 2048 DRIVE_CMD")],
@@ -159,6 +159,15 @@ fn bad_and_duplicate_ids_are_refused() {
             "29-bit-no-flag",
             &[Dbc("BO_ 2566848772 DRIVE_CMD", "BO_ 419365124 DRIVE_CMD")],
             "fw.dbc:39: BO_ 419365124 DRIVE_CMD: ID 0x18FF0104 is above 0x7FF, the largest standard ID; a 29-bit ID carries the extended flag, bit 31 (2566848772)",
+        ),
+        (
+            // The parser also takes a name run into its colon and size.
+            "29-bit-no-space",
+            &[Dbc(
+                "BO_ 2566848772 DRIVE_CMD: 8 FW",
+                "BO_ 419365124 DRIVE_CMD:8 FW",
+            )],
+            "fw.dbc:39: BO_ 419365124 DRIVE_CMD: ID 0x18FF0104 is above 0x7FF",
         ),
         (
             "extended-30-bit",
@@ -185,6 +194,18 @@ fn bad_and_duplicate_ids_are_refused() {
             "{name}: expected `{expected}` in\n{text}"
         );
     }
+    // CANdb++'s placeholder message for unplaced signals has an out-of-range ID on purpose:
+    // no warning.
+    let (code, text) = check_edits(
+        "independent",
+        "",
+        &[Dbc(
+            "CM_ BO_ 2566848770",
+            "BO_ 3221225472 VECTOR__INDEPENDENT_SIG_MSG: 0 Vector__XXX\n\nCM_ BO_ 2566848770",
+        )],
+    );
+    assert_eq!(code, 0, "{text}");
+    assert!(!text.contains("VECTOR__INDEPENDENT_SIG_MSG"), "{text}");
 }
 
 /// Multiplexing rig-sim cannot map is refused by name; an SG_MUL_VAL_ that only restates the
@@ -211,7 +232,7 @@ fn extended_multiplexing_and_a_bound_switch_are_refused() {
             "bound-switch",
             &[Map(
                 "seq = \"counter\"",
-                "seq = \"counter\"\npage = \"command.kick-y\"",
+                "seq = \"counter\"\npage = \"counter\"",
             )],
             "MODE_CMD.page: page is the message's multiplexor switch",
         ),

@@ -1,5 +1,4 @@
-//! The monitor's access control through its real HTTP server (docs/monitor.md, "Who may use
-//! it"): plain HTTP/1.1 over TCP, as a browser or a hostile page would send it. A foreign
+//! The monitor's access control through its real HTTP server (docs/monitor.md, "Access"): plain HTTP/1.1 over TCP, as a browser or a hostile page would send it. A foreign
 //! Host (DNS rebinding) and a foreign Origin are refused, the right token drives the daemon
 //! and a wrong one does not, a non-loopback address without a token is read-only, and the
 //! caps on pages and on what a page may send hold.
@@ -224,14 +223,33 @@ fn beyond_loopback_the_token_decides() {
     let (d, _rest) = daemon(&inst);
     // No token: read-only.
     let (m, port) = monitor(&inst, "0.0.0.0:0", &[]);
-    let (code, body) = ctl(port, &format!("rig.lab:{port}"), None, "");
+    let (code, body) = ctl(port, &format!("10.1.2.3:{port}"), None, "");
     assert_eq!(code, 403, "{body}");
     assert!(body.contains("read-only"), "{body}");
-    // Beyond loopback any Host may read (the LAN's names are not known), but not a foreign page.
+    // Beyond loopback too, a name that is not this machine's is refused (DNS rebinding), on
+    // every path; an IP address and the machine's own name pass, and so does a name given
+    // with --allow-origin.
+    for path in ["/", "/api/status", "/api/samples.csv?seconds=1"] {
+        let head = format!("GET {path} HTTP/1.1\r\nHost: evil.example:{port}");
+        let (code, body) = request(port, &head, "");
+        assert_eq!(code, 403, "{path}: {body}");
+        assert!(body.contains("is not this machine"), "{body}");
+    }
+    let evil = format!("evil.example:{port}");
+    let evil_origin = format!("http://{evil}");
     assert_eq!(
-        request(port, &format!("GET / HTTP/1.1\r\nHost: rig.lab:{port}"), "").0,
-        200
+        request(port, &ws_head(&evil, Some(&evil_origin)), "").0,
+        403
     );
+    let get = |host: &str| request(port, &format!("GET / HTTP/1.1\r\nHost: {host}"), "").0;
+    assert_eq!(get(&format!("10.1.2.3:{port}")), 200);
+    let own = rig_sim::monitor::gate::machine_hostname().unwrap();
+    assert_eq!(get(&format!("{own}:{port}")), 200);
+    assert_eq!(get(&format!("rig.lab:{port}")), 403);
+    stop(m);
+    let (m, port) = monitor(&inst, "0.0.0.0:0", &["--allow-origin", "http://rig.lab"]);
+    let get = |host: &str| request(port, &format!("GET / HTTP/1.1\r\nHost: {host}"), "").0;
+    assert_eq!(get(&format!("rig.lab:{port}")), 200);
     stop(m);
     let dir = common::temp("mon-token");
     std::fs::create_dir_all(&dir).unwrap();
@@ -242,7 +260,7 @@ fn beyond_loopback_the_token_decides() {
         "0.0.0.0:0",
         &["--control-token-file", file.to_str().unwrap()],
     );
-    let host = format!("rig.lab:{port}");
+    let host = format!("10.1.2.3:{port}");
     let (code, body) = ctl(port, &host, None, "correct-horse-battery");
     assert_eq!(code, 200, "{body}");
     assert!(body.contains("\"status\":0"), "{body}");
@@ -332,4 +350,54 @@ fn pages_and_page_messages_are_capped() {
     assert_eq!(status()["refused"]["latencies"], 500);
     drop(pages);
     stop(m);
+}
+
+/// Two CSV downloads at once: a client that does not read holds its slot until the body is
+/// sent, so a third request gets 503 while two are stalled, and a slot comes back when a
+/// stalled client goes away.
+#[test]
+fn downloads_are_capped_while_they_are_sent() {
+    let inst = instance("mon-csv");
+    let mut d = common::lockstep(&inst, "1", "60", &["--rate", "10000"])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let _rest = until_ready(&mut d);
+    let (m, port) = monitor(&inst, "127.0.0.1:0", &[]);
+    let own = format!("127.0.0.1:{port}");
+    let status = || {
+        let (_, body) = request(
+            port,
+            &format!("GET /api/status HTTP/1.1\r\nHost: {own}"),
+            "",
+        );
+        serde_json::from_str::<serde_json::Value>(&body).unwrap()
+    };
+    // 2 s at 10 kHz: about 5 MB of CSV, far more than the sockets' buffers hold.
+    wait_until("2 s of samples", || {
+        status()["received"].as_u64().unwrap() > 25_000
+    });
+    let stalled = || -> socket2::Socket {
+        let s = socket2::Socket::new(socket2::Domain::IPV4, socket2::Type::STREAM, None).unwrap();
+        // A small receive buffer, never read: the server's write stays pending.
+        s.set_recv_buffer_size(4096).unwrap();
+        s.connect(&std::net::SocketAddr::from(([127, 0, 0, 1], port)).into())
+            .unwrap();
+        let mut t: TcpStream = s.try_clone().unwrap().into();
+        let head = format!("GET /api/samples.csv?seconds=2 HTTP/1.1\r\nHost: {own}\r\n\r\n");
+        t.write_all(head.as_bytes()).unwrap();
+        s
+    };
+    let mut held = vec![stalled(), stalled()];
+    let csv = || {
+        let head = format!("GET /api/samples.csv?seconds=1 HTTP/1.1\r\nHost: {own}");
+        request(port, &head, "").0
+    };
+    wait_until("both downloads holding their slots", || csv() == 503);
+    assert!(status()["refused"]["downloads"].as_u64().unwrap() >= 1);
+    drop(held.pop());
+    wait_until("a slot back once a stalled client left", || csv() == 200);
+    drop(held);
+    stop(m);
+    stop(d);
 }

@@ -296,14 +296,19 @@ impl SignalCodec {
             self.put_raw(data, v & low_mask(self.bits));
             return false;
         }
-        let (mut lo, mut hi) = self.raw_integer_limits();
+        let (raw_lo, raw_hi) = self.raw_integer_limits();
+        let (mut lo, mut hi) = (raw_lo, raw_hi);
         if let Some((a, b)) = self.range {
             // f64 -> i128 saturates; the range's ends are whole for a factor of 1.
             lo = lo.max(a.ceil() as i128);
             hi = hi.min(b.floor() as i128);
         }
+        if lo > hi {
+            // A range the raw integer cannot hold at all: its limits alone (never wrapped).
+            (lo, hi) = (raw_lo, raw_hi);
+        }
         let r = i128::from(v);
-        let c = r.clamp(lo, hi.max(lo));
+        let c = r.clamp(lo, hi);
         self.put_raw(data, (c as u64) & low_mask(self.bits));
         c != r
     }

@@ -1,9 +1,11 @@
 //! Who may reach the monitor and drive the rig through it.
 //!
-//! - **Host** (every route, when listening on a loopback address): the request must name this
-//!   machine (`localhost`, any 127.0.0.0/8 address, `[::1]`) or a `--allow-origin` host. A
-//!   page of another site whose name resolves to 127.0.0.1 (DNS rebinding) sends its own name
-//!   and is refused, so it can neither read the samples nor drive the rig.
+//! - **Host** (every route): the request must name this machine. On a loopback address:
+//!   `localhost`, any 127.0.0.0/8 address, `[::1]`; on any other address also an IP address
+//!   literal and the machine's own host name (`NAME`, `NAME.local`); on both, a
+//!   `--allow-origin` host. A page of another site whose name its DNS points at this machine
+//!   (DNS rebinding) sends its own name and is refused, so it can neither read the samples nor
+//!   drive the rig.
 //! - **Origin** (`/ws` and `POST /api/ctl`): a browser names the page a request comes from;
 //!   only the monitor's own page (`http://` + the Host it was served under) or a
 //!   `--allow-origin` value may open the live feed or send controls. Requests without an
@@ -17,8 +19,10 @@ use subtle::ConstantTimeEq;
 /// The allow-list the checks use.
 #[derive(Clone, Debug, Default)]
 pub struct Gate {
-    /// Listening on a loopback address: the Host must name this machine.
+    /// Listening on a loopback address: only loopback names are this machine.
     pub loopback: bool,
+    /// This machine's host name (lower case; beyond loopback it may be the Host).
+    pub hostname: Option<String>,
     /// `--allow-origin` values, `scheme://host[:port]`, lower case, without a trailing `/`.
     pub allowed_origins: Vec<String>,
 }
@@ -45,7 +49,13 @@ pub fn parse_origin(s: &str) -> Result<String, String> {
 /// without the port.
 fn host_name(authority: &str) -> &str {
     if let Some(end) = authority.strip_prefix('[').and_then(|r| r.find(']')) {
-        return &authority[..end + 2];
+        let rest = &authority[end + 2..];
+        let port_only = rest.is_empty()
+            || rest
+                .strip_prefix(':')
+                .is_some_and(|p| !p.is_empty() && p.chars().all(|c| c.is_ascii_digit()));
+        // "[::1]junk" is no host at all.
+        return if port_only { &authority[..end + 2] } else { "" };
     }
     match authority.rsplit_once(':') {
         Some((n, port)) if port.chars().all(|c| c.is_ascii_digit()) => n,
@@ -70,39 +80,78 @@ pub fn is_loopback_name(name: &str) -> bool {
     }
 }
 
-fn header_text(headers: &HeaderMap, name: header::HeaderName) -> Option<&str> {
-    headers.get(name).and_then(|h| h.to_str().ok())
+/// A header's text: None when absent, Err when present but not readable text (refused, not
+/// taken as absent).
+fn header_text(headers: &HeaderMap, name: header::HeaderName) -> Result<Option<&str>, String> {
+    match headers.get(&name) {
+        None => Ok(None),
+        Some(h) => h
+            .to_str()
+            .map(Some)
+            .map_err(|_| format!("the {name} header is not readable text")),
+    }
+}
+
+/// This machine's host name, lower case (None when the system does not say).
+pub fn machine_hostname() -> Option<String> {
+    let mut buf = [0u8; 256];
+    // SAFETY: gethostname writes at most buf.len() bytes into buf.
+    let r = unsafe { libc::gethostname(buf.as_mut_ptr().cast(), buf.len()) };
+    if r != 0 {
+        return None;
+    }
+    let end = buf.iter().position(|b| *b == 0).unwrap_or(buf.len());
+    let name = std::str::from_utf8(&buf[..end]).ok()?.to_ascii_lowercase();
+    (!name.is_empty()).then_some(name)
 }
 
 impl Gate {
     /// The Host check; Err names what was refused.
     pub fn host(&self, headers: &HeaderMap) -> Result<(), String> {
-        if !self.loopback {
-            return Ok(());
-        }
-        let host = header_text(headers, header::HOST).unwrap_or("");
-        let name = host_name(host);
-        let allowed = is_loopback_name(name)
-            || self.allowed_origins.iter().any(|o| {
-                let authority = o.split_once("://").map_or("", |(_, a)| a);
-                host_name(authority).eq_ignore_ascii_case(name)
-            });
+        let host = header_text(headers, header::HOST)?.unwrap_or("");
+        let name = host_name(host).trim_end_matches('.').to_ascii_lowercase();
+        let allowed_origin = self.allowed_origins.iter().any(|o| {
+            let authority = o.split_once("://").map_or("", |(_, a)| a);
+            host_name(authority).eq_ignore_ascii_case(&name)
+        });
+        let ip_literal = name
+            .trim_start_matches('[')
+            .trim_end_matches(']')
+            .parse::<IpAddr>()
+            .is_ok();
+        let own_name = self
+            .hostname
+            .as_deref()
+            .is_some_and(|h| name == h || name == format!("{h}.local"));
+        let allowed = !name.is_empty()
+            && (is_loopback_name(&name)
+                || allowed_origin
+                || (!self.loopback && (ip_literal || own_name)));
         if allowed {
             Ok(())
-        } else {
+        } else if self.loopback {
             Err(format!(
                 "Host {host:?} is not this machine: the monitor listens on loopback and answers to localhost, 127.0.0.0/8 and [::1] (or a --allow-origin host)"
+            ))
+        } else {
+            Err(format!(
+                "Host {host:?} is not this machine: reach the monitor by its IP address or host name{}, or name it with --allow-origin",
+                self.hostname
+                    .as_deref()
+                    .map(|h| format!(" ({h})"))
+                    .unwrap_or_default()
             ))
         }
     }
 
     /// The Origin check for the live feed and the controls.
     pub fn origin(&self, headers: &HeaderMap) -> Result<(), String> {
-        let Some(origin) = header_text(headers, header::ORIGIN) else {
+        let Some(origin) = header_text(headers, header::ORIGIN)? else {
             return Ok(());
         };
         let o = origin.trim_end_matches('/').to_ascii_lowercase();
-        let own = header_text(headers, header::HOST)
+        // The Host passed `host` (every route checks it first), so "own" is this machine.
+        let own = header_text(headers, header::HOST)?
             .map(|h| format!("http://{}", h.to_ascii_lowercase()));
         if own.as_deref() == Some(o.as_str()) || self.allowed_origins.contains(&o) {
             Ok(())
@@ -146,6 +195,7 @@ mod tests {
             assert!(!is_loopback_name(host_name(n)), "{n}");
         }
         assert_eq!(host_name("[::1]:8080"), "[::1]");
+        assert_eq!(host_name("[::1]junk"), "");
         assert_eq!(host_name("127.0.0.5:80"), "127.0.0.5");
     }
 

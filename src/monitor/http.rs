@@ -64,8 +64,36 @@ pub struct App {
     pub gate: Gate,
     /// Requests refused, by reason.
     pub refused: Refused,
-    /// CSV downloads being written now.
+    /// CSV downloads being sent now (a slot is held until the body is sent or dropped).
     pub downloads: AtomicUsize,
+    /// Pages connected or connecting (a slot is taken before the upgrade).
+    pub pages: AtomicUsize,
+}
+
+/// One of `max` slots of `count`, given back when dropped.
+struct Slot {
+    app: Arc<App>,
+    which: fn(&App) -> &AtomicUsize,
+}
+
+impl Slot {
+    fn take(app: &Arc<App>, which: fn(&App) -> &AtomicUsize, max: usize) -> Option<Self> {
+        let n = which(app).fetch_add(1, Relaxed);
+        if n >= max {
+            which(app).fetch_sub(1, Relaxed);
+            return None;
+        }
+        Some(Self {
+            app: app.clone(),
+            which,
+        })
+    }
+}
+
+impl Drop for Slot {
+    fn drop(&mut self) {
+        (self.which)(&self.app).fetch_sub(1, Relaxed);
+    }
 }
 
 /// Requests the monitor refused, by reason (in `/api/status`).
@@ -168,22 +196,19 @@ async fn ws(
         app.refused.origin.fetch_add(1, Relaxed);
         return forbidden(&e);
     }
-    let open = app
-        .clients
-        .lock()
-        .unwrap()
-        .iter()
-        .filter(|c| c.open.load(Relaxed))
-        .count();
-    if open >= MAX_PAGES {
+    // Taken before the upgrade, so a burst of connections cannot pass the cap together.
+    let Some(slot) = Slot::take(&app, |a| &a.pages, MAX_PAGES) else {
         app.refused.pages.fetch_add(1, Relaxed);
-        let text = format!("{open} pages are connected, the most the monitor serves at once");
+        let text = format!("{MAX_PAGES} pages are connected, the most the monitor serves at once");
         return (StatusCode::SERVICE_UNAVAILABLE, text).into_response();
-    }
+    };
     upgrade
         .max_message_size(MAX_PAGE_MESSAGE_BYTES)
         .max_frame_size(MAX_PAGE_MESSAGE_BYTES)
-        .on_upgrade(move |socket| client(socket, app))
+        .on_upgrade(move |socket| async move {
+            client(socket, app).await;
+            drop(slot);
+        })
 }
 
 /// Pages listed in `/api/status` before closed ones are forgotten.
@@ -365,20 +390,13 @@ async fn samples_csv(State(app): State<Arc<App>>, Query(q): Query<CsvQuery>) -> 
         let text = format!("seconds = {seconds}: must lie in (0, {}]", app.history_s);
         return (StatusCode::BAD_REQUEST, text).into_response();
     }
-    // At most MAX_DOWNLOADS copies of the history at once.
-    if app.downloads.fetch_add(1, Relaxed) >= MAX_DOWNLOADS {
-        app.downloads.fetch_sub(1, Relaxed);
+    // At most MAX_DOWNLOADS copies of the history at once: the slot goes with the body, so
+    // it is held until the download is sent (or the client goes away), not only built.
+    let Some(slot) = Slot::take(&app, |a| &a.downloads, MAX_DOWNLOADS) else {
         app.refused.downloads.fetch_add(1, Relaxed);
         let text = format!("{MAX_DOWNLOADS} downloads are running; try again when one ends");
         return (StatusCode::SERVICE_UNAVAILABLE, text).into_response();
-    }
-    struct Running<'a>(&'a AtomicUsize);
-    impl Drop for Running<'_> {
-        fn drop(&mut self) {
-            self.0.fetch_sub(1, Relaxed);
-        }
-    }
-    let _running = Running(&app.downloads);
+    };
     // Copied under the lock, written outside it: the reader never waits for a download.
     let range: Vec<_> = {
         let h = app.shared.history.lock().unwrap();
@@ -394,12 +412,21 @@ async fn samples_csv(State(app): State<Arc<App>>, Query(q): Query<CsvQuery>) -> 
         "attachment; filename=\"rig-sim-{}-last-{seconds}s.csv\"",
         app.instance
     );
+    let chunks: Vec<axum::body::Bytes> = out
+        .into_bytes()
+        .chunks(64 * 1024)
+        .map(axum::body::Bytes::copy_from_slice)
+        .collect();
+    let body = futures_util::stream::iter(chunks).map(move |c| {
+        let _held = &slot;
+        Ok::<_, std::convert::Infallible>(c)
+    });
     (
         [
             (header::CONTENT_TYPE, "text/csv".to_string()),
             (header::CONTENT_DISPOSITION, name),
         ],
-        out,
+        axum::body::Body::from_stream(body),
     )
         .into_response()
 }

@@ -89,10 +89,12 @@ pub fn run(o: MonitorOptions, stop: Arc<AtomicBool>) -> anyhow::Result<()> {
         ),
         gate: gate::Gate {
             loopback: o.listen.ip().is_loopback(),
+            hostname: gate::machine_hostname(),
             allowed_origins: o.allowed_origins.clone(),
         },
         refused: Default::default(),
         downloads: Default::default(),
+        pages: Default::default(),
     });
     let feed = {
         let (stop, shared) = (stop.clone(), shared.clone());

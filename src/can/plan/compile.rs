@@ -363,7 +363,8 @@ impl Builder<'_> {
                     let start =
                         self.dbc
                             .resolved_signal_attribute(m.id, &s.name, "GenSigStartValue");
-                    match start.map(|v| start_raw(&c, v)).transpose() {
+                    // Only a sent message goes out from its template.
+                    match start.filter(|_| send).map(|v| start_raw(&c, v)).transpose() {
                         Ok(raw) => c.put_raw_bits(&mut template, raw.unwrap_or(0)),
                         Err(err) => {
                             self.error(format!("{}.{}: GenSigStartValue {err}", m.name, s.name))
@@ -822,8 +823,9 @@ impl Builder<'_> {
         }
     }
 
-    /// Two mapped messages of one direction with one ID (and frame format): a frame could
-    /// only ever be taken for the first.
+    /// Two mapped messages of one direction with one ID (standard or extended; CAN FD or not
+    /// does not tell them apart): a frame could only ever be taken for the first. Each later
+    /// one is named once, with the first.
     fn duplicates(&mut self) {
         let plan = &self.out.plan;
         let mut errors = Vec::new();
@@ -834,10 +836,10 @@ impl Builder<'_> {
             ),
             ("receive", plan.rx.iter().map(|m| &m.identity).collect()),
         ] {
-            for (i, a) in ids.iter().enumerate() {
-                if let Some(b) = ids[i + 1..]
+            for (i, b) in ids.iter().enumerate() {
+                if let Some(a) = ids[..i]
                     .iter()
-                    .find(|b| b.id == a.id && b.extended == a.extended)
+                    .find(|a| a.id == b.id && a.extended == b.extended)
                 {
                     errors.push(format!(
                         "[{dir}.{}]: ID 0x{:X}{} is also [{dir}.{}]'s: a frame can only be one message",

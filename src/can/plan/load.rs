@@ -118,15 +118,28 @@ pub fn raw_id_errors(text: &str, origin: &str) -> Vec<(String, String)> {
     const EXTENDED: u64 = 0x8000_0000;
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
-        let mut words = line.split_whitespace();
-        if words.next() != Some("BO_") {
-            continue;
-        }
-        let (Some(id), Some(name)) = (words.next(), words.next()) else {
+        // `BO_ 123 NAME: 8 TX`, also written `BO_123 NAME:8 TX` (the parser takes both).
+        let Some(rest) = line.trim_start().strip_prefix("BO_") else {
             continue;
         };
-        let Ok(raw) = id.parse::<u64>() else { continue };
-        let name = name.trim_end_matches(':').to_owned();
+        if rest.starts_with('T') {
+            continue; // BO_TX_BU_
+        }
+        let rest = rest.trim_start();
+        let digits = rest.len() - rest.trim_start_matches(|c: char| c.is_ascii_digit()).len();
+        let Ok(raw) = rest[..digits].parse::<u64>() else {
+            continue;
+        };
+        let name = rest[digits..]
+            .split(':')
+            .next()
+            .unwrap_or("")
+            .trim()
+            .to_owned();
+        // CANdb++'s holder of unplaced signals carries a placeholder ID on purpose.
+        if name == "VECTOR__INDEPENDENT_SIG_MSG" {
+            continue;
+        }
         let at = format!("{origin}:{}: BO_ {raw} {name}", i + 1);
         // 0x800..=0xFFFF survive the parser as Standard IDs; compile refuses those itself.
         let problem = if raw & EXTENDED == 0 && raw > 0xFFFF {
