@@ -58,6 +58,9 @@ pub struct FaultCounts {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Snapshot {
     pub tick: u64,
+    /// Samples published by this tick (the statistics' `samples_published`, read with the
+    /// tick so the two agree; 0 where the snapshot is not a statistics interval's end).
+    pub samples_published: u64,
     pub sim_time_s: f64,
     pub speed_m_s: f64,
     pub setpoint_m_s: f64,

@@ -247,10 +247,11 @@ fn a_signal_during_start_up_ends_the_daemon_with_its_report() {
     );
 }
 
-/// ctl's bus faults on a daemon without CAN: accepted, listed with their remaining time, and
-/// gone when `for S` has passed (on simulated time).
+/// ctl's faults with `for S`: accepted, listed with their remaining time, and gone when `for
+/// S` has passed (on simulated time); on a daemon without CAN a bus fault is refused, saying
+/// why (the SocketCAN suite's dut.sh plays one on a bus).
 #[test]
-fn ctl_bus_faults_run_for_their_time_and_expire() {
+fn ctl_faults_run_for_their_time_and_bus_faults_need_can() {
     let inst = instance("ctl-bus");
     let mut daemon = lockstep(&inst, "1", "20", &[])
         .stderr(Stdio::piped())
@@ -272,14 +273,14 @@ fn ctl_bus_faults_run_for_their_time_and_expire() {
             .parse()
             .expect(text)
     };
-    let (code, on) = ctl("fault LASER drop 0.3 for 0.5");
+    let (code, on) = ctl("fault laser stuck for 0.5");
     assert_eq!(code, Some(0), "{on}");
     let started = tick(&on);
-    let (code, stop) = ctl("fault ENCODER stop for 0.2");
+    let (code, stop) = ctl("fault encoder dropout for 0.2");
     assert_eq!(code, Some(0), "{stop}");
     let (_, status) = ctl("status");
     assert!(
-        status.contains("LASER") && status.contains("ENCODER"),
+        status.contains("laser") && status.contains("encoder"),
         "{status}"
     );
     // Until 0.5 s of simulated time have passed, then no fault is left.
@@ -289,8 +290,18 @@ fn ctl_bus_faults_run_for_their_time_and_expire() {
         now = ctl("status").1;
     }
     assert!(now.contains("faults: none"), "{now}");
-    let (code, bad) = ctl("fault NOSUCH drop 0.3");
-    assert_eq!(code, Some(2), "{bad}");
+    for words in [
+        "fault LASER drop 0.3 for 0.5",
+        "fault bus bus-off",
+        "fault NOSUCH drop 0.3",
+    ] {
+        let (code, refused) = ctl(words);
+        assert_eq!(code, Some(1), "{refused}");
+        assert!(
+            refused.contains("CAN is off (--no-can): there are no frames to fault"),
+            "{refused}"
+        );
+    }
     // SAFETY: plain kill(2) on our own child.
     unsafe { libc::kill(daemon.id() as i32, libc::SIGTERM) };
     assert!(daemon.wait().unwrap().success(), "{}", rest.join().unwrap());
@@ -350,4 +361,40 @@ fn a_recording_is_not_overwritten_without_overwrite() {
     );
     let third = run(&["--overwrite"]);
     assert!(third.status.success(), "{}", stderr(&third));
+}
+
+/// `rig-sim list` shows a running daemon with its tick; `ctl` takes `--timeout` after the
+/// request too and drops a lone `--` (so `set speed -- 2.5` sets 2.5); a bad `--timeout` is a
+/// bad command line.
+#[test]
+fn list_and_ctl_options_after_the_request() {
+    let inst = instance("list-ctl");
+    let mut daemon = lockstep(&inst, "1", "20", &[])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rest = until_ready(&mut daemon);
+    let out = output(RIG_SIM, &["list"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    let line = text
+        .lines()
+        .find(|l| l.starts_with(&format!("{inst}\t")))
+        .unwrap_or_else(|| panic!("{inst} not listed:\n{text}"));
+    assert!(line.contains("running, tick "), "{line}");
+    let out = output(RIG_SIM, &["ctl", &inst, "status", "--timeout", "2"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("setpoint"));
+    let out = output(RIG_SIM, &["ctl", &inst, "set", "speed", "--", "2.5"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("-> 2.500 m/s"),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let out = output(RIG_SIM, &["ctl", &inst, "status", "--timeout", "nan"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    // SAFETY: plain kill(2) on our own child.
+    unsafe { libc::kill(daemon.id() as i32, libc::SIGTERM) };
+    assert!(daemon.wait().unwrap().success(), "{}", rest.join().unwrap());
 }

@@ -196,7 +196,7 @@ fn firmware_frames_decode_in_cantools_to_their_samples() {
         psi_rad: 0.0,
     })
     .unwrap();
-    let (mut log, mut csv) = (String::new(), rig_sim::ipc::csv::header(false) + "\n");
+    let (mut log, mut csv) = (String::new(), rig_sim::ipc::csv::header() + "\n");
     for tick in 1..=30_000_u64 {
         if tick == 10_000 {
             rig.apply(&rig_sim::rig::Command::Gimbal {
@@ -408,13 +408,27 @@ fn bad_dbcs_and_mappings_are_named() {
             "--no-can",
             "--instance",
             &common::instance("refused"),
+            "--report-json",
+            dir.join("refused.json").to_str().unwrap(),
         ],
     );
-    assert!(!out.status.success());
+    assert_eq!(out.status.code(), Some(1));
+    let text = stderr(&out);
+    assert!(text.contains("`command.clamp` is bound twice"), "{text}");
+    // The cause on its own: no all-zero report table before or after it (no tick ran); the
+    // JSON report is still written, its exit one line without a trailing colon.
     assert!(
-        stderr(&out).contains("`command.clamp` is bound twice"),
-        "{}",
-        stderr(&out)
+        text.contains("rig-sim: error: the CAN mapping has 1 error(s)"),
+        "{text}"
+    );
+    assert!(!text.contains("rig-sim report:"), "{text}");
+    let r = common::report(&dir.join("refused.json"));
+    let exit = r["exit"].as_str().unwrap();
+    assert!(
+        exit.starts_with("error: the CAN mapping has 1 error(s)")
+            && !exit.ends_with(':')
+            && !exit.contains('\n'),
+        "{exit}"
     );
 }
 

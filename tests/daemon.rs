@@ -442,8 +442,6 @@ fn missing_realtime_privileges_warn_or_with_strict_rt_fail() {
         err.contains("--strict-rt: the real-time setup is incomplete"),
         "{err}"
     );
-    assert!(
-        err.contains("wakeup_latency"),
-        "the report is still printed: {err}"
-    );
+    // No tick ran: the cause, and no all-zero report table after it.
+    assert!(!err.contains("rig-sim report:"), "{err}");
 }

@@ -81,6 +81,9 @@ fn frame_formats_resolve_through_the_dbcs_enum() {
     ];
     let (code, text) = check_edits("enum4", "", &edits);
     assert_eq!(code, 0, "{text}");
+    // IEEE signals are marked as such in the plan.
+    assert!(text.contains("0|32@1- float32"), "{text}");
+    assert!(text.contains("32|64@1- float64"), "{text}");
     let dbc = common::temp("enum4").join("fw.dbc");
     let out = Process::new("python3")
         .args([
@@ -505,4 +508,118 @@ fn cantools_encoded_commands_decode_to_their_values() {
     for m in &plan.rx {
         assert_eq!(m.applied, m.received, "{}", m.identity.name);
     }
+}
+
+/// A frame that carries a kick and a reset key: a reset key of 0 ("no action") leaves the reset
+/// alone instead of rejecting the frame (a kick with reset 0 kicks and does not reset; the key
+/// resets, with a kick of 0; any other key value is rejected). Frames encoded by cantools.
+#[test]
+fn a_combined_frame_acts_on_what_it_carries() {
+    use rig_sim::can::plan::compile::{Context, compile};
+    use rig_sim::can::plan::load::parse_dbc;
+    use rig_sim::can::plan::mapping::Mapping;
+    let text = r#"VERSION ""
+NS_ :
+BS_:
+BU_: FW RIG
+BO_ 784 KICK_RESET: 4 FW
+ SG_ kick_y_um : 0|16@1- (1,0) [-20000|20000] "um" RIG
+ SG_ reset_key : 16|8@1+ (1,0) [0|255] "" RIG
+ SG_ seq : 24|4@1+ (1,0) [0|15] "" RIG
+"#;
+    let dbc = parse_dbc(text, "kick-reset.dbc").unwrap();
+    let mapping = Mapping::parse(
+        "[receive.KICK_RESET]\ncycle-ms = \"on-change\"\nkick_y_um = \"command.kick-y\"\nreset_key = { quantity = \"command.reset\", equals = 165 }\nseq = \"counter\"\n",
+        "kick-reset.toml",
+    )
+    .unwrap();
+    let ctx = Context {
+        rate_hz: 1000.0,
+        max_speed_m_s: 6.0,
+        laser_range_m: 0.01,
+        laser_resolution_m: 1e-6,
+        fallback_rates: Default::default(),
+        max_rotor_rad_s: 1000.0,
+        angle_resolution_rad: 1e-4,
+        listen_block: None,
+    };
+    let c = compile(&dbc, "kick-reset.dbc", &mapping, &ctx);
+    assert!(c.errors.is_empty(), "{:?}", c.errors);
+    let mut plan = c.plan;
+    let dir = common::temp("kick-reset");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("kr.dbc"), text).unwrap();
+    let limits = CommandLimits {
+        max_speed_m_s: 6.0,
+        max_rotor_rad_s: 1000.0,
+        max_kick: 0.05,
+    };
+    for (seq, kick_um, key, kick, reset) in [
+        (1, 500, 0, Some(500e-6), false),
+        (2, 0, 165, Some(0.0), true),
+        (3, -300, 165, Some(-300e-6), true),
+        (4, 0, 0, Some(0.0), false),
+    ] {
+        let script = format!(
+            "import cantools,sys; m=cantools.database.load_file(sys.argv[1]).get_message_by_name('KICK_RESET'); \
+             print(m.encode({{'kick_y_um':{kick_um},'reset_key':{key},'seq':{seq}}}).hex())"
+        );
+        let out = Process::new("python3")
+            .args(["-c", &script, dir.join("kr.dbc").to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let mut f = frame(784, false, String::from_utf8_lossy(&out.stdout).trim());
+        f.extended = false;
+        let d = plan.rx[0]
+            .decode(&f, &limits, &Held::default())
+            .unwrap_or_else(|e| panic!("kick {kick_um}, key {key}: {e:?}"));
+        let got_kick = match d.commands[2] {
+            Some(Command::Kick { y_m, .. }) => Some(y_m),
+            _ => None,
+        };
+        assert_eq!(
+            got_kick.is_some(),
+            kick.is_some(),
+            "kick {kick_um}, key {key}: {d:?}"
+        );
+        if let (Some(g), Some(w)) = (got_kick, kick) {
+            assert!((g - w).abs() < 1e-12, "{g} {w}");
+        }
+        assert_eq!(
+            d.commands[3] == Some(Command::Reset),
+            reset,
+            "key {key}: {d:?}"
+        );
+    }
+    let script = "import cantools,sys; m=cantools.database.load_file(sys.argv[1]).get_message_by_name('KICK_RESET'); \
+         print(m.encode({'kick_y_um':100,'reset_key':7,'seq':9}).hex())";
+    let out = Process::new("python3")
+        .args(["-c", script, dir.join("kr.dbc").to_str().unwrap()])
+        .output()
+        .unwrap();
+    let mut f = frame(784, false, String::from_utf8_lossy(&out.stdout).trim());
+    f.extended = false;
+    assert_eq!(
+        plan.rx[0].decode(&f, &limits, &Held::default()),
+        Err(rig_sim::can::Reject::OutOfRange)
+    );
+    // A key the signal cannot hold: `can check` would warn that the reset never acts.
+    let never = Mapping::parse(
+        "[receive.KICK_RESET]\ncycle-ms = \"on-change\"\nreset_key = { quantity = \"command.reset\", equals = 300 }\n",
+        "never.toml",
+    )
+    .unwrap();
+    let c = compile(&dbc, "kick-reset.dbc", &never, &ctx);
+    assert!(
+        c.warnings
+            .iter()
+            .any(|w| w.contains("KICK_RESET.reset_key: equals = 300 can never be received")),
+        "{:?}",
+        c.warnings
+    );
 }

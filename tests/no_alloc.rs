@@ -359,7 +359,7 @@ mod daemon_loop {
         ];
         let dir =
             std::env::temp_dir().join(format!("rig-sim-noalloc-{}-{tag}", std::process::id()));
-        let recorder = Recorder::start(&dir, "vcan0", 0, true).unwrap();
+        let recorder = Recorder::start(&dir, "vcan0", 0, true, None).unwrap();
         // Statistics every 100 ticks: the loop hands intervals over 83 times, faster than the
         // statistics thread takes them back, so it also runs out of empty boxes.
         let stats_link = std::sync::Arc::new(StatsLink::new(100.0));

@@ -31,10 +31,24 @@ fn text(out: &Output) -> String {
     )
 }
 
-/// Plays the every-fault scenario in lockstep, as fast as possible, recording to a fresh
-/// directory.
+/// every-fault.toml without its bus faults (the last part of the file): these runs have no
+/// CAN (`--no-can`), where a bus fault is refused at start.
+fn sensor_faults() -> String {
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(EVERY_FAULT)).unwrap();
+    let (sensors, bus) = text
+        .split_once("# Bus faults.")
+        .expect("the bus faults come last");
+    assert!(bus.contains("target = \"bus\""));
+    let path = temp("sensor-faults.toml");
+    std::fs::write(&path, sensors).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
+/// Plays the every-fault scenario's sensor faults in lockstep, as fast as possible, without
+/// CAN, recording to a fresh directory.
 fn play(name: &str) -> PathBuf {
-    play_scenario(EVERY_FAULT, name)
+    play_scenario(&sensor_faults(), name)
 }
 
 /// `rig-sim run` in lockstep, as fast as possible, without CAN, playing `scenario`.
@@ -111,7 +125,14 @@ fn mean_std(xs: &[f64]) -> (f64, f64) {
 #[test]
 fn lockstep_recordings_repeat_bit_for_bit() {
     let (a, b) = (play("repeat-a"), play("repeat-b"));
-    for file in ["samples.csv", "can.log"] {
+    // CAN is off: no can.log, a CAN-OFF.txt that says so.
+    assert!(!a.join("can.log").exists());
+    assert!(
+        std::fs::read_to_string(a.join("CAN-OFF.txt"))
+            .unwrap()
+            .contains("CAN was off in this run (--no-can)")
+    );
+    for file in ["samples.csv", "CAN-OFF.txt"] {
         let (x, y) = (
             std::fs::read(a.join(file)).unwrap(),
             std::fs::read(b.join(file)).unwrap(),
@@ -534,9 +555,29 @@ const EVERY_FAULT_LINEAR_SAMPLES_SHA256: &str =
 const EVERY_FAULT_SAMPLES_SHA256: &str =
     "81594a4228e92c62fd3a661ded923613364c3d918b5220c86433b090e3babf3c";
 
+/// The columns samples.csv had when the references were recorded (the one-schema change
+/// added wall_time_ns, 0 in lockstep, third and overruns and encoder_index_count last).
+const REFERENCE_COLUMNS: &str = "sequence,sim_time_s,encoder_count,laser_counts,laser_y_m,flags,roller_speed_m_s,roller_setpoint_m_s,roller_angle_rad,gimbal_xi_rad,rotor_rad_s,y_m,psi_rad,xi_rad,y_dot_m_s,psi_dot_rad_s,xi_dot_rad_s";
+
+/// SHA-256 of samples.csv cut to the reference's columns, their text as written.
 fn samples_sha256(dir: &Path) -> String {
+    let text = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let keep: Vec<usize> = REFERENCE_COLUMNS
+        .split(',')
+        .map(|c| header.iter().position(|h| h == &c).expect(c))
+        .collect();
+    let mut cut = REFERENCE_COLUMNS.to_string() + "\n";
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        cut.push_str(&keep.iter().map(|&i| f[i]).collect::<Vec<_>>().join(","));
+        cut.push('\n');
+    }
+    let path = dir.join("reference-columns.csv");
+    std::fs::write(&path, cut).unwrap();
     let out = Command::new("sha256sum")
-        .arg(dir.join("samples.csv"))
+        .arg(&path)
         .output()
         .expect("sha256sum (coreutils)");
     let digest = String::from_utf8_lossy(&out.stdout);
@@ -557,7 +598,7 @@ fn the_defaults_record_what_the_previous_version_recorded() {
     let dir = temp("golden-linear");
     let instance = format!("s{}-golden-linear", std::process::id());
     let out = run_scenario(
-        EVERY_FAULT,
+        &sensor_faults(),
         &[
             "--instance",
             &instance,

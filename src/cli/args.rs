@@ -30,6 +30,9 @@ pub enum Command {
     Ctl(CtlArgs),
     /// Send a recorded session's frames (a candump log) onto a CAN interface.
     Replay(ReplayArgs),
+    /// The daemons running on this machine: each instance with its tick (iceoryx2's service
+    /// list, each asked through its control service).
+    List,
     /// A live instrument panel in the browser: charts, latency histogram, counters, controls.
     Monitor(MonitorArgs),
     /// The iceoryx2 interfaces: `ipc layout` prints every payload's layout.
@@ -117,10 +120,11 @@ pub struct CtlArgs {
     #[arg(value_name = "INSTANCE", value_parser = instance_name)]
     pub instance: String,
     /// The request, e.g. `set speed 2.5`, `fault laser stuck`, `fault LASER drop 0.3 for 2`,
-    /// `clear`, `status`.
+    /// `clear`, `status`, `counters`. Negative numbers pass as they are (`kick -0.001`); a
+    /// `--timeout S` among the words is the option, and a lone `--` is dropped.
     #[arg(value_name = "REQUEST", required = true, num_args = 1.., allow_hyphen_values = true)]
     pub words: Vec<String>,
-    /// Seconds to wait for the answer.
+    /// Seconds to wait for the answer (before the instance, or after the request).
     #[arg(long, value_name = "S", default_value = "5", value_parser = positive)]
     pub timeout: f64,
 }
@@ -142,8 +146,18 @@ pub struct ReplayArgs {
     #[arg(value_name = "FILE")]
     pub file: PathBuf,
     /// The interface to send on.
-    #[arg(long, value_name = "IFACE")]
-    pub can: String,
+    #[arg(
+        long,
+        value_name = "IFACE",
+        required_unless_present = "to",
+        conflicts_with = "to"
+    )]
+    pub can: Option<String>,
+    /// Write the schedule instead of sending: each chosen frame at its due time from the
+    /// start (after --time-scale), as a candump log line on interface `replay`, to FILE
+    /// ("-": stdout). No interface needed.
+    #[arg(long, value_name = "FILE")]
+    pub to: Option<PathBuf>,
     /// Recorded seconds per wall second: 2 plays twice as fast; 0 sends back to back.
     #[arg(long, value_name = "X", default_value = "1", allow_negative_numbers = true, value_parser = non_negative)]
     pub time_scale: f64,
@@ -413,7 +427,7 @@ fn non_negative(s: &str) -> Result<f64, String> {
     }
 }
 
-fn positive(s: &str) -> Result<f64, String> {
+pub(super) fn positive(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
     if v.is_finite() && v > 0.0 {
         Ok(v)

@@ -9,17 +9,45 @@ use crate::scenario::words::USAGE;
 use std::process::ExitCode;
 use std::time::Duration;
 
+/// The request's words without the options written among them: `--timeout S` (or
+/// `--timeout=S`) after the request, and a lone `--` (the end of options). Err: a bad value.
+fn split_options(words: &[String], mut timeout: f64) -> Result<(Vec<&str>, f64), String> {
+    let mut out = Vec::new();
+    let mut it = words.iter();
+    while let Some(w) = it.next() {
+        let value = match w.as_str() {
+            "--" => continue,
+            "--timeout" => Some(
+                it.next()
+                    .ok_or("--timeout needs a value, seconds")?
+                    .as_str(),
+            ),
+            other => other.strip_prefix("--timeout="),
+        };
+        match value {
+            Some(v) => {
+                timeout = super::args::positive(v).map_err(|e| format!("--timeout {v}: {e}"))?
+            }
+            None => out.push(w.as_str()),
+        }
+    }
+    Ok((out, timeout))
+}
+
 pub fn main(args: &CtlArgs) -> ExitCode {
-    let words = args.words.join(" ");
+    let (words, timeout) = match split_options(&args.words, args.timeout) {
+        Ok(x) => x,
+        Err(e) => {
+            eprintln!("rig-sim: error: {e}");
+            return ExitCode::from(exit::USAGE);
+        }
+    };
+    let words = words.join(" ");
     if words == "help" {
         println!("requests: {USAGE}");
         return ExitCode::from(exit::OK);
     }
-    match client::request(
-        &args.instance,
-        &words,
-        Duration::from_secs_f64(args.timeout),
-    ) {
+    match client::request(&args.instance, &words, Duration::from_secs_f64(timeout)) {
         Ok(r) => {
             let code = match r.status {
                 status::DONE => exit::OK,

@@ -69,6 +69,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Analyze(Analyze::Uncertainty(a)) => uncertainty::run(&a),
         Command::Simulate(a) => simulate::run(&a),
         Command::Replay(a) => replay::run(&a),
+        Command::List => list(),
         Command::Ipc(Ipc::Layout(a)) => layout(&a),
         Command::Can(args::Can::Check(a)) => can_check(&a),
         Command::Monitor(a) => monitor::run(&a),
@@ -76,6 +77,36 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             unreachable!("handled in main: they have their own exit codes")
         }
     }
+}
+
+/// `rig-sim list`: every instance with a state service, and whether its daemon answers.
+fn list() -> anyhow::Result<()> {
+    use iceoryx2::prelude::*;
+    set_log_level(LogLevel::Error);
+    let mut instances = std::collections::BTreeSet::new();
+    ipc::Service::list(Config::global_config(), |d| {
+        let name = d.static_details.name().as_str();
+        if let Some(rest) = name.strip_prefix("rig-sim/")
+            && let Some(instance) = rest.strip_suffix("/state")
+        {
+            instances.insert(instance.to_string());
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| anyhow::anyhow!("cannot list the iceoryx2 services: {e:?}"))?;
+    let mut out = output::create(std::path::Path::new("-"))?;
+    if instances.is_empty() {
+        writeln!(out, "no rig-sim daemon is running")?;
+    }
+    for i in &instances {
+        let c = crate::ctl::client::Counters::of(i, std::time::Duration::from_millis(500));
+        match c {
+            Ok(c) => writeln!(out, "{i}\trunning, tick {}", c.tick)?,
+            Err(_) => writeln!(out, "{i}\tnot answering (starting, stopped or stale)")?,
+        }
+    }
+    out.flush()?;
+    Ok(())
 }
 
 fn can_check(a: &args::CanCheckArgs) -> anyhow::Result<()> {

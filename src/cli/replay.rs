@@ -1,5 +1,6 @@
 //! `rig-sim replay FILE --can IFACE`: sends a recorded session's frames with their recorded
-//! spacing (divided by --time-scale), in the recorded order.
+//! spacing (divided by --time-scale), in the recorded order; `--to FILE|-` writes that
+//! schedule as a candump log instead.
 
 use super::args::{ReplayArgs, ReplayFrames};
 use crate::can::io::explain_open_error;
@@ -51,8 +52,13 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
             ReplayFrames::All => "",
         }
     );
-    let socket = CanFdSocket::open(&args.can)
-        .map_err(|e| anyhow::anyhow!(explain_open_error(&args.can, &e)))?;
+    let iface = match (&args.can, &args.to) {
+        (_, Some(to)) => return write_schedule(&plan, to),
+        (Some(iface), None) => iface.as_str(),
+        (None, None) => anyhow::bail!("replay needs --can IFACE or --to FILE"),
+    };
+    let socket =
+        CanFdSocket::open(iface).map_err(|e| anyhow::anyhow!(explain_open_error(iface, &e)))?;
     let started = Instant::now();
     let mut retried = 0_u64;
     for (offset_ns, f) in &plan {
@@ -72,11 +78,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
                     retried += 1;
                     std::thread::sleep(Duration::from_micros(100));
                 }
-                Err(e) => anyhow::bail!(
-                    "sending on {}: {}",
-                    args.can,
-                    explain_open_error(&args.can, &e)
-                ),
+                Err(e) => anyhow::bail!("sending on {iface}: {}", explain_open_error(iface, &e)),
             }
         }
     }
@@ -84,11 +86,39 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
     eprintln!(
         "rig-sim: replayed {} frames on {} in {:.3} s (schedule {:.3} s at time scale {}; {} retries on a full queue)",
         plan.len(),
-        args.can,
+        iface,
         started.elapsed().as_secs_f64(),
         span_s,
         args.time_scale,
         retried
+    );
+    Ok(())
+}
+
+/// The schedule as candump log lines: the due time from the start, the recorded direction.
+fn write_schedule(plan: &[(u64, LogFrame)], to: &std::path::Path) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut text = String::new();
+    for (offset_ns, f) in plan {
+        let dir = f.direction.unwrap_or(Direction::Sent);
+        candump::write_line(&mut text, offset_ns / 1000, "replay", dir, &f.frame);
+    }
+    if to.as_os_str() == "-" {
+        let mut out = std::io::stdout().lock();
+        out.write_all(text.as_bytes())
+            .and_then(|()| out.flush())
+            .context("writing the schedule to stdout")?;
+    } else {
+        std::fs::write(to, text).with_context(|| format!("--to {}", to.display()))?;
+    }
+    eprintln!(
+        "rig-sim: wrote the schedule of {} frames to {} (nothing sent)",
+        plan.len(),
+        if to.as_os_str() == "-" {
+            "stdout".to_string()
+        } else {
+            to.display().to_string()
+        }
     );
     Ok(())
 }

@@ -26,8 +26,14 @@ pub fn main(args: &RunArgs) -> ExitCode {
     };
     let budgets = opts.budgets.clone();
     let (report, error) = daemon::run(opts, stop);
-
-    eprintln!("{}", report.table());
+    // The cause first and on its own; the report after it, and only if a tick ran (an
+    // all-zero table would bury the cause).
+    if let Some(e) = &error {
+        eprintln!("rig-sim: error: {e:#}");
+    }
+    if error.is_none() || report.counters.ticks > 0 {
+        eprintln!("{}", report.table());
+    }
     let mut code = exit::OK;
     if let Some(path) = &args.report_json {
         let text = serde_json::to_string_pretty(&report.json()).expect("plain values");
@@ -48,8 +54,7 @@ pub fn main(args: &RunArgs) -> ExitCode {
         );
         code = exit::FAILURE;
     }
-    if let Some(e) = error {
-        eprintln!("rig-sim: error: {e:#}");
+    if error.is_some() {
         return ExitCode::from(exit::FAILURE);
     }
     let failures = budget::check(&budgets, &report.histograms);

@@ -30,6 +30,8 @@ pub struct ServerOptions {
     pub check_conicity: ConicityCheck,
     /// The names of the messages the daemon sends (bus fault targets), upper case.
     pub sent_frames: Vec<crate::faults::Name>,
+    /// Why there is no bus (CAN off: `--no-can`, or no interface): bus faults are refused.
+    pub can_off: Option<String>,
 }
 
 /// Starts the control thread and waits until its server exists.
@@ -86,6 +88,19 @@ fn answer(
         Ok(r) => r,
         Err(e) => return ControlResponse::new(status::BAD_REQUEST, &format!("`{line}`: {e}")),
     };
+    if let (
+        Request::Act(Action::FaultOn {
+            fault: crate::faults::Fault::Bus { .. },
+            ..
+        }),
+        Some(why),
+    ) = (&request, &o.can_off)
+    {
+        return ControlResponse::new(
+            status::REFUSED,
+            &format!("`{line}`: CAN is off ({why}): there are no frames to fault"),
+        );
+    }
     if let Request::Act(Action::FaultOn {
         fault:
             crate::faults::Fault::Bus {

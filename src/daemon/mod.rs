@@ -141,7 +141,10 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>) -> (Report, Option<anyhow::E
             None
         }
         Err(e) => {
-            report.exit = format!("error: {e:#}");
+            // One line: the cause's first (a list of mapping errors follows its colon).
+            let text = format!("{e:#}");
+            let first = text.lines().next().unwrap_or("").trim_end_matches(':');
+            report.exit = format!("error: {first}");
             Some(e)
         }
     };
@@ -211,6 +214,28 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     started_up_so_far(stop)?;
     let can_plan = can_plan(opts)?;
     let link = open_can(&opts.can, &c.can, &can_plan)?;
+    let can_off = match (&link, &opts.can) {
+        (Some(_), _) => None,
+        (None, CanChoice::Off) => Some("--no-can".to_string()),
+        (None, CanChoice::IfAvailable(i) | CanChoice::Required(i)) => {
+            Some(format!("{i} could not be opened"))
+        }
+    };
+    if let (Some(why), Some(s)) = (&can_off, &opts.scenario) {
+        for a in &s.actions {
+            if let crate::scenario::Action::FaultOn {
+                fault: crate::faults::Fault::Bus { .. },
+                ..
+            } = &a.action
+            {
+                bail!(
+                    "scenario `{}` line {}: a bus fault, but CAN is off ({why}): there are no frames to fault",
+                    s.name,
+                    a.line
+                );
+            }
+        }
+    }
     if let Some(l) = &link {
         eprintln!("rig-sim: CAN on {}", l.interface);
     }
@@ -268,8 +293,15 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
                 .as_ref()
                 .map_or(c.can.interface.as_str(), |l| l.interface.as_str());
             let epoch_us = if wall_clock { unix_time_us() } else { 0 };
-            let r = Recorder::start(dir, iface, epoch_us, !wall_clock)?;
-            eprintln!("rig-sim: recording to {}", dir.display());
+            let r = Recorder::start(dir, iface, epoch_us, !wall_clock, can_off.as_deref())?;
+            match &can_off {
+                None => eprintln!("rig-sim: recording to {}", dir.display()),
+                Some(why) => eprintln!(
+                    "rig-sim: recording to {} (samples.csv only: CAN is off, {why}; see {})",
+                    dir.display(),
+                    crate::record::CAN_OFF
+                ),
+            }
             Some(r)
         }
         None => None,
@@ -281,6 +313,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
             instance: opts.instance.clone(),
             limits,
             sent_frames: can_plan.tx.iter().map(|m| m.identity.key).collect(),
+            can_off: can_off.clone(),
             check_conicity: plan::conicity_check(
                 c,
                 &opts.model,
@@ -311,6 +344,11 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         false => None,
     };
     let stats_link = Arc::new(StatsLink::new(c.realtime.rate_hz));
+    // The loop reads the publisher's count with each interval's snapshot (the handoff
+    // thread's here; the loop's own publisher sets it when it starts).
+    if let Some(h) = &handoff {
+        let _ = stats_link.published.set(h.stats.clone());
+    }
     let stats_thread = stats::start(
         StatsOptions {
             instance: opts.instance.clone(),

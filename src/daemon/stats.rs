@@ -184,7 +184,7 @@ impl Totals {
             commands_rejected_ipc: c.commands_rejected_ipc,
             // The V1 layout carries the first four reasons; the report has all of them.
             commands_rejected_can: [0, 1, 2, 3].map(|i| c.commands_rejected_can[i]),
-            samples_published: published.map_or(0, |p| p.published.load(Relaxed)),
+            samples_published: s.samples_published,
             samples_publish_errors: published.map_or(0, |p| p.errors.load(Relaxed)),
             can: o.can.as_deref().map_or_else(Default::default, can_counters),
             speed_m_s: s.speed_m_s,

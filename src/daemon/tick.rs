@@ -264,7 +264,12 @@ impl<'a> TickLoop<'a> {
         let Some(fresh) = link.empty.pop() else {
             return;
         };
-        let snapshot = self.snapshot();
+        let mut snapshot = self.snapshot();
+        // The publisher's count as of this tick (one atomic load), so the statistics
+        // message's ticks and samples_published are of the same moment.
+        snapshot.samples_published = link.published.get().map_or(0, |p| {
+            p.published.load(std::sync::atomic::Ordering::Relaxed)
+        });
         if let Some(mut full) = self.interval.replace(fresh) {
             full.snapshot = snapshot;
             full.ticks = self.counters.ticks - self.interval_started;
@@ -348,6 +353,7 @@ impl<'a> TickLoop<'a> {
         let (r, x) = (&self.last, self.rig.state());
         Snapshot {
             tick: self.counters.ticks,
+            samples_published: 0,
             sim_time_s: r.sim_time_s,
             speed_m_s: r.roller_speed_m_s,
             setpoint_m_s: self.rig.setpoint_m_s(),

@@ -1,29 +1,50 @@
-//! State samples as CSV rows: `rig-probe ipc --csv` (with the wall-clock time, for latency)
-//! and `--record`'s samples.csv (without it, so lockstep recordings repeat exactly). Floats
-//! in Rust's shortest round-trip form: the file holds the exact bits.
+//! State samples as CSV rows, in the one schema every tool writes: `--record`'s samples.csv,
+//! `rig-probe ipc --csv`, the monitor's download and the client kit (`rigsim.SAMPLE_FIELDS`):
+//! every StateSample field, the true state by name (docs/clients.md, "The sample schema").
+//! Floats in Rust's shortest round-trip form: the file holds the exact bits.
 
 use super::StateSample;
 use std::fmt::Write;
 
-const TRUE_STATE: &str = "y_m,psi_rad,xi_rad,y_dot_m_s,psi_dot_rad_s,xi_dot_rad_s";
+/// The columns, in order: every StateSample field (the state's six by name). The two added
+/// by the one-schema change (`overruns`, `encoder_index_count`) come last, so older readers
+/// by position still find the columns they knew (samples.csv gained `wall_time_ns` third).
+pub const COLUMNS: [&str; 20] = [
+    "sequence",
+    "sim_time_s",
+    "wall_time_ns",
+    "encoder_count",
+    "laser_counts",
+    "laser_y_m",
+    "flags",
+    "roller_speed_m_s",
+    "roller_setpoint_m_s",
+    "roller_angle_rad",
+    "gimbal_xi_rad",
+    "rotor_rad_s",
+    "y_m",
+    "psi_rad",
+    "xi_rad",
+    "y_dot_m_s",
+    "psi_dot_rad_s",
+    "xi_dot_rad_s",
+    "overruns",
+    "encoder_index_count",
+];
 
-pub fn header(wall_time: bool) -> String {
-    format!(
-        "sequence,sim_time_s,{}encoder_count,laser_counts,laser_y_m,flags,roller_speed_m_s,\
-         roller_setpoint_m_s,roller_angle_rad,gimbal_xi_rad,rotor_rad_s,{TRUE_STATE}",
-        if wall_time { "wall_time_ns," } else { "" }
-    )
+pub fn header() -> String {
+    COLUMNS.join(",")
 }
 
-/// Appends one row and its newline to `out`.
+/// Appends one row and its newline to `out`. Without `wall_time` the wall_time_ns column holds
+/// 0 (a lockstep recording repeats byte for byte).
 pub fn row(out: &mut String, s: &StateSample, wall_time: bool) {
-    let _ = write!(out, "{},{},", s.sequence, s.sim_time_s);
-    if wall_time {
-        let _ = write!(out, "{},", s.wall_time_ns);
-    }
+    let wall = if wall_time { s.wall_time_ns } else { 0 };
     let _ = write!(
         out,
-        "{},{},{},{},{},{},{},{},{}",
+        "{},{},{wall},{},{},{},{},{},{},{},{},{}",
+        s.sequence,
+        s.sim_time_s,
         s.encoder_count,
         s.laser_counts,
         s.laser_y_m,
@@ -37,7 +58,7 @@ pub fn row(out: &mut String, s: &StateSample, wall_time: bool) {
     for x in s.state {
         let _ = write!(out, ",{x}");
     }
-    out.push('\n');
+    let _ = writeln!(out, ",{},{}", s.overruns, s.encoder_index_count);
 }
 
 #[cfg(test)]
@@ -49,10 +70,7 @@ mod tests {
         for wall in [false, true] {
             let mut line = String::new();
             row(&mut line, &StateSample::default(), wall);
-            assert_eq!(
-                line.trim_end().split(',').count(),
-                header(wall).split(',').count()
-            );
+            assert_eq!(line.trim_end().split(',').count(), COLUMNS.len());
         }
     }
 }

@@ -404,7 +404,7 @@ async fn samples_csv(State(app): State<Arc<App>>, Query(q): Query<CsvQuery>) -> 
         let first = h.partition_point(|s| s.sim_time_s <= newest - seconds - 1e-9);
         h.range(first..).copied().collect()
     };
-    let mut out = csv::header(true) + "\n";
+    let mut out = csv::header() + "\n";
     for s in &range {
         csv::row(&mut out, s, true);
     }

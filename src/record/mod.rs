@@ -24,6 +24,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 
 pub const CAN_LOG: &str = "can.log";
+/// Written instead of can.log when the run has no bus: says so, and why.
+pub const CAN_OFF: &str = "CAN-OFF.txt";
 pub const SAMPLES_CSV: &str = "samples.csv";
 
 #[derive(Clone, Copy, Debug)]
@@ -61,12 +63,14 @@ const QUEUE_RECORDS: usize = 1 << 16;
 
 impl Recorder {
     /// Creates `dir` and its two files (an error names the path), then starts the writer.
-    /// `epoch_us` is added to every frame's simulated time; `interface` names the bus.
+    /// `epoch_us` is added to every frame's simulated time; `interface` names the bus. With
+    /// CAN off (`can_off` says why) there is no can.log but a CAN-OFF.txt saying so.
     pub fn start(
         dir: &Path,
         interface: &str,
         epoch_us: u64,
         lossless: bool,
+        can_off: Option<&str>,
     ) -> anyhow::Result<Self> {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("--record {}: cannot create the directory", dir.display()))?;
@@ -77,15 +81,28 @@ impl Recorder {
                 .with_context(|| format!("--record: cannot create {}", p.display()))
         };
         let mut writer = Writer {
-            can: create(CAN_LOG)?,
+            can: match can_off {
+                None => Some(create(CAN_LOG)?),
+                Some(why) => {
+                    let p = dir.join(CAN_OFF);
+                    std::fs::write(
+                        &p,
+                        format!("CAN was off in this run ({why}): no frames were recorded, so there is no {CAN_LOG}.\n"),
+                    )
+                    .with_context(|| format!("--record: cannot create {}", p.display()))?;
+                    let _ = std::fs::remove_file(dir.join(CAN_LOG));
+                    None
+                }
+            },
             csv: create(SAMPLES_CSV)?,
             interface: interface.to_string(),
             epoch_us,
             line: String::with_capacity(256),
             last_sequence: None,
+            // The queue is lossless in a virtual-clock run, where the loop waits for it.
+            wall_time: !lossless,
         };
-        writeln!(writer.csv, "{}", csv::header(false))
-            .context("--record: cannot write samples.csv")?;
+        writeln!(writer.csv, "{}", csv::header()).context("--record: cannot write samples.csv")?;
         let queue = Arc::new(ArrayQueue::new(QUEUE_RECORDS));
         let stats = Arc::new(RecordStats::default());
         let (q, st) = (queue.clone(), stats.clone());
@@ -123,12 +140,16 @@ impl Recorder {
 }
 
 struct Writer {
-    can: BufWriter<File>,
+    /// None when CAN is off (no frames can come).
+    can: Option<BufWriter<File>>,
     csv: BufWriter<File>,
     interface: String,
     epoch_us: u64,
     line: String,
     last_sequence: Option<u64>,
+    /// Write each sample's wall time (a wall-clock run; 0 in a lockstep one, which repeats
+    /// byte for byte).
+    wall_time: bool,
 }
 
 impl Writer {
@@ -144,14 +165,17 @@ impl Writer {
                     let t_us = self.epoch_us + (time_s * 1e6).round() as u64;
                     candump::write_line(&mut self.line, t_us, &self.interface, direction, &frame);
                     st.frames.fetch_add(1, Relaxed);
-                    self.can.write_all(self.line.as_bytes())
+                    match self.can.as_mut() {
+                        Some(can) => can.write_all(self.line.as_bytes()),
+                        None => Ok(()),
+                    }
                 }
                 Record::Sample(s) => {
                     if self.last_sequence.is_some_and(|l| s.sequence != l + 1) {
                         st.sequence_gaps.fetch_add(1, Relaxed);
                     }
                     self.last_sequence = Some(s.sequence);
-                    csv::row(&mut self.line, &s, false);
+                    csv::row(&mut self.line, &s, self.wall_time);
                     st.samples.fetch_add(1, Relaxed);
                     self.csv.write_all(self.line.as_bytes())
                 }
@@ -165,7 +189,8 @@ impl Writer {
     }
 
     fn flush(&mut self, st: &RecordStats) {
-        for r in [self.can.flush(), self.csv.flush()] {
+        let can = self.can.as_mut().map_or(Ok(()), |c| c.flush());
+        for r in [can, self.csv.flush()] {
             if let Err(e) = r
                 && st.write_errors.fetch_add(1, Relaxed) == 0
             {

@@ -42,7 +42,7 @@ pub fn run(a: &IpcArgs) -> anyhow::Result<u8> {
     let sub = ipc::state_subscriber(&node, &a.instance, a.buffer)?;
     let mut out = super::csv_out(&a.csv)?;
     if let Some(o) = out.as_mut() {
-        writeln!(o, "{}", csv::header(true))?;
+        writeln!(o, "{}", csv::header())?;
     }
     eprintln!(
         "rig-probe: subscribed to {}",

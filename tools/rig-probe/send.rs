@@ -27,6 +27,11 @@ pub struct SendArgs {
     /// (`command.speed=1.5`); repeatable.
     #[arg(long = "with", value_name = "QUANTITY=VALUE")]
     with: Vec<String>,
+    /// Print what would be sent (CAN: each frame in cansend's `ID#DATA` / `ID##FDATA` form,
+    /// on stdout; iceoryx2: the command message's fields) and send nothing: no interface and
+    /// no daemon needed.
+    #[arg(long)]
+    dry_run: bool,
     /// iceoryx2: how long to stay after sending, so the daemon reads the command, ms.
     #[arg(long, default_value_t = ipc::PUBLISHER_LINGER.as_millis() as u64)]
     linger_ms: u64,
@@ -96,6 +101,12 @@ pub fn run(a: &SendArgs) -> anyhow::Result<u8> {
             let frames =
                 firmware::frames(&compiled.plan, &firmware::quantities(&c), &with, a.counter)
                     .map_err(anyhow::Error::msg)?;
+            if a.dry_run {
+                for f in &frames {
+                    println!("{}", cansend_text(f));
+                }
+                return Ok(0);
+            }
             let socket = CanFdSocket::open(iface).map_err(|e| {
                 anyhow::anyhow!("{}", rig_sim::can::io::explain_open_error(iface, &e))
             })?;
@@ -103,13 +114,18 @@ pub fn run(a: &SendArgs) -> anyhow::Result<u8> {
                 let frame = rig_sim::can::io::to_socket_frame(&f)
                     .ok_or_else(|| anyhow::anyhow!("frame {} cannot be built", f.id_text()))?;
                 socket.write_frame(&frame)?;
-                eprintln!(
-                    "rig-probe: sent {c:?} as {}#{}{} on {iface}",
-                    f.id_text(),
-                    if f.fd { "#0" } else { "" },
-                    hex(f.payload())
-                );
+                eprintln!("rig-probe: sent {c:?} as {} on {iface}", cansend_text(&f));
             }
+        }
+        None if a.dry_run => {
+            let m = CommandMessage::from_command(&c);
+            println!(
+                "{} kind={} a={} b={}",
+                ipc::service_name(&a.instance, "command"),
+                m.kind,
+                m.a,
+                m.b
+            );
         }
         None => {
             use rig_sim::ctl::client::{Counters, Taken, taken};
@@ -170,6 +186,16 @@ fn parse_with(w: &str) -> anyhow::Result<(Received, f64)> {
         .map_err(|_| anyhow::anyhow!("--with {w}: `{value}` is not a number"))?;
     anyhow::ensure!(v.is_finite(), "--with {w}: must be finite");
     Ok((q, v))
+}
+
+/// A frame as cansend takes it: `ID#DATA`, CAN FD `ID##<flags>DATA` (flags 0).
+fn cansend_text(f: &rig_sim::can::RawFrame) -> String {
+    format!(
+        "{}#{}{}",
+        f.id_text(),
+        if f.fd { "#0" } else { "" },
+        hex(f.payload())
+    )
 }
 
 fn hex(data: &[u8]) -> String {

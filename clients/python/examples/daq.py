@@ -14,7 +14,8 @@ import sys
 
 import rigsim
 
-FIELDS = ["sequence", "sim_time_s", "roller_setpoint_m_s", "roller_speed_m_s", "laser_y_m", "gimbal_xi_rad", "rotor_rad_s"]
+#: The one sample schema (samples.csv's columns, rig-probe's and the monitor's).
+FIELDS = rigsim.SAMPLE_FIELDS
 
 
 def main():

@@ -7,6 +7,6 @@
 from .can import CanRig
 from .errors import RigSimError
 from .ipc import Answer, Rig
-from .payloads import LAYOUT_VERSION, SAMPLE_DTYPE
+from .payloads import LAYOUT_VERSION, SAMPLE_DTYPE, SAMPLE_FIELDS
 
-__all__ = ["Answer", "CanRig", "LAYOUT_VERSION", "Rig", "RigSimError", "SAMPLE_DTYPE"]
+__all__ = ["Answer", "CanRig", "LAYOUT_VERSION", "Rig", "RigSimError", "SAMPLE_DTYPE", "SAMPLE_FIELDS"]

@@ -219,16 +219,27 @@ class Rig:
     ``Rig("default")`` subscribes to ``rig-sim/default/state`` at once (samples published
     before that are not seen); the other services open when first used. Every sample taken
     updates :attr:`received` and :attr:`gaps` (sequence numbers skipped: samples lost because
-    this reader fell more than the buffer behind), as ``rig-probe ipc`` counts them.
+    this reader fell more than the buffer behind), as ``rig-probe ipc`` counts them. With
+    ``timeout`` it waits that many seconds for the daemon to start (default: fails at once).
     """
 
-    def __init__(self, instance="default", buffer=None):
+    def __init__(self, instance="default", buffer=None, timeout=0.0):
         self.instance = check_instance(instance)
         if buffer is not None:
             buffer = whole("buffer", buffer, 1)
+        timeout = number("timeout", timeout, 0)
         self._closed = False
         self._node = _node()
-        state = open_publish_subscribe(self._node, instance, "state", p.StateSample)
+        # Up to ``timeout`` s for the daemon to come up (as rig-probe and the monitor wait).
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                state = open_publish_subscribe(self._node, instance, "state", p.StateSample)
+                break
+            except RigSimError as e:
+                if "no rig-sim daemon" not in str(e) or time.monotonic() >= deadline:
+                    raise
+                time.sleep(0.01)
         limit = state.static_config.subscriber_max_buffer_size
         self.buffer = limit if buffer is None else min(int(buffer), limit)
         self._state = state.subscriber_builder().buffer_size(self.buffer).create()

@@ -209,8 +209,19 @@ ALL = (
 )
 
 
+#: The one sample schema, in order: the columns of samples.csv, ``rig-probe ipc --csv`` and the
+#: monitor's download, the keys of ``Rig.samples()`` dicts and the fields of ``Rig.batch()``
+#: arrays (every StateSample field, the true state by name; docs/clients.md).
+SAMPLE_FIELDS = (
+    "sequence", "sim_time_s", "wall_time_ns", "encoder_count", "laser_counts", "laser_y_m",
+    "flags", "roller_speed_m_s", "roller_setpoint_m_s", "roller_angle_rad", "gimbal_xi_rad",
+    "rotor_rad_s", *STATE_NAMES, "overruns", "encoder_index_count",
+)
+
+
 def _numpy_dtype():
-    """StateSample as a numpy structured dtype with the same offsets (for batches)."""
+    """StateSample as a numpy structured dtype with the same offsets (for batches); the
+    state's six are also fields of their own by name (``a["y_m"]``), over the same bytes."""
     names, formats, offsets = [], [], []
     for name, ctype in StateSample._fields_:
         if name.startswith("_"):
@@ -222,6 +233,11 @@ def _numpy_dtype():
         else:
             formats.append({c_u64: "<u8", c_f64: "<f8", c_u32: "<u4", c_i32: "<i4"}[ctype])
         offsets.append(field.offset)
+    state = StateSample.state.offset
+    for i, name in enumerate(STATE_NAMES):
+        names.append(name)
+        formats.append("<f8")
+        offsets.append(state + 8 * i)
     return np.dtype(
         {"names": names, "formats": formats, "offsets": offsets, "itemsize": ctypes.sizeof(StateSample)}
     )

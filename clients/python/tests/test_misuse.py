@@ -3,6 +3,7 @@ and nothing wrong reaches the daemon or the bus (against a real daemon; CAN on p
 virtual bus, so no interface is needed)."""
 
 import gc
+import os
 import math
 
 import can
@@ -161,3 +162,25 @@ def test_can_misuse_is_refused_and_protection_never_guessed():
     with pytest.raises(rigsim.RigSimError, match="cannot read"):
         rigsim.CanRig("misuse", config="/nonexistent/rig.toml", interface="virtual")
     listener.shutdown()
+
+
+def test_a_rig_can_wait_for_its_daemon():
+    import threading
+    import time as t
+
+    start = t.monotonic()
+    with pytest.raises(rigsim.RigSimError, match="no rig-sim daemon with instance `nobody-waits`"):
+        rigsim.Rig("nobody-waits", timeout=0.3)
+    assert t.monotonic() - start >= 0.3
+    # The daemon comes up while the Rig waits for it.
+    box = {}
+    name = f"py-waits-{os.getpid()}"
+    waiter = threading.Thread(target=lambda: box.setdefault("rig", rigsim.Rig(name, timeout=30)))
+    waiter.start()
+    from rigdaemon import Daemon
+    d = Daemon(name, 10)
+    waiter.join(timeout=60)
+    assert "rig" in box
+    assert box["rig"].latest() is not None
+    box["rig"].close()
+    d.finish()

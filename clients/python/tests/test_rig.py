@@ -3,8 +3,10 @@
 import csv
 import ctypes
 import json
+import os
 import subprocess
 import time
+import urllib.request
 
 import numpy as np
 import pytest
@@ -107,6 +109,15 @@ def test_stats_parse(daemon):
     assert 900 <= st2["interval_ticks"] <= 2100
     wake = st2["since_start"]["wakeup_latency"]
     assert 0 < wake["count"] <= st2["ticks"]
+    # One message's counters are of one tick (docs/clients.md): every tick published its
+    # sample; each loop wake-up is timed once, a catch-up step runs in another's wake-up, and
+    # the first wake-up has no period before it.
+    for m in (st, st2):
+        assert m["samples_published"] + m["samples_publish_errors"] == m["ticks"], m
+        since = m["since_start"]
+        assert since["wakeup_latency"]["count"] == m["ticks"] - m["catch_up_steps"], m
+        assert since["compute"]["count"] == since["publish"]["count"] == since["wakeup_latency"]["count"]
+        assert since["period"]["count"] == since["wakeup_latency"]["count"] - 1
     assert wake["p50_us"] <= wake["p99_us"] <= wake["max_us"]
     # The coarse histogram holds the same wake-ups as the percentiles' histogram.
     assert sum(st2["wakeup_buckets"]) == wake["count"]
@@ -186,3 +197,61 @@ def test_a_wrong_type_name_or_layout_is_refused(daemon):
 def test_no_daemon_is_a_clear_error():
     with pytest.raises(rigsim.RigSimError, match="no rig-sim daemon with instance `nobody-here`"):
         rigsim.Rig("nobody-here")
+
+
+def test_one_sample_schema_everywhere(daemon, tmp_path):
+    """samples.csv, rig-probe's CSV, the monitor's download, the kit's dicts and arrays: the
+    same columns, every StateSample field (the state by name), rigsim.SAMPLE_FIELDS."""
+    fields = list(rigsim.SAMPLE_FIELDS)
+    assert len(fields) == len(set(fields)) == 20
+    # --record's samples.csv, from a short lockstep run of its own.
+    rec = tmp_path / "rec"
+    run = subprocess.run(
+        [binary("rig-sim"), "run", "--clock", "virtual", "--time-scale", "0", "--duration", "0.01",
+         "--no-can", "--instance", f"schema-{os.getpid()}", "--record", str(rec)],
+        capture_output=True, text=True, timeout=60,
+    )
+    assert run.returncode == 0, run.stderr
+    with open(rec / "samples.csv") as f:
+        assert next(csv.reader(f)) == fields
+    d = daemon(20)
+    out = tmp_path / "probe.csv"
+    probe = probe_csv(d.instance, 50, out)
+    assert probe.wait(timeout=60) == 0, probe.stderr.read()
+    with open(out) as f:
+        assert next(csv.reader(f)) == fields
+    rig = rigsim.Rig(d.instance)
+    s = next(rig.samples(count=1))
+    assert set(fields) <= set(s), set(fields) - set(s)
+    time.sleep(0.05)
+    a = rig.batch()
+    assert len(a) > 0
+    assert set(fields) <= set(a.dtype.names), set(fields) - set(a.dtype.names)
+    assert (a["y_m"] == a["state"][:, 0]).all() and (a["xi_dot_rad_s"] == a["state"][:, 5]).all()
+    rig.close()
+    # The monitor's download.
+    mon = subprocess.Popen(
+        [binary("rig-sim"), "monitor", "--instance", d.instance, "--listen", "127.0.0.1:0", "--duration", "30"],
+        stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        port = None
+        for line in mon.stderr:
+            if "serving http://" in line:
+                port = int(line.split("serving http://")[1].split("/")[0].rsplit(":", 1)[1])
+                break
+        assert port, "the monitor never served"
+
+        deadline = time.monotonic() + 20
+        while True:
+            with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/samples.csv?seconds=1") as r:
+                lines = r.read().decode().splitlines()
+            if len(lines) > 1 or time.monotonic() > deadline:
+                break
+            time.sleep(0.05)
+        assert lines[0].split(",") == fields
+        assert len(lines) > 1
+    finally:
+        mon.kill()
+        mon.wait()
+    d.finish()

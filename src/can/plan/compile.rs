@@ -396,6 +396,14 @@ impl Builder<'_> {
             .iter()
             .find(|(s, _)| s.multiplexer_indicator == MultiplexIndicator::Multiplexor)
             .map(|(s, c)| ((*s).clone(), *c));
+        // Whether this message binds a command besides the reset (then a reset key of 0 is
+        // "no action" rather than a rejected frame).
+        let other_commands = e.signals.values().any(|s| {
+            matches!(
+                Binding::parse(&s.quantity),
+                Some(Binding::Received(q)) if q != super::quantity::Received::Reset
+            )
+        });
         let mut counter = None;
         let mut checksum = None;
         let mut tx_signals = Vec::new();
@@ -497,19 +505,52 @@ impl Builder<'_> {
                 }
             };
             let table = self.dbc.value_descriptions_for_signal(m.id, &s.name);
-            let equals = match &entry.equals {
-                None => None,
-                Some(Equals::Number(v)) => Some(*v),
-                Some(Equals::Name(n)) => {
-                    match table.and_then(|t| t.iter().find(|d| &d.description == n)) {
-                        Some(d) => Some(d.id as f64),
-                        None => {
-                            self.error(format!("{at}: equals = \"{n}\": no such value in the signal's value table (VAL_)"));
-                            continue;
-                        }
-                    }
+            let value_of = |key: &str, v: &Option<Equals>| -> Result<Option<f64>, String> {
+                match v {
+                    None => Ok(None),
+                    Some(Equals::Number(v)) => Ok(Some(*v)),
+                    Some(Equals::Name(n)) => table
+                        .and_then(|t| t.iter().find(|d| &d.description == n))
+                        .map(|d| Some(d.id as f64))
+                        .ok_or_else(|| {
+                            format!("{at}: {key} = \"{n}\": no such value in the signal's value table (VAL_)")
+                        }),
                 }
             };
+            let (equals, idle) = match (
+                value_of("equals", &entry.equals),
+                value_of("idle", &entry.idle),
+            ) {
+                (Ok(e), Ok(i)) => (e, i),
+                (Err(err), _) | (_, Err(err)) => {
+                    self.error(err);
+                    continue;
+                }
+            };
+            // "No action": a reset key's 0 by default in a message that carries other commands
+            // too, so one frame can kick (or set a speed) without resetting.
+            let idle = idle.or(match binding {
+                Binding::Received(super::quantity::Received::Reset) if other_commands => Some(0.0),
+                _ => None,
+            });
+            if let Some(e) = equals {
+                let holds = codec.in_range(e)
+                    && codec.representable().is_none_or(|(lo, hi)| {
+                        e >= lo - 0.5 * codec.factor.abs() && e <= hi + 0.5 * codec.factor.abs()
+                    });
+                if !holds {
+                    self.out.warnings.push(format!(
+                        "{at}: equals = {} can never be received (outside what the signal holds): the command never acts",
+                        short(e)
+                    ));
+                }
+                if idle == Some(e) {
+                    self.out.warnings.push(format!(
+                        "{at}: equals and idle are both {}: the command never acts",
+                        short(e)
+                    ));
+                }
+            }
             // A mode signal with a value table naming "passive" and "driven" uses its values.
             let modes = match binding {
                 Binding::Received(super::quantity::Received::RotorMode)
@@ -542,6 +583,7 @@ impl Builder<'_> {
                     scale,
                     page,
                     equals,
+                    idle,
                     modes,
                 });
             }
@@ -560,14 +602,24 @@ impl Builder<'_> {
             if let Some(e) = equals {
                 conversion.push_str(&format!("; acts when = {}", short(e)));
             }
+            if let (Some(i), Binding::Received(_)) = (idle, binding) {
+                conversion.push_str(&format!("; no action at {}", short(i)));
+            }
             if entry.equals.is_some() && !matches!(binding, Binding::Received(_)) {
                 self.error(format!("{at}: `equals` is for received command signals"));
+            }
+            if entry.idle.is_some() && !matches!(binding, Binding::Received(_)) {
+                self.error(format!("{at}: `idle` is for received command signals"));
             }
             lines.push(SignalLine {
                 signal: s.name.clone(),
                 binding: binding.name().into(),
                 page,
-                bits: bits_text(s),
+                bits: match codec.raw {
+                    crate::can::signal::Raw::Float => format!("{} float32", bits_text(s)),
+                    crate::can::signal::Raw::Double => format!("{} float64", bits_text(s)),
+                    _ => bits_text(s),
+                },
                 scale: format!(
                     "raw x {} + {}{}",
                     short(s.factor),

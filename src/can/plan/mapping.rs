@@ -30,8 +30,12 @@ pub struct SignalEntry {
     /// Signal units per SI unit of the quantity (overrides the unit string).
     pub factor: Option<f64>,
     /// Received: the value that triggers the command (e.g. a reset's confirm byte); any
-    /// other is rejected as out of range.
+    /// other but `idle` is rejected as out of range.
     pub equals: Option<Equals>,
+    /// Received: the value that means "no action": the frame's other commands act, this one
+    /// is left alone (default 0 for `command.reset` in a message that carries other commands
+    /// too; none otherwise, a 0 being a value).
+    pub idle: Option<Equals>,
 }
 
 /// A signal value as a mapping gives it: a number, or a name of the signal's value table.
@@ -74,6 +78,7 @@ struct RawSignal {
     quantity: String,
     factor: Option<f64>,
     equals: Option<Equals>,
+    idle: Option<Equals>,
 }
 
 impl Mapping {
@@ -151,6 +156,7 @@ fn message(table: BTreeMap<String, toml::Value>) -> Result<MessageEntry, String>
                         quantity,
                         factor: None,
                         equals: None,
+                        idle: None,
                     },
                     toml::Value::Table(t) => {
                         let s: RawSignal = toml::Value::Table(t)
@@ -160,6 +166,7 @@ fn message(table: BTreeMap<String, toml::Value>) -> Result<MessageEntry, String>
                             quantity: s.quantity,
                             factor: s.factor,
                             equals: s.equals,
+                            idle: s.idle,
                         }
                     }
                     other => {

@@ -16,8 +16,11 @@ pub struct RxSignal {
     /// Signal units per SI unit.
     pub scale: f64,
     pub page: Option<u64>,
-    /// The value that triggers the command; any other is out of range.
+    /// The value that triggers the command; any other (but `idle`) is out of range.
     pub equals: Option<f64>,
+    /// The value that means "no action": this signal is left out, the frame's other
+    /// commands act.
+    pub idle: Option<f64>,
     /// A rotor mode's (passive, driven) values from the signal's value table (else 0, 1).
     pub modes: Option<(f64, f64)>,
 }
@@ -144,6 +147,9 @@ impl RxMessage {
                 continue;
             }
             let value = s.codec.decode(data);
+            if s.idle == Some(value) {
+                continue;
+            }
             if !s.codec.in_range(value) {
                 return Err(Reject::OutOfRange);
             }
