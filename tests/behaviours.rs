@@ -398,3 +398,14 @@ fn list_and_ctl_options_after_the_request() {
     unsafe { libc::kill(daemon.id() as i32, libc::SIGTERM) };
     assert!(daemon.wait().unwrap().success(), "{}", rest.join().unwrap());
 }
+
+/// The default configuration runs without a warning (a warning on every run teaches users
+/// to ignore warnings): rig.dbc version 3 holds the passive rotor at the top speed.
+#[test]
+fn the_default_configuration_runs_without_warnings() {
+    let out = lockstep(&instance("quiet"), "0", "0.05", &[])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(!stderr(&out).contains("warning"), "{}", stderr(&out));
+}

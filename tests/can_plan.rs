@@ -21,10 +21,9 @@ use std::path::Path;
 fn default_plan() -> CanPlan {
     let compiled = load(&RigConfig::default()).unwrap();
     assert!(compiled.errors.is_empty(), "{:?}", compiled.errors);
-    // rig.dbc's rotor_speed (0.01 rad/s in 16 bits) holds 327.67 rad/s; the passive rotor
-    // passes that above 1.99 m/s (n = 6, r0 = 36.4 mm), and the frame saturates, as ever.
-    assert_eq!(compiled.warnings.len(), 1, "{:?}", compiled.warnings);
-    assert!(compiled.warnings[0].starts_with("GIMBAL.rotor_speed: too narrow"));
+    // rig.dbc version 3's rotor_speed (0.05 rad/s in 16 bits) holds 1638 rad/s, the passive
+    // rotor at the top roller speed (989 rad/s at 6 m/s, n = 6, r0 = 36.4 mm): no warning.
+    assert!(compiled.warnings.is_empty(), "{:?}", compiled.warnings);
     compiled.plan
 }
 
@@ -272,11 +271,9 @@ fn can_check_prints_the_plan_and_the_bus_load() {
     // 2110 frames/s of 8-byte standard frames, 135 bits each at worst (111 + 24 stuff bits).
     let load = 2110.0 * 135.0 / 500_000.0 * 100.0;
     assert!(text.contains(&format!("bus load: {load:.1} %")), "{text}");
-    assert!(
-        text.contains("warning: GIMBAL.rotor_speed: too narrow: it holds -327.68..327.67 and rotor.speed spans"),
-        "{text}"
-    );
-    assert!(text.contains("0 error(s), 1 warning(s)"), "{text}");
+    // The default configuration has no warning (rig.dbc version 3 holds the passive rotor
+    // at the top speed).
+    assert!(text.contains("0 error(s), 0 warning(s)"), "{text}");
 
     let out = output(
         RIG_SIM,
@@ -505,4 +502,39 @@ VAL_ 16 mode 1 "Passive" 2 "Driven" ;
     }
     // (tick, mode raw from the value table, the start value 42, the counter)
     assert_eq!(sent, [(1, 1, 42, 0), (5, 2, 42, 1), (7, 1, 42, 2)]);
+}
+
+/// rig.dbc version 2, kept for DAQ software written against it, still compiles with the
+/// default mapping; its GIMBAL rotor speed is the one warning (it saturates at 327.67 rad/s).
+#[test]
+fn the_version_2_dbc_is_kept() {
+    let dir = temp("rig-v2");
+    std::fs::create_dir_all(&dir).unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("config");
+    std::fs::write(
+        dir.join("rig.toml"),
+        format!(
+            "[can]\ndbc = \"{}\"\nmap = \"{}\"\n",
+            root.join("rig-v2.dbc").display(),
+            root.join("rig-map.toml").display()
+        ),
+    )
+    .unwrap();
+    let out = output(
+        RIG_SIM,
+        &[
+            "can",
+            "check",
+            "--config",
+            dir.join("rig.toml").to_str().unwrap(),
+        ],
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", stderr(&out));
+    assert!(text.contains("DBC: "), "{text}");
+    assert!(
+        text.contains("warning: GIMBAL.rotor_speed: too narrow: it holds -327.68..327.67"),
+        "{text}"
+    );
+    assert!(text.contains("0 error(s), 1 warning(s)"), "{text}");
 }

@@ -211,7 +211,8 @@ fn sensor_frames_decode_with_the_dbc_to_what_was_encoded() {
             out_of_range: true,
         },
         gimbal_xi_rad: -0.0123,
-        rotor_rad_s: 98.76,
+        // On the 0.05 rad/s grid of rig.dbc version 3, beyond version 2's 327.67.
+        rotor_rad_s: 901.25,
         gimbal_locked: false,
         rotor_driven: true,
         ..Default::default()
@@ -232,7 +233,7 @@ fn sensor_frames_decode_with_the_dbc_to_what_was_encoded() {
     let (name, v) = decode(&dbc, &frames::gimbal(&r, 5, 0));
     assert_eq!(name, "GIMBAL");
     assert!(close(v["gimbal_xi"], -0.0123, 1e-9));
-    assert!(close(v["rotor_speed"], 98.76, 1e-9));
+    assert!(close(v["rotor_speed"], 901.25, 1e-9));
     assert_eq!((v["gimbal_locked"], v["rotor_driven"]), (0.0, 1.0));
 
     let info = StatusInfo {

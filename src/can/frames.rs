@@ -28,7 +28,10 @@ pub const DLC: u8 = 8;
 const SPEED_M_S_PER_BIT: f64 = 0.001;
 const LASER_M_PER_BIT: f64 = 1e-7;
 const XI_RAD_PER_BIT: f64 = 1e-4;
+/// GIMBAL_CMD's rotor speed step.
 const ROTOR_RAD_S_PER_BIT: f64 = 0.01;
+/// GIMBAL's rotor speed step (rig.dbc version "rig-sim 3"; 0.01 in version 2).
+const GIMBAL_ROTOR_RAD_S_PER_BIT: f64 = 0.05;
 const KICK_PER_BIT: f64 = 1e-5;
 const SIM_TIME_S_PER_BIT: f64 = 0.001;
 const COUNTER_START: u32 = 60;
@@ -95,7 +98,7 @@ pub fn gimbal(r: &Reading, tick: u64, counter: u8) -> RawFrame {
         &mut w,
         16,
         16,
-        to_signed_raw(r.rotor_rad_s, ROTOR_RAD_S_PER_BIT, 16),
+        to_signed_raw(r.rotor_rad_s, GIMBAL_ROTOR_RAD_S_PER_BIT, 16),
     );
     put(&mut w, 32, 1, u64::from(r.gimbal_locked));
     put(&mut w, 33, 1, u64::from(r.rotor_driven));

@@ -842,7 +842,9 @@ impl Builder<'_> {
             Sent::TrueY => (-c.laser_range_m, c.laser_range_m, 1e-7),
             Sent::RollerAngle => (0.0, std::f64::consts::TAU, 1e-3),
             Sent::SimTime => (0.0, 3600.0, 1e-3),
-            Sent::RotorSpeed => (-c.max_rotor_rad_s, c.max_rotor_rad_s, 0.01),
+            // 0.05 rad/s: finer than the roller speed signal gives the passive rotor (its
+            // 1 mm/s is 0.16 rad/s of rotor at n = 6, r0 = 36.4 mm).
+            Sent::RotorSpeed => (-c.max_rotor_rad_s, c.max_rotor_rad_s, 0.05),
             Sent::GimbalXi | Sent::TrueXi => (-0.5, 0.5, c.angle_resolution_rad),
             Sent::TruePsi => (-0.05, 0.05, c.angle_resolution_rad),
             _ => return,
