@@ -20,6 +20,10 @@ pub struct Counters {
     pub commands_refused: u64,
     /// iceoryx2 commands with an unknown kind or a value out of range.
     pub commands_rejected_ipc: u64,
+    /// Of `commands_applied` and `commands_refused`, those that came over iceoryx2 (what
+    /// `rig-probe send` and the kit learn their command's outcome from).
+    pub commands_applied_ipc: u64,
+    pub commands_refused_ipc: u64,
     /// CAN command frames rejected, by reason (indexed by [`crate::can::Reject`] `as usize`).
     pub commands_rejected_can: [u64; crate::can::Reject::COUNT],
     /// Wall time from the first wait to the end of the last tick, ns.
@@ -61,6 +65,8 @@ pub struct Snapshot {
     /// Samples published by this tick (the statistics' `samples_published`, read with the
     /// tick so the two agree; 0 where the snapshot is not a statistics interval's end).
     pub samples_published: u64,
+    /// Publish errors by this tick (read with `samples_published`).
+    pub samples_publish_errors: u64,
     pub sim_time_s: f64,
     pub speed_m_s: f64,
     pub setpoint_m_s: f64,

@@ -290,11 +290,10 @@ fn ctl_faults_run_for_their_time_and_bus_faults_need_can() {
         now = ctl("status").1;
     }
     assert!(now.contains("faults: none"), "{now}");
-    for words in [
-        "fault LASER drop 0.3 for 0.5",
-        "fault bus bus-off",
-        "fault NOSUCH drop 0.3",
-    ] {
+    // A name no message has is a bad request (exit 2) first, CAN on or off.
+    let (code, bad) = ctl("fault NOSUCH drop 0.3");
+    assert_eq!(code, Some(2), "{bad}");
+    for words in ["fault LASER drop 0.3 for 0.5", "fault bus bus-off"] {
         let (code, refused) = ctl(words);
         assert_eq!(code, Some(1), "{refused}");
         assert!(

@@ -620,3 +620,18 @@ fn the_defaults_record_what_the_previous_version_recorded() {
         "samples.csv of the default plant differs from its reference"
     );
 }
+
+/// Without CAN a scenario's bus fault cannot act: refused at start, naming its line.
+#[test]
+fn a_bus_fault_without_can_is_refused_at_start() {
+    let instance = format!("s{}-bus-no-can", std::process::id());
+    let out = run_scenario(EVERY_FAULT, &["--instance", &instance]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    assert!(
+        text(&out).contains(
+            "scenario `every fault kind` line 81: a bus fault, but CAN is off (--no-can): there are no frames to fault"
+        ),
+        "{}",
+        text(&out)
+    );
+}

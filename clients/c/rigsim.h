@@ -7,8 +7,11 @@
  *
  * Every function returns RIGSIM_OK (0), RIGSIM_NONE (1: nothing waiting) or a negative
  * error; rigsim_last_error() gives its text (per thread, valid until the next call on that
- * thread). Thread safety: one handle is used by one thread at a time; different handles may
- * be used by different threads at once. No function blocks longer than the timeout it takes.
+ * thread). Thread safety: a handle is used only by the thread that opened it (iceoryx2's
+ * ports are single-threaded); different handles may be used by different threads at once.
+ * No function blocks longer than the timeout it takes; rigsim_close waits up to 0.2 s after
+ * the last command (so the daemon reads it). A text cut to a buffer is cut at a character
+ * boundary (valid UTF-8).
  */
 #ifndef RIGSIM_H
 #define RIGSIM_H
@@ -34,13 +37,14 @@ extern "C" {
 typedef struct RigSimHandle RigSimHandle;
 
 /* Opens INSTANCE (`rig-sim run --instance`), waiting up to TIMEOUT_S for its daemon; the
- * state subscription starts now (earlier samples are not seen). */
+ * state subscription starts now (earlier samples are not seen). *OUT is NULL on failure. */
 int rigsim_open(const char *instance, double timeout_s, RigSimHandle **out);
 
 /* The next sample, or RIGSIM_NONE when none is waiting. */
 int rigsim_receive(RigSimHandle *h, RigSimStateSample *out);
 
-/* Every sample waiting, at most CAPACITY, into OUT; *N is how many (RIGSIM_NONE: 0). */
+/* Every sample waiting, at most CAPACITY, into OUT; *N is how many (RIGSIM_NONE: 0), also
+ * when an error stops the batch (the samples before it are valid). */
 int rigsim_receive_batch(RigSimHandle *h, RigSimStateSample *out, size_t capacity, size_t *n);
 
 /* The newest sample (reading everything waiting), waiting up to TIMEOUT_S for one. */

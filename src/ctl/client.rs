@@ -5,39 +5,76 @@ use super::payload::{ControlRequest, ControlResponse};
 use crate::ipc;
 use std::time::{Duration, Instant};
 
+/// A control client of one instance, for several requests (one iceoryx2 node and port).
+pub struct Session {
+    instance: String,
+    client: iceoryx2::port::client::Client<
+        iceoryx2::prelude::ipc::Service,
+        ControlRequest,
+        (),
+        ControlResponse,
+        (),
+    >,
+    _node: iceoryx2::prelude::Node<iceoryx2::prelude::ipc::Service>,
+}
+
+impl Session {
+    pub fn open(instance: &str) -> anyhow::Result<Self> {
+        let node = ipc::node(&format!("rig-sim-ctl-{}", std::process::id()))?;
+        let service = control_service(&node, instance, false)?;
+        let client = service
+            .client_builder()
+            .create()
+            .map_err(|e| anyhow::anyhow!("iceoryx2 control client: {e:?}"))?;
+        Ok(Self {
+            instance: instance.to_owned(),
+            client,
+            _node: node,
+        })
+    }
+
+    /// Sends `words` and returns the daemon's answer (or an error naming why none came).
+    pub fn request(&self, words: &str, timeout: Duration) -> anyhow::Result<ControlResponse> {
+        let request = ControlRequest::new(words).ok_or_else(|| {
+            anyhow::anyhow!(
+                "the request is {} bytes; at most {} fit",
+                words.len(),
+                super::payload::REQUEST_BYTES
+            )
+        })?;
+        let pending = self
+            .client
+            .send_copy(request)
+            .map_err(|e| anyhow::anyhow!("cannot send the request: {e:?}"))?;
+        let started = Instant::now();
+        loop {
+            match pending.receive() {
+                Ok(Some(response)) => return Ok(*response.payload()),
+                Ok(None) => {}
+                Err(e) => anyhow::bail!("cannot receive the answer: {e:?}"),
+            }
+            anyhow::ensure!(
+                started.elapsed() < timeout,
+                "no answer from instance `{}` within {:.1} s",
+                self.instance,
+                timeout.as_secs_f64()
+            );
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+}
+
 /// Sends `words` to `instance`'s daemon and returns its answer (or an error naming why none
 /// came).
 pub fn request(instance: &str, words: &str, timeout: Duration) -> anyhow::Result<ControlResponse> {
-    let request = ControlRequest::new(words).ok_or_else(|| {
-        anyhow::anyhow!(
+    if ControlRequest::new(words).is_none() {
+        anyhow::bail!(
             "the request is {} bytes; at most {} fit",
             words.len(),
             super::payload::REQUEST_BYTES
-        )
-    })?;
-    let node = ipc::node(&format!("rig-sim-ctl-{}", std::process::id()))?;
-    let service = control_service(&node, instance, false)?;
-    let client = service
-        .client_builder()
-        .create()
-        .map_err(|e| anyhow::anyhow!("iceoryx2 control client: {e:?}"))?;
-    let pending = client
-        .send_copy(request)
-        .map_err(|e| anyhow::anyhow!("cannot send the request: {e:?}"))?;
-    let started = Instant::now();
-    loop {
-        match pending.receive() {
-            Ok(Some(response)) => return Ok(*response.payload()),
-            Ok(None) => {}
-            Err(e) => anyhow::bail!("cannot receive the answer: {e:?}"),
-        }
-        anyhow::ensure!(
-            started.elapsed() < timeout,
-            "no answer from instance `{instance}` within {:.1} s",
-            timeout.as_secs_f64()
         );
-        std::thread::sleep(Duration::from_millis(1));
     }
+    Session::open(instance)?.request(words, timeout)
 }
 
 /// The daemon's command counters (`rig-sim ctl INSTANCE counters`).
@@ -45,9 +82,11 @@ pub fn request(instance: &str, words: &str, timeout: Duration) -> anyhow::Result
 pub struct Counters {
     pub tick: u64,
     pub applied: u64,
+    pub refused: u64,
+    pub applied_ipc: u64,
+    pub refused_ipc: u64,
     pub rejected_can: u64,
     pub rejected_ipc: u64,
-    pub refused: u64,
 }
 
 impl Counters {
@@ -63,6 +102,8 @@ impl Counters {
                 "rejected-can" => c.rejected_can = v,
                 "rejected-ipc" => c.rejected_ipc = v,
                 "refused" => c.refused = v,
+                "applied-ipc" => c.applied_ipc = v,
+                "refused-ipc" => c.refused_ipc = v,
                 _ => {}
             }
         }
@@ -70,7 +111,11 @@ impl Counters {
     }
 
     pub fn of(instance: &str, timeout: Duration) -> anyhow::Result<Self> {
-        let r = request(instance, "counters", timeout)?;
+        Self::ask(&Session::open(instance)?, timeout)
+    }
+
+    pub fn ask(session: &Session, timeout: Duration) -> anyhow::Result<Self> {
+        let r = session.request("counters", timeout)?;
         Self::parse(&r.message()).ok_or_else(|| {
             anyhow::anyhow!(
                 "the daemon's counters answer is not understood: {}",
@@ -88,26 +133,30 @@ pub enum Taken {
     Refused { tick: u64 },
 }
 
-/// Waits (up to `timeout`) until the counters move past `before` and says how: one command
-/// sent since `before` was applied, rejected or refused. Another sender's commands in the
-/// same ticks would be counted too; the control service's own words (`set speed 2.5`)
-/// answer for one request exactly.
-pub fn taken(instance: &str, before: Counters, timeout: Duration) -> anyhow::Result<Taken> {
+/// Waits (up to `timeout` in all) until the iceoryx2 counters move past `before` and says
+/// how: one command sent since `before` was applied, rejected or refused. CAN commands are
+/// not counted here; another iceoryx2 sender's commands in the same ticks would be (the
+/// control service's own words, `set speed 2.5`, answer for one request exactly).
+pub fn taken(session: &Session, before: Counters, timeout: Duration) -> anyhow::Result<Taken> {
     let started = Instant::now();
     loop {
-        let now = Counters::of(instance, timeout)?;
+        let left = timeout
+            .saturating_sub(started.elapsed())
+            .max(Duration::from_millis(1));
+        let now = Counters::ask(session, left)?;
         if now.rejected_ipc > before.rejected_ipc {
             return Ok(Taken::Rejected { tick: now.tick });
         }
-        if now.refused > before.refused {
+        if now.refused_ipc > before.refused_ipc {
             return Ok(Taken::Refused { tick: now.tick });
         }
-        if now.applied > before.applied {
+        if now.applied_ipc > before.applied_ipc {
             return Ok(Taken::Applied { tick: now.tick });
         }
         anyhow::ensure!(
             started.elapsed() < timeout,
-            "the daemon of instance `{instance}` did not take the command within {:.1} s (tick {} -> {})",
+            "the daemon of instance `{}` did not take the command within {:.1} s (tick {} -> {})",
+            session.instance,
             timeout.as_secs_f64(),
             before.tick,
             now.tick

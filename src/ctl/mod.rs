@@ -29,6 +29,8 @@ pub fn control_service(
     let full = services::service_name(instance, "control");
     if create {
         builder
+            // Every kit Rig, librigsim handle, monitor and rig-probe holds one while open.
+            .max_clients(64)
             .open_or_create()
             .map_err(|e| anyhow::anyhow!("iceoryx2 service {full}: {e:?}"))
     } else {

@@ -88,19 +88,6 @@ fn answer(
         Ok(r) => r,
         Err(e) => return ControlResponse::new(status::BAD_REQUEST, &format!("`{line}`: {e}")),
     };
-    if let (
-        Request::Act(Action::FaultOn {
-            fault: crate::faults::Fault::Bus { .. },
-            ..
-        }),
-        Some(why),
-    ) = (&request, &o.can_off)
-    {
-        return ControlResponse::new(
-            status::REFUSED,
-            &format!("`{line}`: CAN is off ({why}): there are no frames to fault"),
-        );
-    }
     if let Request::Act(Action::FaultOn {
         fault:
             crate::faults::Fault::Bus {
@@ -118,6 +105,19 @@ fn answer(
                 "`{line}`: no sent message {n} in the DBC: one of {} or all",
                 names.join(", ")
             ),
+        );
+    }
+    if let (
+        Request::Act(Action::FaultOn {
+            fault: crate::faults::Fault::Bus { .. },
+            ..
+        }),
+        Some(why),
+    ) = (&request, &o.can_off)
+    {
+        return ControlResponse::new(
+            status::REFUSED,
+            &format!("`{line}`: CAN is off ({why}): there are no frames to fault"),
         );
     }
     if let Request::Act(Action::Conicity(c)) = request

@@ -126,17 +126,19 @@ pub fn describe(request: &Request, reply: &Reply, rate_hz: f64) -> String {
 
 /// `rig-sim ctl INSTANCE counters`: one line of `name=value` words, for programs that must
 /// learn whether a command they sent was taken (docs/clients.md): the tick, the commands the
-/// loop applied, those it rejected (CAN, iceoryx2: out of range or malformed) and those the
-/// rig refused (the plant guard).
+/// loop applied and the rig refused (the plant guard, a kick beyond a stop), all and those
+/// of iceoryx2 alone, and those rejected (CAN, iceoryx2: out of range or malformed).
 pub fn counters(s: &Snapshot) -> String {
     let c = &s.counters;
     format!(
-        "tick={} applied={} rejected-can={} rejected-ipc={} refused={}",
+        "tick={} applied={} refused={} applied-ipc={} refused-ipc={} rejected-can={} rejected-ipc={}",
         s.tick,
         c.commands_applied,
+        c.commands_refused,
+        c.commands_applied_ipc,
+        c.commands_refused_ipc,
         c.rejected_can(),
-        c.commands_rejected_ipc,
-        c.commands_refused
+        c.commands_rejected_ipc
     )
 }
 

@@ -167,7 +167,6 @@ impl Totals {
         interval_ticks: u64,
     ) -> StatsMessage {
         let c = &s.counters;
-        let published = o.published.as_ref().or(link.published.get());
         let mut m = StatsMessage {
             sequence: self.sequence,
             wall_time_ns: monotonic_ns(),
@@ -185,7 +184,7 @@ impl Totals {
             // The V1 layout carries the first four reasons; the report has all of them.
             commands_rejected_can: [0, 1, 2, 3].map(|i| c.commands_rejected_can[i]),
             samples_published: s.samples_published,
-            samples_publish_errors: published.map_or(0, |p| p.errors.load(Relaxed)),
+            samples_publish_errors: s.samples_publish_errors,
             can: o.can.as_deref().map_or_else(Default::default, can_counters),
             speed_m_s: s.speed_m_s,
             setpoint_m_s: s.setpoint_m_s,

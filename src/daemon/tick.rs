@@ -265,11 +265,13 @@ impl<'a> TickLoop<'a> {
             return;
         };
         let mut snapshot = self.snapshot();
-        // The publisher's count as of this tick (one atomic load), so the statistics
+        // The publisher's counts as of this tick (two atomic loads), so the statistics
         // message's ticks and samples_published are of the same moment.
-        snapshot.samples_published = link.published.get().map_or(0, |p| {
-            p.published.load(std::sync::atomic::Ordering::Relaxed)
-        });
+        if let Some(p) = link.published.get() {
+            use std::sync::atomic::Ordering::Relaxed;
+            snapshot.samples_published = p.published.load(Relaxed);
+            snapshot.samples_publish_errors = p.errors.load(Relaxed);
+        }
         if let Some(mut full) = self.interval.replace(fresh) {
             full.snapshot = snapshot;
             full.ticks = self.counters.ticks - self.interval_started;
@@ -283,7 +285,13 @@ impl<'a> TickLoop<'a> {
         if let Some(sub) = &self.ports.commands {
             while let Ok(Some(sample)) = sub.receive() {
                 match sample.payload().to_command(&self.settings.limits) {
-                    Some(c) => apply(&mut self.rig, &mut self.counters, &c),
+                    Some(c) => {
+                        if apply(&mut self.rig, &mut self.counters, &c) {
+                            self.counters.commands_applied_ipc += 1;
+                        } else {
+                            self.counters.commands_refused_ipc += 1;
+                        }
+                    }
                     None => self.counters.commands_rejected_ipc += 1,
                 }
             }
@@ -315,7 +323,7 @@ impl<'a> TickLoop<'a> {
                 match decoded {
                     Ok(d) => {
                         for c in d.commands.iter().flatten() {
-                            apply(&mut self.rig, &mut self.counters, c);
+                            let _ = apply(&mut self.rig, &mut self.counters, c);
                         }
                     }
                     Err(r) => self.counters.commands_rejected_can[r as usize] += 1,
@@ -354,6 +362,7 @@ impl<'a> TickLoop<'a> {
         Snapshot {
             tick: self.counters.ticks,
             samples_published: 0,
+            samples_publish_errors: 0,
             sim_time_s: r.sim_time_s,
             speed_m_s: r.roller_speed_m_s,
             setpoint_m_s: self.rig.setpoint_m_s(),
@@ -470,9 +479,15 @@ impl<'a> TickLoop<'a> {
 
 /// A validated command, from either transport: applied, or refused by the rig (a kick
 /// beyond a stop, a speed while the plant guard is tripped) and counted.
-fn apply(rig: &mut Rig, counters: &mut Counters, c: &Command) {
+fn apply(rig: &mut Rig, counters: &mut Counters, c: &Command) -> bool {
     match rig.apply(c) {
-        Ok(()) => counters.commands_applied += 1,
-        Err(_) => counters.commands_refused += 1,
+        Ok(()) => {
+            counters.commands_applied += 1;
+            true
+        }
+        Err(_) => {
+            counters.commands_refused += 1;
+            false
+        }
     }
 }

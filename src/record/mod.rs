@@ -82,7 +82,11 @@ impl Recorder {
         };
         let mut writer = Writer {
             can: match can_off {
-                None => Some(create(CAN_LOG)?),
+                None => {
+                    // An --overwrite of a CAN-off recording: its note no longer holds.
+                    let _ = std::fs::remove_file(dir.join(CAN_OFF));
+                    Some(create(CAN_LOG)?)
+                }
                 Some(why) => {
                     let p = dir.join(CAN_OFF);
                     std::fs::write(

@@ -128,7 +128,7 @@ pub fn run(a: &SendArgs) -> anyhow::Result<u8> {
             );
         }
         None => {
-            use rig_sim::ctl::client::{Counters, Taken, taken};
+            use rig_sim::ctl::client::{Counters, Session, Taken, taken};
             let wait = std::time::Duration::from_secs(5);
             let node = ipc::node(&format!("rig-probe-{}", std::process::id()))?;
             // Open, never create: with no daemon there is nobody to send to.
@@ -136,7 +136,8 @@ pub fn run(a: &SendArgs) -> anyhow::Result<u8> {
                 .publisher_builder()
                 .create()
                 .map_err(|e| anyhow::anyhow!("iceoryx2 command publisher: {e:?}"))?;
-            let before = Counters::of(&a.instance, wait)?;
+            let session = Session::open(&a.instance)?;
+            let before = Counters::ask(&session, wait)?;
             // Connect to the daemon's subscriber before sending, and stay until it has read the
             // command: iceoryx2 takes back what a publisher sent when the publisher goes away.
             publisher
@@ -146,7 +147,7 @@ pub fn run(a: &SendArgs) -> anyhow::Result<u8> {
                 .send_copy(CommandMessage::from_command(&c))
                 .map_err(|e| anyhow::anyhow!("sending the command: {e:?}"))?;
             let service = ipc::service_name(&a.instance, "command");
-            let verdict = taken(&a.instance, before, wait);
+            let verdict = taken(&session, before, wait);
             std::thread::sleep(std::time::Duration::from_millis(a.linger_ms));
             match verdict? {
                 Taken::Applied { tick } => {

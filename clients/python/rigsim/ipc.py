@@ -362,7 +362,8 @@ class Rig:
 
     def counters(self, timeout=5.0):
         """The daemon's command counters (``rig-sim ctl INSTANCE counters``): a dict of
-        ``tick``, ``applied``, ``rejected-can``, ``rejected-ipc``, ``refused``."""
+        ``tick``, ``applied``, ``refused``, ``applied-ipc``, ``refused-ipc``,
+        ``rejected-can``, ``rejected-ipc``."""
         answer = self.ctl("counters", timeout=timeout)
         try:
             return {k: int(v) for k, v in (w.split("=") for w in answer.text.split())}
@@ -378,10 +379,10 @@ class Rig:
             if now["rejected-ipc"] > before["rejected-ipc"]:
                 raise RigSimError(f"{what}: rejected by the daemon at tick {now['tick']} "
                                   "(outside the command's range)")
-            if now["refused"] > before["refused"]:
+            if now["refused-ipc"] > before["refused-ipc"]:
                 raise RigSimError(f"{what}: refused by the rig at tick {now['tick']} "
                                   "(a kick beyond a stop, or the plant guard has tripped)")
-            if now["applied"] > before["applied"]:
+            if now["applied-ipc"] > before["applied-ipc"]:
                 return now["tick"]
             if time.monotonic() > deadline:
                 raise RigSimError(f"{what}: the daemon did not take it within {timeout} s")

@@ -396,14 +396,19 @@ impl Builder<'_> {
             .iter()
             .find(|(s, _)| s.multiplexer_indicator == MultiplexIndicator::Multiplexor)
             .map(|(s, c)| ((*s).clone(), *c));
-        // Whether this message binds a command besides the reset (then a reset key of 0 is
-        // "no action" rather than a rejected frame).
-        let other_commands = e.signals.values().any(|s| {
-            matches!(
-                Binding::parse(&s.quantity),
-                Some(Binding::Received(q)) if q != super::quantity::Received::Reset
-            )
-        });
+        // Whether a frame carrying signal `s` carries a command besides the reset (a signal of
+        // the same multiplexor page, or unmultiplexed): then a reset key of 0 is "no action"
+        // rather than a rejected frame.
+        let other_commands = |s: &Signal| {
+            e.signals.iter().any(|(name, entry)| {
+                let command = matches!(
+                    Binding::parse(&entry.quantity),
+                    Some(Binding::Received(q)) if q != super::quantity::Received::Reset
+                );
+                let page = m.signals.iter().find(|x| &x.name == name).and_then(page_of);
+                command && (page.is_none() || page_of(s).is_none() || page == page_of(s))
+            })
+        };
         let mut counter = None;
         let mut checksum = None;
         let mut tx_signals = Vec::new();
@@ -530,7 +535,9 @@ impl Builder<'_> {
             // "No action": a reset key's 0 by default in a message that carries other commands
             // too, so one frame can kick (or set a speed) without resetting.
             let idle = idle.or(match binding {
-                Binding::Received(super::quantity::Received::Reset) if other_commands => Some(0.0),
+                Binding::Received(super::quantity::Received::Reset) if other_commands(s) => {
+                    Some(0.0)
+                }
                 _ => None,
             });
             if let Some(e) = equals {

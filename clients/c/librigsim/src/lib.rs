@@ -5,7 +5,8 @@
 //!
 //! Every function returns a status: [`RIGSIM_OK`] (0), [`RIGSIM_NONE`] (1: nothing waiting)
 //! or a negative error whose text `rigsim_last_error()` gives (per thread). A handle is used
-//! by one thread at a time; different handles may be used by different threads at once.
+//! only by the thread that opened it (iceoryx2's ports are single-threaded); different
+//! handles may be used by different threads at once.
 //! Nothing here panics across the boundary: a panic becomes [`RIGSIM_E_INTERNAL`].
 
 use iceoryx2::port::client::Client;
@@ -89,6 +90,7 @@ fn is_missing(e: &anyhow::Error) -> bool {
 impl RigSimHandle {
     fn open(instance: &str, timeout: Duration) -> Result<Self, c_int> {
         let node = rig_ipc::node(&format!(
+            // rig-probe-*: the daemon removes what such a node leaves when its process dies.
             "rig-probe-c-{}-{}",
             std::process::id(),
             rig_sim::os::clock::monotonic_ns() % 1_000_000
@@ -200,8 +202,14 @@ pub unsafe extern "C" fn rigsim_open(
     out: *mut *mut RigSimHandle,
 ) -> c_int {
     run(|| {
-        if instance.is_null() || out.is_null() {
-            return Err(fail(RIGSIM_E_ARGUMENT, "instance and out must not be NULL"));
+        if out.is_null() {
+            return Err(fail(RIGSIM_E_ARGUMENT, "out must not be NULL"));
+        }
+        // SAFETY: checked non-null. NULL until a handle exists, so a failed open leaves
+        // nothing for rigsim_close to free.
+        unsafe { *out = std::ptr::null_mut() };
+        if instance.is_null() {
+            return Err(fail(RIGSIM_E_ARGUMENT, "instance must not be NULL"));
         }
         // SAFETY: non-null, NUL-terminated by the contract.
         let name = unsafe { CStr::from_ptr(instance) }
@@ -265,17 +273,26 @@ pub unsafe extern "C" fn rigsim_receive_batch(
             return Err(fail(RIGSIM_E_ARGUMENT, "out and n must not be NULL"));
         }
         let mut taken = 0;
+        let mut failed = None;
         while taken < capacity {
-            match h.receive()? {
+            match h.receive() {
                 // SAFETY: taken < capacity, within the caller's array.
-                Some(s) => unsafe { out.add(taken).write(s) },
-                None => break,
+                Ok(Some(s)) => unsafe { out.add(taken).write(s) },
+                Ok(None) => break,
+                Err(code) => {
+                    failed = Some(code);
+                    break;
+                }
             }
             taken += 1;
         }
-        // SAFETY: non-null by the check above.
+        // SAFETY: non-null by the check above. Written on an error too: the samples copied
+        // before it are the caller's (and counted).
         unsafe { n.write(taken) };
-        Ok(if taken == 0 { RIGSIM_NONE } else { RIGSIM_OK })
+        match failed {
+            Some(code) => Err(code),
+            None => Ok(if taken == 0 { RIGSIM_NONE } else { RIGSIM_OK }),
+        }
     })
 }
 
@@ -434,7 +451,10 @@ pub unsafe extern "C" fn rigsim_ctl(
     run(|| {
         let h = handle(h)?;
         if words.is_null() || status.is_null() || (text.is_null() && text_capacity > 0) {
-            return Err(fail(RIGSIM_E_ARGUMENT, "words and status must not be NULL"));
+            return Err(fail(
+                RIGSIM_E_ARGUMENT,
+                "words and status must not be NULL, nor text with a capacity",
+            ));
         }
         // SAFETY: non-null, NUL-terminated by the contract.
         let words = unsafe { CStr::from_ptr(words) }
@@ -500,7 +520,11 @@ pub unsafe extern "C" fn rigsim_ctl(
         unsafe { status.write(answer.status) };
         if text_capacity > 0 {
             let message = answer.message();
-            let n = message.len().min(text_capacity - 1);
+            // Cut at a character boundary: the caller gets valid UTF-8.
+            let mut n = message.len().min(text_capacity - 1);
+            while !message.is_char_boundary(n) {
+                n -= 1;
+            }
             // SAFETY: n + 1 <= text_capacity bytes of the caller's buffer.
             unsafe {
                 std::ptr::copy_nonoverlapping(message.as_ptr().cast::<c_char>(), text, n);
