@@ -197,18 +197,31 @@ def main():
             seen = [f[4] for f in bus if f[1] == ident]
             # The capture may start after the first frames and end before the last.
             if not seen or not _contiguous(seen, mine):
-                problems.append(f"{ident:#x}: the bus's {len(seen)} frames are not a run of the {len(mine)} recorded")
+                problems.append(f"{ident:#x}: the bus's {len(seen)} frames are not a run of the {len(mine)} recorded"
+                                f" ({_first_difference(seen, mine)})")
     print(json.dumps({"frames": checked, "rejected_seen": seen_rejected, "worst_error_over_tolerance": worst, "problems": problems[:20],
                       "problem_count": len(problems)}, indent=1))
     sys.exit(1 if problems else 0)
 
 
 def _contiguous(seen, mine):
-    try:
-        i = mine.index(seen[0])
-    except ValueError:
-        return False
-    return mine[i:i + len(seen)] == seen
+    """Whether the capture is a run of the recording: at some frame where both agree (a
+    payload repeats, at rest every counter period: try every place the first one occurs)."""
+    return any(mine[i:i + len(seen)] == seen for i, f in enumerate(mine) if f == seen[0])
+
+
+def _first_difference(seen, mine):
+    """Where the capture first leaves the recording, aligned at their first common frame."""
+    starts = [i for i, f in enumerate(mine) if f == seen[0]] if seen else []
+    if not starts:
+        return "the first captured frame is not in the recording"
+    i = starts[0]
+    for k, f in enumerate(seen):
+        if i + k >= len(mine) or mine[i + k] != f:
+            got = f.hex()
+            want = mine[i + k].hex() if i + k < len(mine) else "nothing"
+            return f"captured frame {k} is {got}, recorded frame {i + k} is {want}"
+    return "no difference"
 
 
 if __name__ == "__main__":

@@ -623,8 +623,9 @@ fn loop_thread(
     };
     drop(pool);
     // iceoryx2 takes back what a publisher sent when the publisher goes away: stay a moment
-    // so subscribers can read the last samples (the lockstep publisher thread lingers itself).
-    if publisher.is_some() {
+    // so subscribers can read the last samples (the lockstep publisher thread lingers itself);
+    // with nobody subscribed there is no one to wait for.
+    if publisher.as_ref().is_some_and(|p| p.has_subscribers()) {
         std::thread::sleep(ipc::PUBLISHER_LINGER);
     }
     let published = publisher

@@ -89,19 +89,17 @@ pub fn start(o: StatsOptions, link: Arc<StatsLink>) -> anyhow::Result<Worker> {
         move || {
             let [.., name] = ipc::daemon_node_names(&instance);
             let node = ipc::node(&name)?;
-            let publisher = stats_service(&node, &instance)?
-                .publisher_builder()
-                .create()
-                .map_err(|e| {
-                    anyhow::anyhow!(
-                        "cannot publish on {} ({e:?}): is another rig-sim with instance \
+            let service = stats_service(&node, &instance)?;
+            let publisher = service.publisher_builder().create().map_err(|e| {
+                anyhow::anyhow!(
+                    "cannot publish on {} ({e:?}): is another rig-sim with instance \
                          {instance:?} running? Give this one another name with --instance",
-                        ipc::service_name(&instance, "stats"),
-                    )
-                })?;
-            Ok((node, publisher))
+                    ipc::service_name(&instance, "stats"),
+                )
+            })?;
+            Ok((node, service, publisher))
         },
-        move |(_node, publisher), stop| {
+        move |(_node, service, publisher), stop| {
             let mut totals = Totals::new();
             while !stop.load(Relaxed) {
                 if let Some(m) = totals.take(&link, &o) {
@@ -113,7 +111,10 @@ pub fn start(o: StatsOptions, link: Arc<StatsLink>) -> anyhow::Result<Worker> {
             if let Some(m) = totals.take(&link, &o) {
                 let _ = publisher.send_copy(m);
             }
-            std::thread::sleep(ipc::PUBLISHER_LINGER);
+            use iceoryx2::service::port_factory::PortFactory as _;
+            if service.dynamic_config().number_of_subscribers() > 0 {
+                std::thread::sleep(ipc::PUBLISHER_LINGER);
+            }
         },
     )
 }

@@ -72,8 +72,11 @@ fn publish_loop(publisher: &SamplePublisher, queue: &ArrayQueue<StateSample>, st
             publisher.notify();
         }
         if stopping {
-            // iceoryx2 takes back what a publisher sent when it goes away.
-            std::thread::sleep(PUBLISHER_LINGER);
+            // iceoryx2 takes back what a publisher sent when it goes away (nobody to wait for
+            // when nobody subscribes).
+            if publisher.has_subscribers() {
+                std::thread::sleep(PUBLISHER_LINGER);
+            }
             return;
         }
         std::thread::park();

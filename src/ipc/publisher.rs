@@ -9,6 +9,7 @@ use super::{StatePublisher, StateSample, state_service, tick_event};
 use iceoryx2::node::Node;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::ipc;
+use iceoryx2::service::port_factory::PortFactory as _;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 
@@ -24,6 +25,12 @@ pub struct PublishStats {
 /// `iceoryx2.tick-event`, a notifier on `rig-sim/<instance>/tick`.
 pub struct SamplePublisher {
     publisher: StatePublisher,
+    /// The state service, to see whether anyone subscribes (the linger at the end).
+    service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+        ipc::Service,
+        StateSample,
+        (),
+    >,
     notifier: Option<Notifier<ipc::Service>>,
     pub stats: Arc<PublishStats>,
 }
@@ -37,16 +44,14 @@ impl SamplePublisher {
         subscriber_buffer: usize,
         tick: bool,
     ) -> anyhow::Result<Self> {
-        let publisher = state_service(node, instance, subscriber_buffer)?
-            .publisher_builder()
-            .create()
-            .map_err(|e| {
-                anyhow::anyhow!(
-                    "cannot publish on {} ({e:?}): is another rig-sim with instance {instance:?} \
+        let service = state_service(node, instance, subscriber_buffer)?;
+        let publisher = service.publisher_builder().create().map_err(|e| {
+            anyhow::anyhow!(
+                "cannot publish on {} ({e:?}): is another rig-sim with instance {instance:?} \
                      running? Give this one another name with --instance",
-                    super::service_name(instance, "state"),
-                )
-            })?;
+                super::service_name(instance, "state"),
+            )
+        })?;
         let notifier = match tick {
             true => Some(
                 tick_event(node, instance)?
@@ -58,9 +63,16 @@ impl SamplePublisher {
         };
         Ok(Self {
             publisher,
+            service,
             notifier,
             stats: Arc::new(PublishStats::default()),
         })
+    }
+
+    /// Whether any subscriber is connected (only then is there anyone to linger for at the
+    /// end: iceoryx2 takes back what a publisher sent when it goes away).
+    pub fn has_subscribers(&self) -> bool {
+        self.service.dynamic_config().number_of_subscribers() > 0
     }
 
     /// Sends one sample (a copy into a loaned shared-memory chunk). Never waits.
