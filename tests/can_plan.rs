@@ -434,7 +434,7 @@ fn bad_dbcs_and_mappings_are_named() {
 /// signal.
 #[test]
 fn on_change_messages_value_tables_and_start_values() {
-    use rig_sim::can::plan::compile::{Context, compile};
+    use rig_sim::can::plan::compile::compile;
     use rig_sim::can::plan::load::parse_dbc;
     use rig_sim::can::plan::mapping::Mapping;
     let dbc = parse_dbc(
@@ -458,16 +458,7 @@ VAL_ 16 mode 1 "Passive" 2 "Driven" ;
         "small.toml",
     )
     .unwrap();
-    let ctx = Context {
-        rate_hz: 1000.0,
-        max_speed_m_s: 6.0,
-        laser_range_m: 0.01,
-        laser_resolution_m: 1e-6,
-        fallback_rates: Default::default(),
-        max_rotor_rad_s: 1000.0,
-        angle_resolution_rad: 1e-4,
-        listen_block: None,
-    };
+    let ctx = common::small_context();
     let c = compile(&dbc, "small.dbc", &mapping, &ctx);
     assert!(c.errors.is_empty(), "{:?}", c.errors);
     assert!(

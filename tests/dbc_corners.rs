@@ -515,7 +515,7 @@ fn cantools_encoded_commands_decode_to_their_values() {
 /// resets, with a kick of 0; any other key value is rejected). Frames encoded by cantools.
 #[test]
 fn a_combined_frame_acts_on_what_it_carries() {
-    use rig_sim::can::plan::compile::{Context, compile};
+    use rig_sim::can::plan::compile::compile;
     use rig_sim::can::plan::load::parse_dbc;
     use rig_sim::can::plan::mapping::Mapping;
     let text = r#"VERSION ""
@@ -533,16 +533,7 @@ BO_ 784 KICK_RESET: 4 FW
         "kick-reset.toml",
     )
     .unwrap();
-    let ctx = Context {
-        rate_hz: 1000.0,
-        max_speed_m_s: 6.0,
-        laser_range_m: 0.01,
-        laser_resolution_m: 1e-6,
-        fallback_rates: Default::default(),
-        max_rotor_rad_s: 1000.0,
-        angle_resolution_rad: 1e-4,
-        listen_block: None,
-    };
+    let ctx = common::small_context();
     let c = compile(&dbc, "kick-reset.dbc", &mapping, &ctx);
     assert!(c.errors.is_empty(), "{:?}", c.errors);
     let mut plan = c.plan;

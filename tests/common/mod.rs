@@ -242,3 +242,18 @@ pub fn firmware_copy(name: &str, can: &str, edits: &[Edit]) -> PathBuf {
     .unwrap();
     dir.join("rig.toml")
 }
+
+/// A plan context for a small DBC of a test's own: 1 kHz, 6 m/s, a 10 mm laser of 1 um, no
+/// fallback rates.
+pub fn small_context() -> rig_sim::can::plan::compile::Context {
+    rig_sim::can::plan::compile::Context {
+        rate_hz: 1000.0,
+        max_speed_m_s: 6.0,
+        laser_range_m: 0.01,
+        laser_resolution_m: 1e-6,
+        fallback_rates: Default::default(),
+        max_rotor_rad_s: 1000.0,
+        angle_resolution_rad: 1e-4,
+        listen_block: None,
+    }
+}

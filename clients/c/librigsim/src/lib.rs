@@ -132,6 +132,14 @@ impl RigSimHandle {
         })
     }
 
+    /// Err(RIGSIM_E_CLOSED) once the state port is gone.
+    fn open_yet(&self) -> Result<(), c_int> {
+        match self.state {
+            Some(_) => Ok(()),
+            None => Err(fail(RIGSIM_E_CLOSED, "the handle is closed")),
+        }
+    }
+
     fn count(&mut self, sequence: u64) {
         if let Some(last) = self.last_sequence
             && sequence > last + 1
@@ -349,9 +357,7 @@ pub unsafe extern "C" fn rigsim_stats(
             return Err(fail(RIGSIM_E_ARGUMENT, "out must not be NULL"));
         }
         let timeout = seconds("timeout_s", timeout_s)?;
-        if h.state.is_none() {
-            return Err(fail(RIGSIM_E_CLOSED, "the handle is closed"));
-        }
+        h.open_yet()?;
         if h.stats.is_none() {
             let s = h
                 .open_port::<StatsMessage>("stats")?
@@ -405,9 +411,7 @@ pub unsafe extern "C" fn rigsim_command(h: *mut RigSimHandle, kind: u32, a: f64,
                 format!("a = {a}, b = {b}: must be finite"),
             ));
         }
-        if h.state.is_none() {
-            return Err(fail(RIGSIM_E_CLOSED, "the handle is closed"));
-        }
+        h.open_yet()?;
         if h.commands.is_none() {
             let p = h
                 .open_port::<CommandMessage>("command")?
@@ -470,9 +474,7 @@ pub unsafe extern "C" fn rigsim_ctl(
             )
         })?;
         let timeout = seconds("timeout_s", timeout_s)?;
-        if h.state.is_none() {
-            return Err(fail(RIGSIM_E_CLOSED, "the handle is closed"));
-        }
+        h.open_yet()?;
         if h.client.is_none() {
             let c = control_service(&h.node, &h.instance, false)
                 .map_err(|e| {
