@@ -374,7 +374,6 @@ mod daemon_loop {
                 rate_hz: 100.0,
                 wall_clock: false,
                 can: None,
-                published: None,
                 budgets: Vec::new(),
             },
             stats_link.clone(),

@@ -35,13 +35,7 @@ impl Session {
 
     /// Sends `words` and returns the daemon's answer (or an error naming why none came).
     pub fn request(&self, words: &str, timeout: Duration) -> anyhow::Result<ControlResponse> {
-        let request = ControlRequest::new(words).ok_or_else(|| {
-            anyhow::anyhow!(
-                "the request is {} bytes; at most {} fit",
-                words.len(),
-                super::payload::REQUEST_BYTES
-            )
-        })?;
+        let request = control_request(words)?;
         let pending = self
             .client
             .send_copy(request)
@@ -67,14 +61,19 @@ impl Session {
 /// Sends `words` to `instance`'s daemon and returns its answer (or an error naming why none
 /// came).
 pub fn request(instance: &str, words: &str, timeout: Duration) -> anyhow::Result<ControlResponse> {
-    if ControlRequest::new(words).is_none() {
-        anyhow::bail!(
+    // Checked before a node is made: too long is too long, daemon or not.
+    control_request(words)?;
+    Session::open(instance)?.request(words, timeout)
+}
+
+fn control_request(words: &str) -> anyhow::Result<ControlRequest> {
+    ControlRequest::new(words).ok_or_else(|| {
+        anyhow::anyhow!(
             "the request is {} bytes; at most {} fit",
             words.len(),
             super::payload::REQUEST_BYTES
-        );
-    }
-    Session::open(instance)?.request(words, timeout)
+        )
+    })
 }
 
 /// The daemon's command counters (`rig-sim ctl INSTANCE counters`).

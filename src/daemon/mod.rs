@@ -221,20 +221,8 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
             Some(format!("{i} could not be opened"))
         }
     };
-    if let (Some(why), Some(s)) = (&can_off, &opts.scenario) {
-        for a in &s.actions {
-            if let crate::scenario::Action::FaultOn {
-                fault: crate::faults::Fault::Bus { .. },
-                ..
-            } = &a.action
-            {
-                bail!(
-                    "scenario `{}` line {}: a bus fault, but CAN is off ({why}): there are no frames to fault",
-                    s.name,
-                    a.line
-                );
-            }
-        }
+    if let Some(s) = &opts.scenario {
+        check_bus_faults(s, &can_plan, can_off.as_deref())?;
     }
     if let Some(l) = &link {
         eprintln!("rig-sim: CAN on {}", l.interface);
@@ -355,7 +343,6 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
             rate_hz: c.realtime.rate_hz,
             wall_clock,
             can: link.as_ref().map(|l| l.stats.clone()),
-            published: handoff.as_ref().map(|h| h.stats.clone()),
             budgets: opts.budgets.clone(),
         },
         stats_link.clone(),
@@ -454,28 +441,43 @@ fn can_plan(opts: &RunOptions) -> anyhow::Result<CanPlan> {
             compiled.errors.join("\n  ")
         );
     }
-    if let Some(s) = &opts.scenario {
-        for a in &s.actions {
-            if let crate::scenario::Action::FaultOn {
-                fault:
-                    crate::faults::Fault::Bus {
-                        frame: crate::faults::FrameSel::Named(n),
-                        ..
-                    },
-                ..
-            } = &a.action
-                && !compiled.plan.has_sent(n)
-            {
-                bail!(
-                    "scenario `{}` line {}: a bus fault on {n}, which is not among the frames the daemon sends ({})",
-                    s.name,
-                    a.line,
-                    compiled.plan.sent_names().join(", ")
-                );
-            }
+    Ok(compiled.plan)
+}
+
+/// A scenario's bus faults must name frames the plan sends and need a bus (`can_off` says
+/// why there is none); the first that cannot act is named with its line.
+fn check_bus_faults(
+    s: &crate::scenario::Scenario,
+    plan: &CanPlan,
+    can_off: Option<&str>,
+) -> anyhow::Result<()> {
+    for a in &s.actions {
+        let crate::scenario::Action::FaultOn {
+            fault: crate::faults::Fault::Bus { frame, .. },
+            ..
+        } = &a.action
+        else {
+            continue;
+        };
+        if let crate::faults::FrameSel::Named(n) = frame
+            && !plan.has_sent(n)
+        {
+            bail!(
+                "scenario `{}` line {}: a bus fault on {n}, which is not among the frames the daemon sends ({})",
+                s.name,
+                a.line,
+                plan.sent_names().join(", ")
+            );
+        }
+        if let Some(why) = can_off {
+            bail!(
+                "scenario `{}` line {}: a bus fault, but CAN is off ({why}): there are no frames to fault",
+                s.name,
+                a.line
+            );
         }
     }
-    Ok(compiled.plan)
+    Ok(())
 }
 
 fn open_can(choice: &CanChoice, c: &CanConfig, plan: &CanPlan) -> anyhow::Result<Option<CanLink>> {
@@ -625,8 +627,8 @@ fn loop_thread(
     // iceoryx2 takes back what a publisher sent when the publisher goes away: stay a moment
     // so subscribers can read the last samples (the lockstep publisher thread lingers itself);
     // with nobody subscribed there is no one to wait for.
-    if publisher.as_ref().is_some_and(|p| p.has_subscribers()) {
-        std::thread::sleep(ipc::PUBLISHER_LINGER);
+    if let Some(p) = &publisher {
+        p.linger();
     }
     let published = publisher
         .as_ref()

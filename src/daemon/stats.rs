@@ -45,7 +45,8 @@ pub struct StatsLink {
     pub ticks_per_interval: u64,
     /// The real-time set-up the loop thread got.
     pub realtime: OnceLock<RtStatus>,
-    /// The counters of the loop's own publisher (set before the first tick).
+    /// The counters of whichever publishes the samples, the loop or the lockstep publisher
+    /// thread (set before the first tick); the loop reads them with each snapshot.
     pub published: OnceLock<Arc<PublishStats>>,
 }
 
@@ -75,8 +76,6 @@ pub struct StatsOptions {
     pub rate_hz: f64,
     pub wall_clock: bool,
     pub can: Option<Arc<CanStats>>,
-    /// The lockstep publisher thread's counters (else the loop's, through the link).
-    pub published: Option<Arc<PublishStats>>,
     /// `--budget`: the first [`MAX_BUDGETS`] are published.
     pub budgets: Vec<Budget>,
 }
@@ -111,10 +110,7 @@ pub fn start(o: StatsOptions, link: Arc<StatsLink>) -> anyhow::Result<Worker> {
             if let Some(m) = totals.take(&link, &o) {
                 let _ = publisher.send_copy(m);
             }
-            use iceoryx2::service::port_factory::PortFactory as _;
-            if service.dynamic_config().number_of_subscribers() > 0 {
-                std::thread::sleep(ipc::PUBLISHER_LINGER);
-            }
+            ipc::linger_for(&service);
         },
     )
 }

@@ -7,7 +7,7 @@
 //! ([`super::publisher`]).
 
 use super::publisher::{PublishStats, SamplePublisher};
-use super::{PUBLISHER_LINGER, StateSample, node};
+use super::{StateSample, node};
 use crate::worker::Worker;
 use crossbeam::queue::ArrayQueue;
 use std::sync::Arc;
@@ -72,11 +72,7 @@ fn publish_loop(publisher: &SamplePublisher, queue: &ArrayQueue<StateSample>, st
             publisher.notify();
         }
         if stopping {
-            // iceoryx2 takes back what a publisher sent when it goes away (nobody to wait for
-            // when nobody subscribes).
-            if publisher.has_subscribers() {
-                std::thread::sleep(PUBLISHER_LINGER);
-            }
+            publisher.linger();
             return;
         }
         std::thread::park();

@@ -29,6 +29,18 @@ pub type CommandSubscriber = Subscriber<ipc::Service, CommandMessage, ()>;
 /// for subscribers to read it.
 pub const PUBLISHER_LINGER: std::time::Duration = std::time::Duration::from_millis(200);
 
+/// Before a publisher of `service` goes away: waits [`PUBLISHER_LINGER`] so its subscribers
+/// read the last messages, when there are any (nobody to wait for otherwise).
+pub fn linger_for<T>(service: &PortFactory<ipc::Service, T, ()>)
+where
+    T: ZeroCopySend + std::fmt::Debug + 'static,
+{
+    use iceoryx2::service::port_factory::PortFactory as _;
+    if service.dynamic_config().number_of_subscribers() > 0 {
+        std::thread::sleep(PUBLISHER_LINGER);
+    }
+}
+
 /// Room for peers: DAQ tools, probes, recorders.
 const MAX_SUBSCRIBERS: usize = 16;
 const MAX_COMMAND_PUBLISHERS: usize = 16;

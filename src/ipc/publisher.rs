@@ -9,7 +9,6 @@ use super::{StatePublisher, StateSample, state_service, tick_event};
 use iceoryx2::node::Node;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::ipc;
-use iceoryx2::service::port_factory::PortFactory as _;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 
@@ -69,10 +68,10 @@ impl SamplePublisher {
         })
     }
 
-    /// Whether any subscriber is connected (only then is there anyone to linger for at the
-    /// end: iceoryx2 takes back what a publisher sent when it goes away).
-    pub fn has_subscribers(&self) -> bool {
-        self.service.dynamic_config().number_of_subscribers() > 0
+    /// Before going away: lets the subscribers, if any, read the last samples (iceoryx2
+    /// takes back what a publisher sent when it goes away).
+    pub fn linger(&self) {
+        super::linger_for(&self.service);
     }
 
     /// Sends one sample (a copy into a loaned shared-memory chunk). Never waits.

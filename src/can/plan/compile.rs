@@ -604,6 +604,10 @@ impl Builder<'_> {
                     wraps: binding.wraps(),
                     page,
                     modes,
+                    exact_integer: modes.is_none()
+                        && scale == 1.0
+                        && q.is_integer()
+                        && codec.is_exact_integer(),
                 });
             }
             if let Some(e) = equals {

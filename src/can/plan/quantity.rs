@@ -205,6 +205,19 @@ impl Sent {
         }
     }
 
+    /// Whether [`Self::integer`] gives a value (a count, a tick, a flags word).
+    pub fn is_integer(self) -> bool {
+        matches!(
+            self,
+            Self::EncoderCount
+                | Self::EncoderIndexCount
+                | Self::Tick
+                | Self::Overruns
+                | Self::Rejected
+                | Self::Flags
+        )
+    }
+
     /// This quantity's SI value in `x`.
     #[inline]
     pub fn value(self, x: &Inputs) -> f64 {

@@ -19,6 +19,9 @@ pub struct TxSignal {
     pub page: Option<u64>,
     /// The rotor mode's (passive, driven) values from the signal's value table.
     pub modes: Option<(f64, f64)>,
+    /// An integer quantity into an integer signal as it is (no mode table, scale, factor or
+    /// offset): written without passing through f64. Decided at compile time.
+    pub exact_integer: bool,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -101,10 +104,8 @@ impl TxMessage {
             if s.page.is_some() && s.page != page {
                 continue;
             }
-            if s.modes.is_none()
-                && s.scale == 1.0
+            if s.exact_integer
                 && let Some(i) = s.quantity.integer(x)
-                && s.codec.is_exact_integer()
             {
                 if s.codec.encode_integer(&mut f.data, i, s.wraps) {
                     self.clipped += 1;
