@@ -90,6 +90,8 @@ pub struct Snapshot {
     pub fault_counts: FaultCounts,
     /// Scenario actions not yet played.
     pub scenario_remaining: usize,
+    /// Held lockstep: the tick the loop may run to (None: running free).
+    pub hold_until: Option<u64>,
 }
 
 #[derive(Clone, Copy, Debug)]

@@ -74,6 +74,11 @@ impl Worker {
         self.thread.unpark();
     }
 
+    /// A thread that is still running (not [`Self::none`], not ended).
+    pub fn running(&self) -> bool {
+        self.join.as_ref().is_some_and(|j| !j.is_finished())
+    }
+
     /// Pushes `item` into `queue`, this thread's input, waking the thread and yielding until
     /// there is room (lockstep: no deadline to keep, nothing may be lost).
     pub fn push_waiting<T>(&self, queue: &ArrayQueue<T>, mut item: T) {

@@ -110,9 +110,9 @@ mod daemon_loop {
     use rig_sim::rig::CommandLimits;
     use rig_sim::rig::build::substep_plan;
     use rig_sim::rig::{Command, Rig};
-    use rig_sim::scenario::words::{self, Request};
+    use rig_sim::scenario::words::{self, ClockRequest, Request};
     use rig_sim::scenario::{self, Timeline};
-    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
     const WARM_UP_TICKS: u64 = 200;
     /// The scenario's 8.5 s at 1 kHz.
@@ -133,7 +133,9 @@ mod daemon_loop {
         dut: bool,
         ctl: &'a CtlLink,
         requests: [Request; 5],
-        replies: u64,
+        /// Replies to the feeder's requests, and to the stepper's steps (held lockstep).
+        replies: &'a AtomicU64,
+        steps: &'a AtomicU64,
         /// The pool's occupancy when the last tick began (after the feeding), bytes.
         pool_before: usize,
         /// Watched ticks after which the pool held more or less than before them.
@@ -197,9 +199,7 @@ mod daemon_loop {
                     self.frames_written += 1;
                 }
             }
-            while self.ctl.replies.pop().is_some() {
-                self.replies += 1;
-            }
+            drain(self.ctl, self.replies, self.steps);
             if ticks.is_multiple_of(250) {
                 let r = self.requests[(ticks / 250) as usize % 5];
                 assert!(self.ctl.requests.push((ticks, r)).is_ok());
@@ -234,6 +234,34 @@ mod daemon_loop {
         }
     }
 
+    /// The step requests' numbers (the feeder's requests are numbered by their tick).
+    const STEP_SEQ: u64 = 1 << 40;
+
+    fn drain(ctl: &CtlLink, replies: &AtomicU64, steps: &AtomicU64) {
+        while let Some(r) = ctl.replies.pop() {
+            let count = if r.seq >= STEP_SEQ { steps } else { replies };
+            count.fetch_add(1, Ordering::SeqCst);
+        }
+    }
+
+    /// Held lockstep's other side (a test stepping the rig): one step always asked for, of
+    /// 1 to 1000 ticks; the feeder's `pause` and `run` cut some short.
+    fn stepper(ctl: &CtlLink, replies: &AtomicU64, steps: &AtomicU64, finished: &AtomicBool) {
+        let sizes = [1, 7, 64, 250, 1000, 3];
+        let mut asked = 0_u64;
+        while !finished.load(Ordering::SeqCst) {
+            drain(ctl, replies, steps);
+            if steps.load(Ordering::SeqCst) == asked {
+                let n = sizes[asked as usize % sizes.len()];
+                let step = Request::Clock(ClockRequest::Step(n));
+                if ctl.push(STEP_SEQ + asked, step) {
+                    asked += 1;
+                }
+            }
+            std::thread::yield_now();
+        }
+    }
+
     /// Every path of the loop: both CAN designs (frames queued for the CAN thread, and frames
     /// the loop writes itself, `can.write-from-loop`, here on a socketpair: the same
     /// non-blocking send), and both sample paths (published from the loop; handed to the
@@ -258,6 +286,8 @@ mod daemon_loop {
         // The plant guard's path: it trips, holds the wheelset, ramps the roller down and
         // refuses the speed and kick commands that follow.
         watched_run(&CanLink::unconnected(1024), None, false, "guard", false);
+        // Held lockstep: steps, pauses and runs, the loop waiting while held.
+        watched_run(&CanLink::unconnected(1024), None, true, "held", false);
     }
 
     /// Every sensor model on: x4 quadrature with the index and a random start, the laser's
@@ -285,6 +315,7 @@ mod daemon_loop {
         // "guard": accepted but absurd, the paper's linear law against buffers that ring at
         // 0.5 Hz, at 6 m/s: hunting pushes through the lateral buffer and the guard trips.
         let trip = tag == "guard";
+        let held = tag == "held";
         if trip {
             config.contact.flange = false;
             config.contact.creep_saturation = false;
@@ -338,6 +369,7 @@ mod daemon_loop {
                 max_rotor_rad_s: 300.0,
                 max_kick: 0.3,
             },
+            hold: held,
         };
         let limits = limits(&config);
         let every_fault = scenario::parse(&scenario_text, "every-fault.toml", &limits).unwrap();
@@ -350,13 +382,25 @@ mod daemon_loop {
         let parse = |w: &str| {
             words::parse(&w.split_whitespace().collect::<Vec<_>>(), &limits, 2000).unwrap()
         };
-        let requests = [
-            parse("status"),
-            parse("fault rotor noise 0.5 for 0.1"),
-            parse("set speed 2.5"),
-            parse("excite 0.3 5 seed 4"),
-            parse("excite off"),
-        ];
+        let requests = if held {
+            [
+                parse("pause"),
+                parse("fault rotor noise 0.5 for 0.1"),
+                parse("set speed 2.5"),
+                parse("run"),
+                parse("excite off"),
+            ]
+        } else {
+            [
+                parse("status"),
+                parse("fault rotor noise 0.5 for 0.1"),
+                parse("set speed 2.5"),
+                parse("excite 0.3 5 seed 4"),
+                parse("excite off"),
+            ]
+        };
+        let (replies, steps, finished) =
+            (AtomicU64::new(0), AtomicU64::new(0), AtomicBool::new(false));
         let dir =
             std::env::temp_dir().join(format!("rig-sim-noalloc-{}-{tag}", std::process::id()));
         let recorder = Recorder::start(&dir, "vcan0", 0, true, None).unwrap();
@@ -404,14 +448,22 @@ mod daemon_loop {
             dut,
             ctl: &ctl,
             requests,
-            replies: 0,
+            replies: &replies,
+            steps: &steps,
             pool_before: 0,
             pool_changed: Vec::new(),
         };
         let pool_start = rt_alloc::stats();
         let guard = rt_alloc::enter().unwrap();
         let before = ALLOCATIONS.load(Ordering::SeqCst);
-        lp.run(&mut feeder);
+        std::thread::scope(|scope| {
+            if held {
+                scope.spawn(|| stepper(&ctl, &replies, &steps, &finished));
+            }
+            lp.run(&mut feeder);
+            watch(false);
+            finished.store(true, Ordering::SeqCst);
+        });
         watch(false);
         let during = ALLOCATIONS.load(Ordering::SeqCst) - before;
         let pool_end = rt_alloc::stats();
@@ -509,12 +561,18 @@ mod daemon_loop {
         }
         // The scenario, its faults, ctl and the recorder did their work too.
         assert_eq!(faults.scenario_actions, every_fault.actions.len() as u64);
-        assert!(faults.ctl_actions >= 20, "{faults:?}");
+        let replies = replies.load(Ordering::SeqCst);
+        // (Held: two of the five requests are pause and run.)
         assert!(
-            feeder.replies >= TICKS / 250 - 1,
-            "{} replies",
-            feeder.replies
+            faults.ctl_actions >= if held { 15 } else { 20 },
+            "{faults:?}"
         );
+        assert!(replies >= TICKS / 250 - 1, "{replies} replies");
+        if held {
+            // Steps of every size ran, and were answered while the loop waited.
+            let steps = steps.load(Ordering::SeqCst);
+            assert!(steps >= 20, "{steps} steps answered");
+        }
         assert!(
             faults.frames_dropped > 100 && faults.frames_suppressed > 100,
             "{faults:?}"

@@ -181,6 +181,15 @@ impl CanLink {
         self.rx.pop()
     }
 
+    /// Held lockstep: wakes the I/O thread and waits until it has taken every queued frame
+    /// (an unconnected link's frames stay for whoever takes them).
+    pub fn flush(&self) {
+        self.wake();
+        while !self.tx.is_empty() && self.io_thread.running() {
+            std::thread::yield_now();
+        }
+    }
+
     /// Tells the I/O thread that frames are waiting (none are when the loop writes its own:
     /// then the thread keeps its own 1 ms pace for commands and reopening, and the loop makes
     /// no wake-up call).

@@ -474,6 +474,10 @@ pub struct RunArgs {
     /// Lockstep only: simulated seconds per wall second; 0 = as fast as possible.
     #[arg(long, value_name = "X", allow_negative_numbers = true, value_parser = non_negative, default_value = "1")]
     pub time_scale: f64,
+    /// Lockstep only: start held at t = 0; the control service's `step N`, `advance S`,
+    /// `run` and `pause` (`rig-sim ctl`, the kit, the monitor) drive the clock.
+    #[arg(long)]
+    pub hold: bool,
     /// Stop after this many simulated seconds [default: run until Ctrl-C or SIGTERM].
     #[arg(long, value_name = "S", allow_negative_numbers = true, value_parser = positive)]
     pub duration: Option<f64>,

@@ -112,6 +112,10 @@ fn options(args: &RunArgs) -> anyhow::Result<RunOptions> {
             time_scale: args.time_scale,
         },
     };
+    anyhow::ensure!(
+        !args.hold || args.clock == ClockArg::Virtual,
+        "--hold: only a lockstep run can be held (add --clock virtual; the wall clock is real time)"
+    );
     let scenario = match &args.scenario {
         Some(path) => Some(crate::scenario::load(
             path,
@@ -146,5 +150,6 @@ fn options(args: &RunArgs) -> anyhow::Result<RunOptions> {
         budgets,
         scenario,
         record: args.record.clone(),
+        hold: args.hold,
     })
 }

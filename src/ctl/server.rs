@@ -6,13 +6,13 @@ use super::link::CtlLink;
 use super::payload::{ControlResponse, status};
 use super::{control_service, text};
 use crate::ipc;
-use crate::scenario::words::{self, Request};
+use crate::scenario::words::{self, ClockRequest, Request};
 use crate::scenario::{Action, Limits};
 use crate::telemetry::Reply;
 use crate::worker::Worker;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
-use std::sync::atomic::Ordering::Relaxed;
+use std::sync::atomic::Ordering::{Acquire, Relaxed};
 use std::time::{Duration, Instant};
 
 /// Checks a conicity against the run's substep plan (Err: why it cannot be used).
@@ -21,6 +21,9 @@ pub type ConicityCheck = Box<dyn Fn(f64) -> Result<(), String> + Send>;
 /// How long a request waits for the loop to take it.
 const REPLY_TIMEOUT: Duration = Duration::from_secs(2);
 const POLL: Duration = Duration::from_millis(2);
+/// For this long after a request, the thread looks for the next one this often.
+const QUICK_AFTER_REQUEST: Duration = Duration::from_millis(50);
+const QUICK_POLL: Duration = Duration::from_micros(50);
 /// Ids of faults switched on by ctl (scenario faults count from 1).
 const FIRST_CTL_FAULT_ID: u32 = 1001;
 
@@ -60,33 +63,113 @@ type ControlServer = iceoryx2::port::server::Server<
     (),
 >;
 
+type ActiveRequest = iceoryx2::active_request::ActiveRequest<
+    iceoryx2::prelude::ipc::Service,
+    super::payload::ControlRequest,
+    (),
+    ControlResponse,
+    (),
+>;
+
+/// A request handed to the loop, waiting for its reply.
+struct Pending {
+    seq: u64,
+    request: Request,
+    active: ActiveRequest,
+    since: Instant,
+}
+
+/// Serves requests without waiting on any one of them: a `step` is answered when its ticks
+/// are done, while `status` and `pause` from other clients go on being answered.
 fn serve(o: &ServerOptions, link: &CtlLink, server: &ControlServer, stop: &AtomicBool) {
+    let _ = link.server_thread.set(std::thread::current());
     let mut next_fault_id = FIRST_CTL_FAULT_ID;
     let mut seq = 0;
+    let mut pending: Vec<Pending> = Vec::new();
+    let mut last_request = Instant::now() - QUICK_AFTER_REQUEST;
     while !stop.load(Relaxed) {
-        while let Ok(Some(request)) = server.receive() {
+        while let Ok(Some(active)) = server.receive() {
             seq += 1;
-            let words_text = request.payload().words();
-            let response = answer(o, link, &words_text, seq, &mut next_fault_id);
-            if let Err(e) = request.send_copy(response) {
-                eprintln!("rig-sim: warning: cannot answer a ctl request: {e:?}");
+            last_request = Instant::now();
+            let words_text = active.payload().words();
+            match hand_over(o, link, &words_text, seq, &mut next_fault_id) {
+                Ok(request) => pending.push(Pending {
+                    seq,
+                    request,
+                    active,
+                    since: Instant::now(),
+                }),
+                Err(response) => send(active, *response),
             }
         }
-        std::thread::park_timeout(POLL);
+        // Read first: every reply the loop gave before it ended is in the queue by now.
+        let ended = link.ended.load(Acquire);
+        while let Some(reply) = link.replies.pop() {
+            if let Some(i) = pending.iter().position(|p| p.seq == reply.seq) {
+                let p = pending.swap_remove(i);
+                send(p.active, response(&p.request, &reply, o.limits.rate_hz));
+            }
+        }
+        let mut i = 0;
+        while i < pending.len() {
+            let p = &pending[i];
+            // A step waits as long as its ticks take; the rest, a moment.
+            let expired = match p.request {
+                Request::Clock(ClockRequest::Step(_)) => ended,
+                _ => ended || p.since.elapsed() > REPLY_TIMEOUT,
+            };
+            if !expired {
+                i += 1;
+                continue;
+            }
+            let p = pending.swap_remove(i);
+            let why = if ended {
+                "the real-time loop has stopped (the run is over)"
+            } else {
+                "no answer from the real-time loop within 2 s (it has stopped, or is starting)"
+            };
+            send(p.active, ControlResponse::new(status::REFUSED, why));
+        }
+        // Quick polls while a client is asking (a test stepping the rig), slow ones otherwise;
+        // the loop wakes this thread with each reply.
+        let quick = last_request.elapsed() < QUICK_AFTER_REQUEST;
+        std::thread::park_timeout(if quick { QUICK_POLL } else { POLL });
     }
 }
 
-fn answer(
+fn send(active: ActiveRequest, response: ControlResponse) {
+    if let Err(e) = active.send_copy(response) {
+        eprintln!("rig-sim: warning: cannot answer a ctl request: {e:?}");
+    }
+}
+
+fn response(request: &Request, reply: &Reply, rate_hz: f64) -> ControlResponse {
+    let code = if reply.outcome.is_ok() {
+        status::DONE
+    } else {
+        status::REFUSED
+    };
+    ControlResponse::new(code, &text::describe(request, reply, rate_hz))
+}
+
+fn answer(code: u32, text: &str) -> Box<ControlResponse> {
+    Box::new(ControlResponse::new(code, text))
+}
+
+/// Parses and checks a request and hands it to the loop; Err: the answer now.
+fn hand_over(
     o: &ServerOptions,
     link: &CtlLink,
     line: &str,
     seq: u64,
     next_id: &mut u32,
-) -> ControlResponse {
+) -> Result<Request, Box<ControlResponse>> {
     let words: Vec<&str> = line.split_whitespace().collect();
     let request = match words::parse(&words, &o.limits, *next_id) {
         Ok(r) => r,
-        Err(e) => return ControlResponse::new(status::BAD_REQUEST, &format!("`{line}`: {e}")),
+        Err(e) => {
+            return Err(answer(status::BAD_REQUEST, &format!("`{line}`: {e}")));
+        }
     };
     if let Request::Act(Action::FaultOn {
         fault:
@@ -99,13 +182,13 @@ fn answer(
         && !o.sent_frames.contains(&n)
     {
         let names: Vec<&str> = o.sent_frames.iter().map(|n| n.as_str()).collect();
-        return ControlResponse::new(
+        return Err(answer(
             status::BAD_REQUEST,
             &format!(
                 "`{line}`: no sent message {n} in the DBC: one of {} or all",
                 names.join(", ")
             ),
-        );
+        ));
     }
     if let (
         Request::Act(Action::FaultOn {
@@ -115,47 +198,30 @@ fn answer(
         Some(why),
     ) = (&request, &o.can_off)
     {
-        return ControlResponse::new(
+        return Err(answer(
             status::REFUSED,
             &format!("`{line}`: CAN is off ({why}): there are no frames to fault"),
-        );
+        ));
     }
     if let Request::Act(Action::Conicity(c)) = request
         && let Err(e) = (o.check_conicity)(c)
     {
-        return ControlResponse::new(status::REFUSED, &e);
+        return Err(answer(status::REFUSED, &e));
     }
     if let Request::Act(Action::FaultOn { .. }) = request {
         *next_id += 1;
     }
-    if link.requests.push((seq, request)).is_err() {
-        return ControlResponse::new(status::REFUSED, "the loop has requests waiting: try again");
-    }
-    match wait_for(link, seq) {
-        Some(reply) => {
-            let code = if reply.outcome.is_ok() {
-                status::DONE
-            } else {
-                status::REFUSED
-            };
-            ControlResponse::new(code, &text::describe(&request, &reply, o.limits.rate_hz))
-        }
-        None => ControlResponse::new(
+    if link.ended.load(Relaxed) {
+        return Err(answer(
             status::REFUSED,
-            "no answer from the real-time loop within 2 s (it has stopped, or is starting)",
-        ),
+            "the real-time loop has stopped (the run is over)",
+        ));
     }
-}
-
-fn wait_for(link: &CtlLink, seq: u64) -> Option<Reply> {
-    let started = Instant::now();
-    while started.elapsed() < REPLY_TIMEOUT {
-        while let Some(r) = link.replies.pop() {
-            if r.seq == seq {
-                return Some(r);
-            }
-        }
-        std::thread::sleep(Duration::from_micros(200));
+    if !link.push(seq, request) {
+        return Err(answer(
+            status::REFUSED,
+            "the loop has requests waiting: try again",
+        ));
     }
-    None
+    Ok(request)
 }

@@ -3,7 +3,7 @@
 use crate::faults::{BusFault, Fault, SensorFault};
 use crate::rig::Rotor;
 use crate::scenario::Action;
-use crate::scenario::words::Request;
+use crate::scenario::words::{ClockRequest, Request};
 use crate::telemetry::{Reply, Snapshot};
 use std::fmt::Write;
 
@@ -63,6 +63,9 @@ fn active_faults(s: &Snapshot, rate_hz: f64) -> String {
 pub fn describe(request: &Request, reply: &Reply, rate_hz: f64) -> String {
     let (b, a) = (&reply.before, &reply.after);
     let at = format!("at t = {:.3} s (tick {})", a.sim_time_s, a.tick);
+    if let Request::Clock(r) = request {
+        return clock(r, reply);
+    }
     if let Err(why) = reply.outcome {
         return format!("refused {at}: {why}");
     }
@@ -70,6 +73,7 @@ pub fn describe(request: &Request, reply: &Reply, rate_hz: f64) -> String {
         Request::Status => return status(a, rate_hz),
         Request::Counters => return counters(a),
         Request::Act(action) => action,
+        Request::Clock(_) => unreachable!("answered above"),
     };
     match *action {
         Action::SetSpeed { .. } => format!(
@@ -124,6 +128,26 @@ pub fn describe(request: &Request, reply: &Reply, rate_hz: f64) -> String {
     }
 }
 
+/// The answer to `step`, `advance`, `run`, `pause`. Its first words, `tick=N sim_time_s=T`,
+/// are for programs (the kit's `Rig.step`): the tick and time the loop stands at.
+fn clock(r: &ClockRequest, reply: &Reply) -> String {
+    let (b, a) = (&reply.before, &reply.after);
+    let at = format!("tick={} sim_time_s={:.6}", a.tick, a.sim_time_s);
+    match (r, reply.outcome) {
+        (ClockRequest::Step(n), Ok(())) => {
+            format!("{at} held: stepped {n} tick(s) from tick {}", b.tick)
+        }
+        (ClockRequest::Step(n), Err(why)) => format!(
+            "{at} step of {n} tick(s) from tick {} not done ({} run): {why}",
+            b.tick,
+            a.tick - b.tick
+        ),
+        (_, Err(why)) => format!("{at} refused: {why}"),
+        (ClockRequest::Run, Ok(())) => format!("{at} running free"),
+        (ClockRequest::Pause, Ok(())) => format!("{at} held"),
+    }
+}
+
 /// `rig-sim ctl INSTANCE counters`: one line of `name=value` words, for programs that must
 /// learn whether a command they sent was taken (docs/clients.md): the tick, the commands the
 /// loop applied and the rig refused (the plant guard, a kick beyond a stop), all and those
@@ -148,6 +172,15 @@ pub fn status(s: &Snapshot, rate_hz: f64) -> String {
     let f = &s.fault_counts;
     let mut out = String::new();
     let _ = writeln!(out, "t = {:.3} s, tick {}", s.sim_time_s, s.tick);
+    match s.hold_until {
+        Some(t) if t <= s.tick => {
+            let _ = writeln!(out, "clock held (`step N`, `advance S` or `run` go on)");
+        }
+        Some(t) => {
+            let _ = writeln!(out, "clock stepping to tick {t}, held there");
+        }
+        None => {}
+    }
     let _ = writeln!(
         out,
         "roller {:.3} m/s, setpoint {:.3} m/s{}",

@@ -68,6 +68,9 @@ pub struct RunOptions {
     pub scenario: Option<Scenario>,
     /// `--record DIR`.
     pub record: Option<PathBuf>,
+    /// `--hold`: lockstep, paused at t = 0 until the control service's `step`, `advance` or
+    /// `run`.
+    pub hold: bool,
 }
 
 /// Stack for the loop thread, all touched before the first tick.
@@ -247,6 +250,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         max_catch_up_steps: u64::from(c.realtime.max_catch_up_steps),
         max_ticks,
         limits: limits.commands(),
+        hold: opts.hold,
     };
     let mut rig = Rig::from_config(c, opts.model, opts.setup, &plan);
     rig.run_at(opts.initial_speed_m_s);
@@ -593,6 +597,12 @@ fn loop_thread(
         ipc::service_name(&t.instance, "state"),
         ipc::service_name(&t.instance, "command")
     );
+    if settings.hold {
+        eprintln!(
+            "rig-sim: held at t = 0: `step N`, `advance S` or `run` on {} lets it go on",
+            ipc::service_name(&t.instance, "control")
+        );
+    }
     let ports = Ports {
         commands: Some(commands),
         samples: match (&publisher, out.handoff) {

@@ -32,9 +32,13 @@ use crate::os::clock::{Clock, monotonic_ns};
 use crate::record::candump::Direction;
 use crate::record::{Record, Recorder};
 use crate::rig::{Command, CommandLimits, Reading, Rig};
-use crate::scenario::words::Request;
+use crate::scenario::words::{ClockRequest, Request};
 use crate::telemetry::{Counters, Reply, Snapshot};
 use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
+
+/// How often a held loop looks at its stop flag (the control thread wakes it at once for a
+/// request).
+const HELD_POLL: std::time::Duration = std::time::Duration::from_millis(10);
 
 #[derive(Clone, Copy, Debug)]
 pub struct LoopSettings {
@@ -43,6 +47,9 @@ pub struct LoopSettings {
     /// Stop after this many ticks (`--duration`); None = until stopped.
     pub max_ticks: Option<u64>,
     pub limits: CommandLimits,
+    /// `--hold`: start paused at t = 0; the control service's `step N` / `advance S` /
+    /// `run` / `pause` drive the clock (lockstep only).
+    pub hold: bool,
 }
 
 /// Where the loop's samples and frames go, and where its commands come from; any may be
@@ -96,6 +103,15 @@ impl SampleSink<'_> {
             h.wake();
         }
     }
+
+    /// Held lockstep: every sample of the ticks run is published before the step is
+    /// answered.
+    fn flush(self) {
+        match self {
+            Self::Publish(p) => p.notify(),
+            Self::Handoff(h) => h.flush(),
+        }
+    }
 }
 
 /// Called after every tick (a no-op in the daemon; tests use it to watch the loop).
@@ -128,6 +144,10 @@ pub struct TickLoop<'a> {
     /// Frames queued since the CAN thread was last woken (at 10 kHz with 1 kHz frames, nine
     /// ticks in ten queue none and need no wake-up system call).
     can_pending: bool,
+    /// Held lockstep: the tick the loop may run to (None: free running).
+    hold_until: Option<u64>,
+    /// The `step` being run: its request's number and the state when it began.
+    stepping: Option<(u64, Snapshot)>,
 }
 
 impl<'a> TickLoop<'a> {
@@ -157,6 +177,91 @@ impl<'a> TickLoop<'a> {
             interval,
             interval_ends,
             interval_started: 0,
+            hold_until: settings.hold.then_some(0),
+            stepping: None,
+        }
+    }
+
+    /// Held and at the tick it may run to.
+    fn held(&self) -> bool {
+        self.hold_until.is_some_and(|t| self.counters.ticks >= t)
+    }
+
+    /// While held: publishes what is waiting, answers the step that got here, then takes
+    /// control requests (a step, run or pause, or any other, acted on at once: nothing
+    /// happens between now and the next tick) until one lets the clock go on, or a stop.
+    /// The one place the loop waits for something other than its clock (lockstep only).
+    /// True when it was held.
+    fn wait_while_held(&mut self) -> bool {
+        if !self.held() {
+            return false;
+        }
+        if let Some(s) = self.ports.samples {
+            s.flush();
+        }
+        if let Some(can) = self.ports.can {
+            can.flush();
+            self.can_pending = false;
+        }
+        if let Some(r) = self.ports.record {
+            r.wake();
+        }
+        self.end_step(Ok(()));
+        while self.held() && !self.done() {
+            self.take_ctl();
+            if self.held() {
+                std::thread::park_timeout(HELD_POLL);
+            }
+        }
+        true
+    }
+
+    /// Answers the step being run (its ticks done, or cut short).
+    fn end_step(&mut self, outcome: Result<(), &'static str>) {
+        let Some((seq, before)) = self.stepping.take() else {
+            return;
+        };
+        if let Some(ctl) = self.ports.ctl {
+            ctl.reply(Reply {
+                seq,
+                outcome,
+                before,
+                after: self.snapshot(),
+            });
+        }
+    }
+
+    /// `step N`, `run`, `pause`: the hold's new end. A step is answered when its ticks are
+    /// done ([`Self::end_step`]); the others at once.
+    fn clock_request(&mut self, seq: u64, r: ClockRequest) -> Option<Result<(), &'static str>> {
+        if self.clock.is_wall() {
+            return Some(Err(
+                "the wall clock cannot be held or stepped (real time): run with --clock virtual",
+            ));
+        }
+        let now = self.counters.ticks;
+        match r {
+            ClockRequest::Step(n) => {
+                if self.stepping.is_some() {
+                    return Some(Err("a step is being run: wait for its answer, or pause"));
+                }
+                let until = now.saturating_add(n);
+                self.hold_until = Some(until);
+                self.stepping = Some((seq, self.snapshot()));
+                self.clock.resume_at(now * self.settings.period_ns);
+                None
+            }
+            ClockRequest::Run => {
+                self.end_step(Err("interrupted by `run`"));
+                self.hold_until = None;
+                self.clock.resume_at(now * self.settings.period_ns);
+                Some(Ok(()))
+            }
+            ClockRequest::Pause => {
+                self.end_step(Err("interrupted by `pause`"));
+                self.hold_until = Some(now);
+                Some(Ok(()))
+            }
         }
     }
 
@@ -173,7 +278,18 @@ impl<'a> TickLoop<'a> {
         let period = self.settings.period_ns;
         let mut deadline = 0_u64;
         let mut last_wake: Option<u64> = None;
+        if let Some(ctl) = self.ports.ctl {
+            // For the control thread's wake-ups while the loop is held.
+            let _ = ctl.loop_thread.set(std::thread::current());
+        }
         while !self.done() {
+            if self.wait_while_held() {
+                // Loop time stands where the ticks do (the clock resumed there).
+                deadline = self.counters.ticks * period;
+            }
+            if self.done() {
+                break;
+            }
             deadline += period;
             let woke = self.clock.wait_until(deadline);
             let started = monotonic_ns();
@@ -182,7 +298,7 @@ impl<'a> TickLoop<'a> {
                 period: last_wake.map(|previous| woke - previous),
                 ..TickTimes::default()
             };
-            last_wake = Some(woke);
+            let previous_wake = last_wake.replace(woke);
 
             let mut steps = 1;
             let late = self.clock.can_overrun() && woke >= deadline + period;
@@ -201,6 +317,16 @@ impl<'a> TickLoop<'a> {
 
             self.take_commands();
             self.take_ctl();
+            if self.held() {
+                // `pause` (or a step's end) came with this wake-up: no tick; the commands
+                // taken act at the next.
+                deadline -= period;
+                last_wake = previous_wake;
+                continue;
+            }
+            if let Some(n) = self.hold_until {
+                steps = steps.min(n - self.counters.ticks);
+            }
             let mut publish_ns = 0;
             for _ in 0..steps {
                 self.player.before_tick(self.counters.ticks, &mut self.rig);
@@ -245,6 +371,13 @@ impl<'a> TickLoop<'a> {
             observer.after_tick(self.counters.ticks);
         }
         self.counters.loop_wall_ns = monotonic_ns() - loop_started;
+        match self.hold_until {
+            Some(t) if self.counters.ticks >= t => self.end_step(Ok(())),
+            _ => self.end_step(Err("the run ended before the step's ticks were done")),
+        }
+        if let Some(ctl) = self.ports.ctl {
+            ctl.ended.store(true, std::sync::atomic::Ordering::Release);
+        }
         // The last, partial second's statistics too (the loop is done: no period to keep).
         if self.counters.ticks > self.interval_started {
             self.end_interval();
@@ -341,6 +474,11 @@ impl<'a> TickLoop<'a> {
             };
             let before = self.snapshot();
             let outcome = match request {
+                Request::Clock(r) => match self.clock_request(seq, r) {
+                    Some(outcome) => outcome,
+                    // Answered when its ticks are done.
+                    None => continue,
+                },
                 Request::Status | Request::Counters => Ok(()),
                 Request::Act(a) => {
                     self.player.counts.ctl_actions += 1;
@@ -348,7 +486,7 @@ impl<'a> TickLoop<'a> {
                 }
             };
             let after = self.snapshot();
-            let _ = ctl.replies.push(Reply {
+            ctl.reply(Reply {
                 seq,
                 outcome,
                 before,
@@ -382,6 +520,7 @@ impl<'a> TickLoop<'a> {
             counters: self.counters,
             fault_counts: self.player.counts,
             scenario_remaining: self.player.timeline.remaining(),
+            hold_until: self.hold_until,
         }
     }
 

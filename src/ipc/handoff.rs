@@ -19,6 +19,8 @@ const QUEUE_SAMPLES: usize = 4096;
 pub struct Handoff {
     queue: Arc<ArrayQueue<StateSample>>,
     pub stats: Arc<PublishStats>,
+    /// Samples handed over (the loop's count; [`Self::flush`] waits for the thread's).
+    pushed: std::sync::atomic::AtomicU64,
     /// Dropped last: the thread publishes what is queued, lingers, then stops.
     thread: Worker,
 }
@@ -45,6 +47,7 @@ impl Handoff {
         Ok(Self {
             queue,
             stats,
+            pushed: Default::default(),
             thread,
         })
     }
@@ -52,11 +55,25 @@ impl Handoff {
     /// Waits for room (lockstep keeps no deadline); allocation-free.
     pub fn push_waiting(&self, sample: StateSample) {
         self.thread.push_waiting(&self.queue, sample);
+        self.pushed.fetch_add(1, Relaxed);
     }
 
     #[inline]
     pub fn wake(&self) {
         self.thread.wake();
+    }
+
+    /// Held lockstep: wakes the publisher thread and waits until it has sent every sample
+    /// handed over.
+    pub fn flush(&self) {
+        self.thread.wake();
+        let pushed = self.pushed.load(Relaxed);
+        while self.stats.published.load(Relaxed) + self.stats.errors.load(Relaxed) < pushed
+            && self.thread.running()
+        {
+            self.thread.wake();
+            std::thread::yield_now();
+        }
     }
 }
 

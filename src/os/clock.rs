@@ -81,6 +81,17 @@ impl Clock {
         }
     }
 
+    /// After a hold: loop time `at_ns` is now (a paced lockstep run goes on at its pace from
+    /// here instead of catching up the time it was held).
+    pub fn resume_at(&mut self, at_ns: u64) {
+        if let ClockKind::Virtual { time_scale } = self.kind
+            && time_scale > 0.0
+        {
+            let wall_at_ns = (at_ns as f64 / time_scale) as u64;
+            self.start_ns = monotonic_ns().saturating_sub(wall_at_ns);
+        }
+    }
+
     pub fn is_wall(&self) -> bool {
         self.kind == ClockKind::Wall
     }

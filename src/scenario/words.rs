@@ -6,8 +6,11 @@
 //! kick Y_M [PSI_RAD]     reset
 //! excite RMS_M_S2 [BANDWIDTH_HZ] [seed N]       excite off
 //! fault TARGET KIND [PARAMETER] [for S]         clear [TARGET]
-//! status
+//! status               counters
+//! step N                 advance S              run                    pause
 //! ```
+//!
+//! The last four drive a lockstep run's clock (`rig-sim run --clock virtual --hold`).
 
 use super::{Action, Limits, fault_from, rules, target_name};
 use crate::rig::Rotor;
@@ -19,12 +22,31 @@ pub enum Request {
     Status,
     /// The command counters on one line, for programs (`rig-probe send`, the kit).
     Counters,
+    /// Drives a lockstep run's clock (held lockstep).
+    Clock(ClockRequest),
 }
+
+/// `step N`, `advance S`, `run`, `pause`: what a test asks of a lockstep run's clock.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ClockRequest {
+    /// Run this many ticks more, then hold; answered when they are done (`advance S` is
+    /// the ticks of S seconds).
+    Step(u64),
+    /// Run free from here (as a lockstep run without `--hold`).
+    Run,
+    /// Hold at the current tick.
+    Pause,
+}
+
+/// The most ticks one step asks for (11.6 days of simulated time at 1 kHz); `pause`
+/// ends a step early.
+pub const MAX_STEP_TICKS: u64 = 1_000_000_000;
 
 pub const USAGE: &str = "set speed V | set ramp V RATE | set gimbal locked|free | \
 set rotor passive | set rotor driven RAD_S | set conicity X | kick Y_M [PSI_RAD] | reset | \
 excite RMS_M_S2 [BANDWIDTH_HZ] [seed N] | excite off | \
-fault TARGET KIND [PARAMETER] [for S] | clear [TARGET] | status | counters";
+fault TARGET KIND [PARAMETER] [for S] | clear [TARGET] | status | counters | \
+step N | advance S | run | pause";
 
 fn number(word: Option<&&str>, what: &str) -> Result<f64, String> {
     let w = word.ok_or_else(|| format!("missing {what}"))?;
@@ -59,6 +81,34 @@ pub fn parse(words: &[&str], limits: &Limits, fault_id: u32) -> Result<Request, 
     match words {
         ["status", ..] => extra(1).map(|()| Request::Status),
         ["counters", ..] => extra(1).map(|()| Request::Counters),
+        ["run", ..] => extra(1).map(|()| Request::Clock(ClockRequest::Run)),
+        ["pause", ..] => extra(1).map(|()| Request::Clock(ClockRequest::Pause)),
+        ["step", rest @ ..] => {
+            let w = rest.first().ok_or("missing the number of ticks (step N)")?;
+            let n = w
+                .parse::<u64>()
+                .ok()
+                .filter(|n| (1..=MAX_STEP_TICKS).contains(n))
+                .ok_or_else(|| {
+                    format!(
+                        "step `{w}`: the ticks to run, a whole number from 1 to {MAX_STEP_TICKS}"
+                    )
+                })?;
+            extra(2)?;
+            Ok(Request::Clock(ClockRequest::Step(n)))
+        }
+        ["advance", rest @ ..] => {
+            let s = value(rest.first(), "advance (s)", rules::positive)?;
+            let n = rules::ticks(s, limits.rate_hz);
+            if n == 0 || n > MAX_STEP_TICKS {
+                return Err(format!(
+                    "advance {s} s: {n} ticks at {} Hz; from one tick to {MAX_STEP_TICKS}",
+                    limits.rate_hz
+                ));
+            }
+            extra(2)?;
+            Ok(Request::Clock(ClockRequest::Step(n)))
+        }
         ["reset", ..] => extra(1).and_then(|()| act(Action::Reset)),
         ["set", "speed", rest @ ..] => {
             let v = value(rest.first(), "speed", |x| {
@@ -199,6 +249,32 @@ mod tests {
 
     fn p(s: &str) -> Result<Request, String> {
         parse(&s.split_whitespace().collect::<Vec<_>>(), &LIMITS, 9)
+    }
+
+    #[test]
+    fn clock_words_parse_and_bad_ones_are_named() {
+        let clock = |c| Ok(Request::Clock(c));
+        assert_eq!(p("step 250"), clock(ClockRequest::Step(250)));
+        assert_eq!(p("advance 0.25"), clock(ClockRequest::Step(250)));
+        assert_eq!(p("run"), clock(ClockRequest::Run));
+        assert_eq!(p("pause"), clock(ClockRequest::Pause));
+        for (bad, needle) in [
+            ("step", "missing"),
+            ("step 0", "from 1"),
+            ("step -3", "whole number"),
+            ("step 2.5", "whole number"),
+            ("step 1e99", "whole number"),
+            ("step 5 more", "unexpected"),
+            ("advance", "missing"),
+            ("advance nan", "finite"),
+            ("advance 0", "advance"),
+            ("advance 0.0004", "one tick"),
+            ("advance 1e12", "one tick"),
+            ("pause now", "unexpected"),
+        ] {
+            let e = p(bad).unwrap_err();
+            assert!(e.contains(needle), "{bad}: {e}");
+        }
     }
 
     #[test]
