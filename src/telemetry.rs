@@ -92,6 +92,8 @@ pub struct Snapshot {
     pub scenario_remaining: usize,
     /// Held lockstep: the tick the loop may run to (None: running free).
     pub hold_until: Option<u64>,
+    /// Frames the CAN thread has received and queued for the loop (0 without CAN).
+    pub can_received: u64,
 }
 
 #[derive(Clone, Copy, Debug)]

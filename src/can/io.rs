@@ -425,10 +425,14 @@ impl IoLoop {
         loop {
             match socket.read_frame() {
                 Ok(frame) => {
-                    self.stats.received.fetch_add(1, Relaxed);
                     if self.rx.push(to_raw(&frame)).is_err() {
                         self.stats.received_dropped_queue_full.fetch_add(1, Relaxed);
                     }
+                    // Counted once it is queued: a count seen means the loop's next tick
+                    // takes the frame (a held run's test waits on it).
+                    self.stats
+                        .received
+                        .fetch_add(1, std::sync::atomic::Ordering::Release);
                 }
                 Err(e) if e.kind() == io::ErrorKind::WouldBlock => return,
                 Err(e) => {

@@ -521,6 +521,9 @@ impl<'a> TickLoop<'a> {
             fault_counts: self.player.counts,
             scenario_remaining: self.player.timeline.remaining(),
             hold_until: self.hold_until,
+            can_received: self.ports.can.map_or(0, |c| {
+                c.stats.received.load(std::sync::atomic::Ordering::Acquire)
+            }),
         }
     }
 

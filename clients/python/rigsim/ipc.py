@@ -456,6 +456,8 @@ class Rig:
         ctypes.memmove(request.text, data, len(data))
         pending = self._client.send_copy(request)
         deadline = time.monotonic() + timeout
+        # Short polls first (a held rig answers a step within a millisecond or so), then 1 ms.
+        poll_s = 0.00005
         while time.monotonic() < deadline:
             response = pending.receive()
             if response is not None:
@@ -464,9 +466,41 @@ class Rig:
                 response.delete()
                 pending.delete()
                 return answer
-            time.sleep(0.001)
+            time.sleep(poll_s)
+            poll_s = min(poll_s * 1.5, 0.001)
         pending.delete()
         raise RigSimError(f"no answer from {service_name(self.instance, 'control')} within {timeout} s")
+
+    # -- the clock of a lockstep run (`rig-sim run --clock virtual --hold`) ----------------
+
+    def _clock(self, words, timeout):
+        answer = self.ctl(words, timeout=timeout)
+        if not answer.ok:
+            raise RigSimError(f"{words}: {answer.text}")
+        fields = dict(w.split("=", 1) for w in answer.text.split() if "=" in w)
+        try:
+            return int(fields["tick"]), float(fields["sim_time_s"])
+        except (KeyError, ValueError):
+            raise RigSimError(f"{words}: the answer is not understood: {answer.text!r}") from None
+
+    def step(self, ticks, timeout=60.0):
+        """Runs a held lockstep rig ``ticks`` ticks on and holds it again; returns
+        ``(tick, sim_time_s)`` once they are done and every one of their samples is
+        published. Raises RigSimError when the daemon refuses (the wall clock, a step already
+        running) or the run ends first."""
+        return self._clock(f"step {whole('ticks', ticks, 1)}", timeout)
+
+    def advance(self, seconds, timeout=60.0):
+        """As :meth:`step`, for the ticks of ``seconds`` of simulated time."""
+        return self._clock(f"advance {number('seconds', seconds, 0)!r}", timeout)
+
+    def run(self, timeout=5.0):
+        """Lets a held lockstep rig run free; returns ``(tick, sim_time_s)``."""
+        return self._clock("run", timeout)
+
+    def pause(self, timeout=5.0):
+        """Holds a lockstep rig at its current tick; returns ``(tick, sim_time_s)``."""
+        return self._clock("pause", timeout)
 
     # -- lifetime ------------------------------------------------------------------------
 
