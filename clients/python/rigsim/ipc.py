@@ -363,7 +363,8 @@ class Rig:
     def counters(self, timeout=5.0):
         """The daemon's command counters (``rig-sim ctl INSTANCE counters``): a dict of
         ``tick``, ``applied``, ``refused``, ``applied-ipc``, ``refused-ipc``,
-        ``rejected-can``, ``rejected-ipc``."""
+        ``rejected-can``, ``rejected-ipc`` and ``received-can`` (frames the CAN thread
+        received)."""
         answer = self.ctl("counters", timeout=timeout)
         try:
             return {k: int(v) for k, v in (w.split("=") for w in answer.text.split())}
