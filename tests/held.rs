@@ -264,6 +264,10 @@ fn pause_cuts_a_step_short_and_a_signal_ends_a_held_run() {
         }
         std::thread::yield_now();
     }
+    // One step at a time.
+    let (code, text) = ask(&s, "step 10");
+    assert_eq!(code, status::REFUSED, "{text}");
+    assert!(text.contains("a step is being run"), "{text}");
     let (code, text) = ask(&s, "pause");
     assert_eq!(code, status::DONE, "{text}");
     let paused = tick_of(&text);
@@ -273,10 +277,11 @@ fn pause_cuts_a_step_short_and_a_signal_ends_a_held_run() {
     assert_eq!(tick_of(&text), paused, "{text}");
     // Held: the tick stays.
     assert_eq!(tick_of(&ask(&s, "counters").1), paused);
-    // A second step while one runs is refused.
-    let _ = ask(&s, "run");
-    let (code, _) = ask(&s, "step 10");
-    assert_eq!(code, status::DONE);
+    // Free again, then held by a step from the free run; a step of 0 is not understood
+    let (code, text) = ask(&s, "run");
+    assert_eq!(code, status::DONE, "{text}");
+    let (code, text) = ask(&s, "step 10");
+    assert_eq!(code, status::DONE, "{text}");
     let (code, text) = ask(&s, "step 0");
     assert_eq!(code, status::BAD_REQUEST, "{text}");
     drop(s);

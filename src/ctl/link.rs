@@ -51,7 +51,7 @@ impl Default for CtlLink {
     fn default() -> Self {
         Self {
             requests: ArrayQueue::new(16),
-            replies: ArrayQueue::new(16),
+            replies: ArrayQueue::new(64),
             loop_thread: OnceLock::new(),
             server_thread: OnceLock::new(),
             ended: AtomicBool::new(false),

@@ -101,15 +101,12 @@ fn serve(o: &ServerOptions, link: &CtlLink, server: &ControlServer, stop: &Atomi
                 }),
                 Err(response) => send(active, *response),
             }
+            // Between requests too: a burst must not fill the reply queue.
+            answer_replies(link, &mut pending, o.limits.rate_hz);
         }
         // Read first: every reply the loop gave before it ended is in the queue by now.
         let ended = link.ended.load(Acquire);
-        while let Some(reply) = link.replies.pop() {
-            if let Some(i) = pending.iter().position(|p| p.seq == reply.seq) {
-                let p = pending.swap_remove(i);
-                send(p.active, response(&p.request, &reply, o.limits.rate_hz));
-            }
-        }
+        answer_replies(link, &mut pending, o.limits.rate_hz);
         let mut i = 0;
         while i < pending.len() {
             let p = &pending[i];
@@ -134,6 +131,27 @@ fn serve(o: &ServerOptions, link: &CtlLink, server: &ControlServer, stop: &Atomi
         // the loop wakes this thread with each reply.
         let quick = last_request.elapsed() < QUICK_AFTER_REQUEST;
         std::thread::park_timeout(if quick { QUICK_POLL } else { POLL });
+    }
+    // Stopping (the loop has ended): what it answered goes out, the rest is refused.
+    answer_replies(link, &mut pending, o.limits.rate_hz);
+    for p in pending {
+        send(
+            p.active,
+            ControlResponse::new(
+                status::REFUSED,
+                "the real-time loop has stopped (the run is over)",
+            ),
+        );
+    }
+}
+
+/// Sends the loop's replies to the requests waiting for them.
+fn answer_replies(link: &CtlLink, pending: &mut Vec<Pending>, rate_hz: f64) {
+    while let Some(reply) = link.replies.pop() {
+        if let Some(i) = pending.iter().position(|p| p.seq == reply.seq) {
+            let p = pending.swap_remove(i);
+            send(p.active, response(&p.request, &reply, rate_hz));
+        }
     }
 }
 

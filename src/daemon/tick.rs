@@ -196,6 +196,22 @@ impl<'a> TickLoop<'a> {
         if !self.held() {
             return false;
         }
+        self.flush();
+        self.end_step(Ok(()));
+        while self.held() && !self.done() {
+            self.take_ctl();
+            if self.held() {
+                std::thread::park_timeout(HELD_POLL);
+            }
+        }
+        // A paced run goes on at its pace from here.
+        self.clock
+            .resume_at(self.counters.ticks * self.settings.period_ns);
+        true
+    }
+
+    /// Publishes what is waiting and hands the CAN thread every queued frame.
+    fn flush(&mut self) {
         if let Some(s) = self.ports.samples {
             s.flush();
         }
@@ -206,14 +222,6 @@ impl<'a> TickLoop<'a> {
         if let Some(r) = self.ports.record {
             r.wake();
         }
-        self.end_step(Ok(()));
-        while self.held() && !self.done() {
-            self.take_ctl();
-            if self.held() {
-                std::thread::park_timeout(HELD_POLL);
-            }
-        }
-        true
     }
 
     /// Answers the step being run (its ticks done, or cut short).
@@ -248,13 +256,11 @@ impl<'a> TickLoop<'a> {
                 let until = now.saturating_add(n);
                 self.hold_until = Some(until);
                 self.stepping = Some((seq, self.snapshot()));
-                self.clock.resume_at(now * self.settings.period_ns);
                 None
             }
             ClockRequest::Run => {
                 self.end_step(Err("interrupted by `run`"));
                 self.hold_until = None;
-                self.clock.resume_at(now * self.settings.period_ns);
                 Some(Ok(()))
             }
             ClockRequest::Pause => {
@@ -284,8 +290,10 @@ impl<'a> TickLoop<'a> {
         }
         while !self.done() {
             if self.wait_while_held() {
-                // Loop time stands where the ticks do (the clock resumed there).
+                // Loop time stands where the ticks do (the clock resumed there); the held
+                // time is no period.
                 deadline = self.counters.ticks * period;
+                last_wake = None;
             }
             if self.done() {
                 break;
@@ -295,7 +303,7 @@ impl<'a> TickLoop<'a> {
             let started = monotonic_ns();
             let mut times = TickTimes {
                 wakeup_latency: woke.saturating_sub(deadline),
-                period: last_wake.map(|previous| woke - previous),
+                period: last_wake.map(|previous| woke.saturating_sub(previous)),
                 ..TickTimes::default()
             };
             let previous_wake = last_wake.replace(woke);
@@ -371,6 +379,9 @@ impl<'a> TickLoop<'a> {
             observer.after_tick(self.counters.ticks);
         }
         self.counters.loop_wall_ns = monotonic_ns() - loop_started;
+        if self.stepping.is_some() {
+            self.flush();
+        }
         match self.hold_until {
             Some(t) if self.counters.ticks >= t => self.end_step(Ok(())),
             _ => self.end_step(Err("the run ended before the step's ticks were done")),

@@ -1,6 +1,7 @@
 """rigsim.testing's rig_can fixture on a real vcan0 (run by tests/socketcan/clients.sh in
 the SocketCAN suite): a held rig on the bus, a CAN device under test beside it. The frames of
-a step are on the bus once the step is answered, decoded by cantools from the daemon's DBC;
+a step (handed to the CAN thread before the step is answered; read here with a timeout)
+decoded by cantools from the daemon's DBC, each equal to its tick's sample;
 a command frame the device sends while the rig is held acts at exactly the next tick."""
 
 import time

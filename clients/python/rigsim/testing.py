@@ -25,6 +25,7 @@ describes it with an example.
 import collections
 import itertools
 import json
+import math
 import os
 import shutil
 import signal
@@ -128,24 +129,33 @@ class HeldRig:
         self.command_line = args
         self._process = subprocess.Popen(args, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
                                          text=True)
-        self._held = threading.Event()
+        self._seen_held = False
+        self._event = threading.Event()
         self._reader = threading.Thread(target=self._read_stderr, daemon=True)
         self._reader.start()
-        if not self._held.wait(START_TIMEOUT_S) or self._process.poll() is not None:
+        try:
+            self._event.wait(START_TIMEOUT_S)
+            if not self._seen_held:
+                self.stop()
+                raise RigSimError(
+                    f"rig-sim did not come up held within {START_TIMEOUT_S} s "
+                    f"(exit {self.exit_code}): {' '.join(args)}\n{self.stderr}"
+                )
+            self.kit = Rig(self.instance, timeout=5.0)
+            self.rate_hz = 1.0 / self._step_s()
+        except BaseException:
+            # Never leave a held daemon behind: it would wait for a step forever.
             self.stop()
-            raise RigSimError(
-                f"rig-sim did not come up held within {START_TIMEOUT_S} s "
-                f"(exit {self.exit_code}): {' '.join(args)}\n{self.stderr}"
-            )
-        self.kit = Rig(self.instance, timeout=5.0)
-        self.rate_hz = 1.0 / self._step_s()
+            raise
 
     def _read_stderr(self):
         for line in self._process.stderr:
             self._stderr.append(line)
             if line.startswith(HELD_LINE):
-                self._held.set()
-        self._held.set()
+                self._seen_held = True
+                self._event.set()
+        # The end of its stderr: the daemon has exited.
+        self._event.set()
 
     def _step_s(self):
         for line in self._stderr:
@@ -179,14 +189,28 @@ class HeldRig:
 
     def step(self, ticks=1):
         """Runs ``ticks`` ticks and holds; returns the samples they published (a numpy array
-        of :data:`rigsim.SAMPLE_DTYPE`)."""
-        self.tick, self.sim_time_s = self.kit.step(whole("ticks", ticks, 1))
-        return self._take()
+        of :data:`rigsim.SAMPLE_DTYPE`). A long step runs as steps of at most the
+        subscriber's buffer, so that no sample is lost; a lost one raises RigSimError."""
+        left = whole("ticks", ticks, 1)
+        parts = []
+        while left > 0:
+            n = min(left, self.kit.buffer)
+            gaps = self.kit.gaps
+            self.tick, self.sim_time_s = self.kit.step(n)
+            parts.append(self._take())
+            if self.kit.gaps != gaps:
+                raise RigSimError(f"rig {self.instance}: {self.kit.gaps - gaps} samples lost "
+                                  f"in a step of {n} ticks (subscriber buffer {self.kit.buffer})")
+            left -= n
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
     def advance(self, seconds):
-        """Runs ``seconds`` of simulated time and holds; returns their samples."""
-        n = round(number("seconds", seconds, 0) * self.rate_hz)
-        return self.step(max(n, 1))
+        """Runs ``seconds`` of simulated time (to the nearest tick) and holds; returns their
+        samples."""
+        n = math.floor(number("seconds", seconds, 0) * self.rate_hz + 0.5)
+        if n < 1:
+            raise RigSimError(f"advance({seconds}): less than one tick at {self.rate_hz} Hz")
+        return self.step(n)
 
     def until(self, predicate, within, chunk_s=0.01):
         """Steps ``chunk_s`` at a time until a sample (a dict, as :func:`rigsim.ipc.sample_dict`
@@ -290,6 +314,8 @@ class HeldRig:
         kit = getattr(self, "kit", None)
         if kit is not None:
             try:
+                # Held first, so that what is waiting is all there is to read.
+                kit.pause()
                 self._take()
             except RigSimError:
                 pass
@@ -333,13 +359,23 @@ def _describe(d):
             f"state {['%.4e' % x for x in d['state']]}, flags {d['flags']:#x}")
 
 
+#: The rig marker's arguments.
+OPTIONS = ("config", "speed", "gimbal", "scenario", "kick_y", "duration", "rate", "args", "can")
+
+
 def _options(request):
     marker = request.node.get_closest_marker("rig")
+    if marker is not None and marker.args:
+        raise pytest.UsageError(f"@pytest.mark.rig takes keywords only ({', '.join(OPTIONS)})")
     options = dict(marker.kwargs) if marker else {}
     # Fixture parameters (indirect parametrisation) override the marker's.
     param = getattr(request, "param", None)
     if isinstance(param, dict):
         options.update(param)
+    unknown = sorted(set(options) - set(OPTIONS))
+    if unknown:
+        raise pytest.UsageError(f"@pytest.mark.rig: unknown {', '.join(unknown)} "
+                                f"(known: {', '.join(OPTIONS)})")
     return options
 
 
@@ -367,9 +403,13 @@ def rig_can(request, tmp_path):
     if not os.path.exists(f"/sys/class/net/{iface}"):
         pytest.skip(f"no CAN interface {iface} here (the SocketCAN suite runs these tests in "
                     "rt/vcan-vm): `ip link add dev vcan0 type vcan && ip link set up vcan0`")
-    import can
-    bus = can.Bus(interface="socketcan", channel=iface, fd=True)
+    can = pytest.importorskip("can", reason="python-can is needed for rig_can")
     held = _start(request, tmp_path, iface)
+    try:
+        bus = can.Bus(interface="socketcan", channel=iface, fd=True)
+    except BaseException:
+        held.stop()
+        raise
     try:
         yield held, bus
     finally:

@@ -109,7 +109,7 @@ def test_the_can_variant_says_why_it_is_skipped(pytester):
 
 
 def example(*, broken):
-    env = dict(os.environ, RIG_SIM=binary("rig-sim"))
+    env = dict(os.environ)
     if broken:
         env["HUNTING_GUARD_THRESHOLD_M"] = "1.0"
     return subprocess.run(

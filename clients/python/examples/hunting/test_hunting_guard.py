@@ -7,7 +7,6 @@ is an amplitude of 1.4 mm).
 """
 
 import json
-import os
 import shutil
 import subprocess
 
@@ -20,18 +19,19 @@ from rigsim import payloads as p
 ONSET_M = 1.5e-3
 
 
-def rig_sim():
-    return os.environ.get("RIG_SIM") or shutil.which("rig-sim")
-
-
-def critical_speed(gimbal):
-    out = subprocess.run([rig_sim(), "analyze", "critical-speed", "--gimbal", gimbal, "--json"],
+def critical_speed(binary, gimbal):
+    out = subprocess.run([binary, "analyze", "critical-speed", "--gimbal", gimbal, "--json"],
                          check=True, capture_output=True, text=True).stdout
     return json.loads(out)["critical_speed_m_s"]
 
 
-V_C_FREE = critical_speed("free")
-V_C_CLAMPED = critical_speed("locked")
+@pytest.fixture(scope="session")
+def v_c(pytestconfig):
+    """The critical speeds (free, clamped) of the daemon the suite runs against."""
+    binary = pytestconfig.getoption("--rig-sim") or shutil.which("rig-sim")
+    if not binary:
+        pytest.fail("no rig-sim: give --rig-sim PATH or put it on PATH", pytrace=False)
+    return {g: critical_speed(binary, g) for g in ("free", "locked")}
 
 
 def guarded(rig, seconds):
@@ -54,8 +54,8 @@ def onset(samples):
 
 
 @pytest.mark.rig(speed=3.4, kick_y=0.0005)
-def test_trips_within_2_s_of_hunting_onset_above_v_c(rig):
-    assert 3.4 > V_C_FREE
+def test_trips_within_2_s_of_hunting_onset_above_v_c(rig, v_c):
+    assert 3.4 > v_c["free"]
     guard, samples = guarded(rig, 20.0)
     start = onset(samples)
     assert start is not None, "no hunting at 3.4 m/s: the rig is not above its critical speed"
@@ -68,8 +68,8 @@ def test_trips_within_2_s_of_hunting_onset_above_v_c(rig):
 
 
 @pytest.mark.parametrize("share", [0.3, 0.6, 0.8, 0.95])
-def test_never_trips_below_v_c_with_a_1_mm_kick(rig, share):
-    rig.set_speed(share * V_C_FREE)
+def test_never_trips_below_v_c_with_a_1_mm_kick(rig, share, v_c):
+    rig.set_speed(share * v_c["free"])
     rig.kick(0.001)
     guard, samples = guarded(rig, 15.0)
     assert guard.tripped_at is None, f"tripped at {share} v_c, t = {guard.tripped_at:.3f} s"
@@ -88,8 +88,8 @@ def test_survives_a_laser_dropout(rig):
 
 
 @pytest.mark.rig(speed=2.9, gimbal="locked", kick_y=0.001)
-def test_trips_with_the_gimbal_clamped_at_2_9_m_s(rig):
-    assert V_C_CLAMPED < 2.9 < V_C_FREE
+def test_trips_with_the_gimbal_clamped_at_2_9_m_s(rig, v_c):
+    assert v_c["locked"] < 2.9 < v_c["free"]
     guard, samples = guarded(rig, 20.0)
     assert guard.tripped_at is not None, "the clamped rig hunts at 2.9 m/s; the guard never tripped"
     # It tripped on hunting: the motion had grown beyond the 1 mm kick.
