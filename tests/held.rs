@@ -107,6 +107,31 @@ fn ask(s: &Session, words: &str) -> (u32, String) {
     (r.status, r.message())
 }
 
+/// A directory for a recording, emptied.
+fn fresh_dir(name: &str) -> std::path::PathBuf {
+    let dir = temp(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// The free-running lockstep run of `scenario_file` for `duration_s`, recorded; its
+/// directory.
+fn free_recording(name: &str, duration_s: &str, scenario_file: &str) -> std::path::PathBuf {
+    let dir = fresh_dir(name);
+    let free = lockstep(
+        &instance(name),
+        "0",
+        duration_s,
+        &["--scenario", scenario_file],
+    )
+    .arg("--record")
+    .arg(&dir)
+    .output()
+    .unwrap();
+    assert!(free.status.success(), "{}", stderr(&free));
+    dir
+}
+
 fn samples_csv(dir: &Path) -> Vec<u8> {
     std::fs::read(dir.join("samples.csv")).unwrap()
 }
@@ -115,17 +140,8 @@ fn samples_csv(dir: &Path) -> Vec<u8> {
 fn a_stepped_run_records_the_bytes_of_the_free_run() {
     let file = scenario("held-scenario.toml", SCENARIO);
     let file = file.to_str().unwrap();
-    let free_dir = temp("held-free");
-    let held_dir = temp("held-stepped");
-    for d in [&free_dir, &held_dir] {
-        let _ = std::fs::remove_dir_all(d);
-    }
-    let free = lockstep(&instance("held-free"), "0", "2", &["--scenario", file])
-        .arg("--record")
-        .arg(&free_dir)
-        .output()
-        .unwrap();
-    assert!(free.status.success(), "{}", stderr(&free));
+    let free_dir = free_recording("held-free", "2", file);
+    let held_dir = fresh_dir("held-stepped");
 
     let inst = instance("held-stepped");
     let held_dir_s = held_dir.to_str().unwrap();
@@ -188,22 +204,8 @@ at-s = 0.6
 kick = { y-m = 0.002, psi-rad = 0.0 }
 "#,
     );
-    let free_dir = temp("inputs-free");
-    let held_dir = temp("inputs-held");
-    for d in [&free_dir, &held_dir] {
-        let _ = std::fs::remove_dir_all(d);
-    }
-    let free = lockstep(
-        &instance("inputs-free"),
-        "0",
-        "1",
-        &["--scenario", file.to_str().unwrap()],
-    )
-    .arg("--record")
-    .arg(&free_dir)
-    .output()
-    .unwrap();
-    assert!(free.status.success(), "{}", stderr(&free));
+    let free_dir = free_recording("inputs-free", "1", file.to_str().unwrap());
+    let held_dir = fresh_dir("inputs-held");
 
     let inst = instance("inputs-held");
     let (child, rest) = start(

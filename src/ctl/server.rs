@@ -26,6 +26,8 @@ const QUICK_AFTER_REQUEST: Duration = Duration::from_millis(50);
 const QUICK_POLL: Duration = Duration::from_micros(50);
 /// Ids of faults switched on by ctl (scenario faults count from 1).
 const FIRST_CTL_FAULT_ID: u32 = 1001;
+/// The answer to what the loop can no longer act on.
+const RUN_OVER: &str = "the real-time loop has stopped (the run is over)";
 
 pub struct ServerOptions {
     pub instance: String,
@@ -121,7 +123,7 @@ fn serve(o: &ServerOptions, link: &CtlLink, server: &ControlServer, stop: &Atomi
             }
             let p = pending.swap_remove(i);
             let why = if ended {
-                "the real-time loop has stopped (the run is over)"
+                RUN_OVER
             } else {
                 "no answer from the real-time loop within 2 s (it has stopped, or is starting)"
             };
@@ -135,13 +137,7 @@ fn serve(o: &ServerOptions, link: &CtlLink, server: &ControlServer, stop: &Atomi
     // Stopping (the loop has ended): what it answered goes out, the rest is refused.
     answer_replies(link, &mut pending, o.limits.rate_hz);
     for p in pending {
-        send(
-            p.active,
-            ControlResponse::new(
-                status::REFUSED,
-                "the real-time loop has stopped (the run is over)",
-            ),
-        );
+        send(p.active, ControlResponse::new(status::REFUSED, RUN_OVER));
     }
 }
 
@@ -230,10 +226,7 @@ fn hand_over(
         *next_id += 1;
     }
     if link.ended.load(Relaxed) {
-        return Err(answer(
-            status::REFUSED,
-            "the real-time loop has stopped (the run is over)",
-        ));
+        return Err(answer(status::REFUSED, RUN_OVER));
     }
     if !link.push(seq, request) {
         return Err(answer(

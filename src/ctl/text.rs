@@ -63,17 +63,12 @@ fn active_faults(s: &Snapshot, rate_hz: f64) -> String {
 pub fn describe(request: &Request, reply: &Reply, rate_hz: f64) -> String {
     let (b, a) = (&reply.before, &reply.after);
     let at = format!("at t = {:.3} s (tick {})", a.sim_time_s, a.tick);
-    if let Request::Clock(r) = request {
-        return clock(r, reply);
-    }
-    if let Err(why) = reply.outcome {
-        return format!("refused {at}: {why}");
-    }
-    let action = match request {
-        Request::Status => return status(a, rate_hz),
-        Request::Counters => return counters(a),
-        Request::Act(action) => action,
-        Request::Clock(_) => unreachable!("answered above"),
+    let action = match (request, reply.outcome) {
+        (Request::Clock(r), _) => return clock(r, reply),
+        (_, Err(why)) => return format!("refused {at}: {why}"),
+        (Request::Status, Ok(())) => return status(a, rate_hz),
+        (Request::Counters, Ok(())) => return counters(a),
+        (Request::Act(action), Ok(())) => action,
     };
     match *action {
         Action::SetSpeed { .. } => format!(

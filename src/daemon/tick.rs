@@ -105,11 +105,10 @@ impl SampleSink<'_> {
     }
 
     /// Held lockstep: every sample of the ticks run is published before the step is
-    /// answered.
+    /// answered (the loop's own publisher has sent each already).
     fn flush(self) {
-        match self {
-            Self::Publish(p) => p.notify(),
-            Self::Handoff(h) => h.flush(),
+        if let Self::Handoff(h) = self {
+            h.flush();
         }
     }
 }
@@ -303,10 +302,10 @@ impl<'a> TickLoop<'a> {
             let started = monotonic_ns();
             let mut times = TickTimes {
                 wakeup_latency: woke.saturating_sub(deadline),
-                period: last_wake.map(|previous| woke.saturating_sub(previous)),
+                period: last_wake.map(|previous| woke - previous),
                 ..TickTimes::default()
             };
-            let previous_wake = last_wake.replace(woke);
+            last_wake = Some(woke);
 
             let mut steps = 1;
             let late = self.clock.can_overrun() && woke >= deadline + period;
@@ -327,9 +326,7 @@ impl<'a> TickLoop<'a> {
             self.take_ctl();
             if self.held() {
                 // `pause` (or a step's end) came with this wake-up: no tick; the commands
-                // taken act at the next.
-                deadline -= period;
-                last_wake = previous_wake;
+                // taken act at the next (the hold resets the deadline and the period).
                 continue;
             }
             if let Some(n) = self.hold_until {

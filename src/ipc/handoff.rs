@@ -68,10 +68,10 @@ impl Handoff {
     pub fn flush(&self) {
         self.thread.wake();
         let pushed = self.pushed.load(Relaxed);
+        // One wake-up is enough: the thread drains the queue before it parks again.
         while self.stats.published.load(Relaxed) + self.stats.errors.load(Relaxed) < pushed
             && self.thread.running()
         {
-            self.thread.wake();
             std::thread::yield_now();
         }
     }

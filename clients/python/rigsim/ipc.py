@@ -199,6 +199,11 @@ def stats_dict(m):
     return d
 
 
+def _fields(text):
+    """The ``name=value`` words of a control answer (``counters``, a clock request's)."""
+    return dict(w.split("=", 1) for w in text.split() if "=" in w)
+
+
 def _newest(take, timeout, poll_s):
     """Everything ``take()`` has waiting, the newest kept; waits up to ``timeout`` s for one."""
     deadline = time.monotonic() + timeout
@@ -367,7 +372,7 @@ class Rig:
         received)."""
         answer = self.ctl("counters", timeout=timeout)
         try:
-            return {k: int(v) for k, v in (w.split("=") for w in answer.text.split())}
+            return {k: int(v) for k, v in _fields(answer.text).items()}
         except ValueError:
             raise RigSimError(f"the daemon's counters answer is not understood: {answer.text!r}") from None
 
@@ -478,7 +483,7 @@ class Rig:
         answer = self.ctl(words, timeout=timeout)
         if not answer.ok:
             raise RigSimError(f"{words}: {answer.text}")
-        fields = dict(w.split("=", 1) for w in answer.text.split() if "=" in w)
+        fields = _fields(answer.text)
         try:
             return int(fields["tick"]), float(fields["sim_time_s"])
         except (KeyError, ValueError):

@@ -69,7 +69,8 @@ def pytest_configure(config):
     )
 
 
-def _binary(config):
+def binary(config):
+    """The rig-sim binary of this pytest run: ``--rig-sim PATH``, else rig-sim on PATH."""
     path = config.getoption("--rig-sim") or shutil.which("rig-sim")
     if not path:
         raise pytest.UsageError("rigsim.testing: no rig-sim on PATH; give --rig-sim PATH")
@@ -381,7 +382,7 @@ def _options(request):
 
 def _start(request, tmp_path, can):
     config = request.config
-    rig = HeldRig(_binary(config), tmp_path, _options(request),
+    rig = HeldRig(binary(config), tmp_path, _options(request),
                   budget=config.getoption("--rig-budget"), can=can)
     request.node._rigsim_rig = rig
     return rig

@@ -7,7 +7,6 @@ is an amplitude of 1.4 mm).
 """
 
 import json
-import shutil
 import subprocess
 
 import numpy as np
@@ -15,6 +14,7 @@ import pytest
 
 from hunting_guard import HuntingGuard, protect
 from rigsim import payloads as p
+from rigsim.testing import binary
 
 ONSET_M = 1.5e-3
 
@@ -28,10 +28,8 @@ def critical_speed(binary, gimbal):
 @pytest.fixture(scope="session")
 def v_c(pytestconfig):
     """The critical speeds (free, clamped) of the daemon the suite runs against."""
-    binary = pytestconfig.getoption("--rig-sim") or shutil.which("rig-sim")
-    if not binary:
-        pytest.fail("no rig-sim: give --rig-sim PATH or put it on PATH", pytrace=False)
-    return {g: critical_speed(binary, g) for g in ("free", "locked")}
+    path = binary(pytestconfig)
+    return {g: critical_speed(path, g) for g in ("free", "locked")}
 
 
 def guarded(rig, seconds):
