@@ -5,6 +5,7 @@
 //! - [`integrator`]: the fixed-step RK4 the daemon and the offline simulator share.
 //! - [`analysis`]: eigenvalues, critical speed, stability maps, gear-ratio design.
 //! - [`config`]: `config/rig.toml`, loaded and validated.
+//! - [`fmu`]: the plant as an FMI 3.0 co-simulation FMU (docs/fmu.md).
 //! - [`layout`]: the iceoryx2 payloads' layouts as data (`rig-sim ipc layout`).
 
 /// `eprintln!` for the whole library, that never panics: a standard error closed under the
@@ -24,6 +25,7 @@ pub mod cli;
 pub mod config;
 pub mod ctl;
 pub mod daemon;
+pub mod fmu;
 pub mod faults;
 pub mod integrator;
 pub mod ipc;

@@ -41,6 +41,30 @@ pub enum Command {
     /// The CAN side: `can check` loads the DBC and the mapping and prints the resolved plan.
     #[command(subcommand)]
     Can(Can),
+    /// The plant as an FMI 3.0 co-simulation FMU: `fmu build` bundles rig_sim.fmu.
+    #[command(subcommand)]
+    Fmu(Fmu),
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Fmu {
+    /// Bundles the FMU of a config: the model description (the config's values as start
+    /// values), the shared library (librig_sim_fmu.so, built by `cargo build --release -p
+    /// rig-sim-fmu`) and the config itself (docs/fmu.md).
+    Build(FmuBuildArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct FmuBuildArgs {
+    /// The config file (default: config/rig.toml, else the built-in defaults).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Where to write the FMU.
+    #[arg(long, value_name = "FILE", default_value = "rig_sim.fmu")]
+    pub out: PathBuf,
+    /// The FMU's shared library (default: librig_sim_fmu.so beside this rig-sim executable).
+    #[arg(long, value_name = "FILE")]
+    pub library: Option<PathBuf>,
 }
 
 #[derive(Subcommand, Debug)]

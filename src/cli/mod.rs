@@ -3,6 +3,7 @@
 mod analyze;
 pub mod args;
 mod ctl;
+mod fmu;
 mod monitor;
 mod nonlinear;
 mod output;
@@ -73,6 +74,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Ipc(Ipc::Layout(a)) => layout(&a),
         Command::Can(args::Can::Check(a)) => can_check(&a),
         Command::Monitor(a) => monitor::run(&a),
+        Command::Fmu(args::Fmu::Build(a)) => fmu::build(&a),
         Command::Run(_) | Command::Ctl(_) => {
             unreachable!("handled in main: they have their own exit codes")
         }

@@ -32,16 +32,35 @@ pub fn reachable_setups(config: &RigConfig, setup: Setup) -> [Setup; 5] {
     ]
 }
 
+/// The substeps of the configured tick (`realtime.rate-hz`).
 pub fn substep_plan(
     config: &RigConfig,
     model: &RigModel,
     setup: Setup,
     top_speed_m_s: f64,
 ) -> Result<SubstepPlan, StepTooLong> {
+    substep_plan_at(
+        config,
+        model,
+        setup,
+        top_speed_m_s,
+        1.0 / config.realtime.rate_hz,
+    )
+}
+
+/// The substeps of a tick of `step_s`, by the same rule (every reachable setup, every speed
+/// up to the top).
+pub fn substep_plan_at(
+    config: &RigConfig,
+    model: &RigModel,
+    setup: Setup,
+    top_speed_m_s: f64,
+    step_s: f64,
+) -> Result<SubstepPlan, StepTooLong> {
     plan_substeps(
         model,
         &reachable_setups(config, setup),
-        1.0 / config.realtime.rate_hz,
+        step_s,
         config.roller.max_speed_m_s.max(top_speed_m_s),
     )
 }

@@ -60,6 +60,8 @@ pub struct Rig {
     laser: Laser,
     gimbal_sensor: GimbalSensor,
     excitation: Option<Excitation>,
+    /// A lateral acceleration from outside (an FMU's input), m/s^2, added to the excitation.
+    lateral_input_m_s2: f64,
     roller_angle_rad: f64,
     guard: Guard,
     climb: Option<FlangeClimb>,
@@ -90,6 +92,7 @@ impl Rig {
             laser,
             gimbal_sensor: GimbalSensor::Truth,
             excitation: None,
+            lateral_input_m_s2: 0.0,
             roller_angle_rad: 0.0,
         }
     }
@@ -114,6 +117,28 @@ impl Rig {
     /// A band-limited lateral excitation from the next step on, or none.
     pub fn set_excitation(&mut self, excitation: Option<Excitation>) {
         self.excitation = excitation;
+    }
+
+    /// A lateral acceleration applied from outside from the next step on, m/s^2, held over
+    /// each step (added to the excitation).
+    pub fn set_lateral_input(&mut self, acceleration_m_s2: f64) {
+        self.lateral_input_m_s2 = acceleration_m_s2;
+    }
+
+    /// Ticks of another length from the next tick on (the plant's stepper and the laser's
+    /// sample period); the time so far is kept. The caller plans the substeps
+    /// ([`build::substep_plan_at`]).
+    pub fn set_tick(&mut self, stepper: FixedStep) {
+        self.sim.set_stepper(stepper);
+        self.laser.set_sample_period(stepper.step_s);
+    }
+
+    /// The physics changed from the next step on: another model (its parameters) and gear
+    /// ratio; the state, the roller and the sensors go on. The caller checks the substeps.
+    pub fn retune(&mut self, model: RigModel, gear_ratio: f64) {
+        self.model = model;
+        self.setup.gear_ratio = gear_ratio;
+        self.sim.set_plant(model.plant);
     }
 
     /// The tick's length, s.
@@ -228,7 +253,9 @@ impl Rig {
             0.5 * (speed_before + speed) * step_s / self.encoder.roller_radius_m;
         self.sim.operating = self.model.operating(&self.setup, speed);
         if let Some(e) = &mut self.excitation {
-            self.sim.operating.lateral_excitation_m_s2 = e.sample_m_s2();
+            self.sim.operating.lateral_excitation_m_s2 = self.lateral_input_m_s2 + e.sample_m_s2();
+        } else if self.lateral_input_m_s2 != 0.0 {
+            self.sim.operating.lateral_excitation_m_s2 = self.lateral_input_m_s2;
         }
         if self.guard.tripped() {
             self.sim.hold();

@@ -12,6 +12,10 @@ pub struct Simulation {
     pub state: State,
     pub operating: Operating,
     ticks: u64,
+    /// Where the current step length began: its time and tick (0 and 0 unless the step was
+    /// changed, [`Simulation::set_stepper`]).
+    base_time_s: f64,
+    base_ticks: u64,
 }
 
 impl Simulation {
@@ -22,6 +26,8 @@ impl Simulation {
             state,
             operating,
             ticks: 0,
+            base_time_s: 0.0,
+            base_ticks: 0,
         }
     }
 
@@ -50,9 +56,18 @@ impl Simulation {
         self.ticks
     }
 
-    /// Simulated time in seconds: ticks times the step, so it never drifts by summation.
+    /// Simulated time in seconds: ticks times the step, so it never drifts by summation (from
+    /// the last change of the step on: with one step length all run, exactly ticks x step).
     pub fn time_s(&self) -> f64 {
-        self.ticks as f64 * self.stepper.step_s
+        self.base_time_s + (self.ticks - self.base_ticks) as f64 * self.stepper.step_s
+    }
+
+    /// Steps of another length from the next step on (an FMU's importer chose another
+    /// communication step); the time so far is kept.
+    pub fn set_stepper(&mut self, stepper: FixedStep) {
+        self.base_time_s = self.time_s();
+        self.base_ticks = self.ticks;
+        self.stepper = stepper;
     }
 
     /// A changed plant from the next step on (a parameter changed at run time).

@@ -38,6 +38,8 @@ pub struct LaserOptions {
 pub struct Laser {
     range_m: f64,
     resolution_m: f64,
+    /// The noise at the output, m (what the config names).
+    noise_sigma_m: f64,
     noise: Option<Normal<f64>>,
     rng: Pcg64Mcg,
     options: LaserOptions,
@@ -70,17 +72,11 @@ impl Laser {
         seed: u64,
         options: LaserOptions,
     ) -> Self {
-        let alpha = (options.response_time_s > 0.0 && options.sample_period_s > 0.0)
-            .then(|| 1.0 - (-options.sample_period_s / options.response_time_s).exp());
-        let sigma = match alpha {
-            Some(a) => noise_sigma_m * ((2.0 - a) / a).sqrt(),
-            None => noise_sigma_m,
-        };
-        let noise = (sigma > 0.0 && sigma.is_finite())
-            .then(|| Normal::new(0.0, sigma).expect("sigma > 0 is finite"));
+        let (alpha, noise) = filter(&options, noise_sigma_m);
         Self {
             range_m,
             resolution_m,
+            noise_sigma_m,
             noise,
             rng: Pcg64Mcg::seed_from_u64(seed),
             options,
@@ -90,6 +86,13 @@ impl Laser {
             adc_step_m: (options.adc_bits > 0)
                 .then(|| 2.0 * range_m / f64::from(1_u32 << options.adc_bits.min(31))),
         }
+    }
+
+    /// Samples every `sample_period_s` from now on (the filter's coefficient and the noise
+    /// before it follow); the filter's state and the noise's seed sequence go on.
+    pub fn set_sample_period(&mut self, sample_period_s: f64) {
+        self.options.sample_period_s = sample_period_s;
+        (self.alpha, self.noise) = filter(&self.options, self.noise_sigma_m);
     }
 
     /// The laser aimed at lateral displacement `true_y_m` with yaw `psi_rad`.
@@ -137,6 +140,21 @@ impl Laser {
             out_of_range,
         }
     }
+}
+
+/// The response filter's coefficient per sample, 1 - exp(-T / tau), and the noise drawn before
+/// it, its sigma raised so that it leaves the filter at `noise_sigma_m` (a first-order filter
+/// passes alpha / (2 - alpha) of white noise's variance).
+fn filter(options: &LaserOptions, noise_sigma_m: f64) -> (Option<f64>, Option<Normal<f64>>) {
+    let alpha = (options.response_time_s > 0.0 && options.sample_period_s > 0.0)
+        .then(|| 1.0 - (-options.sample_period_s / options.response_time_s).exp());
+    let sigma = match alpha {
+        Some(a) => noise_sigma_m * ((2.0 - a) / a).sqrt(),
+        None => noise_sigma_m,
+    };
+    let noise = (sigma > 0.0 && sigma.is_finite())
+        .then(|| Normal::new(0.0, sigma).expect("sigma > 0 is finite"));
+    (alpha, noise)
 }
 
 #[cfg(test)]

@@ -1,0 +1,364 @@
+//! The rig as an FMU steps it: the daemon's own [`Rig`] (plant, drive, sensors), its inputs
+//! held over each communication step and applied at its start, as a command applies at the
+//! start of a daemon tick. Pure: no FMI types, no I/O; the shared library (clients/fmu) wraps it.
+//!
+//! A communication step `h` is cut into `k` equal ticks no longer than the config's tick
+//! (`1 / realtime.rate-hz`): `k = h / tick` when `h` is a whole number of ticks (so a 1 ms step
+//! of a 1 kHz config ticks exactly as the daemon does), else `ceil(h / tick)` ticks of `h / k`.
+//! Each tick length gets its RK4 substeps by the daemon's rule ([`substep_plan_at`]).
+
+use super::variables::{Input, Output};
+use crate::config::RigConfig;
+use crate::config::parameters::Parameter;
+use crate::integrator::FixedStep;
+use crate::model::rig::Setup;
+use crate::model::{Gimbal, Rotor};
+use crate::rig::build::{MAX_KICK, MAX_ROTOR_RAD_S, substep_plan_at};
+use crate::rig::{Command, Reading, Rig};
+
+/// Two step lengths this close (relative) are the same: a whole number of ticks.
+const SAME_STEP: f64 = 1e-9;
+
+/// The inputs as last set.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Inputs {
+    speed_setpoint_m_s: f64,
+    gimbal_locked: bool,
+    rotor_driven: bool,
+    rotor_speed_rad_s: f64,
+    lateral_m_s2: f64,
+    kick: bool,
+    kick_y_m: f64,
+    kick_psi_rad: f64,
+}
+
+/// What the plant last acted on (an input acts when it changed).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Applied {
+    speed_setpoint_m_s: f64,
+    gimbal_locked: bool,
+    rotor: Rotor,
+    kick: bool,
+}
+
+/// An FMU's plant.
+#[derive(Clone, Debug)]
+pub struct FmuPlant {
+    /// The config with the parameters as set.
+    config: RigConfig,
+    rig: Rig,
+    inputs: Inputs,
+    applied: Applied,
+    /// The length of one tick now, s, and its substeps.
+    tick: FixedStep,
+    /// A parameter changed since the plant was built or retuned.
+    retune: bool,
+    /// Steps taken (before the first, a changed parameter or input rebuilds the rig).
+    steps: u64,
+    /// Before the first step: the rig is built from the parameters and inputs as set.
+    settled: bool,
+    reading: Reading,
+}
+
+impl FmuPlant {
+    /// The plant of `config` at rest, its inputs at their start values.
+    pub fn new(config: RigConfig) -> Result<Self, String> {
+        let setup = config.gimbal.setup();
+        let inputs = Inputs {
+            speed_setpoint_m_s: 0.0,
+            gimbal_locked: setup.gimbal == Gimbal::Locked,
+            rotor_driven: setup.rotor.is_driven(),
+            rotor_speed_rad_s: match setup.rotor {
+                Rotor::Driven { rotor_rad_s } => rotor_rad_s,
+                Rotor::Passive => 0.0,
+            },
+            lateral_m_s2: 0.0,
+            kick: false,
+            kick_y_m: 0.0,
+            kick_psi_rad: 0.0,
+        };
+        let (rig, tick) = build(&config, setup)?;
+        let mut plant = Self {
+            applied: applied(&inputs, setup),
+            config,
+            rig,
+            inputs,
+            tick,
+            retune: false,
+            steps: 0,
+            settled: true,
+            reading: Reading::default(),
+        };
+        plant.reading = plant.peek();
+        Ok(plant)
+    }
+
+    /// The config as the parameters now make it.
+    pub fn config(&self) -> &RigConfig {
+        &self.config
+    }
+
+    /// The length of one tick and its substeps.
+    pub fn tick(&self) -> FixedStep {
+        self.tick
+    }
+
+    /// Sets a parameter, checked as the config file's value would be (its range and the rules
+    /// between keys); refused, nothing changes. Acts from the next step.
+    pub fn set_parameter(&mut self, p: &Parameter, value: f64) -> Result<(), String> {
+        let mut candidate = self.config.clone();
+        *(p.slot)(&mut candidate) = value;
+        crate::config::validate_values(&candidate)
+            .map_err(|v| format!("{} = {}: {}", v.key, v.value, v.rule))?;
+        self.config = candidate;
+        self.retune = true;
+        self.settled = false;
+        Ok(())
+    }
+
+    pub fn parameter(&self, p: &Parameter) -> f64 {
+        (p.get)(&self.config)
+    }
+
+    /// Sets a Float64 input; refused (nothing changes) when not finite or beyond its range.
+    pub fn set_f64(&mut self, input: Input, value: f64) -> Result<(), String> {
+        let within = |lo: f64, hi: f64, unit: &str| {
+            if value.is_finite() && (lo..=hi).contains(&value) {
+                Ok(value)
+            } else {
+                Err(format!("{value} {unit}: must lie in [{lo}, {hi}] {unit}"))
+            }
+        };
+        self.settled = false;
+        let i = &mut self.inputs;
+        match input {
+            Input::RollerSpeedSetpoint => {
+                i.speed_setpoint_m_s = within(0.0, self.config.roller.max_speed_m_s, "m/s")?
+            }
+            Input::RotorSpeedCommand => {
+                i.rotor_speed_rad_s = within(-MAX_ROTOR_RAD_S, MAX_ROTOR_RAD_S, "rad/s")?
+            }
+            Input::LateralExcitation => {
+                i.lateral_m_s2 = within(-f64::MAX, f64::MAX, "m/s2")?;
+            }
+            Input::KickY => i.kick_y_m = within(-MAX_KICK, MAX_KICK, "m")?,
+            Input::KickPsi => i.kick_psi_rad = within(-MAX_KICK, MAX_KICK, "rad")?,
+            Input::GimbalLocked | Input::RotorDriven | Input::Kick => {
+                return Err("a Boolean input".into());
+            }
+        }
+        Ok(())
+    }
+
+    pub fn set_bool(&mut self, input: Input, value: bool) -> Result<(), String> {
+        self.settled = false;
+        match input {
+            Input::GimbalLocked => self.inputs.gimbal_locked = value,
+            Input::RotorDriven => self.inputs.rotor_driven = value,
+            Input::Kick => self.inputs.kick = value,
+            _ => return Err("a Float64 input".into()),
+        }
+        Ok(())
+    }
+
+    pub fn input_f64(&self, input: Input) -> Option<f64> {
+        let i = &self.inputs;
+        Some(match input {
+            Input::RollerSpeedSetpoint => i.speed_setpoint_m_s,
+            Input::RotorSpeedCommand => i.rotor_speed_rad_s,
+            Input::LateralExcitation => i.lateral_m_s2,
+            Input::KickY => i.kick_y_m,
+            Input::KickPsi => i.kick_psi_rad,
+            Input::GimbalLocked | Input::RotorDriven | Input::Kick => return None,
+        })
+    }
+
+    pub fn input_bool(&self, input: Input) -> Option<bool> {
+        Some(match input {
+            Input::GimbalLocked => self.inputs.gimbal_locked,
+            Input::RotorDriven => self.inputs.rotor_driven,
+            Input::Kick => self.inputs.kick,
+            _ => return None,
+        })
+    }
+
+    /// A Float64 output after the last step (before the first: the rig at rest).
+    pub fn output_f64(&self, output: Output) -> Option<f64> {
+        let r = &self.reading;
+        let x = &r.state;
+        Some(match output {
+            Output::Y => x[0],
+            Output::Psi => x[1],
+            Output::Xi => x[2],
+            Output::YDot => x[3],
+            Output::PsiDot => x[4],
+            Output::XiDot => x[5],
+            Output::LaserY => r.laser.y_m,
+            Output::RollerSpeed => r.roller_speed_m_s,
+            Output::RollerSetpoint => r.roller_setpoint_m_s,
+            Output::RollerAngle => r.roller_angle_rad,
+            Output::GimbalXi => r.gimbal_xi_rad,
+            Output::RotorSpeed => r.rotor_rad_s,
+            Output::LaserOutOfRange | Output::EncoderCount | Output::PlantFault => return None,
+        })
+    }
+
+    pub fn output_bool(&self, output: Output) -> Option<bool> {
+        Some(match output {
+            Output::LaserOutOfRange => self.reading.laser.out_of_range,
+            Output::PlantFault => self.reading.plant_fault,
+            _ => return None,
+        })
+    }
+
+    pub fn output_u32(&self, output: Output) -> Option<u32> {
+        (output == Output::EncoderCount).then_some(self.reading.encoder_count)
+    }
+
+    /// Before the first step: the plant with the parameters and the inputs as set now (what the
+    /// importer reads in initialization mode). Later a no-op.
+    pub fn settle(&mut self) -> Result<(), String> {
+        if self.steps == 0 && !self.settled {
+            let setup = self.setup();
+            (self.rig, self.tick) = build(&self.config, setup)?;
+            self.applied = applied(&self.inputs, setup);
+            self.retune = false;
+            self.settled = true;
+            self.reading = self.peek();
+        }
+        Ok(())
+    }
+
+    /// One communication step of `step_s`. Ok(Some(why)): a kick the rig refused (the step
+    /// was taken without it).
+    pub fn step(&mut self, step_s: f64) -> Result<Option<String>, String> {
+        if !(step_s.is_finite() && step_s > 0.0) {
+            return Err(format!("communication step {step_s} s: must be positive"));
+        }
+        self.settle()?;
+        let config_tick_s = 1.0 / self.config.realtime.rate_hz;
+        let ticks_f = step_s / config_tick_s;
+        let whole = ticks_f.round();
+        let (ticks, tick_s) = if whole >= 1.0 && (ticks_f - whole).abs() <= SAME_STEP * whole {
+            (whole, config_tick_s)
+        } else {
+            let k = ticks_f.ceil().max(1.0);
+            (k, step_s / k)
+        };
+        if ticks > 1e9 {
+            return Err(format!(
+                "communication step {step_s} s: more than 10^9 ticks of {config_tick_s} s"
+            ));
+        }
+        if self.retune || tick_s != self.tick.step_s {
+            self.replan(tick_s)?;
+        }
+        let refused = self.apply_inputs();
+        for _ in 0..ticks as u64 {
+            self.reading = self.rig.tick();
+        }
+        self.steps += 1;
+        Ok(refused)
+    }
+
+    fn setup(&self) -> Setup {
+        Setup {
+            gimbal: if self.inputs.gimbal_locked {
+                Gimbal::Locked
+            } else {
+                Gimbal::Free
+            },
+            rotor: rotor(&self.inputs),
+            gear_ratio: self.config.gimbal.gear_ratio,
+        }
+    }
+
+    /// The model of the parameters as set, and the substeps of a tick of `tick_s` by the
+    /// daemon's rule.
+    fn replan(&mut self, tick_s: f64) -> Result<(), String> {
+        let model = self.config.model(None);
+        let plan = substep_plan_at(&self.config, &model, self.setup(), 0.0, tick_s)
+            .map_err(|e| e.to_string())?;
+        if self.retune {
+            self.rig.retune(model, self.config.gimbal.gear_ratio);
+            self.retune = false;
+        }
+        self.tick = FixedStep::new(plan.step_s, plan.substeps);
+        self.rig.set_tick(self.tick);
+        Ok(())
+    }
+
+    /// Acts on the inputs that changed, as commands at the start of a daemon tick do.
+    fn apply_inputs(&mut self) -> Option<String> {
+        let i = self.inputs;
+        let mut refused = None;
+        if i.speed_setpoint_m_s != self.applied.speed_setpoint_m_s {
+            self.applied.speed_setpoint_m_s = i.speed_setpoint_m_s;
+            let set = Command::SetSpeed {
+                speed_m_s: i.speed_setpoint_m_s,
+            };
+            if let Err(why) = self.rig.apply(&set) {
+                refused = Some(format!("speed setpoint {} m/s: {why}", i.speed_setpoint_m_s));
+            }
+        }
+        if i.gimbal_locked != self.applied.gimbal_locked {
+            self.applied.gimbal_locked = i.gimbal_locked;
+            self.rig.set_gimbal(i.gimbal_locked);
+        }
+        let r = rotor(&i);
+        if r != self.applied.rotor {
+            self.applied.rotor = r;
+            self.rig.set_rotor(r);
+        }
+        self.rig.set_lateral_input(i.lateral_m_s2);
+        if i.kick && !self.applied.kick {
+            let kick = Command::Kick {
+                y_m: i.kick_y_m,
+                psi_rad: i.kick_psi_rad,
+            };
+            if let Err(why) = self.rig.apply(&kick) {
+                refused = Some(format!(
+                    "kick of {} m, {} rad: {why}",
+                    i.kick_y_m, i.kick_psi_rad
+                ));
+            }
+        }
+        self.applied.kick = i.kick;
+        refused
+    }
+
+    /// The sensors now without drawing their noise (a copy reads), so that the first step's
+    /// samples are the daemon's first.
+    fn peek(&self) -> Reading {
+        self.rig.clone().read()
+    }
+}
+
+fn rotor(i: &Inputs) -> Rotor {
+    if i.rotor_driven {
+        Rotor::Driven {
+            rotor_rad_s: i.rotor_speed_rad_s,
+        }
+    } else {
+        Rotor::Passive
+    }
+}
+
+fn applied(i: &Inputs, setup: Setup) -> Applied {
+    Applied {
+        speed_setpoint_m_s: 0.0,
+        gimbal_locked: setup.gimbal == Gimbal::Locked,
+        rotor: setup.rotor,
+        kick: i.kick,
+    }
+}
+
+/// The rig the daemon would build for `config` and `setup`, at rest, at the config's tick.
+fn build(config: &RigConfig, setup: Setup) -> Result<(Rig, FixedStep), String> {
+    let model = config.model(None);
+    let plan = substep_plan_at(config, &model, setup, 0.0, 1.0 / config.realtime.rate_hz)
+        .map_err(|e| e.to_string())?;
+    let mut rig = Rig::from_config(config, model, setup, &plan);
+    rig.run_at(0.0);
+    Ok((rig, FixedStep::new(plan.step_s, plan.substeps)))
+}
