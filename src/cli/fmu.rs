@@ -15,12 +15,15 @@ const LIBRARY: &str = "librig_sim_fmu.so";
 
 pub fn build(a: &FmuBuildArgs) -> anyhow::Result<()> {
     if !(cfg!(target_os = "linux") && cfg!(target_arch = "x86_64")) {
-        anyhow::bail!("rig-sim fmu build: only x86_64 Linux binaries are bundled (binaries/x86_64-linux)");
+        anyhow::bail!(
+            "rig-sim fmu build: only x86_64 Linux binaries are bundled (binaries/x86_64-linux)"
+        );
     }
-    let config_path = a
-        .config
-        .clone()
-        .or_else(|| Path::new(DEFAULT_PATH).exists().then(|| PathBuf::from(DEFAULT_PATH)));
+    let config_path = a.config.clone().or_else(|| {
+        Path::new(DEFAULT_PATH)
+            .exists()
+            .then(|| PathBuf::from(DEFAULT_PATH))
+    });
     // The FMU carries the file's text (its comments with it); without a file, the empty
     // text: the built-in defaults.
     let text = match &config_path {
@@ -28,7 +31,10 @@ pub fn build(a: &FmuBuildArgs) -> anyhow::Result<()> {
             .with_context(|| format!("cannot read config file {}", p.display()))?,
         None => String::new(),
     };
-    let config = RigConfig::parse(&text, config_path.as_deref().unwrap_or(Path::new("(defaults)")))?;
+    let config = RigConfig::parse(
+        &text,
+        config_path.as_deref().unwrap_or(Path::new("(defaults)")),
+    )?;
     let library = match &a.library {
         Some(l) => l.clone(),
         None => std::env::current_exe()
@@ -49,7 +55,10 @@ pub fn build(a: &FmuBuildArgs) -> anyhow::Result<()> {
         .compression_method(zip::CompressionMethod::Deflated);
     let entries: [(String, &[u8]); 3] = [
         ("modelDescription.xml".into(), description.as_bytes()),
-        (format!("binaries/x86_64-linux/{MODEL_IDENTIFIER}.so"), &binary),
+        (
+            format!("binaries/x86_64-linux/{MODEL_IDENTIFIER}.so"),
+            &binary,
+        ),
         ("resources/config.toml".into(), text.as_bytes()),
     ];
     for (name, bytes) in entries {

@@ -19,6 +19,8 @@ pub fn instantiation_token(config_text: &str) -> String {
     )
 }
 
+const DESCRIPTION: &str = "The 3-DOF wheelset (lateral y, yaw psi, gyroscopic-damper gimbal xi) on a roller rig with its drive and sensors, after the paper 'Theoretical and experimental analyse on stabilization of hunting motion by utilizing the running gear as a gyroscopic damper'";
+
 /// The outputs' values before the first step depend on these inputs (the rotor's speed of a
 /// driven rotor); every other output starts from the rig at rest.
 fn initial_dependencies(output: Output) -> &'static [Input] {
@@ -35,9 +37,8 @@ pub fn model_description(config: &RigConfig, config_text: &str, default_step_s: 
     let _ = writeln!(x, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
     let _ = writeln!(
         x,
-        r#"<fmiModelDescription fmiVersion="3.0" modelName="rig-sim wheelset on a roller rig" instantiationToken="{}" description="{}" generationTool="rig-sim {}" variableNamingConvention="flat" license="MIT OR Apache-2.0">"#,
+        r#"<fmiModelDescription fmiVersion="3.0" modelName="rig-sim wheelset on a roller rig" instantiationToken="{}" description="{DESCRIPTION}" generationTool="rig-sim {}" variableNamingConvention="flat" license="MIT OR Apache-2.0">"#,
         instantiation_token(config_text),
-        "The 3-DOF wheelset (lateral y, yaw psi, gyroscopic-damper gimbal xi) on a roller rig with its drive and sensors, after the paper 'Theoretical and experimental analyse on stabilization of hunting motion by utilizing the running gear as a gyroscopic damper'",
         env!("CARGO_PKG_VERSION"),
     );
     let _ = writeln!(
@@ -100,9 +101,18 @@ pub fn model_description(config: &RigConfig, config_text: &str, default_step_s: 
 
 /// The log categories the library logs under.
 pub const LOG_CATEGORIES: [(&str, &str); 3] = [
-    ("logStatusError", "calls refused with fmi3Error: bad values, wrong states"),
-    ("logStatusWarning", "calls answered with fmi3Warning: a kick the rig refused"),
-    ("logEvents", "the FMU's own events: instantiation, the substeps planned"),
+    (
+        "logStatusError",
+        "calls refused with fmi3Error: bad values, wrong states",
+    ),
+    (
+        "logStatusWarning",
+        "calls answered with fmi3Warning: a kick the rig refused",
+    ),
+    (
+        "logEvents",
+        "the FMU's own events: instantiation, the substeps planned",
+    ),
 ];
 
 fn input_vr(all: &[Variable], input: Input) -> u32 {

@@ -79,7 +79,7 @@ impl FmuPlant {
         };
         let (rig, tick) = build(&config, setup)?;
         let mut plant = Self {
-            applied: applied(&inputs, setup),
+            applied: applied(setup),
             config,
             rig,
             inputs,
@@ -221,7 +221,7 @@ impl FmuPlant {
         if self.steps == 0 && !self.settled {
             let setup = self.setup();
             (self.rig, self.tick) = build(&self.config, setup)?;
-            self.applied = applied(&self.inputs, setup);
+            self.applied = applied(setup);
             self.retune = false;
             self.settled = true;
             self.reading = self.peek();
@@ -245,9 +245,10 @@ impl FmuPlant {
             let k = ticks_f.ceil().max(1.0);
             (k, step_s / k)
         };
-        if ticks > 1e9 {
+        // A bound, not a hang: 10^7 ticks take some seconds.
+        if ticks > 1e7 {
             return Err(format!(
-                "communication step {step_s} s: more than 10^9 ticks of {config_tick_s} s"
+                "communication step {step_s} s: more than 10^7 ticks of {config_tick_s} s"
             ));
         }
         if self.retune || tick_s != self.tick.step_s {
@@ -298,7 +299,10 @@ impl FmuPlant {
                 speed_m_s: i.speed_setpoint_m_s,
             };
             if let Err(why) = self.rig.apply(&set) {
-                refused = Some(format!("speed setpoint {} m/s: {why}", i.speed_setpoint_m_s));
+                refused = Some(format!(
+                    "speed setpoint {} m/s: {why}",
+                    i.speed_setpoint_m_s
+                ));
             }
         }
         if i.gimbal_locked != self.applied.gimbal_locked {
@@ -344,12 +348,14 @@ fn rotor(i: &Inputs) -> Rotor {
     }
 }
 
-fn applied(i: &Inputs, setup: Setup) -> Applied {
+/// What a rig just built from `setup` acts on: the drive at rest, no kick yet (a kick set
+/// before the first step is a change from false, the start value).
+fn applied(setup: Setup) -> Applied {
     Applied {
         speed_setpoint_m_s: 0.0,
         gimbal_locked: setup.gimbal == Gimbal::Locked,
         rotor: setup.rotor,
-        kick: i.kick,
+        kick: false,
     }
 }
 
@@ -361,4 +367,51 @@ fn build(config: &RigConfig, setup: Setup) -> Result<(Rig, FixedStep), String> {
     let mut rig = Rig::from_config(config, model, setup, &plan);
     rig.run_at(0.0);
     Ok((rig, FixedStep::new(plan.step_s, plan.substeps)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stepped(step_s: f64) -> FmuPlant {
+        let mut p = FmuPlant::new(RigConfig::default()).expect("the default rig builds");
+        p.step(step_s).expect("a positive step");
+        p
+    }
+
+    #[test]
+    fn a_step_is_cut_into_ticks_no_longer_than_the_config_s() {
+        // 1 kHz default: whole numbers of ticks keep the tick exactly.
+        for step_s in [1e-3, 1e-2, 0.001 * 3.0] {
+            let p = stepped(step_s);
+            assert_eq!(p.tick().step_s, 1e-3, "{step_s}");
+        }
+        // Off the grid: ceil(h / tick) equal ticks.
+        assert_eq!(stepped(0.37e-3).tick().step_s, 0.37e-3);
+        assert_eq!(stepped(2.5e-3).tick().step_s, 2.5e-3 / 3.0);
+        // Simulated time follows the importer's steps exactly.
+        let mut p = stepped(0.37e-3);
+        p.step(2.5e-3).unwrap();
+        assert!((p.rig.tick().sim_time_s - (0.37e-3 + 2.5e-3 + 2.5e-3 / 3.0)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn bad_steps_values_and_parameters_are_refused_and_change_nothing() {
+        let mut p = FmuPlant::new(RigConfig::default()).unwrap();
+        for step_s in [0.0, -1e-3, f64::NAN, f64::INFINITY, 1e5] {
+            assert!(p.step(step_s).is_err(), "{step_s}");
+        }
+        let mass = crate::config::parameters::find("wheelset.mass-kg").unwrap();
+        for bad in [f64::NAN, -17.0, 1e300] {
+            let e = p.set_parameter(mass, bad).unwrap_err();
+            assert!(
+                e.contains("wheelset.mass-kg") && e.contains("must lie in"),
+                "{e}"
+            );
+        }
+        assert_eq!(p.parameter(mass), 17.0);
+        assert!(p.set_f64(Input::RollerSpeedSetpoint, 7.0).is_err());
+        assert!(p.set_f64(Input::KickY, f64::NAN).is_err());
+        assert_eq!(p.input_f64(Input::KickY), Some(0.0));
+    }
 }

@@ -173,21 +173,126 @@ pub const INPUTS: [Row<Input>; 8] = [
 
 /// The outputs, after each step (the sensors as the DAQ sees them, the state behind them).
 pub const OUTPUTS: [Row<Output>; 15] = [
-    (Output::Y, "y", Kind::Float64, "continuous", Some("m"), "lateral displacement of the wheelset (true state)"),
-    (Output::Psi, "psi", Kind::Float64, "continuous", Some("rad"), "yaw angle of the wheelset (true state)"),
-    (Output::Xi, "xi", Kind::Float64, "continuous", Some("rad"), "gimbal angle (true state)"),
-    (Output::YDot, "y_dot", Kind::Float64, "continuous", Some("m/s"), "lateral velocity"),
-    (Output::PsiDot, "psi_dot", Kind::Float64, "continuous", Some("rad/s"), "yaw rate"),
-    (Output::XiDot, "xi_dot", Kind::Float64, "continuous", Some("rad/s"), "gimbal rate"),
-    (Output::LaserY, "laser_y", Kind::Float64, "discrete", Some("m"), "the laser's reading of y as the DAQ sees it (the config's sensor chain: measuring offset, noise, response time, linearity, ADC, resolution, range)"),
-    (Output::LaserOutOfRange, "laser_out_of_range", Kind::Boolean, "discrete", None, "the laser's out-of-range alarm"),
-    (Output::EncoderCount, "encoder_count", Kind::UInt32, "discrete", None, "the roller encoder's count (wraps at 2^32)"),
-    (Output::RollerSpeed, "roller_speed", Kind::Float64, "continuous", Some("m/s"), "the roller's surface speed, the wheelset's running speed"),
-    (Output::RollerSetpoint, "roller_setpoint", Kind::Float64, "discrete", Some("m/s"), "the drive's setpoint in force"),
-    (Output::RollerAngle, "roller_angle", Kind::Float64, "continuous", Some("rad"), "the roller's angle since the start"),
-    (Output::GimbalXi, "gimbal_xi", Kind::Float64, "discrete", Some("rad"), "the gimbal angle as its sensor reads it (gimbal-sensor.model)"),
-    (Output::RotorSpeed, "rotor_speed", Kind::Float64, "continuous", Some("rad/s"), "the gyro rotor's spin speed"),
-    (Output::PlantFault, "plant_fault", Kind::Boolean, "discrete", None, "the plant guard has tripped (a state beyond an end stop or not finite): the wheelset is held and the roller brought to rest until fmi3Reset"),
+    (
+        Output::Y,
+        "y",
+        Kind::Float64,
+        "continuous",
+        Some("m"),
+        "lateral displacement of the wheelset (true state)",
+    ),
+    (
+        Output::Psi,
+        "psi",
+        Kind::Float64,
+        "continuous",
+        Some("rad"),
+        "yaw angle of the wheelset (true state)",
+    ),
+    (
+        Output::Xi,
+        "xi",
+        Kind::Float64,
+        "continuous",
+        Some("rad"),
+        "gimbal angle (true state)",
+    ),
+    (
+        Output::YDot,
+        "y_dot",
+        Kind::Float64,
+        "continuous",
+        Some("m/s"),
+        "lateral velocity",
+    ),
+    (
+        Output::PsiDot,
+        "psi_dot",
+        Kind::Float64,
+        "continuous",
+        Some("rad/s"),
+        "yaw rate",
+    ),
+    (
+        Output::XiDot,
+        "xi_dot",
+        Kind::Float64,
+        "continuous",
+        Some("rad/s"),
+        "gimbal rate",
+    ),
+    (
+        Output::LaserY,
+        "laser_y",
+        Kind::Float64,
+        "discrete",
+        Some("m"),
+        "the laser's reading of y as the DAQ sees it (the config's sensor chain: measuring offset, noise, response time, linearity, ADC, resolution, range)",
+    ),
+    (
+        Output::LaserOutOfRange,
+        "laser_out_of_range",
+        Kind::Boolean,
+        "discrete",
+        None,
+        "the laser's out-of-range alarm",
+    ),
+    (
+        Output::EncoderCount,
+        "encoder_count",
+        Kind::UInt32,
+        "discrete",
+        None,
+        "the roller encoder's count (wraps at 2^32)",
+    ),
+    (
+        Output::RollerSpeed,
+        "roller_speed",
+        Kind::Float64,
+        "continuous",
+        Some("m/s"),
+        "the roller's surface speed, the wheelset's running speed",
+    ),
+    (
+        Output::RollerSetpoint,
+        "roller_setpoint",
+        Kind::Float64,
+        "discrete",
+        Some("m/s"),
+        "the drive's setpoint in force",
+    ),
+    (
+        Output::RollerAngle,
+        "roller_angle",
+        Kind::Float64,
+        "continuous",
+        Some("rad"),
+        "the roller's angle since the start",
+    ),
+    (
+        Output::GimbalXi,
+        "gimbal_xi",
+        Kind::Float64,
+        "discrete",
+        Some("rad"),
+        "the gimbal angle as its sensor reads it (gimbal-sensor.model)",
+    ),
+    (
+        Output::RotorSpeed,
+        "rotor_speed",
+        Kind::Float64,
+        "continuous",
+        Some("rad/s"),
+        "the gyro rotor's spin speed",
+    ),
+    (
+        Output::PlantFault,
+        "plant_fault",
+        Kind::Boolean,
+        "discrete",
+        None,
+        "the plant guard has tripped (a state beyond an end stop or not finite): the wheelset is held and the roller brought to rest until fmi3Reset",
+    ),
 ];
 
 /// The unit of a parameter, from its key's unit suffix (every key carries its unit).
@@ -248,7 +353,14 @@ pub fn lookup(value_reference: u32) -> Option<Variable> {
     if value_reference == TIME_VR {
         return Some(row(
             Causality::Independent,
-            (Role::Time, "time", Kind::Float64, "continuous", Some("s"), "simulated time"),
+            (
+                Role::Time,
+                "time",
+                Kind::Float64,
+                "continuous",
+                Some("s"),
+                "simulated time",
+            ),
         ));
     }
     if let Some(&(i, n, k, v, u, d)) = index(INPUT_VR).and_then(|i| INPUTS.get(i)) {
@@ -310,7 +422,10 @@ mod tests {
             }
         }
         assert_eq!(parameter_unit("wheelset.creep-lateral-n"), Some("N"));
-        assert_eq!(parameter_unit("wheelset.suspension-stiffness-n-m"), Some("N/m"));
+        assert_eq!(
+            parameter_unit("wheelset.suspension-stiffness-n-m"),
+            Some("N/m")
+        );
         assert_eq!(parameter_unit("gimbal.gear-ratio"), None);
     }
 }

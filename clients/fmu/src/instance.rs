@@ -20,8 +20,12 @@ pub enum Status {
 }
 
 /// `fmi3LogMessageCallback`.
-pub type LogMessage =
-    extern "C" fn(environment: *mut c_void, status: Status, category: *const c_char, message: *const c_char);
+pub type LogMessage = extern "C" fn(
+    environment: *mut c_void,
+    status: Status,
+    category: *const c_char,
+    message: *const c_char,
+);
 
 /// The FMI states an instance passes through (FMI 3.0, co-simulation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -79,7 +83,13 @@ impl Instance {
         if status == Status::Ok && !self.logging_on {
             return;
         }
-        log_to(self.logger, self.environment, status, category, &format!("{}: {message}", self.name));
+        log_to(
+            self.logger,
+            self.environment,
+            status,
+            category,
+            &format!("{}: {message}", self.name),
+        );
     }
 
     /// `Status::Error`, logged.
@@ -99,7 +109,10 @@ impl Instance {
     pub fn variable(&self, vr: u32, kind: Kind) -> Result<Variable, String> {
         let v = lookup(vr).ok_or_else(|| format!("no variable has value reference {vr}"))?;
         if v.kind != kind {
-            return Err(format!("{} (value reference {vr}) is a {:?}, not a {kind:?}", v.name, v.kind));
+            return Err(format!(
+                "{} (value reference {vr}) is a {:?}, not a {kind:?}",
+                v.name, v.kind
+            ));
         }
         Ok(v)
     }
@@ -111,7 +124,10 @@ impl Instance {
             Causality::Input | Causality::Parameter => {
                 Err(format!("{}: the instance is terminated", v.name))
             }
-            _ => Err(format!("{} is an {:?}: it cannot be set", v.name, v.causality)),
+            _ => Err(format!(
+                "{} is an {:?}: it cannot be set",
+                v.name, v.causality
+            )),
         }
     }
 
@@ -119,7 +135,10 @@ impl Instance {
     pub fn before_get(&mut self, v: &Variable) -> Result<(), String> {
         if let Role::Output(_) = v.role {
             if self.phase == Phase::Instantiated {
-                return Err(format!("{}: outputs are read from initialization mode on", v.name));
+                return Err(format!(
+                    "{}: outputs are read from initialization mode on",
+                    v.name
+                ));
             }
             self.plant.settle()?;
         }

@@ -44,7 +44,10 @@ fn with(instance: Fmi3Instance, f: impl FnOnce(&mut Instance) -> Status) -> Stat
     match catch_unwind(AssertUnwindSafe(|| f(inst))) {
         Ok(status) => status,
         Err(_) => {
-            inst.log(Status::Fatal, "internal error (a panic); the instance is unusable");
+            inst.log(
+                Status::Fatal,
+                "internal error (a panic); the instance is unusable",
+            );
             Status::Fatal
         }
     }
@@ -56,7 +59,10 @@ unsafe fn text(s: *const c_char) -> Option<String> {
         return None;
     }
     // SAFETY: the importer passes NUL-terminated strings (the standard's fmi3String).
-    unsafe { CStr::from_ptr(s) }.to_str().ok().map(str::to_owned)
+    unsafe { CStr::from_ptr(s) }
+        .to_str()
+        .ok()
+        .map(str::to_owned)
 }
 
 /// The importer's arrays as slices (empty for a zero length, whatever the pointer).
@@ -92,17 +98,27 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
     _intermediate_update: *const c_void,
 ) -> Fmi3Instance {
     let fail = |message: String| {
-        log_to(log_message, instance_environment, Status::Error, "logStatusError", &message);
+        log_to(
+            log_message,
+            instance_environment,
+            Status::Error,
+            "logStatusError",
+            &message,
+        );
         std::ptr::null_mut()
     };
     let result = catch_unwind(|| {
         // SAFETY: the importer's strings, NUL-terminated or null.
         let name = unsafe { text(instance_name) }.unwrap_or_else(|| "rig_sim".into());
         let Some(resources) = (unsafe { text(resource_path) }) else {
-            return fail(format!("{name}: no resource path: the FMU's resources/config.toml cannot be found"));
+            return fail(format!(
+                "{name}: no resource path: the FMU's resources/config.toml cannot be found"
+            ));
         };
         if event_mode_used {
-            return fail(format!("{name}: event mode: this FMU has none (hasEventMode=false)"));
+            return fail(format!(
+                "{name}: event mode: this FMU has none (hasEventMode=false)"
+            ));
         }
         let path = Path::new(&resources).join("config.toml");
         let config_text = match std::fs::read_to_string(&path) {
@@ -124,7 +140,13 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
             Ok(c) => c,
             Err(e) => return fail(format!("{name}: {e}")),
         };
-        match Instance::new(name.clone(), config, instance_environment, log_message, logging_on) {
+        match Instance::new(
+            name.clone(),
+            config,
+            instance_environment,
+            log_message,
+            logging_on,
+        ) {
             Ok(inst) => {
                 let tick = inst.plant.tick();
                 inst.log(
@@ -243,7 +265,9 @@ pub unsafe extern "C" fn fmi3DoStep(
         }
         let t = current_communication_point;
         if !t.is_finite() {
-            return inst.refuse(&format!("fmi3DoStep: communication point {t}: must be finite"));
+            return inst.refuse(&format!(
+                "fmi3DoStep: communication point {t}: must be finite"
+            ));
         }
         let outcome = inst.plant.step(communication_step_size);
         let status = match outcome {
@@ -313,7 +337,9 @@ macro_rules! getter {
         ) -> Status {
             // SAFETY: the importer's array of n_values values, ours to write for the call.
             let Some(out) = (unsafe { slice_mut(values, n_values) }) else {
-                return with(instance, |inst| inst.refuse(concat!(stringify!($name), ": null values")));
+                return with(instance, |inst| {
+                    inst.refuse(concat!(stringify!($name), ": null values"))
+                });
             };
             let out = std::cell::RefCell::new(out);
             each::<$t>(
@@ -344,7 +370,9 @@ macro_rules! setter {
         ) -> Status {
             // SAFETY: the importer's array of n_values values.
             let Some(input) = (unsafe { slice(values, n_values) }) else {
-                return with(instance, |inst| inst.refuse(concat!(stringify!($name), ": null values")));
+                return with(instance, |inst| {
+                    inst.refuse(concat!(stringify!($name), ": null values"))
+                });
             };
             each::<$t>(
                 instance,
@@ -449,7 +477,11 @@ fn no_binary(
         n_vrs,
         n_values,
         what,
-        |_, vr, _| Err(format!("value reference {vr}: this FMU has no Binary variable")),
+        |_, vr, _| {
+            Err(format!(
+                "value reference {vr}: this FMU has no Binary variable"
+            ))
+        },
         std::marker::PhantomData,
     )
 }
@@ -519,7 +551,13 @@ pub unsafe extern "C" fn fmi3InstantiateModelExchange(
     instance_environment: *mut c_void,
     log_message: Option<LogMessage>,
 ) -> Fmi3Instance {
-    log_to(log_message, instance_environment, Status::Error, "logStatusError", "rig_sim: Model Exchange: not offered (co-simulation only)");
+    log_to(
+        log_message,
+        instance_environment,
+        Status::Error,
+        "logStatusError",
+        "rig_sim: Model Exchange: not offered (co-simulation only)",
+    );
     std::ptr::null_mut()
 }
 
@@ -537,6 +575,12 @@ pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
     _lock_preemption: *const c_void,
     _unlock_preemption: *const c_void,
 ) -> Fmi3Instance {
-    log_to(log_message, instance_environment, Status::Error, "logStatusError", "rig_sim: Scheduled Execution: not offered (co-simulation only)");
+    log_to(
+        log_message,
+        instance_environment,
+        Status::Error,
+        "logStatusError",
+        "rig_sim: Scheduled Execution: not offered (co-simulation only)",
+    );
     std::ptr::null_mut()
 }

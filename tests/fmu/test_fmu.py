@@ -1,0 +1,187 @@
+"""rig_sim.fmu in FMPy, a real FMI 3.0 importer, against the daemon's own lockstep run of
+the same config (its samples.csv): the oracle is the daemon, the FMU is built from the same
+model code, so a drift of either side fails here."""
+
+import math
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
+from fmpy.validation import validate_fmu
+
+from conftest import COLUMNS, STATE, Log, Stepper, instance, lockstep
+
+SPEED = {"nonlinear": 3.5, "linear": 2.0}  # m/s: hunting (bounded by the flange); decaying
+KICK_Y_M = 0.001
+KICK_AT_S = 4.995  # on the 1 ms and the 0.37 ms grids alike (13500 x 0.37 ms), at speed
+DURATION_S = 7.0
+
+
+def scenario(speed_m_s):
+    return f"""
+[scenario]
+name = "fmu comparison"
+duration-s = {DURATION_S}
+[[event]]
+at-s = 0.0
+speed-m-s = {speed_m_s}
+[[event]]
+at-s = {KICK_AT_S}
+kick = {{ y-m = {KICK_Y_M}, psi-rad = 0.0 }}
+"""
+
+
+def relative_error(a, b):
+    """max |a - b| over max |b| (0 for two zero channels)."""
+    scale = np.max(np.abs(b))
+    return float(np.max(np.abs(a - b)) / scale) if scale > 0 else float(np.max(np.abs(a)))
+
+
+@pytest.mark.parametrize("name", ["nonlinear", "linear", "default"])
+def test_fmpy_validates_the_fmu(fmus, name):
+    assert validate_fmu(str(fmus[name][1])) == []
+
+
+@pytest.mark.parametrize("name", ["nonlinear", "linear"])
+def test_simulate_fmu_at_1_ms_is_the_lockstep_run(fmus, name, tmp_path):
+    """FMPy's simulate_fmu with a speed step and a kick, against `rig-sim run --clock virtual`
+    with the same config and inputs: every output to 1e-9 of its range."""
+    config, fmu = fmus[name]
+    speed = SPEED[name]
+    daemon = lockstep(config, scenario(speed), tmp_path)
+    inputs = np.array(
+        [(0.0, speed, False, KICK_Y_M), (KICK_AT_S, speed, True, KICK_Y_M)],
+        dtype=[("time", float), ("roller_speed_setpoint", float), ("kick", bool), ("kick_y", float)],
+    )
+    result = simulate_fmu(str(fmu), stop_time=DURATION_S, step_size=1e-3, output_interval=1e-3,
+                          input=inputs, output=list(COLUMNS))
+    # FMPy records t = 0 (before the first step); the daemon's first sample is after it.
+    assert len(result) == len(daemon["sim_time_s"]) + 1
+    assert np.allclose(result["time"][1:], daemon["sim_time_s"], rtol=0, atol=1e-9)
+    for output, column in COLUMNS.items():
+        error = relative_error(result[output][1:].astype(float), daemon[column])
+        assert error <= 1e-9, f"{output}: {error:.3g} of its range off {column}"
+    # It is the run it claims: the kick shows, and above v_c it hunts.
+    y = daemon["y_m"]
+    assert np.max(np.abs(y)) >= 0.5 * KICK_Y_M
+    late = np.abs(y[-500:]).max()
+    if name == "nonlinear":
+        assert late > 1.5 * KICK_Y_M, f"3.5 m/s is above v_c: the limit cycle, not {late} m"
+    else:
+        assert late < 0.5 * KICK_Y_M, f"2.0 m/s is below v_c: the kick decays, not {late} m"
+
+
+def by_hand(fmu, step_s, speed, parameters=None, duration_s=DURATION_S, kick_at_s=KICK_AT_S):
+    """The FMU stepped at step_s for duration_s, kicked at kick_at_s: the state at each step."""
+    d = read_model_description(str(fmu))
+    unzipped = extract(str(fmu))
+    s = Stepper(unzipped, d, "alone", parameters)
+    steps = round(duration_s / step_s)
+    kick_step = round(kick_at_s / step_s)
+    s.set(roller_speed_setpoint=speed, kick_y=KICK_Y_M)
+    rows = []
+    for n in range(steps):
+        if n == kick_step:
+            s.set(kick=True)
+        s.step(step_s)
+        rows.append(s.get(STATE))
+    s.close()
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("name", ["nonlinear", "linear"])
+def test_a_10_ms_step_ticks_the_daemon_s_1_ms(fmus, name, tmp_path):
+    """A 10 ms communication step is ten of the config's 1 ms ticks: at every 10 ms point the
+    daemon's state (inputs that change on the 10 ms grid)."""
+    config, fmu = fmus[name]
+    daemon = lockstep(config, scenario(SPEED[name]).replace(f"at-s = {KICK_AT_S}", "at-s = 5.0"), tmp_path)
+    fmu_state = by_hand(fmu, 0.01, SPEED[name], kick_at_s=5.0)
+    for i, output in enumerate(STATE):
+        want = daemon[COLUMNS[output]][9::10]
+        error = relative_error(fmu_state[:, i], want)
+        assert error <= 1e-9, f"{output}: {error:.3g}"
+
+
+@pytest.mark.parametrize("name", ["nonlinear", "linear"])
+def test_a_step_off_the_tick_grid_converges_to_the_daemon(fmus, name, tmp_path):
+    """0.37 ms steps (ticks of 0.37 ms, their own substeps): at the common points of both grids
+    (every 37 ms) the state agrees with the daemon's 1 ms run to 1e-5 of its range, the
+    linear plant's to 1e-9 (measured 6e-6 and 3e-11: docs/fmu.md)."""
+    config, fmu = fmus[name]
+    daemon = lockstep(config, scenario(SPEED[name]), tmp_path)
+    fmu_state = by_hand(fmu, 0.00037, SPEED[name])
+    bound = {"nonlinear": 1e-5, "linear": 1e-9}[name]
+    for i, output in enumerate(STATE):
+        want = daemon[COLUMNS[output]][36::37]
+        got = fmu_state[99::100][: len(want)]
+        error = relative_error(got[:, i], want[: len(got)])
+        print(f"{name} {output}: 0.37 ms against 1 ms: {error:.3g} of the range")
+        assert error <= bound, f"{output}: {error:.3g}"
+
+
+def test_two_instances_in_one_process_are_independent(fmus):
+    """Two instances of one FMU, stepped in turn, with different masses: each gives what it
+    gives alone, and they differ."""
+    _, fmu = fmus["linear"]
+    d = read_model_description(str(fmu))
+    unzipped = extract(str(fmu))
+    heavy = {"wheelset.mass-kg": 25.0}
+    a = Stepper(unzipped, d, "a")
+    b = Stepper(unzipped, d, "b", heavy)
+    out_a, out_b = [], []
+    for s in (a, b):
+        s.set(roller_speed_setpoint=2.0, kick_y=KICK_Y_M, kick=True)
+    for _ in range(1500):
+        a.step(1e-3)
+        b.step(1e-3)
+        out_a.append(a.get(STATE))
+        out_b.append(b.get(STATE))
+    a.close()
+    b.close()
+    alone_a = by_hand(fmu, 1e-3, 2.0, duration_s=1.5, kick_at_s=0.0)
+    alone_b = by_hand(fmu, 1e-3, 2.0, heavy, duration_s=1.5, kick_at_s=0.0)
+    assert np.array_equal(np.array(out_a), alone_a)
+    assert np.array_equal(np.array(out_b), alone_b)
+    assert relative_error(np.array(out_a)[:, 0], np.array(out_b)[:, 0]) > 1e-3
+
+
+@pytest.mark.parametrize("value", [math.nan, -17.0, math.inf, 1e300])
+def test_bad_parameter_values_are_refused_with_fmi3_error_and_a_log_message(fmus, value):
+    _, fmu = fmus["linear"]
+    d = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in d.modelVariables}
+    log = Log()
+    f = instance(extract(str(fmu)), d, "bad", log)
+    f.enterInitializationMode(startTime=0.0)
+    with pytest.raises(FMICallException) as refused:
+        f.setFloat64([vr["wheelset.mass-kg"]], [value])
+    assert refused.value.status == 3  # fmi3Error
+    errors = [m for status, category, m in log.messages if status == 3]
+    assert errors and "wheelset.mass-kg" in errors[-1] and "must lie in" in errors[-1], log.messages
+    # Refused means unchanged: the mass is still the config's, and the instance steps on.
+    assert f.getFloat64([vr["wheelset.mass-kg"]]) == [17.0]
+    f.exitInitializationMode()
+    f.doStep(0.0, 1e-3)
+    f.terminate()
+    f.freeInstance()
+
+
+def test_bad_inputs_and_steps_are_refused(fmus):
+    _, fmu = fmus["linear"]
+    d = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in d.modelVariables}
+    log = Log()
+    f = instance(extract(str(fmu)), d, "bad", log)
+    f.enterInitializationMode(startTime=0.0)
+    f.exitInitializationMode()
+    for name, value in [("roller_speed_setpoint", 99.0), ("kick_y", math.nan),
+                        ("rotor_speed_command", 1e4), ("y", 0.0)]:
+        with pytest.raises(FMICallException):
+            f.setFloat64([vr[name]], [value])
+        assert name in log.messages[-1][2], log.messages[-1]
+    for step in [0.0, -1e-3, math.nan]:
+        with pytest.raises(FMICallException):
+            f.doStep(0.0, step)
+    f.terminate()
+    f.freeInstance()
