@@ -185,3 +185,31 @@ def test_bad_inputs_and_steps_are_refused(fmus):
             f.doStep(0.0, step)
     f.terminate()
     f.freeInstance()
+
+
+def test_a_tunable_parameter_changed_mid_run_is_the_daemon_s_set_event(fmus, tmp_path):
+    """wheelset.conicity set through FMI in step mode at 4.0 s acts from the next step, as the
+    daemon's scenario `set = { conicity = ... }` at 4.0 s does (the daemon's oracle)."""
+    config, fmu = fmus["nonlinear"]
+    text = scenario(3.0) + """
+[[event]]
+at-s = 4.0
+set = { conicity = 0.06 }
+"""
+    daemon = lockstep(config, text, tmp_path)
+    d = read_model_description(str(fmu))
+    s = Stepper(extract(str(fmu)), d, "tuned")
+    s.set(roller_speed_setpoint=3.0, kick_y=KICK_Y_M)
+    rows = []
+    for n in range(round(DURATION_S / 1e-3)):
+        if n == round(KICK_AT_S / 1e-3):
+            s.set(kick=True)
+        if n == 4000:
+            s.set(**{"wheelset.conicity": 0.06})
+        s.step(1e-3)
+        rows.append(s.get(STATE))
+    s.close()
+    rows = np.array(rows)
+    for i, output in enumerate(STATE):
+        error = relative_error(rows[:, i], daemon[COLUMNS[output]])
+        assert error <= 1e-9, f"{output}: {error:.3g}"
