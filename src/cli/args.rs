@@ -50,7 +50,7 @@ pub enum Command {
 pub enum Fmu {
     /// Bundles the FMU of a config: the model description (the config's values as start
     /// values), the shared library (librig_sim_fmu.so, built by `cargo build --release -p
-    /// rig-sim-fmu`) and the config itself (docs/fmu.md).
+    /// rig-sim -p rig-sim-fmu`) and the config itself (docs/fmu.md).
     Build(FmuBuildArgs),
 }
 

@@ -41,12 +41,7 @@ pub fn build(a: &FmuBuildArgs) -> anyhow::Result<()> {
             .context("cannot find this executable's directory")?
             .with_file_name(LIBRARY),
     };
-    let binary = std::fs::read(&library).with_context(|| {
-        format!(
-            "cannot read the FMU's library {}: build it with `cargo build --release -p rig-sim-fmu`, or name it with --library",
-            library.display()
-        )
-    })?;
+    let binary = std::fs::read(&library).with_context(|| format!("cannot read the FMU's library {}: build it with `cargo build --release -p rig-sim -p rig-sim-fmu`, or name it with --library", library.display()))?;
     let description = model_description(&config, &text, 1.0 / config.realtime.rate_hz);
     let file = std::fs::File::create(&a.out)
         .with_context(|| format!("cannot create {}", a.out.display()))?;

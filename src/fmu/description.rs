@@ -8,14 +8,23 @@ use crate::config::RigConfig;
 use std::fmt::Write;
 
 /// The instantiation token of an FMU built from `config_text`: the build's version and a
-/// CRC-64 of the config the FMU carries, so a library and a description of different builds
-/// refuse each other.
+/// CRC-64 of the variable table and of the config the FMU carries, so a library and a
+/// description of different builds (or variables) refuse each other.
 pub fn instantiation_token(config_text: &str) -> String {
     const CRC: crc::Crc<u64> = crc::Crc::<u64>::new(&crc::CRC_64_ECMA_182);
+    let mut digest = CRC.digest();
+    for v in variables::variables() {
+        let row = format!(
+            "{}:{}:{:?}:{:?};",
+            v.value_reference, v.name, v.kind, v.causality
+        );
+        digest.update(row.as_bytes());
+    }
+    digest.update(config_text.as_bytes());
     format!(
         "{{rig-sim-{}-{:016x}}}",
         env!("CARGO_PKG_VERSION"),
-        CRC.checksum(config_text.as_bytes())
+        digest.finalize()
     )
 }
 

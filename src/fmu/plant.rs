@@ -16,6 +16,10 @@ use crate::model::{Gimbal, Rotor};
 use crate::rig::build::{MAX_KICK, MAX_ROTOR_RAD_S, substep_plan_at};
 use crate::rig::{Command, Reading, Rig};
 
+/// The largest lateral acceleration an importer may apply, m/s^2 (ten times gravity: beyond
+/// it the wheelset would leave the rollers long before).
+pub const MAX_LATERAL_M_S2: f64 = 98.1;
+
 /// Two step lengths this close (relative) are the same: a whole number of ticks.
 const SAME_STEP: f64 = 1e-9;
 
@@ -55,8 +59,12 @@ pub struct FmuPlant {
     retune: bool,
     /// Steps taken (before the first, a changed parameter or input rebuilds the rig).
     steps: u64,
-    /// Before the first step: the rig is built from the parameters and inputs as set.
+    /// Before the start: the rig is built from the parameters and inputs as set.
     settled: bool,
+    /// Started ([`FmuPlant::start`]): from here inputs act through steps only.
+    started: bool,
+    /// The substeps planned per tick length (by its bits) for the parameters as set.
+    plans: Vec<(u64, u32)>,
     reading: Reading,
 }
 
@@ -87,6 +95,8 @@ impl FmuPlant {
             retune: false,
             steps: 0,
             settled: true,
+            started: false,
+            plans: Vec::new(),
             reading: Reading::default(),
         };
         plant.reading = plant.peek();
@@ -110,7 +120,17 @@ impl FmuPlant {
         *(p.slot)(&mut candidate) = value;
         crate::config::validate_values(&candidate)
             .map_err(|v| format!("{} = {}: {}", v.key, v.value, v.rule))?;
+        // A plant the tick cannot integrate is refused now, not at the next step.
+        substep_plan_at(
+            &candidate,
+            &candidate.model(None),
+            self.setup(),
+            0.0,
+            self.tick.step_s,
+        )
+        .map_err(|e| e.to_string())?;
         self.config = candidate;
+        self.plans.clear();
         self.retune = true;
         self.settled = false;
         Ok(())
@@ -139,7 +159,7 @@ impl FmuPlant {
                 i.rotor_speed_rad_s = within(-MAX_ROTOR_RAD_S, MAX_ROTOR_RAD_S, "rad/s")?
             }
             Input::LateralExcitation => {
-                i.lateral_m_s2 = within(-f64::MAX, f64::MAX, "m/s2")?;
+                i.lateral_m_s2 = within(-MAX_LATERAL_M_S2, MAX_LATERAL_M_S2, "m/s2")?;
             }
             Input::KickY => i.kick_y_m = within(-MAX_KICK, MAX_KICK, "m")?,
             Input::KickPsi => i.kick_psi_rad = within(-MAX_KICK, MAX_KICK, "rad")?,
@@ -215,10 +235,10 @@ impl FmuPlant {
         (output == Output::EncoderCount).then_some(self.reading.encoder_count)
     }
 
-    /// Before the first step: the plant with the parameters and the inputs as set now (what the
+    /// Before the start: the plant with the parameters and the inputs as set now (what the
     /// importer reads in initialization mode). Later a no-op.
     pub fn settle(&mut self) -> Result<(), String> {
-        if self.steps == 0 && !self.settled {
+        if !self.started && !self.settled {
             let setup = self.setup();
             (self.rig, self.tick) = build(&self.config, setup)?;
             self.applied = applied(setup);
@@ -229,13 +249,21 @@ impl FmuPlant {
         Ok(())
     }
 
+    /// The end of initialization: the rig as set now starts; from here an input or parameter
+    /// acts from the next step on (no output follows one at once).
+    pub fn start(&mut self) -> Result<(), String> {
+        self.settle()?;
+        self.started = true;
+        Ok(())
+    }
+
     /// One communication step of `step_s`. Ok(Some(why)): a kick the rig refused (the step
     /// was taken without it).
     pub fn step(&mut self, step_s: f64) -> Result<Option<String>, String> {
         if !(step_s.is_finite() && step_s > 0.0) {
             return Err(format!("communication step {step_s} s: must be positive"));
         }
-        self.settle()?;
+        self.start()?;
         let config_tick_s = 1.0 / self.config.realtime.rate_hz;
         let ticks_f = step_s / config_tick_s;
         let whole = ticks_f.round();
@@ -278,14 +306,29 @@ impl FmuPlant {
     /// daemon's rule.
     fn replan(&mut self, tick_s: f64) -> Result<(), String> {
         let model = self.config.model(None);
-        let plan = substep_plan_at(&self.config, &model, self.setup(), 0.0, tick_s)
-            .map_err(|e| e.to_string())?;
+        let substeps = match self
+            .plans
+            .iter()
+            .find(|(bits, _)| *bits == tick_s.to_bits())
+        {
+            Some(&(_, n)) => n,
+            None => {
+                let n = substep_plan_at(&self.config, &model, self.setup(), 0.0, tick_s)
+                    .map_err(|e| e.to_string())?
+                    .substeps;
+                self.plans.push((tick_s.to_bits(), n));
+                n
+            }
+        };
         if self.retune {
             self.rig.retune(model, self.config.gimbal.gear_ratio);
             self.retune = false;
         }
-        self.tick = FixedStep::new(plan.step_s, plan.substeps);
-        self.rig.set_tick(self.tick);
+        let tick = FixedStep::new(tick_s, substeps);
+        if tick != self.tick {
+            self.tick = tick;
+            self.rig.set_tick(tick);
+        }
         Ok(())
     }
 
@@ -396,6 +439,22 @@ mod tests {
     }
 
     #[test]
+    fn after_the_start_an_input_shows_only_after_the_next_step() {
+        let mut p = FmuPlant::new(RigConfig::default()).unwrap();
+        p.set_bool(Input::RotorDriven, true).unwrap();
+        p.set_f64(Input::RotorSpeedCommand, 150.0).unwrap();
+        // In initialization the outputs follow what was set (the InitialUnknowns' dependencies).
+        p.settle().unwrap();
+        assert_eq!(p.output_f64(Output::RotorSpeed), Some(150.0));
+        p.start().unwrap();
+        // From the start on, no direct feedthrough (the outputs' empty dependencies).
+        p.set_f64(Input::RotorSpeedCommand, 100.0).unwrap();
+        assert_eq!(p.output_f64(Output::RotorSpeed), Some(150.0));
+        p.step(1e-3).unwrap();
+        assert_eq!(p.output_f64(Output::RotorSpeed), Some(100.0));
+    }
+
+    #[test]
     fn bad_steps_values_and_parameters_are_refused_and_change_nothing() {
         let mut p = FmuPlant::new(RigConfig::default()).unwrap();
         for step_s in [0.0, -1e-3, f64::NAN, f64::INFINITY, 1e5] {
@@ -412,6 +471,7 @@ mod tests {
         assert_eq!(p.parameter(mass), 17.0);
         assert!(p.set_f64(Input::RollerSpeedSetpoint, 7.0).is_err());
         assert!(p.set_f64(Input::KickY, f64::NAN).is_err());
+        assert!(p.set_f64(Input::LateralExcitation, 1e300).is_err());
         assert_eq!(p.input_f64(Input::KickY), Some(0.0));
     }
 }

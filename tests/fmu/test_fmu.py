@@ -72,8 +72,10 @@ def test_simulate_fmu_at_1_ms_is_the_lockstep_run(fmus, name, tmp_path):
         assert late < 0.5 * KICK_Y_M, f"2.0 m/s is below v_c: the kick decays, not {late} m"
 
 
-def by_hand(fmu, step_s, speed, parameters=None, duration_s=DURATION_S, kick_at_s=KICK_AT_S):
-    """The FMU stepped at step_s for duration_s, kicked at kick_at_s: the state at each step."""
+def by_hand(fmu, step_s, speed, parameters=None, duration_s=DURATION_S, kick_at_s=KICK_AT_S,
+            names=STATE, events=None):
+    """The FMU stepped at step_s for duration_s, kicked at kick_at_s, `events` {step: inputs}
+    set before their step: the outputs `names` after each step."""
     d = read_model_description(str(fmu))
     unzipped = extract(str(fmu))
     s = Stepper(unzipped, d, "alone", parameters)
@@ -84,8 +86,9 @@ def by_hand(fmu, step_s, speed, parameters=None, duration_s=DURATION_S, kick_at_
     for n in range(steps):
         if n == kick_step:
             s.set(kick=True)
+        s.set(**(events or {}).get(n, {}))
         s.step(step_s)
-        rows.append(s.get(STATE))
+        rows.append(s.get(names))
     s.close()
     return np.array(rows)
 
@@ -107,26 +110,75 @@ def test_a_10_ms_step_ticks_the_daemon_s_1_ms(fmus, name, tmp_path):
 def test_a_step_off_the_tick_grid_converges_to_the_daemon(fmus, name, tmp_path):
     """0.37 ms steps (ticks of 0.37 ms, their own substeps): at the common points of both grids
     (every 37 ms) the state agrees with the daemon's 1 ms run to 1e-5 of its range, the
-    linear plant's to 1e-9 (measured 6e-6 and 3e-11: docs/fmu.md)."""
+    linear plant's to 1e-9 (measured 6e-6 and 3e-11: docs/fmu.md). Halving the step (0.185
+    ms) converges: for the nonlinear plant the two FMU runs lie ten times nearer each other
+    than either lies to the 1 ms run (what is left is the 1 ms run's own error); the linear
+    plant is at rounding already."""
     config, fmu = fmus[name]
     daemon = lockstep(config, scenario(SPEED[name]), tmp_path)
-    fmu_state = by_hand(fmu, 0.00037, SPEED[name])
     bound = {"nonlinear": 1e-5, "linear": 1e-9}[name]
-    for i, output in enumerate(STATE):
-        want = daemon[COLUMNS[output]][36::37]
-        got = fmu_state[99::100][: len(want)]
-        error = relative_error(got[:, i], want[: len(got)])
-        print(f"{name} {output}: 0.37 ms against 1 ms: {error:.3g} of the range")
-        assert error <= bound, f"{output}: {error:.3g}"
+    errors, common = {}, {}
+    for step_s, every in [(0.00037, 100), (0.000185, 200)]:
+        fmu_state = by_hand(fmu, step_s, SPEED[name])
+        common[step_s] = fmu_state[every - 1::every]
+        worst = 0.0
+        for i, output in enumerate(STATE):
+            want = daemon[COLUMNS[output]][36::37]
+            got = fmu_state[every - 1::every][: len(want)]
+            error = relative_error(got[:, i], want[: len(got)])
+            print(f"{name} {output}: {step_s * 1e3} ms against 1 ms: {error:.3g} of the range")
+            assert error <= bound, f"{output} at {step_s} s: {error:.3g}"
+            worst = max(worst, error)
+        errors[step_s] = worst
+    if name == "nonlinear":
+        n = min(len(common[0.00037]), len(common[0.000185]))
+        between = max(relative_error(common[0.000185][:n, i], common[0.00037][:n, i])
+                      for i in range(len(STATE)))
+        print(f"nonlinear: 0.185 ms against 0.37 ms: {between:.3g}; against 1 ms {errors}")
+        assert between <= 0.1 * min(errors.values()), (between, errors)
+
+
+def test_clamp_and_rotor_inputs_are_the_daemon_s_gimbal_and_rotor_events(fmus, tmp_path):
+    """gimbal_locked, rotor_driven and rotor_speed_command set in step mode act as the daemon's
+    scenario events at the same ticks (clamp at 5.5 s, a driven rotor at 150 rad/s at 6.0 s,
+    release at 6.3 s, passive again at 6.6 s), the sensors with them."""
+    config, fmu = fmus["nonlinear"]
+    text = scenario(2.9) + """
+[[event]]
+at-s = 5.5
+gimbal = "locked"
+[[event]]
+at-s = 6.0
+rotor = "driven"
+rotor-rad-s = 150.0
+[[event]]
+at-s = 6.3
+gimbal = "free"
+[[event]]
+at-s = 6.6
+rotor = "passive"
+"""
+    daemon = lockstep(config, text, tmp_path)
+    events = {5500: {"gimbal_locked": True},
+              6000: {"rotor_driven": True, "rotor_speed_command": 150.0},
+              6300: {"gimbal_locked": False}, 6600: {"rotor_driven": False}}
+    names = STATE + ["rotor_speed", "laser_y", "gimbal_xi"]
+    got = by_hand(fmu, 1e-3, 2.9, names=names, events=events)
+    for i, output in enumerate(names):
+        error = relative_error(got[:, i], daemon[COLUMNS[output]])
+        assert error <= 1e-9, f"{output}: {error:.3g}"
+    rotor = daemon["rotor_rad_s"]
+    assert rotor[6100] == 150.0 and rotor[5000] != 150.0  # the events did act
 
 
 def test_two_instances_in_one_process_are_independent(fmus):
     """Two instances of one FMU, stepped in turn, with different masses: each gives what it
     gives alone, and they differ."""
-    _, fmu = fmus["linear"]
+    _, fmu = fmus["nonlinear"]  # with the sensors' noise: none may be shared
     d = read_model_description(str(fmu))
     unzipped = extract(str(fmu))
     heavy = {"wheelset.mass-kg": 25.0}
+    names = STATE + ["laser_y", "gimbal_xi"]
     a = Stepper(unzipped, d, "a")
     b = Stepper(unzipped, d, "b", heavy)
     out_a, out_b = [], []
@@ -135,12 +187,12 @@ def test_two_instances_in_one_process_are_independent(fmus):
     for _ in range(1500):
         a.step(1e-3)
         b.step(1e-3)
-        out_a.append(a.get(STATE))
-        out_b.append(b.get(STATE))
+        out_a.append(a.get(names))
+        out_b.append(b.get(names))
     a.close()
     b.close()
-    alone_a = by_hand(fmu, 1e-3, 2.0, duration_s=1.5, kick_at_s=0.0)
-    alone_b = by_hand(fmu, 1e-3, 2.0, heavy, duration_s=1.5, kick_at_s=0.0)
+    alone_a = by_hand(fmu, 1e-3, 2.0, duration_s=1.5, kick_at_s=0.0, names=names)
+    alone_b = by_hand(fmu, 1e-3, 2.0, heavy, duration_s=1.5, kick_at_s=0.0, names=names)
     assert np.array_equal(np.array(out_a), alone_a)
     assert np.array_equal(np.array(out_b), alone_b)
     assert relative_error(np.array(out_a)[:, 0], np.array(out_b)[:, 0]) > 1e-3
@@ -163,6 +215,11 @@ def test_bad_parameter_values_are_refused_with_fmi3_error_and_a_log_message(fmus
     assert f.getFloat64([vr["wheelset.mass-kg"]]) == [17.0]
     f.exitInitializationMode()
     f.doStep(0.0, 1e-3)
+    # Tunable, so also checked in step mode.
+    with pytest.raises(FMICallException):
+        f.setFloat64([vr["wheelset.mass-kg"]], [value])
+    assert "wheelset.mass-kg" in log.messages[-1][2]
+    f.doStep(1e-3, 1e-3)
     f.terminate()
     f.freeInstance()
 
@@ -176,7 +233,8 @@ def test_bad_inputs_and_steps_are_refused(fmus):
     f.enterInitializationMode(startTime=0.0)
     f.exitInitializationMode()
     for name, value in [("roller_speed_setpoint", 99.0), ("kick_y", math.nan),
-                        ("rotor_speed_command", 1e4), ("y", 0.0)]:
+                        ("rotor_speed_command", 1e4), ("lateral_excitation", 1e300),
+                        ("y", 0.0)]:
         with pytest.raises(FMICallException):
             f.setFloat64([vr[name]], [value])
         assert name in log.messages[-1][2], log.messages[-1]

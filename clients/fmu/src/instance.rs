@@ -186,6 +186,10 @@ impl Instance {
         }
     }
 
+    pub fn set_bool_byte(&mut self, vr: u32, value: u8) -> Result<(), String> {
+        self.set_bool(vr, value != 0)
+    }
+
     pub fn get_u32(&mut self, vr: u32) -> Result<u32, String> {
         let v = self.variable(vr, Kind::UInt32)?;
         self.before_get(&v)?;

@@ -216,7 +216,7 @@ pub unsafe extern "C" fn fmi3ExitInitializationMode(instance: Fmi3Instance) -> S
         if inst.phase != Phase::Initialization {
             return inst.refuse("fmi3ExitInitializationMode: not in initialization mode");
         }
-        if let Err(e) = inst.plant.settle() {
+        if let Err(e) = inst.plant.start() {
             return inst.refuse(&e);
         }
         inst.phase = Phase::Step;
@@ -235,6 +235,9 @@ pub unsafe extern "C" fn fmi3EnterStepMode(instance: Fmi3Instance) -> Status {
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3Terminate(instance: Fmi3Instance) -> Status {
     with(instance, |inst| {
+        if inst.phase != Phase::Step {
+            return inst.refuse("fmi3Terminate: only in step mode");
+        }
         inst.phase = Phase::Terminated;
         Status::Ok
     })
@@ -390,7 +393,8 @@ macro_rules! setter {
 getter!(fmi3GetFloat64, f64, get_f64);
 setter!(fmi3SetFloat64, f64, set_f64);
 getter!(fmi3GetBoolean, bool, get_bool);
-setter!(fmi3SetBoolean, bool, set_bool);
+// Read as bytes: any non-zero byte is true (a C caller's bool need not be 0 or 1).
+setter!(fmi3SetBoolean, u8, set_bool_byte);
 getter!(fmi3GetUInt32, u32, get_u32);
 
 /// Types this FMU has no variable of: any reference is refused (none is valid), an empty list
