@@ -229,6 +229,16 @@ fn open(interface: &str, filters: &[(u32, u32)]) -> io::Result<CanFdSocket> {
     } else {
         s.set_filters(&filters)?;
     }
+    // The socket is bound before its filter is set: what reached it in between passed no
+    // filter (the daemon's own sensor frames, looped back by the kernel from the writing
+    // socket, seen when vcan0 came back up under a running daemon). Read away (a command
+    // frame sent in that same instant goes with them; at most a queue's worth, never a
+    // hang); from here on only the filter's IDs arrive.
+    for _ in 0..1024 {
+        if s.read_frame().is_err() {
+            break;
+        }
+    }
     Ok(s)
 }
 
