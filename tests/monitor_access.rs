@@ -373,9 +373,10 @@ fn downloads_are_capped_while_they_are_sent() {
         );
         serde_json::from_str::<serde_json::Value>(&body).unwrap()
     };
-    // 2 s at 10 kHz: about 5 MB of CSV, far more than the sockets' buffers hold.
-    wait_until("2 s of samples", || {
-        status()["received"].as_u64().unwrap() > 25_000
+    // 6 s at 10 kHz: about 15 MB of CSV, far more than the sockets' buffers hold (loopback
+    // send buffers grow to 4 MB: 2 s, 5 MB, once fitted and let a slot go, under load).
+    wait_until("6 s of samples", || {
+        status()["received"].as_u64().unwrap() > 65_000
     });
     let stalled = || -> socket2::Socket {
         let s = socket2::Socket::new(socket2::Domain::IPV4, socket2::Type::STREAM, None).unwrap();
@@ -384,7 +385,7 @@ fn downloads_are_capped_while_they_are_sent() {
         s.connect(&std::net::SocketAddr::from(([127, 0, 0, 1], port)).into())
             .unwrap();
         let mut t: TcpStream = s.try_clone().unwrap().into();
-        let head = format!("GET /api/samples.csv?seconds=2 HTTP/1.1\r\nHost: {own}\r\n\r\n");
+        let head = format!("GET /api/samples.csv?seconds=6 HTTP/1.1\r\nHost: {own}\r\n\r\n");
         t.write_all(head.as_bytes()).unwrap();
         s
     };
