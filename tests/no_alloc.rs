@@ -403,7 +403,15 @@ mod daemon_loop {
             (AtomicU64::new(0), AtomicU64::new(0), AtomicBool::new(false));
         let dir =
             std::env::temp_dir().join(format!("rig-sim-noalloc-{}-{tag}", std::process::id()));
-        let recorder = Recorder::start(&dir, "vcan0", 0, true, None).unwrap();
+        let recorder = Recorder::start(
+            &dir,
+            "vcan0",
+            0,
+            true,
+            None,
+            &[rig_sim::record::Format::Csv, rig_sim::record::Format::Mcap],
+        )
+        .unwrap();
         // Statistics every 100 ticks: the loop hands intervals over 83 times, faster than the
         // statistics thread takes them back, so it also runs out of empty boxes.
         let stats_link = std::sync::Arc::new(StatsLink::new(100.0));

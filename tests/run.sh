@@ -1,16 +1,16 @@
 #!/usr/bin/env bash
 # The one test command (README): installs what the tests need, builds once, runs every suite.
 #   tests/run.sh            everything
-# Needs: cargo, python3, a C compiler (cc); numpy, cantools, python-can, hdrhistogram, fmpy and
-# the client kit (pip), can-utils, rt-tests, systemd (apt) are installed when missing.
+# Needs: cargo, python3, a C compiler (cc); numpy, cantools, python-can, hdrhistogram, fmpy,
+# mcap (with zstandard) and the client kit (pip), can-utils, rt-tests, systemd (apt) are installed when missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 step() { printf '\n== %s\n' "$*"; }
 
 step "python packages for the independent cross-checks"
-if ! python3 -c 'import numpy, scipy, cantools, can, hdrh, fmpy' 2>/dev/null; then
-    python3 -m pip install --quiet --disable-pip-version-check numpy scipy cantools python-can hdrhistogram fmpy
+if ! python3 -c 'import numpy, scipy, cantools, can, hdrh, fmpy, mcap, zstandard' 2>/dev/null; then
+    python3 -m pip install --quiet --disable-pip-version-check numpy scipy cantools python-can hdrhistogram fmpy mcap zstandard
 fi
 python3 -c 'import numpy, scipy, cantools; print("numpy", numpy.__version__, "scipy", scipy.__version__, "cantools", cantools.__version__)'
 
@@ -46,6 +46,9 @@ python3 -m pytest -q clients/python/tests
 
 step "FMU: rig_sim.fmu in FMPy against rig-sim lockstep runs (tests/fmu)"
 python3 -m pytest -q tests/fmu
+
+step "recordings: --record-format mcap read by the mcap library (tests/recording)"
+python3 -m pytest -q tests/recording
 
 step "monitor: headless Chromium against rig-sim monitor (tests/browser)"
 python3 -m pytest -q tests/browser

@@ -548,6 +548,12 @@ pub struct RunArgs {
     /// samples.csv).
     #[arg(long, requires = "record")]
     pub overwrite: bool,
+    /// What --record writes, one or several (comma-separated or repeated): `csv` (can.log and
+    /// samples.csv, the default), `mcap` (DIR/recording.mcap: state and CAN channels, JSON
+    /// with schemas; docs/scenarios.md).
+    #[arg(long, value_name = "LIST", requires = "record", value_delimiter = ',',
+          value_parser = crate::record::Format::parse, default_value = "csv")]
+    pub record_format: Vec<crate::record::Format>,
 }
 
 /// Options of the limit-cycle commands.

@@ -150,6 +150,11 @@ fn options(args: &RunArgs) -> anyhow::Result<RunOptions> {
         budgets,
         scenario,
         record: args.record.clone(),
+        record_formats: {
+            let mut f = args.record_format.clone();
+            f.dedup();
+            f
+        },
         hold: args.hold,
     })
 }

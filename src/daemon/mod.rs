@@ -68,6 +68,8 @@ pub struct RunOptions {
     pub scenario: Option<Scenario>,
     /// `--record DIR`.
     pub record: Option<PathBuf>,
+    /// What the recording writes (`--record-format`).
+    pub record_formats: Vec<crate::record::Format>,
     /// `--hold`: lockstep, paused at t = 0 until the control service's `step`, `advance` or
     /// `run`.
     pub hold: bool,
@@ -285,11 +287,18 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
                 .as_ref()
                 .map_or(c.can.interface.as_str(), |l| l.interface.as_str());
             let epoch_us = if wall_clock { unix_time_us() } else { 0 };
-            let r = Recorder::start(dir, iface, epoch_us, !wall_clock, can_off.as_deref())?;
+            let r = Recorder::start(
+                dir,
+                iface,
+                epoch_us,
+                !wall_clock,
+                can_off.as_deref(),
+                &opts.record_formats,
+            )?;
             match &can_off {
                 None => eprintln!("rig-sim: recording to {}", dir.display()),
                 Some(why) => eprintln!(
-                    "rig-sim: recording to {} (samples.csv only: CAN is off, {why}; see {})",
+                    "rig-sim: recording to {} (no CAN frames: CAN is off, {why}; see {})",
                     dir.display(),
                     crate::record::CAN_OFF
                 ),
@@ -408,7 +417,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         let (dir, stats) = (r.dir.clone(), r.stats.clone());
         // Dropping it writes what is queued and flushes the files.
         drop(r);
-        report.record = Some(RecordSummary::of(&dir, &stats));
+        report.record = Some(RecordSummary::of(&dir, &stats, &opts.record_formats));
     }
     match handoff {
         Some(h) => {

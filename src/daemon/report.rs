@@ -123,7 +123,7 @@ impl IpcSummary {
 }
 
 /// `--record`'s counters at the end of the run.
-#[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct RecordSummary {
     pub dir: String,
     pub frames: u64,
@@ -131,11 +131,21 @@ pub struct RecordSummary {
     pub lost: u64,
     pub sequence_gaps: u64,
     pub write_errors: u64,
+    /// What `--record-format` wrote (csv, mcap).
+    pub formats: Vec<String>,
+    /// The recorder thread's CPU time, s.
+    pub cpu_s: f64,
 }
 
 impl RecordSummary {
-    pub fn of(dir: &Path, s: &crate::record::RecordStats) -> Self {
+    pub fn of(
+        dir: &Path,
+        s: &crate::record::RecordStats,
+        formats: &[crate::record::Format],
+    ) -> Self {
         Self {
+            formats: formats.iter().map(|f| f.name().to_string()).collect(),
+            cpu_s: s.cpu_ns.load(Relaxed) as f64 * 1e-9,
             dir: dir.display().to_string(),
             frames: s.frames.load(Relaxed),
             samples: s.samples.load(Relaxed),
@@ -351,6 +361,12 @@ impl Report {
                 out,
                 "recorded to {}: {} frames, {} samples, lost {}, sequence gaps {}, write errors {}",
                 r.dir, r.frames, r.samples, r.lost, r.sequence_gaps, r.write_errors
+            );
+            let _ = writeln!(
+                out,
+                "recorder: {} ({:.3} s of CPU)",
+                r.formats.join(", "),
+                r.cpu_s
             );
         }
         let _ = writeln!(

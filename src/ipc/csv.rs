@@ -61,9 +61,79 @@ pub fn row(out: &mut String, s: &StateSample, wall_time: bool) {
     let _ = writeln!(out, ",{},{}", s.overruns, s.encoder_index_count);
 }
 
+/// One column's value: an integer or a float.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Field {
+    Integer(i64),
+    Float(f64),
+}
+
+/// The row's values in [`COLUMNS`] order, for writers of other formats (the MCAP recording's
+/// JSON): a row written from them is the CSV row (tested).
+pub fn fields(s: &StateSample, wall_time: bool) -> [Field; 20] {
+    use Field::{Float as F, Integer as I};
+    let wall = if wall_time { s.wall_time_ns } else { 0 };
+    let x = s.state;
+    [
+        I(s.sequence as i64),
+        F(s.sim_time_s),
+        I(wall as i64),
+        I(i64::from(s.encoder_count)),
+        I(i64::from(s.laser_counts)),
+        F(s.laser_y_m),
+        I(i64::from(s.flags)),
+        F(s.roller_speed_m_s),
+        F(s.roller_setpoint_m_s),
+        F(s.roller_angle_rad),
+        F(s.gimbal_xi_rad),
+        F(s.rotor_rad_s),
+        F(x[0]),
+        F(x[1]),
+        F(x[2]),
+        F(x[3]),
+        F(x[4]),
+        F(x[5]),
+        I(s.overruns as i64),
+        I(i64::from(s.encoder_index_count)),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_fields_are_the_row() {
+        let s = StateSample {
+            sequence: 7,
+            sim_time_s: 0.007,
+            wall_time_ns: 123,
+            overruns: 2,
+            encoder_count: 9,
+            laser_counts: -4,
+            flags: 5,
+            encoder_index_count: 3,
+            roller_speed_m_s: 1.5,
+            roller_setpoint_m_s: 2.0,
+            roller_angle_rad: 0.1,
+            laser_y_m: -4e-6,
+            gimbal_xi_rad: 1e-3,
+            rotor_rad_s: 33.3,
+            state: [1e-3, 2e-4, 3e-5, 0.1, 0.2, 0.3],
+        };
+        for wall in [false, true] {
+            let mut line = String::new();
+            row(&mut line, &s, wall);
+            let joined: Vec<String> = fields(&s, wall)
+                .iter()
+                .map(|f| match f {
+                    Field::Integer(i) => i.to_string(),
+                    Field::Float(x) => x.to_string(),
+                })
+                .collect();
+            assert_eq!(line.trim_end(), joined.join(","));
+        }
+    }
 
     #[test]
     fn rows_have_the_header_s_columns() {

@@ -10,6 +10,7 @@
 //! of the first tick on the wall clock.
 
 pub mod candump;
+pub mod mcap;
 
 use crate::can::RawFrame;
 use crate::ipc::{StateSample, csv};
@@ -18,7 +19,7 @@ use anyhow::Context;
 use candump::Direction;
 use crossbeam::queue::ArrayQueue;
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
@@ -27,6 +28,35 @@ pub const CAN_LOG: &str = "can.log";
 /// Written instead of can.log when the run has no bus: says so, and why.
 pub const CAN_OFF: &str = "CAN-OFF.txt";
 pub const SAMPLES_CSV: &str = "samples.csv";
+
+/// What `--record-format` writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// can.log (candump) and samples.csv: the default.
+    Csv,
+    /// recording.mcap ([`mcap`]).
+    Mcap,
+}
+
+impl Format {
+    pub fn parse(s: &str) -> Result<Self, String> {
+        match s {
+            "csv" => Ok(Self::Csv),
+            "mcap" => Ok(Self::Mcap),
+            "mf4" => {
+                Err("mf4: ASAM MDF4 is not written by this build yet; `csv` and `mcap` are".into())
+            }
+            other => Err(format!("{other:?}: must be csv or mcap")),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Csv => "csv",
+            Self::Mcap => "mcap",
+        }
+    }
+}
 
 #[derive(Clone, Copy, Debug)]
 pub enum Record {
@@ -48,6 +78,8 @@ pub struct RecordStats {
     pub sequence_gaps: AtomicU64,
     /// Write errors (the first one is printed).
     pub write_errors: AtomicU64,
+    /// The recorder thread's CPU time, ns (at its end).
+    pub cpu_ns: AtomicU64,
 }
 
 pub struct Recorder {
@@ -71,7 +103,9 @@ impl Recorder {
         epoch_us: u64,
         lossless: bool,
         can_off: Option<&str>,
+        formats: &[Format],
     ) -> anyhow::Result<Self> {
+        let csv_wanted = formats.contains(&Format::Csv);
         std::fs::create_dir_all(dir)
             .with_context(|| format!("--record {}: cannot create the directory", dir.display()))?;
         let create = |name: &str| {
@@ -82,6 +116,7 @@ impl Recorder {
         };
         let mut writer = Writer {
             can: match can_off {
+                _ if !csv_wanted => None,
                 None => {
                     // An --overwrite of a CAN-off recording: its note no longer holds.
                     let _ = std::fs::remove_file(dir.join(CAN_OFF));
@@ -98,7 +133,19 @@ impl Recorder {
                     None
                 }
             },
-            csv: create(SAMPLES_CSV)?,
+            csv: csv_wanted.then(|| create(SAMPLES_CSV)).transpose()?,
+            mcap: match formats.contains(&Format::Mcap) {
+                true => {
+                    let p = dir.join(mcap::MCAP_FILE);
+                    let file = File::create(&p)
+                        .with_context(|| format!("--record: cannot create {}", p.display()))?;
+                    Some(
+                        mcap::McapRecording::create(file, interface, epoch_us, !lossless)
+                            .with_context(|| format!("--record: cannot start {}", p.display()))?,
+                    )
+                }
+                false => None,
+            },
             interface: interface.to_string(),
             epoch_us,
             line: String::with_capacity(256),
@@ -106,7 +153,9 @@ impl Recorder {
             // The queue is lossless in a virtual-clock run, where the loop waits for it.
             wall_time: !lossless,
         };
-        writeln!(writer.csv, "{}", csv::header()).context("--record: cannot write samples.csv")?;
+        if let Some(c) = writer.csv.as_mut() {
+            writeln!(c, "{}", csv::header()).context("--record: cannot write samples.csv")?;
+        }
         let queue = Arc::new(ArrayQueue::new(QUEUE_RECORDS));
         let stats = Arc::new(RecordStats::default());
         let (q, st) = (queue.clone(), stats.clone());
@@ -117,6 +166,7 @@ impl Recorder {
             }
             writer.drain(&q, &st);
             writer.flush(&st);
+            st.cpu_ns.store(thread_cpu_ns(), Relaxed);
         })?;
         Ok(Self {
             queue,
@@ -146,7 +196,9 @@ impl Recorder {
 struct Writer {
     /// None when CAN is off (no frames can come).
     can: Option<BufWriter<File>>,
-    csv: BufWriter<File>,
+    /// None unless `--record-format` has csv.
+    csv: Option<BufWriter<File>>,
+    mcap: Option<mcap::McapRecording>,
     interface: String,
     epoch_us: u64,
     line: String,
@@ -166,22 +218,43 @@ impl Writer {
                     direction,
                     frame,
                 } => {
-                    let t_us = self.epoch_us + (time_s * 1e6).round() as u64;
-                    candump::write_line(&mut self.line, t_us, &self.interface, direction, &frame);
                     st.frames.fetch_add(1, Relaxed);
-                    match self.can.as_mut() {
-                        Some(can) => can.write_all(self.line.as_bytes()),
+                    let mcap = match self.mcap.as_mut() {
+                        Some(m) => m.frame(time_s, direction, &frame).map_err(io::Error::other),
                         None => Ok(()),
-                    }
+                    };
+                    let t_us = self.epoch_us + (time_s * 1e6).round() as u64;
+                    mcap.and(match self.can.as_mut() {
+                        Some(can) => {
+                            candump::write_line(
+                                &mut self.line,
+                                t_us,
+                                &self.interface,
+                                direction,
+                                &frame,
+                            );
+                            can.write_all(self.line.as_bytes())
+                        }
+                        None => Ok(()),
+                    })
                 }
                 Record::Sample(s) => {
                     if self.last_sequence.is_some_and(|l| s.sequence != l + 1) {
                         st.sequence_gaps.fetch_add(1, Relaxed);
                     }
                     self.last_sequence = Some(s.sequence);
-                    csv::row(&mut self.line, &s, self.wall_time);
                     st.samples.fetch_add(1, Relaxed);
-                    self.csv.write_all(self.line.as_bytes())
+                    let mcap = match self.mcap.as_mut() {
+                        Some(m) => m.sample(&s).map_err(io::Error::other),
+                        None => Ok(()),
+                    };
+                    mcap.and(match self.csv.as_mut() {
+                        Some(c) => {
+                            csv::row(&mut self.line, &s, self.wall_time);
+                            c.write_all(self.line.as_bytes())
+                        }
+                        None => Ok(()),
+                    })
                 }
             };
             if let Err(e) = result
@@ -194,7 +267,12 @@ impl Writer {
 
     fn flush(&mut self, st: &RecordStats) {
         let can = self.can.as_mut().map_or(Ok(()), |c| c.flush());
-        for r in [can, self.csv.flush()] {
+        let csv = self.csv.as_mut().map_or(Ok(()), |c| c.flush());
+        let mcap = self
+            .mcap
+            .as_mut()
+            .map_or(Ok(()), |m| m.finish().map_err(io::Error::other));
+        for r in [can, csv, mcap] {
             if let Err(e) = r
                 && st.write_errors.fetch_add(1, Relaxed) == 0
             {
@@ -202,4 +280,17 @@ impl Writer {
             }
         }
     }
+}
+
+/// This thread's CPU time so far, ns.
+fn thread_cpu_ns() -> u64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: a valid timespec to write; CLOCK_THREAD_CPUTIME_ID exists on Linux.
+    if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) } != 0 {
+        return 0;
+    }
+    t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64
 }

@@ -13,13 +13,14 @@ mkdir -p "$out"
 pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
 trap cleanup EXIT
-play() {  # play TIME_SCALE NAME
+play() {  # play TIME_SCALE NAME [RUN OPTIONS]
     "$bin/rig-sim" run --config tests/socketcan/vcan-suite.toml --can vcan0 --clock virtual --time-scale "$1" \
         --scenario config/scenarios/every-fault.toml --record "$out/$2" --instance "scenario-$2" \
-        --report-json "$out/$2.json" 2> "$out/$2.err" || fail "the $2 run exited with $? ($(tail -5 "$out/$2.err"))"
+        --report-json "$out/$2.json" "${@:3}" 2> "$out/$2.err" || fail "the $2 run exited with $? ($(tail -5 "$out/$2.err"))"
 }
 
-play 0 fast
+play 0 fast --record-format csv,mcap
+python3 tests/socketcan/mcap_check.py "$out/fast" "$out/fast.json" || fail "mcap_check.py: the fast run's recording.mcap does not match"
 dump_start "$out/bus.log"
 play 1 paced
 dump_stop "$out/bus.log"

@@ -1,0 +1,6 @@
+"""The recording suite's helpers (tests/pyhelpers)."""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "pyhelpers"))

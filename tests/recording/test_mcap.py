@@ -1,0 +1,105 @@
+"""`--record-format mcap` read by the `mcap` Python library (the independent reader) against
+the same run's samples.csv and report: counts, values to the bit, schemas, log times, chunks
+and indexes; and a run killed with SIGKILL mid-way, read as far as it goes."""
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+from mcap_oracle import CAN, STATE, check_schema, check_state, read, read_partial, samples_csv
+from rigdaemon import binary
+
+SCENARIO = """
+[scenario]
+name = "mcap"
+duration-s = 4.0
+[[event]]
+at-s = 0.0
+speed-m-s = 3.2
+[[event]]
+at-s = 2.0
+kick = { y-m = 0.001, psi-rad = 0.0 }
+"""
+
+
+def run(tmp_path, *extra):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(SCENARIO)
+    rec = tmp_path / "rec"
+    proc = subprocess.run(
+        [binary("rig-sim"), "run", "--no-can", "--clock", "virtual", "--time-scale", "0",
+         "--instance", f"mcap-{os.getpid()}-{tmp_path.name[-12:]}", "--scenario", str(scenario),
+         "--record", str(rec), "--report-json", str(tmp_path / "report.json"), *extra],
+        capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return rec, json.loads((tmp_path / "report.json").read_text()), proc.stderr
+
+
+def test_mcap_holds_the_run_as_samples_csv_does(tmp_path):
+    rec, report, stderr = run(tmp_path, "--record-format", "csv,mcap", "--rate", "10000")
+    summary, messages, schemas = read(rec / "recording.mcap")
+    counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
+    assert counts.get(STATE) == report["record"]["samples"] == 40_000
+    assert counts.get(CAN, 0) == report["record"]["frames"]
+    assert {c.topic for c in summary.channels.values()} == {STATE, CAN}
+    for m in messages[STATE][:200]:
+        check_schema(schemas[STATE], m[1])
+    check_state(messages[STATE], samples_csv(rec / "samples.csv"), schemas[STATE])
+    # Chunked (one per simulated second at least) and indexed (a chunk index per chunk, the
+    # message indexes of each), zstd as written.
+    assert len(summary.chunk_indexes) >= 4
+    assert all(ci.compression == "zstd" and ci.message_index_offsets for ci in summary.chunk_indexes)
+    assert report["record"]["formats"] == ["csv", "mcap"] and report["record"]["cpu_s"] > 0
+    assert "recorder: csv, mcap" in stderr
+
+
+def test_mcap_alone_writes_no_csv(tmp_path):
+    rec, report, _ = run(tmp_path, "--record-format", "mcap")
+    assert sorted(p.name for p in rec.iterdir()) == ["recording.mcap"]
+    summary, messages, _ = read(rec / "recording.mcap")
+    assert len(messages[STATE]) == report["record"]["samples"] == 4000
+
+
+def test_unknown_and_unwritten_formats_are_refused_by_name(tmp_path):
+    for fmt, says in [("mf4", "ASAM MDF4 is not written by this build yet"), ("json", "must be csv or mcap")]:
+        proc = subprocess.run([binary("rig-sim"), "run", "--no-can", "--duration", "0.01",
+                               "--record", str(tmp_path / fmt), "--record-format", fmt],
+                              capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 2 and says in proc.stderr, proc.stderr
+        assert not (tmp_path / fmt).exists()
+
+
+def test_a_run_killed_mid_way_leaves_every_closed_chunk_readable(tmp_path):
+    """SIGKILL at 10 kHz after the file has grown by some chunks: the reader gives every message
+    of the chunks closed before the kill, in order, each equal to samples.csv's row of the
+    same sequence (csv is cut too: compared where both have it), then stops on the cut tail."""
+    rec = tmp_path / "rec"
+    daemon = subprocess.Popen(
+        [binary("rig-sim"), "run", "--no-can", "--clock", "virtual", "--time-scale", "1",
+         "--rate", "10000", "--duration", "120", "--speed", "2.0",
+         "--instance", f"mcap-kill-{os.getpid()}", "--record", str(rec),
+         "--record-format", "csv,mcap"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    path = rec / "recording.mcap"
+    deadline = time.monotonic() + 60
+    # Readiness: the file holds some closed chunks (one per simulated second).
+    while not (path.exists() and path.stat().st_size > 600_000):
+        assert daemon.poll() is None and time.monotonic() < deadline, "the recording never grew"
+        time.sleep(0.05)
+    daemon.send_signal(signal.SIGKILL)
+    daemon.wait(timeout=30)
+    messages, error = read_partial(path)
+    state = messages[STATE]
+    assert len(state) >= 10_000, len(state)
+    assert [m["sequence"] for _, m in state] == list(range(1, len(state) + 1))
+    assert error is not None, "a killed file has no summary and a cut tail"
+    rows = {r["sequence"]: r for r in samples_csv(rec / "samples.csv")}
+    both = [(t, m) for t, m in state if str(m["sequence"]) in rows]
+    assert len(both) >= 5_000
+    for _, m in both:
+        row = rows[str(m["sequence"])]
+        assert float(m["y_m"]) == float(row["y_m"]) and m["encoder_count"] == int(row["encoder_count"])
+    print(f"killed: {len(state)} state messages read, then {type(error).__name__}: {error}")

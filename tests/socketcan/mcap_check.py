@@ -1,0 +1,34 @@
+#!/usr/bin/env python3
+"""A recording made with `--record-format csv,mcap` on vcan0, read by the `mcap` Python
+library: every CAN message equals its can.log line (time, bus, ID, format, data, direction),
+every state message its samples.csv row, the counts the report's, every message its schema.
+
+  tests/socketcan/mcap_check.py REC_DIR REPORT_JSON
+"""
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "pyhelpers"))
+
+from mcap_oracle import (CAN, STATE, candump_lines, check_can, check_schema,  # noqa: E402
+                         check_state, read, samples_csv)
+
+
+def main():
+    rec, report = Path(sys.argv[1]), json.loads(Path(sys.argv[2]).read_text())
+    summary, messages, schemas = read(rec / "recording.mcap")
+    counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
+    assert counts[STATE] == report["record"]["samples"], (counts, report["record"])
+    assert counts[CAN] == report["record"]["frames"] > 0, (counts, report["record"])
+    for _, m in messages[CAN]:
+        check_schema(schemas[CAN], m)
+    check_can(messages[CAN], candump_lines(rec / "can.log"))
+    check_state(messages[STATE], samples_csv(rec / "samples.csv"), schemas[STATE])
+    directions = {m["direction"] for _, m in messages[CAN]}
+    print(f"mcap_check: {counts[CAN]} CAN messages ({', '.join(sorted(directions))}) and "
+          f"{counts[STATE]} state messages equal can.log and samples.csv")
+
+
+if __name__ == "__main__":
+    main()
