@@ -544,8 +544,8 @@ pub struct RunArgs {
     /// (an earlier recording) unless --overwrite is given.
     #[arg(long, value_name = "DIR")]
     pub record: Option<PathBuf>,
-    /// Let --record write into a directory that already holds files (replacing can.log and
-    /// samples.csv).
+    /// Let --record write into a directory that already holds files (replacing can.log,
+    /// samples.csv and recording.mcap; those of formats not written this time are removed).
     #[arg(long, requires = "record")]
     pub overwrite: bool,
     /// What --record writes, one or several (comma-separated or repeated): `csv` (can.log and

@@ -150,11 +150,12 @@ fn options(args: &RunArgs) -> anyhow::Result<RunOptions> {
         budgets,
         scenario,
         record: args.record.clone(),
-        record_formats: {
-            let mut f = args.record_format.clone();
-            f.dedup();
+        record_formats: args.record_format.iter().fold(Vec::new(), |mut f, &x| {
+            if !f.contains(&x) {
+                f.push(x);
+            }
             f
-        },
+        }),
         hold: args.hold,
     })
 }

@@ -47,17 +47,18 @@ const DESCRIPTIONS: [&str; 20] = [
 ];
 
 pub struct McapRecording {
-    writer: mcap::Writer<BufWriter<File>>,
+    /// None once finished.
+    writer: Option<mcap::Writer<BufWriter<File>>>,
     state: u16,
     can: u16,
-    state_sequence: u32,
     can_sequence: u32,
     epoch_ns: u64,
     /// The whole second of simulated time whose chunk is open.
     second: u64,
     wall_time: bool,
     json: String,
-    interface: String,
+    /// The interface's name as a JSON string (quoted and escaped once).
+    interface_json: String,
 }
 
 impl McapRecording {
@@ -85,16 +86,15 @@ impl McapRecording {
             writer.add_schema("rig_sim.CanFrame", "jsonschema", CAN_SCHEMA.as_bytes())?;
         let can = writer.add_channel(can_schema, CAN_TOPIC, "json", &none)?;
         Ok(Self {
-            writer,
+            writer: Some(writer),
             state,
             can,
-            state_sequence: 0,
             can_sequence: 0,
             epoch_ns: epoch_us * 1000,
             second: 0,
             wall_time,
             json: String::with_capacity(1024),
-            interface: interface.to_string(),
+            interface_json: serde_json::to_string(interface).expect("a string serialises"),
         })
     }
 
@@ -107,9 +107,15 @@ impl McapRecording {
         let second = time_s as u64;
         if second > self.second {
             self.second = second;
-            self.writer.flush()?;
+            self.open()?.flush()?;
         }
         Ok(())
+    }
+
+    fn open(&mut self) -> mcap::McapResult<&mut mcap::Writer<BufWriter<File>>> {
+        self.writer
+            .as_mut()
+            .ok_or_else(|| mcap::McapError::Io(std::io::Error::other("the recording is finished")))
     }
 
     pub fn sample(&mut self, s: &StateSample) -> mcap::McapResult<()> {
@@ -125,24 +131,36 @@ impl McapRecording {
                 Field::Integer(v) => {
                     let _ = write!(self.json, "{v}");
                 }
-                // Rust's shortest round-trip form, as samples.csv: the exact bits.
+                // Rust's shortest round-trip form, as samples.csv: the exact bits (-0 as
+                // -0.0, which a JSON reader keeps a float, sign and all).
+                Field::Float(v) if v == 0.0 && v.is_sign_negative() => self.json.push_str("-0.0"),
                 Field::Float(v) if v.is_finite() => {
                     let _ = write!(self.json, "{v}");
                 }
+                // JSON has no NaN or infinity (the schema allows null).
                 Field::Float(_) => self.json.push_str("null"),
             }
         }
         self.json.push('}');
-        self.state_sequence = self.state_sequence.wrapping_add(1);
         let t = self.log_time(s.sim_time_s);
         let header = mcap::records::MessageHeader {
             channel_id: self.state,
-            sequence: self.state_sequence,
+            // The sample's own sequence number (mod 2^32): a lost sample shows as a gap.
+            sequence: s.sequence as u32,
             log_time: t,
             publish_time: t,
         };
-        self.writer
-            .write_to_known_channel(&header, self.json.as_bytes())
+        self.write(&header)
+    }
+
+    /// Writes the message in `self.json`.
+    fn write(&mut self, header: &mcap::records::MessageHeader) -> mcap::McapResult<()> {
+        let Some(writer) = self.writer.as_mut() else {
+            return Err(mcap::McapError::Io(std::io::Error::other(
+                "the recording is finished",
+            )));
+        };
+        writer.write_to_known_channel(header, self.json.as_bytes())
     }
 
     pub fn frame(
@@ -159,8 +177,8 @@ impl McapRecording {
         };
         let _ = write!(
             self.json,
-            "{{\"time_s\":{time_s},\"interface\":\"{}\",\"direction\":\"{direction}\",\"id\":{},\"extended\":{},\"fd\":{},\"len\":{},\"data\":[",
-            self.interface, frame.id, frame.extended, frame.fd, frame.len
+            "{{\"time_s\":{time_s},\"interface\":{},\"direction\":\"{direction}\",\"id\":{},\"extended\":{},\"fd\":{},\"len\":{},\"data\":[",
+            self.interface_json, frame.id, frame.extended, frame.fd, frame.len
         );
         for (i, b) in frame.data[..usize::from(frame.len)].iter().enumerate() {
             if i > 0 {
@@ -177,13 +195,19 @@ impl McapRecording {
             log_time: t,
             publish_time: t,
         };
-        self.writer
-            .write_to_known_channel(&header, self.json.as_bytes())
+        self.write(&header)
     }
 
-    /// The last chunk, the summary and the index: the file complete.
+    /// The last chunk, the summary and the index, flushed to the file: the file complete (an
+    /// error here is counted: the file may lack its end).
     pub fn finish(&mut self) -> mcap::McapResult<()> {
-        self.writer.finish().map(|_| ())
+        let Some(mut writer) = self.writer.take() else {
+            return Ok(());
+        };
+        writer.finish()?;
+        use std::io::Write as _;
+        writer.into_inner().flush()?;
+        Ok(())
     }
 }
 
@@ -192,15 +216,16 @@ fn state_schema() -> String {
     let mut properties = String::new();
     for (i, (name, about)) in COLUMNS.iter().zip(DESCRIPTIONS).enumerate() {
         let kind = match fields(&StateSample::default(), false)[i] {
-            Field::Integer(_) => "integer",
-            Field::Float(_) => "number",
+            Field::Integer(_) => "\"integer\"",
+            // null: a value JSON cannot hold (NaN, infinity).
+            Field::Float(_) => "[\"number\",\"null\"]",
         };
         if i > 0 {
             properties.push(',');
         }
         let _ = write!(
             properties,
-            "\"{name}\":{{\"type\":\"{kind}\",\"description\":\"{about}\"}}"
+            "\"{name}\":{{\"type\":{kind},\"description\":\"{about}\"}}"
         );
     }
     format!(

@@ -114,27 +114,37 @@ impl Recorder {
                 .map(BufWriter::new)
                 .with_context(|| format!("--record: cannot create {}", p.display()))
         };
+        let mcap_wanted = formats.contains(&Format::Mcap);
+        // An --overwrite: the files of formats not written now would be an older run's.
+        let stale: &[&str] = match (csv_wanted, mcap_wanted) {
+            (true, true) => &[],
+            (true, false) => &[mcap::MCAP_FILE],
+            (false, _) => &[CAN_LOG, SAMPLES_CSV],
+        };
+        for name in stale {
+            let _ = std::fs::remove_file(dir.join(name));
+        }
+        // CAN off: a note saying so and why, whatever the formats.
+        match can_off {
+            None => {
+                let _ = std::fs::remove_file(dir.join(CAN_OFF));
+            }
+            Some(why) => {
+                let p = dir.join(CAN_OFF);
+                std::fs::write(
+                    &p,
+                    format!("CAN was off in this run ({why}): no frames were recorded, so there is no {CAN_LOG}.\n"),
+                )
+                .with_context(|| format!("--record: cannot create {}", p.display()))?;
+                let _ = std::fs::remove_file(dir.join(CAN_LOG));
+            }
+        }
         let mut writer = Writer {
-            can: match can_off {
-                _ if !csv_wanted => None,
-                None => {
-                    // An --overwrite of a CAN-off recording: its note no longer holds.
-                    let _ = std::fs::remove_file(dir.join(CAN_OFF));
-                    Some(create(CAN_LOG)?)
-                }
-                Some(why) => {
-                    let p = dir.join(CAN_OFF);
-                    std::fs::write(
-                        &p,
-                        format!("CAN was off in this run ({why}): no frames were recorded, so there is no {CAN_LOG}.\n"),
-                    )
-                    .with_context(|| format!("--record: cannot create {}", p.display()))?;
-                    let _ = std::fs::remove_file(dir.join(CAN_LOG));
-                    None
-                }
-            },
+            can: (csv_wanted && can_off.is_none())
+                .then(|| create(CAN_LOG))
+                .transpose()?,
             csv: csv_wanted.then(|| create(SAMPLES_CSV)).transpose()?,
-            mcap: match formats.contains(&Format::Mcap) {
+            mcap: match mcap_wanted {
                 true => {
                     let p = dir.join(mcap::MCAP_FILE);
                     let file = File::create(&p)

@@ -4,6 +4,7 @@ tests/socketcan/mcap_check.py."""
 
 import csv
 import json
+import struct
 
 from mcap.reader import NonSeekingReader, make_reader
 
@@ -20,7 +21,8 @@ def read(path):
         messages, schemas = {}, {}
         for schema, channel, message in reader.iter_messages():
             schemas[channel.topic] = json.loads(schema.data)
-            messages.setdefault(channel.topic, []).append((message.log_time, json.loads(message.data)))
+            messages.setdefault(channel.topic, []).append(
+                (message.log_time, json.loads(message.data), message.sequence))
     return summary, messages, schemas
 
 
@@ -33,7 +35,8 @@ def read_partial(path):
         try:
             # In file order: log-time order would wait for the (missing) end.
             for schema, channel, message in reader.iter_messages(log_time_order=False):
-                messages.setdefault(channel.topic, []).append((message.log_time, json.loads(message.data)))
+                messages.setdefault(channel.topic, []).append(
+                    (message.log_time, json.loads(message.data), message.sequence))
         except Exception as e:  # the truncated tail: the docs name what the reader says
             error = e
     return messages, error
@@ -44,8 +47,12 @@ def check_schema(schema, message):
     props = schema["properties"]
     assert set(message) == set(props) == set(schema["required"]), (set(message), set(props))
     for key, value in message.items():
-        kind = props[key]["type"]
-        assert isinstance(value, PY_TYPES[kind]) and not (kind != "boolean" and isinstance(value, bool)), (key, value, kind)
+        kinds = props[key]["type"]
+        kinds = kinds if isinstance(kinds, list) else [kinds]
+        ok = any(value is None if k == "null" else
+                 isinstance(value, PY_TYPES[k]) and (k == "boolean") == isinstance(value, bool)
+                 for k in kinds)
+        assert ok, (key, value, kinds)
 
 
 def samples_csv(path):
@@ -53,19 +60,30 @@ def samples_csv(path):
         return list(csv.DictReader(f))
 
 
+def bits(x):
+    return struct.pack("<d", float(x))
+
+
+def check_row(m, row, integer):
+    """A state message against its samples.csv row: integer columns equal, float columns to the
+    bit (the same double, -0.0 included)."""
+    assert list(m) == list(row), "the columns and their order"
+    for k, text in row.items():
+        if k in integer:
+            assert m[k] == int(text) and not isinstance(m[k], bool), (k, m[k], text)
+        else:
+            assert bits(m[k]) == bits(text), (k, m[k], text)
+
+
 def check_state(messages, rows, schema, epoch_ns=0):
-    """Every state message equals its samples.csv row: integer columns equal, float columns to
-    the bit (the same double); log time = simulated time in ns, increasing."""
+    """Every state message equals its samples.csv row (check_row); its MCAP sequence number is
+    the sample's; log time = simulated time in ns, increasing."""
     assert len(messages) == len(rows), (len(messages), len(rows))
     integer = {k for k, p in schema["properties"].items() if p["type"] == "integer"}
     last = -1
-    for (log_time, m), row in zip(messages, rows):
-        assert list(m) == list(row), "the columns and their order"
-        for k, text in row.items():
-            if k in integer:
-                assert m[k] == int(text), (k, m[k], text)
-            else:
-                assert float(m[k]) == float(text), (k, m[k], text)
+    for (log_time, m, sequence), row in zip(messages, rows):
+        check_row(m, row, integer)
+        assert sequence == int(row["sequence"]) % 2**32, (sequence, row["sequence"])
         assert log_time == epoch_ns + round(float(row["sim_time_s"]) * 1e9), (log_time, row["sim_time_s"])
         assert log_time > last
         last = log_time
@@ -96,9 +114,10 @@ def check_can(messages, lines):
     """Every can.log line is the CAN message of the same index: time, bus, ID, format, data,
     direction (candump's R for received, T for sent)."""
     assert len(messages) == len(lines), (len(messages), len(lines))
-    for (log_time, m), (t_us, iface, ident, extended, fd, data, direction) in zip(messages, lines):
+    for (log_time, m, _), (t_us, iface, ident, extended, fd, data, direction) in zip(messages, lines):
         assert (m["id"], m["extended"], m["fd"], bytes(m["data"]), m["interface"]) == \
             (ident, extended, fd, data, iface), (m, ident, data)
         assert m["len"] == len(data)
         assert {"sent": "T", "received": "R"}[m["direction"]] == direction, (m["direction"], direction)
         assert abs(log_time / 1000 - t_us) <= 1, (log_time, t_us)
+        assert abs(m["time_s"] * 1e6 - t_us) <= 1, (m["time_s"], t_us)

@@ -9,7 +9,8 @@ import subprocess
 import time
 from pathlib import Path
 
-from mcap_oracle import CAN, STATE, check_schema, check_state, read, read_partial, samples_csv
+from mcap_oracle import (CAN, STATE, check_row, check_schema, check_state, read, read_partial,
+                         samples_csv)
 from rigdaemon import binary
 
 SCENARIO = """
@@ -48,17 +49,21 @@ def test_mcap_holds_the_run_as_samples_csv_does(tmp_path):
     for m in messages[STATE][:200]:
         check_schema(schemas[STATE], m[1])
     check_state(messages[STATE], samples_csv(rec / "samples.csv"), schemas[STATE])
-    # Chunked (one per simulated second at least) and indexed (a chunk index per chunk, the
-    # message indexes of each), zstd as written.
-    assert len(summary.chunk_indexes) >= 4
-    assert all(ci.compression == "zstd" and ci.message_index_offsets for ci in summary.chunk_indexes)
+    # Chunked and indexed (a chunk index per chunk, the message indexes of each), zstd as
+    # written; a chunk closes at every whole second of simulated time, so none spans one.
+    chunks = summary.chunk_indexes
+    assert len(chunks) >= 4
+    assert all(ci.compression == "zstd" and ci.message_index_offsets for ci in chunks)
+    assert all(ci.message_start_time // 10**9 == ci.message_end_time // 10**9 for ci in chunks), \
+        [(ci.message_start_time, ci.message_end_time) for ci in chunks]
+    assert {ci.message_start_time // 10**9 for ci in chunks} == {0, 1, 2, 3, 4}  # 4.0 s: the last
     assert report["record"]["formats"] == ["csv", "mcap"] and report["record"]["cpu_s"] > 0
     assert "recorder: csv, mcap" in stderr
 
 
 def test_mcap_alone_writes_no_csv(tmp_path):
     rec, report, _ = run(tmp_path, "--record-format", "mcap")
-    assert sorted(p.name for p in rec.iterdir()) == ["recording.mcap"]
+    assert sorted(p.name for p in rec.iterdir()) == ["CAN-OFF.txt", "recording.mcap"]
     summary, messages, _ = read(rec / "recording.mcap")
     assert len(messages[STATE]) == report["record"]["samples"] == 4000
 
@@ -79,27 +84,29 @@ def test_a_run_killed_mid_way_leaves_every_closed_chunk_readable(tmp_path):
     rec = tmp_path / "rec"
     daemon = subprocess.Popen(
         [binary("rig-sim"), "run", "--no-can", "--clock", "virtual", "--time-scale", "1",
-         "--rate", "10000", "--duration", "120", "--speed", "2.0",
+         "--rate", "10000", "--duration", "120", "--speed", "3.2", "--kick-y", "0.001",
          "--instance", f"mcap-kill-{os.getpid()}", "--record", str(rec),
          "--record-format", "csv,mcap"],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     path = rec / "recording.mcap"
     deadline = time.monotonic() + 60
     # Readiness: the file holds some closed chunks (one per simulated second).
-    while not (path.exists() and path.stat().st_size > 600_000):
+    while not (path.exists() and path.stat().st_size > 1_500_000):
         assert daemon.poll() is None and time.monotonic() < deadline, "the recording never grew"
         time.sleep(0.05)
     daemon.send_signal(signal.SIGKILL)
     daemon.wait(timeout=30)
     messages, error = read_partial(path)
     state = messages[STATE]
-    assert len(state) >= 10_000, len(state)
-    assert [m["sequence"] for _, m in state] == list(range(1, len(state) + 1))
-    assert error is not None, "a killed file has no summary and a cut tail"
+    assert len(state) >= 2_000, len(state)
+    assert [m["sequence"] for _, m, _ in state] == list(range(1, len(state) + 1))
+    # What docs/scenarios.md says the reader stops on: the open chunk's unwritten length.
+    assert type(error).__name__ == "RecordLengthLimitExceeded", repr(error)
     rows = {r["sequence"]: r for r in samples_csv(rec / "samples.csv")}
-    both = [(t, m) for t, m in state if str(m["sequence"]) in rows]
-    assert len(both) >= 5_000
-    for _, m in both:
-        row = rows[str(m["sequence"])]
-        assert float(m["y_m"]) == float(row["y_m"]) and m["encoder_count"] == int(row["encoder_count"])
+    both = [m for _, m, _ in state if str(m["sequence"]) in rows]
+    assert len(both) >= 1_000
+    integer = {"sequence", "wall_time_ns", "encoder_count", "laser_counts", "flags", "overruns",
+               "encoder_index_count"}
+    for m in both:
+        check_row(m, rows[str(m["sequence"])], integer)
     print(f"killed: {len(state)} state messages read, then {type(error).__name__}: {error}")

@@ -21,11 +21,11 @@ def main():
     counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
     assert counts[STATE] == report["record"]["samples"], (counts, report["record"])
     assert counts[CAN] == report["record"]["frames"] > 0, (counts, report["record"])
-    for _, m in messages[CAN]:
+    for _, m, _ in messages[CAN]:
         check_schema(schemas[CAN], m)
     check_can(messages[CAN], candump_lines(rec / "can.log"))
     check_state(messages[STATE], samples_csv(rec / "samples.csv"), schemas[STATE])
-    directions = {m["direction"] for _, m in messages[CAN]}
+    directions = {m["direction"] for _, m, _ in messages[CAN]}
     print(f"mcap_check: {counts[CAN]} CAN messages ({', '.join(sorted(directions))}) and "
           f"{counts[STATE]} state messages equal can.log and samples.csv")
 
