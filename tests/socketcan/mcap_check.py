@@ -3,7 +3,10 @@
 library: every CAN message equals its can.log line (time, bus, ID, format, data, direction),
 every state message its samples.csv row, the counts the report's, every message its schema.
 
-  tests/socketcan/mcap_check.py REC_DIR REPORT_JSON
+  tests/socketcan/mcap_check.py REC_DIR REPORT_JSON [BUS_LOG]
+
+With BUS_LOG (candump's capture of vcan0 during a run of the same frames, the independent
+witness): the sent CAN messages, in order, are the frames the bus carried.
 """
 import json
 import sys
@@ -13,6 +16,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "pyhelpers"))
 
 from mcap_oracle import (CAN, STATE, candump_lines, check_can, check_schema,  # noqa: E402
                          check_state, read, samples_csv)
+
+
+def frame_text(m):
+    """candump's text of a frame: ID#DATA (ID##0DATA for CAN FD)."""
+    ident = f"{m['id']:08X}" if m["extended"] else f"{m['id']:03X}"
+    data = bytes(m["data"]).hex().upper()
+    return f"{ident}##0{data}" if m["fd"] else f"{ident}#{data}"
 
 
 def main():
@@ -25,6 +35,13 @@ def main():
         check_schema(schemas[CAN], m)
     check_can(messages[CAN], candump_lines(rec / "can.log"))
     check_state(messages[STATE], samples_csv(rec / "samples.csv"), schemas[STATE])
+    if len(sys.argv) > 3:
+        sent = [frame_text(m) for _, m, _ in messages[CAN] if m["direction"] == "sent"]
+        bus = [line.split()[2] for line in Path(sys.argv[3]).read_text().splitlines()
+               if line.strip() and not line.split()[2].startswith("7FE#")]  # lib.sh's sentinel
+        assert sent == bus, f"{len(sent)} sent in the MCAP file, {len(bus)} on the bus; first difference at " \
+            f"{next((i for i, (a, b) in enumerate(zip(sent, bus)) if a != b), None)}"
+        print(f"mcap_check: the {len(sent)} sent frames are the {len(bus)} frames candump saw on the bus")
     directions = {m["direction"] for _, m, _ in messages[CAN]}
     print(f"mcap_check: {counts[CAN]} CAN messages ({', '.join(sorted(directions))}) and "
           f"{counts[STATE]} state messages equal can.log and samples.csv")

@@ -20,10 +20,12 @@ play() {  # play TIME_SCALE NAME [RUN OPTIONS]
 }
 
 play 0 fast --record-format csv,mcap
-python3 tests/socketcan/mcap_check.py "$out/fast" "$out/fast.json" || fail "mcap_check.py: the fast run's recording.mcap does not match"
 dump_start "$out/bus.log"
 play 1 paced
 dump_stop "$out/bus.log"
+# The fast run's MCAP file against its can.log, and its sent frames against what candump saw
+# of the paced run (the same frames: the two can.logs are compared byte for byte below).
+python3 tests/socketcan/mcap_check.py "$out/fast" "$out/fast.json" "$out/bus.log" || fail "mcap_check.py: the fast run's recording.mcap does not match"
 cmp "$out/fast/can.log" "$out/paced/can.log" || fail "can.log differs between two lockstep runs"
 cmp "$out/fast/samples.csv" "$out/paced/samples.csv" || fail "samples.csv differs between two lockstep runs"
 echo "socketcan: two lockstep runs recorded the same $(wc -l < "$out/fast/can.log") frames and $(($(wc -l < "$out/fast/samples.csv") - 1)) samples"
