@@ -306,7 +306,7 @@ proptest! {
                 }
                 next += 1;
             }
-            player.before_tick(tick, &mut rig);
+            player.before_tick(tick, &mut rig, |_| {});
             let mut reading = rig.tick();
             player.faults.apply_sensors(&mut reading);
             let x = reading.state;

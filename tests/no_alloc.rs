@@ -405,11 +405,18 @@ mod daemon_loop {
             std::env::temp_dir().join(format!("rig-sim-noalloc-{}-{tag}", std::process::id()));
         let recorder = Recorder::start(
             &dir,
-            "vcan0",
-            0,
-            true,
-            None,
-            &[rig_sim::record::Format::Csv, rig_sim::record::Format::Mcap],
+            &rig_sim::record::Setup {
+                interface: "vcan0",
+                can_off: None,
+                epoch_us: 0,
+                lossless: true,
+                rate_hz: 100.0,
+                formats: &[
+                    rig_sim::record::Format::Csv,
+                    rig_sim::record::Format::Mcap,
+                    rig_sim::record::Format::Mf4,
+                ],
+            },
         )
         .unwrap();
         // Statistics every 100 ticks: the loop hands intervals over 83 times, faster than the
@@ -427,6 +434,7 @@ mod daemon_loop {
                 wall_clock: false,
                 can: None,
                 budgets: Vec::new(),
+                record: Some(recorder.statistics_inbox()),
             },
             stats_link.clone(),
         )

@@ -2,15 +2,15 @@
 # The one test command (README): installs what the tests need, builds once, runs every suite.
 #   tests/run.sh            everything
 # Needs: cargo, python3, a C compiler (cc); numpy, cantools, python-can, hdrhistogram, fmpy,
-# mcap (with zstandard) and the client kit (pip), can-utils, rt-tests, systemd (apt) are installed when missing.
+# mcap (with zstandard), asammdf and the client kit (pip), can-utils, rt-tests, systemd (apt) are installed when missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 step() { printf '\n== %s\n' "$*"; }
 
 step "python packages for the independent cross-checks"
-if ! python3 -c 'import numpy, scipy, cantools, can, hdrh, fmpy, mcap, zstandard' 2>/dev/null; then
-    python3 -m pip install --quiet --disable-pip-version-check numpy scipy cantools python-can hdrhistogram fmpy mcap zstandard
+if ! python3 -c 'import numpy, scipy, cantools, can, hdrh, fmpy, mcap, zstandard, asammdf' 2>/dev/null; then
+    python3 -m pip install --quiet --disable-pip-version-check numpy scipy cantools python-can hdrhistogram fmpy mcap zstandard asammdf
 fi
 python3 -c 'import numpy, scipy, cantools; print("numpy", numpy.__version__, "scipy", scipy.__version__, "cantools", cantools.__version__)'
 
@@ -47,7 +47,7 @@ python3 -m pytest -q clients/python/tests
 step "FMU: rig_sim.fmu in FMPy against rig-sim lockstep runs (tests/fmu)"
 python3 -m pytest -q tests/fmu
 
-step "recordings: --record-format mcap read by the mcap library (tests/recording)"
+step "recordings: --record-format mcap and mf4 read by the mcap library and asammdf (tests/recording)"
 python3 -m pytest -q tests/recording
 
 step "monitor: headless Chromium against rig-sim monitor (tests/browser)"

@@ -40,6 +40,34 @@ impl RawFrame {
         f
     }
 
+    /// A data frame, checked: the ID within 11 or 29 bits, the length one a classic or CAN FD
+    /// frame can have.
+    pub fn checked(id: u32, extended: bool, fd: bool, bytes: &[u8]) -> Result<Self, String> {
+        let max_id = if extended { 0x1FFF_FFFF } else { 0x7FF };
+        if id > max_id {
+            return Err(format!(
+                "ID {id:#X} is more than {} bits",
+                if extended { 29 } else { 11 }
+            ));
+        }
+        if !valid_length(bytes.len(), fd) {
+            let kind = if fd { "CAN FD" } else { "classic CAN" };
+            return Err(format!(
+                "{} data bytes: not a {kind} frame's length",
+                bytes.len()
+            ));
+        }
+        let mut f = Self {
+            id,
+            extended,
+            fd,
+            len: bytes.len() as u8,
+            ..Self::default()
+        };
+        f.data[..bytes.len()].copy_from_slice(bytes);
+        Ok(f)
+    }
+
     /// The payload.
     #[inline]
     pub fn payload(&self) -> &[u8] {

@@ -166,7 +166,8 @@ pub enum ReplayFrames {
 
 #[derive(Args, Debug)]
 pub struct ReplayArgs {
-    /// A candump log (`--record DIR` writes DIR/can.log).
+    /// A candump log (`--record DIR` writes DIR/can.log) or rig-sim's MCAP recording
+    /// (DIR/recording.mcap, `--record-format mcap`: its /rig/can frames).
     #[arg(value_name = "FILE")]
     pub file: PathBuf,
     /// The interface to send on.
@@ -545,12 +546,14 @@ pub struct RunArgs {
     #[arg(long, value_name = "DIR")]
     pub record: Option<PathBuf>,
     /// Let --record write into a directory that already holds files (replacing can.log,
-    /// samples.csv and recording.mcap; those of formats not written this time are removed).
+    /// samples.csv, recording.mcap and recording.mf4; those of formats not written this time
+    /// are removed).
     #[arg(long, requires = "record")]
     pub overwrite: bool,
     /// What --record writes, one or several (comma-separated or repeated): `csv` (can.log and
     /// samples.csv, the default), `mcap` (DIR/recording.mcap: state and CAN channels, JSON
-    /// with schemas; docs/scenarios.md).
+    /// with schemas), `mf4` (DIR/recording.mf4: ASAM MDF 4.10, the state as channels with
+    /// units, the CAN frames as ASAM bus logging); docs/scenarios.md.
     #[arg(long, value_name = "LIST", requires = "record", value_delimiter = ',',
           value_parser = crate::record::Format::parse, default_value = "csv")]
     pub record_format: Vec<crate::record::Format>,

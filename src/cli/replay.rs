@@ -36,11 +36,28 @@ pub fn schedule(frames: &[LogFrame], which: ReplayFrames, time_scale: f64) -> Ve
         .collect()
 }
 
+/// The frames of a candump log or of a rig-sim MCAP recording (told apart by the MCAP magic);
+/// an MDF4 file is refused by name.
+pub fn read_frames(path: &std::path::Path) -> anyhow::Result<Vec<LogFrame>> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let name = path.display();
+    if bytes.starts_with(mcap::MAGIC) {
+        return crate::record::mcap::read_can_frames(&bytes)
+            .map_err(|e| anyhow::anyhow!("{name}: {e}"));
+    }
+    if bytes.starts_with(b"MDF     ") || bytes.starts_with(b"UnFinMF ") {
+        anyhow::bail!(
+            "{name} is an MDF4 file: replay reads candump logs and rig-sim's MCAP recordings; \
+             replay the same run's can.log or recording.mcap (--record-format csv or mcap)"
+        );
+    }
+    let text = String::from_utf8(bytes)
+        .map_err(|_| anyhow::anyhow!("{name}: neither a candump log (text) nor an MCAP file"))?;
+    candump::parse_log(&text).map_err(|e| anyhow::anyhow!("{name}: {e}"))
+}
+
 pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
-    let text = std::fs::read_to_string(&args.file)
-        .with_context(|| format!("cannot read {}", args.file.display()))?;
-    let frames =
-        candump::parse_log(&text).map_err(|e| anyhow::anyhow!("{}: {e}", args.file.display()))?;
+    let frames = read_frames(&args.file)?;
     let plan = schedule(&frames, args.frames, args.time_scale);
     anyhow::ensure!(
         !plan.is_empty(),

@@ -289,11 +289,14 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
             let epoch_us = if wall_clock { unix_time_us() } else { 0 };
             let r = Recorder::start(
                 dir,
-                iface,
-                epoch_us,
-                !wall_clock,
-                can_off.as_deref(),
-                &opts.record_formats,
+                &crate::record::Setup {
+                    interface: iface,
+                    can_off: can_off.as_deref(),
+                    epoch_us,
+                    lossless: !wall_clock,
+                    rate_hz: c.realtime.rate_hz,
+                    formats: &opts.record_formats,
+                },
             )?;
             match &can_off {
                 None => eprintln!("rig-sim: recording to {}", dir.display()),
@@ -357,6 +360,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
             wall_clock,
             can: link.as_ref().map(|l| l.stats.clone()),
             budgets: opts.budgets.clone(),
+            record: recorder.as_ref().map(Recorder::statistics_inbox),
         },
         stats_link.clone(),
     )?;

@@ -2,6 +2,7 @@
 //! the frames a delay fault holds back. Allocation-free once built.
 
 use crate::faults::{DelayLine, FaultSet};
+use crate::record::event::{Event, Source};
 use crate::rig::{Command, Excitation, Rig};
 use crate::scenario::{Action, Timeline};
 use crate::telemetry::FaultCounts;
@@ -30,19 +31,31 @@ impl Player {
         }
     }
 
-    /// Plays the scenario's actions due at `tick` and ends the faults whose time is up.
+    /// Plays the scenario's actions due at `tick` and ends the faults whose time is up, each
+    /// told to `log` (the recording's).
     #[inline]
-    pub fn before_tick(&mut self, tick: u64, rig: &mut Rig) {
-        self.faults.expire(tick);
+    pub fn before_tick(&mut self, tick: u64, rig: &mut Rig, mut log: impl FnMut(Event)) {
+        self.faults.expire(tick, |a| {
+            log(Event::FaultEnded {
+                id: a.id,
+                fault: a.fault,
+            })
+        });
         while let Some(a) = self.timeline.due(tick) {
             self.counts.scenario_actions += 1;
-            if self.act(&a, tick, rig).is_err() {
+            let refused = self.act(&a, tick, rig).err();
+            if refused.is_some() {
                 if matches!(a, Action::FaultOn { .. }) {
                     self.counts.faults_refused += 1;
                 } else {
                     self.counts.actions_refused += 1;
                 }
             }
+            log(Event::Action {
+                by: Source::Scenario,
+                action: a,
+                refused,
+            });
         }
     }
 

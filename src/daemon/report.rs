@@ -135,6 +135,10 @@ pub struct RecordSummary {
     pub formats: Vec<String>,
     /// The recorder thread's CPU time, s.
     pub cpu_s: f64,
+    /// Scenario and ctl actions and fault ends recorded (the MCAP file's log messages).
+    pub events: u64,
+    /// Statistics messages recorded (one a second; the MCAP file's `/rig/stats`).
+    pub statistics: u64,
 }
 
 impl RecordSummary {
@@ -152,6 +156,8 @@ impl RecordSummary {
             lost: s.lost.load(Relaxed),
             sequence_gaps: s.sequence_gaps.load(Relaxed),
             write_errors: s.write_errors.load(Relaxed),
+            events: s.events.load(Relaxed),
+            statistics: s.statistics.load(Relaxed),
         }
     }
 }
@@ -364,9 +370,11 @@ impl Report {
             );
             let _ = writeln!(
                 out,
-                "recorder: {} ({:.3} s of CPU)",
+                "recorder: {} ({:.3} s of CPU), {} events, {} statistics messages",
                 r.formats.join(", "),
-                r.cpu_s
+                r.cpu_s,
+                r.events,
+                r.statistics
             );
         }
         let _ = writeln!(

@@ -15,6 +15,7 @@ use crate::ipc::stats::{
 use crate::ipc::{self, stats_service};
 use crate::os::clock::monotonic_ns;
 use crate::os::realtime::RtStatus;
+use crate::record::StatisticsInbox;
 use crate::telemetry::Snapshot;
 use crate::worker::Worker;
 use crossbeam::queue::ArrayQueue;
@@ -78,6 +79,8 @@ pub struct StatsOptions {
     pub can: Option<Arc<CanStats>>,
     /// `--budget`: the first [`MAX_BUDGETS`] are published.
     pub budgets: Vec<Budget>,
+    /// `--record`: each message published is recorded too.
+    pub record: Option<StatisticsInbox>,
 }
 
 /// Starts the statistics thread and waits until its publisher exists.
@@ -102,12 +105,18 @@ pub fn start(o: StatsOptions, link: Arc<StatsLink>) -> anyhow::Result<Worker> {
             let mut totals = Totals::new();
             while !stop.load(Relaxed) {
                 if let Some(m) = totals.take(&link, &o) {
+                    if let Some(r) = &o.record {
+                        r.push(&m);
+                    }
                     let _ = publisher.send_copy(m);
                 }
                 std::thread::park_timeout(POLL);
             }
             // The last interval's totals, for a subscriber still reading.
             if let Some(m) = totals.take(&link, &o) {
+                if let Some(r) = &o.record {
+                    r.push(&m);
+                }
                 let _ = publisher.send_copy(m);
             }
             ipc::linger_for(&service);

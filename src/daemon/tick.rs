@@ -30,6 +30,7 @@ use crate::ipc::{CommandSubscriber, StateSample};
 use crate::model::plant::idx;
 use crate::os::clock::{Clock, monotonic_ns};
 use crate::record::candump::Direction;
+use crate::record::event::{Event, Source};
 use crate::record::{Record, Recorder};
 use crate::rig::{Command, CommandLimits, Reading, Rig};
 use crate::scenario::words::{ClockRequest, Request};
@@ -334,7 +335,13 @@ impl<'a> TickLoop<'a> {
             }
             let mut publish_ns = 0;
             for _ in 0..steps {
-                self.player.before_tick(self.counters.ticks, &mut self.rig);
+                let (record, time_s) = (self.ports.record, self.last.sim_time_s);
+                self.player
+                    .before_tick(self.counters.ticks, &mut self.rig, |event| {
+                        if let Some(r) = record {
+                            r.push(Record::Event { time_s, event });
+                        }
+                    });
                 let mut reading = self.rig.tick();
                 self.counters.ticks += 1;
                 if !self.player.faults.is_empty() {
@@ -490,7 +497,18 @@ impl<'a> TickLoop<'a> {
                 Request::Status | Request::Counters => Ok(()),
                 Request::Act(a) => {
                     self.player.counts.ctl_actions += 1;
-                    self.player.act(&a, self.counters.ticks, &mut self.rig)
+                    let outcome = self.player.act(&a, self.counters.ticks, &mut self.rig);
+                    if let Some(r) = self.ports.record {
+                        r.push(Record::Event {
+                            time_s: self.last.sim_time_s,
+                            event: Event::Action {
+                                by: Source::Ctl,
+                                action: a,
+                                refused: outcome.err(),
+                            },
+                        });
+                    }
+                    outcome
                 }
             };
             let after = self.snapshot();

@@ -234,10 +234,13 @@ impl FaultSet {
     }
 
     /// Ends the faults whose time is up at `tick`; returns how many ended.
-    pub fn expire(&mut self, tick: u64) -> usize {
+    pub fn expire(&mut self, tick: u64, mut ended: impl FnMut(&Active)) -> usize {
         let mut n = 0;
         for s in &mut self.slots {
-            if s.is_some_and(|a| a.until_tick.is_some_and(|t| t <= tick)) {
+            if let Some(a) = s.as_ref()
+                && a.until_tick.is_some_and(|t| t <= tick)
+            {
+                ended(a);
                 *s = None;
                 n += 1;
             }

@@ -32,6 +32,36 @@ pub const COLUMNS: [&str; 20] = [
     "encoder_index_count",
 ];
 
+/// What each column is, with its unit (the MCAP schema's and the MDF4 channels' descriptions).
+pub const DESCRIPTIONS: [&str; 20] = [
+    "1 for the first tick, then +1 per tick",
+    "simulated time, s",
+    "CLOCK_MONOTONIC when the sample was written, ns (0 in lockstep)",
+    "roller encoder count",
+    "laser reading in resolution steps",
+    "laser reading of y, m",
+    "flags: 1 gimbal locked, 2 rotor driven, 4 laser out of range, 8 overrun, 16 encoder index, 32 A, 64 B, 128 plant fault, 256 flange-climb risk",
+    "roller speed, m/s",
+    "roller setpoint, m/s",
+    "roller angle, rad",
+    "gimbal angle as its sensor reads it, rad",
+    "rotor speed, rad/s",
+    "lateral displacement y (true state), m",
+    "yaw psi (true state), rad",
+    "gimbal angle xi (true state), rad",
+    "lateral velocity, m/s",
+    "yaw rate, rad/s",
+    "gimbal rate, rad/s",
+    "overruns so far",
+    "encoder count at the last index pulse",
+];
+
+/// Each column's unit, as MDF4 channels carry it ("" for counts, flags and sequence numbers).
+pub const UNITS: [&str; 20] = [
+    "", "s", "ns", "", "", "m", "", "m/s", "m/s", "rad", "rad", "rad/s", "m", "rad", "rad", "m/s",
+    "rad/s", "rad/s", "", "",
+];
+
 pub fn header() -> String {
     COLUMNS.join(",")
 }

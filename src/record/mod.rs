@@ -1,5 +1,7 @@
 //! `--record DIR`: every CAN frame the daemon sends and receives, as a candump log
-//! (`DIR/can.log`), and every state sample, as CSV (`DIR/samples.csv`). The real-time loop
+//! (`DIR/can.log`), and every state sample, as CSV (`DIR/samples.csv`); with
+//! `--record-format` also or instead as MCAP ([`mcap`], with the statistics and the scenario's
+//! events) and ASAM MDF4 ([`mf4`]). The real-time loop
 //! hands records to a lock-free queue; this module's thread formats and writes them, and
 //! checks the sample sequence numbers as it goes. In lockstep the loop waits for room, so
 //! nothing is ever lost; on the wall clock a full queue loses the record and counts it (the
@@ -10,9 +12,12 @@
 //! of the first tick on the wall clock.
 
 pub mod candump;
+pub mod event;
 pub mod mcap;
+pub mod mf4;
 
 use crate::can::RawFrame;
+use crate::ipc::stats::StatsMessage;
 use crate::ipc::{StateSample, csv};
 use crate::worker::Worker;
 use anyhow::Context;
@@ -36,6 +41,8 @@ pub enum Format {
     Csv,
     /// recording.mcap ([`mcap`]).
     Mcap,
+    /// recording.mf4 ([`mf4`]).
+    Mf4,
 }
 
 impl Format {
@@ -43,10 +50,8 @@ impl Format {
         match s {
             "csv" => Ok(Self::Csv),
             "mcap" => Ok(Self::Mcap),
-            "mf4" => {
-                Err("mf4: ASAM MDF4 is not written by this build yet; `csv` and `mcap` are".into())
-            }
-            other => Err(format!("{other:?}: must be csv or mcap")),
+            "mf4" => Ok(Self::Mf4),
+            other => Err(format!("{other:?}: must be csv, mcap or mf4")),
         }
     }
 
@@ -54,6 +59,16 @@ impl Format {
         match self {
             Self::Csv => "csv",
             Self::Mcap => "mcap",
+            Self::Mf4 => "mf4",
+        }
+    }
+
+    /// The files this format writes in the recording's directory.
+    fn files(self) -> &'static [&'static str] {
+        match self {
+            Self::Csv => &[CAN_LOG, SAMPLES_CSV],
+            Self::Mcap => &[mcap::MCAP_FILE],
+            Self::Mf4 => &[mf4::MF4_FILE],
         }
     }
 }
@@ -66,6 +81,11 @@ pub enum Record {
         frame: RawFrame,
     },
     Sample(StateSample),
+    /// An action played or a fault ended, at the time of the last tick before it.
+    Event {
+        time_s: f64,
+        event: event::Event,
+    },
 }
 
 #[derive(Debug, Default)]
@@ -80,10 +100,28 @@ pub struct RecordStats {
     pub write_errors: AtomicU64,
     /// The recorder thread's CPU time, ns (at its end).
     pub cpu_ns: AtomicU64,
+    pub events: AtomicU64,
+    pub statistics: AtomicU64,
+}
+
+/// What a recording is of: the bus, the clock, the formats.
+pub struct Setup<'a> {
+    /// The bus's name (in can.log and the files).
+    pub interface: &'a str,
+    /// CAN off, and why: no frames, a CAN-OFF.txt instead of can.log.
+    pub can_off: Option<&'a str>,
+    /// Added to every time (the Unix time of the first tick on the wall clock; 0 in lockstep).
+    pub epoch_us: u64,
+    /// Lockstep: the loop waits for room in the queue, nothing is lost.
+    pub lossless: bool,
+    /// The loop's rate (a fault's ticks as time, in the log).
+    pub rate_hz: f64,
+    pub formats: &'a [Format],
 }
 
 pub struct Recorder {
     queue: Arc<ArrayQueue<Record>>,
+    statistics: Arc<ArrayQueue<StatsMessage>>,
     pub stats: Arc<RecordStats>,
     pub dir: PathBuf,
     lossless: bool,
@@ -92,19 +130,21 @@ pub struct Recorder {
 
 /// Records queued between the loop and the writer thread.
 const QUEUE_RECORDS: usize = 1 << 16;
+/// Statistics messages queued between the statistics thread and the writer (one a second).
+const STATISTICS_QUEUE: usize = 64;
 
 impl Recorder {
-    /// Creates `dir` and its two files (an error names the path), then starts the writer.
-    /// `epoch_us` is added to every frame's simulated time; `interface` names the bus. With
-    /// CAN off (`can_off` says why) there is no can.log but a CAN-OFF.txt saying so.
-    pub fn start(
-        dir: &Path,
-        interface: &str,
-        epoch_us: u64,
-        lossless: bool,
-        can_off: Option<&str>,
-        formats: &[Format],
-    ) -> anyhow::Result<Self> {
+    /// Creates `dir` and the files of the formats (an error names the path), then starts the
+    /// writer. With CAN off there is no can.log but a CAN-OFF.txt saying so.
+    pub fn start(dir: &Path, setup: &Setup) -> anyhow::Result<Self> {
+        let Setup {
+            interface,
+            can_off,
+            epoch_us,
+            lossless,
+            rate_hz,
+            formats,
+        } = *setup;
         let csv_wanted = formats.contains(&Format::Csv);
         std::fs::create_dir_all(dir)
             .with_context(|| format!("--record {}: cannot create the directory", dir.display()))?;
@@ -115,14 +155,14 @@ impl Recorder {
                 .with_context(|| format!("--record: cannot create {}", p.display()))
         };
         let mcap_wanted = formats.contains(&Format::Mcap);
+        let mf4_wanted = formats.contains(&Format::Mf4);
         // An --overwrite: the files of formats not written now would be an older run's.
-        let stale: &[&str] = match (csv_wanted, mcap_wanted) {
-            (true, true) => &[],
-            (true, false) => &[mcap::MCAP_FILE],
-            (false, _) => &[CAN_LOG, SAMPLES_CSV],
-        };
-        for name in stale {
-            let _ = std::fs::remove_file(dir.join(name));
+        for format in [Format::Csv, Format::Mcap, Format::Mf4] {
+            if !formats.contains(&format) {
+                for name in format.files() {
+                    let _ = std::fs::remove_file(dir.join(name));
+                }
+            }
         }
         // CAN off: a note saying so and why, whatever the formats.
         match can_off {
@@ -150,7 +190,20 @@ impl Recorder {
                     let file = File::create(&p)
                         .with_context(|| format!("--record: cannot create {}", p.display()))?;
                     Some(
-                        mcap::McapRecording::create(file, interface, epoch_us, !lossless)
+                        mcap::McapRecording::create(file, interface, epoch_us, !lossless, rate_hz)
+                            .with_context(|| format!("--record: cannot start {}", p.display()))?,
+                    )
+                }
+                false => None,
+            },
+            mf4: match mf4_wanted {
+                true => {
+                    let p = dir.join(mf4::MF4_FILE);
+                    let file = File::create(&p)
+                        .with_context(|| format!("--record: cannot create {}", p.display()))?;
+                    let bus = can_off.is_none().then_some(interface);
+                    Some(
+                        mf4::Mf4Recording::create(file, bus, epoch_us, !lossless)
                             .with_context(|| format!("--record: cannot start {}", p.display()))?,
                     )
                 }
@@ -167,19 +220,21 @@ impl Recorder {
             writeln!(c, "{}", csv::header()).context("--record: cannot write samples.csv")?;
         }
         let queue = Arc::new(ArrayQueue::new(QUEUE_RECORDS));
+        let statistics = Arc::new(ArrayQueue::new(STATISTICS_QUEUE));
         let stats = Arc::new(RecordStats::default());
-        let (q, st) = (queue.clone(), stats.clone());
+        let (q, sq, st) = (queue.clone(), statistics.clone(), stats.clone());
         let thread = Worker::spawn("rig-sim-record", move |stop| {
             while !stop.load(Relaxed) {
-                writer.drain(&q, &st);
+                writer.drain(&q, &sq, &st);
                 std::thread::park_timeout(std::time::Duration::from_millis(5));
             }
-            writer.drain(&q, &st);
+            writer.drain(&q, &sq, &st);
             writer.flush(&st);
             st.cpu_ns.store(thread_cpu_ns(), Relaxed);
         })?;
         Ok(Self {
             queue,
+            statistics,
             stats,
             dir: dir.to_path_buf(),
             lossless,
@@ -201,6 +256,29 @@ impl Recorder {
     pub fn wake(&self) {
         self.thread.wake();
     }
+
+    /// Where the statistics thread hands each message it publishes (it counts what a full
+    /// queue refuses as lost).
+    pub fn statistics_inbox(&self) -> StatisticsInbox {
+        StatisticsInbox {
+            queue: self.statistics.clone(),
+            stats: self.stats.clone(),
+        }
+    }
+}
+
+/// The statistics thread's side of the recording.
+pub struct StatisticsInbox {
+    queue: Arc<ArrayQueue<StatsMessage>>,
+    stats: Arc<RecordStats>,
+}
+
+impl StatisticsInbox {
+    pub fn push(&self, m: &StatsMessage) {
+        if self.queue.push(*m).is_err() {
+            self.stats.lost.fetch_add(1, Relaxed);
+        }
+    }
 }
 
 struct Writer {
@@ -209,6 +287,7 @@ struct Writer {
     /// None unless `--record-format` has csv.
     csv: Option<BufWriter<File>>,
     mcap: Option<mcap::McapRecording>,
+    mf4: Option<mf4::Mf4Recording>,
     interface: String,
     epoch_us: u64,
     line: String,
@@ -219,7 +298,21 @@ struct Writer {
 }
 
 impl Writer {
-    fn drain(&mut self, q: &ArrayQueue<Record>, st: &RecordStats) {
+    fn drain(&mut self, q: &ArrayQueue<Record>, sq: &ArrayQueue<StatsMessage>, st: &RecordStats) {
+        self.drain_records(q, st);
+        // After the records: a message arrives when the loop has passed its second.
+        while let Some(m) = sq.pop() {
+            st.statistics.fetch_add(1, Relaxed);
+            if let Some(mcap) = self.mcap.as_mut()
+                && let Err(e) = mcap.statistics(&m)
+                && st.write_errors.fetch_add(1, Relaxed) == 0
+            {
+                eprintln!("rig-sim: error: --record: cannot write: {e}");
+            }
+        }
+    }
+
+    fn drain_records(&mut self, q: &ArrayQueue<Record>, st: &RecordStats) {
         while let Some(r) = q.pop() {
             self.line.clear();
             let result = match r {
@@ -233,6 +326,10 @@ impl Writer {
                         Some(m) => m.frame(time_s, direction, &frame).map_err(io::Error::other),
                         None => Ok(()),
                     };
+                    let mcap = mcap.and(match self.mf4.as_mut() {
+                        Some(m) => m.frame(time_s, direction, &frame),
+                        None => Ok(()),
+                    });
                     let t_us = self.epoch_us + (time_s * 1e6).round() as u64;
                     mcap.and(match self.can.as_mut() {
                         Some(can) => {
@@ -248,6 +345,13 @@ impl Writer {
                         None => Ok(()),
                     })
                 }
+                Record::Event { time_s, event } => {
+                    st.events.fetch_add(1, Relaxed);
+                    match self.mcap.as_mut() {
+                        Some(m) => m.event(time_s, &event).map_err(io::Error::other),
+                        None => Ok(()),
+                    }
+                }
                 Record::Sample(s) => {
                     if self.last_sequence.is_some_and(|l| s.sequence != l + 1) {
                         st.sequence_gaps.fetch_add(1, Relaxed);
@@ -258,6 +362,10 @@ impl Writer {
                         Some(m) => m.sample(&s).map_err(io::Error::other),
                         None => Ok(()),
                     };
+                    let mcap = mcap.and(match self.mf4.as_mut() {
+                        Some(m) => m.sample(&s),
+                        None => Ok(()),
+                    });
                     mcap.and(match self.csv.as_mut() {
                         Some(c) => {
                             csv::row(&mut self.line, &s, self.wall_time);
@@ -282,7 +390,8 @@ impl Writer {
             .mcap
             .as_mut()
             .map_or(Ok(()), |m| m.finish().map_err(io::Error::other));
-        for r in [can, csv, mcap] {
+        let mf4 = self.mf4.as_mut().map_or(Ok(()), |m| m.finish());
+        for r in [can, csv, mcap, mf4] {
             if let Err(e) = r
                 && st.write_errors.fetch_add(1, Relaxed) == 0
             {

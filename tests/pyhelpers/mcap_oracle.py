@@ -8,7 +8,7 @@ import struct
 
 from mcap.reader import NonSeekingReader, make_reader
 
-STATE, CAN = "/rig/state", "/rig/can"
+STATE, CAN, STATS, EVENTS = "/rig/state", "/rig/can", "/rig/stats", "/rig/events"
 PY_TYPES = {"integer": (int,), "number": (int, float), "boolean": (bool,), "string": (str,),
             "array": (list,)}
 
@@ -53,6 +53,31 @@ def check_schema(schema, message):
                  isinstance(value, PY_TYPES[k]) and (k == "boolean") == isinstance(value, bool)
                  for k in kinds)
         assert ok, (key, value, kinds)
+
+
+def check_nested(schema, value, path="$"):
+    """A value against a JSON schema of objects, arrays, integers, numbers and strings (every
+    property required where the schema says so)."""
+    kind = schema.get("type")
+    if kind == "object":
+        assert isinstance(value, dict), (path, value)
+        assert set(schema.get("required", [])) <= set(value) <= set(schema["properties"]), \
+            (path, sorted(value), sorted(schema["properties"]))
+        for k, v in value.items():
+            check_nested(schema["properties"][k], v, f"{path}.{k}")
+    elif kind == "array":
+        assert isinstance(value, list), (path, value)
+        for i, v in enumerate(value):
+            check_nested(schema["items"], v, f"{path}[{i}]")
+    elif kind is not None:
+        kinds = kind if isinstance(kind, list) else [kind]
+        assert any(value is None if k == "null" else
+                   isinstance(value, PY_TYPES[k]) and not isinstance(value, bool) or
+                   (k == "boolean" and isinstance(value, bool)) for k in kinds), (path, value, kinds)
+        if "minimum" in schema:
+            assert value >= schema["minimum"], (path, value)
+        if "maximum" in schema:
+            assert value <= schema["maximum"], (path, value)
 
 
 def samples_csv(path):

@@ -9,8 +9,8 @@ import subprocess
 import time
 from pathlib import Path
 
-from mcap_oracle import (CAN, STATE, check_row, check_schema, check_state, read, read_partial,
-                         samples_csv)
+from mcap_oracle import (CAN, EVENTS, STATE, STATS, check_nested, check_row, check_schema,
+                         check_state, read, read_partial, samples_csv)
 from rigdaemon import binary
 
 SCENARIO = """
@@ -45,7 +45,7 @@ def test_mcap_holds_the_run_as_samples_csv_does(tmp_path):
     counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
     assert counts.get(STATE) == report["record"]["samples"] == 40_000
     assert counts.get(CAN, 0) == report["record"]["frames"]
-    assert {c.topic for c in summary.channels.values()} == {STATE, CAN}
+    assert {c.topic for c in summary.channels.values()} == {STATE, CAN, STATS, EVENTS}
     for m in messages[STATE][:200]:
         check_schema(schemas[STATE], m[1])
     check_state(messages[STATE], samples_csv(rec / "samples.csv"), schemas[STATE])
@@ -59,6 +59,37 @@ def test_mcap_holds_the_run_as_samples_csv_does(tmp_path):
     assert {ci.message_start_time // 10**9 for ci in chunks} == {0, 1, 2, 3, 4}  # 4.0 s: the last
     assert report["record"]["formats"] == ["csv", "mcap"] and report["record"]["cpu_s"] > 0
     assert "recorder: csv, mcap" in stderr
+    assert schemas[EVENTS]["title"] == "foxglove.Log"
+
+
+def test_mcap_logs_the_scenario_and_the_statistics(tmp_path):
+    """The scenario's two actions as foxglove.Log messages at their times (the speed step at 0,
+    the kick at 2.0 s), and a statistics message each time the stats service published one:
+    sequences from 1 without a gap, ticks and simulated time increasing together, every
+    message of its schema, counts the report's."""
+    rec, report, stderr = run(tmp_path, "--record-format", "mcap", "--rate", "10000")
+    summary, messages, schemas = read(rec / "recording.mcap")
+    counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
+    events = messages[EVENTS]
+    assert counts[EVENTS] == report["record"]["events"] == 2
+    for log_time, m, _ in events:
+        check_nested(schemas[EVENTS], m)
+        assert m["timestamp"]["sec"] * 10**9 + m["timestamp"]["nsec"] == log_time
+        assert (m["name"], m["level"]) == ("scenario", 2), m
+    assert [(t, m["message"]) for t, m, _ in events] == [
+        (0, "speed setpoint 3.2 m/s"), (2 * 10**9, "kick: y 0.001 m, psi 0 rad")]
+    stats = messages[STATS]
+    assert counts[STATS] == report["record"]["statistics"] >= 1
+    assert [m["sequence"] for _, m, _ in stats] == list(range(1, len(stats) + 1))
+    last_ticks = 0
+    for log_time, m, sequence in stats:
+        check_nested(schemas[STATS], m)
+        assert sequence == m["sequence"] and m["rate_hz"] == 10_000
+        assert m["ticks"] > last_ticks and m["sim_time_s"] == m["ticks"] / 10_000, m
+        assert m["since_start"]["period"]["count"] <= m["ticks"]
+        last_ticks = m["ticks"]
+    assert last_ticks <= report["ticks"] == 40_000, report["ticks"]
+    assert f"{report['record']['events']} events, {report['record']['statistics']} statistics" in stderr
 
 
 def test_mcap_alone_writes_no_csv(tmp_path):
@@ -68,8 +99,8 @@ def test_mcap_alone_writes_no_csv(tmp_path):
     assert len(messages[STATE]) == report["record"]["samples"] == 4000
 
 
-def test_unknown_and_unwritten_formats_are_refused_by_name(tmp_path):
-    for fmt, says in [("mf4", "ASAM MDF4 is not written by this build yet"), ("json", "must be csv or mcap")]:
+def test_unknown_formats_are_refused_by_name(tmp_path):
+    for fmt, says in [("json", "must be csv, mcap or mf4"), ("mdf", "must be csv, mcap or mf4")]:
         proc = subprocess.run([binary("rig-sim"), "run", "--no-can", "--duration", "0.01",
                                "--record", str(tmp_path / fmt), "--record-format", fmt],
                               capture_output=True, text=True, timeout=60)

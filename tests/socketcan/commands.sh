@@ -34,7 +34,7 @@ dump_start "$out/candump.log"
 
 "$bin/rig-sim" run --config tests/socketcan/vcan-suite.toml --can vcan0 --clock virtual --time-scale 1 \
     --duration 300 --speed 2 --kick-y 0.002 --instance vcan-cmd \
-    --report-json "$out/report.json" --record "$out/rec" --record-format csv,mcap 2> "$out/daemon.err" &
+    --report-json "$out/report.json" --record "$out/rec" --record-format csv,mcap,mf4 2> "$out/daemon.err" &
 daemon=$!; pids+=("$daemon")
 for _ in $(seq 300); do grep -q "publishing on iceoryx2" "$out/daemon.err" && break; sleep 0.1; done
 grep -q "publishing on iceoryx2" "$out/daemon.err" || fail "the daemon did not start: $(cat "$out/daemon.err")"
@@ -54,6 +54,8 @@ kill -TERM "$daemon"
 wait "$daemon" || fail "the daemon exited with $? ($(tail -5 "$out/daemon.err"))"
 # The same run as MCAP (sent and received frames): equal to can.log and samples.csv.
 python3 tests/socketcan/mcap_check.py "$out/rec" "$out/report.json" || fail "mcap_check.py: recording.mcap does not match"
+# And as MDF4, read by asammdf; its bus logging decoded by asammdf with the DBC against cantools.
+python3 tests/socketcan/mf4_check.py "$out/rec" "$out/report.json" config/rig.dbc || fail "mf4_check.py: recording.mf4 does not match"
 kill -TERM "$probe"
 wait "$probe" || fail "rig-probe ipc exited with $?"
 wait "$probe_can" || fail "rig-probe can exited with $? ($(cat "$out/probe-can.err"))"
