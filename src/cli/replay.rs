@@ -42,8 +42,15 @@ pub fn read_frames(path: &std::path::Path) -> anyhow::Result<Vec<LogFrame>> {
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     let name = path.display();
     if bytes.starts_with(mcap::MAGIC) {
-        return crate::record::mcap::read_can_frames(&bytes)
-            .map_err(|e| anyhow::anyhow!("{name}: {e}"));
+        let (frames, cut) = crate::record::mcap::read_can_frames(&bytes)
+            .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
+        if let Some(why) = cut {
+            eprintln!(
+                "rig-sim: warning: {name} is cut short ({why}): replaying the {} frames before the cut",
+                frames.len()
+            );
+        }
+        return Ok(frames);
     }
     if bytes.starts_with(b"MDF     ") || bytes.starts_with(b"UnFinMF ") {
         anyhow::bail!(

@@ -135,10 +135,13 @@ pub struct RecordSummary {
     pub formats: Vec<String>,
     /// The recorder thread's CPU time, s.
     pub cpu_s: f64,
-    /// Scenario and ctl actions and fault ends recorded (the MCAP file's log messages).
+    /// Scenario and ctl actions and fault ends the recorder was handed (written as the MCAP
+    /// file's `/rig/events` when mcap is a format).
     pub events: u64,
-    /// Statistics messages recorded (one a second; the MCAP file's `/rig/stats`).
+    /// Statistics messages the recorder was handed (the MCAP file's `/rig/stats`), and those
+    /// its full queue refused.
     pub statistics: u64,
+    pub statistics_lost: u64,
 }
 
 impl RecordSummary {
@@ -158,6 +161,7 @@ impl RecordSummary {
             write_errors: s.write_errors.load(Relaxed),
             events: s.events.load(Relaxed),
             statistics: s.statistics.load(Relaxed),
+            statistics_lost: s.statistics_lost.load(Relaxed),
         }
     }
 }

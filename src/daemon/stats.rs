@@ -103,21 +103,21 @@ pub fn start(o: StatsOptions, link: Arc<StatsLink>) -> anyhow::Result<Worker> {
         },
         move |(_node, service, publisher), stop| {
             let mut totals = Totals::new();
+            let send = |m: StatsMessage| {
+                if let Some(r) = &o.record {
+                    r.push(&m);
+                }
+                let _ = publisher.send_copy(m);
+            };
             while !stop.load(Relaxed) {
                 if let Some(m) = totals.take(&link, &o) {
-                    if let Some(r) = &o.record {
-                        r.push(&m);
-                    }
-                    let _ = publisher.send_copy(m);
+                    send(m);
                 }
                 std::thread::park_timeout(POLL);
             }
             // The last interval's totals, for a subscriber still reading.
             if let Some(m) = totals.take(&link, &o) {
-                if let Some(r) = &o.record {
-                    r.push(&m);
-                }
-                let _ = publisher.send_copy(m);
+                send(m);
             }
             ipc::linger_for(&service);
         },

@@ -91,6 +91,35 @@ pub fn row(out: &mut String, s: &StateSample, wall_time: bool) {
     let _ = writeln!(out, ",{},{}", s.overruns, s.encoder_index_count);
 }
 
+/// How a column's value is held: StateSample's own type.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    U64,
+    U32,
+    I32,
+    F64,
+}
+
+impl Kind {
+    /// Bytes of the value.
+    pub fn bytes(self) -> usize {
+        match self {
+            Self::U64 | Self::F64 => 8,
+            Self::U32 | Self::I32 => 4,
+        }
+    }
+}
+
+/// Each column's type, in [`COLUMNS`] order (the MDF4 channels' data types). An integer's
+/// [`Field`] is its value as i64, whose low bytes are the value in its type (tested).
+pub const KINDS: [Kind; 20] = {
+    use Kind::*;
+    [
+        U64, F64, U64, U32, I32, F64, U32, F64, F64, F64, F64, F64, F64, F64, F64, F64, F64, F64,
+        U64, U32,
+    ]
+};
+
 /// One column's value: an integer or a float.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Field {
@@ -131,6 +160,56 @@ pub fn fields(s: &StateSample, wall_time: bool) -> [Field; 20] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Each integer column's field, cut to its type's bytes, is the sample's value (the largest
+    /// and smallest each type holds), and the floats are the F64 columns.
+    #[test]
+    fn the_kinds_are_the_fields_types() {
+        for (big, small) in [(true, false), (false, true)] {
+            let s = StateSample {
+                sequence: if big { u64::MAX } else { 0 },
+                wall_time_ns: if big { u64::MAX - 1 } else { 1 },
+                overruns: if big { u64::MAX - 2 } else { 2 },
+                encoder_count: if big { u32::MAX } else { 0 },
+                laser_counts: if small { i32::MIN } else { i32::MAX },
+                flags: if big { u32::MAX } else { 0 },
+                encoder_index_count: if big { u32::MAX - 1 } else { 3 },
+                ..StateSample::default()
+            };
+            let want: [Option<Vec<u8>>; 20] = [
+                Some(s.sequence.to_le_bytes().to_vec()),
+                None,
+                Some(s.wall_time_ns.to_le_bytes().to_vec()),
+                Some(s.encoder_count.to_le_bytes().to_vec()),
+                Some(s.laser_counts.to_le_bytes().to_vec()),
+                None,
+                Some(s.flags.to_le_bytes().to_vec()),
+                None,
+                None,
+                None,
+                None,
+                None,
+                None,
+                None,
+                None,
+                None,
+                None,
+                None,
+                Some(s.overruns.to_le_bytes().to_vec()),
+                Some(s.encoder_index_count.to_le_bytes().to_vec()),
+            ];
+            for ((field, kind), want) in fields(&s, true).into_iter().zip(KINDS).zip(want) {
+                match (field, want) {
+                    (Field::Integer(v), Some(w)) => {
+                        assert_eq!(v.to_le_bytes()[..kind.bytes()].to_vec(), w, "{kind:?}");
+                        assert_eq!(kind.bytes(), w.len());
+                    }
+                    (Field::Float(_), None) => assert_eq!(kind, Kind::F64),
+                    (f, w) => panic!("{f:?} against {w:?}"),
+                }
+            }
+        }
+    }
 
     #[test]
     fn the_fields_are_the_row() {

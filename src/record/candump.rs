@@ -109,23 +109,18 @@ pub fn parse_line(line: &str) -> Result<Option<LogFrame>, String> {
         }
         None => (false, data),
     };
-    let max_id = if extended { 0x1FFF_FFFF } else { 0x7FF };
-    let n = data.len() / 2;
-    if id > max_id || data.len() % 2 != 0 || !crate::can::frame::valid_length(n, fd) {
-        let kind = if fd { "CAN FD" } else { "classic CAN" };
-        return Err(format!("frame `{frame}` is not a {kind} data frame"));
+    let kind = if fd { "CAN FD" } else { "classic CAN" };
+    if data.len() % 2 != 0 {
+        return Err(format!(
+            "frame `{frame}` is not a {kind} data frame (an odd number of hex digits)"
+        ));
     }
-    let mut f = RawFrame {
-        id,
-        extended,
-        fd,
-        len: n as u8,
-        ..RawFrame::default()
-    };
-    for (i, b) in f.data.iter_mut().enumerate().take(n) {
-        *b = u8::from_str_radix(&data[2 * i..2 * i + 2], 16)
-            .map_err(|_| format!("bad data `{data}`"))?;
-    }
+    let bytes = (0..data.len() / 2)
+        .map(|i| u8::from_str_radix(&data[2 * i..2 * i + 2], 16))
+        .collect::<Result<Vec<u8>, _>>()
+        .map_err(|_| format!("bad data `{data}`"))?;
+    let f = RawFrame::checked(id, extended, fd, &bytes)
+        .map_err(|e| format!("frame `{frame}` is not a {kind} data frame ({e})"))?;
     Ok(Some(LogFrame {
         time_us: secs * 1_000_000 + micros,
         frame: f,

@@ -35,9 +35,6 @@ pub struct McapRecording {
     events: u16,
     can_sequence: u32,
     events_sequence: u32,
-    /// The latest simulated time recorded, s: the log time of a statistics message, which
-    /// reaches the recorder after the loop has passed its second.
-    now_s: f64,
     rate_hz: f64,
     epoch_ns: u64,
     /// The whole second of simulated time whose chunk is open.
@@ -90,7 +87,6 @@ impl McapRecording {
             events,
             can_sequence: 0,
             events_sequence: 0,
-            now_s: 0.0,
             rate_hz,
             epoch_ns: epoch_us * 1000,
             second: 0,
@@ -106,7 +102,6 @@ impl McapRecording {
 
     /// Closes the open chunk at each whole second of simulated time.
     fn roll(&mut self, time_s: f64) -> mcap::McapResult<()> {
-        self.now_s = self.now_s.max(time_s);
         let second = time_s as u64;
         if second > self.second {
             self.second = second;
@@ -226,17 +221,18 @@ impl McapRecording {
         self.write(&header)
     }
 
-    /// A statistics message (what `rig-sim/<instance>/stats` published). Its log time is the
-    /// simulated time the recording had reached when it came, its publish time its own
-    /// second: in a fast lockstep run the loop may be seconds ahead of the statistics thread.
+    /// A statistics message (what `rig-sim/<instance>/stats` published), at its own simulated
+    /// time. It reaches the recorder after the loop has passed that second (in a fast lockstep
+    /// run perhaps seconds after), so it may sit in a later second's chunk.
     pub fn statistics(&mut self, m: &StatsMessage) -> mcap::McapResult<()> {
         self.json.clear();
         self.json.push_str(&stats_json(m).to_string());
+        let t = self.log_time(m.sim_time_s);
         let header = mcap::records::MessageHeader {
             channel_id: self.stats,
             sequence: m.sequence as u32,
-            log_time: self.log_time(self.now_s),
-            publish_time: self.log_time(m.sim_time_s),
+            log_time: t,
+            publish_time: t,
         };
         self.write(&header)
     }
@@ -364,6 +360,7 @@ fn stats_schema() -> String {
 /// One `/rig/can` message as [`CAN_SCHEMA`] has it (the fields replay needs).
 #[derive(serde::Deserialize)]
 struct CanMessage {
+    time_s: f64,
     direction: String,
     id: u32,
     extended: bool,
@@ -373,14 +370,20 @@ struct CanMessage {
 }
 
 /// The CAN frames of a recording.mcap, in the order written (`rig-sim replay`'s input): each
-/// `/rig/can` message as a candump log line would give it, its time the log time in µs. An
-/// error names the message (its index in the channel) and what is wrong.
-pub fn read_can_frames(bytes: &[u8]) -> Result<Vec<LogFrame>, String> {
+/// `/rig/can` message as a candump log line would give it, at can.log's time of it (the epoch
+/// the log time carries plus `time_s` in whole µs). A file cut short (a killed run) gives the
+/// frames before the cut and what the reader said there. An error names the message (its
+/// index in the channel) and what is wrong.
+pub fn read_can_frames(bytes: &[u8]) -> Result<(Vec<LogFrame>, Option<String>), String> {
     let mut frames = Vec::new();
     let stream =
-        mcap::MessageStream::new(bytes).map_err(|e| format!("not a readable MCAP file: {e}"))?;
+        mcap::MessageStream::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())
+            .map_err(|e| format!("not a readable MCAP file: {e}"))?;
     for (n, m) in stream.enumerate() {
-        let m = m.map_err(|e| format!("after {n} messages: {e}"))?;
+        let m = match m {
+            Ok(m) => m,
+            Err(e) => return Ok((frames, Some(format!("cut after {n} messages: {e}")))),
+        };
         if m.channel.topic != CAN_TOPIC {
             continue;
         }
@@ -405,12 +408,13 @@ pub fn read_can_frames(bytes: &[u8]) -> Result<Vec<LogFrame>, String> {
                 c.data.len()
             ));
         }
+        let sim_ns = (c.time_s * 1e9).round() as u64;
+        let epoch_us = m.log_time.saturating_sub(sim_ns) / 1000;
         frames.push(LogFrame {
-            // ns to µs, rounded: can.log's time of the same frame.
-            time_us: (m.log_time + 500) / 1000,
+            time_us: epoch_us + (c.time_s * 1e6).round() as u64,
             frame,
             direction: Some(direction),
         });
     }
-    Ok(frames)
+    Ok((frames, None))
 }

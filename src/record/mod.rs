@@ -102,6 +102,8 @@ pub struct RecordStats {
     pub cpu_ns: AtomicU64,
     pub events: AtomicU64,
     pub statistics: AtomicU64,
+    /// Statistics messages the full statistics queue refused.
+    pub statistics_lost: AtomicU64,
 }
 
 /// What a recording is of: the bus, the clock, the formats.
@@ -276,7 +278,7 @@ pub struct StatisticsInbox {
 impl StatisticsInbox {
     pub fn push(&self, m: &StatsMessage) {
         if self.queue.push(*m).is_err() {
-            self.stats.lost.fetch_add(1, Relaxed);
+            self.stats.statistics_lost.fetch_add(1, Relaxed);
         }
     }
 }
@@ -303,11 +305,8 @@ impl Writer {
         // After the records: a message arrives when the loop has passed its second.
         while let Some(m) = sq.pop() {
             st.statistics.fetch_add(1, Relaxed);
-            if let Some(mcap) = self.mcap.as_mut()
-                && let Err(e) = mcap.statistics(&m)
-                && st.write_errors.fetch_add(1, Relaxed) == 0
-            {
-                eprintln!("rig-sim: error: --record: cannot write: {e}");
+            if let Some(mcap) = self.mcap.as_mut() {
+                count_error(st, mcap.statistics(&m).map_err(io::Error::other));
             }
         }
     }
@@ -322,16 +321,16 @@ impl Writer {
                     frame,
                 } => {
                     st.frames.fetch_add(1, Relaxed);
-                    let mcap = match self.mcap.as_mut() {
+                    let binary = match self.mcap.as_mut() {
                         Some(m) => m.frame(time_s, direction, &frame).map_err(io::Error::other),
                         None => Ok(()),
                     };
-                    let mcap = mcap.and(match self.mf4.as_mut() {
+                    let binary = binary.and(match self.mf4.as_mut() {
                         Some(m) => m.frame(time_s, direction, &frame),
                         None => Ok(()),
                     });
                     let t_us = self.epoch_us + (time_s * 1e6).round() as u64;
-                    mcap.and(match self.can.as_mut() {
+                    binary.and(match self.can.as_mut() {
                         Some(can) => {
                             candump::write_line(
                                 &mut self.line,
@@ -358,15 +357,15 @@ impl Writer {
                     }
                     self.last_sequence = Some(s.sequence);
                     st.samples.fetch_add(1, Relaxed);
-                    let mcap = match self.mcap.as_mut() {
+                    let binary = match self.mcap.as_mut() {
                         Some(m) => m.sample(&s).map_err(io::Error::other),
                         None => Ok(()),
                     };
-                    let mcap = mcap.and(match self.mf4.as_mut() {
+                    let binary = binary.and(match self.mf4.as_mut() {
                         Some(m) => m.sample(&s),
                         None => Ok(()),
                     });
-                    mcap.and(match self.csv.as_mut() {
+                    binary.and(match self.csv.as_mut() {
                         Some(c) => {
                             csv::row(&mut self.line, &s, self.wall_time);
                             c.write_all(self.line.as_bytes())
@@ -375,11 +374,7 @@ impl Writer {
                     })
                 }
             };
-            if let Err(e) = result
-                && st.write_errors.fetch_add(1, Relaxed) == 0
-            {
-                eprintln!("rig-sim: error: --record: cannot write: {e}");
-            }
+            count_error(st, result);
         }
     }
 
@@ -392,12 +387,17 @@ impl Writer {
             .map_or(Ok(()), |m| m.finish().map_err(io::Error::other));
         let mf4 = self.mf4.as_mut().map_or(Ok(()), |m| m.finish());
         for r in [can, csv, mcap, mf4] {
-            if let Err(e) = r
-                && st.write_errors.fetch_add(1, Relaxed) == 0
-            {
-                eprintln!("rig-sim: error: --record: cannot write: {e}");
-            }
+            count_error(st, r);
         }
+    }
+}
+
+/// A write error counted (the first one printed).
+fn count_error(st: &RecordStats, r: io::Result<()>) {
+    if let Err(e) = r
+        && st.write_errors.fetch_add(1, Relaxed) == 0
+    {
+        eprintln!("rig-sim: error: --record: cannot write: {e}");
     }
 }
 

@@ -7,6 +7,8 @@ import json
 import struct
 
 from mcap.reader import NonSeekingReader, make_reader
+from mcap.records import Channel, Chunk, Message
+from mcap.stream_reader import StreamReader, breakup_chunk
 
 STATE, CAN, STATS, EVENTS = "/rig/state", "/rig/can", "/rig/stats", "/rig/events"
 PY_TYPES = {"integer": (int,), "number": (int, float), "boolean": (bool,), "string": (str,),
@@ -24,6 +26,25 @@ def read(path):
             messages.setdefault(channel.topic, []).append(
                 (message.log_time, json.loads(message.data), message.sequence))
     return summary, messages, schemas
+
+
+def chunks(path):
+    """[[(topic, log_time)] of each chunk's messages], chunk by chunk as the file holds them."""
+    topics, out = {}, []
+    with open(path, "rb") as f:
+        for record in StreamReader(f, emit_chunks=True).records:
+            if isinstance(record, Channel):
+                topics[record.id] = record.topic
+            if not isinstance(record, Chunk):
+                continue
+            messages = []
+            for r in breakup_chunk(record, validate_crc=True):
+                if isinstance(r, Channel):
+                    topics[r.id] = r.topic
+                elif isinstance(r, Message):
+                    messages.append((topics[r.channel_id], r.log_time))
+            out.append(messages)
+    return out
 
 
 def read_partial(path):

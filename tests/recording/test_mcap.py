@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from mcap_oracle import (CAN, EVENTS, STATE, STATS, check_nested, check_row, check_schema,
-                         check_state, read, read_partial, samples_csv)
+                         check_state, chunks, read, read_partial, samples_csv)
 from rigdaemon import binary
 
 SCENARIO = """
@@ -50,13 +50,19 @@ def test_mcap_holds_the_run_as_samples_csv_does(tmp_path):
         check_schema(schemas[STATE], m[1])
     check_state(messages[STATE], samples_csv(rec / "samples.csv"), schemas[STATE])
     # Chunked and indexed (a chunk index per chunk, the message indexes of each), zstd as
-    # written; a chunk closes at every whole second of simulated time, so none spans one.
-    chunks = summary.chunk_indexes
-    assert len(chunks) >= 4
-    assert all(ci.compression == "zstd" and ci.message_index_offsets for ci in chunks)
-    assert all(ci.message_start_time // 10**9 == ci.message_end_time // 10**9 for ci in chunks), \
-        [(ci.message_start_time, ci.message_end_time) for ci in chunks]
-    assert {ci.message_start_time // 10**9 for ci in chunks} == {0, 1, 2, 3, 4}  # 4.0 s: the last
+    # written; a chunk closes at every whole second of simulated time, so none spans one: every
+    # chunk's state and CAN messages lie in one second (a statistics message, at its own time,
+    # may come in a later second's chunk).
+    chunk_indexes = summary.chunk_indexes
+    assert len(chunk_indexes) >= 4
+    assert all(ci.compression == "zstd" and ci.message_index_offsets for ci in chunk_indexes)
+    seconds = []
+    for messages_in_chunk in chunks(rec / "recording.mcap"):
+        own = {t // 10**9 for topic, t in messages_in_chunk if topic in (STATE, CAN)}
+        assert len(own) <= 1, own
+        seconds += own
+    assert sorted(set(seconds)) == [0, 1, 2, 3, 4]  # 4.0 s: the last sample
+    assert seconds == sorted(seconds)
     assert report["record"]["formats"] == ["csv", "mcap"] and report["record"]["cpu_s"] > 0
     assert "recorder: csv, mcap" in stderr
     assert schemas[EVENTS]["title"] == "foxglove.Log"
@@ -80,15 +86,21 @@ def test_mcap_logs_the_scenario_and_the_statistics(tmp_path):
         (0, "speed setpoint 3.2 m/s"), (2 * 10**9, "kick: y 0.001 m, psi 0 rad")]
     stats = messages[STATS]
     assert counts[STATS] == report["record"]["statistics"] >= 1
+    assert report["record"]["statistics_lost"] == 0
     assert [m["sequence"] for _, m, _ in stats] == list(range(1, len(stats) + 1))
     last_ticks = 0
     for log_time, m, sequence in stats:
         check_nested(schemas[STATS], m)
         assert sequence == m["sequence"] and m["rate_hz"] == 10_000
-        assert m["ticks"] > last_ticks and m["sim_time_s"] == m["ticks"] / 10_000, m
+        # An interval ends on a whole second of ticks (lockstep has no catch-up steps), and the
+        # message is logged at its own simulated time.
+        assert m["ticks"] > last_ticks and m["ticks"] % 10_000 == 0, m["ticks"]
+        assert m["sim_time_s"] == m["ticks"] / 10_000 and log_time == m["ticks"] * 100_000, m
         assert m["since_start"]["period"]["count"] <= m["ticks"]
         last_ticks = m["ticks"]
-    assert last_ticks <= report["ticks"] == 40_000, report["ticks"]
+    # The last message is the run's end: its four seconds, every tick in the histograms.
+    assert last_ticks == report["ticks"] == 40_000, (last_ticks, report["ticks"])
+    assert stats[-1][1]["since_start"]["compute"]["count"] == 40_000
     assert f"{report['record']['events']} events, {report['record']['statistics']} statistics" in stderr
 
 

@@ -93,6 +93,18 @@ def test_a_run_killed_mid_way_opens_to_its_last_write(tmp_path):
     rows = samples_csv(rec / "samples.csv")
     n = check_state(mdf, rows, exact_count=False)
     assert n >= 10_000
+    # The unfinalised flags alone carry a reader: the same file with its DT length and cycle
+    # counters zeroed (as a writer that never updates them leaves it) gives the same samples.
+    raw = bytearray(raw)
+    dt = raw.index(b"##DT")
+    raw[dt + 8:dt + 16] = (24).to_bytes(8, "little")
+    at = 0
+    while (at := raw.find(b"##CG", at + 1)) > 0:
+        raw[at + 80:at + 88] = bytes(8)
+    zeroed = tmp_path / "zeroed.mf4"
+    zeroed.write_bytes(raw)
+    again = MDF(zeroed).get("sequence").samples
+    assert (again == seq).all(), (len(again), len(seq))
     print(f"killed: {len(seq)} samples read back from the unfinalised file")
 
 

@@ -26,11 +26,11 @@ pub mod blocks;
 use super::candump::Direction;
 use crate::can::RawFrame;
 use crate::ipc::StateSample;
-use crate::ipc::csv::{COLUMNS, DESCRIPTIONS, Field, UNITS, fields};
+use crate::ipc::csv::{COLUMNS, DESCRIPTIONS, Field, KINDS, Kind, UNITS, fields};
 use blocks::data::{self, Channel};
 use blocks::{HEADER_LEN, ID_LEN, Image, xml_escape};
 use std::fs::File;
-use std::io::{self, Write};
+use std::io;
 use std::os::unix::fs::FileExt;
 
 pub const MF4_FILE: &str = "recording.mf4";
@@ -44,28 +44,19 @@ const CAN_DATA_BYTES: usize = 64;
 const CAN_RECORD_BYTES: usize = 8 + 1 + 4 + 1 + 1 + 1 + CAN_DATA_BYTES;
 /// Written to the file when this much is waiting (and at every whole simulated second).
 const WRITE_BYTES: usize = 1 << 20;
-/// The state columns' MDF data types and sizes, bytes, in [`COLUMNS`] order (the integers as
-/// StateSample holds them; `fields` gives them as i64, whose low bytes are these).
-const STATE_TYPES: [(u8, u32); 20] = {
-    const U64: (u8, u32) = (data::UNSIGNED, 8);
-    const U32: (u8, u32) = (data::UNSIGNED, 4);
-    const I32: (u8, u32) = (data::SIGNED, 4);
-    const F64: (u8, u32) = (data::REAL, 8);
-    [
-        U64, F64, U64, U32, I32, F64, U32, F64, F64, F64, F64, F64, F64, F64, F64, F64, F64, F64,
-        U64, U32,
-    ]
-};
+/// A column's MDF data type and size, bytes.
+fn state_type(k: Kind) -> (u8, u32) {
+    match k {
+        Kind::U64 => (data::UNSIGNED, 8),
+        Kind::U32 => (data::UNSIGNED, 4),
+        Kind::I32 => (data::SIGNED, 4),
+        Kind::F64 => (data::REAL, 8),
+    }
+}
 const STATE_MASTER: usize = 1; // sim_time_s
 
-const fn state_record_bytes() -> usize {
-    let mut n = 0;
-    let mut i = 0;
-    while i < STATE_TYPES.len() {
-        n += STATE_TYPES[i].1 as usize;
-        i += 1;
-    }
-    n
+fn state_record_bytes() -> usize {
+    KINDS.iter().map(|k| k.bytes()).sum()
 }
 
 pub struct Mf4Recording {
@@ -92,13 +83,13 @@ pub struct Mf4Recording {
 impl Mf4Recording {
     /// Writes the file's blocks: the CAN channel group only with `interface` (CAN on).
     pub fn create(
-        mut file: File,
+        file: File,
         interface: Option<&str>,
         epoch_us: u64,
         wall_time: bool,
     ) -> io::Result<Self> {
         let (image, layout) = layout(interface, epoch_us * 1000);
-        file.write_all(&image.bytes)?;
+        file.write_all_at(&image.bytes, 0)?;
         Ok(Self {
             file,
             buf: Vec::with_capacity(WRITE_BYTES + 4096),
@@ -149,7 +140,9 @@ impl Mf4Recording {
         Ok(())
     }
 
-    /// Appends the waiting records, then sets the DT length and the cycle counters to them.
+    /// Appends the waiting records after those written, then sets the DT length and the cycle
+    /// counters to them. A failed write drops what was waiting (the caller counts the error):
+    /// the next write goes where this one should have, so the file stays whole records.
     fn write_waiting(&mut self) -> io::Result<()> {
         if self.finished {
             return Err(io::Error::other("the recording is finished"));
@@ -157,12 +150,15 @@ impl Mf4Recording {
         if self.buf.is_empty() {
             return Ok(());
         }
-        self.file.write_all(&self.buf)?;
-        self.dt_bytes += self.buf.len() as u64;
-        self.state_cycles += self.state_waiting;
-        self.can_cycles += self.can_waiting;
+        let at = self.dt_at + HEADER_LEN + self.dt_bytes;
+        let written = self.file.write_all_at(&self.buf, at);
+        let (bytes, state, can) = (self.buf.len() as u64, self.state_waiting, self.can_waiting);
         self.buf.clear();
         (self.state_waiting, self.can_waiting) = (0, 0);
+        written?;
+        self.dt_bytes += bytes;
+        self.state_cycles += state;
+        self.can_cycles += can;
         let dt_len = HEADER_LEN + self.dt_bytes;
         self.file
             .write_all_at(&dt_len.to_le_bytes(), self.dt_at + 8)?;
@@ -185,7 +181,7 @@ impl Mf4Recording {
         self.file
             .write_all_at(&blocks::identification(PROGRAM, 0), 0)?;
         self.finished = true;
-        self.file.flush()
+        Ok(())
     }
 }
 
@@ -193,12 +189,12 @@ const PROGRAM: &str = "rig-sim";
 
 fn encode_state(out: &mut Vec<u8>, s: &StateSample, wall_time: bool) {
     out.push(STATE_RECORD);
-    for (value, (_, bytes)) in fields(s, wall_time).into_iter().zip(STATE_TYPES) {
+    for (value, kind) in fields(s, wall_time).into_iter().zip(KINDS) {
         let le = match value {
             Field::Integer(v) => v.to_le_bytes(),
             Field::Float(v) => v.to_le_bytes(),
         };
-        out.extend_from_slice(&le[..bytes as usize]);
+        out.extend_from_slice(&le[..kind.bytes()]);
     }
 }
 
@@ -297,7 +293,7 @@ fn add_channels(img: &mut Image, specs: &[ChannelSpec]) -> u64 {
 fn state_channels() -> Vec<ChannelSpec<'static>> {
     let mut offset = 0;
     let mut specs = Vec::with_capacity(COLUMNS.len());
-    for (i, (data_type, bytes)) in STATE_TYPES.into_iter().enumerate() {
+    for (i, (data_type, bytes)) in KINDS.map(state_type).into_iter().enumerate() {
         let cn = if i == STATE_MASTER {
             time_master(offset, 0)
         } else {
@@ -393,7 +389,7 @@ fn layout(interface: Option<&str>, start_time_ns: u64) -> (Image, Layout) {
     let mut img = Image::new();
     let hd = img.add(b"##HD", &[0; 6], &data::header(start_time_ns));
     let hd_comment = img.metadata(&format!(
-        "<HDcomment><TX>{}</TX></HDcomment>",
+        "<HDcomment xmlns=\"http://www.asam.net/mdf/v4\"><TX>{}</TX></HDcomment>",
         xml_escape(&match interface {
             Some(i) => format!("rig-sim recording: state samples and the CAN frames on {i}"),
             None => "rig-sim recording: state samples (CAN off)".to_string(),
@@ -401,7 +397,7 @@ fn layout(interface: Option<&str>, start_time_ns: u64) -> (Image, Layout) {
     ));
     img.link(hd, 5, hd_comment);
     let fh_comment = img.metadata(&format!(
-        "<FHcomment><TX>written by rig-sim run --record</TX><tool_id>rig-sim</tool_id>\
+        "<FHcomment xmlns=\"http://www.asam.net/mdf/v4\"><TX>written by rig-sim run --record</TX><tool_id>rig-sim</tool_id>\
          <tool_vendor>rig-sim</tool_vendor><tool_version>{}</tool_version></FHcomment>",
         env!("CARGO_PKG_VERSION")
     ));
@@ -502,6 +498,27 @@ mod tests {
         assert_eq!(read(4), (-5i32).to_le_bytes());
     }
 
+    /// The value of the channel named `name` in a record (after its ID), read where its CN
+    /// block says: byte offset, bit offset, bit count.
+    fn read_channel(specs: &[ChannelSpec], name: &str, record: &[u8]) -> u64 {
+        let spec = specs
+            .iter()
+            .flat_map(|s| std::iter::once(s).chain(s.components.iter()))
+            .find(|s| s.name == name)
+            .unwrap_or_else(|| panic!("no channel {name}"));
+        let c = spec.cn;
+        let at = c.byte_offset as usize;
+        let mut word = [0u8; 8];
+        let n = (record.len() - at).min(8);
+        word[..n].copy_from_slice(&record[at..at + n]);
+        let v = u64::from_le_bytes(word) >> c.bit_offset;
+        if c.bit_count >= 64 {
+            v
+        } else {
+            v & ((1 << c.bit_count) - 1)
+        }
+    }
+
     #[test]
     fn a_frame_record_has_its_fields_where_the_channels_say() {
         let mut f = RawFrame {
@@ -515,13 +532,53 @@ mod tests {
         let mut out = Vec::new();
         encode_frame(&mut out, 1.5, Direction::Sent, &f);
         assert_eq!(out.len(), 1 + CAN_RECORD_BYTES);
+        assert_eq!(out[0], CAN_RECORD);
         let r = &out[1..];
-        assert_eq!(f64::from_le_bytes(r[0..8].try_into().unwrap()), 1.5);
-        let id = u32::from_le_bytes(r[9..13].try_into().unwrap());
-        assert_eq!((id & 0x1fff_ffff, id >> 31), (0x18ff_0102, 1));
-        assert_eq!((r[13], r[14], r[15]), (9, 12, 0b11));
-        assert_eq!(&r[16..28], &f.data[..12]);
-        assert!(r[28..].iter().all(|&b| b == 0));
+        let specs = can_channels();
+        let get = |name| read_channel(&specs, name, r);
+        assert_eq!(f64::from_bits(get("Timestamp")), 1.5);
+        assert_eq!(get("CAN_DataFrame.BusChannel"), 1);
+        assert_eq!(get("CAN_DataFrame.ID"), 0x18ff_0102);
+        assert_eq!(get("CAN_DataFrame.IDE"), 1);
+        assert_eq!(get("CAN_DataFrame.DLC"), 9);
+        assert_eq!(get("CAN_DataFrame.DataLength"), 12);
+        assert_eq!(get("CAN_DataFrame.Dir"), 1);
+        assert_eq!(get("CAN_DataFrame.EDL"), 1);
+        assert_eq!((get("CAN_DataFrame.BRS"), get("CAN_DataFrame.ESI")), (0, 0));
+        let bytes = specs[1]
+            .components
+            .iter()
+            .find(|s| s.name == "CAN_DataFrame.DataBytes")
+            .unwrap()
+            .cn;
+        let at = bytes.byte_offset as usize;
+        assert_eq!(bytes.bit_count as usize, CAN_DATA_BYTES * 8);
+        assert_eq!(&r[at..at + 12], &f.data[..12]);
+        assert!(r[at + 12..at + CAN_DATA_BYTES].iter().all(|&b| b == 0));
+        // The byte array spans the record after the timestamp, to its end.
+        assert_eq!(
+            specs[1].cn.byte_offset as usize + specs[1].cn.bit_count as usize / 8,
+            r.len()
+        );
+        // A received classic frame with a standard ID.
+        let mut out = Vec::new();
+        encode_frame(
+            &mut out,
+            0.25,
+            Direction::Received,
+            &RawFrame::classic(0x200, &[7; 8]),
+        );
+        let r = &out[1..];
+        let get = |name| read_channel(&specs, name, r);
+        assert_eq!(
+            (get("CAN_DataFrame.ID"), get("CAN_DataFrame.IDE")),
+            (0x200, 0)
+        );
+        assert_eq!((get("CAN_DataFrame.Dir"), get("CAN_DataFrame.EDL")), (0, 0));
+        assert_eq!(
+            (get("CAN_DataFrame.DLC"), get("CAN_DataFrame.DataLength")),
+            (8, 8)
+        );
     }
 
     #[test]
