@@ -2,15 +2,15 @@
 # The one test command (README): installs what the tests need, builds once, runs every suite.
 #   tests/run.sh            everything
 # Needs: cargo, python3, a C compiler (cc); numpy, cantools, python-can, hdrhistogram, fmpy,
-# mcap (with zstandard), asammdf and the client kit (pip), can-utils, rt-tests, systemd (apt) are installed when missing.
+# mcap (with zstandard), asammdf, autosar-e2e and the client kit (pip), can-utils, rt-tests, systemd (apt) are installed when missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 step() { printf '\n== %s\n' "$*"; }
 
 step "python packages for the independent cross-checks"
-if ! python3 -c 'import numpy, scipy, cantools, can, hdrh, fmpy, mcap, zstandard, asammdf' 2>/dev/null; then
-    python3 -m pip install --quiet --disable-pip-version-check numpy scipy cantools python-can hdrhistogram fmpy mcap zstandard asammdf
+if ! python3 -c 'import numpy, scipy, cantools, can, hdrh, fmpy, mcap, zstandard, asammdf, e2e' 2>/dev/null; then
+    python3 -m pip install --quiet --disable-pip-version-check numpy scipy cantools python-can hdrhistogram fmpy mcap zstandard asammdf autosar-e2e
 fi
 python3 -c 'import numpy, scipy, cantools; print("numpy", numpy.__version__, "scipy", scipy.__version__, "cantools", cantools.__version__)'
 

@@ -3,6 +3,7 @@
 
 pub mod bits;
 pub mod dbc;
+pub mod e2e;
 pub mod frame;
 pub mod frames;
 pub mod io;
