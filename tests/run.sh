@@ -54,10 +54,15 @@ step "monitor: headless Chromium against rig-sim monitor (tests/browser)"
 python3 -m pytest -q tests/browser
 
 step "SocketCAN suite (real vcan: natively where the kernel has it, else in rt/vcan-vm)"
+# The suite's outputs (the runs' recordings among them) are kept in $vcan_out; their MCAP and
+# MDF4 files are then read on the host, where the Python readers run at full speed.
+vcan_out=$(mktemp -d)
 if [ "$(id -u)" = 0 ] && modprobe vcan 2>/dev/null; then
     rt/vcan-up.sh vcan0
-    tests/socketcan/run.sh
+    RIG_SIM_VM_OUT=$vcan_out tests/socketcan/run.sh
 else
     echo "this kernel has no vcan: running the suite in the VM (rt/vcan-vm)"
-    rt/vcan-vm --timeout 1500 -- tests/socketcan/run.sh
+    rt/vcan-vm --keep-out "$vcan_out" --timeout 1500 -- tests/socketcan/run.sh
 fi
+step "SocketCAN suite's recordings: MCAP and MDF4 read by the mcap library and asammdf (tests/socketcan/recordings_check.sh)"
+tests/socketcan/recordings_check.sh "$vcan_out"

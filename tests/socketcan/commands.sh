@@ -52,10 +52,8 @@ until_status vcan-cmd "wheelset y 0.000000 m"
 # Every step seen: end the run (its report and recording are written on SIGTERM).
 kill -TERM "$daemon"
 wait "$daemon" || fail "the daemon exited with $? ($(tail -5 "$out/daemon.err"))"
-# The same run as MCAP (sent and received frames): equal to can.log and samples.csv.
-python3 tests/socketcan/mcap_check.py "$out/rec" "$out/report.json" || fail "mcap_check.py: recording.mcap does not match"
-# And as MDF4, read by asammdf; its bus logging decoded by asammdf with the DBC against cantools.
-python3 tests/socketcan/mf4_check.py "$out/rec" "$out/report.json" config/rig.dbc || fail "mf4_check.py: recording.mf4 does not match"
+# The same run as MCAP and MDF4 (sent and received frames): checked after the VM, on the host
+# (tests/socketcan/recordings_check.sh).
 kill -TERM "$probe"
 wait "$probe" || fail "rig-probe ipc exited with $?"
 wait "$probe_can" || fail "rig-probe can exited with $? ($(cat "$out/probe-can.err"))"

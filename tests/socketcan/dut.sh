@@ -41,7 +41,7 @@ dump_start "$out/candump.log"
 # in the emulated VM.
 "$bin/rig-sim" run --config "$cfg" --can vcan0 --clock virtual --time-scale 0.25 \
     --duration 600 --speed 2 --kick-y 0.002 --instance vcan-dut \
-    --report-json "$out/report.json" --record "$out/rec" --record-format csv,mcap,mf4 2> "$out/daemon.err" &
+    --report-json "$out/report.json" --record "$out/rec" 2> "$out/daemon.err" &
 daemon=$!; pids+=("$daemon")
 for _ in $(seq 300); do grep -q "publishing on iceoryx2" "$out/daemon.err" && break; sleep 0.1; done
 grep -q "publishing on iceoryx2" "$out/daemon.err" || fail "the daemon did not start: $(cat "$out/daemon.err")"
@@ -81,8 +81,4 @@ wait "$probe_can" || fail "rig-probe can exited with $? ($(cat "$out/probe-can.e
 dump_stop "$out/candump.log"
 
 python3 tests/socketcan/dut_check.py "$out" || fail "dut_check.py (see above)"
-# The same run's MCAP and MDF4 recordings (extended IDs, CAN FD, multiplexed pages, the ctl
-# fault in the log), the MDF4 bus logging decoded by asammdf with the firmware's DBC.
-python3 tests/socketcan/mcap_check.py "$out/rec" "$out/report.json" || fail "mcap_check.py: the DUT run's recording.mcap does not match"
-python3 tests/socketcan/mf4_check.py "$out/rec" "$out/report.json" tests/data/firmware.dbc || fail "mf4_check.py: the DUT run's recording.mf4 does not match"
 echo "socketcan: DUT DBC on the bus passed"

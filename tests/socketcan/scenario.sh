@@ -23,10 +23,8 @@ play 0 fast --record-format csv,mcap,mf4
 dump_start "$out/bus.log"
 play 1 paced
 dump_stop "$out/bus.log"
-# The fast run's MCAP file against its can.log, and its sent frames against what candump saw
-# of the paced run (the same frames: the two can.logs are compared byte for byte below).
-python3 tests/socketcan/mcap_check.py "$out/fast" "$out/fast.json" "$out/bus.log" || fail "mcap_check.py: the fast run's recording.mcap does not match"
-python3 tests/socketcan/mf4_check.py "$out/fast" "$out/fast.json" config/rig.dbc || fail "mf4_check.py: the fast run's recording.mf4 does not match"
+# The fast run's MCAP and MDF4 files are checked after the VM, on the host
+# (tests/socketcan/recordings_check.sh: Python readers are slow under emulation).
 # replay reads the MCAP file's frames as it reads can.log: the same schedule, line for line.
 "$bin/rig-sim" replay "$out/fast/recording.mcap" --frames all --to "$out/from-mcap.log" 2> "$out/replay-mcap.err" || fail "replay of recording.mcap exited with $? ($(cat "$out/replay-mcap.err"))"
 "$bin/rig-sim" replay "$out/fast/can.log" --frames all --to "$out/from-can-log.log" 2> "$out/replay-log.err" || fail "replay of can.log exited with $? ($(cat "$out/replay-log.err"))"
