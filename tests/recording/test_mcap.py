@@ -2,7 +2,6 @@
 the same run's samples.csv and report: counts, values to the bit, schemas, log times, chunks
 and indexes; and a run killed with SIGKILL mid-way, read as far as it goes."""
 
-import json
 import os
 import signal
 import subprocess
@@ -11,32 +10,11 @@ from pathlib import Path
 
 from mcap_oracle import (CAN, EVENTS, STATE, STATS, check_nested, check_row, check_schema,
                          check_state, chunks, read, read_partial, samples_csv)
+import recording_run
 from rigdaemon import binary
 
-SCENARIO = """
-[scenario]
-name = "mcap"
-duration-s = 4.0
-[[event]]
-at-s = 0.0
-speed-m-s = 3.2
-[[event]]
-at-s = 2.0
-kick = { y-m = 0.001, psi-rad = 0.0 }
-"""
-
-
 def run(tmp_path, *extra):
-    scenario = tmp_path / "s.toml"
-    scenario.write_text(SCENARIO)
-    rec = tmp_path / "rec"
-    proc = subprocess.run(
-        [binary("rig-sim"), "run", "--no-can", "--clock", "virtual", "--time-scale", "0",
-         "--instance", f"mcap-{os.getpid()}-{tmp_path.name[-12:]}", "--scenario", str(scenario),
-         "--record", str(rec), "--report-json", str(tmp_path / "report.json"), *extra],
-        capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    return rec, json.loads((tmp_path / "report.json").read_text()), proc.stderr
+    return recording_run.run(tmp_path, "mcap", *extra)
 
 
 def test_mcap_holds_the_run_as_samples_csv_does(tmp_path):

@@ -3,7 +3,6 @@ samples.csv and report: every channel to the bit with its unit and description, 
 master, the file finalised; a run killed with SIGKILL mid-way opens too, to its last write.
 The CAN bus logging is checked on a real bus in the SocketCAN suite (tests/socketcan/mf4_check.py)."""
 
-import json
 import os
 import signal
 import subprocess
@@ -11,32 +10,11 @@ import time
 
 from mcap_oracle import samples_csv
 from mf4_oracle import MDF, STATE_GROUP, check_state, groups
+import recording_run
 from rigdaemon import binary
 
-SCENARIO = """
-[scenario]
-name = "mf4"
-duration-s = 4.0
-[[event]]
-at-s = 0.0
-speed-m-s = 3.2
-[[event]]
-at-s = 2.0
-kick = { y-m = 0.001, psi-rad = 0.0 }
-"""
-
-
 def run(tmp_path, *extra):
-    scenario = tmp_path / "s.toml"
-    scenario.write_text(SCENARIO)
-    rec = tmp_path / "rec"
-    proc = subprocess.run(
-        [binary("rig-sim"), "run", "--no-can", "--clock", "virtual", "--time-scale", "0",
-         "--instance", f"mf4-{os.getpid()}-{tmp_path.name[-12:]}", "--scenario", str(scenario),
-         "--record", str(rec), "--report-json", str(tmp_path / "report.json"), *extra],
-        capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    return rec, json.loads((tmp_path / "report.json").read_text()), proc.stderr
+    return recording_run.run(tmp_path, "mf4", *extra)
 
 
 def test_mf4_holds_the_run_as_samples_csv_does(tmp_path):
