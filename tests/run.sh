@@ -6,7 +6,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-step() { printf '\n== %s\n' "$*"; }
+t0=$(date +%s)
+step() { printf '\n== [%4d s] %s\n' "$(( $(date +%s) - t0 ))" "$*"; }
 
 step "python packages for the independent cross-checks"
 if ! python3 -c 'import numpy, scipy, cantools, can, hdrh, fmpy, mcap, zstandard, asammdf, e2e' 2>/dev/null; then
@@ -38,6 +39,22 @@ step "build (release, once; every suite reuses these binaries, librigsim and the
 cargo test --release --no-run --locked
 cargo build --release --locked -p librigsim -p rig-sim-fmu
 
+# Where the kernel has no vcan, the SocketCAN suite runs in rt/vcan-vm, and beside the host
+# suites below: the guest mostly waits on its paced daemons, the host suites on theirs, so the
+# two overlap instead of queueing (no suite builds anything from here on; the guest runs
+# these binaries). Its output is printed whole when it ends.
+vcan_out=$(mktemp -d)
+vm_pid=""
+native_vcan=false
+if [ "$(id -u)" = 0 ] && modprobe vcan 2>/dev/null; then
+    native_vcan=true
+else
+    step "SocketCAN suite started in rt/vcan-vm (this kernel has no vcan), beside the host suites"
+    rt/vcan-vm --keep-out "$vcan_out" --timeout 2100 -- tests/socketcan/run.sh > "$vcan_out.log" 2>&1 &
+    vm_pid=$!
+    trap '[ -n "$vm_pid" ] && kill "$vm_pid" 2>/dev/null || true' EXIT
+fi
+
 step "cargo test"
 cargo test --release --locked
 
@@ -56,13 +73,16 @@ python3 -m pytest -q tests/browser
 step "SocketCAN suite (real vcan: natively where the kernel has it, else in rt/vcan-vm)"
 # The suite's outputs (the runs' recordings among them) are kept in $vcan_out; their MCAP and
 # MDF4 files are then read on the host, where the Python readers run at full speed.
-vcan_out=$(mktemp -d)
-if [ "$(id -u)" = 0 ] && modprobe vcan 2>/dev/null; then
+if $native_vcan; then
     rt/vcan-up.sh vcan0
     RIG_SIM_VM_OUT=$vcan_out tests/socketcan/run.sh
 else
-    echo "this kernel has no vcan: running the suite in the VM (rt/vcan-vm)"
-    rt/vcan-vm --keep-out "$vcan_out" --timeout 1500 -- tests/socketcan/run.sh
+    vm_status=0
+    wait "$vm_pid" || vm_status=$?
+    vm_pid=""
+    cat "$vcan_out.log"
+    [ "$vm_status" = 0 ] || { echo "run.sh: the SocketCAN suite in rt/vcan-vm failed (exit $vm_status)" >&2; exit "$vm_status"; }
 fi
 step "SocketCAN suite's recordings: MCAP and MDF4 read by the mcap library and asammdf (tests/socketcan/recordings_check.sh)"
 tests/socketcan/recordings_check.sh "$vcan_out"
+step "all suites passed"
