@@ -94,6 +94,25 @@ pub struct Snapshot {
     pub hold_until: Option<u64>,
     /// Frames the CAN thread has received and queued for the loop (0 without CAN).
     pub can_received: u64,
+    /// The first supervised received messages (the device's timing; None: no more).
+    pub rx: [Option<RxBrief>; MAX_RX_BRIEF],
+}
+
+/// Supervised received messages a snapshot lists, at most.
+pub const MAX_RX_BRIEF: usize = 8;
+
+/// One supervised received message now (`rig-sim ctl status`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RxBrief {
+    pub name: crate::can::name::Name,
+    /// Valid frames' intervals so far, and their largest, ns.
+    pub intervals: u64,
+    pub max_interval_ns: u64,
+    pub misses: u64,
+    pub timeouts: u64,
+    pub timed_out: bool,
+    /// Frames by E2E status (ok, repeated, wrong sequence, error; all 0 without E2E).
+    pub e2e: [u64; 4],
 }
 
 #[derive(Clone, Copy, Debug)]

@@ -79,6 +79,7 @@ fn the_default_mapping_sends_todays_frames_bit_for_bit() {
             rejected: info.rejected,
             dropped_total: dropped,
             flange_y_over_q: 0.0,
+            rx_timed_out: 0,
         };
         let mut expected = Vec::new();
         for (slot, d) in dividers.iter().enumerate() {
@@ -217,6 +218,7 @@ fn firmware_frames_decode_in_cantools_to_their_samples() {
             rejected: 0,
             dropped_total: 0,
             flange_y_over_q: 0.0,
+            rx_timed_out: 0,
         };
         for m in plan.tx.iter_mut() {
             if m.due(tick)
@@ -483,6 +485,7 @@ VAL_ 16 mode 1 "Passive" 2 "Driven" ;
             rejected: 0,
             dropped_total: 0,
             flange_y_over_q: 0.0,
+            rx_timed_out: 0,
         };
         let m = &mut plan.tx[0];
         if m.due(tick)

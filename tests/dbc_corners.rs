@@ -412,6 +412,7 @@ fn sixty_four_bit_integers_arrive_whole() {
         rejected: 0,
         dropped_total: 0,
         flange_y_over_q: 0.0,
+        rx_timed_out: 0,
     };
     let truth = plan
         .tx

@@ -131,6 +131,8 @@ mod daemon_loop {
         plan: CanPlan,
         /// The firmware DBC: also bad frames of every kind.
         dut: bool,
+        /// tests/data/e2e.dbc: E2E-protected commands, repeated and corrupted ones too.
+        e2e: bool,
         ctl: &'a CtlLink,
         requests: [Request; 5],
         /// Replies to the feeder's requests, and to the stepper's steps (held lockstep).
@@ -219,6 +221,13 @@ mod daemon_loop {
                 if self.dut {
                     self.bad_and_other_frames(&frames[0], ticks);
                 }
+                if self.e2e {
+                    // The same frame again (REPEATED) and one bit off (ERROR).
+                    let mut corrupt = frames[0];
+                    corrupt.data[3] ^= 0x10;
+                    assert!(self.can.inject_received(frames[0]));
+                    assert!(self.can.inject_received(corrupt));
+                }
                 let kick = Command::Kick {
                     y_m: 1e-4,
                     psi_rad: 0.0,
@@ -272,6 +281,11 @@ mod daemon_loop {
         rt_alloc::set_up(1 << 20).unwrap();
         watched_run(&CanLink::unconnected(1024), None, false, "queue", false);
         watched_run(&CanLink::unconnected(1024), None, false, "dut", true);
+        // AUTOSAR E2E sent and checked, a supervised command timing out (a stop ramp) and
+        // recovering every 100 ticks, a reaction's stimuli (the clamp, from ctl) and answers.
+        watched_run(&CanLink::unconnected(1024), None, false, "e2e", false);
+        // The same with on-timeout = "safe": the clamp and a driven rotor at each timeout.
+        watched_run(&CanLink::unconnected(1024), None, false, "e2e-safe", false);
         let (ours, peer) = std::os::unix::net::UnixDatagram::pair().unwrap();
         peer.set_nonblocking(true).unwrap();
         let written = watched_run(
@@ -336,6 +350,29 @@ mod daemon_loop {
                 scenario_text = scenario_text.replace(ours, theirs);
             }
         }
+        let e2e = tag.starts_with("e2e");
+        if e2e {
+            let data = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/");
+            config.can.dbc = Some(format!("{data}e2e.dbc").into());
+            let mut map = std::path::PathBuf::from(format!("{data}e2e-map.toml"));
+            if tag == "e2e-safe" {
+                let text = std::fs::read_to_string(&map).unwrap().replace(
+                    "on-timeout = \"stop\"",
+                    "on-timeout = \"safe\"\nsafe-clamp = true\nsafe-rotor = 50.0",
+                );
+                map = std::env::temp_dir()
+                    .join(format!("rig-sim-noalloc-{}-safe.toml", std::process::id()));
+                std::fs::write(&map, text).unwrap();
+            }
+            config.can.map = Some(rig_sim::config::MapSource::File(map));
+            for (ours, theirs) in [
+                ("\"LASER\"", "\"E2E_STATE\""),
+                ("\"ENCODER\"", "\"E2E_ROLLER\""),
+                ("\"GIMBAL\"", "\"E2E_GIMBAL\""),
+            ] {
+                scenario_text = scenario_text.replace(ours, theirs);
+            }
+        }
         let compiled = rig_sim::can::plan::load::load(&config).unwrap();
         assert!(compiled.errors.is_empty(), "{:?}", compiled.errors);
         let can_plan = compiled.plan;
@@ -388,6 +425,14 @@ mod daemon_loop {
                 parse("fault rotor noise 0.5 for 0.1"),
                 parse("set speed 2.5"),
                 parse("run"),
+                parse("excite off"),
+            ]
+        } else if e2e {
+            [
+                parse("set gimbal locked"),
+                parse("fault rotor noise 0.5 for 0.1"),
+                parse("set gimbal free"),
+                parse("excite 0.3 5 seed 4"),
                 parse("excite off"),
             ]
         } else {
@@ -462,6 +507,7 @@ mod daemon_loop {
             counter: 0,
             plan: can_plan,
             dut,
+            e2e,
             ctl: &ctl,
             requests,
             replies: &replies,
@@ -540,6 +586,37 @@ mod daemon_loop {
 
         // The loop really did its work while watched.
         assert_eq!(counters.ticks, TICKS);
+        if e2e {
+            use rig_sim::can::e2e::Status;
+            for m in &ran_plan.tx {
+                assert!(m.encoded > 0, "{} never sent", m.identity.name);
+            }
+            let m = &ran_plan.rx[0];
+            for st in [
+                Status::Ok,
+                Status::Repeated,
+                Status::WrongSequence,
+                Status::Error,
+            ] {
+                if st != Status::WrongSequence {
+                    assert!(m.e2e_status[st as usize] > 0, "{st:?}: {:?}", m.e2e_status);
+                }
+            }
+            let sup = m.supervisor.as_ref().expect("DRIVE_CMD is supervised");
+            assert!(sup.timeouts > 10 && sup.recoveries > 10, "{sup:?}");
+            let safe = matches!(
+                sup.rule.on_timeout,
+                rig_sim::can::supervision::OnTimeout::Safe { locked: true, .. }
+            );
+            assert_eq!(safe, tag == "e2e-safe", "{:?}", sup.rule);
+            let r = &ran_plan.reactions[0];
+            assert!(
+                r.triggers > 3 && r.answered > 0,
+                "{} {}",
+                r.triggers,
+                r.answered
+            );
+        }
         if dut {
             // Every message went out (both multiplexor pages), every command message was
             // applied, and every kind of bad frame was rejected for its own reason.
@@ -561,7 +638,7 @@ mod daemon_loop {
                     r.name()
                 );
             }
-        } else {
+        } else if !e2e {
             assert_eq!(
                 counters.commands_applied + counters.commands_refused,
                 2 * (TICKS / 100) - 2 - faults.received_while_bus_off,
@@ -589,17 +666,19 @@ mod daemon_loop {
             let steps = steps.load(Ordering::SeqCst);
             assert!(steps >= 20, "{steps} steps answered");
         }
+        // (tests/data/e2e.dbc's messages go out every 10 and 20 ms, not every 1 ms.)
+        let least = if e2e { 10 } else { 100 };
         assert!(
-            faults.frames_dropped > 100 && faults.frames_suppressed > 100,
+            faults.frames_dropped > least && faults.frames_suppressed > least,
             "{faults:?}"
         );
         assert!(
-            faults.frames_delayed > 500 && faults.received_while_bus_off > 0,
+            faults.frames_delayed > 5 * least && faults.received_while_bus_off > 0,
             "{faults:?}"
         );
         assert_eq!(record_stats.samples.load(Ordering::SeqCst), TICKS);
         assert_eq!(record_stats.sequence_gaps.load(Ordering::SeqCst), 0);
-        assert!(record_stats.frames.load(Ordering::SeqCst) > TICKS);
+        assert!(record_stats.frames.load(Ordering::SeqCst) > TICKS * least / 100);
         let mut received = 0;
         while let Ok(Some(_)) = sub.receive() {
             received += 1;

@@ -85,4 +85,7 @@ else
 fi
 step "SocketCAN suite's recordings: MCAP and MDF4 read by the mcap library and asammdf (tests/socketcan/recordings_check.sh)"
 tests/socketcan/recordings_check.sh "$vcan_out"
+step "SocketCAN suite's device timing: supervision_check.py against candump's timestamps and the E2E oracle"
+python3 tests/socketcan/supervision_check.py "$vcan_out/supervision"
+python3 tests/socketcan/reaction_check.py "$vcan_out/reaction"
 step "all suites passed"

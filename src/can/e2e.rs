@@ -177,7 +177,7 @@ impl Profile {
 }
 
 /// The receive side of one protected message: the counter last accepted.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Checker {
     pub profile: Profile,
     /// The largest counter step still OK (1: no frame may be lost).

@@ -135,10 +135,16 @@ pub enum Reject {
     BadChecksum = 4,
     /// The multiplexor selects a page the mapping does not accept.
     BadMux = 5,
+    /// AUTOSAR E2E: the counter is the last accepted frame's (the same data again).
+    E2eRepeated = 6,
+    /// AUTOSAR E2E: the counter jumped by more than `e2e-max-delta`.
+    E2eWrongSequence = 7,
+    /// AUTOSAR E2E: the CRC (or Profile 1's Data ID nibble) is wrong.
+    E2eError = 8,
 }
 
 impl Reject {
-    pub const COUNT: usize = 6;
+    pub const COUNT: usize = 9;
     pub const ALL: [Reject; Self::COUNT] = [
         Reject::UnknownId,
         Reject::WrongDlc,
@@ -146,6 +152,9 @@ impl Reject {
         Reject::StaleCounter,
         Reject::BadChecksum,
         Reject::BadMux,
+        Reject::E2eRepeated,
+        Reject::E2eWrongSequence,
+        Reject::E2eError,
     ];
 
     pub fn name(self) -> &'static str {
@@ -156,6 +165,9 @@ impl Reject {
             Reject::StaleCounter => "stale_counter",
             Reject::BadChecksum => "bad_checksum",
             Reject::BadMux => "bad_mux",
+            Reject::E2eRepeated => "e2e_repeated",
+            Reject::E2eWrongSequence => "e2e_wrong_sequence",
+            Reject::E2eError => "e2e_error",
         }
     }
 }

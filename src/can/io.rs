@@ -108,7 +108,7 @@ impl Drop for DirectSocket {
 /// The real-time thread's end of the link. Every method is wait-free and allocation-free.
 pub struct CanLink {
     tx: Arc<ArrayQueue<RawFrame>>,
-    rx: Arc<ArrayQueue<RawFrame>>,
+    rx: Arc<ArrayQueue<Arrival>>,
     direct: Option<Arc<DirectSocket>>,
     pub stats: Arc<CanStats>,
     /// Dropped last: stops the I/O thread after it has sent what is queued.
@@ -177,7 +177,7 @@ impl CanLink {
     }
 
     #[inline]
-    pub fn receive(&self) -> Option<RawFrame> {
+    pub fn receive(&self) -> Option<Arrival> {
         self.rx.pop()
     }
 
@@ -220,6 +220,9 @@ pub fn explain_open_error(interface: &str, e: &io::Error) -> String {
 fn open(interface: &str, filters: &[(u32, u32)]) -> io::Result<CanFdSocket> {
     let s = CanFdSocket::open(interface)?;
     s.set_nonblocking(true)?;
+    // Each frame's kernel receive time: the supervision of received messages measures the
+    // sender's timing by it, not by when this thread woke.
+    s.set_recv_timestamp(true)?;
     let filters: Vec<CanFilter> = filters
         .iter()
         .map(|&(id, mask)| CanFilter::new(id, mask))
@@ -283,9 +286,34 @@ impl CanLink {
         self.tx.pop()
     }
 
+    /// A frame as if it had arrived now.
     pub fn inject_received(&self, frame: RawFrame) -> bool {
-        self.rx.push(frame).is_ok()
+        self.inject_received_at(frame, crate::os::clock::monotonic_ns())
     }
+
+    /// A frame as if it had arrived at CLOCK_MONOTONIC `at_ns`.
+    pub fn inject_received_at(&self, frame: RawFrame, at_ns: u64) -> bool {
+        self.rx.push(Arrival { frame, at_ns }).is_ok()
+    }
+}
+
+/// A received frame and when it arrived: the kernel's receive timestamp (SO_TIMESTAMPNS),
+/// brought onto CLOCK_MONOTONIC, the loop's clock (or the moment the I/O thread read it, where
+/// the kernel gave none).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Arrival {
+    pub frame: RawFrame,
+    pub at_ns: u64,
+}
+
+/// CLOCK_REALTIME minus CLOCK_MONOTONIC now, ns: what turns a kernel receive timestamp into
+/// loop time.
+fn realtime_minus_monotonic_ns() -> i128 {
+    let mono = crate::os::clock::monotonic_ns();
+    let real = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    real as i128 - i128::from(mono)
 }
 
 /// The loop's write-only socket: non-blocking, receiving nothing.
@@ -353,7 +381,7 @@ struct IoLoop {
     /// When a socket for the loop was last tried (its own pace, beside `last_open_try`).
     last_direct_try: Instant,
     tx: Arc<ArrayQueue<RawFrame>>,
-    rx: Arc<ArrayQueue<RawFrame>>,
+    rx: Arc<ArrayQueue<Arrival>>,
     direct: Option<Arc<DirectSocket>>,
     stats: Arc<CanStats>,
 }
@@ -432,10 +460,22 @@ impl IoLoop {
 
     fn receive(&mut self) {
         let Some(socket) = &self.socket else { return };
+        let offset_ns = realtime_minus_monotonic_ns();
         loop {
-            match socket.read_frame() {
-                Ok(frame) => {
-                    if self.rx.push(to_raw(&frame)).is_err() {
+            match socket.read_frame_with_timestamps() {
+                Ok((frame, stamps)) => {
+                    let now_ns = crate::os::clock::monotonic_ns();
+                    let at_ns = stamps
+                        .socket
+                        .and_then(|at| at.duration_since(std::time::UNIX_EPOCH).ok())
+                        .map_or(now_ns, |d| {
+                            (d.as_nanos() as i128 - offset_ns).clamp(0, i128::from(now_ns)) as u64
+                        });
+                    let arrival = Arrival {
+                        frame: to_raw(&frame),
+                        at_ns,
+                    };
+                    if self.rx.push(arrival).is_err() {
                         self.stats.received_dropped_queue_full.fetch_add(1, Relaxed);
                     }
                     // Counted once it is queued: a count seen means the loop's next tick

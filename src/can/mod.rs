@@ -10,7 +10,9 @@ pub mod io;
 pub mod name;
 pub mod plan;
 pub mod protect;
+pub mod reaction;
 pub mod signal;
+pub mod supervision;
 
 pub use frame::RawFrame;
 pub use frames::{CommandDecoder, Reject};

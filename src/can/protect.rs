@@ -26,16 +26,22 @@ impl Checksum {
     /// The checksum of `payload` without its byte `skip` (where the checksum itself sits):
     /// the bytes before it, then the bytes after it.
     pub fn of_except(self, payload: &[u8], skip: usize) -> u8 {
+        self.of_except_after(&[], payload, skip)
+    }
+
+    /// The checksum of `prefix` (a Data ID) and then `payload` without its byte `skip`.
+    pub fn of_except_after(self, prefix: &[u8], payload: &[u8], skip: usize) -> u8 {
         let (before, after) = payload.split_at(skip.min(payload.len()));
         let after = after.get(1..).unwrap_or(&[]);
         match self {
             Self::Crc8SaeJ1850 => {
                 let mut d = J1850.digest();
+                d.update(prefix);
                 d.update(before);
                 d.update(after);
                 d.finalize()
             }
-            Self::Xor => Self::Xor.of(before) ^ Self::Xor.of(after),
+            Self::Xor => Self::Xor.of(prefix) ^ Self::Xor.of(before) ^ Self::Xor.of(after),
         }
     }
 

@@ -533,7 +533,9 @@ pub struct RunArgs {
     /// Write the histograms as an HdrHistogram interval log to FILE on exit.
     #[arg(long, value_name = "FILE")]
     pub hlog: Option<PathBuf>,
-    /// Jitter budgets, e.g. wakeup_latency.p99=200us,compute.max=50us; exit code 4 if one fails.
+    /// Jitter budgets, e.g. wakeup_latency.p99=200us,compute.max=50us, and the device's own:
+    /// rx.MSG.period.p99=12ms, rx.MSG.timeouts.max=0, rx.MSG.misses.max=N; exit code 4 if one
+    /// fails.
     #[arg(long, value_name = "LIST", value_parser = budget_list)]
     pub budget: Option<String>,
     /// Play a scenario file (config/scenarios/*.toml); its duration-s applies unless

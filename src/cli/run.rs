@@ -57,7 +57,12 @@ pub fn main(args: &RunArgs) -> ExitCode {
     if error.is_some() {
         return ExitCode::from(exit::FAILURE);
     }
-    let failures = budget::check(&budgets, &report.histograms);
+    let failures = budget::check(
+        &budgets,
+        &report.histograms,
+        &report.rx_supervision,
+        &report.reactions,
+    );
     report::print_failures(&failures);
     if !failures.is_empty() {
         return ExitCode::from(exit::BUDGET_FAILED);

@@ -225,6 +225,25 @@ pub fn status(s: &Snapshot, rate_hz: f64) -> String {
             }
         );
     }
+    for r in s.rx.iter().flatten() {
+        let mut line = format!(
+            "rx {}: {} intervals (longest {:.3} ms), {} deadline misses, {} timeouts{}",
+            r.name,
+            r.intervals,
+            r.max_interval_ns as f64 * 1e-6,
+            r.misses,
+            r.timeouts,
+            if r.timed_out { ", TIMED OUT now" } else { "" }
+        );
+        if r.e2e != [0; 4] {
+            let [ok, repeated, wrong, error] = r.e2e;
+            let _ = write!(
+                line,
+                "; E2E ok {ok}, repeated {repeated}, wrong sequence {wrong}, error {error}"
+            );
+        }
+        let _ = writeln!(out, "{line}");
+    }
     let _ = writeln!(out, "faults: {}", active_faults(s, rate_hz));
     let _ = writeln!(
         out,

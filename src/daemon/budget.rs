@@ -1,16 +1,70 @@
 //! `--budget wakeup_latency.p99=200us,compute.max=50us`: limits on any histogram at any
-//! percentile (`p50`, `p99`, `p999` = 99.9, `p99.99`, ...) or its `max`.
+//! percentile (`p50`, `p99`, `p999` = 99.9, `p99.99`, ...) or its `max`. The device under
+//! test's own timing too: `rx.MSG.period.p99=12ms` (the time between valid frames of the
+//! received message MSG), `rx.MSG.timeouts.max=0`, `rx.MSG.misses.max=3` (counts).
 
 use super::histograms::{Histograms, NAMES};
+use super::rx_report::{ReactionReport, RxSupervision};
 use std::fmt;
+
+/// What a received message's budget limits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RxMeasure {
+    /// The time between valid frames (a histogram, in ns).
+    Period,
+    /// Timeouts (a count).
+    Timeouts,
+    /// Deadline misses (a count).
+    Misses,
+    /// A reaction's latency, stimulus to answer (a histogram, in ns).
+    Latency,
+    /// A reaction's unanswered stimuli (a count).
+    Unanswered,
+}
+
+impl RxMeasure {
+    fn name(self) -> &'static str {
+        match self {
+            Self::Period => "period",
+            Self::Timeouts => "timeouts",
+            Self::Misses => "misses",
+            Self::Latency => "latency",
+            Self::Unanswered => "unanswered",
+        }
+    }
+}
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Budget {
+    /// The histogram's name as written (`compute`, `rx.DRIVE_CMD.period`, ...).
     pub histogram: String,
+    /// A received message's measure (None: one of the loop's histograms).
+    pub rx: Option<(String, RxMeasure)>,
     /// None = the maximum.
     pub quantile: Option<f64>,
     pub label: String,
+    /// ns, or a count for `timeouts` and `misses`.
     pub limit_ns: u64,
+}
+
+impl Budget {
+    fn is_count(&self) -> bool {
+        matches!(
+            self.rx,
+            Some((
+                _,
+                RxMeasure::Timeouts | RxMeasure::Misses | RxMeasure::Unanswered
+            ))
+        )
+    }
+
+    fn value(&self, v: u64) -> String {
+        if self.is_count() {
+            v.to_string()
+        } else {
+            us(v)
+        }
+    }
 }
 
 impl fmt::Display for Budget {
@@ -20,7 +74,7 @@ impl fmt::Display for Budget {
             "{}.{} <= {}",
             self.histogram,
             self.label,
-            us(self.limit_ns)
+            self.value(self.limit_ns)
         )
     }
 }
@@ -41,6 +95,12 @@ fn parse_one(item: &str) -> Result<Budget, String> {
     let (key, value) = item
         .split_once('=')
         .ok_or("expected HISTOGRAM.PERCENTILE=TIME, e.g. wakeup_latency.p99=200us")?;
+    if let Some(rest) = key.strip_prefix("rx.") {
+        return parse_rx(rest, value);
+    }
+    if let Some(rest) = key.strip_prefix("reaction.") {
+        return parse_reaction(rest, value);
+    }
     let (histogram, label) = key
         .split_once('.')
         .ok_or("expected HISTOGRAM.PERCENTILE before '=', e.g. compute.max")?;
@@ -53,10 +113,137 @@ fn parse_one(item: &str) -> Result<Budget, String> {
     let quantile = parse_percentile(label)?;
     Ok(Budget {
         histogram: histogram.to_owned(),
+        rx: None,
         quantile,
         label: label.to_owned(),
         limit_ns: parse_time_ns(value)?,
     })
+}
+
+/// `MSG.period.pNN=TIME`, `MSG.timeouts.max=N`, `MSG.misses.max=N` (a DBC name has no dot).
+fn parse_rx(rest: &str, value: &str) -> Result<Budget, String> {
+    let mut parts = rest.rsplitn(3, '.');
+    let (label, measure, message) = match (parts.next(), parts.next(), parts.next()) {
+        (Some(l), Some(m), Some(n)) if !n.is_empty() => (l, m, n),
+        _ => {
+            return Err(
+                "expected rx.MESSAGE.period.PERCENTILE=TIME, rx.MESSAGE.timeouts.max=N or rx.MESSAGE.misses.max=N"
+                    .into(),
+            );
+        }
+    };
+    let measure = match measure {
+        "period" => RxMeasure::Period,
+        "timeouts" => RxMeasure::Timeouts,
+        "misses" => RxMeasure::Misses,
+        other => {
+            return Err(format!(
+                "unknown measure {other:?} of a received message (period, timeouts or misses)"
+            ));
+        }
+    };
+    let (quantile, limit_ns) = match measure {
+        RxMeasure::Period => (parse_percentile(label)?, parse_time_ns(value)?),
+        _ if label != "max" => {
+            return Err(format!(
+                "{} is a count: only {}.max=N",
+                measure.name(),
+                measure.name()
+            ));
+        }
+        _ => (
+            None,
+            value
+                .parse::<u64>()
+                .map_err(|_| format!("{value:?}: a count, a whole number"))?,
+        ),
+    };
+    Ok(Budget {
+        histogram: format!("rx.{message}.{}", measure.name()),
+        rx: Some((message.to_owned(), measure)),
+        quantile,
+        label: label.to_owned(),
+        limit_ns,
+    })
+}
+
+/// `NAME.pNN=TIME`, `NAME.max=TIME` (the latency), `NAME.unanswered.max=N`.
+fn parse_reaction(rest: &str, value: &str) -> Result<Budget, String> {
+    let bad = || {
+        "expected reaction.NAME.PERCENTILE=TIME (or .max) or reaction.NAME.unanswered.max=N"
+            .to_owned()
+    };
+    let (front, label) = rest.rsplit_once('.').ok_or_else(bad)?;
+    let (name, measure) = match front.rsplit_once('.') {
+        Some((name, "unanswered")) => (name, RxMeasure::Unanswered),
+        _ => (front, RxMeasure::Latency),
+    };
+    if name.is_empty() || name.contains('.') {
+        return Err(bad());
+    }
+    let (quantile, limit_ns) = match measure {
+        RxMeasure::Unanswered if label != "max" => {
+            return Err("unanswered is a count: only unanswered.max=N".into());
+        }
+        RxMeasure::Unanswered => (
+            None,
+            value
+                .parse::<u64>()
+                .map_err(|_| format!("{value:?}: a count, a whole number"))?,
+        ),
+        _ => (parse_percentile(label)?, parse_time_ns(value)?),
+    };
+    Ok(Budget {
+        histogram: match measure {
+            RxMeasure::Unanswered => format!("reaction.{name}.unanswered"),
+            _ => format!("reaction.{name}"),
+        },
+        rx: Some((name.to_owned(), measure)),
+        quantile,
+        label: label.to_owned(),
+        limit_ns,
+    })
+}
+
+/// Every received message a budget names must be supervised in this run's mapping, and every
+/// reaction declared.
+pub fn check_names(
+    budgets: &[Budget],
+    supervised: &[&str],
+    reactions: &[&str],
+) -> Result<(), String> {
+    for b in budgets {
+        if let Some((name, RxMeasure::Latency | RxMeasure::Unanswered)) = &b.rx {
+            if !reactions.contains(&name.as_str()) {
+                return Err(format!(
+                    "--budget {}.{}: no reaction {name} in the mapping (declared: {})",
+                    b.histogram,
+                    b.label,
+                    if reactions.is_empty() {
+                        "none".to_owned()
+                    } else {
+                        reactions.join(", ")
+                    }
+                ));
+            }
+            continue;
+        }
+        if let Some((name, _)) = &b.rx
+            && !supervised.contains(&name.as_str())
+        {
+            return Err(format!(
+                "--budget {}.{}: no supervised received message {name} in the mapping ({})",
+                b.histogram,
+                b.label,
+                if supervised.is_empty() {
+                    "it supervises none: a received message needs a cycle or timeout-ms".to_owned()
+                } else {
+                    format!("supervised: {}", supervised.join(", "))
+                }
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn parse_percentile(label: &str) -> Result<Option<f64>, String> {
@@ -119,17 +306,51 @@ impl fmt::Display for Failure {
             "budget failed: {}.{} = {} > {}",
             self.budget.histogram,
             self.budget.label,
-            us(self.measured_ns),
-            us(self.budget.limit_ns)
+            self.budget.value(self.measured_ns),
+            self.budget.value(self.budget.limit_ns)
         )
     }
 }
 
-pub fn check(budgets: &[Budget], h: &Histograms) -> Vec<Failure> {
+pub fn check(
+    budgets: &[Budget],
+    h: &Histograms,
+    rx: &[RxSupervision],
+    reactions: &[ReactionReport],
+) -> Vec<Failure> {
     budgets
         .iter()
         .filter_map(|b| {
-            let hist = h.get(&b.histogram)?;
+            let hist = match &b.rx {
+                None => h.get(&b.histogram)?,
+                Some((name, measure @ (RxMeasure::Latency | RxMeasure::Unanswered))) => {
+                    let r = reactions.iter().find(|r| &r.name == name)?;
+                    if *measure == RxMeasure::Unanswered {
+                        return (r.unanswered > b.limit_ns).then(|| Failure {
+                            budget: b.clone(),
+                            measured_ns: r.unanswered,
+                        });
+                    }
+                    &r.latency
+                }
+                Some((name, measure)) => {
+                    let s = rx.iter().find(|s| &s.name == name)?;
+                    match measure {
+                        RxMeasure::Period => &s.period,
+                        _ => {
+                            let n = if *measure == RxMeasure::Timeouts {
+                                s.timeouts
+                            } else {
+                                s.misses
+                            };
+                            return (n > b.limit_ns).then(|| Failure {
+                                budget: b.clone(),
+                                measured_ns: n,
+                            });
+                        }
+                    }
+                }
+            };
             let measured_ns = match b.quantile {
                 _ if hist.is_empty() => 0,
                 Some(q) => hist.value_at_quantile(q),
@@ -161,6 +382,62 @@ mod tests {
     }
 
     #[test]
+    fn parses_the_device_budgets() {
+        let b =
+            parse("rx.DRIVE_CMD.period.p99=12ms,rx.DRIVE_CMD.timeouts.max=0,rx.A_B.misses.max=3")
+                .unwrap();
+        assert_eq!(b[0].rx, Some(("DRIVE_CMD".into(), RxMeasure::Period)));
+        assert_eq!((b[0].quantile, b[0].limit_ns), (Some(0.99), 12_000_000));
+        assert_eq!(b[1].rx, Some(("DRIVE_CMD".into(), RxMeasure::Timeouts)));
+        assert_eq!((b[1].quantile, b[1].limit_ns), (None, 0));
+        assert_eq!(b[2].histogram, "rx.A_B.misses");
+        assert!(
+            parse("rx.X.timeouts.p99=1")
+                .unwrap_err()
+                .contains("a count")
+        );
+        assert!(
+            parse("rx.X.late.max=1")
+                .unwrap_err()
+                .contains("unknown measure")
+        );
+        assert!(
+            parse("rx.period.p99=1ms")
+                .unwrap_err()
+                .contains("expected rx.MESSAGE")
+        );
+        assert!(
+            parse("rx.X.timeouts.max=1ms")
+                .unwrap_err()
+                .contains("whole number")
+        );
+        let e = check_names(&b, &["OTHER"], &[]).unwrap_err();
+        assert!(e.contains("DRIVE_CMD") && e.contains("OTHER"), "{e}");
+        let r =
+            parse("reaction.brake.p99=50ms,reaction.brake.unanswered.max=0,reaction.brake.max=1s")
+                .unwrap();
+        assert_eq!(r[0].rx, Some(("brake".into(), RxMeasure::Latency)));
+        assert_eq!(
+            (r[0].histogram.as_str(), r[0].quantile),
+            ("reaction.brake", Some(0.99))
+        );
+        assert_eq!(r[1].rx, Some(("brake".into(), RxMeasure::Unanswered)));
+        assert_eq!((r[2].quantile, r[2].limit_ns), (None, 1_000_000_000));
+        assert!(
+            parse("reaction.brake.unanswered.p50=1")
+                .unwrap_err()
+                .contains("a count")
+        );
+        assert!(
+            parse("reaction.p99=1ms")
+                .unwrap_err()
+                .contains("expected reaction.NAME")
+        );
+        let e = check_names(&r, &[], &["lock"]).unwrap_err();
+        assert!(e.contains("no reaction brake") && e.contains("lock"), "{e}");
+    }
+
+    #[test]
     fn names_what_is_wrong() {
         assert!(
             parse("latency.p99=1us")
@@ -179,7 +456,7 @@ mod tests {
             h.compute.record(v).unwrap();
         }
         let b = parse("compute.max=50us,compute.p50=5us").unwrap();
-        let f = check(&b, &h);
+        let f = check(&b, &h, &[], &[]);
         assert_eq!(f.len(), 1);
         assert_eq!(f[0].budget.label, "max");
     }

@@ -5,6 +5,7 @@ pub mod budget;
 pub mod histograms;
 pub mod player;
 pub mod report;
+pub mod rx_report;
 pub mod stats;
 pub mod tick;
 
@@ -93,6 +94,8 @@ struct LoopResult {
     realtime: RtStatus,
     published: Arc<PublishStats>,
     can_messages: Vec<report::MessageCounts>,
+    rx_supervision: Vec<rx_report::RxSupervision>,
+    reactions: Vec<rx_report::ReactionReport>,
     guard: Option<crate::rig::Guard>,
     climb: crate::model::climb::ClimbWatch,
     error: Option<anyhow::Error>,
@@ -119,6 +122,8 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>) -> (Report, Option<anyhow::E
         histograms: Default::default(),
         can: None,
         can_messages: Vec::new(),
+        rx_supervision: Vec::new(),
+        reactions: Vec::new(),
         ipc: IpcSummary::default(),
         realtime: RtStatus::default(),
         scenario: opts.scenario.as_ref().map(|s| s.name.clone()),
@@ -218,6 +223,14 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
 
     started_up_so_far(stop)?;
     let can_plan = can_plan(opts)?;
+    let supervised: Vec<&str> = can_plan
+        .rx
+        .iter()
+        .filter(|m| m.supervisor.is_some())
+        .map(|m| m.identity.name.as_str())
+        .collect();
+    let reactions: Vec<&str> = can_plan.reactions.iter().map(|r| r.name.as_str()).collect();
+    budget::check_names(&opts.budgets, &supervised, &reactions).map_err(anyhow::Error::msg)?;
     let link = open_can(&opts.can, &c.can, &can_plan)?;
     let can_off = match (&link, &opts.can) {
         (Some(_), _) => None,
@@ -407,6 +420,8 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     report.realtime = result.realtime;
     report.faults = result.faults;
     report.can_messages = result.can_messages;
+    report.rx_supervision = result.rx_supervision;
+    report.reactions = result.reactions;
     report.plant.commands_refused = result.counters.commands_refused;
     if let Some(g) = result.guard {
         report.plant.faults = g.trips;
@@ -564,6 +579,8 @@ fn loop_thread(
         realtime: rt,
         published: Default::default(),
         can_messages: Vec::new(),
+        rx_supervision: Vec::new(),
+        reactions: Vec::new(),
         guard: None,
         climb: Default::default(),
         error: Some(e),
@@ -633,10 +650,14 @@ fn loop_thread(
         },
     };
     let clock = Clock::start(t.clock);
-    let (counters, histograms, faults, can_messages, (guard, climb)) = {
+    let (counters, histograms, faults, (can_messages, rx_supervision, reactions), (guard, climb)) = {
         let mut lp = TickLoop::new(rig, clock, settings, ports, stop, player, can_plan);
         lp.run(observer);
-        let messages = report::MessageCounts::of(&lp.plan);
+        let messages = (
+            report::MessageCounts::of(&lp.plan),
+            rx_report::RxSupervision::of(&lp.plan),
+            rx_report::ReactionReport::of(&lp.plan),
+        );
         let guard = (*lp.rig.guard(), lp.rig.climb_watch());
         (
             lp.counters,
@@ -665,6 +686,8 @@ fn loop_thread(
         realtime: rt,
         published,
         can_messages,
+        rx_supervision,
+        reactions,
         guard: Some(guard),
         climb,
         error: None,

@@ -65,6 +65,9 @@ pub struct MessageCounts {
     /// Received: frames applied, and rejected by reason.
     pub applied: u64,
     pub rejected: serde_json::Map<String, Value>,
+    /// AUTOSAR E2E: the profile, and a received message's frames by receive status.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub e2e: Option<Value>,
 }
 
 impl MessageCounts {
@@ -84,6 +87,10 @@ impl MessageCounts {
             clipped: m.clipped,
             applied: 0,
             rejected: Default::default(),
+            e2e: m
+                .e2e
+                .as_ref()
+                .map(|p| json!({ "profile": super::rx_report::profile_name(p) })),
         });
         let rx = plan.rx.iter().map(|m| Self {
             name: m.identity.name.clone(),
@@ -97,6 +104,10 @@ impl MessageCounts {
                 .zip(m.rejected)
                 .map(|(r, n)| (r.name().to_owned(), json!(n)))
                 .collect(),
+            e2e: m
+                .e2e
+                .as_ref()
+                .map(|c| super::rx_report::e2e_json(&c.profile, &m.e2e_status)),
         });
         tx.chain(rx).collect()
     }
@@ -200,6 +211,10 @@ pub struct Report {
     pub can: Option<CanSummary>,
     /// Per mapped message (the DBC's names).
     pub can_messages: Vec<MessageCounts>,
+    /// The supervised received messages (the device under test's timing).
+    pub rx_supervision: Vec<super::rx_report::RxSupervision>,
+    /// The reaction latencies measured (`[reaction.NAME]`).
+    pub reactions: Vec<super::rx_report::ReactionReport>,
     pub ipc: IpcSummary,
     pub realtime: RtStatus,
     /// The scenario's name, if one ran.
@@ -309,6 +324,12 @@ impl Report {
                     };
                     let _ = writeln!(out, "  {} {} {}: {detail}", m.direction, m.name, m.id);
                 }
+                for s in &self.rx_supervision {
+                    let _ = writeln!(out, "{}", s.line());
+                }
+                for r in &self.reactions {
+                    let _ = writeln!(out, "{}", r.line());
+                }
             }
             None => {
                 let _ = writeln!(out, "CAN: off");
@@ -416,6 +437,8 @@ impl Report {
                 "rejected": c.rejected_can(),
                 "rejected_by_reason": rejected_by_reason,
                 "messages": self.can_messages,
+                "supervision": self.rx_supervision.iter().map(|s| s.json()).collect::<Vec<_>>(),
+                "reactions": self.reactions.iter().map(|r| r.json()).collect::<Vec<_>>(),
             }),
             None => json!({
                 "enabled": false, "sent": 0, "received": 0, "dropped": 0, "rejected": 0,

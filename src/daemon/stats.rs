@@ -204,7 +204,9 @@ impl Totals {
             .get()
             .and_then(|r| r.pinned_cpu)
             .map_or(-1, |c| c as i32);
-        for (slot, b) in m.budgets.iter_mut().zip(o.budgets.iter().take(MAX_BUDGETS)) {
+        // The loop's histograms' budgets (the device's are the report's alone).
+        let loop_budgets = o.budgets.iter().filter(|b| b.rx.is_none());
+        for (slot, b) in m.budgets.iter_mut().zip(loop_budgets.take(MAX_BUDGETS)) {
             *slot = BudgetStats {
                 histogram: NAMES.iter().position(|n| *n == b.histogram).unwrap_or(0) as u32,
                 _reserved: 0,

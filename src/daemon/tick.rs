@@ -22,6 +22,7 @@ use crate::can::frames::Reject;
 use crate::can::io::CanLink;
 use crate::can::plan::CanPlan;
 use crate::can::plan::quantity::Inputs;
+use crate::can::supervision::OnTimeout;
 use crate::ctl::link::{CtlLink, REQUESTS_PER_TICK};
 use crate::faults::BusVerdict;
 use crate::ipc::handoff::Handoff;
@@ -137,6 +138,8 @@ pub struct TickLoop<'a> {
     pub plan: CanPlan,
     /// The last tick's reading (what `ctl status` reports).
     last: Reading,
+    /// The last tick's sample (a reaction's answer may be compared with a sent quantity).
+    last_sample: crate::ipc::StateSample,
     /// The statistics interval now filling, and the tick that ends it.
     interval: Option<Box<Interval>>,
     interval_ends: u64,
@@ -165,6 +168,7 @@ impl<'a> TickLoop<'a> {
         Self {
             player,
             last: Reading::default(),
+            last_sample: Default::default(),
             plan,
             rig,
             clock,
@@ -323,7 +327,8 @@ impl<'a> TickLoop<'a> {
                 steps = steps.min(n - self.counters.ticks);
             }
 
-            self.take_commands();
+            self.take_commands(woke);
+            self.supervise(woke);
             self.take_ctl();
             if self.held() {
                 // `pause` (or a step's end) came with this wake-up: no tick; the commands
@@ -429,7 +434,40 @@ impl<'a> TickLoop<'a> {
         self.interval_started = self.counters.ticks;
     }
 
-    fn take_commands(&mut self) {
+    /// Received messages' timeouts at loop time `now_ns`, and the rig's reaction to each.
+    fn supervise(&mut self, now_ns: u64) {
+        for r in &mut self.plan.reactions {
+            r.poll(now_ns);
+        }
+        let sim_ns = self.counters.ticks * self.settings.period_ns;
+        for m in &mut self.plan.rx {
+            let Some(reaction) = m.supervisor.as_mut().and_then(|s| s.poll(now_ns, sim_ns)) else {
+                continue;
+            };
+            match reaction {
+                OnTimeout::Hold => {}
+                OnTimeout::Stop => self.rig.stop_on_ramp(),
+                OnTimeout::Safe { locked, rotor } => {
+                    let safe = Command::Gimbal {
+                        locked,
+                        rotor: Some(rotor),
+                    };
+                    let _ = apply(&mut self.rig, &mut self.counters, &safe);
+                }
+            }
+            if let Some(r) = self.ports.record {
+                r.push(Record::Event {
+                    time_s: self.last.sim_time_s,
+                    event: Event::RxTimeout {
+                        message: crate::can::name::Name::new(&m.identity.name),
+                        reaction: reaction.name(),
+                    },
+                });
+            }
+        }
+    }
+
+    fn take_commands(&mut self, now_ns: u64) {
         if let Some(sub) = &self.ports.commands {
             while let Ok(Some(sample)) = sub.receive() {
                 match sample.payload().to_command(&self.settings.limits) {
@@ -445,7 +483,9 @@ impl<'a> TickLoop<'a> {
             }
         }
         if let Some(can) = self.ports.can {
-            while let Some(frame) = can.receive() {
+            while let Some(arrival) = can.receive() {
+                let frame = arrival.frame;
+                let at_ns = self.clock.loop_ns_of(arrival.at_ns).unwrap_or(now_ns);
                 if self.player.faults.bus_off() {
                     self.player.counts.received_while_bus_off += 1;
                     continue;
@@ -470,6 +510,12 @@ impl<'a> TickLoop<'a> {
                 };
                 match decoded {
                     Ok(d) => {
+                        if !self.supervised_valid(&frame, at_ns) {
+                            continue;
+                        }
+                        if !self.plan.reactions.is_empty() {
+                            self.offer_answer(&d, at_ns);
+                        }
                         for c in d.commands.iter().flatten() {
                             let _ = apply(&mut self.rig, &mut self.counters, c);
                         }
@@ -478,6 +524,55 @@ impl<'a> TickLoop<'a> {
                 }
             }
         }
+    }
+
+    /// A valid frame's commands, offered to the reactions waiting for an answer.
+    fn offer_answer(&mut self, d: &crate::can::plan::Decoded, at_ns: u64) {
+        use crate::can::reaction::Rhs;
+        let inputs = Inputs {
+            sample: &self.last_sample,
+            tick: self.counters.ticks,
+            rejected: 0,
+            dropped_total: 0,
+            flange_y_over_q: self.last.flange_y_over_q,
+            rx_timed_out: 0,
+        };
+        for r in &mut self.plan.reactions {
+            let Some(value) = d.value_of(r.answer.quantity) else {
+                continue;
+            };
+            let rhs = match r.answer.rhs {
+                Rhs::Number(x) => x,
+                Rhs::Sent(q) => q.value(&inputs),
+            };
+            r.offer(value, rhs, at_ns);
+        }
+    }
+
+    /// A valid frame of a supervised message: false while a timed-out message has not yet
+    /// recovered (its commands are held back).
+    fn supervised_valid(&mut self, frame: &RawFrame, at_ns: u64) -> bool {
+        let Some(i) = self.plan.rx_index(frame.id, frame.extended) else {
+            return true;
+        };
+        let m = &mut self.plan.rx[i];
+        let Some(s) = m.supervisor.as_mut() else {
+            return true;
+        };
+        let was_out = s.timed_out;
+        let acts = s.valid_frame(at_ns, self.counters.ticks * self.settings.period_ns);
+        if was_out
+            && acts
+            && let Some(r) = self.ports.record
+        {
+            r.push(Record::Event {
+                time_s: self.last.sim_time_s,
+                event: Event::RxRecovered {
+                    message: crate::can::name::Name::new(&m.identity.name),
+                },
+            });
+        }
+        acts
     }
 
     /// Answers `rig-sim ctl`: acts, then replies with the state before and after.
@@ -550,6 +645,7 @@ impl<'a> TickLoop<'a> {
             can_received: self.ports.can.map_or(0, |c| {
                 c.stats.received.load(std::sync::atomic::Ordering::Acquire)
             }),
+            rx: self.rx_briefs(),
         }
     }
 
@@ -565,13 +661,15 @@ impl<'a> TickLoop<'a> {
         if let Some(rec) = self.ports.record {
             rec.push(Record::Sample(sample));
         }
+        self.last_sample = sample;
         if let Some(can) = self.ports.can {
-            self.queue_frames(can, &sample, tick);
+            self.queue_frames(can, &sample, tick, started);
         }
         monotonic_ns() - started
     }
 
-    fn queue_frames(&mut self, can: &CanLink, sample: &StateSample, tick: u64) {
+    /// `now_mono_ns`: when the tick's sample was made (a reaction's stimulus time).
+    fn queue_frames(&mut self, can: &CanLink, sample: &StateSample, tick: u64, now_mono_ns: u64) {
         let time_s = sample.sim_time_s;
         while let Some(f) = self.player.delay.release(tick) {
             self.send(can, f, time_s);
@@ -582,7 +680,17 @@ impl<'a> TickLoop<'a> {
             rejected: self.counters.rejected_can() + self.counters.commands_rejected_ipc,
             dropped_total: can.stats.dropped(),
             flange_y_over_q: self.last.flange_y_over_q,
+            rx_timed_out: self.rx_timed_out(),
         };
+        if !self.plan.reactions.is_empty() {
+            let now_ns = self
+                .clock
+                .loop_ns_of(now_mono_ns)
+                .unwrap_or(tick * self.settings.period_ns);
+            for r in &mut self.plan.reactions {
+                r.observe(r.stimulus.quantity.value(&inputs), now_ns);
+            }
+        }
         for i in 0..self.plan.tx.len() {
             if !self.plan.tx[i].due(tick) {
                 continue;
@@ -593,6 +701,40 @@ impl<'a> TickLoop<'a> {
             let key = self.plan.tx[i].identity.key;
             self.emit(can, &key, f, time_s, tick);
         }
+    }
+
+    fn rx_briefs(&self) -> [Option<crate::telemetry::RxBrief>; crate::telemetry::MAX_RX_BRIEF] {
+        let mut out = [None; crate::telemetry::MAX_RX_BRIEF];
+        let supervised = self
+            .plan
+            .rx
+            .iter()
+            .filter_map(|m| Some((m, m.supervisor.as_ref()?)));
+        for (slot, (m, s)) in out.iter_mut().zip(supervised) {
+            *slot = Some(crate::telemetry::RxBrief {
+                name: crate::can::name::Name::new(&m.identity.name),
+                intervals: s.period.len(),
+                max_interval_ns: if s.period.is_empty() {
+                    0
+                } else {
+                    s.period.max()
+                },
+                misses: s.misses,
+                timeouts: s.timeouts,
+                timed_out: s.timed_out,
+                e2e: m.e2e_status,
+            });
+        }
+        out
+    }
+
+    /// `status.rx-timeout`: a bit per supervised received message, set while it is timed out.
+    fn rx_timed_out(&self) -> u64 {
+        let supervised = self.plan.rx.iter().filter_map(|m| m.supervisor.as_ref());
+        supervised
+            .take(64)
+            .enumerate()
+            .fold(0, |w, (i, s)| w | (u64::from(s.timed_out) << i))
     }
 
     /// The overruns the rig's software sees (and, in `run`, whether it sees a tick as late).

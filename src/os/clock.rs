@@ -92,6 +92,21 @@ impl Clock {
         }
     }
 
+    /// Loop time of the CLOCK_MONOTONIC instant `mono_ns` (a received frame's arrival), where
+    /// the loop keeps pace with the wall clock; None in lockstep as fast as possible (there a
+    /// frame arrives at the tick that takes it).
+    #[inline]
+    pub fn loop_ns_of(&self, mono_ns: u64) -> Option<u64> {
+        let wall = mono_ns.saturating_sub(self.start_ns);
+        match self.kind {
+            ClockKind::Wall => Some(wall),
+            ClockKind::Virtual { time_scale } if time_scale > 0.0 => {
+                Some((wall as f64 * time_scale) as u64)
+            }
+            ClockKind::Virtual { .. } => None,
+        }
+    }
+
     pub fn is_wall(&self) -> bool {
         self.kind == ClockKind::Wall
     }

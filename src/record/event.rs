@@ -2,6 +2,7 @@
 //! (done or refused, and why) and each fault whose time ran out. The loop hands an [`Event`]
 //! over as it is (Copy, no text); the recorder thread puts it in words.
 
+use crate::can::name::Name;
 use crate::ctl::text::fault;
 use crate::faults::Fault;
 use crate::rig::Rotor;
@@ -34,6 +35,14 @@ pub enum Event {
     },
     /// A fault whose duration ran out.
     FaultEnded { id: u32, fault: Fault },
+    /// A received message's timeout (no valid frame for its `timeout-ms`), and the rig's
+    /// reaction (`hold`, `stop`, `safe`).
+    RxTimeout {
+        message: Name,
+        reaction: &'static str,
+    },
+    /// A timed-out message's commands act again.
+    RxRecovered { message: Name },
 }
 
 impl Event {
@@ -42,17 +51,18 @@ impl Event {
         match self {
             Self::Action { by, .. } => by.name(),
             Self::FaultEnded { .. } => "faults",
+            Self::RxTimeout { .. } | Self::RxRecovered { .. } => "supervision",
         }
     }
 
-    /// A refused action is a warning; the rest is information.
+    /// A refused action and a timeout are warnings; the rest is information.
     pub fn refused(&self) -> bool {
         matches!(
             self,
             Self::Action {
                 refused: Some(_),
                 ..
-            }
+            } | Self::RxTimeout { .. }
         )
     }
 
@@ -70,6 +80,12 @@ impl Event {
             }
             Self::FaultEnded { id, fault: f } => {
                 format!("fault {id} ended (its time was up): {}", fault(&f, rate_hz))
+            }
+            Self::RxTimeout { message, reaction } => {
+                format!("{message} timed out (no valid frame for its timeout-ms): {reaction}")
+            }
+            Self::RxRecovered { message } => {
+                format!("{message} recovered: its commands act again")
             }
         }
     }

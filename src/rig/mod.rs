@@ -205,6 +205,12 @@ impl Rig {
         self.setup.rotor = rotor;
     }
 
+    /// Brings the roller to rest on a ramp at the drive's acceleration limit (a received
+    /// message's `on-timeout = "stop"`).
+    pub fn stop_on_ramp(&mut self) {
+        self.motor.stop_on_ramp();
+    }
+
     /// A setpoint ramp (scenarios and `rig-sim ctl`; the CAN and iceoryx2 commands set steps).
     /// Refused while the plant guard is tripped.
     pub fn ramp_speed(&mut self, to_m_s: f64, rate_m_s2: f64) -> Result<(), &'static str> {

@@ -33,7 +33,11 @@ tests/socketcan/commands.sh "$out"
 # 5. The client kit's CanRig (Python): decoding and commands.
 tests/socketcan/clients.sh "$out"
 
-# 6. The device under test's own DBC: extended IDs, Motorola, CAN FD, checksums, multiplexing.
+# 6. The device's timing: E2E, supervision, a timeout and its stop ramp, DUT budgets.
+tests/socketcan/supervision.sh "$out"
+tests/socketcan/reaction.sh "$out"
+
+# 7. The device under test's own DBC: extended IDs, Motorola, CAN FD, checksums, multiplexing.
 tests/socketcan/dut.sh "$out"
 
-echo "socketcan: 6 passed, 0 failed"
+echo "socketcan: 7 passed, 0 failed"

@@ -88,6 +88,7 @@ fn rig_tick(c: &mut Criterion) {
             rejected: 0,
             dropped_total: 0,
             flange_y_over_q: 0.0,
+            rx_timed_out: 0,
         };
         let mut sent = 0_u32;
         for m in can.tx.iter_mut() {
@@ -243,5 +244,85 @@ fn faults(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, plant_step, eigen, map, rig_tick, plant_law, faults);
+/// The received side of a tick with four messages at 10 ms (a frame of each every tenth tick,
+/// decoded and checked, as the loop's `take_commands` and `supervise` do), supervised (the
+/// cycle, deadline and timeout of each) against the same plan with supervision taken off:
+/// the difference is what supervision costs per tick.
+fn rx_supervision(c: &mut Criterion) {
+    use rig_sim::can::plan::quantity::Received;
+    use rig_sim::can::plan::{Held, firmware, load::load};
+    use rig_sim::config::RigConfig;
+    use rig_sim::rig::CommandLimits;
+    let config = RigConfig::load(std::path::Path::new("tools/bench/data/rx4.toml")).unwrap();
+    let compiled = load(&config).unwrap();
+    assert!(compiled.errors.is_empty(), "{:?}", compiled.errors);
+    let supervised = compiled.plan;
+    assert!(supervised.rx.len() == 4 && supervised.rx.iter().all(|m| m.supervisor.is_some()));
+    let mut bare = supervised.clone();
+    for m in &mut bare.rx {
+        m.supervisor = None;
+    }
+    let values = [
+        (Received::Speed, 2.0),
+        (Received::Clamp, 1.0),
+        (Received::KickY, 1e-4),
+        (Received::RotorSpeed, 10.0),
+    ];
+    let frames: Vec<_> = values
+        .iter()
+        .map(|v| firmware::frames(&supervised, &[*v], &[], 0).unwrap()[0])
+        .collect();
+    let limits = CommandLimits {
+        max_speed_m_s: 6.0,
+        max_rotor_rad_s: 300.0,
+        max_kick: 0.3,
+    };
+    let held = Held {
+        locked: false,
+        driven: true,
+        rotor_rad_s: 10.0,
+    };
+    let mut group = c.benchmark_group("rx_supervision");
+    for (name, mut plan) in [("supervised", supervised), ("unsupervised", bare)] {
+        let mut n = 0_u64;
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                n += 1;
+                let now_ns = n * 1_000_000;
+                let mut acted = 0_u32;
+                if n.is_multiple_of(10) {
+                    for f in &frames {
+                        let i = plan.rx_index(f.id, f.extended).unwrap();
+                        let m = &mut plan.rx[i];
+                        if m.decode(f, &limits, &held).is_ok()
+                            && m.supervisor
+                                .as_mut()
+                                .is_none_or(|s| s.valid_frame(now_ns, now_ns))
+                        {
+                            acted += 1;
+                        }
+                    }
+                }
+                for m in &mut plan.rx {
+                    if let Some(s) = m.supervisor.as_mut() {
+                        black_box(s.poll(now_ns, now_ns));
+                    }
+                }
+                black_box(acted)
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    plant_step,
+    eigen,
+    map,
+    rig_tick,
+    plant_law,
+    faults,
+    rx_supervision
+);
 criterion_main!(benches);

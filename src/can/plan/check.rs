@@ -86,6 +86,19 @@ pub fn text(c: &Compiled, bitrate: f64, data_bitrate: f64) -> String {
                 l.signal, l.bits, l.binding, l.scale, l.conversion
             );
         }
+        for n in &m.notes {
+            let _ = writeln!(s, "  {n}");
+        }
+    }
+    for r in &c.plan.reactions {
+        let _ = writeln!(
+            s,
+            "\nreaction {}: from {} (a tick where it becomes true) to the first valid frame with {}; unanswered after {} ms",
+            r.name,
+            r.stimulus.text(),
+            r.answer.text(),
+            r.within_ns as f64 * 1e-6
+        );
     }
     let load = bus_load(&c.messages, bitrate, data_bitrate);
     let _ = writeln!(

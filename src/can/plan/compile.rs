@@ -57,6 +57,8 @@ pub struct MessageLine {
     pub rate_hz: Option<f64>,
     pub cycle: String,
     pub signals: Vec<SignalLine>,
+    /// Protection and supervision, in words (`E2E Profile 1 ...`, `supervised: ...`).
+    pub notes: Vec<String>,
 }
 
 #[derive(Clone, Debug, Default)]
@@ -306,6 +308,7 @@ pub fn compile(dbc: &Dbc, origin: &str, mapping: &Mapping, ctx: &Context) -> Com
         }
     }
     b.duplicates();
+    b.reactions(&mapping.reactions);
     if b.out.plan.tx.is_empty() && b.out.plan.rx.is_empty() {
         b.out
             .warnings
@@ -409,6 +412,12 @@ impl Builder<'_> {
                 command && (page.is_none() || page_of(s).is_none() || page == page_of(s))
             })
         };
+        // The E2E header's bits: the DBC's own CRC and counter signals there need no binding.
+        let e2e_header: Vec<i64> = super::options::e2e(&e.options)
+            .ok()
+            .flatten()
+            .map(|(p, _)| super::options::header_bits(&p))
+            .unwrap_or_default();
         let mut counter = None;
         let mut checksum = None;
         let mut tx_signals = Vec::new();
@@ -417,7 +426,8 @@ impl Builder<'_> {
         for (s, codec) in &codecs {
             let Some(entry) = e.signals.get(&s.name) else {
                 let is_mux = mux_signal.as_ref().is_some_and(|(x, _)| x.name == s.name);
-                if send && !is_mux {
+                let in_header = codec.positions().iter().all(|b| e2e_header.contains(b));
+                if send && !is_mux && !in_header {
                     self.out.warnings.push(format!(
                         "{}.{}: not bound; sent as its DBC start value",
                         m.name, s.name
@@ -468,6 +478,7 @@ impl Builder<'_> {
                     checksum = Some(ChecksumSlot {
                         kind,
                         byte: byte as usize,
+                        data_id: None,
                     });
                     conversion.push_str(&format!("{} over the other bytes", kind.name()));
                     1.0
@@ -686,6 +697,22 @@ impl Builder<'_> {
         } else if e.pages.is_some() {
             self.error(format!("[{here}] mux-pages: {} has no multiplexor", m.name));
         }
+        let bound: Vec<i64> = codecs
+            .iter()
+            .filter(|(s, _)| {
+                e.signals.contains_key(&s.name) || mux.as_ref().is_some_and(|x| x.signal == s.name)
+            })
+            .flat_map(|(_, c)| c.positions())
+            .collect();
+        let e2e = self.protection(
+            &here,
+            e,
+            send,
+            &bound,
+            payload,
+            counter.is_some(),
+            &mut checksum,
+        );
         let mut line = MessageLine {
             name: m.name.clone(),
             id: id.id,
@@ -696,7 +723,11 @@ impl Builder<'_> {
             rate_hz: None,
             cycle: String::new(),
             signals: lines,
+            notes: Vec::new(),
         };
+        if let Some((p, max_delta)) = &e2e {
+            line.notes.push(e2e_note(p, *max_delta, send));
+        }
         let dbc_cycle = self
             .dbc
             .message_attribute(m.id, "GenMsgCycleTime")
@@ -727,9 +758,9 @@ impl Builder<'_> {
                     ),
                 ),
             };
-            self.out.plan.tx.push(TxMessage::new(
-                id, cycle, template, tx_signals, counter, checksum, mux,
-            ));
+            let mut tx = TxMessage::new(id, cycle, template, tx_signals, counter, checksum, mux);
+            tx.e2e = e2e.map(|(p, _)| p);
+            self.out.plan.tx.push(tx);
         } else {
             if let Some(CycleOption::Ms(ms)) = e.cycle
                 && !(ms.is_finite() && ms > 0.0)
@@ -751,14 +782,133 @@ impl Builder<'_> {
                 Some(ms) => format!("{} ms (the sender's)", short(ms)),
                 None => "event (not in the load)".into(),
             };
-            self.out.plan.rx.push(RxMessage::new(
-                id, cycle_ms, rx_signals, counter, checksum, mux,
-            ));
+            let supervision = match super::options::supervision(&e.options, cycle_ms) {
+                Ok(rule) => rule,
+                Err(err) => {
+                    self.error(format!("[{here}] {err}"));
+                    None
+                }
+            };
+            if let Some(r) = &supervision {
+                line.notes.push(supervision_note(r));
+            }
+            let mut rx = RxMessage::new(id, cycle_ms, rx_signals, counter, checksum, mux);
+            rx.e2e = e2e.map(|(p, max_delta)| crate::can::e2e::Checker::new(p, max_delta));
+            rx.supervisor = supervision.map(crate::can::supervision::Supervisor::new);
+            self.out.plan.rx.push(rx);
         }
         if fd {
             self.out.plan.fd = true;
         }
         self.out.messages.push(line);
+    }
+
+    /// `[reaction.NAME]`: each stimulus and answer parsed; the answer's command must be one a
+    /// received message carries.
+    fn reactions(&mut self, entries: &BTreeMap<String, super::mapping::ReactionEntry>) {
+        use crate::can::reaction::{Answer, Reaction, Stimulus};
+        for (name, e) in entries {
+            let parsed =
+                Stimulus::parse(&e.stimulus).and_then(|s| Ok((s, Answer::parse(&e.answer)?)));
+            let (stimulus, answer) = match parsed {
+                Ok(p) => p,
+                Err(err) => {
+                    self.error(format!("[reaction.{name}] {err}"));
+                    continue;
+                }
+            };
+            let within_ms = e.within_ms.unwrap_or(1000.0);
+            if !(within_ms.is_finite() && within_ms > 0.0 && within_ms <= 3.6e6) {
+                self.error(format!(
+                    "[reaction.{name}] within-ms = {within_ms}: a time in ms, greater than 0, at most an hour"
+                ));
+                continue;
+            }
+            let carried = self
+                .out
+                .plan
+                .rx
+                .iter()
+                .any(|m| m.signals.iter().any(|s| s.quantity == answer.quantity));
+            if !carried {
+                self.error(format!(
+                    "[reaction.{name}] answer {:?}: no received message carries `{}`",
+                    e.answer,
+                    super::quantity::Binding::Received(answer.quantity).name()
+                ));
+                continue;
+            }
+            let within_ns = (within_ms * 1e6).round() as u64;
+            self.out
+                .plan
+                .reactions
+                .push(Reaction::new(name, stimulus, answer, within_ns));
+        }
+    }
+
+    /// The message's E2E profile (and a receiver's largest counter step) and a plain
+    /// checksum's Data ID, each checked against the message: the header must fit the frame and
+    /// lie clear of every bound signal, and E2E replaces `counter` and `checksum.*`.
+    #[allow(clippy::too_many_arguments)]
+    fn protection(
+        &mut self,
+        here: &str,
+        e: &MessageEntry,
+        send: bool,
+        bound: &[i64],
+        payload: usize,
+        has_counter: bool,
+        checksum: &mut Option<ChecksumSlot>,
+    ) -> Option<(crate::can::e2e::Profile, u16)> {
+        use super::options;
+        let mut errors = options::misplaced(&e.options, send);
+        match options::data_id(&e.options) {
+            Ok(Some(_)) if checksum.is_none() => {
+                errors.push("data-id: only with a signal bound to checksum.*".into())
+            }
+            Ok(id) => {
+                if let Some(c) = checksum.as_mut() {
+                    c.data_id = id;
+                }
+            }
+            Err(err) => errors.push(err),
+        }
+        let e2e = match options::e2e(&e.options) {
+            Ok(p) => p,
+            Err(err) => {
+                errors.push(err);
+                None
+            }
+        };
+        if let Some((p, _)) = &e2e {
+            if payload < p.min_len() {
+                errors.push(format!(
+                    "e2e-profile: the E2E header needs {} bytes; the message has {payload}",
+                    p.min_len()
+                ));
+            }
+            if has_counter || checksum.is_some() {
+                errors.push(
+                    "e2e-profile: E2E writes (and checks) its own counter and CRC; bind no signal to `counter` or `checksum.*` as well".into(),
+                );
+            }
+            let header = options::header_bits(p);
+            if bound.iter().any(|b| header.contains(b)) {
+                errors.push(format!(
+                    "e2e-profile: a bound signal overlaps the E2E header (bytes {}); leave the DBC's CRC and counter signals unbound",
+                    match p {
+                        crate::can::e2e::Profile::P05 { offset, .. } =>
+                            format!("{} to {}", offset, offset + 2),
+                        _ => "0 and 1".into(),
+                    }
+                ));
+            }
+        }
+        let failed = !errors.is_empty();
+        for err in errors {
+            self.error(format!("[{here}] {err}"));
+        }
+        if failed { None } else { e2e }
     }
 
     /// A sent message's cycle in ticks: the mapping's, else the DBC's GenMsgCycleTime, else
@@ -935,6 +1085,48 @@ impl Builder<'_> {
                 .collect(),
         };
     }
+}
+
+fn e2e_note(p: &crate::can::e2e::Profile, max_delta: u16, send: bool) -> String {
+    use crate::can::e2e::{DataIdMode, Profile};
+    let what = match p {
+        Profile::P01 { data_id, mode } => format!(
+            "E2E Profile 1: CRC-8 SAE J1850 in byte 0, counter 0..14 in byte 1 (low nibble), Data ID 0x{data_id:04X} ({})",
+            match mode {
+                DataIdMode::Both => "both bytes",
+                DataIdMode::Alternating => "alternating",
+                DataIdMode::Low => "low byte",
+                DataIdMode::Nibble => "low byte, high nibble in byte 1",
+            }
+        ),
+        Profile::P02 { .. } => {
+            "E2E Profile 2: CRC-8H2F in byte 0, counter 0..15 in byte 1 (low nibble), a Data ID per counter value".to_owned()
+        }
+        Profile::P05 { data_id, offset } => format!(
+            "E2E Profile 5: CRC-16 CCITT-FALSE in bytes {offset}-{}, counter 0..255 in byte {}, Data ID 0x{data_id:04X}",
+            offset + 1,
+            offset + 2
+        ),
+    };
+    if send {
+        what
+    } else {
+        format!("{what}; a counter step up to {max_delta} is OK")
+    }
+}
+
+fn supervision_note(r: &crate::can::supervision::Rule) -> String {
+    let ms = |ns: u64| short(ns as f64 * 1e-6);
+    format!(
+        "supervised: {}timeout {} ms -> {}, commands again after {} valid frame(s)",
+        r.cycle_ns.map_or(String::new(), |c| format!(
+            "deadline {} ms (cycle + tolerance), ",
+            ms(c + r.tolerance_ns)
+        )),
+        ms(r.timeout_ns),
+        r.on_timeout.name(),
+        r.recover_after
+    )
 }
 
 fn label(unit: &str) -> &str {

@@ -154,7 +154,12 @@ fn encode(
         c.put_raw_bits(&mut f.data, counter);
     }
     if let Some(c) = m.checksum {
-        f.data[c.byte] = c.kind.of_except(f.payload(), c.byte);
+        f.data[c.byte] = c.of(f.payload());
+    }
+    if let Some(checker) = &m.e2e {
+        let len = usize::from(f.len);
+        let counter = (counter % u64::from(checker.profile.counter_modulus())) as u16;
+        checker.profile.protect(&mut f.data[..len], counter);
     }
     Ok(f)
 }

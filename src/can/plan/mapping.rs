@@ -55,12 +55,30 @@ pub struct MessageEntry {
     /// Multiplexed: the pages to send, in turn (default: every page with a bound signal).
     pub pages: Option<Vec<u64>>,
     pub signals: BTreeMap<String, SignalEntry>,
+    /// The protection and supervision options (`e2e-*`, `data-id`, `tolerance-ms`,
+    /// `timeout-ms`, `on-timeout`, `recover-after`, `safe-clamp`, `safe-rotor`) as written;
+    /// [`super::options`] checks and compiles them.
+    pub options: BTreeMap<String, toml::Value>,
+}
+
+/// A reaction to measure, as written (`[reaction.NAME]`).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReactionEntry {
+    /// `[abs(]SENT-QUANTITY[)] OP NUMBER`, e.g. `abs(laser.y) > 0.001`.
+    pub stimulus: String,
+    /// `RECEIVED-QUANTITY OP (NUMBER | SENT-QUANTITY)`, e.g. `command.speed < roller.speed`.
+    pub answer: String,
+    /// Unanswered after this long (default 1000 ms).
+    #[serde(rename = "within-ms")]
+    pub within_ms: Option<f64>,
 }
 
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Mapping {
     pub send: BTreeMap<String, MessageEntry>,
     pub receive: BTreeMap<String, MessageEntry>,
+    pub reactions: BTreeMap<String, ReactionEntry>,
 }
 
 #[derive(Deserialize)]
@@ -70,6 +88,8 @@ struct RawMapping {
     send: BTreeMap<String, BTreeMap<String, toml::Value>>,
     #[serde(default)]
     receive: BTreeMap<String, BTreeMap<String, toml::Value>>,
+    #[serde(default)]
+    reaction: BTreeMap<String, ReactionEntry>,
 }
 
 #[derive(Deserialize)]
@@ -107,6 +127,7 @@ impl Mapping {
         Ok(Self {
             send: side(raw.send, "send")?,
             receive: side(raw.receive, "receive")?,
+            reactions: raw.reaction,
         })
     }
 }
@@ -145,9 +166,13 @@ fn message(table: BTreeMap<String, toml::Value>) -> Result<MessageEntry, String>
                     })?;
                 e.pages = Some(pages);
             }
+            k if super::options::NAMES.contains(&k) => {
+                e.options.insert(key, value);
+            }
             k if k.contains('-') => {
                 return Err(format!(
-                    "unknown option `{k}` (options: cycle-ms, min-gap-ms, mux-pages; signal names have no dash)"
+                    "unknown option `{k}` (options: cycle-ms, min-gap-ms, mux-pages, {}; signal names have no dash)",
+                    super::options::NAMES.join(", ")
                 ));
             }
             _ => {

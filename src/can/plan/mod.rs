@@ -7,6 +7,7 @@ pub mod compile;
 pub mod firmware;
 pub mod load;
 pub mod mapping;
+pub mod options;
 pub mod quantity;
 pub mod rx;
 pub mod tx;
@@ -39,6 +40,18 @@ pub struct Mux {
 pub struct ChecksumSlot {
     pub kind: super::protect::Checksum,
     pub byte: usize,
+    /// A Data ID (low byte, high byte) the checksum covers before the payload (`data-id`).
+    pub data_id: Option<u16>,
+}
+
+impl ChecksumSlot {
+    /// The checksum `payload` should carry in its slot.
+    #[inline]
+    pub fn of(&self, payload: &[u8]) -> u8 {
+        let id = self.data_id.map(u16::to_le_bytes);
+        self.kind
+            .of_except_after(id.as_ref().map_or(&[][..], |b| &b[..]), payload, self.byte)
+    }
 }
 
 /// A DBC message's identity on the bus.
@@ -64,6 +77,8 @@ pub struct CanPlan {
     pub fd: bool,
     /// The DBC's path, for reports.
     pub dbc: String,
+    /// Reaction latencies to measure (`[reaction.NAME]`).
+    pub reactions: Vec<crate::can::reaction::Reaction>,
 }
 
 impl CanPlan {

@@ -27,6 +27,7 @@ pub enum Sent {
     Flags,
     /// The plant guard has tripped (1; latched until a reset).
     PlantFault,
+    RxTimeout,
     /// The flange contact's lateral force over the wheel load.
     FlangeYOverQ,
     TrueY,
@@ -60,7 +61,7 @@ pub enum Binding {
     Checksum(crate::can::protect::Checksum),
 }
 
-pub const SENT: [(&str, Sent); 25] = [
+pub const SENT: [(&str, Sent); 26] = [
     ("encoder.count", Sent::EncoderCount),
     ("encoder.index-count", Sent::EncoderIndexCount),
     ("roller.speed", Sent::RollerSpeed),
@@ -79,6 +80,7 @@ pub const SENT: [(&str, Sent); 25] = [
     ("status.can-dropped", Sent::CanDropped),
     ("status.flags", Sent::Flags),
     ("status.plant-fault", Sent::PlantFault),
+    ("status.rx-timeout", Sent::RxTimeout),
     ("contact.flange-y-over-q", Sent::FlangeYOverQ),
     ("true.y", Sent::TrueY),
     ("true.psi", Sent::TruePsi),
@@ -185,6 +187,9 @@ pub struct Inputs<'a> {
     pub dropped_total: u64,
     /// The flange contact's Y/Q this tick (`contact.flange-y-over-q`; not in the sample).
     pub flange_y_over_q: f64,
+    /// `status.rx-timeout`: bit i set while the i-th supervised received message (in the
+    /// DBC's order) is timed out.
+    pub rx_timed_out: u64,
 }
 
 impl Sent {
@@ -201,6 +206,7 @@ impl Sent {
             Self::Overruns => Some(s.overruns),
             Self::Rejected => Some(x.rejected),
             Self::Flags => Some(u64::from(s.flags)),
+            Self::RxTimeout => Some(x.rx_timed_out),
             _ => None,
         }
     }
@@ -215,6 +221,7 @@ impl Sent {
                 | Self::Overruns
                 | Self::Rejected
                 | Self::Flags
+                | Self::RxTimeout
         )
     }
 
@@ -245,6 +252,7 @@ impl Sent {
             Self::CanDropped => 0.0,
             Self::Flags => f64::from(s.flags),
             Self::PlantFault => flag(flags::PLANT_FAULT),
+            Self::RxTimeout => x.rx_timed_out as f64,
             Self::FlangeYOverQ => x.flange_y_over_q,
             Self::TrueY => s.state[0],
             Self::TruePsi => s.state[1],

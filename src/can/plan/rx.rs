@@ -34,6 +34,13 @@ pub struct RxMessage {
     pub counter: Option<crate::can::signal::SignalCodec>,
     pub checksum: Option<ChecksumSlot>,
     pub mux: Option<Mux>,
+    /// AUTOSAR E2E check (before anything else is decoded).
+    pub e2e: Option<crate::can::e2e::Checker>,
+    /// Frames by E2E receive status (index `Status as usize`: ok, repeated, wrong sequence,
+    /// error).
+    pub e2e_status: [u64; 4],
+    /// Cycle, deadline and timeout supervision.
+    pub supervisor: Option<crate::can::supervision::Supervisor>,
     last_counter: Option<u64>,
     pub received: u64,
     pub applied: u64,
@@ -55,6 +62,32 @@ pub struct Held {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Decoded {
     pub commands: [Option<Command>; 4],
+}
+
+impl Decoded {
+    /// The value of a command quantity this frame carries, SI (0/1 for the clamp, the rotor
+    /// mode and a reset), for a reaction's answer.
+    pub fn value_of(&self, q: Received) -> Option<f64> {
+        let flag = |b: bool| f64::from(u8::from(b));
+        self.commands.iter().flatten().find_map(|c| match (q, *c) {
+            (Received::Speed, Command::SetSpeed { speed_m_s }) => Some(speed_m_s),
+            (Received::Clamp, Command::Gimbal { locked, .. }) => Some(flag(locked)),
+            (Received::RotorMode, Command::Gimbal { rotor: Some(r), .. }) => {
+                Some(flag(matches!(r, Rotor::Driven { .. })))
+            }
+            (
+                Received::RotorSpeed,
+                Command::Gimbal {
+                    rotor: Some(Rotor::Driven { rotor_rad_s }),
+                    ..
+                },
+            ) => Some(rotor_rad_s),
+            (Received::KickY, Command::Kick { y_m, .. }) => Some(y_m),
+            (Received::KickPsi, Command::Kick { psi_rad, .. }) => Some(psi_rad),
+            (Received::Reset, Command::Reset) => Some(1.0),
+            _ => None,
+        })
+    }
 }
 
 /// Values one frame carries, by quantity (None: not in this frame's page or not bound).
@@ -85,6 +118,9 @@ impl RxMessage {
             counter,
             checksum,
             mux,
+            e2e: None,
+            e2e_status: [0; 4],
+            supervisor: None,
             last_counter: None,
             received: 0,
             applied: 0,
@@ -120,8 +156,19 @@ impl RxMessage {
             return Err(Reject::WrongDlc);
         }
         let data = f.payload();
+        if let Some(checker) = &mut self.e2e {
+            use crate::can::e2e::Status;
+            let status = checker.check(data);
+            self.e2e_status[status as usize] += 1;
+            match status {
+                Status::Ok => {}
+                Status::Repeated => return Err(Reject::E2eRepeated),
+                Status::WrongSequence => return Err(Reject::E2eWrongSequence),
+                Status::Error => return Err(Reject::E2eError),
+            }
+        }
         if let Some(c) = self.checksum
-            && c.kind.of_except(data, c.byte) != data[c.byte]
+            && c.of(data) != data[c.byte]
         {
             return Err(Reject::BadChecksum);
         }

@@ -34,6 +34,9 @@ pub struct TxMessage {
     pub counter: Option<SignalCodec>,
     pub checksum: Option<ChecksumSlot>,
     pub mux: Option<Mux>,
+    /// AUTOSAR E2E protection, written after every other signal.
+    pub e2e: Option<crate::can::e2e::Profile>,
+    next_e2e_counter: u16,
     next_counter: u64,
     next_page: usize,
     last_payload: Option<[u8; MAX_DATA]>,
@@ -64,6 +67,8 @@ impl TxMessage {
             counter,
             checksum,
             mux,
+            e2e: None,
+            next_e2e_counter: 0,
             next_counter: 0,
             next_page: 0,
             last_payload: None,
@@ -144,8 +149,13 @@ impl TxMessage {
             self.next_counter = next_counter(self.next_counter, c.bits.min(32));
         }
         if let Some(c) = self.checksum {
-            let sum = c.kind.of_except(f.payload(), c.byte);
+            let sum = c.of(f.payload());
             f.data[c.byte] = sum;
+        }
+        if let Some(p) = &self.e2e {
+            let len = usize::from(f.len);
+            p.protect(&mut f.data[..len], self.next_e2e_counter);
+            self.next_e2e_counter = (self.next_e2e_counter + 1) % p.counter_modulus();
         }
         self.encoded += 1;
         Some(f)

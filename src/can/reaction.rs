@@ -1,0 +1,305 @@
+//! Reaction latency: the time from a stimulus the rig produces (a sent quantity crossing a
+//! threshold, e.g. `abs(laser.y) > 0.001`) to the device's answer (the first valid received
+//! frame whose command satisfies a condition, e.g. `command.speed < roller.speed`). Pure: the
+//! loop passes the values and times (loop time, ns) in; allocation-free once built.
+
+use super::plan::quantity::{Binding, Received, Sent};
+use hdrhistogram::Histogram;
+
+/// Latencies kept one by one for the report (the histogram has them all).
+pub const KEPT: usize = 64;
+/// The longest latency the histogram tells apart, ns (an hour).
+const HIGHEST_NS: u64 = 3_600_000_000_000;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Op {
+    Above,
+    AtLeast,
+    Below,
+    AtMost,
+}
+
+impl Op {
+    fn holds(self, a: f64, b: f64) -> bool {
+        match self {
+            Self::Above => a > b,
+            Self::AtLeast => a >= b,
+            Self::Below => a < b,
+            Self::AtMost => a <= b,
+        }
+    }
+
+    fn text(self) -> &'static str {
+        match self {
+            Self::Above => ">",
+            Self::AtLeast => ">=",
+            Self::Below => "<",
+            Self::AtMost => "<=",
+        }
+    }
+}
+
+/// The stimulus: `[abs(]SENT[)] OP NUMBER`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stimulus {
+    pub quantity: Sent,
+    pub abs: bool,
+    pub op: Op,
+    pub threshold: f64,
+}
+
+/// What the answer's value is compared with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Rhs {
+    Number(f64),
+    Sent(Sent),
+}
+
+/// The answer: `RECEIVED OP (NUMBER | SENT)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Answer {
+    pub quantity: Received,
+    pub op: Op,
+    pub rhs: Rhs,
+}
+
+fn split_op(text: &str) -> Result<(&str, Op, &str), String> {
+    for (token, op) in [
+        (">=", Op::AtLeast),
+        ("<=", Op::AtMost),
+        (">", Op::Above),
+        ("<", Op::Below),
+    ] {
+        if let Some((a, b)) = text.split_once(token) {
+            return Ok((a.trim(), op, b.trim()));
+        }
+    }
+    Err(format!(
+        "{text:?}: expected QUANTITY OP VALUE with OP one of >, >=, <, <="
+    ))
+}
+
+fn sent(name: &str) -> Result<Sent, String> {
+    match Binding::parse(name) {
+        Some(Binding::Sent(s)) => Ok(s),
+        _ => Err(format!(
+            "`{name}` is not a quantity the rig sends (laser.y, roller.speed, gimbal.clamp, ...)"
+        )),
+    }
+}
+
+fn number(text: &str) -> Option<f64> {
+    text.parse::<f64>().ok().filter(|x| x.is_finite())
+}
+
+impl Stimulus {
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let (lhs, op, rhs) = split_op(text)?;
+        let (abs, name) = match lhs.strip_prefix("abs(").and_then(|s| s.strip_suffix(')')) {
+            Some(inner) => (true, inner.trim()),
+            None => (false, lhs),
+        };
+        let threshold = number(rhs).ok_or_else(|| {
+            format!("stimulus {text:?}: {rhs:?} must be a finite number (SI units)")
+        })?;
+        Ok(Self {
+            quantity: sent(name).map_err(|e| format!("stimulus {text:?}: {e}"))?,
+            abs,
+            op,
+            threshold,
+        })
+    }
+
+    pub fn holds(&self, value: f64) -> bool {
+        let v = if self.abs { value.abs() } else { value };
+        self.op.holds(v, self.threshold)
+    }
+
+    pub fn text(&self) -> String {
+        let q = Binding::Sent(self.quantity).name();
+        let q = if self.abs {
+            format!("abs({q})")
+        } else {
+            q.to_owned()
+        };
+        format!("{q} {} {}", self.op.text(), self.threshold)
+    }
+}
+
+impl Answer {
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let (lhs, op, rhs) = split_op(text)?;
+        let quantity = match Binding::parse(lhs) {
+            Some(Binding::Received(r)) => r,
+            _ => {
+                return Err(format!(
+                    "answer {text:?}: `{lhs}` is not a command the rig receives (command.speed, command.clamp, ...)"
+                ));
+            }
+        };
+        let rhs = match number(rhs) {
+            Some(x) => Rhs::Number(x),
+            None => Rhs::Sent(sent(rhs).map_err(|e| format!("answer {text:?}: {e}"))?),
+        };
+        Ok(Self { quantity, op, rhs })
+    }
+
+    pub fn text(&self) -> String {
+        let rhs = match self.rhs {
+            Rhs::Number(x) => x.to_string(),
+            Rhs::Sent(s) => Binding::Sent(s).name().to_owned(),
+        };
+        format!(
+            "{} {} {rhs}",
+            Binding::Received(self.quantity).name(),
+            self.op.text()
+        )
+    }
+}
+
+/// One declared reaction and its measurements.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reaction {
+    pub name: String,
+    pub stimulus: Stimulus,
+    pub answer: Answer,
+    /// A stimulus unanswered for this long is counted as such and the reaction re-arms.
+    pub within_ns: u64,
+    pub latency: Histogram<u64>,
+    pub triggers: u64,
+    pub answered: u64,
+    pub unanswered: u64,
+    /// The first latencies, ns, in order.
+    pub kept: [u64; KEPT],
+    /// The stimulus has been false since the last trigger (a stimulus that stays true is one
+    /// trigger).
+    armed: bool,
+    waiting_since: Option<u64>,
+}
+
+impl Reaction {
+    pub fn new(name: &str, stimulus: Stimulus, answer: Answer, within_ns: u64) -> Self {
+        Self {
+            name: name.to_owned(),
+            stimulus,
+            answer,
+            within_ns,
+            latency: Histogram::new_with_bounds(1, HIGHEST_NS, 3).expect("constant bounds"),
+            triggers: 0,
+            answered: 0,
+            unanswered: 0,
+            kept: [0; KEPT],
+            armed: false,
+            waiting_since: None,
+        }
+    }
+
+    /// The stimulus quantity's value this tick, at loop time `now_ns`.
+    #[inline]
+    pub fn observe(&mut self, value: f64, now_ns: u64) {
+        let on = self.stimulus.holds(value);
+        if on && self.armed && self.waiting_since.is_none() {
+            self.waiting_since = Some(now_ns);
+            self.triggers += 1;
+        }
+        self.armed = !on;
+    }
+
+    /// Unanswered stimuli at loop time `now_ns`.
+    #[inline]
+    pub fn poll(&mut self, now_ns: u64) {
+        if let Some(t0) = self.waiting_since
+            && now_ns.saturating_sub(t0) > self.within_ns
+        {
+            self.unanswered += 1;
+            self.waiting_since = None;
+        }
+    }
+
+    /// A valid frame arrived at `at_ns` carrying `value` of the answer's quantity, with the
+    /// comparison's right-hand side `rhs` now: true when it answers a waiting stimulus.
+    #[inline]
+    pub fn offer(&mut self, value: f64, rhs: f64, at_ns: u64) -> bool {
+        let Some(t0) = self.waiting_since else {
+            return false;
+        };
+        if !self.answer.op.holds(value, rhs) {
+            return false;
+        }
+        let latency = at_ns.saturating_sub(t0);
+        self.latency.saturating_record(latency.clamp(1, HIGHEST_NS));
+        if let Some(slot) = self.kept.get_mut(self.answered as usize) {
+            *slot = latency;
+        }
+        self.answered += 1;
+        self.waiting_since = None;
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: u64 = 1_000_000;
+
+    #[test]
+    fn expressions_parse_and_name_what_is_wrong() {
+        let s = Stimulus::parse("abs(laser.y) > 0.001").unwrap();
+        assert_eq!((s.quantity, s.abs, s.op), (Sent::LaserY, true, Op::Above));
+        assert!(s.holds(-0.002) && !s.holds(0.0005));
+        assert_eq!(s.text(), "abs(laser.y) > 0.001");
+        let a = Answer::parse("command.speed < roller.speed").unwrap();
+        assert_eq!(a.rhs, Rhs::Sent(Sent::RollerSpeed));
+        assert_eq!(
+            Answer::parse("command.speed <= 2.5").unwrap().rhs,
+            Rhs::Number(2.5)
+        );
+        assert!(
+            Stimulus::parse("laser.y = 1")
+                .unwrap_err()
+                .contains("OP one of")
+        );
+        assert!(
+            Stimulus::parse("command.speed > 1")
+                .unwrap_err()
+                .contains("not a quantity the rig sends")
+        );
+        assert!(
+            Stimulus::parse("laser.y > inf")
+                .unwrap_err()
+                .contains("finite")
+        );
+        assert!(
+            Answer::parse("laser.y > 1")
+                .unwrap_err()
+                .contains("not a command")
+        );
+    }
+
+    #[test]
+    fn one_trigger_per_crossing_answered_or_not() {
+        let mut r = Reaction::new(
+            "brake",
+            Stimulus::parse("abs(laser.y) > 0.001").unwrap(),
+            Answer::parse("command.speed < 2.5").unwrap(),
+            100 * MS,
+        );
+        r.observe(0.002, 0);
+        assert_eq!(r.triggers, 0, "true from the start: not a crossing");
+        r.observe(0.0, MS);
+        r.observe(0.002, 2 * MS);
+        r.observe(0.003, 3 * MS);
+        assert_eq!(r.triggers, 1);
+        assert!(!r.offer(3.0, 2.5, 10 * MS), "3.0 is no answer");
+        assert!(r.offer(2.0, 2.5, 22 * MS));
+        assert_eq!((r.answered, r.kept[0]), (1, 20 * MS));
+        r.observe(0.0, 30 * MS);
+        r.observe(0.002, 40 * MS);
+        r.poll(140 * MS);
+        assert_eq!(r.unanswered, 0);
+        r.poll(141 * MS);
+        assert_eq!((r.triggers, r.unanswered), (2, 1));
+        assert!(!r.offer(2.0, 2.5, 150 * MS), "nothing waits");
+    }
+}

@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# Reaction latency on a real vcan0: the daemon runs tests/data/e2e.toml, whose mapping declares
+# [reaction.brake] (from the clamp closing, sent on change in RIG_EVENT, to the first valid
+# DRIVE_CMD asking for less than 2.5 m/s). A Python DUT (reaction_dut.py) answers each closing
+# 20 ms and then 60 ms after it saw it; the shell closes and opens the clamp with `rig-sim ctl`.
+# reaction_check.py (on the host, after the suite) holds the rig's latencies to candump's
+# kernel timestamps within 1 ms, and the budget: reaction.brake.p99=50ms fails (exit 4,
+# named), reaction.brake.p50=40ms and reaction.brake.unanswered.max=0 pass.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+out=$1/reaction
+bin=${RIG_SIM_BIN:-target/release}
+cfg=tests/data/e2e.toml
+answers=6
+. tests/socketcan/lib.sh
+mkdir -p "$out"
+pids=()
+cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
+trap cleanup EXIT
+
+dump_start "$out/candump.log"
+python3 tests/socketcan/reaction_dut.py "$out/answers.json" "$out/go" "$answers" > "$out/dut.out" 2>&1 &
+dut=$!; pids+=("$dut")
+for _ in $(seq 1200); do grep -q ready "$out/dut.out" 2>/dev/null && break; kill -0 "$dut" 2>/dev/null || break; sleep 0.1; done
+grep -q ready "$out/dut.out" || fail "reaction_dut.py did not start: $(cat "$out/dut.out")"
+"$bin/rig-sim" run --config "$cfg" --can vcan0 --clock virtual --time-scale 1 \
+    --duration 300 --speed 3 --instance vcan-react --report-json "$out/report.json" \
+    --budget reaction.brake.p99=50ms,reaction.brake.p50=40ms,reaction.brake.unanswered.max=0 \
+    2> "$out/daemon.err" &
+daemon=$!; pids+=("$daemon")
+for _ in $(seq 300); do grep -q "publishing on iceoryx2" "$out/daemon.err" && break; sleep 0.1; done
+grep -q "publishing on iceoryx2" "$out/daemon.err" || fail "the daemon did not start: $(cat "$out/daemon.err")"
+touch "$out/go"
+for i in $(seq "$answers"); do
+    "$bin/rig-sim" ctl vcan-react set gimbal locked > /dev/null
+    for _ in $(seq 600); do grep -q "answered $i\$" "$out/dut.out" && break; kill -0 "$dut" 2>/dev/null || break; sleep 0.1; done
+    grep -q "answered $i\$" "$out/dut.out" || fail "reaction_dut.py did not answer closing $i: $(cat "$out/dut.out")"
+    "$bin/rig-sim" ctl vcan-react set gimbal free > /dev/null
+done
+wait "$dut" || fail "reaction_dut.py failed: $(cat "$out/dut.out")"
+until_counted=0
+for _ in $(seq 300); do
+    now=$("$bin/rig-sim" ctl vcan-react counters 2>/dev/null || true)
+    until_counted=$(printf '%s\n' "$now" | tr ' ' '\n' | awk -F= '$1 == "applied" || $1 == "refused" || $1 == "rejected-can" { n += $2 } END { print n + 0 }')
+    [ "$until_counted" -ge "$answers" ] && break
+    kill -0 "$daemon" 2>/dev/null || fail "the daemon ended early: $(tail -5 "$out/daemon.err")"
+    sleep 0.1
+done
+dump_stop "$out/candump.log"
+kill -TERM "$daemon"
+status=0
+wait "$daemon" || status=$?
+[ "$status" = 4 ] || fail "the daemon exited with $status, not 4 (a failed budget): $(tail -5 "$out/daemon.err")"
+echo "socketcan: reaction run done ($answers answers; the daemon failed the p99 budget as it must); tests/socketcan/reaction_check.py checks it on the host"

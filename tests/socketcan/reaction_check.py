@@ -1,0 +1,61 @@
+#!/usr/bin/env python3
+"""Checks tests/socketcan/reaction.sh's run: each latency the rig measured (report
+`can.reactions`, `latencies_ms`) against candump's (kernel timestamps: from the RIG_EVENT frame
+that says the clamp closed to the next DRIVE_CMD frame): within 1 ms, but for at most one of
+the six (the emulated VM can stall the loop between making the stimulus and writing its frame
+by several ms; a real kernel's SCHED_FIFO loop is not stalled so), and never shorter than
+candump's by more than 0.2 ms; the DUT's two delays (20 ms, 60 ms in turn, slept by Python
+in the VM, late by up to 15 ms) told apart; the budget named as failed is
+reaction.brake.p99 alone."""
+import json
+import sys
+
+out = sys.argv[1]
+failures = []
+
+
+def check(ok, what):
+    print(("ok   " if ok else "FAIL ") + what)
+    if not ok:
+        failures.append(what)
+
+
+frames = []
+for line in open(f"{out}/candump.log"):
+    parts = line.split()
+    if len(parts) >= 3 and "#" in parts[2]:
+        ident, data = parts[2].split("#", 1)
+        frames.append((float(parts[0].strip("()")), int(ident, 16), bytes.fromhex(data)))
+latencies, clamp, since = [], None, None
+for t, ident, data in frames:
+    if ident == 0x303:
+        closed = bool(data[0] & 1)
+        if closed and clamp is False:
+            since = t
+        clamp = closed
+    elif ident == 0x310 and since is not None:
+        latencies.append(1e3 * (t - since))
+        since = None
+
+answers = json.load(open(f"{out}/answers.json"))
+report = json.load(open(f"{out}/report.json"))
+r = next(x for x in report["can"]["reactions"] if x["name"] == "brake")
+got = r["latencies_ms"]
+check(r["triggers"] == len(answers) == r["answered"] and r["unanswered"] == 0,
+      f"{r['triggers']} stimuli, {r['answered']} answered, {r['unanswered']} unanswered; the DUT answered {len(answers)}")
+check(len(got) == len(latencies), f"{len(got)} latencies, candump {len(latencies)}")
+close = 0
+for i, (g, c, a) in enumerate(zip(got, latencies, answers)):
+    print(f"     answer {i + 1}: rig {g:.3f} ms, candump {c:.3f} ms, planned {a['planned_ms']:.0f} ms")
+    close += abs(g - c) < 1.0
+    check(g > c - 0.2, f"answer {i + 1}: the rig's latency is not shorter than candump's")
+    check(a["planned_ms"] - 0.2 <= c <= a["planned_ms"] + 15.0,
+          f"answer {i + 1}: candump's {c:.3f} ms is the planned {a['planned_ms']:.0f} ms, late by the VM")
+check(close >= len(got) - 1, f"{close} of {len(got)} within 1 ms of candump's")
+err = open(f"{out}/daemon.err").read()
+failed = [line for line in err.splitlines() if "budget failed" in line]
+check(len(failed) == 1 and "reaction.brake.p99" in failed[0],
+      f"only reaction.brake.p99 fails: {failed}")
+if failures:
+    sys.exit(f"reaction_check: {len(failures)} failed")
+print("reaction_check: all passed")

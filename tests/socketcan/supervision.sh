@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# The device's timing on a real vcan0: the daemon runs tests/data/e2e.toml (AUTOSAR E2E on
+# three sent messages and on the received DRIVE_CMD, which is supervised with on-timeout =
+# "stop"); a Python DUT (supervision_dut.py, python-can) sends DRIVE_CMD every 20 ms with
+# jitter, one bad CRC, one repeat and one counter jump, stops for 5 cycles, resumes.
+# supervision_check.py (run on the host afterwards by tests/run.sh, where numpy is fast) holds
+# the report to candump's kernel timestamps and the oracle's
+# E2E checks, the roller's ramp in samples.csv to the drive's acceleration limit, and the
+# budget: rx.DRIVE_CMD.timeouts.max=1 fails (the gap's and the end's: exit 4, named), rx.DRIVE_CMD.period.p50=40ms
+# passes. Needs vcan0 up; run by run.sh.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+out=$1/supervision
+bin=${RIG_SIM_BIN:-target/release}
+cfg=tests/data/e2e.toml
+. tests/socketcan/lib.sh
+mkdir -p "$out"
+pids=()
+cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
+trap cleanup EXIT
+
+dump_start "$out/candump.log"
+# The DUT first: its Python imports take long under emulation; it sends once told to go.
+python3 tests/socketcan/supervision_dut.py "$out/sent.json" "$out/go" > "$out/dut.out" 2>&1 &
+dut=$!; pids+=("$dut")
+for _ in $(seq 1200); do grep -q ready "$out/dut.out" 2>/dev/null && break; kill -0 "$dut" 2>/dev/null || break; sleep 0.1; done
+grep -q ready "$out/dut.out" || fail "supervision_dut.py did not start: $(cat "$out/dut.out")"
+"$bin/rig-sim" run --config "$cfg" --can vcan0 --clock virtual --time-scale 1 \
+    --duration 120 --speed 2 --instance vcan-sup --report-json "$out/report.json" \
+    --record "$out/rec" --budget rx.DRIVE_CMD.timeouts.max=1,rx.DRIVE_CMD.period.p50=40ms \
+    2> "$out/daemon.err" &
+daemon=$!; pids+=("$daemon")
+for _ in $(seq 300); do grep -q "publishing on iceoryx2" "$out/daemon.err" && break; sleep 0.1; done
+grep -q "publishing on iceoryx2" "$out/daemon.err" || fail "the daemon did not start: $(cat "$out/daemon.err")"
+touch "$out/go"
+wait "$dut" || fail "supervision_dut.py failed: $(cat "$out/dut.out")"
+n=$(sed -n 's/^supervision_dut: sent \([0-9]*\) .*/\1/p' "$out/dut.out")
+[ -n "$n" ] || fail "supervision_dut.py did not say what it sent: $(cat "$out/dut.out")"
+# Every frame taken by the daemon, applied or rejected, before it stops (`ctl counters`).
+taken=0
+for _ in $(seq 300); do
+    now=$("$bin/rig-sim" ctl vcan-sup counters 2>/dev/null || true)
+    taken=$(printf '%s\n' "$now" | tr ' ' '\n' | awk -F= '$1 == "applied" || $1 == "refused" || $1 == "rejected-can" { n += $2 } END { print n + 0 }')
+    [ "${taken:-0}" -ge "$n" ] && break
+    kill -0 "$daemon" 2>/dev/null || fail "the daemon ended before it took every frame: $(tail -5 "$out/daemon.err")"
+    sleep 0.1
+done
+[ "${taken:-0}" -ge "$n" ] || fail "the daemon took ${taken:-0} of $n DRIVE_CMD frames: $now"
+dump_stop "$out/candump.log"
+kill -TERM "$daemon"
+status=0
+wait "$daemon" || status=$?
+[ "$status" = 4 ] || fail "the daemon exited with $status, not 4 (a failed budget): $(tail -5 "$out/daemon.err")"
+echo "socketcan: supervision run done ($n DRIVE_CMD frames; the daemon failed the timeouts budget as it must); tests/socketcan/supervision_check.py checks it on the host"

@@ -1,0 +1,139 @@
+#!/usr/bin/env python3
+"""Checks tests/socketcan/supervision.sh's run against independent sources:
+- candump's log (kernel receive timestamps, -L): the DRIVE_CMD frames are classified by an
+  E2E Profile 1 receiver written here from the specification (CRC by tools/e2e_oracle.py,
+  counter steps mod 15, e2e-max-delta 2), which must agree with what the DUT says it sent;
+  the intervals between valid frames give the percentiles the report's histogram must show
+  within 0.5 ms, and the deadline misses (later than 22 ms);
+- exactly one timeout, at 60 ms (3 cycles) after the last valid frame before the gap (within
+  5 ms), recovered at the first valid frame after it, and one more 60 ms after its last frame;
+- samples.csv: the setpoint ramps down at the drive's acceleration limit (1 m/s^2) from the
+  timeout's tick to the recovery, then is 3.0 m/s again;
+- every E2E frame the daemon sent (Profiles 1, 5 and 2) passes the oracle's check with its
+  counter moving on by one;
+- the report's E2E statuses equal the receiver's counts; the budget named as failed is the
+  timeouts one alone.
+"""
+import csv
+import json
+import sys
+
+import numpy as np
+
+sys.path.insert(0, "tools")
+import e2e_oracle  # noqa: E402
+
+out = sys.argv[1]
+failures = []
+
+
+def check(ok, what):
+    print(("ok   " if ok else "FAIL ") + what)
+    if not ok:
+        failures.append(what)
+
+
+frames = []
+for line in open(f"{out}/candump.log"):
+    parts = line.split()
+    if len(parts) < 3 or "#" not in parts[2]:
+        continue
+    ident, data = parts[2].split("#", 1)
+    frames.append((float(parts[0].strip("()")), int(ident, 16), bytes.fromhex(data)))
+
+# The receiver, from the specification.
+P01 = {"data_id": 0x0456, "mode": "alt"}
+last, kinds, valid_t = None, [], []
+for t, ident, data in frames:
+    if ident != 0x310:
+        continue
+    if not e2e_oracle.check("p01", P01, data):
+        kinds.append("error")
+        continue
+    c = data[1] & 0x0F
+    delta = None if last is None else (c - last) % 15
+    if delta == 0:
+        kinds.append("repeated")
+        continue
+    last = c
+    if delta is not None and delta > 2:
+        kinds.append("wrong_sequence")
+        continue
+    kinds.append("ok")
+    valid_t.append(t)
+sent = json.load(open(f"{out}/sent.json"))
+check(kinds == sent, f"the receiver's statuses equal what the DUT sent ({len(sent)} frames)")
+
+report = json.load(open(f"{out}/report.json"))
+msg = next(m for m in report["can"]["messages"] if m["name"] == "DRIVE_CMD")
+e2e = msg["e2e"]
+want = {k: kinds.count(k) for k in ("ok", "repeated", "wrong_sequence", "error")}
+check(all(e2e[k] == want[k] for k in want), f"E2E statuses {e2e} equal the receiver's {want}")
+check(want["ok"] > 150 and min(want.values()) == 1, f"each bad kind once: {want}")
+
+sup = next(s for s in report["can"]["supervision"] if s["message"] == "DRIVE_CMD")
+dt_ms = np.diff(np.array(valid_t)) * 1e3
+period = sup["period"]
+check(period["count"] == len(dt_ms), f"{period['count']} intervals, candump {len(dt_ms)}")
+for name, q in [("p50_us", 50), ("p90_us", 90), ("p99_us", 99)]:
+    ref = np.percentile(dt_ms, q, method="inverted_cdf")
+    got = period[name] / 1e3
+    check(abs(got - ref) < 0.5, f"period {name[:-3]} {got:.3f} ms, candump {ref:.3f} ms")
+check(abs(period["max_us"] / 1e3 - dt_ms.max()) < 0.5,
+      f"period max {period['max_us'] / 1e3:.3f} ms, candump {dt_ms.max():.3f} ms (the gap)")
+misses = int(np.sum(dt_ms > 22.0))
+check(abs(sup["misses"] - misses) <= 1, f"{sup['misses']} deadline misses, candump {misses} (>22 ms)")
+
+# One timeout in the 5-cycle gap; the second is the DUT's end (it stops sending for good).
+check(sup["timeouts"] == 2 and sup["recoveries"] == 1 and sup["timed_out"],
+      f"one timeout and its recovery, then the DUT's end: {sup['timeouts']}, {sup['recoveries']}")
+gap = int(np.argmax(dt_ms))
+before, after = valid_t[gap], valid_t[gap + 1]
+t_out, t_back = sup["timeouts_at_s"][0], sup["recovered_at_s"][0]
+# The report's times are simulated time at tick resolution (the recording's clock): the timeout
+# comes 60 ms after the last valid frame, late by the loop's wake-up at most (a tick, more when
+# the emulated VM wakes the loop late: 5 ms allowed), within a tick and a half of early.
+late_ms = 1e3 * ((after - before) - 0.060 - (t_back - t_out))
+check(-1.5 <= late_ms <= 5.0,
+      f"the timeout {late_ms:.2f} ms after 60 ms without a valid frame (candump: gap "
+      f"{1e3 * (after - before):.2f} ms; recovered {1e3 * (t_back - t_out):.2f} ms later)")
+
+end_ms = 1e3 * (sup["timeouts_at_s"][1] - sup["recovered_at_s"][0]) - 1e3 * (valid_t[-1] - valid_t[gap + 1])
+check(58.5 <= end_ms <= 65.0, f"the last timeout {end_ms:.2f} ms after the last valid frame")
+
+rows = list(csv.DictReader(open(f"{out}/rec/samples.csv")))
+t = np.array([float(r["sim_time_s"]) for r in rows])
+sp = np.array([float(r["roller_setpoint_m_s"]) for r in rows])
+at_3 = int(np.argmax(np.abs(sp - 3.0) < 1e-9))   # the DUT's first command acted
+k_out = at_3 + int(np.argmax(sp[at_3:] < 3.0 - 1e-9))
+k_back = int(np.searchsorted(t, t_back - 1e-9))
+check(abs(t[k_out] - t_out) <= 0.005,
+      f"the ramp starts at {t[k_out]:.4f} s, the timeout's time {t_out:.4f} s")
+check(abs(sp[k_out - 1] - 3.0) < 1e-9, f"setpoint 3.0 m/s before the timeout ({sp[k_out - 1]})")
+ramp = sp[k_out:k_back - 1]
+slope = np.diff(ramp) / np.diff(t[k_out:k_back - 1])
+check(len(ramp) > 10 and np.allclose(slope, -1.0, atol=1e-6),
+      f"the setpoint ramps at -1 m/s^2 from the timeout ({len(ramp)} ticks, "
+      f"{slope.min() if len(slope) else 0:.6f}..{slope.max() if len(slope) else 0:.6f})")
+check(abs(sp[k_back + 2] - 3.0) < 1e-9, f"3.0 m/s again after the recovery ({sp[k_back + 2]})")
+
+for ident, profile, cfg, modulus in [
+    (0x300, "p01", {"data_id": 0x0123, "mode": "both"}, 15),
+    (0x301, "p05", {"data_id": 0x4321, "offset": 0}, 256),
+    (0x302, "p02", {"data_ids": bytes([0x10, 0x21, 0x32, 0x43, 0x54, 0x65, 0x76, 0x87, 0x98,
+                                       0xA9, 0xBA, 0xCB, 0xDC, 0xED, 0xFE, 0x0F])}, 16),
+]:
+    mine = [d for _, i, d in frames if i == ident]
+    good = all(e2e_oracle.check(profile, cfg, d) for d in mine)
+    counters = [e2e_oracle.counter_of(profile, cfg, d) for d in mine]
+    steps = all((b - a) % modulus == 1 for a, b in zip(counters, counters[1:]))
+    check(len(mine) > 100 and good and steps,
+          f"0x{ident:X} {profile}: {len(mine)} frames pass the oracle, counters step by 1")
+
+err = open(f"{out}/daemon.err").read()
+check("budget failed: rx.DRIVE_CMD.timeouts.max = 2 > 1" in err and "period.p50" not in
+      err.split("budget failed")[-1], "the timeouts budget fails, named; the p50 one passes")
+
+if failures:
+    sys.exit(f"supervision_check: {len(failures)} failed")
+print("supervision_check: all passed")
