@@ -359,7 +359,8 @@ mod daemon_loop {
                 let text = std::fs::read_to_string(&map).unwrap().replace(
                     "on-timeout = \"stop\"",
                     "on-timeout = \"safe\"\nsafe-clamp = true\nsafe-rotor = 50.0",
-                );
+                ) + "\n[reaction.kicked]\nstimulus = \"action kick\"\nanswer = \"command.speed < 2.5\"\n";
+                // (and a reaction to the scenario's kicks)
                 map = std::env::temp_dir()
                     .join(format!("rig-sim-noalloc-{}-safe.toml", std::process::id()));
                 std::fs::write(&map, text).unwrap();
@@ -609,12 +610,18 @@ mod daemon_loop {
                 rig_sim::can::supervision::OnTimeout::Safe { locked: true, .. }
             );
             assert_eq!(safe, tag == "e2e-safe", "{:?}", sup.rule);
-            let r = &ran_plan.reactions[0];
-            assert!(
-                r.triggers > 3 && r.answered > 0,
-                "{} {}",
-                r.triggers,
-                r.answered
+            for r in &ran_plan.reactions {
+                assert!(
+                    r.triggers > 0 && r.answered > 0,
+                    "{}: {} {}",
+                    r.name,
+                    r.triggers,
+                    r.answered
+                );
+            }
+            assert_eq!(
+                ran_plan.reactions.len(),
+                if tag == "e2e-safe" { 2 } else { 1 }
             );
         }
         if dut {

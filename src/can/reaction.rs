@@ -1,5 +1,6 @@
 //! Reaction latency: the time from a stimulus the rig produces (a sent quantity crossing a
-//! threshold, e.g. `abs(laser.y) > 0.001`) to the device's answer (the first valid received
+//! threshold, e.g. `abs(laser.y) > 0.001`, or an action of a scenario or `ctl`, e.g.
+//! `action kick`) to the device's answer (the first valid received
 //! frame whose command satisfies a condition, e.g. `command.speed < roller.speed`). Pure: the
 //! loop passes the values and times (loop time, ns) in; allocation-free once built.
 
@@ -39,13 +40,17 @@ impl Op {
     }
 }
 
-/// The stimulus: `[abs(]SENT[)] OP NUMBER`.
+/// The stimulus: `[abs(]SENT[)] OP NUMBER`, or `action KIND`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Stimulus {
-    pub quantity: Sent,
-    pub abs: bool,
-    pub op: Op,
-    pub threshold: f64,
+pub enum Stimulus {
+    Crossing {
+        quantity: Sent,
+        abs: bool,
+        op: Op,
+        threshold: f64,
+    },
+    /// An action of this kind done (a scenario's or `rig-sim ctl`'s; a refused one is none).
+    Action(&'static str),
 }
 
 /// What the answer's value is compared with.
@@ -93,7 +98,21 @@ fn number(text: &str) -> Option<f64> {
 }
 
 impl Stimulus {
-    pub fn parse(text: &str) -> Result<Self, String> {
+    /// `kinds`: the action kinds there are (`action KIND`).
+    pub fn parse(text: &str, kinds: &[&'static str]) -> Result<Self, String> {
+        if let Some(kind) = text.trim().strip_prefix("action ") {
+            let kind = kind.trim();
+            return kinds
+                .iter()
+                .find(|k| **k == kind)
+                .map(|k| Self::Action(k))
+                .ok_or_else(|| {
+                    format!(
+                        "stimulus {text:?}: no action kind {kind:?} (one of {})",
+                        kinds.join(", ")
+                    )
+                });
+        }
         let (lhs, op, rhs) = split_op(text)?;
         let (abs, name) = match lhs.strip_prefix("abs(").and_then(|s| s.strip_suffix(')')) {
             Some(inner) => (true, inner.trim()),
@@ -102,7 +121,7 @@ impl Stimulus {
         let threshold = number(rhs).ok_or_else(|| {
             format!("stimulus {text:?}: {rhs:?} must be a finite number (SI units)")
         })?;
-        Ok(Self {
+        Ok(Self::Crossing {
             quantity: sent(name).map_err(|e| format!("stimulus {text:?}: {e}"))?,
             abs,
             op,
@@ -110,19 +129,41 @@ impl Stimulus {
         })
     }
 
+    /// The sent quantity a crossing watches (None: an action).
+    pub fn quantity(&self) -> Option<Sent> {
+        match self {
+            Self::Crossing { quantity, .. } => Some(*quantity),
+            Self::Action(_) => None,
+        }
+    }
+
     pub fn holds(&self, value: f64) -> bool {
-        let v = if self.abs { value.abs() } else { value };
-        self.op.holds(v, self.threshold)
+        match *self {
+            Self::Crossing {
+                abs, op, threshold, ..
+            } => op.holds(if abs { value.abs() } else { value }, threshold),
+            Self::Action(_) => false,
+        }
     }
 
     pub fn text(&self) -> String {
-        let q = Binding::Sent(self.quantity).name();
-        let q = if self.abs {
-            format!("abs({q})")
-        } else {
-            q.to_owned()
-        };
-        format!("{q} {} {}", self.op.text(), self.threshold)
+        match *self {
+            Self::Crossing {
+                quantity,
+                abs,
+                op,
+                threshold,
+            } => {
+                let q = Binding::Sent(quantity).name();
+                let q = if abs {
+                    format!("abs({q})")
+                } else {
+                    q.to_owned()
+                };
+                format!("{q} {} {threshold}", op.text())
+            }
+            Self::Action(kind) => format!("action {kind}"),
+        }
     }
 }
 
@@ -205,6 +246,17 @@ impl Reaction {
         self.armed = !on;
     }
 
+    /// An action of `kind` played at loop time `now_ns`: a trigger when this reaction waits
+    /// for one and no earlier stimulus waits for its answer.
+    #[inline]
+    pub fn action(&mut self, kind: &str, now_ns: u64) {
+        if matches!(self.stimulus, Stimulus::Action(k) if k == kind) && self.waiting_since.is_none()
+        {
+            self.waiting_since = Some(now_ns);
+            self.triggers += 1;
+        }
+    }
+
     /// Unanswered stimuli at loop time `now_ns`.
     #[inline]
     pub fn poll(&mut self, now_ns: u64) {
@@ -242,11 +294,20 @@ mod tests {
     use super::*;
 
     const MS: u64 = 1_000_000;
+    const KINDS: [&str; 2] = ["kick", "gimbal"];
 
     #[test]
     fn expressions_parse_and_name_what_is_wrong() {
-        let s = Stimulus::parse("abs(laser.y) > 0.001").unwrap();
-        assert_eq!((s.quantity, s.abs, s.op), (Sent::LaserY, true, Op::Above));
+        let s = Stimulus::parse("abs(laser.y) > 0.001", &KINDS).unwrap();
+        assert_eq!(
+            s,
+            Stimulus::Crossing {
+                quantity: Sent::LaserY,
+                abs: true,
+                op: Op::Above,
+                threshold: 0.001
+            }
+        );
         assert!(s.holds(-0.002) && !s.holds(0.0005));
         assert_eq!(s.text(), "abs(laser.y) > 0.001");
         let a = Answer::parse("command.speed < roller.speed").unwrap();
@@ -256,17 +317,17 @@ mod tests {
             Rhs::Number(2.5)
         );
         assert!(
-            Stimulus::parse("laser.y = 1")
+            Stimulus::parse("laser.y = 1", &KINDS)
                 .unwrap_err()
                 .contains("OP one of")
         );
         assert!(
-            Stimulus::parse("command.speed > 1")
+            Stimulus::parse("command.speed > 1", &KINDS)
                 .unwrap_err()
                 .contains("not a quantity the rig sends")
         );
         assert!(
-            Stimulus::parse("laser.y > inf")
+            Stimulus::parse("laser.y > inf", &KINDS)
                 .unwrap_err()
                 .contains("finite")
         );
@@ -281,7 +342,7 @@ mod tests {
     fn one_trigger_per_crossing_answered_or_not() {
         let mut r = Reaction::new(
             "brake",
-            Stimulus::parse("abs(laser.y) > 0.001").unwrap(),
+            Stimulus::parse("abs(laser.y) > 0.001", &KINDS).unwrap(),
             Answer::parse("command.speed < 2.5").unwrap(),
             100 * MS,
         );
@@ -301,5 +362,18 @@ mod tests {
         r.poll(141 * MS);
         assert_eq!((r.triggers, r.unanswered), (2, 1));
         assert!(!r.offer(2.0, 2.5, 150 * MS), "nothing waits");
+        let mut k = Reaction::new(
+            "kicked",
+            Stimulus::parse("action kick", &KINDS).unwrap(),
+            Answer::parse("command.speed < 2.5").unwrap(),
+            100 * MS,
+        );
+        k.observe(1.0, 0);
+        k.action("gimbal", MS);
+        assert_eq!(k.triggers, 0);
+        k.action("kick", 2 * MS);
+        k.action("kick", 3 * MS);
+        assert!(k.offer(1.0, 2.5, 12 * MS));
+        assert_eq!((k.triggers, k.kept[0]), (1, 10 * MS));
     }
 }

@@ -341,10 +341,20 @@ impl<'a> TickLoop<'a> {
             let mut publish_ns = 0;
             for _ in 0..steps {
                 let (record, time_s) = (self.ports.record, self.last.sim_time_s);
+                let (reactions, clock) = (&mut self.plan.reactions, &self.clock);
+                let tick_ns = self.counters.ticks * period;
                 self.player
                     .before_tick(self.counters.ticks, &mut self.rig, |event| {
                         if let Some(r) = record {
                             r.push(Record::Event { time_s, event });
+                        }
+                        if let Event::Action {
+                            action,
+                            refused: None,
+                            ..
+                        } = event
+                        {
+                            act_stimulus(reactions, clock, action.kind(), tick_ns);
                         }
                     });
                 let mut reading = self.rig.tick();
@@ -593,6 +603,10 @@ impl<'a> TickLoop<'a> {
                 Request::Act(a) => {
                     self.player.counts.ctl_actions += 1;
                     let outcome = self.player.act(&a, self.counters.ticks, &mut self.rig);
+                    if outcome.is_ok() {
+                        let tick_ns = self.counters.ticks * self.settings.period_ns;
+                        act_stimulus(&mut self.plan.reactions, &self.clock, a.kind(), tick_ns);
+                    }
                     if let Some(r) = self.ports.record {
                         r.push(Record::Event {
                             time_s: self.last.sim_time_s,
@@ -688,7 +702,9 @@ impl<'a> TickLoop<'a> {
                 .loop_ns_of(now_mono_ns)
                 .unwrap_or(tick * self.settings.period_ns);
             for r in &mut self.plan.reactions {
-                r.observe(r.stimulus.quantity.value(&inputs), now_ns);
+                if let Some(q) = r.stimulus.quantity() {
+                    r.observe(q.value(&inputs), now_ns);
+                }
             }
         }
         for i in 0..self.plan.tx.len() {
@@ -784,6 +800,23 @@ impl<'a> TickLoop<'a> {
                 frame: f,
             });
         }
+    }
+}
+
+/// An action of `kind` played now: the reactions it is the stimulus of start waiting (loop time
+/// now; `tick_ns` in lockstep as fast as possible).
+fn act_stimulus(
+    reactions: &mut [crate::can::reaction::Reaction],
+    clock: &Clock,
+    kind: &str,
+    tick_ns: u64,
+) {
+    if reactions.is_empty() {
+        return;
+    }
+    let now_ns = clock.loop_ns_of(monotonic_ns()).unwrap_or(tick_ns);
+    for r in reactions {
+        r.action(kind, now_ns);
     }
 }
 

@@ -57,6 +57,29 @@ pub enum Action {
     },
 }
 
+impl Action {
+    /// The action's kind as a reaction's `stimulus = "action KIND"` names it.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::SetSpeed { .. } => "speed",
+            Self::Ramp { .. } => "ramp",
+            Self::Gimbal { .. } => "gimbal",
+            Self::Rotor(_) => "rotor",
+            Self::Kick { .. } => "kick",
+            Self::Reset => "reset",
+            Self::Conicity(_) => "conicity",
+            Self::Excite { .. } => "excite",
+            Self::FaultOn { .. } => "fault",
+            Self::ClearFaults { .. } => "clear",
+        }
+    }
+
+    /// Every kind [`Self::kind`] gives.
+    pub const KINDS: [&'static str; 10] = [
+        "speed", "ramp", "gimbal", "rotor", "kick", "reset", "conicity", "excite", "fault", "clear",
+    ];
+}
+
 /// An action at a tick: applied before the step that leaves tick `tick`, so at simulated
 /// time `tick * step` (the event's `at-s` rounded to the nearest tick).
 #[derive(Clone, Copy, Debug, PartialEq)]

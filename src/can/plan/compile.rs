@@ -808,8 +808,8 @@ impl Builder<'_> {
     fn reactions(&mut self, entries: &BTreeMap<String, super::mapping::ReactionEntry>) {
         use crate::can::reaction::{Answer, Reaction, Stimulus};
         for (name, e) in entries {
-            let parsed =
-                Stimulus::parse(&e.stimulus).and_then(|s| Ok((s, Answer::parse(&e.answer)?)));
+            let parsed = Stimulus::parse(&e.stimulus, &crate::scenario::Action::KINDS)
+                .and_then(|s| Ok((s, Answer::parse(&e.answer)?)));
             let (stimulus, answer) = match parsed {
                 Ok(p) => p,
                 Err(err) => {
