@@ -28,6 +28,9 @@ pub struct Counters {
     pub commands_rejected_can: [u64; crate::can::Reject::COUNT],
     /// Wall time from the first wait to the end of the last tick, ns.
     pub loop_wall_ns: u64,
+    /// Valid CAN frames whose commands a timed-out message held back while recovering
+    /// (`recover-after`).
+    pub commands_held_back: u64,
 }
 
 impl Counters {

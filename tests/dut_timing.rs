@@ -285,3 +285,61 @@ fn budgets_on_what_the_mapping_does_not_have_are_refused_at_start() {
         assert!(err.contains(want), "no {want:?} in\n{err}");
     }
 }
+
+/// `data-id` on a plain CRC-8: the checksum covers the Data ID (low byte, high byte) and then
+/// the payload's other bytes, as a CRC-8 SAE J1850 written in Python from its parameters
+/// computes it; a frame checksummed without the Data ID is refused.
+#[test]
+fn a_data_id_goes_into_the_plain_checksum() {
+    use rig_sim::can::Reject;
+    use rig_sim::can::plan::firmware;
+    use rig_sim::can::plan::quantity::Received;
+    let plan_of = |edits: &[common::Edit]| {
+        let config = common::firmware_copy("dut-timing-data-id", "", edits);
+        let compiled = load(&RigConfig::load(&config).unwrap()).unwrap();
+        assert!(compiled.errors.is_empty(), "{:?}", compiled.errors);
+        compiled.plan
+    };
+    let with_id = plan_of(&[common::Edit::Map(
+        "crc = \"checksum.crc8-sae-j1850\"\n\n[receive.MODE_CMD]",
+        "crc = \"checksum.crc8-sae-j1850\"\ndata-id = 0x1234\n\n[receive.MODE_CMD]",
+    )]);
+    let without = plan_of(&[]);
+    let values = [(Received::Speed, 1.5)];
+    let with = [(Received::Clamp, 0.0), (Received::RotorSpeed, 0.0)];
+    let f = firmware::frames(&with_id, &values, &with, 3).unwrap()[0];
+    let plain = firmware::frames(&without, &values, &with, 3).unwrap()[0];
+    let i = with_id
+        .rx
+        .iter()
+        .position(|m| m.identity.name == "DRIVE_CMD")
+        .unwrap();
+    let byte = with_id.rx[i].checksum.unwrap().byte;
+    let verdict = oracle(
+        r#"
+def crc8(data):
+    r = 0xFF
+    for b in data:
+        r ^= b
+        for _ in range(8):
+            r = ((r << 1) ^ 0x1D) & 0xFF if r & 0x80 else (r << 1) & 0xFF
+    return r ^ 0xFF
+data, byte = sys.stdin.read().split()
+data, byte = bytes.fromhex(data), int(byte)
+print(crc8(bytes([0x34, 0x12]) + data[:byte] + data[byte + 1:]) == data[byte])
+"#,
+        &format!("{} {byte}\n", hex(f.payload())),
+    );
+    assert_eq!(verdict.trim(), "True", "{}", hex(f.payload()));
+    let limits = CommandLimits {
+        max_speed_m_s: 6.0,
+        max_rotor_rad_s: 300.0,
+        max_kick: 0.3,
+    };
+    let mut plan = with_id;
+    assert!(plan.rx[i].decode(&f, &limits, &Held::default()).is_ok());
+    assert_eq!(
+        plan.rx[i].decode(&plain, &limits, &Held::default()),
+        Err(Reject::BadChecksum)
+    );
+}

@@ -180,7 +180,19 @@ impl Answer {
         };
         let rhs = match number(rhs) {
             Some(x) => Rhs::Number(x),
-            None => Rhs::Sent(sent(rhs).map_err(|e| format!("answer {text:?}: {e}"))?),
+            None => match sent(rhs) {
+                Ok(q) if !Binding::Sent(q).name().starts_with("status.") => Rhs::Sent(q),
+                Ok(_) => {
+                    return Err(format!(
+                        "answer {text:?}: `{rhs}` is a per-frame status word, not a value to compare a command with"
+                    ));
+                }
+                Err(_) => {
+                    return Err(format!(
+                        "answer {text:?}: `{rhs}` is neither a finite number nor a quantity the rig sends (roller.speed, laser.y, ...)"
+                    ));
+                }
+            },
         };
         Ok(Self { quantity, op, rhs })
     }
@@ -275,10 +287,12 @@ impl Reaction {
         let Some(t0) = self.waiting_since else {
             return false;
         };
-        if !self.answer.op.holds(value, rhs) {
+        // A frame from before the stimulus (queued after it) or past `within-ms` (taken
+        // before the loop polled the reaction) is no answer.
+        if at_ns < t0 || at_ns - t0 > self.within_ns || !self.answer.op.holds(value, rhs) {
             return false;
         }
-        let latency = at_ns.saturating_sub(t0);
+        let latency = at_ns - t0;
         self.latency.saturating_record(latency.clamp(1, HIGHEST_NS));
         if let Some(slot) = self.kept.get_mut(self.answered as usize) {
             *slot = latency;
@@ -353,10 +367,18 @@ mod tests {
         r.observe(0.003, 3 * MS);
         assert_eq!(r.triggers, 1);
         assert!(!r.offer(3.0, 2.5, 10 * MS), "3.0 is no answer");
+        assert!(
+            !r.offer(2.0, 2.5, MS),
+            "a frame from before the stimulus is none"
+        );
         assert!(r.offer(2.0, 2.5, 22 * MS));
         assert_eq!((r.answered, r.kept[0]), (1, 20 * MS));
         r.observe(0.0, 30 * MS);
         r.observe(0.002, 40 * MS);
+        assert!(
+            !r.offer(2.0, 2.5, 141 * MS),
+            "later than within-ms is no answer"
+        );
         r.poll(140 * MS);
         assert_eq!(r.unanswered, 0);
         r.poll(141 * MS);

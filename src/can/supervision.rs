@@ -8,8 +8,8 @@
 use crate::rig::Rotor;
 use hdrhistogram::Histogram;
 
-/// The longest interval the histogram tells apart (longer ones count at this value).
-pub const HIGHEST_NS: u64 = 3_600_000_000_000;
+/// The longest interval the histogram tells apart (longer ones count at this value): a minute.
+pub const HIGHEST_NS: u64 = 60_000_000_000;
 /// Timeouts whose times are kept (the rest are counted).
 pub const TIMES_KEPT: usize = 16;
 
@@ -46,6 +46,11 @@ pub struct Rule {
     pub on_timeout: OnTimeout,
     /// Valid frames after a timeout before the message's commands act again (1: the first).
     pub recover_after: u32,
+    /// How much later than the timeout the loop decides one: the CAN thread's read interval,
+    /// so that a frame that came in time but was queued after the loop's wake-up is not
+    /// taken for a timeout (0 in lockstep as fast as possible, where a frame's time is the
+    /// tick that takes it).
+    pub grace_ns: u64,
 }
 
 /// One received message's supervision state and counts.
@@ -92,20 +97,36 @@ impl Supervisor {
     /// valid frames).
     #[inline]
     pub fn valid_frame(&mut self, at_ns: u64, sim_ns: u64) -> bool {
-        if let Some(last) = self.last_valid_ns {
-            let dt = at_ns.saturating_sub(last);
-            self.period.saturating_record(dt.clamp(1, HIGHEST_NS));
+        let mut gap_ns = 0;
+        if let Some(last) = self.last_valid_ns
+            && at_ns > last
+        {
+            // (A frame not later than the last, out of order or from before a hold, is no
+            // interval.)
+            gap_ns = at_ns - last;
+            self.period.saturating_record(gap_ns.min(HIGHEST_NS));
             if self
                 .rule
                 .cycle_ns
-                .is_some_and(|c| dt > c + self.rule.tolerance_ns)
+                .is_some_and(|c| gap_ns > c + self.rule.tolerance_ns)
             {
                 self.misses += 1;
             }
         }
         self.last_valid_ns = Some(at_ns.max(self.last_valid_ns.unwrap_or(0)));
+        if gap_ns > self.rule.timeout_ns && !self.timed_out {
+            // A gap the loop's polls did not see (it ended between two of them): a timeout
+            // all the same, over as this frame comes.
+            self.note_timeout(sim_ns);
+            self.note_recovery(sim_ns);
+            return true;
+        }
         if !self.timed_out {
             return true;
+        }
+        if gap_ns > self.rule.timeout_ns {
+            // Silent again while recovering: the valid frames count from here.
+            self.valid_since_timeout = 0;
         }
         self.valid_since_timeout += 1;
         if self.valid_since_timeout < self.rule.recover_after {
@@ -113,11 +134,28 @@ impl Supervisor {
             return false;
         }
         self.timed_out = false;
+        self.note_recovery(sim_ns);
+        true
+    }
+
+    fn note_timeout(&mut self, sim_ns: u64) {
+        if let Some(slot) = self.timeout_at_ns.get_mut(self.timeouts as usize) {
+            *slot = sim_ns;
+        }
+        self.timeouts += 1;
+    }
+
+    fn note_recovery(&mut self, sim_ns: u64) {
         if let Some(slot) = self.recovered_at_ns.get_mut(self.timeouts as usize - 1) {
             *slot = sim_ns;
         }
         self.recoveries += 1;
-        true
+    }
+
+    /// After a hold: supervision starts again with the next valid frame (the held time is no
+    /// gap of the device's).
+    pub fn restart(&mut self) {
+        self.last_valid_ns = None;
     }
 
     /// At loop time `now_ns` (simulated time `sim_ns`): the reaction when the message times out
@@ -126,15 +164,14 @@ impl Supervisor {
     #[inline]
     pub fn poll(&mut self, now_ns: u64, sim_ns: u64) -> Option<OnTimeout> {
         let last = self.last_valid_ns?;
-        if self.timed_out || now_ns.saturating_sub(last) <= self.rule.timeout_ns {
+        if self.timed_out
+            || now_ns.saturating_sub(last) <= self.rule.timeout_ns + self.rule.grace_ns
+        {
             return None;
         }
         self.timed_out = true;
         self.valid_since_timeout = 0;
-        if let Some(slot) = self.timeout_at_ns.get_mut(self.timeouts as usize) {
-            *slot = sim_ns;
-        }
-        self.timeouts += 1;
+        self.note_timeout(sim_ns);
         Some(self.rule.on_timeout)
     }
 
@@ -157,6 +194,7 @@ mod tests {
             timeout_ns: 30 * MS,
             on_timeout: OnTimeout::Stop,
             recover_after,
+            grace_ns: 0,
         }
     }
 
@@ -193,5 +231,30 @@ mod tests {
         assert!(!s.valid_frame(50 * MS, 50 * MS));
         assert!(s.valid_frame(60 * MS, 60 * MS));
         assert_eq!((s.held_back, s.recoveries, s.timed_out), (2, 1, false));
+    }
+
+    #[test]
+    fn a_gap_between_polls_and_a_silence_while_recovering_count() {
+        let mut s = Supervisor::new(rule(2));
+        s.valid_frame(0, 0);
+        assert!(s.valid_frame(45 * MS, 45 * MS), "a gap no poll saw");
+        assert_eq!((s.timeouts, s.recoveries, s.timed_out), (1, 1, false));
+        assert!(s.poll(80 * MS, 80 * MS).is_some());
+        assert!(!s.valid_frame(85 * MS, 85 * MS), "1 of 2");
+        assert!(
+            !s.valid_frame(130 * MS, 130 * MS),
+            "silent again: 1 of 2 once more"
+        );
+        assert!(s.valid_frame(140 * MS, 140 * MS));
+        assert_eq!(s.period.len(), 4);
+        s.valid_frame(139 * MS, 141 * MS);
+        assert_eq!(s.period.len(), 4, "an earlier frame is no interval");
+        let mut g = Supervisor::new(Rule {
+            grace_ns: 2 * MS,
+            ..rule(1)
+        });
+        g.valid_frame(0, 0);
+        assert_eq!(g.poll(31 * MS, 0), None, "within the grace");
+        assert!(g.poll(33 * MS, 0).is_some());
     }
 }

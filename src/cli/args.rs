@@ -534,8 +534,8 @@ pub struct RunArgs {
     #[arg(long, value_name = "FILE")]
     pub hlog: Option<PathBuf>,
     /// Jitter budgets, e.g. wakeup_latency.p99=200us,compute.max=50us, and the device's own:
-    /// rx.MSG.period.p99=12ms, rx.MSG.timeouts.max=0, rx.MSG.misses.max=N; exit code 4 if one
-    /// fails.
+    /// rx.MSG.period.p99=12ms, rx.MSG.timeouts.max=0, rx.MSG.misses.max=N,
+    /// reaction.NAME.p99=50ms, reaction.NAME.unanswered.max=N; exit code 4 if one fails.
     #[arg(long, value_name = "LIST", value_parser = budget_list)]
     pub budget: Option<String>,
     /// Play a scenario file (config/scenarios/*.toml); its duration-s applies unless

@@ -146,12 +146,13 @@ fn clock(r: &ClockRequest, reply: &Reply) -> String {
 /// `rig-sim ctl INSTANCE counters`: one line of `name=value` words, for programs that must
 /// learn whether a command they sent was taken (docs/clients.md): the tick, the commands the
 /// loop applied and the rig refused (the plant guard, a kick beyond a stop), all and those
-/// of iceoryx2 alone, and those rejected (CAN, iceoryx2: out of range or malformed); and
-/// the frames the CAN thread has received (each one queued for the loop's next tick).
+/// of iceoryx2 alone, and those rejected (CAN, iceoryx2: out of range or malformed); the
+/// frames the CAN thread has received (each one queued for the loop's next tick); and the
+/// valid frames a recovering supervised message held back.
 pub fn counters(s: &Snapshot) -> String {
     let c = &s.counters;
     format!(
-        "tick={} applied={} refused={} applied-ipc={} refused-ipc={} rejected-can={} rejected-ipc={} received-can={}",
+        "tick={} applied={} refused={} applied-ipc={} refused-ipc={} rejected-can={} rejected-ipc={} received-can={} held-back-can={}",
         s.tick,
         c.commands_applied,
         c.commands_refused,
@@ -159,7 +160,8 @@ pub fn counters(s: &Snapshot) -> String {
         c.commands_refused_ipc,
         c.rejected_can(),
         c.commands_rejected_ipc,
-        s.can_received
+        s.can_received,
+        c.commands_held_back
     )
 }
 

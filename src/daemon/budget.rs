@@ -122,16 +122,17 @@ fn parse_one(item: &str) -> Result<Budget, String> {
 
 /// `MSG.period.pNN=TIME`, `MSG.timeouts.max=N`, `MSG.misses.max=N` (a DBC name has no dot).
 fn parse_rx(rest: &str, value: &str) -> Result<Budget, String> {
-    let mut parts = rest.rsplitn(3, '.');
-    let (label, measure, message) = match (parts.next(), parts.next(), parts.next()) {
-        (Some(l), Some(m), Some(n)) if !n.is_empty() => (l, m, n),
-        _ => {
-            return Err(
-                "expected rx.MESSAGE.period.PERCENTILE=TIME, rx.MESSAGE.timeouts.max=N or rx.MESSAGE.misses.max=N"
-                    .into(),
-            );
-        }
+    let bad = || {
+        "expected rx.MESSAGE.period.PERCENTILE=TIME, rx.MESSAGE.timeouts.max=N or rx.MESSAGE.misses.max=N"
+            .to_owned()
     };
+    // A DBC name has no dot: the message's name ends at the first, the measure at the next,
+    // and the rest is the percentile (p99.9 has a dot of its own).
+    let (message, rest) = rest.split_once('.').ok_or_else(bad)?;
+    let (measure, label) = rest.split_once('.').ok_or_else(bad)?;
+    if message.is_empty() {
+        return Err(bad());
+    }
     let measure = match measure {
         "period" => RxMeasure::Period,
         "timeouts" => RxMeasure::Timeouts,
@@ -173,12 +174,12 @@ fn parse_reaction(rest: &str, value: &str) -> Result<Budget, String> {
         "expected reaction.NAME.PERCENTILE=TIME (or .max) or reaction.NAME.unanswered.max=N"
             .to_owned()
     };
-    let (front, label) = rest.rsplit_once('.').ok_or_else(bad)?;
-    let (name, measure) = match front.rsplit_once('.') {
-        Some((name, "unanswered")) => (name, RxMeasure::Unanswered),
-        _ => (front, RxMeasure::Latency),
+    let (name, rest) = rest.split_once('.').ok_or_else(bad)?;
+    let (measure, label) = match rest.strip_prefix("unanswered.") {
+        Some(label) => (RxMeasure::Unanswered, label),
+        None => (RxMeasure::Latency, rest),
     };
-    if name.is_empty() || name.contains('.') {
+    if name.is_empty() {
         return Err(bad());
     }
     let (quantile, limit_ns) = match measure {
@@ -292,15 +293,24 @@ fn parse_time_ns(value: &str) -> Result<u64, String> {
     Ok((number * scale).round() as u64)
 }
 
-/// A budget that was exceeded, with the measured value.
+/// A budget that was exceeded, with the measured value (or why nothing was measured).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Failure {
     pub budget: Budget,
     pub measured_ns: u64,
+    /// Nothing to hold to the budget: the device sent no valid frame, no stimulus came.
+    pub nothing: Option<&'static str>,
 }
 
 impl fmt::Display for Failure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(why) = self.nothing {
+            return write!(
+                f,
+                "budget failed: {}.{}: {why}",
+                self.budget.histogram, self.budget.label
+            );
+        }
         write!(
             f,
             "budget failed: {}.{} = {} > {}",
@@ -320,48 +330,69 @@ pub fn check(
 ) -> Vec<Failure> {
     budgets
         .iter()
-        .filter_map(|b| {
-            let hist = match &b.rx {
-                None => h.get(&b.histogram)?,
-                Some((name, measure @ (RxMeasure::Latency | RxMeasure::Unanswered))) => {
-                    let r = reactions.iter().find(|r| &r.name == name)?;
-                    if *measure == RxMeasure::Unanswered {
-                        return (r.unanswered > b.limit_ns).then(|| Failure {
-                            budget: b.clone(),
-                            measured_ns: r.unanswered,
-                        });
-                    }
-                    &r.latency
-                }
-                Some((name, measure)) => {
-                    let s = rx.iter().find(|s| &s.name == name)?;
-                    match measure {
-                        RxMeasure::Period => &s.period,
-                        _ => {
-                            let n = if *measure == RxMeasure::Timeouts {
-                                s.timeouts
-                            } else {
-                                s.misses
-                            };
-                            return (n > b.limit_ns).then(|| Failure {
-                                budget: b.clone(),
-                                measured_ns: n,
-                            });
-                        }
-                    }
-                }
-            };
-            let measured_ns = match b.quantile {
-                _ if hist.is_empty() => 0,
-                Some(q) => hist.value_at_quantile(q),
-                None => hist.max(),
-            };
-            (measured_ns > b.limit_ns).then(|| Failure {
-                budget: b.clone(),
-                measured_ns,
-            })
-        })
+        .filter_map(|b| check_one(b, h, rx, reactions))
         .collect()
+}
+
+fn check_one(
+    b: &Budget,
+    h: &Histograms,
+    rx: &[RxSupervision],
+    reactions: &[ReactionReport],
+) -> Option<Failure> {
+    let over = |measured_ns: u64| {
+        (measured_ns > b.limit_ns).then(|| Failure {
+            budget: b.clone(),
+            measured_ns,
+            nothing: None,
+        })
+    };
+    let nothing = |why: &'static str| {
+        Some(Failure {
+            budget: b.clone(),
+            measured_ns: 0,
+            nothing: Some(why),
+        })
+    };
+    let hist = match &b.rx {
+        None => h.get(&b.histogram)?,
+        Some((name, measure @ (RxMeasure::Latency | RxMeasure::Unanswered))) => {
+            // A reaction never stimulated has measured nothing: no pass.
+            let Some(r) = reactions.iter().find(|r| &r.name == name) else {
+                return nothing("the run measured no reactions (CAN off?)");
+            };
+            if r.triggers == 0 {
+                return nothing("no stimulus came: nothing was measured");
+            }
+            if *measure == RxMeasure::Unanswered {
+                return over(r.unanswered);
+            }
+            if r.latency.is_empty() {
+                return nothing("no stimulus was answered");
+            }
+            &r.latency
+        }
+        Some((name, measure)) => {
+            // A device that never sent a valid frame has not met its timing.
+            let Some(s) = rx.iter().find(|s| &s.name == name) else {
+                return nothing("the run supervised no received messages (CAN off?)");
+            };
+            if !s.started {
+                return nothing("no valid frame received: the device was not supervised");
+            }
+            match measure {
+                RxMeasure::Timeouts => return over(s.timeouts),
+                RxMeasure::Misses => return over(s.misses),
+                _ if s.period.is_empty() => return nothing("one valid frame: no interval"),
+                _ => &s.period,
+            }
+        }
+    };
+    over(match b.quantile {
+        _ if hist.is_empty() => 0,
+        Some(q) => hist.value_at_quantile(q),
+        None => hist.max(),
+    })
 }
 
 #[cfg(test)]
@@ -435,6 +466,62 @@ mod tests {
         );
         let e = check_names(&r, &[], &["lock"]).unwrap_err();
         assert!(e.contains("no reaction brake") && e.contains("lock"), "{e}");
+    }
+
+    /// The device's budgets against a message's measures, and a silent device failing them.
+    #[test]
+    fn device_budgets_fail_on_what_is_over_and_on_nothing_measured() {
+        use crate::can::supervision::{OnTimeout, Rule, Supervisor};
+        let rule = Rule {
+            cycle_ns: Some(10_000_000),
+            tolerance_ns: 1_000_000,
+            timeout_ns: 30_000_000,
+            on_timeout: OnTimeout::Hold,
+            recover_after: 1,
+            grace_ns: 0,
+        };
+        let mut s = Supervisor::new(rule);
+        for at_ms in [0, 10, 20, 32, 42, 80] {
+            s.valid_frame(at_ms * 1_000_000, 0);
+        }
+        let report = |s: &Supervisor, started| RxSupervision {
+            name: "CMD".into(),
+            rule,
+            period: s.period.clone(),
+            misses: s.misses,
+            timeouts: s.timeouts,
+            recoveries: s.recoveries,
+            held_back: 0,
+            timed_out: false,
+            started,
+            timeouts_at_s: vec![],
+            recovered_at_s: vec![],
+        };
+        let b = parse(
+            "rx.CMD.misses.max=1,rx.CMD.timeouts.max=0,rx.CMD.period.max=40ms,rx.CMD.period.p50=11ms",
+        )
+        .unwrap();
+        let f = check(&b, &Histograms::default(), &[report(&s, true)], &[]);
+        let failed: Vec<String> = f.iter().map(|x| x.to_string()).collect();
+        assert_eq!(
+            failed,
+            [
+                "budget failed: rx.CMD.misses.max = 2 > 1",
+                "budget failed: rx.CMD.timeouts.max = 1 > 0",
+            ],
+            "the 38 ms gap is a miss and a timeout; max {} ms",
+            s.period.max() as f64 * 1e-6
+        );
+        let silent = check(
+            &b,
+            &Histograms::default(),
+            &[report(&Supervisor::new(rule), false)],
+            &[],
+        );
+        assert_eq!(silent.len(), 4, "{silent:?}");
+        assert!(silent[0].to_string().contains("no valid frame received"));
+        let none = check(&b, &Histograms::default(), &[], &[]);
+        assert!(none[0].to_string().contains("CAN off?"), "{}", none[0]);
     }
 
     #[test]

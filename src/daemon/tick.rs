@@ -38,6 +38,10 @@ use crate::scenario::words::{ClockRequest, Request};
 use crate::telemetry::{Counters, Reply, Snapshot};
 use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
 
+/// A supervised message's timeout is decided this much after its `timeout-ms` in a paced run
+/// (the CAN thread's read interval and a margin).
+const TIMEOUT_GRACE_NS: u64 = 2_000_000;
+
 /// How often a held loop looks at its stop flag (the control thread wakes it at once for a
 /// request).
 const HELD_POLL: std::time::Duration = std::time::Duration::from_millis(10);
@@ -163,6 +167,17 @@ impl<'a> TickLoop<'a> {
         player: Player,
         plan: CanPlan,
     ) -> Self {
+        let mut plan = plan;
+        // Paced runs take a frame's time from its kernel timestamp, and the CAN thread reads
+        // every millisecond: a timeout is decided that much later.
+        let grace_ns = if clock.loop_ns_of(0).is_some() {
+            TIMEOUT_GRACE_NS
+        } else {
+            0
+        };
+        for s in plan.rx.iter_mut().filter_map(|m| m.supervisor.as_mut()) {
+            s.rule.grace_ns = grace_ns;
+        }
         let interval = ports.stats.and_then(|l| l.empty.pop());
         let interval_ends = ports.stats.map_or(u64::MAX, |l| l.ticks_per_interval);
         Self {
@@ -295,9 +310,17 @@ impl<'a> TickLoop<'a> {
         while !self.done() {
             if self.wait_while_held() {
                 // Loop time stands where the ticks do (the clock resumed there); the held
-                // time is no period.
+                // time is no period, and no gap of the device's.
                 deadline = self.counters.ticks * period;
                 last_wake = None;
+                for s in self
+                    .plan
+                    .rx
+                    .iter_mut()
+                    .filter_map(|m| m.supervisor.as_mut())
+                {
+                    s.restart();
+                }
             }
             if self.done() {
                 break;
@@ -458,11 +481,9 @@ impl<'a> TickLoop<'a> {
                 OnTimeout::Hold => {}
                 OnTimeout::Stop => self.rig.stop_on_ramp(),
                 OnTimeout::Safe { locked, rotor } => {
-                    let safe = Command::Gimbal {
-                        locked,
-                        rotor: Some(rotor),
-                    };
-                    let _ = apply(&mut self.rig, &mut self.counters, &safe);
+                    // The rig's own reaction, not a command of the device's: not counted.
+                    self.rig.set_gimbal(locked);
+                    self.rig.set_rotor(rotor);
                 }
             }
             if let Some(r) = self.ports.record {
@@ -521,6 +542,7 @@ impl<'a> TickLoop<'a> {
                 match decoded {
                     Ok(d) => {
                         if !self.supervised_valid(&frame, at_ns) {
+                            self.counters.commands_held_back += 1;
                             continue;
                         }
                         if !self.plan.reactions.is_empty() {

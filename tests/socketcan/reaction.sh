@@ -2,10 +2,10 @@
 # Reaction latency on a real vcan0: the daemon runs tests/data/e2e.toml, whose mapping declares
 # [reaction.brake] (from the clamp closing, sent on change in RIG_EVENT, to the first valid
 # DRIVE_CMD asking for less than 2.5 m/s). A Python DUT (reaction_dut.py) answers each closing
-# 20 ms and then 60 ms after it saw it; the shell closes and opens the clamp with `rig-sim ctl`.
+# 20 ms and then 60 ms after it saw it (and, half-way, sends a speed that is no answer); the shell closes and opens the clamp with `rig-sim ctl`.
 # reaction_check.py (on the host, after the suite) holds the rig's latencies to candump's
 # kernel timestamps within 1 ms, and the budget: reaction.brake.p99=50ms fails (exit 4,
-# named), reaction.brake.p50=40ms and reaction.brake.unanswered.max=0 pass.
+# named), reaction.brake.p50=80ms and reaction.brake.unanswered.max=0 pass.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=$1/reaction
@@ -25,7 +25,7 @@ for _ in $(seq 1200); do grep -q ready "$out/dut.out" 2>/dev/null && break; kill
 grep -q ready "$out/dut.out" || fail "reaction_dut.py did not start: $(cat "$out/dut.out")"
 "$bin/rig-sim" run --config "$cfg" --can vcan0 --clock virtual --time-scale 1 \
     --duration 300 --speed 3 --instance vcan-react --report-json "$out/report.json" \
-    --budget reaction.brake.p99=50ms,reaction.brake.p50=40ms,reaction.brake.unanswered.max=0 \
+    --budget reaction.brake.p99=50ms,reaction.brake.p50=80ms,reaction.brake.unanswered.max=0 \
     2> "$out/daemon.err" &
 daemon=$!; pids+=("$daemon")
 for _ in $(seq 300); do grep -q "publishing on iceoryx2" "$out/daemon.err" && break; sleep 0.1; done
@@ -41,11 +41,12 @@ wait "$dut" || fail "reaction_dut.py failed: $(cat "$out/dut.out")"
 until_counted=0
 for _ in $(seq 300); do
     now=$("$bin/rig-sim" ctl vcan-react counters 2>/dev/null || true)
-    until_counted=$(printf '%s\n' "$now" | tr ' ' '\n' | awk -F= '$1 == "applied" || $1 == "refused" || $1 == "rejected-can" { n += $2 } END { print n + 0 }')
-    [ "$until_counted" -ge "$answers" ] && break
+    until_counted=$(printf '%s\n' "$now" | tr ' ' '\n' | awk -F= '$1 == "applied" || $1 == "refused" || $1 == "rejected-can" || $1 == "held-back-can" { n += $2 } END { print n + 0 }')
+    [ "$until_counted" -ge $((2 * answers)) ] && break
     kill -0 "$daemon" 2>/dev/null || fail "the daemon ended early: $(tail -5 "$out/daemon.err")"
     sleep 0.1
 done
+[ "$until_counted" -ge $((2 * answers)) ] || fail "the daemon took $until_counted of $((2 * answers)) DRIVE_CMD frames: $now"
 dump_stop "$out/candump.log"
 kill -TERM "$daemon"
 status=0

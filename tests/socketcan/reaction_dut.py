@@ -2,7 +2,8 @@
 """A device under test on vcan0 (python-can) that answers the rig: each time RIG_EVENT
 (tests/data/e2e.dbc, 0x303) says the clamp closed, it sends DRIVE_CMD asking for 2.0 m/s
 (AUTOSAR E2E Profile 1 by tools/e2e_oracle.py) a known delay after the frame's kernel receive
-timestamp: 20 ms, then 60 ms, in turn, ANSWERS times.
+timestamp: 20 ms, then 60 ms, in turn, ANSWERS times; half-way to each, a DRIVE_CMD asking for
+3.0 m/s, which is no answer.
 
   reaction_dut.py OUT.json GO ANSWERS   writes each answer's delay as planned and as sent
 
@@ -39,6 +40,13 @@ def main():
         closed = bool(msg.data[0] & 1)
         if closed and clamp is False:
             delay = DELAYS_S[len(log) % 2]
+            # First a frame that is no answer (3.0 m/s is not below 2.5), half-way.
+            time.sleep(max(0.0, msg.timestamp + delay / 2 - time.time()))
+            data = bytearray(8)
+            data[2:4] = (3000).to_bytes(2, "little")
+            bus.send(can.Message(arbitration_id=0x310, is_extended_id=False,
+                                 data=e2e_oracle.protect("p01", CFG, counter, data)))
+            counter += 1
             time.sleep(max(0.0, msg.timestamp + delay - time.time()))
             data = bytearray(8)
             data[2:4] = (2000).to_bytes(2, "little")     # 2.0 m/s

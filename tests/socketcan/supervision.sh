@@ -6,8 +6,8 @@
 # supervision_check.py (run on the host afterwards by tests/run.sh, where numpy is fast) holds
 # the report to candump's kernel timestamps and the oracle's
 # E2E checks, the roller's ramp in samples.csv to the drive's acceleration limit, and the
-# budget: rx.DRIVE_CMD.timeouts.max=1 fails (the gap's and the end's: exit 4, named), rx.DRIVE_CMD.period.p50=40ms
-# passes. Needs vcan0 up; run by run.sh.
+# budget: rx.DRIVE_CMD.timeouts.max=1 (the gap's and the end's) and rx.DRIVE_CMD.period.p99=25ms
+# fail (exit 4, named), rx.DRIVE_CMD.period.p50=40ms passes. Needs vcan0 up; run by run.sh.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=$1/supervision
@@ -27,7 +27,7 @@ for _ in $(seq 1200); do grep -q ready "$out/dut.out" 2>/dev/null && break; kill
 grep -q ready "$out/dut.out" || fail "supervision_dut.py did not start: $(cat "$out/dut.out")"
 "$bin/rig-sim" run --config "$cfg" --can vcan0 --clock virtual --time-scale 1 \
     --duration 120 --speed 2 --instance vcan-sup --report-json "$out/report.json" \
-    --record "$out/rec" --budget rx.DRIVE_CMD.timeouts.max=1,rx.DRIVE_CMD.period.p50=40ms \
+    --record "$out/rec" --budget rx.DRIVE_CMD.timeouts.max=1,rx.DRIVE_CMD.period.p50=40ms,rx.DRIVE_CMD.period.p99=25ms \
     2> "$out/daemon.err" &
 daemon=$!; pids+=("$daemon")
 for _ in $(seq 300); do grep -q "publishing on iceoryx2" "$out/daemon.err" && break; sleep 0.1; done
@@ -40,7 +40,7 @@ n=$(sed -n 's/^supervision_dut: sent \([0-9]*\) .*/\1/p' "$out/dut.out")
 taken=0
 for _ in $(seq 300); do
     now=$("$bin/rig-sim" ctl vcan-sup counters 2>/dev/null || true)
-    taken=$(printf '%s\n' "$now" | tr ' ' '\n' | awk -F= '$1 == "applied" || $1 == "refused" || $1 == "rejected-can" { n += $2 } END { print n + 0 }')
+    taken=$(printf '%s\n' "$now" | tr ' ' '\n' | awk -F= '$1 == "applied" || $1 == "refused" || $1 == "rejected-can" || $1 == "held-back-can" { n += $2 } END { print n + 0 }')
     [ "${taken:-0}" -ge "$n" ] && break
     kill -0 "$daemon" 2>/dev/null || fail "the daemon ended before it took every frame: $(tail -5 "$out/daemon.err")"
     sleep 0.1

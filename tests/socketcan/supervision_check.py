@@ -75,14 +75,23 @@ sup = next(s for s in report["can"]["supervision"] if s["message"] == "DRIVE_CMD
 dt_ms = np.diff(np.array(valid_t)) * 1e3
 period = sup["period"]
 check(period["count"] == len(dt_ms), f"{period['count']} intervals, candump {len(dt_ms)}")
+# Within 0.1 ms and the histogram's resolution (3 significant digits: 0.1 % of the value); the
+# rig and candump take the same kernel receive timestamps (candump prints them to the us).
+def near(got, ref):
+    return abs(got - ref) <= 0.1 + 0.002 * ref
+
+
 for name, q in [("p50_us", 50), ("p90_us", 90), ("p99_us", 99)]:
     ref = np.percentile(dt_ms, q, method="inverted_cdf")
     got = period[name] / 1e3
-    check(abs(got - ref) < 0.5, f"period {name[:-3]} {got:.3f} ms, candump {ref:.3f} ms")
-check(abs(period["max_us"] / 1e3 - dt_ms.max()) < 0.5,
+    check(near(got, ref), f"period {name[:-3]} {got:.3f} ms, candump {ref:.3f} ms")
+check(near(period["max_us"] / 1e3, dt_ms.max()),
       f"period max {period['max_us'] / 1e3:.3f} ms, candump {dt_ms.max():.3f} ms (the gap)")
 misses = int(np.sum(dt_ms > 22.0))
-check(abs(sup["misses"] - misses) <= 1, f"{sup['misses']} deadline misses, candump {misses} (>22 ms)")
+# (An interval within a microsecond of 22 ms could fall either side of candump's rounding.)
+near_edge = int(np.sum(np.abs(dt_ms - 22.0) < 0.002))
+check(abs(sup["misses"] - misses) <= near_edge,
+      f"{sup['misses']} deadline misses, candump {misses} (>22 ms; {near_edge} at the edge)")
 
 # One timeout in the 5-cycle gap; the second is the DUT's end (it stops sending for good).
 check(sup["timeouts"] == 2 and sup["recoveries"] == 1 and sup["timed_out"],
@@ -131,8 +140,11 @@ for ident, profile, cfg, modulus in [
           f"0x{ident:X} {profile}: {len(mine)} frames pass the oracle, counters step by 1")
 
 err = open(f"{out}/daemon.err").read()
-check("budget failed: rx.DRIVE_CMD.timeouts.max = 2 > 1" in err and "period.p50" not in
-      err.split("budget failed")[-1], "the timeouts budget fails, named; the p50 one passes")
+failed = sorted(line.split("budget failed: ")[1].split(" =")[0]
+                for line in err.splitlines() if "budget failed" in line)
+check(failed == ["rx.DRIVE_CMD.period.p99", "rx.DRIVE_CMD.timeouts.max"]
+      and "budget failed: rx.DRIVE_CMD.timeouts.max = 2 > 1" in err,
+      f"the timeouts and period.p99 budgets fail, named; period.p50 passes: {failed}")
 
 if failures:
     sys.exit(f"supervision_check: {len(failures)} failed")

@@ -789,6 +789,17 @@ impl Builder<'_> {
                     None
                 }
             };
+            if let Some(crate::can::supervision::OnTimeout::Safe {
+                rotor: crate::rig::Rotor::Driven { rotor_rad_s },
+                ..
+            }) = supervision.map(|r| r.on_timeout)
+                && rotor_rad_s.abs() > self.ctx.max_rotor_rad_s
+            {
+                self.error(format!(
+                    "[{here}] safe-rotor = {rotor_rad_s}: beyond the fastest rotor the rig takes, {} rad/s",
+                    short(self.ctx.max_rotor_rad_s)
+                ));
+            }
             if let Some(r) = &supervision {
                 line.notes.push(supervision_note(r));
             }

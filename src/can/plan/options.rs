@@ -244,6 +244,12 @@ pub fn supervision(o: &Options, cycle_ms: Option<f64>) -> Result<Option<Rule>, S
         }
     }
     let cycle_ms = cycle_ms.filter(|c| c.is_finite() && *c > 0.0);
+    if cycle_ms.is_none() && tolerance_ms.is_some() {
+        return Err(
+            "tolerance-ms: the message has no cycle (no GenMsgCycleTime, no cycle-ms): no deadline to be late for"
+                .into(),
+        );
+    }
     let Some(timeout_ms) = timeout_ms.or(cycle_ms.map(|c| 3.0 * c)) else {
         for key in ["tolerance-ms", "on-timeout", "recover-after"] {
             if o.contains_key(key) {
@@ -270,6 +276,7 @@ pub fn supervision(o: &Options, cycle_ms: Option<f64>) -> Result<Option<Rule>, S
         timeout_ns: ns(timeout_ms),
         on_timeout,
         recover_after: recover_after as u32,
+        grace_ns: 0,
     }))
 }
 

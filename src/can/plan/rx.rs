@@ -62,12 +62,18 @@ pub struct Held {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Decoded {
     pub commands: [Option<Command>; 4],
+    /// The command quantities the frame itself carried (bit `Received as u8`): a gimbal
+    /// command's clamp may be the rig's held one, not the frame's.
+    pub carried: u16,
 }
 
 impl Decoded {
     /// The value of a command quantity this frame carries, SI (0/1 for the clamp, the rotor
     /// mode and a reset), for a reaction's answer.
     pub fn value_of(&self, q: Received) -> Option<f64> {
+        if self.carried & (1 << q as u16) == 0 {
+            return None;
+        }
         let flag = |b: bool| f64::from(u8::from(b));
         self.commands.iter().flatten().find_map(|c| match (q, *c) {
             (Received::Speed, Command::SetSpeed { speed_m_s }) => Some(speed_m_s),
@@ -238,6 +244,17 @@ const LIMIT_SLACK: f64 = 1.001;
 
 fn commands(v: &Values, limits: &CommandLimits, held: &Held) -> Result<Decoded, Reject> {
     let mut d = Decoded::default();
+    for (q, present) in [
+        (Received::Speed, v.speed.is_some()),
+        (Received::Clamp, v.clamp.is_some()),
+        (Received::RotorMode, v.mode.is_some()),
+        (Received::RotorSpeed, v.rotor.is_some()),
+        (Received::KickY, v.kick_y.is_some()),
+        (Received::KickPsi, v.kick_psi.is_some()),
+        (Received::Reset, v.reset == Some(true)),
+    ] {
+        d.carried |= u16::from(present) << q as u16;
+    }
     if let Some(speed_m_s) = v.speed {
         if !(0.0..=limits.max_speed_m_s).contains(&speed_m_s) {
             return Err(Reject::OutOfRange);
