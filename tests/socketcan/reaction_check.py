@@ -10,22 +10,12 @@ failed is reaction.brake.p99 alone."""
 import json
 import sys
 
+sys.path.insert(0, "tests/socketcan")
+from timing_lib import Checks, candump_frames  # noqa: E402
+
 out = sys.argv[1]
-failures = []
-
-
-def check(ok, what):
-    print(("ok   " if ok else "FAIL ") + what)
-    if not ok:
-        failures.append(what)
-
-
-frames = []
-for line in open(f"{out}/candump.log"):
-    parts = line.split()
-    if len(parts) >= 3 and "#" in parts[2]:
-        ident, data = parts[2].split("#", 1)
-        frames.append((float(parts[0].strip("()")), int(ident, 16), bytes.fromhex(data)))
+check = Checks("reaction_check")
+frames = candump_frames(f"{out}/candump.log")
 latencies, clamp, since = [], None, None
 for t, ident, data in frames:
     if ident == 0x303:
@@ -56,6 +46,4 @@ err = open(f"{out}/daemon.err").read()
 failed = [line for line in err.splitlines() if "budget failed" in line]
 check(len(failed) == 1 and "reaction.brake.p99" in failed[0],
       f"only reaction.brake.p99 fails: {failed}")
-if failures:
-    sys.exit(f"reaction_check: {len(failures)} failed")
-print("reaction_check: all passed")
+check.done()

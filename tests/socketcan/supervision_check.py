@@ -23,24 +23,12 @@ import numpy as np
 sys.path.insert(0, "tools")
 import e2e_oracle  # noqa: E402
 
+sys.path.insert(0, "tests/socketcan")
+from timing_lib import Checks, candump_frames  # noqa: E402
+
 out = sys.argv[1]
-failures = []
-
-
-def check(ok, what):
-    print(("ok   " if ok else "FAIL ") + what)
-    if not ok:
-        failures.append(what)
-
-
-frames = []
-for line in open(f"{out}/candump.log"):
-    parts = line.split()
-    if len(parts) < 3 or "#" not in parts[2]:
-        continue
-    ident, data = parts[2].split("#", 1)
-    frames.append((float(parts[0].strip("()")), int(ident, 16), bytes.fromhex(data)))
-
+check = Checks("supervision_check")
+frames = candump_frames(f"{out}/candump.log")
 # The receiver, from the specification.
 P01 = {"data_id": 0x0456, "mode": "alt"}
 last, kinds, valid_t = None, [], []
@@ -146,6 +134,4 @@ check(failed == ["rx.DRIVE_CMD.period.p99", "rx.DRIVE_CMD.timeouts.max"]
       and "budget failed: rx.DRIVE_CMD.timeouts.max = 2 > 1" in err,
       f"the timeouts and period.p99 budgets fail, named; period.p50 passes: {failed}")
 
-if failures:
-    sys.exit(f"supervision_check: {len(failures)} failed")
-print("supervision_check: all passed")
+check.done()
