@@ -101,7 +101,8 @@ check(can["enabled"] and can["interface"] == "vcan0", "the report names vcan0")
 check(can["dropped_interface_down"] > 0, f"frames dropped while down: {can['dropped_interface_down']}")
 check(r["ticks"] == TICKS and r["exit"] == "duration", "the loop kept running through it all")
 want = {"stale_counter": 1, "wrong_dlc": 1, "out_of_range": 1, "unknown_id": 1,
-        "bad_checksum": 0, "bad_mux": 0}
+        "bad_checksum": 0, "bad_mux": 0, "e2e_repeated": 0, "e2e_wrong_sequence": 0,
+        "e2e_error": 0}
 check(can["rejected_by_reason"] == want, f"rejected by reason {can['rejected_by_reason']}")
 check(r["commands_applied"] == 2, f"two commands applied ({r['commands_applied']})")
 

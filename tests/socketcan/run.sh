@@ -7,6 +7,8 @@ out=${RIG_SIM_VM_OUT:-$(mktemp -d)}
 . tests/socketcan/lib.sh
 ip link show dev vcan0 >/dev/null 2>&1 || fail "vcan0 does not exist"
 pids=()
+t0=$(date +%s)
+stage() { echo "socketcan: [$(( $(date +%s) - t0 )) s] $*"; }
 trap 'for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done' EXIT
 
 # 1. The bus itself: candump must see exactly what cansend puts on vcan0, standard and
@@ -21,23 +23,31 @@ frames=$(awk '{print $3}' "$out/bus.log" | grep -v "^$SENTINEL_ID#" | tr '\n' ' 
 echo "socketcan: bus check passed (3 frames, standard and extended IDs)"
 
 # 2. The daemon against candump, cansend, cantools and its own iceoryx2 samples.
+stage "daemon.sh"
 tests/socketcan/daemon.sh "$out"
 
 # 3. Scenarios, faults, recording and replay on the bus.
+stage "scenario.sh"
 tests/socketcan/scenario.sh "$out"
 
 # 4. GIMBAL_CMD and RESET_CMD from cantools, rig-probe send and rig-probe can on the bus,
 #    full queues both ways, replay of received and all frames.
+stage "commands.sh"
 tests/socketcan/commands.sh "$out"
 
 # 5. The client kit's CanRig (Python): decoding and commands.
+stage "clients.sh"
 tests/socketcan/clients.sh "$out"
 
 # 6. The device's timing: E2E, supervision, a timeout and its stop ramp, DUT budgets.
+stage "supervision.sh"
 tests/socketcan/supervision.sh "$out"
+stage "reaction.sh"
 tests/socketcan/reaction.sh "$out"
 
 # 7. The device under test's own DBC: extended IDs, Motorola, CAN FD, checksums, multiplexing.
+stage "dut.sh"
 tests/socketcan/dut.sh "$out"
 
+stage "done"
 echo "socketcan: 7 passed, 0 failed"
