@@ -212,14 +212,7 @@ fn firmware_frames_decode_in_cantools_to_their_samples() {
         let r = rig.tick();
         let sample = StateSample::new(&r, tick, 0, 0, false);
         rig_sim::ipc::csv::row(&mut csv, &sample, false);
-        let x = Inputs {
-            sample: &sample,
-            tick,
-            rejected: 0,
-            dropped_total: 0,
-            flange_y_over_q: 0.0,
-            rx_timed_out: 0,
-        };
+        let x = Inputs::of(&sample, tick);
         for m in plan.tx.iter_mut() {
             if m.due(tick)
                 && let Some(f) = m.encode(&x)
@@ -479,14 +472,7 @@ VAL_ 16 mode 1 "Passive" 2 "Driven" ;
             ..Default::default()
         };
         let sample = StateSample::new(&r, tick, 0, 0, false);
-        let x = Inputs {
-            sample: &sample,
-            tick,
-            rejected: 0,
-            dropped_total: 0,
-            flange_y_over_q: 0.0,
-            rx_timed_out: 0,
-        };
+        let x = Inputs::of(&sample, tick);
         let m = &mut plan.tx[0];
         if m.due(tick)
             && let Some(f) = m.encode(&x)

@@ -406,14 +406,7 @@ fn sixty_four_bit_integers_arrive_whole() {
     let dbc = config.parent().unwrap().join("fw.dbc");
     let tick: u64 = (1 << 60) + 12_345 * 10;
     let sample = StateSample::new(&Reading::default(), tick, 0, (1 << 40) + 1, false);
-    let x = Inputs {
-        sample: &sample,
-        tick,
-        rejected: 0,
-        dropped_total: 0,
-        flange_y_over_q: 0.0,
-        rx_timed_out: 0,
-    };
+    let x = Inputs::of(&sample, tick);
     let truth = plan
         .tx
         .iter_mut()

@@ -20,6 +20,12 @@ use std::path::Path;
 use std::process::Command;
 
 const CONFIG: &str = "tests/data/e2e.toml";
+/// The daemon's command limits at the shipped config's top speed.
+const LIMITS: CommandLimits = CommandLimits {
+    max_speed_m_s: 6.0,
+    max_rotor_rad_s: 300.0,
+    max_kick: 0.3,
+};
 
 /// Runs tools/e2e_oracle.py's functions on `script`'s stdin lines; returns its stdout.
 fn oracle(script: &str, input: &str) -> String {
@@ -159,14 +165,7 @@ fn every_sent_frame_passes_the_oracle() {
             gimbal_xi_rad: 0.01 * (tick as f64 * 0.02).cos(),
             ..StateSample::default()
         };
-        let x = Inputs {
-            sample: &sample,
-            tick,
-            rejected: 0,
-            dropped_total: 0,
-            flange_y_over_q: 0.0,
-            rx_timed_out: 0,
-        };
+        let x = Inputs::of(&sample, tick);
         for m in plan.tx.iter_mut() {
             if m.due(tick)
                 && let Some(f) = m.encode(&x)
@@ -235,11 +234,6 @@ for line in sys.stdin:
 "#,
         &lines,
     );
-    let limits = CommandLimits {
-        max_speed_m_s: 6.0,
-        max_rotor_rad_s: 300.0,
-        max_kick: 0.3,
-    };
     let m = plan
         .rx
         .iter_mut()
@@ -253,7 +247,7 @@ for line in sys.stdin:
             .collect();
         let f = RawFrame::classic(0x310, &bytes);
         let before = m.e2e_status;
-        let _ = m.decode(&f, &limits, &Held::default());
+        let _ = m.decode(&f, &LIMITS, &Held::default());
         let status = Status::ALL
             .into_iter()
             .find(|s| m.e2e_status[*s as usize] > before[*s as usize])
@@ -331,15 +325,10 @@ print(crc8(bytes([0x34, 0x12]) + data[:byte] + data[byte + 1:]) == data[byte])
         &format!("{} {byte}\n", hex(f.payload())),
     );
     assert_eq!(verdict.trim(), "True", "{}", hex(f.payload()));
-    let limits = CommandLimits {
-        max_speed_m_s: 6.0,
-        max_rotor_rad_s: 300.0,
-        max_kick: 0.3,
-    };
     let mut plan = with_id;
-    assert!(plan.rx[i].decode(&f, &limits, &Held::default()).is_ok());
+    assert!(plan.rx[i].decode(&f, &LIMITS, &Held::default()).is_ok());
     assert_eq!(
-        plan.rx[i].decode(&plain, &limits, &Held::default()),
+        plan.rx[i].decode(&plain, &LIMITS, &Held::default()),
         Err(Reject::BadChecksum)
     );
 }

@@ -288,11 +288,7 @@ impl CanLink {
 
     /// A frame as if it had arrived now.
     pub fn inject_received(&self, frame: RawFrame) -> bool {
-        self.inject_received_at(frame, crate::os::clock::monotonic_ns())
-    }
-
-    /// A frame as if it had arrived at CLOCK_MONOTONIC `at_ns`.
-    pub fn inject_received_at(&self, frame: RawFrame, at_ns: u64) -> bool {
+        let at_ns = crate::os::clock::monotonic_ns();
         self.rx.push(Arrival { frame, at_ns }).is_ok()
     }
 }

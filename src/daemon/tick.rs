@@ -535,13 +535,15 @@ impl<'a> TickLoop<'a> {
                             driven: self.last.rotor_driven,
                             rotor_rad_s: self.last.rotor_rad_s,
                         };
-                        self.plan.rx[i].decode(&frame, &self.settings.limits, &held)
+                        self.plan.rx[i]
+                            .decode(&frame, &self.settings.limits, &held)
+                            .map(|d| (i, d))
                     }
                     None => Err(Reject::UnknownId),
                 };
                 match decoded {
-                    Ok(d) => {
-                        if !self.supervised_valid(&frame, at_ns) {
+                    Ok((i, d)) => {
+                        if !self.supervised_valid(i, at_ns) {
                             self.counters.commands_held_back += 1;
                             continue;
                         }
@@ -562,12 +564,8 @@ impl<'a> TickLoop<'a> {
     fn offer_answer(&mut self, d: &crate::can::plan::Decoded, at_ns: u64) {
         use crate::can::reaction::Rhs;
         let inputs = Inputs {
-            sample: &self.last_sample,
-            tick: self.counters.ticks,
-            rejected: 0,
-            dropped_total: 0,
             flange_y_over_q: self.last.flange_y_over_q,
-            rx_timed_out: 0,
+            ..Inputs::of(&self.last_sample, self.counters.ticks)
         };
         for r in &mut self.plan.reactions {
             let Some(value) = d.value_of(r.answer.quantity) else {
@@ -581,12 +579,9 @@ impl<'a> TickLoop<'a> {
         }
     }
 
-    /// A valid frame of a supervised message: false while a timed-out message has not yet
-    /// recovered (its commands are held back).
-    fn supervised_valid(&mut self, frame: &RawFrame, at_ns: u64) -> bool {
-        let Some(i) = self.plan.rx_index(frame.id, frame.extended) else {
-            return true;
-        };
+    /// A valid frame of received message `i`: false while a timed-out supervised message has
+    /// not yet recovered (its commands are held back).
+    fn supervised_valid(&mut self, i: usize, at_ns: u64) -> bool {
         let m = &mut self.plan.rx[i];
         let Some(s) = m.supervisor.as_mut() else {
             return true;

@@ -53,3 +53,29 @@ tick_of() {
     now=$(printf '%s\n' "$now" | sed -n 's/.*, tick \([0-9]*\).*/\1/p')
     echo "${now:-0}"
 }
+
+# until_line FILE TEXT PID [TRIES]: waits (0.1 s a try, 1200 tries unless given) until FILE
+# holds a line matching TEXT (grep), failing at once if PID ends first.
+until_line() {
+    local file=$1 text=$2 pid=$3 tries=${4:-1200}
+    for _ in $(seq "$tries"); do
+        grep -q "$text" "$file" 2>/dev/null && return 0
+        kill -0 "$pid" 2>/dev/null || break
+        sleep 0.1
+    done
+    grep -q "$text" "$file" 2>/dev/null || fail "no '$text' in $file: $(tail -5 "$file")"
+}
+
+# until_taken INSTANCE N DAEMON_PID: waits until the daemon has taken N CAN command frames,
+# applied, refused, rejected or held back (`rig-sim ctl INSTANCE counters`).
+until_taken() {
+    local inst=$1 want=$2 pid=$3 now taken=0
+    for _ in $(seq 300); do
+        now=$("$bin/rig-sim" ctl "$inst" counters 2>/dev/null || true)
+        taken=$(printf '%s\n' "$now" | tr ' ' '\n' | awk -F= '$1 == "applied" || $1 == "refused" || $1 == "rejected-can" || $1 == "held-back-can" { n += $2 } END { print n + 0 }')
+        [ "$taken" -ge "$want" ] && return 0
+        kill -0 "$pid" 2>/dev/null || fail "the daemon ended before it took $want frames"
+        sleep 0.1
+    done
+    fail "the daemon took $taken of $want frames: $now"
+}

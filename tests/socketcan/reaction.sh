@@ -21,32 +21,21 @@ trap cleanup EXIT
 dump_start "$out/candump.log"
 python3 tests/socketcan/reaction_dut.py "$out/answers.json" "$out/go" "$answers" > "$out/dut.out" 2>&1 &
 dut=$!; pids+=("$dut")
-for _ in $(seq 1200); do grep -q ready "$out/dut.out" 2>/dev/null && break; kill -0 "$dut" 2>/dev/null || break; sleep 0.1; done
-grep -q ready "$out/dut.out" || fail "reaction_dut.py did not start: $(cat "$out/dut.out")"
+until_line "$out/dut.out" ready "$dut"
 "$bin/rig-sim" run --config "$cfg" --can vcan0 --clock virtual --time-scale 1 \
     --duration 300 --speed 3 --instance vcan-react --report-json "$out/report.json" \
     --budget reaction.brake.p99=50ms,reaction.brake.p50=80ms,reaction.brake.unanswered.max=0 \
     2> "$out/daemon.err" &
 daemon=$!; pids+=("$daemon")
-for _ in $(seq 300); do grep -q "publishing on iceoryx2" "$out/daemon.err" && break; sleep 0.1; done
-grep -q "publishing on iceoryx2" "$out/daemon.err" || fail "the daemon did not start: $(cat "$out/daemon.err")"
+until_line "$out/daemon.err" "publishing on iceoryx2" "$daemon" 300
 touch "$out/go"
 for i in $(seq "$answers"); do
     "$bin/rig-sim" ctl vcan-react set gimbal locked > /dev/null
-    for _ in $(seq 600); do grep -q "answered $i\$" "$out/dut.out" && break; kill -0 "$dut" 2>/dev/null || break; sleep 0.1; done
-    grep -q "answered $i\$" "$out/dut.out" || fail "reaction_dut.py did not answer closing $i: $(cat "$out/dut.out")"
+    until_line "$out/dut.out" "answered $i\$" "$dut" 600
     "$bin/rig-sim" ctl vcan-react set gimbal free > /dev/null
 done
 wait "$dut" || fail "reaction_dut.py failed: $(cat "$out/dut.out")"
-until_counted=0
-for _ in $(seq 300); do
-    now=$("$bin/rig-sim" ctl vcan-react counters 2>/dev/null || true)
-    until_counted=$(printf '%s\n' "$now" | tr ' ' '\n' | awk -F= '$1 == "applied" || $1 == "refused" || $1 == "rejected-can" || $1 == "held-back-can" { n += $2 } END { print n + 0 }')
-    [ "$until_counted" -ge $((2 * answers)) ] && break
-    kill -0 "$daemon" 2>/dev/null || fail "the daemon ended early: $(tail -5 "$out/daemon.err")"
-    sleep 0.1
-done
-[ "$until_counted" -ge $((2 * answers)) ] || fail "the daemon took $until_counted of $((2 * answers)) DRIVE_CMD frames: $now"
+until_taken vcan-react $((2 * answers)) "$daemon"
 dump_stop "$out/candump.log"
 kill -TERM "$daemon"
 status=0

@@ -23,29 +23,19 @@ dump_start "$out/candump.log"
 # The DUT first: its Python imports take long under emulation; it sends once told to go.
 python3 tests/socketcan/supervision_dut.py "$out/sent.json" "$out/go" > "$out/dut.out" 2>&1 &
 dut=$!; pids+=("$dut")
-for _ in $(seq 1200); do grep -q ready "$out/dut.out" 2>/dev/null && break; kill -0 "$dut" 2>/dev/null || break; sleep 0.1; done
-grep -q ready "$out/dut.out" || fail "supervision_dut.py did not start: $(cat "$out/dut.out")"
+until_line "$out/dut.out" ready "$dut"
 "$bin/rig-sim" run --config "$cfg" --can vcan0 --clock virtual --time-scale 1 \
     --duration 120 --speed 2 --instance vcan-sup --report-json "$out/report.json" \
     --record "$out/rec" --budget rx.DRIVE_CMD.timeouts.max=1,rx.DRIVE_CMD.period.p50=40ms,rx.DRIVE_CMD.period.p99=25ms \
     2> "$out/daemon.err" &
 daemon=$!; pids+=("$daemon")
-for _ in $(seq 300); do grep -q "publishing on iceoryx2" "$out/daemon.err" && break; sleep 0.1; done
-grep -q "publishing on iceoryx2" "$out/daemon.err" || fail "the daemon did not start: $(cat "$out/daemon.err")"
+until_line "$out/daemon.err" "publishing on iceoryx2" "$daemon" 300
 touch "$out/go"
 wait "$dut" || fail "supervision_dut.py failed: $(cat "$out/dut.out")"
 n=$(sed -n 's/^supervision_dut: sent \([0-9]*\) .*/\1/p' "$out/dut.out")
 [ -n "$n" ] || fail "supervision_dut.py did not say what it sent: $(cat "$out/dut.out")"
-# Every frame taken by the daemon, applied or rejected, before it stops (`ctl counters`).
-taken=0
-for _ in $(seq 300); do
-    now=$("$bin/rig-sim" ctl vcan-sup counters 2>/dev/null || true)
-    taken=$(printf '%s\n' "$now" | tr ' ' '\n' | awk -F= '$1 == "applied" || $1 == "refused" || $1 == "rejected-can" || $1 == "held-back-can" { n += $2 } END { print n + 0 }')
-    [ "${taken:-0}" -ge "$n" ] && break
-    kill -0 "$daemon" 2>/dev/null || fail "the daemon ended before it took every frame: $(tail -5 "$out/daemon.err")"
-    sleep 0.1
-done
-[ "${taken:-0}" -ge "$n" ] || fail "the daemon took ${taken:-0} of $n DRIVE_CMD frames: $now"
+# Every frame taken by the daemon, applied or rejected, before it stops.
+until_taken vcan-sup "$n" "$daemon"
 dump_stop "$out/candump.log"
 kill -TERM "$daemon"
 status=0

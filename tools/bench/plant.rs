@@ -82,14 +82,7 @@ fn rig_tick(c: &mut Criterion) {
     use rig_sim::rig::Rig;
     use rig_sim::rig::build::substep_plan;
     fn encode(can: &mut rig_sim::can::plan::CanPlan, sample: &StateSample, n: u64) -> u32 {
-        let x = Inputs {
-            sample,
-            tick: n,
-            rejected: 0,
-            dropped_total: 0,
-            flange_y_over_q: 0.0,
-            rx_timed_out: 0,
-        };
+        let x = Inputs::of(sample, n);
         let mut sent = 0_u32;
         for m in can.tx.iter_mut() {
             if m.due(n)

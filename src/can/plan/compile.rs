@@ -413,11 +413,11 @@ impl Builder<'_> {
             })
         };
         // The E2E header's bits: the DBC's own CRC and counter signals there need no binding.
-        let e2e_header: Vec<i64> = super::options::e2e(&e.options)
-            .ok()
-            .flatten()
-            .map(|(p, _)| super::options::header_bits(&p))
-            .unwrap_or_default();
+        let e2e_parsed = super::options::e2e(&e.options);
+        let e2e_header: Vec<i64> = match &e2e_parsed {
+            Ok(Some((p, _))) => super::options::header_bits(p),
+            _ => Vec::new(),
+        };
         let mut counter = None;
         let mut checksum = None;
         let mut tx_signals = Vec::new();
@@ -707,6 +707,7 @@ impl Builder<'_> {
         let e2e = self.protection(
             &here,
             e,
+            e2e_parsed,
             send,
             &bound,
             payload,
@@ -857,14 +858,16 @@ impl Builder<'_> {
         }
     }
 
-    /// The message's E2E profile (and a receiver's largest counter step) and a plain
-    /// checksum's Data ID, each checked against the message: the header must fit the frame and
-    /// lie clear of every bound signal, and E2E replaces `counter` and `checksum.*`.
+    /// The message's E2E profile (`e2e`, as parsed from its options, with a receiver's largest
+    /// counter step) and a plain checksum's Data ID, each checked against the message: the
+    /// header must fit the frame and lie clear of every bound signal, and E2E replaces
+    /// `counter` and `checksum.*`.
     #[allow(clippy::too_many_arguments)]
     fn protection(
         &mut self,
         here: &str,
         e: &MessageEntry,
+        e2e: Result<Option<(crate::can::e2e::Profile, u16)>, String>,
         send: bool,
         bound: &[i64],
         payload: usize,
@@ -884,7 +887,7 @@ impl Builder<'_> {
             }
             Err(err) => errors.push(err),
         }
-        let e2e = match options::e2e(&e.options) {
+        let e2e = match e2e {
             Ok(p) => p,
             Err(err) => {
                 errors.push(err);

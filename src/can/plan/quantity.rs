@@ -192,6 +192,21 @@ pub struct Inputs<'a> {
     pub rx_timed_out: u64,
 }
 
+impl<'a> Inputs<'a> {
+    /// `sample` at `tick` with no counts (nothing rejected, dropped or timed out) and no
+    /// flange contact: what tests, benches and a reaction's answer start from.
+    pub fn of(sample: &'a StateSample, tick: u64) -> Self {
+        Self {
+            sample,
+            tick,
+            rejected: 0,
+            dropped_total: 0,
+            flange_y_over_q: 0.0,
+            rx_timed_out: 0,
+        }
+    }
+}
+
 impl Sent {
     /// The quantity as an integer, for those that are counts, ticks or flags (None: a
     /// physical value). Carried to an integer signal without passing through f64, so all 64
