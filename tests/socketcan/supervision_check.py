@@ -63,10 +63,12 @@ sup = next(s for s in report["can"]["supervision"] if s["message"] == "DRIVE_CMD
 dt_ms = np.diff(np.array(valid_t)) * 1e3
 period = sup["period"]
 check(period["count"] == len(dt_ms), f"{period['count']} intervals, candump {len(dt_ms)}")
-# Within 0.1 ms and the histogram's resolution (3 significant digits: 0.1 % of the value); the
-# rig and candump take the same kernel receive timestamps (candump prints them to the us).
+# Within the issue's 0.5 ms and the histogram's resolution (3 significant digits: 0.1 % of the
+# value). The rig and candump take the same kernel receive timestamps; most runs agree within
+# 0.06 ms, but one run's p90 lay 0.17 ms off candump's (a neighbouring order statistic), so the
+# tighter 0.1 ms tried for a while was not safe.
 def near(got, ref):
-    return abs(got - ref) <= 0.1 + 0.002 * ref
+    return abs(got - ref) <= 0.5 + 0.002 * ref
 
 
 for name, q in [("p50_us", 50), ("p90_us", 90), ("p99_us", 99)]:
