@@ -4,6 +4,7 @@
 
 use crate::ctl::payload::{ControlRequest, ControlResponse};
 use crate::ipc::payload::{CommandMessage, StateSample};
+use crate::ipc::rx_stats::{ReactionStats, RxMessageStats, RxStatsMessage};
 use crate::ipc::stats::{BudgetStats, CanCounters, FaultStats, HistogramStats, StatsMessage};
 use std::mem::{align_of, offset_of, size_of};
 
@@ -46,6 +47,7 @@ pub struct Layouts {
 fn constants() -> std::collections::BTreeMap<&'static str, Vec<(&'static str, u32)>> {
     use crate::ctl::payload::status;
     use crate::ipc::payload::{flags, kind};
+    use crate::ipc::rx_stats::flags as rx;
     use crate::ipc::stats::flags as stats;
     [
         (
@@ -97,6 +99,11 @@ fn constants() -> std::collections::BTreeMap<&'static str, Vec<(&'static str, u3
                 ("FLANGE_CLIMB_RISK", stats::FLANGE_CLIMB_RISK),
             ],
         ),
+        (
+            "RxMessageStats.flags",
+            vec![("TIMED_OUT", rx::TIMED_OUT), ("E2E", rx::E2E)],
+        ),
+        ("ReactionStats.flags", vec![("WAITING", rx::WAITING)]),
     ]
     .into_iter()
     .collect()
@@ -114,7 +121,8 @@ macro_rules! element {
 }
 element!(u8 => "u8", u32 => "u32", i32 => "i32", u64 => "u64", f64 => "f64",
     HistogramStats => "HistogramStats", FaultStats => "FaultStats", BudgetStats => "BudgetStats",
-    CanCounters => "CanCounters");
+    CanCounters => "CanCounters", RxMessageStats => "RxMessageStats",
+    ReactionStats => "ReactionStats");
 
 impl<T: Element, const N: usize> Element for [T; N] {
     const NAME: &'static str = T::NAME;
@@ -191,6 +199,19 @@ pub fn all() -> Layouts {
                 flags, cpu, faults_active, budgets_active,
                 faults, wakeup_buckets,
                 budgets,
+            }),
+            layout!(RxMessageStats, "RxMessageStats", "RigSimRxMessageStatsV1", "", {
+                name, name_len, flags, cycle_ns, tolerance_ns, timeout_ns,
+                misses, timeouts, e2e, since_start, last_interval,
+            }),
+            layout!(ReactionStats, "ReactionStats", "RigSimReactionStatsV1", "", {
+                name, name_len, flags, within_ns, triggers, answered, unanswered,
+                since_start, last_interval,
+            }),
+            layout!(RxStatsMessage, "RxStatsMessage", "RigSimRxStatsV1", "rx", {
+                sequence, wall_time_ns, ticks, sim_time_s,
+                messages_active, reactions_active, values_dropped,
+                messages, reactions,
             }),
         ],
     }

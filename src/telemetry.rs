@@ -99,10 +99,27 @@ pub struct Snapshot {
     pub can_received: u64,
     /// The first supervised received messages (the device's timing; None: no more).
     pub rx: [Option<RxBrief>; MAX_RX_BRIEF],
+    /// The first declared reactions (None: no more).
+    pub reactions: [Option<ReactionBrief>; MAX_REACTION_BRIEF],
 }
 
 /// Supervised received messages a snapshot lists, at most.
 pub const MAX_RX_BRIEF: usize = 8;
+/// Reactions a snapshot lists, at most.
+pub const MAX_REACTION_BRIEF: usize = 8;
+
+/// One declared reaction now (`rig-sim ctl status`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReactionBrief {
+    pub name: crate::can::name::Name,
+    pub triggers: u64,
+    pub answered: u64,
+    pub unanswered: u64,
+    /// The longest latency so far, ns (0: none answered).
+    pub max_latency_ns: u64,
+    /// A stimulus waits for its answer now.
+    pub waiting: bool,
+}
 
 /// One supervised received message now (`rig-sim ctl status`).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -32,6 +32,7 @@ fn type_name_macro(name: &str) -> Option<&'static str> {
         "ControlRequest" => "RIG_SIM_CONTROL_REQUEST_TYPE_NAME",
         "ControlResponse" => "RIG_SIM_CONTROL_RESPONSE_TYPE_NAME",
         "StatsMessage" => "RIG_SIM_STATS_TYPE_NAME",
+        "RxStatsMessage" => "RIG_SIM_RX_STATS_TYPE_NAME",
         _ => return None,
     })
 }
@@ -99,6 +100,8 @@ fn checks(layouts: &Value) -> String {
         ("CommandMessage.kind", "RIG_SIM_CMD_"),
         ("ControlResponse.status", "RIG_SIM_CONTROL_"),
         ("StatsMessage.flags", "RIG_SIM_STATS_"),
+        ("RxMessageStats.flags", "RIG_SIM_RX_"),
+        ("ReactionStats.flags", "RIG_SIM_RX_"),
     ] {
         let values = layouts["constants"][field].as_array().expect(field);
         assert!(!values.is_empty(), "{field}");
@@ -123,7 +126,7 @@ fn the_c_header_matches_the_daemons_layouts() {
         String::from_utf8_lossy(&out.stderr)
     );
     let layouts: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(layouts["types"].as_array().unwrap().len(), 9);
+    assert_eq!(layouts["types"].as_array().unwrap().len(), 12);
     let dir = std::env::temp_dir().join(format!("rig-sim-c-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let source = dir.join("layout_check.c");
@@ -162,10 +165,12 @@ fn the_layout_table_names_every_payload() {
         "RigSimControlRequestV1",
         "RigSimControlResponseV1",
         "RigSimStatsV1",
+        "RigSimRxStatsV1",
     ] {
         assert!(text.contains(type_name), "{type_name} missing:\n{text}");
     }
     assert!(text.contains("rig-sim/<instance>/stats"));
+    assert!(text.contains("rig-sim/<instance>/rx"));
 }
 
 /// The directory of the build's binaries and libraries (target/release), from this test's

@@ -473,6 +473,13 @@ mod daemon_loop {
             .subscriber_builder()
             .create()
             .unwrap();
+        // The device's intervals and latencies go from the loop to the statistics thread too.
+        let device = rig_sim::daemon::device_stats::DeviceInfo::of(&can_plan);
+        let rx_sub = ipc::rx_stats_service(&node, &instance)
+            .unwrap()
+            .subscriber_builder()
+            .create()
+            .unwrap();
         let stats_thread = stats::start(
             StatsOptions {
                 instance: instance.clone(),
@@ -481,6 +488,7 @@ mod daemon_loop {
                 can: None,
                 budgets: Vec::new(),
                 record: Some(recorder.statistics_inbox()),
+                device: device.clone(),
             },
             stats_link.clone(),
         )
@@ -550,15 +558,29 @@ mod daemon_loop {
         drop(lp);
         // The statistics thread publishes beside the loop: wait for a message (a count).
         let waited = std::time::Instant::now();
-        let mut last_stats = None;
-        while last_stats.is_none() && waited.elapsed() < std::time::Duration::from_secs(30) {
+        let (mut last_stats, mut last_rx) = (None, None);
+        while (last_stats.is_none() || (last_rx.is_none() && !device.is_empty()))
+            && waited.elapsed() < std::time::Duration::from_secs(30)
+        {
             while let Ok(Some(m)) = stats_sub.receive() {
                 last_stats = Some(*m.payload());
+            }
+            while let Ok(Some(m)) = rx_sub.receive() {
+                last_rx = Some(*m.payload());
             }
             std::thread::yield_now();
         }
         drop(stats_thread);
         let last_stats = last_stats.expect("the statistics thread published");
+        if !device.is_empty() {
+            let rx = last_rx.expect("the statistics thread published the device's timing");
+            assert_eq!(rx.messages_active as usize, device.rx.len());
+            if e2e {
+                // DRIVE_CMD's intervals, and the reactions' answers, made it to the thread.
+                assert!(rx.messages[0].since_start.count > 0, "{:?}", rx.messages[0]);
+                assert!(rx.reactions.iter().any(|r| r.since_start.count > 0));
+            }
+        }
         assert!(
             last_stats.ticks >= 100 && last_stats.ticks.is_multiple_of(100),
             "{}",

@@ -28,6 +28,7 @@
 #define RIG_SIM_CONTROL_REQUEST_TYPE_NAME "RigSimControlRequestV1"
 #define RIG_SIM_CONTROL_RESPONSE_TYPE_NAME "RigSimControlResponseV1"
 #define RIG_SIM_STATS_TYPE_NAME "RigSimStatsV1"
+#define RIG_SIM_RX_STATS_TYPE_NAME "RigSimRxStatsV1"
 
 /* RigSimStateSample.flags */
 #define RIG_SIM_FLAG_GIMBAL_LOCKED (1u << 0)
@@ -193,6 +194,57 @@ typedef struct RigSimStatsMessage {
     RigSimBudgetStats budgets[RIG_SIM_MAX_BUDGETS];
 } RigSimStatsMessage;
 
+/* RigSimRxMessageStats.flags and RigSimReactionStats.flags */
+#define RIG_SIM_RX_TIMED_OUT (1u << 0) /* timed out now, not yet recovered */
+#define RIG_SIM_RX_E2E (1u << 1)       /* E2E protected: e2e[] counts */
+#define RIG_SIM_RX_WAITING (1u << 2)   /* a reaction's stimulus waits for its answer */
+
+#define RIG_SIM_MAX_RX_MESSAGES 8
+#define RIG_SIM_MAX_REACTIONS 8
+#define RIG_SIM_RX_NAME_BYTES 32
+
+/* One supervised received message: the time between its valid frames (ns) and its counts. */
+typedef struct RigSimRxMessageStats {
+    uint8_t name[RIG_SIM_RX_NAME_BYTES]; /* UTF-8, name_len bytes */
+    uint32_t name_len;
+    uint32_t flags;        /* RIG_SIM_RX_* */
+    uint64_t cycle_ns;     /* 0: an event message (timeouts only) */
+    uint64_t tolerance_ns;
+    uint64_t timeout_ns;
+    uint64_t misses;
+    uint64_t timeouts;
+    uint64_t e2e[4];       /* ok, repeated, wrong sequence, error */
+    RigSimHistogramStats since_start;
+    RigSimHistogramStats last_interval;
+} RigSimRxMessageStats;
+
+/* One declared reaction: stimulus-to-answer latencies (ns) and counts. */
+typedef struct RigSimReactionStats {
+    uint8_t name[RIG_SIM_RX_NAME_BYTES];
+    uint32_t name_len;
+    uint32_t flags;        /* RIG_SIM_RX_WAITING */
+    uint64_t within_ns;
+    uint64_t triggers;
+    uint64_t answered;
+    uint64_t unanswered;
+    RigSimHistogramStats since_start;
+    RigSimHistogramStats last_interval;
+} RigSimReactionStats;
+
+/* The device's timing, with each statistics message on rig-sim/<instance>/rx (only when the
+ * mapping supervises a message or declares a reaction). */
+typedef struct RigSimRxStatsMessage {
+    uint64_t sequence; /* the statistics message's */
+    uint64_t wall_time_ns;
+    uint64_t ticks;
+    double sim_time_s;
+    uint32_t messages_active;
+    uint32_t reactions_active;
+    uint64_t values_dropped;
+    RigSimRxMessageStats messages[RIG_SIM_MAX_RX_MESSAGES];
+    RigSimReactionStats reactions[RIG_SIM_MAX_REACTIONS];
+} RigSimRxStatsMessage;
+
 _Static_assert(sizeof(RigSimStateSample) == 144, "RigSimStateSampleV1 size");
 _Static_assert(_Alignof(RigSimStateSample) == 8, "RigSimStateSampleV1 align");
 _Static_assert(offsetof(RigSimStateSample, encoder_count) == 32, "encoder_count");
@@ -209,6 +261,7 @@ _Static_assert(sizeof(RigSimFaultStats) == 40, "RigSimFaultStatsV1 size");
 _Static_assert(sizeof(RigSimCanCounters) == 72, "RigSimCanStatsV1 size");
 _Static_assert(sizeof(RigSimBudgetStats) == 24, "RigSimBudgetStatsV1 size");
 _Static_assert(sizeof(RigSimStatsMessage) == 2488, "RigSimStatsV1 size");
+_Static_assert(sizeof(RigSimRxStatsMessage) == 3056, "RigSimRxStatsV1 size");
 _Static_assert(offsetof(RigSimStatsMessage, since_start) == 48, "since_start");
 _Static_assert(offsetof(RigSimStatsMessage, overruns) == 432, "overruns");
 _Static_assert(offsetof(RigSimStatsMessage, can) == 520, "can");

@@ -280,17 +280,21 @@ impl Reaction {
         }
     }
 
+    /// Whether a stimulus waits for its answer now.
+    pub fn waiting(&self) -> bool {
+        self.waiting_since.is_some()
+    }
+
     /// A valid frame arrived at `at_ns` carrying `value` of the answer's quantity, with the
-    /// comparison's right-hand side `rhs` now: true when it answers a waiting stimulus.
+    /// comparison's right-hand side `rhs` now: its latency, ns, when it answers a waiting
+    /// stimulus.
     #[inline]
-    pub fn offer(&mut self, value: f64, rhs: f64, at_ns: u64) -> bool {
-        let Some(t0) = self.waiting_since else {
-            return false;
-        };
+    pub fn offer(&mut self, value: f64, rhs: f64, at_ns: u64) -> Option<u64> {
+        let t0 = self.waiting_since?;
         // A frame from before the stimulus (queued after it) or past `within-ms` (taken
         // before the loop polled the reaction) is no answer.
         if at_ns < t0 || at_ns - t0 > self.within_ns || !self.answer.op.holds(value, rhs) {
-            return false;
+            return None;
         }
         let latency = at_ns - t0;
         self.latency.saturating_record(latency.clamp(1, HIGHEST_NS));
@@ -299,7 +303,7 @@ impl Reaction {
         }
         self.answered += 1;
         self.waiting_since = None;
-        true
+        Some(latency)
     }
 }
 
@@ -366,24 +370,24 @@ mod tests {
         r.observe(0.002, 2 * MS);
         r.observe(0.003, 3 * MS);
         assert_eq!(r.triggers, 1);
-        assert!(!r.offer(3.0, 2.5, 10 * MS), "3.0 is no answer");
+        assert_eq!(r.offer(3.0, 2.5, 10 * MS), None, "3.0 is no answer");
         assert!(
-            !r.offer(2.0, 2.5, MS),
+            r.offer(2.0, 2.5, MS).is_none(),
             "a frame from before the stimulus is none"
         );
-        assert!(r.offer(2.0, 2.5, 22 * MS));
+        assert_eq!(r.offer(2.0, 2.5, 22 * MS), Some(20 * MS));
         assert_eq!((r.answered, r.kept[0]), (1, 20 * MS));
         r.observe(0.0, 30 * MS);
         r.observe(0.002, 40 * MS);
         assert!(
-            !r.offer(2.0, 2.5, 141 * MS),
+            r.offer(2.0, 2.5, 141 * MS).is_none(),
             "later than within-ms is no answer"
         );
         r.poll(140 * MS);
         assert_eq!(r.unanswered, 0);
         r.poll(141 * MS);
         assert_eq!((r.triggers, r.unanswered), (2, 1));
-        assert!(!r.offer(2.0, 2.5, 150 * MS), "nothing waits");
+        assert_eq!(r.offer(2.0, 2.5, 150 * MS), None, "nothing waits");
         let mut k = Reaction::new(
             "kicked",
             Stimulus::parse("action kick", &KINDS).unwrap(),
@@ -395,7 +399,7 @@ mod tests {
         assert_eq!(k.triggers, 0);
         k.action("kick", 2 * MS);
         k.action("kick", 3 * MS);
-        assert!(k.offer(1.0, 2.5, 12 * MS));
+        assert!(k.offer(1.0, 2.5, 12 * MS).is_some());
         assert_eq!((k.triggers, k.kept[0]), (1, 10 * MS));
     }
 }

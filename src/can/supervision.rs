@@ -59,6 +59,8 @@ pub struct Supervisor {
     pub rule: Rule,
     /// Loop time between consecutive valid frames, ns.
     pub period: Histogram<u64>,
+    /// The interval the last valid frame ended, ns (None: it ended none).
+    pub last_gap_ns: Option<u64>,
     last_valid_ns: Option<u64>,
     /// Timed out and not yet recovered.
     pub timed_out: bool,
@@ -80,6 +82,7 @@ impl Supervisor {
         Self {
             rule,
             period: Histogram::new_with_bounds(1, HIGHEST_NS, 3).expect("constant bounds"),
+            last_gap_ns: None,
             last_valid_ns: None,
             timed_out: false,
             valid_since_timeout: 0,
@@ -98,6 +101,7 @@ impl Supervisor {
     #[inline]
     pub fn valid_frame(&mut self, at_ns: u64, sim_ns: u64) -> bool {
         let mut gap_ns = 0;
+        self.last_gap_ns = None;
         if let Some(last) = self.last_valid_ns
             && at_ns > last
         {
@@ -105,6 +109,7 @@ impl Supervisor {
             // interval.)
             gap_ns = at_ns - last;
             self.period.saturating_record(gap_ns.min(HIGHEST_NS));
+            self.last_gap_ns = Some(gap_ns.min(HIGHEST_NS));
             if self
                 .rule
                 .cycle_ns

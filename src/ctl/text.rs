@@ -246,6 +246,18 @@ pub fn status(s: &Snapshot, rate_hz: f64) -> String {
         }
         let _ = writeln!(out, "{line}");
     }
+    for r in s.reactions.iter().flatten() {
+        let _ = writeln!(
+            out,
+            "reaction {}: {} triggers, {} answered (longest {:.3} ms), {} unanswered{}",
+            r.name,
+            r.triggers,
+            r.answered,
+            r.max_latency_ns as f64 * 1e-6,
+            r.unanswered,
+            if r.waiting { ", waiting now" } else { "" }
+        );
+    }
     let _ = writeln!(out, "faults: {}", active_faults(s, rate_hz));
     let _ = writeln!(
         out,

@@ -2,6 +2,7 @@
 //! real-time setup, the loop thread with its iceoryx2 ports, and the report on every exit.
 
 pub mod budget;
+pub mod device_stats;
 pub mod histograms;
 pub mod player;
 pub mod report;
@@ -374,6 +375,10 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
             can: link.as_ref().map(|l| l.stats.clone()),
             budgets: opts.budgets.clone(),
             record: recorder.as_ref().map(Recorder::statistics_inbox),
+            device: match &link {
+                Some(_) => device_stats::DeviceInfo::of(&can_plan),
+                None => Default::default(),
+            },
         },
         stats_link.clone(),
     )?;

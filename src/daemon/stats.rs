@@ -1,18 +1,21 @@
 //! The live statistics: every second of loop time the real-time loop hands its interval's
 //! histograms and a snapshot to the statistics thread (a swap of preallocated boxes through
 //! lock-free queues: no allocation, no lock on the loop), which adds them to its totals and
-//! publishes one [`StatsMessage`] on `rig-sim/<instance>/stats`.
+//! publishes one [`StatsMessage`] on `rig-sim/<instance>/stats`, and the device's timing on
+//! `rig-sim/<instance>/rx` ([`super::device_stats`]).
 
 use super::budget::Budget;
+use super::device_stats::{DeviceInfo, DeviceQueue, DeviceTotals};
 use super::histograms::{Histograms, NAMES, percentiles_ns};
 use super::report::CanSummary;
 use crate::can::io::CanStats;
 use crate::ipc::publisher::PublishStats;
+use crate::ipc::rx_stats::RxStatsMessage;
 use crate::ipc::stats::{
     BudgetStats, CanCounters, FaultStats, HistogramStats, MAX_BUDGETS, MAX_FAULTS, StatsMessage,
     flags, wakeup_bucket,
 };
-use crate::ipc::{self, stats_service};
+use crate::ipc::{self, rx_stats_service, stats_service};
 use crate::os::clock::monotonic_ns;
 use crate::os::realtime::RtStatus;
 use crate::record::StatisticsInbox;
@@ -49,6 +52,8 @@ pub struct StatsLink {
     /// The counters of whichever publishes the samples, the loop or the lockstep publisher
     /// thread (set before the first tick); the loop reads them with each snapshot.
     pub published: OnceLock<Arc<PublishStats>>,
+    /// The device's intervals and latencies, from the loop.
+    pub device: DeviceQueue,
 }
 
 impl StatsLink {
@@ -67,6 +72,7 @@ impl StatsLink {
             ticks_per_interval: rate_hz.round().max(1.0) as u64,
             realtime: OnceLock::new(),
             published: OnceLock::new(),
+            device: DeviceQueue::default(),
         }
     }
 }
@@ -81,33 +87,54 @@ pub struct StatsOptions {
     pub budgets: Vec<Budget>,
     /// `--record`: each message published is recorded too.
     pub record: Option<StatisticsInbox>,
+    /// The mapping's supervised messages and reactions (none: no `rx` service).
+    pub device: DeviceInfo,
 }
 
 /// Starts the statistics thread and waits until its publisher exists.
 pub fn start(o: StatsOptions, link: Arc<StatsLink>) -> anyhow::Result<Worker> {
     let instance = o.instance.clone();
+    let device = !o.device.is_empty();
     Worker::spawn_after(
         "rig-sim-stats",
         move || {
             let [.., name] = ipc::daemon_node_names(&instance);
             let node = ipc::node(&name)?;
             let service = stats_service(&node, &instance)?;
-            let publisher = service.publisher_builder().create().map_err(|e| {
+            let taken = |what: &str, e: &dyn std::fmt::Debug| {
                 anyhow::anyhow!(
                     "cannot publish on {} ({e:?}): is another rig-sim with instance \
                          {instance:?} running? Give this one another name with --instance",
-                    ipc::service_name(&instance, "stats"),
+                    ipc::service_name(&instance, what),
                 )
-            })?;
-            Ok((node, service, publisher))
+            };
+            let publisher = service
+                .publisher_builder()
+                .create()
+                .map_err(|e| taken("stats", &e))?;
+            let rx = match device {
+                true => {
+                    let service = rx_stats_service(&node, &instance)?;
+                    let publisher = service
+                        .publisher_builder()
+                        .create()
+                        .map_err(|e| taken("rx", &e))?;
+                    Some((service, publisher))
+                }
+                false => None,
+            };
+            Ok((node, service, publisher, rx))
         },
-        move |(_node, service, publisher), stop| {
-            let mut totals = Totals::new();
-            let send = |m: StatsMessage| {
+        move |(_node, service, publisher, rx), stop| {
+            let mut totals = Totals::new(o.device.clone());
+            let send = |(m, d): (StatsMessage, Option<RxStatsMessage>)| {
                 if let Some(r) = &o.record {
                     r.push(&m);
                 }
                 let _ = publisher.send_copy(m);
+                if let (Some((_, p)), Some(d)) = (&rx, d) {
+                    let _ = p.send_copy(d);
+                }
             };
             while !stop.load(Relaxed) {
                 if let Some(m) = totals.take(&link, &o) {
@@ -120,6 +147,9 @@ pub fn start(o: StatsOptions, link: Arc<StatsLink>) -> anyhow::Result<Worker> {
                 send(m);
             }
             ipc::linger_for(&service);
+            if let Some((service, _)) = &rx {
+                ipc::linger_for(service);
+            }
         },
     )
 }
@@ -128,6 +158,8 @@ struct Totals {
     since_start: Histograms,
     sequence: u64,
     buckets: [u64; crate::ipc::stats::WAKEUP_BUCKETS],
+    /// None without supervised messages or reactions.
+    device: Option<DeviceTotals>,
 }
 
 fn all_stats(h: &Histograms) -> [HistogramStats; 4] {
@@ -135,16 +167,21 @@ fn all_stats(h: &Histograms) -> [HistogramStats; 4] {
 }
 
 impl Totals {
-    fn new() -> Self {
+    fn new(device: DeviceInfo) -> Self {
         Self {
             since_start: Histograms::default(),
             sequence: 0,
             buckets: [0; crate::ipc::stats::WAKEUP_BUCKETS],
+            device: (!device.is_empty()).then(|| DeviceTotals::new(device)),
         }
     }
 
-    /// Takes every full interval back from the loop; the message for the newest, if any.
-    fn take(&mut self, link: &StatsLink, o: &StatsOptions) -> Option<StatsMessage> {
+    /// Takes every full interval back from the loop; the messages for the newest, if any.
+    fn take(
+        &mut self,
+        link: &StatsLink,
+        o: &StatsOptions,
+    ) -> Option<(StatsMessage, Option<RxStatsMessage>)> {
         let mut newest = None;
         while let Some(mut interval) = link.full.pop() {
             self.since_start.add(&interval.histograms);
@@ -159,9 +196,21 @@ impl Totals {
             interval.histograms.reset();
             let _ = link.empty.push(interval);
         }
+        // The device's values are taken as they come (those of the interval after the
+        // newest box that are already queued count in this message's last interval).
+        if let Some(d) = &mut self.device {
+            d.take(&link.device);
+        }
         let (last, snapshot, interval_ticks) = newest?;
         self.sequence += 1;
-        Some(self.message(link, o, last, &snapshot, interval_ticks))
+        let device = self
+            .device
+            .as_mut()
+            .map(|d| d.message(self.sequence, &snapshot, &link.device));
+        Some((
+            self.message(link, o, last, &snapshot, interval_ticks),
+            device,
+        ))
     }
 
     fn message(

@@ -14,6 +14,7 @@
 //! stay contiguous), at most `max_catch_up_steps`; periods beyond that are skipped and counted,
 //! and the deadline moves to the next period still ahead, as cyclictest does.
 
+use super::device_stats::DeviceValue;
 use super::histograms::{Histograms, TickTimes};
 use super::player::Player;
 use super::stats::{Interval, StatsLink};
@@ -144,6 +145,9 @@ pub struct TickLoop<'a> {
     last: Reading,
     /// The last tick's sample (a reaction's answer may be compared with a sent quantity).
     last_sample: crate::ipc::StateSample,
+    /// Each received message's place among the supervised ones (the statistics' slot; None:
+    /// not supervised, or beyond those the service lists).
+    rx_slot: Vec<Option<u8>>,
     /// The statistics interval now filling, and the tick that ends it.
     interval: Option<Box<Interval>>,
     interval_ends: u64,
@@ -178,6 +182,18 @@ impl<'a> TickLoop<'a> {
         for s in plan.rx.iter_mut().filter_map(|m| m.supervisor.as_mut()) {
             s.rule.grace_ns = grace_ns;
         }
+        let mut supervised = 0;
+        let rx_slot = plan
+            .rx
+            .iter()
+            .map(|m| {
+                m.supervisor.as_ref()?;
+                supervised += 1;
+                u8::try_from(supervised - 1)
+                    .ok()
+                    .filter(|s| usize::from(*s) < crate::ipc::rx_stats::MAX_RX_MESSAGES)
+            })
+            .collect();
         let interval = ports.stats.and_then(|l| l.empty.pop());
         let interval_ends = ports.stats.map_or(u64::MAX, |l| l.ticks_per_interval);
         Self {
@@ -193,6 +209,7 @@ impl<'a> TickLoop<'a> {
             counters: Counters::default(),
             histograms: Histograms::default(),
             can_pending: false,
+            rx_slot,
             interval,
             interval_ends,
             interval_started: 0,
@@ -567,7 +584,7 @@ impl<'a> TickLoop<'a> {
             flange_y_over_q: self.last.flange_y_over_q,
             ..Inputs::of(&self.last_sample, self.counters.ticks)
         };
-        for r in &mut self.plan.reactions {
+        for (slot, r) in self.plan.reactions.iter_mut().enumerate() {
             let Some(value) = d.value_of(r.answer.quantity) else {
                 continue;
             };
@@ -575,7 +592,15 @@ impl<'a> TickLoop<'a> {
                 Rhs::Number(x) => x,
                 Rhs::Sent(q) => q.value(&inputs),
             };
-            r.offer(value, rhs, at_ns);
+            if let Some(ns) = r.offer(value, rhs, at_ns)
+                && let Some(link) = self.ports.stats
+                && slot < crate::ipc::rx_stats::MAX_REACTIONS
+            {
+                link.device.push(DeviceValue::Latency {
+                    slot: slot as u8,
+                    ns,
+                });
+            }
         }
     }
 
@@ -588,6 +613,12 @@ impl<'a> TickLoop<'a> {
         };
         let was_out = s.timed_out;
         let acts = s.valid_frame(at_ns, self.counters.ticks * self.settings.period_ns);
+        if let Some(ns) = s.last_gap_ns
+            && let Some(link) = self.ports.stats
+            && let Some(slot) = self.rx_slot[i]
+        {
+            link.device.push(DeviceValue::Interval { slot, ns });
+        }
         if was_out
             && acts
             && let Some(r) = self.ports.record
@@ -677,6 +708,7 @@ impl<'a> TickLoop<'a> {
                 c.stats.received.load(std::sync::atomic::Ordering::Acquire)
             }),
             rx: self.rx_briefs(),
+            reactions: self.reaction_briefs(),
         }
     }
 
@@ -756,6 +788,27 @@ impl<'a> TickLoop<'a> {
                 timeouts: s.timeouts,
                 timed_out: s.timed_out,
                 e2e: m.e2e_status,
+            });
+        }
+        out
+    }
+
+    fn reaction_briefs(
+        &self,
+    ) -> [Option<crate::telemetry::ReactionBrief>; crate::telemetry::MAX_REACTION_BRIEF] {
+        let mut out = [None; crate::telemetry::MAX_REACTION_BRIEF];
+        for (slot, r) in out.iter_mut().zip(&self.plan.reactions) {
+            *slot = Some(crate::telemetry::ReactionBrief {
+                name: crate::can::name::Name::new(&r.name),
+                triggers: r.triggers,
+                answered: r.answered,
+                unanswered: r.unanswered,
+                max_latency_ns: if r.latency.is_empty() {
+                    0
+                } else {
+                    r.latency.max()
+                },
+                waiting: r.waiting(),
             });
         }
         out

@@ -1,13 +1,14 @@
 //! iceoryx2 services of one rig-sim instance: `rig-sim/<instance>/state` (a sample per tick),
 //! `rig-sim/<instance>/command` (commands the daemon reads each tick) and
 //! `rig-sim/<instance>/tick` (an optional event per tick), `rig-sim/<instance>/stats` (the
-//! live statistics, once a second). The daemon and every peer build the
+//! live statistics, once a second) and `rig-sim/<instance>/rx` (the device's timing, with them). The daemon and every peer build the
 //! services through these functions, so their settings always agree.
 
 pub mod csv;
 pub mod handoff;
 pub mod payload;
 pub mod publisher;
+pub mod rx_stats;
 pub mod stats;
 
 pub use payload::{CommandMessage, StateSample};
@@ -151,6 +152,15 @@ pub fn stats_service(
     instance: &str,
 ) -> anyhow::Result<PortFactory<ipc::Service, stats::StatsMessage, ()>> {
     pubsub_service(node, instance, "stats", 1, STATS_BUFFER)
+}
+
+/// The device's timing (`rig-sim/<instance>/rx`): one publisher (the statistics thread, when
+/// the mapping supervises a message or declares a reaction), buffered like the statistics.
+pub fn rx_stats_service(
+    node: &Node<ipc::Service>,
+    instance: &str,
+) -> anyhow::Result<PortFactory<ipc::Service, rx_stats::RxStatsMessage, ()>> {
+    pubsub_service(node, instance, "rx", 1, STATS_BUFFER)
 }
 
 pub fn tick_event(

@@ -1,9 +1,11 @@
-//! The monitor's reader: one more iceoryx2 subscriber of the daemon's samples and statistics.
+//! The monitor's reader: one more iceoryx2 subscriber of the daemon's samples and statistics
+//! (and of its device timing, when the daemon publishes it).
 //! It never makes the daemon wait (the services drop a slow subscriber's oldest samples, and
 //! it counts the gaps); it bins the samples for the page, keeps the last seconds of samples
 //! for the CSV download, and broadcasts at most [`UPDATES_PER_S`] updates a second.
 
 use super::bins::{BIN_VALUES, Binner};
+use crate::ipc::rx_stats::RxStatsMessage;
 use crate::ipc::stats::StatsMessage;
 use crate::ipc::{self, StateSample};
 use crate::os::clock::monotonic_ns;
@@ -39,6 +41,8 @@ pub struct Shared {
     pub history: Mutex<VecDeque<StateSample>>,
     /// The newest statistics as JSON (for a page that connects between two messages).
     pub stats: Mutex<Option<Arc<String>>>,
+    /// The newest device timing as JSON (None: the daemon publishes none).
+    pub rx: Mutex<Option<Arc<String>>>,
     pub rate_hz: Mutex<f64>,
 }
 
@@ -89,6 +93,10 @@ pub fn run(
         capacity: 0,
         history_s: o.history_s,
     };
+    // The device timing exists only with a mapping that supervises or reacts: looked for
+    // with each statistics message until found.
+    let mut rx: Option<RxSubscriber> = None;
+    let mut rx_error = String::new();
     while !stop.load(Relaxed) {
         let mut got = 0;
         while let Ok(Some(s)) = state.receive() {
@@ -98,6 +106,14 @@ pub fn run(
         while let Ok(Some(m)) = stats.receive() {
             let text = Arc::new(super::json::stats(m.payload()));
             *shared.stats.lock().unwrap() = Some(text.clone());
+            let _ = tx.send(Update::Stats(text));
+            if rx.is_none() {
+                rx = open_rx(&node, &o.instance, &mut rx_error);
+            }
+        }
+        while let Some(Ok(Some(m))) = rx.as_ref().map(|r| r.receive()) {
+            let text = Arc::new(super::json::rx(m.payload()));
+            *shared.rx.lock().unwrap() = Some(text.clone());
             let _ = tx.send(Update::Stats(text));
         }
         let now = monotonic_ns();
@@ -110,6 +126,40 @@ pub fn run(
         }
         if got == 0 {
             std::thread::sleep(Duration::from_micros(500));
+        }
+    }
+}
+
+type RxSubscriber =
+    iceoryx2::port::subscriber::Subscriber<iceoryx2::prelude::ipc::Service, RxStatsMessage, ()>;
+
+/// The device timing's subscriber, once the daemon publishes it; a failure other than its
+/// absence is told once (`told`: the last one told).
+fn open_rx(
+    node: &iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
+    instance: &str,
+    told: &mut String,
+) -> Option<RxSubscriber> {
+    let opened = ipc::open_service::<RxStatsMessage>(node, instance, "rx").and_then(|s| {
+        s.subscriber_builder()
+            .create()
+            .map_err(|e| anyhow::anyhow!("iceoryx2 rx subscriber: {e:?}"))
+    });
+    match opened {
+        Ok(s) => {
+            eprintln!(
+                "rig-sim monitor: subscribed to {} (the device's timing)",
+                ipc::service_name(instance, "rx")
+            );
+            Some(s)
+        }
+        Err(e) => {
+            let text = format!("{e:#}");
+            if !text.contains("no rig-sim daemon") && text != *told {
+                eprintln!("rig-sim monitor: no device timing: {text}");
+                *told = text;
+            }
+            None
         }
     }
 }

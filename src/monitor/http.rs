@@ -140,6 +140,7 @@ pub fn router(app: Arc<App>) -> Router {
         .route("/api/ctl", post(control))
         .route("/api/samples.csv", get(samples_csv))
         .route("/api/status", get(status))
+        .route("/api/rx", get(device_timing))
         .layer(axum::middleware::from_fn_with_state(
             app.clone(),
             host_check,
@@ -247,6 +248,9 @@ async fn client(socket: WebSocket, app: Arc<App>) {
     let (out, mut queue) = tokio::sync::mpsc::channel::<Message>(PAGE_QUEUE);
     let _ = out.try_send(Message::Text(hello(&app).into()));
     if let Some(s) = app.shared.stats.lock().unwrap().clone() {
+        let _ = out.try_send(Message::Text(s.as_str().into()));
+    }
+    if let Some(s) = app.shared.rx.lock().unwrap().clone() {
         let _ = out.try_send(Message::Text(s.as_str().into()));
     }
     let writer = {
@@ -429,6 +433,23 @@ async fn samples_csv(State(app): State<Arc<App>>, Query(q): Query<CsvQuery>) -> 
         axum::body::Body::from_stream(body),
     )
         .into_response()
+}
+
+/// The newest device timing, as the page gets it (`{"type": "rx", ...}`).
+async fn device_timing(State(app): State<Arc<App>>) -> Response {
+    match app.shared.rx.lock().unwrap().clone() {
+        Some(text) => (
+            [(header::CONTENT_TYPE, "application/json")],
+            text.as_str().to_owned(),
+        )
+            .into_response(),
+        None => (
+            StatusCode::NOT_FOUND,
+            "no device timing: the daemon publishes none (its mapping supervises no received \
+             message and declares no reaction, or it runs without CAN), or none came yet\n",
+        )
+            .into_response(),
+    }
 }
 
 async fn status(State(app): State<Arc<App>>) -> Json<Value> {

@@ -1,5 +1,6 @@
-//! The statistics message as the JSON the page reads (histograms in µs, as in the report).
+//! The statistics messages as the JSON the page reads (histograms in µs, as in the report).
 
+use crate::ipc::rx_stats::{self, RxStatsMessage, name_text};
 use crate::ipc::stats::{HISTOGRAMS, HistogramStats, StatsMessage, flags};
 use serde_json::{Value, json};
 
@@ -94,6 +95,58 @@ pub fn stats(m: &StatsMessage) -> String {
         "faults": faults,
         "budgets": budgets,
         "wakeup_buckets": m.wakeup_buckets.to_vec(),
+    })
+    .to_string()
+}
+
+/// The device's timing (`rig-sim/<instance>/rx`), keyed like the report's `can.supervision`
+/// and `can.reactions` entries.
+pub fn rx(m: &RxStatsMessage) -> String {
+    let ms = |ns: u64| ns as f64 * 1e-6;
+    let messages: Vec<Value> = m.messages[..(m.messages_active as usize).min(m.messages.len())]
+        .iter()
+        .map(|r| {
+            let e2e = (r.flags & rx_stats::flags::E2E != 0).then(|| {
+                let [ok, repeated, wrong_sequence, error] = r.e2e;
+                json!({"ok": ok, "repeated": repeated, "wrong_sequence": wrong_sequence, "error": error})
+            });
+            json!({
+                "message": name_text(&r.name, r.name_len),
+                "cycle_ms": (r.cycle_ns > 0).then(|| ms(r.cycle_ns)),
+                "tolerance_ms": ms(r.tolerance_ns),
+                "timeout_ms": ms(r.timeout_ns),
+                "timed_out": r.flags & rx_stats::flags::TIMED_OUT != 0,
+                "misses": r.misses,
+                "timeouts": r.timeouts,
+                "e2e": e2e,
+                "period": histogram(&r.since_start),
+                "period_last_interval": histogram(&r.last_interval),
+            })
+        })
+        .collect();
+    let reactions: Vec<Value> = m.reactions[..(m.reactions_active as usize).min(m.reactions.len())]
+        .iter()
+        .map(|r| {
+            json!({
+                "name": name_text(&r.name, r.name_len),
+                "within_ms": ms(r.within_ns),
+                "waiting": r.flags & rx_stats::flags::WAITING != 0,
+                "triggers": r.triggers,
+                "answered": r.answered,
+                "unanswered": r.unanswered,
+                "latency": histogram(&r.since_start),
+                "latency_last_interval": histogram(&r.last_interval),
+            })
+        })
+        .collect();
+    json!({
+        "type": "rx",
+        "sequence": m.sequence,
+        "ticks": m.ticks,
+        "sim_time_s": m.sim_time_s,
+        "values_dropped": m.values_dropped,
+        "messages": messages,
+        "reactions": reactions,
     })
     .to_string()
 }

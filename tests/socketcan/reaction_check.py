@@ -46,4 +46,17 @@ err = open(f"{out}/daemon.err").read()
 failed = [line for line in err.splitlines() if "budget failed" in line]
 check(len(failed) == 1 and "reaction.brake.p99" in failed[0],
       f"only reaction.brake.p99 fails: {failed}")
+# `ctl status` before the end and the monitor's copy of the daemon's last device timing.
+status = open(f"{out}/status.txt").read()
+line = next((x for x in status.splitlines() if x.startswith("reaction brake:")), "")
+n = len(answers)
+check(line.startswith(f"reaction brake: {n} triggers, {n} answered (longest "
+                      f"{r['latency']['max_us'] / 1e3:.3f} ms), 0 unanswered"),
+      f"ctl status: {line!r}")
+rx = json.load(open(f"{out}/rx_monitor.json"))
+m = next(x for x in rx["reactions"] if x["name"] == "brake")
+same = {k: (m[k], r[k]) for k in ("triggers", "answered", "unanswered", "within_ms", "latency")
+        if m[k] != r[k]}
+check(not same and not m["waiting"] and rx["values_dropped"] == 0,
+      f"the monitor's /api/rx equals the report's reaction ({same or 'all'})")
 check.done()

@@ -7,7 +7,11 @@
 # the report to candump's kernel timestamps and the oracle's
 # E2E checks, the roller's ramp in samples.csv to the drive's acceleration limit, and the
 # budget: rx.DRIVE_CMD.timeouts.max=1 (the gap's and the end's) and rx.DRIVE_CMD.period.p99=25ms
-# fail (exit 4, named), rx.DRIVE_CMD.period.p50=40ms passes. Needs vcan0 up; run by run.sh.
+# fail (exit 4, named), rx.DRIVE_CMD.period.p50=40ms passes. The device's timing on iceoryx2
+# is read by the client kit in another process (rx_subscriber.py) and by `rig-sim monitor`
+# (its /api/rx, fetched once the daemon has ended, and its page's table in headless
+# Chromium, monitor_page.py): all must equal the report. Needs vcan0
+# up; run by run.sh.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=$1/supervision
@@ -23,7 +27,14 @@ dump_start "$out/candump.log"
 # The DUT first: its Python imports take long under emulation; it sends once told to go.
 python3 tests/socketcan/supervision_dut.py "$out/sent.json" "$out/go" > "$out/dut.out" 2>&1 &
 dut=$!; pids+=("$dut")
+python3 tests/socketcan/rx_subscriber.py vcan-sup "$out/rx_kit.json" "$out/go" > "$out/rx_kit.out" 2>&1 &
+kit=$!; pids+=("$kit")
+"$bin/rig-sim" monitor --instance vcan-sup --listen 127.0.0.1:0 --duration 600 2> "$out/monitor.err" &
+monitor=$!; pids+=("$monitor")
 until_line "$out/dut.out" ready "$dut"
+until_line "$out/rx_kit.out" ready "$kit"
+until_line "$out/monitor.err" "serving http://" "$monitor"
+port=$(sed -n 's|^rig-sim monitor: serving http://[^ ]*:\([0-9]*\)/ .*|\1|p' "$out/monitor.err")
 "$bin/rig-sim" run --config "$cfg" --can vcan0 --clock virtual --time-scale 1 \
     --duration 120 --speed 2 --instance vcan-sup --report-json "$out/report.json" \
     --record "$out/rec" --budget rx.DRIVE_CMD.timeouts.max=1,rx.DRIVE_CMD.period.p50=40ms,rx.DRIVE_CMD.period.p99=25ms \
@@ -41,4 +52,14 @@ kill -TERM "$daemon"
 status=0
 wait "$daemon" || status=$?
 [ "$status" = 4 ] || fail "the daemon exited with $status, not 4 (a failed budget): $(tail -5 "$out/daemon.err")"
+wait "$kit" || fail "rx_subscriber.py failed: $(cat "$out/rx_kit.out")"
+# The monitor keeps the daemon's last message (its final totals) after the daemon is gone.
+curl -sf "http://127.0.0.1:$port/api/rx" > "$out/rx_monitor.json" \
+    || fail "the monitor's /api/rx: $(curl -s "http://127.0.0.1:$port/api/rx"; tail -5 "$out/monitor.err")"
+# The page's device-timing table, in headless Chromium.
+started=$(date +%s)
+python3 tests/socketcan/monitor_page.py "http://127.0.0.1:$port/" "$out/page.json" > "$out/page.out" 2>&1 \
+    || fail "monitor_page.py: $(tail -5 "$out/page.out")"
+echo "socketcan: the monitor's page read in headless Chromium in $(( $(date +%s) - started )) s"
+kill -INT "$monitor"; wait "$monitor" || fail "the monitor exited with $?: $(tail -5 "$out/monitor.err")"
 echo "socketcan: supervision run done ($n DRIVE_CMD frames; the daemon failed the timeouts budget as it must); tests/socketcan/supervision_check.py checks it on the host"

@@ -12,7 +12,10 @@
 - every E2E frame the daemon sent (Profiles 1, 5 and 2) passes the oracle's check with its
   counter moving on by one;
 - the report's E2E statuses equal the receiver's counts; the budget named as failed is the
-  timeouts one alone.
+  timeouts one alone;
+- the device's timing on iceoryx2 (rig-sim/<instance>/rx), read by the client kit in another
+  process and by `rig-sim monitor`, equals the report at the end: the stats thread's own
+  histograms, fed value by value from the loop, give the same percentiles as the supervisor's.
 """
 import csv
 import json
@@ -135,5 +138,33 @@ failed = sorted(line.split("budget failed: ")[1].split(" =")[0]
 check(failed == ["rx.DRIVE_CMD.period.p99", "rx.DRIVE_CMD.timeouts.max"]
       and "budget failed: rx.DRIVE_CMD.timeouts.max = 2 > 1" in err,
       f"the timeouts and period.p99 budgets fail, named; period.p50 passes: {failed}")
+
+# The device's timing as the DAQ side and the monitor saw it last (the daemon's final totals).
+for who in ("kit", "monitor"):
+    rx = json.load(open(f"{out}/rx_{who}.json"))
+    m = next(x for x in rx["messages"] if x["message"] == "DRIVE_CMD")
+    same = {k: (m[k], sup[k]) for k in ("misses", "timeouts", "timed_out", "timeout_ms",
+                                        "cycle_ms", "tolerance_ms") if m[k] != sup[k]}
+    check(not same, f"{who}: DRIVE_CMD's counts equal the report's ({same or 'all'})")
+    hist = {k: (m["period"][k], period[k]) for k in period if m["period"][k] != period[k]}
+    check(not hist and rx["values_dropped"] == 0,
+          f"{who}: the period histogram equals the report's ({hist or period['count']} "
+          f"intervals; {rx['values_dropped']} dropped)")
+    check(m["e2e"] == {k: e2e[k] for k in want}, f"{who}: E2E statuses {m['e2e']}")
+
+# The page, as the user sees it: the row of DRIVE_CMD in the device-timing table.
+page = json.load(open(f"{out}/page.json"))
+head, rows_ = page["messages"][0], page["messages"][1:]
+row = dict(zip(head, next(r for r in rows_ if r[0] == "DRIVE_CMD")))
+ms = lambda us: round(us / 1e3, 2)  # noqa: E731
+want_row = {"cycle [ms]": "20", "intervals": str(period["count"]), "misses": str(sup["misses"]),
+            "timeouts": str(sup["timeouts"]), "state": "TIMED OUT",
+            "E2E ok / rep / seq / err": " / ".join(str(e2e[k]) for k in want)}
+off = {k: (row[k], v) for k, v in want_row.items() if row[k] != v}
+for col, key in (("p50 [ms]", "p50_us"), ("p99 [ms]", "p99_us"), ("max [ms]", "max_us")):
+    if abs(float(row[col]) - ms(period[key])) > 0.006:
+        off[col] = (row[col], ms(period[key]))
+check(not off and not page["errors"],
+      f"the page's DRIVE_CMD row equals the report ({off or row}; console errors {page['errors']})")
 
 check.done()

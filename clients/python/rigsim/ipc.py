@@ -79,6 +79,12 @@ def _node():
 def _explain(instance, what, payload, error):
     full = service_name(instance, what)
     text = repr(error)
+    if "DoesNotExist" in text and what == "rx":
+        return (
+            f"no device timing from instance `{instance}` (no iceoryx2 service {full}): no "
+            f"daemon runs, or it runs without CAN, or its mapping supervises no received "
+            f"message and declares no reaction"
+        )
     if "DoesNotExist" in text:
         return f"no rig-sim daemon with instance `{instance}` is running (no iceoryx2 service {full})"
     if "IncompatibleTypes" in text or "IncompatibleMessagingPattern" in text:
@@ -199,6 +205,50 @@ def stats_dict(m):
     return d
 
 
+def rx_stats_dict(m):
+    """An RxStatsMessage as a dict, keyed like the report's ``can.supervision`` and
+    ``can.reactions`` entries and the monitor's ``/api/rx`` (histograms in µs)."""
+    ms = lambda ns: ns * 1e-6  # noqa: E731
+
+    def message(r):
+        e2e = None
+        if r.flags & p.RX_FLAGS["e2e"]:
+            e2e = dict(zip(("ok", "repeated", "wrong_sequence", "error"), r.e2e))
+        return {
+            "message": _text(r.name, r.name_len),
+            "cycle_ms": ms(r.cycle_ns) if r.cycle_ns else None,
+            "tolerance_ms": ms(r.tolerance_ns),
+            "timeout_ms": ms(r.timeout_ns),
+            "timed_out": bool(r.flags & p.RX_FLAGS["timed_out"]),
+            "misses": r.misses,
+            "timeouts": r.timeouts,
+            "e2e": e2e,
+            "period": _histogram(r.since_start),
+            "period_last_interval": _histogram(r.last_interval),
+        }
+
+    def reaction(r):
+        return {
+            "name": _text(r.name, r.name_len),
+            "within_ms": ms(r.within_ns),
+            "waiting": bool(r.flags & p.RX_FLAGS["waiting"]),
+            "triggers": r.triggers,
+            "answered": r.answered,
+            "unanswered": r.unanswered,
+            "latency": _histogram(r.since_start),
+            "latency_last_interval": _histogram(r.last_interval),
+        }
+
+    return {
+        "sequence": m.sequence,
+        "ticks": m.ticks,
+        "sim_time_s": m.sim_time_s,
+        "values_dropped": m.values_dropped,
+        "messages": [message(r) for r in list(m.messages)[: m.messages_active]],
+        "reactions": [reaction(r) for r in list(m.reactions)[: m.reactions_active]],
+    }
+
+
 def _fields(text):
     """The ``name=value`` words of a control answer (``counters``, a clock request's)."""
     return dict(w.split("=", 1) for w in text.split() if "=" in w)
@@ -249,6 +299,7 @@ class Rig:
         self.buffer = limit if buffer is None else min(int(buffer), limit)
         self._state = state.subscriber_builder().buffer_size(self.buffer).create()
         self._stats = None
+        self._rx_stats = None
         self._commands = None
         self._client = None
         self._last_command_ns = 0
@@ -362,6 +413,28 @@ class Rig:
 
         newest = _newest(take, timeout, 0.01)
         return None if newest is None else stats_dict(newest)
+
+    def rx_stats(self, timeout=3.0):
+        """The device's newest timing (a dict; see docs/clients.md): the supervised received
+        messages and the reactions, with each statistics message. None if none came within
+        ``timeout`` seconds; RigSimError when the daemon publishes none (no CAN, or a
+        mapping that supervises nothing and declares no reaction)."""
+        self._open()
+        timeout = number("timeout", timeout, 0)
+        if self._rx_stats is None:
+            service = open_publish_subscribe(self._node, self.instance, "rx", p.RxStatsMessage)
+            self._rx_stats = service.subscriber_builder().create()
+
+        def take():
+            m = self._rx_stats.receive()
+            if m is None:
+                return None
+            copy = p.RxStatsMessage.from_buffer_copy(p.RxStatsMessage.from_address(m.payload_ptr))
+            m.delete()
+            return copy
+
+        newest = _newest(take, timeout, 0.01)
+        return None if newest is None else rx_stats_dict(newest)
 
     # -- commands ------------------------------------------------------------------------
 

@@ -196,6 +196,64 @@ class StatsMessage(_Payload):
     ]
 
 
+#: Bits of RxMessageStats.flags and ReactionStats.flags.
+RX_FLAGS = {"timed_out": 1 << 0, "e2e": 1 << 1, "waiting": 1 << 2}
+MAX_RX_MESSAGES, MAX_REACTIONS, RX_NAME_BYTES = 8, 8, 32
+
+
+class RxMessageStats(_Payload):
+    """One supervised received message: the time between its valid frames and its counts."""
+
+    TYPE_NAME = "RigSimRxMessageStatsV1"
+    _fields_ = [
+        ("name", c_u8 * RX_NAME_BYTES),
+        ("name_len", c_u32),
+        ("flags", c_u32),
+        ("cycle_ns", c_u64),
+        ("tolerance_ns", c_u64),
+        ("timeout_ns", c_u64),
+        ("misses", c_u64),
+        ("timeouts", c_u64),
+        ("e2e", c_u64 * 4),
+        ("since_start", HistogramStats),
+        ("last_interval", HistogramStats),
+    ]
+
+
+class ReactionStats(_Payload):
+    """One declared reaction: stimulus-to-answer latencies and counts."""
+
+    TYPE_NAME = "RigSimReactionStatsV1"
+    _fields_ = [
+        ("name", c_u8 * RX_NAME_BYTES),
+        ("name_len", c_u32),
+        ("flags", c_u32),
+        ("within_ns", c_u64),
+        ("triggers", c_u64),
+        ("answered", c_u64),
+        ("unanswered", c_u64),
+        ("since_start", HistogramStats),
+        ("last_interval", HistogramStats),
+    ]
+
+
+class RxStatsMessage(_Payload):
+    """The device's timing, with each statistics message on ``rig-sim/<instance>/rx``."""
+
+    TYPE_NAME = "RigSimRxStatsV1"
+    _fields_ = [
+        ("sequence", c_u64),
+        ("wall_time_ns", c_u64),
+        ("ticks", c_u64),
+        ("sim_time_s", c_f64),
+        ("messages_active", c_u32),
+        ("reactions_active", c_u32),
+        ("values_dropped", c_u64),
+        ("messages", RxMessageStats * MAX_RX_MESSAGES),
+        ("reactions", ReactionStats * MAX_REACTIONS),
+    ]
+
+
 ALL = (
     StateSample,
     CommandMessage,
@@ -206,6 +264,9 @@ ALL = (
     BudgetStats,
     CanCounters,
     StatsMessage,
+    RxMessageStats,
+    ReactionStats,
+    RxStatsMessage,
 )
 
 

@@ -133,6 +133,9 @@ def test_stats_parse(daemon):
     st3 = rig.stats(timeout=5)
     assert [f["label"] for f in st3["faults"]] == ["laser stuck"]
     assert 0 < st3["faults"][0]["remaining_s"] <= 3
+    # Without CAN there is no device timing, and the kit says why.
+    with pytest.raises(rigsim.RigSimError, match="no device timing from instance .* without CAN"):
+        rig.rx_stats(timeout=1)
     d.finish()
 
 
@@ -166,6 +169,8 @@ def test_constants_equal_the_daemons():
         "CommandMessage.kind": lambda n: getattr(p, n),
         "ControlResponse.status": lambda n: getattr(p, n),
         "StatsMessage.flags": lambda n: p.STATS_FLAGS[n.lower()],
+        "RxMessageStats.flags": lambda n: p.RX_FLAGS[n.lower()],
+        "ReactionStats.flags": lambda n: p.RX_FLAGS[n.lower()],
     }
     assert sorted(constants) == sorted(python)
     for field, pairs in constants.items():

@@ -63,6 +63,8 @@ function onText(m) {
     if (rtt <= state.bestRttMs) { state.bestRttMs = rtt; state.offsetMs = m.server_ns / 1e6 - (m.t0 + t1) / 2; }
   } else if (m.type === "stats") {
     state.stats = m; showStats(m); drawHistogram(m);
+  } else if (m.type === "rx") {
+    showDevice(m);
   } else if (m.type === "restart") {
     head = 0; count = 0;
   } else if (m.type === "dropped") {
@@ -242,6 +244,19 @@ function showStats(m) {
     ["samples published", c.samples_published], ["CAN sent / received", `${m.can.sent} / ${m.can.received}`],
     ["CAN dropped", m.can.dropped_queue_full + m.can.dropped_no_buffer + m.can.dropped_interface_down + m.can.dropped_other + m.can.dropped_unencodable]]);
   rows("faults", m.faults.length ? m.faults.map((x) => [x.id, x.label, x.remaining_s < 0 ? "until cleared" : `${x.remaining_s.toFixed(1)} s left`]) : [["none"]]);
+}
+
+// The device under test's timing: each supervised received message and each reaction.
+function showDevice(m) {
+  $("device").hidden = false;
+  const ms = (us) => (us / 1000).toFixed(2), n = (v) => v.toString();
+  rows("rx-messages", [["received", "cycle [ms]", "intervals", "p50 [ms]", "p99 [ms]", "max [ms]", "misses", "timeouts", "state", "E2E ok / rep / seq / err"],
+    ...m.messages.map((r) => [r.message, r.cycle_ms === null ? "event" : r.cycle_ms, n(r.period.count), ms(r.period.p50_us), ms(r.period.p99_us), ms(r.period.max_us),
+      n(r.misses), n(r.timeouts), r.timed_out ? "TIMED OUT" : "ok",
+      r.e2e === null ? "-" : `${r.e2e.ok} / ${r.e2e.repeated} / ${r.e2e.wrong_sequence} / ${r.e2e.error}`])]);
+  rows("rx-reactions", m.reactions.length ? [["reaction", "within [ms]", "triggers", "answered", "unanswered", "p50 [ms]", "p99 [ms]", "max [ms]", "state"],
+    ...m.reactions.map((r) => [r.name, r.within_ms, n(r.triggers), n(r.answered), n(r.unanswered), ms(r.latency.p50_us), ms(r.latency.p99_us), ms(r.latency.max_us),
+      r.waiting ? "waiting" : "-"])] : []);
 }
 
 function percentile(a, q) { if (!a.length) return NaN; const s = [...a].sort((x, y) => x - y); return s[Math.min(s.length - 1, Math.floor(q * s.length))]; }
