@@ -27,6 +27,7 @@ pub mod ctl;
 pub mod daemon;
 pub mod faults;
 pub mod fmu;
+pub mod identify;
 pub mod integrator;
 pub mod ipc;
 pub mod layout;

@@ -213,6 +213,44 @@ pub enum Analyze {
     /// hunting boundary and a sensitivity ranking; shards (`--shard K/N --out FILE`) merge
     /// exactly (`--merge FILES`).
     Uncertainty(UncertaintyArgs),
+    /// Fits the config's `[[identify.parameter]]` (and each recording's initial state) to
+    /// recorded runs: values with standard errors, correlations, what cannot be told apart,
+    /// the residual per recording, the predicted critical speeds; `--write-config` keeps them.
+    Identify(IdentifyArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct IdentifyArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Recorded runs: rig-sim's samples.csv (or a `--record` directory holding one), or CSVs
+    /// whose columns `--map` names. Each run keeps one gimbal set-up.
+    #[arg(required = true, value_name = "CSV")]
+    pub recordings: Vec<PathBuf>,
+    /// The columns of foreign CSVs (TOML): `time`, `laser-y` and `roller-speed`, each
+    /// `{ column = "NAME", unit = "UNIT" }`, `gimbal = "clamped" | "free"`, `rotor =
+    /// "passive" | RAD_S`.
+    #[arg(long, value_name = "FILE")]
+    pub map: Option<PathBuf>,
+    /// Fit each recording from this time on, s.
+    #[arg(long, value_name = "S", value_parser = finite)]
+    pub from: Option<f64>,
+    /// ... up to this time, s.
+    #[arg(long, value_name = "S", value_parser = finite)]
+    pub to: Option<f64>,
+    /// Starts of the fit [default: the config's `identify.starts`].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub starts: Option<u32>,
+    /// Print the result as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write a plot per recording (measured and fitted laser reading, SVG) into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub plots: Option<PathBuf>,
+    /// Write the config with the fitted values to FILE (the loaded file's text, comments
+    /// kept, the fitted keys changed).
+    #[arg(long, value_name = "FILE")]
+    pub write_config: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]

@@ -4,6 +4,7 @@ mod analyze;
 pub mod args;
 mod ctl;
 mod fmu;
+mod identify;
 mod monitor;
 mod nonlinear;
 mod output;
@@ -68,6 +69,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Analyze(Analyze::Bifurcation(a)) => nonlinear::bifurcation(&a),
         Command::Analyze(Analyze::Campbell(a)) => nonlinear::campbell(&a),
         Command::Analyze(Analyze::Uncertainty(a)) => uncertainty::run(&a),
+        Command::Analyze(Analyze::Identify(a)) => identify::run(&a),
         Command::Simulate(a) => simulate::run(&a),
         Command::Replay(a) => replay::run(&a),
         Command::List => list(),

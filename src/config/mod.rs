@@ -9,9 +9,10 @@ mod schema;
 mod validate;
 
 pub use schema::{
-    AnalysisConfig, CanConfig, Decoding, DistributionKind, GimbalConfig, GimbalSensorConfig,
-    GimbalSensorModel, LaserConfig, MapSource, ModelConfig, OutOfRange, ParameterDistribution,
-    RealtimeConfig, RigConfig, RollerConfig, UncertaintyConfig,
+    AnalysisConfig, CanConfig, Decoding, DistributionKind, FittedParameter, GimbalConfig,
+    GimbalSensorConfig, GimbalSensorModel, IdentifyConfig, LaserConfig, MapSource, ModelConfig,
+    OutOfRange, ParameterDistribution, RealtimeConfig, RigConfig, RollerConfig, Scale,
+    UncertaintyConfig,
 };
 pub use validate::check_values as validate_values;
 

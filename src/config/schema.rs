@@ -23,6 +23,64 @@ pub struct RigConfig {
     pub contact: ContactConfig,
     pub stops: StopsConfig,
     pub uncertainty: UncertaintyConfig,
+    pub identify: IdentifyConfig,
+}
+
+/// `[identify]`: what `rig-sim analyze identify` fits to recordings, and how.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct IdentifyConfig {
+    /// Starts of the least-squares fit: the config's values, then points drawn within the
+    /// bounds (the best optimum is kept).
+    pub starts: u32,
+    /// Seed of the drawn starts.
+    pub seed: u64,
+    /// One `[[identify.parameter]]` table per fitted parameter.
+    pub parameter: Vec<FittedParameter>,
+}
+
+impl Default for IdentifyConfig {
+    /// The shipped config's fit (config/rig.toml, `[identify]`; a test holds them equal).
+    fn default() -> Self {
+        let p = |key: &str, from, to, scale| FittedParameter {
+            key: key.into(),
+            from,
+            to,
+            scale,
+        };
+        Self {
+            starts: 4,
+            seed: 1,
+            parameter: vec![
+                p("wheelset.conicity", 0.02, 0.1, Scale::Linear),
+                p("wheelset.creep-lateral-n", 500.0, 20000.0, Scale::Log),
+                p("wheelset.creep-longitudinal-n", 500.0, 20000.0, Scale::Log),
+            ],
+        }
+    }
+}
+
+/// One fitted parameter: a variable config key (as `[[uncertainty.parameter]]` takes) or the
+/// measuring chain's `sensor.laser-bias-m` and `sensor.laser-gain`, and the bounds the fit
+/// keeps it within.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct FittedParameter {
+    pub key: String,
+    pub from: f64,
+    pub to: f64,
+    #[serde(default)]
+    pub scale: Scale,
+}
+
+/// How the fit moves a parameter: by equal steps, or by equal ratios (a positive value whose
+/// order of magnitude is uncertain).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Scale {
+    #[default]
+    Linear,
+    Log,
 }
 
 /// `[uncertainty]`: what `rig-sim analyze uncertainty` varies, and how.

@@ -45,7 +45,87 @@ fn check_one(key: &str, value: f64, r: &Range) -> Result<(), Violation> {
 /// violation is reported.
 pub fn check(c: &RigConfig) -> Result<(), Violation> {
     check_values(c)?;
-    uncertainty(c)
+    uncertainty(c)?;
+    identify(c)
+}
+
+/// The measuring chain's own parameters `[[identify.parameter]]` may fit besides the config's
+/// variable keys, and the value a fit starts from.
+pub const SENSOR_PARAMETERS: [(&str, f64); 2] =
+    [("sensor.laser-bias-m", 0.0), ("sensor.laser-gain", 1.0)];
+
+/// `[identify]`: a sane number of starts; each parameter a variable key or a sensor one,
+/// once, with finite bounds that hold its start (positive ones for a log scale). Errors name
+/// `identify.parameter[i].<field>`.
+fn identify(c: &RigConfig) -> Result<(), Violation> {
+    use super::parameters;
+    use super::schema::Scale;
+    let starts = c.identify.starts;
+    if !(1..=64).contains(&starts) {
+        return Err(Violation {
+            key: "identify.starts".into(),
+            value: starts.to_string(),
+            rule: "must lie in [1, 64]".into(),
+        });
+    }
+    for (i, p) in c.identify.parameter.iter().enumerate() {
+        let fail = |name: &str, value: String, rule: String| Violation {
+            key: format!("identify.parameter[{i}].{name}"),
+            value,
+            rule,
+        };
+        let start = match (
+            parameters::find(&p.key),
+            SENSOR_PARAMETERS.iter().find(|(k, _)| *k == p.key),
+        ) {
+            (Some(parameter), _) => (parameter.get)(c),
+            (None, Some((_, v))) => *v,
+            (None, None) => {
+                return Err(fail(
+                    "key",
+                    format!("{:?}", p.key),
+                    format!(
+                        "not a parameter a fit can vary; one of {}, sensor.laser-bias-m, sensor.laser-gain",
+                        parameters::names()
+                    ),
+                ));
+            }
+        };
+        if c.identify.parameter[..i].iter().any(|q| q.key == p.key) {
+            return Err(fail("key", format!("{:?}", p.key), "fitted twice".into()));
+        }
+        for (name, v) in [("from", p.from), ("to", p.to)] {
+            if !v.is_finite() || v.abs() > 1e12 {
+                return Err(fail(
+                    name,
+                    v.to_string(),
+                    "must be finite (|x| <= 1e12)".into(),
+                ));
+            }
+        }
+        if p.from >= p.to {
+            return Err(fail(
+                "to",
+                p.to.to_string(),
+                format!("must exceed from = {}", p.from),
+            ));
+        }
+        if p.scale == Scale::Log && p.from <= 0.0 {
+            return Err(fail(
+                "from",
+                p.from.to_string(),
+                "must be above 0 for scale = \"log\"".into(),
+            ));
+        }
+        if !(p.from..=p.to).contains(&start) {
+            return Err(fail(
+                "from",
+                p.from.to_string(),
+                format!("the bounds must hold the start, the config's {start}"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Every numeric key with its range and the rules between keys (what a drawn sample of a

@@ -1,0 +1,434 @@
+//! `rig-sim analyze identify`: the config's `[[identify.parameter]]` fitted to recorded runs
+//! (src/identify), with what the fit says about them and the critical speeds they predict.
+
+use super::analyze::{judgement_of, search_of};
+use super::args::IdentifyArgs;
+use crate::analysis::boundary::{FastScan, fast_hunting_boundary};
+use crate::config::{DEFAULT_PATH, RigConfig};
+use crate::identify::fit::{Fit, FitOptions, Target, Unknown, apply};
+use crate::identify::recording::{self, ChannelMap, Recording};
+use crate::model::rig::Setup;
+use crate::rig::build::substep_plan_at;
+use anyhow::{Context, bail};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+
+/// The speed step of the critical-speed scans, m/s, and their bisection's tolerance.
+const SCAN_STEP_M_S: f64 = 0.01;
+const SCAN_TOLERANCE_M_S: f64 = 1e-6;
+
+pub fn run(a: &IdentifyArgs) -> anyhow::Result<()> {
+    let config = RigConfig::load_or_default(a.model.config.as_deref())?;
+    let unknowns: Vec<Unknown> = config
+        .identify
+        .parameter
+        .iter()
+        .map(|p| Unknown::resolve(&config, p))
+        .collect::<Result<_, _>>()
+        .map_err(anyhow::Error::msg)?;
+    if unknowns.is_empty() {
+        bail!("the config lists no [[identify.parameter]]: nothing to fit");
+    }
+    if let (Some(f), Some(t)) = (a.from, a.to)
+        && f >= t
+    {
+        bail!("--from {f} s must come before --to {t} s");
+    }
+    let map = a.map.as_deref().map(read_map).transpose()?;
+    let mut recs = Vec::new();
+    for path in &a.recordings {
+        let file = if path.is_dir() {
+            path.join("samples.csv")
+        } else {
+            path.clone()
+        };
+        let text = std::fs::read_to_string(&file)
+            .with_context(|| format!("cannot read recording {}", file.display()))?;
+        let rec = recording::parse(&file.display().to_string(), &text, map.as_ref())?;
+        recs.push(rec.window(a.from, a.to).map_err(anyhow::Error::msg)?);
+    }
+    let model = config.model(a.model.coefficients);
+    let substeps = recs
+        .iter()
+        .map(|r| {
+            let top = r.speed_m_s.iter().cloned().fold(0.0, f64::max);
+            substep_plan_at(
+                &config,
+                &model,
+                r.setup(config.gimbal.gear_ratio),
+                top,
+                r.step_s,
+            )
+            .map(|p| p.substeps)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", r.name))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let options = FitOptions {
+        starts: a.starts.unwrap_or(config.identify.starts),
+        seed: config.identify.seed,
+        coefficients: a.model.coefficients,
+        substeps,
+    };
+    let started = std::time::Instant::now();
+    let fit = crate::identify::identify(&config, &recs, &unknowns, &options)
+        .map_err(anyhow::Error::msg)?;
+    let wall_s = started.elapsed().as_secs_f64();
+    let speeds = critical_speeds(&config, &unknowns, &fit, a);
+    if let Some(dir) = &a.plots {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        for (i, (rec, f)) in recs.iter().zip(&fit.recordings).enumerate() {
+            let svg = crate::plot::identify_svg(
+                &rec.name,
+                &rec.time_s,
+                &rec.laser_y_m,
+                &f.fitted_m,
+                f.residual_rms_m,
+            );
+            let out = dir.join(format!("identify-{}.svg", i + 1));
+            std::fs::write(&out, svg).with_context(|| format!("cannot write {}", out.display()))?;
+        }
+    }
+    if let Some(out) = &a.write_config {
+        write_config(a.model.config.as_deref(), out, &unknowns, &fit)?;
+    }
+    let summary = Summary {
+        config: &config,
+        unknowns: &unknowns,
+        fit: &fit,
+        recs: &recs,
+        speeds: &speeds,
+        wall_s,
+    };
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&summary.json())?);
+    } else {
+        print!("{}", summary.text());
+    }
+    Ok(())
+}
+
+fn read_map(path: &Path) -> anyhow::Result<ChannelMap> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read --map {}", path.display()))?;
+    toml::from_str(&text).map_err(|e| anyhow::anyhow!("--map {}: {e}", path.display()))
+}
+
+/// A critical speed at the fitted values and its standard error by the delta method.
+#[derive(Clone, Debug, serde::Serialize)]
+struct Predicted {
+    setup: &'static str,
+    speed_m_s: Option<f64>,
+    standard_error_m_s: Option<f64>,
+}
+
+fn boundary(config: &RigConfig, a: &IdentifyArgs, setup: &Setup) -> Option<f64> {
+    let search = search_of(config);
+    let scan = FastScan {
+        min_m_s: search.min_m_s,
+        max_m_s: search.max_m_s,
+        step_m_s: SCAN_STEP_M_S,
+        tolerance_m_s: SCAN_TOLERANCE_M_S,
+    };
+    let model = config.model(a.model.coefficients);
+    fast_hunting_boundary(&model, setup, &scan, &judgement_of(config)).hunting_boundary_m_s
+}
+
+fn critical_speeds(
+    base: &RigConfig,
+    unknowns: &[Unknown],
+    fit: &Fit,
+    a: &IdentifyArgs,
+) -> Vec<Predicted> {
+    let (fitted, _) = apply(base, unknowns, &fit.values);
+    let setups: [(&'static str, Setup); 2] = [
+        ("clamped", Setup::LOCKED),
+        ("free", Setup::passive(fitted.gimbal.gear_ratio)),
+    ];
+    let u = &fit.uncertainty;
+    setups
+        .iter()
+        .map(|(name, setup)| {
+            let at = boundary(&fitted, a, setup);
+            // d v / d p_i by a step of 0.1 % of the value (the scans' bisection resolves 1e-6
+            // m/s; the config's parameters only: the laser chain does not move the plant).
+            let mut gradient = Vec::new();
+            let mut known = at.is_some();
+            for (i, un) in unknowns.iter().enumerate() {
+                if !matches!(un.target, Target::Config(_)) {
+                    gradient.push(0.0);
+                    continue;
+                }
+                if u.standard_errors[i].is_none() {
+                    known = false;
+                    break;
+                }
+                let h = 1e-3 * fit.values[i].abs().max(1e-3 * (un.to - un.from));
+                let mut moved = fit.values.clone();
+                moved[i] += h;
+                let (c, _) = apply(base, unknowns, &moved);
+                match (
+                    boundary(
+                        &c,
+                        a,
+                        if *name == "clamped" {
+                            &Setup::LOCKED
+                        } else {
+                            setup
+                        },
+                    ),
+                    at,
+                ) {
+                    (Some(v), Some(v0)) => gradient.push((v - v0) / h),
+                    _ => known = false,
+                }
+            }
+            let se = known.then(|| {
+                let mut var = 0.0;
+                for i in 0..gradient.len() {
+                    for j in 0..gradient.len() {
+                        let (si, sj) = (
+                            u.standard_errors[i].unwrap_or(0.0),
+                            u.standard_errors[j].unwrap_or(0.0),
+                        );
+                        var += gradient[i] * gradient[j] * u.correlation[i][j] * si * sj;
+                    }
+                }
+                var.max(0.0).sqrt()
+            });
+            Predicted {
+                setup: name,
+                speed_m_s: at,
+                standard_error_m_s: se,
+            }
+        })
+        .collect()
+}
+
+/// The loaded config file's text with each fitted config key set to its value (comments and
+/// layout kept); the built-in defaults when no file was loaded.
+fn write_config(
+    source: Option<&Path>,
+    out: &Path,
+    unknowns: &[Unknown],
+    fit: &Fit,
+) -> anyhow::Result<()> {
+    let path: Option<PathBuf> = source.map(Path::to_path_buf).or_else(|| {
+        Path::new(DEFAULT_PATH)
+            .exists()
+            .then(|| PathBuf::from(DEFAULT_PATH))
+    });
+    let text = match &path {
+        Some(p) => {
+            std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?
+        }
+        None => String::new(),
+    };
+    let mut doc: toml_edit::DocumentMut = text
+        .parse()
+        .context("the loaded config does not parse as TOML")?;
+    for (u, v) in unknowns.iter().zip(&fit.values) {
+        let Target::Config(_) = u.target else {
+            continue;
+        };
+        let (section, key) = u.key.split_once('.').expect("config keys are section.key");
+        let table = doc
+            .entry(section)
+            .or_insert_with(toml_edit::table)
+            .as_table_like_mut()
+            .with_context(|| format!("[{section}] in the config is not a table"))?;
+        let decor = table
+            .get(key)
+            .and_then(|i| i.as_value())
+            .map(|v| v.decor().clone());
+        let mut value = toml_edit::Value::from(*v);
+        if let Some(d) = decor {
+            *value.decor_mut() = d;
+        }
+        table.insert(key, toml_edit::Item::Value(value));
+    }
+    std::fs::write(out, doc.to_string())
+        .with_context(|| format!("cannot write {}", out.display()))?;
+    let loaded: anyhow::Result<RigConfig> = RigConfig::load(out).map_err(Into::into);
+    loaded.with_context(|| format!("the written config {} does not load", out.display()))?;
+    Ok(())
+}
+
+struct Summary<'a> {
+    config: &'a RigConfig,
+    unknowns: &'a [Unknown],
+    fit: &'a Fit,
+    recs: &'a [Recording],
+    speeds: &'a [Predicted],
+    wall_s: f64,
+}
+
+impl Summary<'_> {
+    fn json(&self) -> serde_json::Value {
+        let f = self.fit;
+        let u = &f.uncertainty;
+        let params: Vec<_> = self
+            .unknowns
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                json!({
+                    "key": p.key, "config": p.start, "fitted": f.values[i],
+                    "standard_error": u.standard_errors[i], "from": p.from, "to": p.to,
+                    "at_bound": f.at_bound[i],
+                })
+            })
+            .collect();
+        let indistinct: Vec<_> = u
+            .indistinct
+            .iter()
+            .map(|d| {
+                json!({
+                    "kind": d.kind,
+                    "parameters": d.parameters.iter().map(|&i| &self.unknowns[i].key).collect::<Vec<_>>(),
+                    "weights": d.weights,
+                })
+            })
+            .collect();
+        json!({
+            "parameters": params,
+            "correlation": u.correlation,
+            "indistinct": indistinct,
+            "residual_sd_m": u.residual_sd_m,
+            "lag1_autocorrelation": u.lag1_autocorrelation,
+            "covariance_inflation": u.inflation,
+            "residuals": u.residuals,
+            "relative_eigenvalues": u.relative_eigenvalues,
+            "recordings": f.recordings,
+            "starts": f.starts,
+            "critical_speeds": self.speeds,
+            "coefficients": self.config.model.coefficients.name(),
+            "wall_s": self.wall_s,
+            "simulations": f.simulations,
+            "simulations_per_s": f.simulations as f64 / self.wall_s.max(1e-9),
+            "simulated_s": f.simulated_s,
+        })
+    }
+
+    fn text(&self) -> String {
+        use std::fmt::Write;
+        let f = self.fit;
+        let u = &f.uncertainty;
+        let mut out = String::new();
+        let samples: usize = self.recs.iter().map(Recording::len).sum();
+        let best = f
+            .starts
+            .iter()
+            .map(|s| s.cost)
+            .fold(f64::INFINITY, f64::min);
+        let _ = writeln!(
+            out,
+            "identify: {} parameters from {} recordings ({samples} samples), {} starts (best residual sum of squares {best:.4e} m^2); {} simulations in {:.1} s ({:.1} per s, {:.0} simulated s per wall s)",
+            self.unknowns.len(),
+            self.recs.len(),
+            f.starts.len(),
+            f.simulations,
+            self.wall_s,
+            f.simulations as f64 / self.wall_s.max(1e-9),
+            f.simulated_s / self.wall_s.max(1e-9),
+        );
+        let _ = writeln!(
+            out,
+            "{:<38} {:>13} {:>13} {:>13} {:>9}",
+            "parameter", "config", "fitted", "std error", "relative"
+        );
+        for (i, p) in self.unknowns.iter().enumerate() {
+            let se = u.standard_errors[i];
+            let _ = writeln!(
+                out,
+                "{:<38} {:>13.6e} {:>13.6e} {:>13} {:>9}{}",
+                p.key,
+                p.start,
+                f.values[i],
+                se.map_or("undetermined".into(), |s| format!("{s:.3e}")),
+                se.map_or("-".into(), |s| format!(
+                    "{:.3} %",
+                    100.0 * s / f.values[i].abs().max(1e-300)
+                )),
+                if f.at_bound[i] {
+                    "  (at its bound)"
+                } else {
+                    ""
+                }
+            );
+        }
+        if self.unknowns.len() > 1 {
+            let _ = writeln!(out, "correlation:");
+            for (i, row) in u.correlation.iter().enumerate() {
+                let cells: Vec<String> = row.iter().map(|r| format!("{r:+.3}")).collect();
+                let _ = writeln!(out, "  {:<36} {}", self.unknowns[i].key, cells.join(" "));
+            }
+        }
+        for d in &u.indistinct {
+            let names: Vec<&str> = d
+                .parameters
+                .iter()
+                .map(|&i| self.unknowns[i].key.as_str())
+                .collect();
+            let _ = match d.kind {
+                "null direction" => writeln!(
+                    out,
+                    "cannot be told apart: {} (the data leave the combination {} undetermined, in relative changes)",
+                    names.join(", "),
+                    d.parameters
+                        .iter()
+                        .zip(&d.weights)
+                        .map(|(&i, w)| format!("{w:+.3} x {}", self.unknowns[i].key))
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                ),
+                "undetermined" => writeln!(
+                    out,
+                    "not determined by the data: {} (the residuals do not move with it, or it sits at its bound)",
+                    names[0]
+                ),
+                _ => writeln!(
+                    out,
+                    "strongly correlated: {} (correlation {:+.4}: their errors move together; each standard error holds for the other fitted too)",
+                    names.join(" and "),
+                    d.weights[0]
+                ),
+            };
+        }
+        let _ = writeln!(
+            out,
+            "residual sd {:.3} um over {} residuals; lag-1 autocorrelation {:.3} (standard errors scaled by {:.3})",
+            u.residual_sd_m * 1e6,
+            u.residuals,
+            u.lag1_autocorrelation,
+            u.inflation.sqrt()
+        );
+        for r in &f.recordings {
+            let state: Vec<String> = r
+                .initial_state
+                .iter()
+                .map(|(n, v)| format!("{n} {v:+.4e}"))
+                .collect();
+            let _ = writeln!(
+                out,
+                "  {}: {} samples, residual RMS {:.3} um; initial {}",
+                r.name,
+                r.samples,
+                r.residual_rms_m * 1e6,
+                state.join(", ")
+            );
+        }
+        for p in self.speeds {
+            let _ = writeln!(
+                out,
+                "predicted critical speed ({}): {}",
+                p.setup,
+                match (p.speed_m_s, p.standard_error_m_s) {
+                    (Some(v), Some(s)) => format!("{v:.5} +/- {s:.2e} m/s"),
+                    (Some(v), None) => format!("{v:.4} m/s (uncertainty undetermined)"),
+                    (None, _) => "none in the search range".into(),
+                }
+            );
+        }
+        out
+    }
+}

@@ -1,0 +1,552 @@
+//! The least-squares fit: Levenberg-Marquardt (the `levenberg-marquardt` crate) over the
+//! fitted parameters and each recording's initial state, from the config's values and from
+//! starts drawn within the bounds; the Jacobian by forward differences, its columns on all
+//! cores (a recording's initial state moves only that recording's residuals).
+
+use super::recording::Recording;
+use super::simulate::{Chain, predict, state_indices};
+use super::statistics::{Uncertainty, uncertainty};
+use crate::config::parameters::{self, Parameter};
+use crate::config::{FittedParameter, RigConfig, Scale};
+use crate::model::{CoefficientSet, RigModel, State};
+use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
+use lm_nalgebra::{DMatrix, DVector, Dyn, Owned};
+use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+
+/// What a fitted parameter is.
+#[derive(Clone, Copy)]
+pub enum Target {
+    Config(&'static Parameter),
+    LaserBias,
+    LaserGain,
+}
+
+/// One fitted parameter, resolved.
+#[derive(Clone)]
+pub struct Unknown {
+    pub key: String,
+    pub target: Target,
+    pub from: f64,
+    pub to: f64,
+    pub scale: Scale,
+    /// The config's value (the first start).
+    pub start: f64,
+}
+
+impl Unknown {
+    /// `[[identify.parameter]]` against the config (validated: keys exist, bounds hold).
+    pub fn resolve(c: &RigConfig, p: &FittedParameter) -> Result<Self, String> {
+        let (target, start) = match (p.key.as_str(), parameters::find(&p.key)) {
+            (_, Some(par)) => (Target::Config(par), (par.get)(c)),
+            ("sensor.laser-bias-m", None) => (Target::LaserBias, 0.0),
+            ("sensor.laser-gain", None) => (Target::LaserGain, 1.0),
+            (k, None) => return Err(format!("identify.parameter {k:?}: not a fitted parameter")),
+        };
+        Ok(Self {
+            key: p.key.clone(),
+            target,
+            from: p.from,
+            to: p.to,
+            scale: p.scale,
+            start,
+        })
+    }
+
+    /// The bounds on the fit's own scale: the value's, or its logarithm's.
+    fn span(&self) -> (f64, f64) {
+        match self.scale {
+            Scale::Linear => (self.from, self.to),
+            Scale::Log => (self.from.ln(), self.to.ln()),
+        }
+    }
+
+    /// The fit moves an unbounded u; the value is from + (to - from) (sin u + 1) / 2 on its
+    /// scale (MINUIT's transform: inside the bounds, and never stuck at one, where a clamp
+    /// would leave no gradient to leave it by).
+    fn to_internal(&self, v: f64) -> f64 {
+        let (a, b) = self.span();
+        let s = match self.scale {
+            Scale::Linear => v,
+            Scale::Log => v.ln(),
+        };
+        (2.0 * (s - a) / (b - a) - 1.0).clamp(-1.0, 1.0).asin()
+    }
+
+    fn value(&self, u: f64) -> f64 {
+        let (a, b) = self.span();
+        let s = a + (b - a) * (u.sin() + 1.0) / 2.0;
+        match self.scale {
+            Scale::Linear => s,
+            Scale::Log => s.exp(),
+        }
+        .clamp(self.from, self.to)
+    }
+
+    /// d value / d u.
+    fn slope(&self, u: f64) -> f64 {
+        let (a, b) = self.span();
+        let ds = (b - a) * u.cos() / 2.0;
+        match self.scale {
+            Scale::Linear => ds,
+            Scale::Log => self.value(u) * ds,
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct FitOptions {
+    pub starts: u32,
+    pub seed: u64,
+    pub coefficients: Option<CoefficientSet>,
+    /// The RK4 substeps of each recording's sample step (the daemon's plan).
+    pub substeps: Vec<u32>,
+}
+
+/// One start's outcome.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct StartOutcome {
+    pub start: Vec<f64>,
+    pub values: Vec<f64>,
+    pub cost: f64,
+    pub evaluations: usize,
+    pub termination: String,
+}
+
+/// A recording's part of the fit.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RecordingFit {
+    pub name: String,
+    pub samples: usize,
+    /// The fitted initial state, in the order of [`state_indices`].
+    pub initial_state: Vec<(String, f64)>,
+    pub residual_rms_m: f64,
+    /// The model's readings at the optimum (for the plot).
+    #[serde(skip)]
+    pub fitted_m: Vec<f64>,
+}
+
+/// The result of a fit.
+#[derive(Clone, Debug)]
+pub struct Fit {
+    pub keys: Vec<String>,
+    pub values: Vec<f64>,
+    pub at_bound: Vec<bool>,
+    pub uncertainty: Uncertainty,
+    pub recordings: Vec<RecordingFit>,
+    pub starts: Vec<StartOutcome>,
+    /// Plant simulations of a whole recording run, in all.
+    pub simulations: u64,
+    /// Simulated seconds, in all.
+    pub simulated_s: f64,
+}
+
+/// The configuration with the fitted values `values` (the laser's gain and bias, which are
+/// no config keys, in the chain).
+pub fn apply(base: &RigConfig, unknowns: &[Unknown], values: &[f64]) -> (RigConfig, Chain) {
+    let mut c = base.clone();
+    let mut chain = Chain::of(base);
+    for (u, &v) in unknowns.iter().zip(values) {
+        match u.target {
+            Target::Config(p) => *(p.slot)(&mut c) = v,
+            Target::LaserBias => chain.bias_m = v,
+            Target::LaserGain => chain.gain = v,
+        }
+    }
+    (c, chain)
+}
+
+const STATE_NAMES: [&str; 6] = [
+    "y_m",
+    "psi_rad",
+    "xi_rad",
+    "y_dot_m_s",
+    "psi_dot_rad_s",
+    "xi_dot_rad_s",
+];
+
+/// The scale of an initial-state component, for finite differences: displacements and
+/// angles of a kick are about 1e-4 .. 1e-2, rates ten times more.
+fn state_scale(i: usize) -> f64 {
+    if i < 3 { 1e-4 } else { 1e-3 }
+}
+
+/// Levenberg-Marquardt stops when an iteration improves the sum of squares by less than
+/// this fraction (the noise decides the optimum long before)...
+const FTOL: f64 = 1e-10;
+/// ... or moves the parameters by less than this fraction of their size ...
+const XTOL: f64 = 1e-10;
+/// ... or after this many residual evaluations per parameter.
+const PATIENCE: usize = 30;
+/// The first stage's horizon, s (see [`identify`]).
+const FIRST_HORIZON_S: f64 = 1.0;
+
+#[derive(Clone)]
+struct Problem<'a> {
+    base: &'a RigConfig,
+    recs: &'a [Recording],
+    unknowns: &'a [Unknown],
+    set: Option<CoefficientSet>,
+    substeps: &'a [u32],
+    /// Where each recording's initial state starts in the parameter vector.
+    offsets: Vec<usize>,
+    x: Vec<f64>,
+    simulations: &'a AtomicU64,
+    /// The laser has a response time: each recording's filter state is fitted too.
+    lag: bool,
+}
+
+impl Problem<'_> {
+    fn globals(&self, x: &[f64]) -> Vec<f64> {
+        self.unknowns
+            .iter()
+            .zip(x)
+            .map(|(u, &v)| u.value(v))
+            .collect()
+    }
+
+    fn model(&self, x: &[f64]) -> (RigConfig, RigModel, Chain) {
+        let (c, chain) = apply(self.base, self.unknowns, &self.globals(x));
+        let model = c.model(self.set);
+        (c, model, chain)
+    }
+
+    /// Recording r's parameters are its initial state ([`state_indices`]) and, when the laser
+    /// has a response time, the filter's output before its first sample.
+    fn filter(&self, x: &[f64], r: usize) -> Option<f64> {
+        self.lag
+            .then(|| x[self.offsets[r] + state_indices(self.recs[r].gimbal).len()])
+    }
+
+    fn initial(&self, x: &[f64], r: usize) -> State {
+        let mut s = State::zeros();
+        for (j, &i) in state_indices(self.recs[r].gimbal).iter().enumerate() {
+            s[i] = x[self.offsets[r] + j];
+        }
+        s
+    }
+
+    /// Recording `r`'s residuals (model minus measurement) at `x`.
+    fn residuals_of(&self, x: &[f64], r: usize, parts: &(RigConfig, RigModel, Chain)) -> Vec<f64> {
+        let (c, model, chain) = parts;
+        let rec = &self.recs[r];
+        let mut out = vec![0.0; rec.len()];
+        predict(
+            model,
+            &rec.setup(c.gimbal.gear_ratio),
+            rec,
+            &self.initial(x, r),
+            self.filter(x, r),
+            self.substeps[r],
+            chain,
+            &mut out,
+        );
+        self.simulations.fetch_add(1, Relaxed);
+        for (o, m) in out.iter_mut().zip(&rec.laser_y_m) {
+            *o -= m;
+        }
+        out
+    }
+
+    fn all_residuals(&self, x: &[f64]) -> Vec<Vec<f64>> {
+        let parts = self.model(x);
+        (0..self.recs.len())
+            .into_par_iter()
+            .map(|r| self.residuals_of(x, r, &parts))
+            .collect()
+    }
+
+    fn n_params(&self) -> usize {
+        self.x.len()
+    }
+
+    /// The finite-difference step of parameter j.
+    fn step(&self, x: &[f64], j: usize) -> f64 {
+        let typical = if j < self.unknowns.len() {
+            1.0
+        } else {
+            let r = self.offsets.iter().rposition(|&o| o <= j).unwrap_or(0);
+            let ids = state_indices(self.recs[r].gimbal);
+            ids.get(j - self.offsets[r])
+                .map_or(1e-4, |&i| state_scale(i))
+        };
+        1e-7 * x[j].abs().max(typical)
+    }
+
+    /// The Jacobian at `x`, row-major blocks per recording stacked (rows as the residuals).
+    fn jacobian_at(&self, x: &[f64]) -> Vec<Vec<f64>> {
+        let base = self.all_residuals(x);
+        let rows: usize = base.iter().map(Vec::len).sum();
+        let starts: Vec<usize> = base
+            .iter()
+            .scan(0, |at, r| {
+                let s = *at;
+                *at += r.len();
+                Some(s)
+            })
+            .collect();
+        let p = self.unknowns.len();
+        (0..self.n_params())
+            .into_par_iter()
+            .map(|j| {
+                let h = self.step(x, j);
+                let mut xp = x.to_vec();
+                xp[j] += h;
+                let mut col = vec![0.0; rows];
+                let which: Vec<usize> = if j < p {
+                    (0..self.recs.len()).collect()
+                } else {
+                    vec![self.offsets.iter().rposition(|&o| o <= j).unwrap_or(0)]
+                };
+                let parts = self.model(&xp);
+                for r in which {
+                    let moved = self.residuals_of(&xp, r, &parts);
+                    for (k, (a, b)) in moved.iter().zip(&base[r]).enumerate() {
+                        col[starts[r] + k] = (a - b) / h;
+                    }
+                }
+                col
+            })
+            .collect()
+    }
+}
+
+impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, Dyn>;
+    type ParameterStorage = Owned<f64, Dyn>;
+
+    fn set_params(&mut self, x: &DVector<f64>) {
+        self.x = x.iter().copied().collect();
+    }
+
+    fn params(&self) -> DVector<f64> {
+        DVector::from_vec(self.x.clone())
+    }
+
+    fn residuals(&self) -> Option<DVector<f64>> {
+        let all: Vec<f64> = self.all_residuals(&self.x).concat();
+        all.iter()
+            .all(|v| v.is_finite())
+            .then(|| DVector::from_vec(all))
+    }
+
+    fn jacobian(&self) -> Option<DMatrix<f64>> {
+        let cols = self.jacobian_at(&self.x);
+        let rows = cols.first().map_or(0, Vec::len);
+        let m = DMatrix::from_fn(rows, cols.len(), |i, j| cols[j][i]);
+        m.iter().all(|v| v.is_finite()).then_some(m)
+    }
+}
+
+/// The laser filter's output before a recording's first sample, as the fit starts it: the
+/// first reading.
+fn s0_filter(r: &Recording, chain: &Chain) -> f64 {
+    (r.laser_y_m[0] - chain.bias_m) / chain.gain
+}
+
+/// Fits `unknowns` and each recording's initial state to `recs`.
+pub fn identify(
+    base: &RigConfig,
+    recs: &[Recording],
+    unknowns: &[Unknown],
+    o: &FitOptions,
+) -> Result<Fit, String> {
+    if recs.is_empty() {
+        return Err("no recording to fit".into());
+    }
+    let simulations = AtomicU64::new(0);
+    let mut offsets = Vec::new();
+    let mut n = unknowns.len();
+    for r in recs {
+        offsets.push(n);
+        n += state_indices(r.gimbal).len() + usize::from(base.laser.response_time_s > 0.0);
+    }
+    let mut problem = Problem {
+        base,
+        recs,
+        unknowns,
+        set: o.coefficients,
+        substeps: &o.substeps,
+        offsets,
+        x: vec![0.0; n],
+        simulations: &simulations,
+        lag: base.laser.response_time_s > 0.0,
+    };
+    let full = recs
+        .iter()
+        .map(|r| r.step_s * r.len() as f64)
+        .fold(0.0, f64::max);
+    let mut horizons = vec![];
+    let mut h = FIRST_HORIZON_S;
+    while h < full {
+        horizons.push(h);
+        h *= 2.0;
+    }
+    let stages: Vec<Vec<Recording>> = horizons
+        .iter()
+        .map(|&h| {
+            recs.iter()
+                .map(|r| {
+                    let keep = ((h / r.step_s).ceil() as usize).clamp(10, r.len());
+                    Recording {
+                        time_s: r.time_s[..keep].to_vec(),
+                        speed_m_s: r.speed_m_s[..keep].to_vec(),
+                        laser_y_m: r.laser_y_m[..keep].to_vec(),
+                        ..r.clone()
+                    }
+                })
+                .collect()
+        })
+        .chain(std::iter::once(recs.to_vec()))
+        .collect();
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(o.seed);
+    let mut starts = Vec::new();
+    let mut best: Option<(f64, Vec<f64>)> = None;
+    for s in 0..o.starts.max(1) {
+        let values: Vec<f64> = unknowns
+            .iter()
+            .map(|u| match (s, u.scale) {
+                (0, _) => u.start,
+                (_, Scale::Linear) => rng.random_range(u.from..=u.to),
+                (_, Scale::Log) => rng.random_range(u.from.ln()..=u.to.ln()).exp(),
+            })
+            .collect();
+        let mut x: Vec<f64> = unknowns
+            .iter()
+            .zip(&values)
+            .map(|(u, &v)| u.to_internal(v))
+            .collect();
+        let (_, chain) = apply(base, unknowns, &values);
+        for r in recs {
+            let mut s0 = vec![0.0; state_indices(r.gimbal).len()];
+            s0[0] = (r.laser_y_m[0] - chain.bias_m) / chain.gain;
+            x.extend(s0);
+            if problem.lag {
+                x.push(s0_filter(r, &chain));
+            }
+        }
+        // A growing horizon: the first second of every recording, then twice as much, up to
+        // all of it. A long record's phase makes the residual a rough function of the
+        // frequency and damping far from the optimum; short ones are smooth, and each stage
+        // starts where the last converged.
+        let mut evaluations = 0;
+        let mut termination = String::new();
+        let mut objective = f64::NAN;
+        for stage in &stages {
+            let p = Problem {
+                recs: stage,
+                x,
+                ..problem.clone()
+            };
+            let (solved, report) = LevenbergMarquardt::new()
+                .with_ftol(FTOL)
+                .with_xtol(XTOL)
+                .with_patience(PATIENCE)
+                .minimize(p);
+            x = solved.x;
+            evaluations += report.number_of_evaluations;
+            termination = format!("{:?}", report.termination);
+            objective = report.objective_function;
+        }
+        problem.x = x;
+        let cost = 2.0 * objective;
+        starts.push(StartOutcome {
+            start: values,
+            values: problem.globals(&problem.x),
+            cost,
+            evaluations,
+            termination,
+        });
+        if cost.is_finite() && best.as_ref().is_none_or(|(c, _)| cost < *c) {
+            best = Some((cost, problem.x.clone()));
+        }
+    }
+    let (_, x) = best.ok_or("no start of the fit gave finite residuals")?;
+    let residuals = problem.all_residuals(&x);
+    let jac = problem.jacobian_at(&x);
+    let values = problem.globals(&x);
+    // The Jacobian in the parameters' own units (over d value / d u; a value at its bound
+    // has no slope, and no standard error).
+    let physical: Vec<Vec<f64>> = jac
+        .into_iter()
+        .enumerate()
+        .map(|(j, col)| match unknowns.get(j) {
+            Some(u) => {
+                let slope = u.slope(x[j]);
+                if slope.abs() > f64::MIN_POSITIVE {
+                    col.into_iter().map(|v| v / slope).collect()
+                } else {
+                    vec![0.0; col.len()]
+                }
+            }
+            None => col,
+        })
+        .collect();
+    let scales: Vec<f64> = (0..x.len())
+        .map(|j| {
+            if j < unknowns.len() {
+                values[j].abs().max(1e-12)
+            } else {
+                problem.step(&x, j) / 1e-7
+            }
+        })
+        .collect();
+    let uncertainty = uncertainty(&physical, &residuals, &scales, unknowns.len());
+    let (c, model, chain) = problem.model(&x);
+    let recordings = recs
+        .iter()
+        .enumerate()
+        .map(|(r, rec)| {
+            let mut fitted = vec![0.0; rec.len()];
+            predict(
+                &model,
+                &rec.setup(c.gimbal.gear_ratio),
+                rec,
+                &problem.initial(&x, r),
+                problem.filter(&x, r),
+                o.substeps[r],
+                &chain,
+                &mut fitted,
+            );
+            let rms = (residuals[r].iter().map(|v| v * v).sum::<f64>() / rec.len() as f64).sqrt();
+            let ids = state_indices(rec.gimbal);
+            let mut initial_state: Vec<(String, f64)> = ids
+                .iter()
+                .enumerate()
+                .map(|(j, &i)| (STATE_NAMES[i].to_string(), x[problem.offsets[r] + j]))
+                .collect();
+            if let Some(f) = problem.filter(&x, r) {
+                initial_state.push(("laser_filter_m".to_string(), f));
+            }
+            RecordingFit {
+                name: rec.name.clone(),
+                samples: rec.len(),
+                initial_state,
+                residual_rms_m: rms,
+                fitted_m: fitted,
+            }
+        })
+        .collect();
+    let at_bound = unknowns
+        .iter()
+        .zip(&values)
+        .map(|(u, &v)| {
+            let tol = 1e-9 * (u.to - u.from);
+            v <= u.from + tol || v >= u.to - tol
+        })
+        .collect();
+    let simulated_s = recs.iter().map(|r| r.step_s * r.len() as f64).sum::<f64>();
+    let sims = simulations.load(Relaxed);
+    Ok(Fit {
+        keys: unknowns.iter().map(|u| u.key.clone()).collect(),
+        values,
+        at_bound,
+        uncertainty,
+        recordings,
+        starts,
+        simulations: sims,
+        simulated_s: simulated_s * sims as f64 / recs.len() as f64,
+    })
+}

@@ -1,0 +1,417 @@
+//! Recordings as the fit takes them: a uniform time base, the roller speed and the laser's
+//! reading in SI units, and the gimbal's set-up (one per recording). Read from rig-sim's own
+//! `samples.csv` or from any CSV whose columns a [`ChannelMap`] names. Every refusal names the
+//! file, the line and the column.
+
+use crate::model::Gimbal;
+use crate::model::rig::{Rotor, Setup};
+
+/// The bits of samples.csv's `flags` column (the state sample's).
+const FLAG_GIMBAL_LOCKED: u32 = 1 << 0;
+const FLAG_ROTOR_DRIVEN: u32 = 1 << 1;
+/// Time steps may vary by this fraction of the recording's step (a DAQ's jitter).
+const STEP_TOLERANCE: f64 = 0.01;
+
+/// One recorded run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Recording {
+    pub name: String,
+    /// Time of each sample, s (uniform steps of [`Recording::step_s`]).
+    pub time_s: Vec<f64>,
+    pub speed_m_s: Vec<f64>,
+    /// The laser's reading of the lateral displacement, m.
+    pub laser_y_m: Vec<f64>,
+    pub step_s: f64,
+    /// The gimbal and rotor during the run (the gear ratio is the config's).
+    pub gimbal: Gimbal,
+    pub rotor: Rotor,
+}
+
+impl Recording {
+    pub fn len(&self) -> usize {
+        self.time_s.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.time_s.is_empty()
+    }
+
+    /// The run's set-up with the config's gear ratio `gear_ratio`.
+    pub fn setup(&self, gear_ratio: f64) -> Setup {
+        Setup {
+            gimbal: self.gimbal,
+            rotor: self.rotor,
+            gear_ratio,
+        }
+    }
+
+    /// The samples from `from_s` to `to_s` (recording time).
+    pub fn window(&self, from_s: Option<f64>, to_s: Option<f64>) -> Result<Self, String> {
+        let keep: Vec<usize> = (0..self.len())
+            .filter(|&k| {
+                from_s.is_none_or(|f| self.time_s[k] >= f - 1e-9)
+                    && to_s.is_none_or(|t| self.time_s[k] <= t + 1e-9)
+            })
+            .collect();
+        if keep.len() < 10 {
+            return Err(format!(
+                "{}: {} samples between --from and --to; the fit needs at least 10",
+                self.name,
+                keep.len()
+            ));
+        }
+        let pick = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<_>>();
+        Ok(Self {
+            time_s: pick(&self.time_s),
+            speed_m_s: pick(&self.speed_m_s),
+            laser_y_m: pick(&self.laser_y_m),
+            ..self.clone()
+        })
+    }
+}
+
+/// A column of a foreign CSV and the unit its numbers are in.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Column {
+    pub column: String,
+    pub unit: String,
+}
+
+/// What a foreign CSV's columns are (`--map FILE`, TOML):
+///
+/// ```toml
+/// time = { column = "t_s", unit = "s" }
+/// laser-y = { column = "lat_mm", unit = "mm" }
+/// roller-speed = { column = "v", unit = "m/s" }
+/// gimbal = "clamped"       # or "free"
+/// rotor = "passive"        # or a driven speed in rad/s
+/// ```
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct ChannelMap {
+    pub time: Column,
+    pub laser_y: Column,
+    pub roller_speed: Column,
+    pub gimbal: GimbalChoice,
+    /// None: passive.
+    #[serde(default)]
+    pub rotor: Option<RotorChoice>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GimbalChoice {
+    Clamped,
+    Free,
+}
+
+/// `rotor = "passive"` or a driven speed in rad/s.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
+#[serde(untagged)]
+pub enum RotorChoice {
+    Driven(f64),
+    Named(PassiveWord),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PassiveWord {
+    Passive,
+}
+
+/// Why a recording was refused: the file, the line (1-based, 0 for the file as a whole) and
+/// the column.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{file}:{line}: {what}")]
+pub struct RecordingError {
+    pub file: String,
+    pub line: usize,
+    pub what: String,
+}
+
+/// A unit's factor to SI (m, m/s, s).
+fn to_si(unit: &str, quantity: &str) -> Option<f64> {
+    let f = match (quantity, unit) {
+        ("time", "s") => 1.0,
+        ("time", "ms") => 1e-3,
+        ("time", "us") => 1e-6,
+        ("length", "m") => 1.0,
+        ("length", "mm") => 1e-3,
+        ("length", "um") => 1e-6,
+        ("speed", "m/s") => 1.0,
+        ("speed", "mm/s") => 1e-3,
+        ("speed", "km/h") => 1.0 / 3.6,
+        _ => return None,
+    };
+    Some(f)
+}
+
+const UNITS: &[(&str, &str)] = &[
+    ("time", "s, ms, us"),
+    ("length", "m, mm, um"),
+    ("speed", "m/s, mm/s, km/h"),
+];
+
+/// Parses one recording: rig-sim's samples.csv when `map` is None, else the mapped columns.
+pub fn parse(
+    name: &str,
+    text: &str,
+    map: Option<&ChannelMap>,
+) -> Result<Recording, RecordingError> {
+    let fail = |line: usize, what: String| RecordingError {
+        file: name.to_string(),
+        line,
+        what,
+    };
+    let mut lines = text.lines().enumerate();
+    let Some((_, header)) = lines.next() else {
+        return Err(fail(0, "empty file: no header line".into()));
+    };
+    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let find = |col: &str| {
+        names.iter().position(|n| *n == col).ok_or_else(|| {
+            fail(
+                1,
+                format!(
+                    "no column {col:?} in the header (it has {})",
+                    names.join(", ")
+                ),
+            )
+        })
+    };
+    // Column index and factor to SI of time, laser, speed; the flags column of samples.csv.
+    let (cols, factors, flags_col) = match map {
+        None => (
+            [
+                find("sim_time_s")?,
+                find("laser_y_m")?,
+                find("roller_speed_m_s")?,
+            ],
+            [1.0; 3],
+            Some(find("flags")?),
+        ),
+        Some(m) => {
+            let mut cols = [0; 3];
+            let mut factors = [1.0; 3];
+            for (i, (c, q)) in [
+                (&m.time, "time"),
+                (&m.laser_y, "length"),
+                (&m.roller_speed, "speed"),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                cols[i] = find(&c.column)?;
+                factors[i] = to_si(&c.unit, q).ok_or_else(|| {
+                    let known = UNITS.iter().find(|(k, _)| *k == q).map_or("", |(_, u)| u);
+                    fail(
+                        1,
+                        format!(
+                            "column {:?}: unit {:?} does not convert to a {q} (one of {known})",
+                            c.column, c.unit
+                        ),
+                    )
+                })?;
+            }
+            (cols, factors, None)
+        }
+    };
+    let mut time_s = Vec::new();
+    let mut speed_m_s = Vec::new();
+    let mut laser_y_m = Vec::new();
+    let mut setup: Option<(u32, usize)> = None;
+    for (i, line) in lines {
+        let n = i + 1;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let fields: Vec<&str> = line.split(',').collect();
+        let number = |c: usize| -> Result<f64, RecordingError> {
+            let text = fields.get(c).map(|s| s.trim()).ok_or_else(|| {
+                fail(
+                    n,
+                    format!("column {:?}: missing ({} fields)", names[c], fields.len()),
+                )
+            })?;
+            let v: f64 = text.parse().map_err(|_| {
+                fail(
+                    n,
+                    format!("column {:?}: {text:?} is not a number", names[c]),
+                )
+            })?;
+            if !v.is_finite() {
+                return Err(fail(
+                    n,
+                    format!("column {:?}: {text} is not finite", names[c]),
+                ));
+            }
+            Ok(v)
+        };
+        let t = number(cols[0])? * factors[0];
+        if let Some(&last) = time_s.last()
+            && t <= last
+        {
+            return Err(fail(
+                n,
+                format!(
+                    "column {:?}: time {t} s does not advance past {last} s (the time column must increase)",
+                    names[cols[0]]
+                ),
+            ));
+        }
+        time_s.push(t);
+        laser_y_m.push(number(cols[1])? * factors[1]);
+        speed_m_s.push(number(cols[2])? * factors[2]);
+        if let Some(c) = flags_col {
+            let f = number(c)? as u32 & (FLAG_GIMBAL_LOCKED | FLAG_ROTOR_DRIVEN);
+            match setup {
+                None => setup = Some((f, n)),
+                Some((first, at)) if first != f => {
+                    return Err(fail(
+                        n,
+                        format!(
+                            "column \"flags\": the gimbal's clamp or the rotor's drive changes here (from line {at}); split the recording where it changes"
+                        ),
+                    ));
+                }
+                Some(_) => {}
+            }
+        }
+    }
+    if time_s.len() < 10 {
+        return Err(fail(
+            0,
+            format!("{} samples; the fit needs at least 10", time_s.len()),
+        ));
+    }
+    let step_s = (time_s[time_s.len() - 1] - time_s[0]) / (time_s.len() - 1) as f64;
+    for k in 1..time_s.len() {
+        let dt = time_s[k] - time_s[k - 1];
+        if (dt - step_s).abs() > STEP_TOLERANCE * step_s {
+            return Err(fail(
+                k + 2,
+                format!(
+                    "column {:?}: a step of {dt} s where the recording's is {step_s} s; the fit needs uniform steps (within 1 %)",
+                    names[cols[0]]
+                ),
+            ));
+        }
+    }
+    let (gimbal, rotor) = match (map, setup) {
+        (Some(m), _) => (
+            match m.gimbal {
+                GimbalChoice::Clamped => Gimbal::Locked,
+                GimbalChoice::Free => Gimbal::Free,
+            },
+            match m.rotor {
+                Some(RotorChoice::Driven(w)) => Rotor::Driven { rotor_rad_s: w },
+                _ => Rotor::Passive,
+            },
+        ),
+        (None, Some((f, _))) => {
+            let gimbal = if f & FLAG_GIMBAL_LOCKED != 0 {
+                Gimbal::Locked
+            } else {
+                Gimbal::Free
+            };
+            if f & FLAG_ROTOR_DRIVEN != 0 {
+                return Err(fail(
+                    0,
+                    "the rotor is driven: a samples.csv does not say at which speed; give the run as a mapped CSV with `rotor = RAD_S`".into(),
+                ));
+            }
+            (gimbal, Rotor::Passive)
+        }
+        (None, None) => unreachable!("samples.csv has a flags column"),
+    };
+    Ok(Recording {
+        name: name.to_string(),
+        time_s,
+        speed_m_s,
+        laser_y_m,
+        step_s,
+        gimbal,
+        rotor,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn samples(rows: &[&str]) -> String {
+        let mut s = String::from("sequence,sim_time_s,laser_y_m,flags,roller_speed_m_s\n");
+        for r in rows {
+            s += r;
+            s.push('\n');
+        }
+        s
+    }
+
+    fn rows(n: usize) -> Vec<String> {
+        (0..n)
+            .map(|k| format!("{k},{},{},1,2.0", k as f64 * 0.001, 1e-3 * k as f64))
+            .collect()
+    }
+
+    #[test]
+    fn a_samples_csv_reads_with_its_set_up() {
+        let r = rows(20);
+        let text = samples(&r.iter().map(String::as_str).collect::<Vec<_>>());
+        let rec = parse("a.csv", &text, None).unwrap();
+        assert_eq!(rec.len(), 20);
+        assert!((rec.step_s - 0.001).abs() < 1e-12);
+        assert_eq!(rec.gimbal, Gimbal::Locked);
+        assert_eq!(rec.speed_m_s[3], 2.0);
+    }
+
+    #[test]
+    fn bad_input_is_named_by_file_line_and_column() {
+        let mut r = rows(20);
+        r[5] = "5,0.005,NaN,1,2.0".into();
+        let text = samples(&r.iter().map(String::as_str).collect::<Vec<_>>());
+        let e = parse("a.csv", &text, None).unwrap_err();
+        assert_eq!(e.line, 7);
+        assert!(e.what.contains("\"laser_y_m\""), "{e}");
+        let mut r = rows(20);
+        r[8] = "8,0.006,0.0,1,2.0".into();
+        let text = samples(&r.iter().map(String::as_str).collect::<Vec<_>>());
+        let e = parse("a.csv", &text, None).unwrap_err();
+        assert!(e.line == 10 && e.what.contains("does not advance"), "{e}");
+        let e = parse("a.csv", "t,x\n1,2\n", None).unwrap_err();
+        assert!(e.what.contains("no column \"sim_time_s\""), "{e}");
+        let map: ChannelMap = toml::from_str(
+            "time = { column = \"t\", unit = \"s\" }\nlaser-y = { column = \"x\", unit = \"inch\" }\n\
+             roller-speed = { column = \"v\", unit = \"m/s\" }\ngimbal = \"clamped\"\n",
+        )
+        .unwrap();
+        let e = parse("b.csv", "t,x,v\n0,1,2\n", Some(&map)).unwrap_err();
+        assert!(
+            e.what
+                .contains("unit \"inch\" does not convert to a length"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_mapped_csv_converts_its_units() {
+        let map: ChannelMap = toml::from_str(
+            "time = { column = \"t_ms\", unit = \"ms\" }\nlaser-y = { column = \"lat\", unit = \"mm\" }\n\
+             roller-speed = { column = \"v\", unit = \"km/h\" }\ngimbal = \"free\"\nrotor = 300.0\n",
+        )
+        .unwrap();
+        let mut text = String::from("t_ms,lat,v\n");
+        for k in 0..12 {
+            text += &format!("{},{},7.2\n", 2 * k, 0.5);
+        }
+        let rec = parse("lab.csv", &text, Some(&map)).unwrap();
+        assert!((rec.step_s - 0.002).abs() < 1e-12);
+        assert!((rec.laser_y_m[0] - 0.0005).abs() < 1e-15);
+        assert!((rec.speed_m_s[0] - 2.0).abs() < 1e-12);
+        assert_eq!(
+            (rec.gimbal, rec.rotor),
+            (Gimbal::Free, Rotor::Driven { rotor_rad_s: 300.0 })
+        );
+    }
+}

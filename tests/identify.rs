@@ -1,0 +1,374 @@
+//! `rig-sim analyze identify` held to things outside it: recordings the daemon itself made
+//! from a config with three parameters moved (the realistic laser chain on: noise, a 2 ms
+//! response time, a 16-bit ADC; each run its own noise seed), fitted from the unmoved config;
+//! the standard errors against the spread of 20 repetitions with other noise; an independent
+//! fit in scipy (tools/identify_oracle.py, written from docs/model.md's equations); a pair the
+//! clamped model sees only as a ratio; bad recordings named by file, line and column.
+
+mod common;
+
+use common::{RIG_SIM, output, shipped_config_with, stderr, temp};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// The moved parameters: +15 %, -20 %, +20 % of the shipped config's.
+const TRUTH: [(&str, &str, &str, f64); 3] = [
+    (
+        "wheelset.conicity",
+        "conicity = 0.0466",
+        "conicity = 0.05359",
+        0.05359,
+    ),
+    (
+        "wheelset.creep-lateral-n",
+        "creep-lateral-n = 4257",
+        "creep-lateral-n = 3405.6",
+        3405.6,
+    ),
+    (
+        "wheelset.creep-longitudinal-n",
+        "creep-longitudinal-n = 5322",
+        "creep-longitudinal-n = 6386.4",
+        6386.4,
+    ),
+];
+/// The laser chain of a real sensor (docs/model.md, "Sensors").
+const CHAIN: [(&str, &str); 2] = [
+    ("response-time-s = 0.0 ", "response-time-s = 0.002 "),
+    ("adc-bits = 0 ", "adc-bits = 16 "),
+];
+const SPEEDS: [&str; 3] = ["2.0", "2.3", "2.5"];
+const LINEAR: [(&str, &str); 2] = [
+    ("flange = true ", "flange = false "),
+    ("creep-saturation = true ", "creep-saturation = false "),
+];
+
+fn config(name: &str, moved: bool, extra: &[(&str, &str)], seed: Option<u64>) -> PathBuf {
+    let mut changes: Vec<(String, String)> = CHAIN
+        .iter()
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+        .collect();
+    if moved {
+        changes.extend(
+            TRUTH
+                .iter()
+                .map(|(_, a, b, _)| (a.to_string(), b.to_string())),
+        );
+    }
+    changes.extend(extra.iter().map(|(a, b)| (a.to_string(), b.to_string())));
+    if let Some(s) = seed {
+        changes.push(("noise-seed = 1 ".into(), format!("noise-seed = {s} ")));
+    }
+    let pairs: Vec<(&str, &str)> = changes
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
+    let path = temp(name);
+    std::fs::write(&path, shipped_config_with(&pairs)).unwrap();
+    path
+}
+
+/// Kick decays (1 mm, gimbal clamped) at SPEEDS, each with its own noise seed.
+fn recordings(tag: &str, seed: u64, seconds: &str, extra: &[(&str, &str)]) -> Vec<PathBuf> {
+    SPEEDS
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let cfg = config(
+                &format!("{tag}-truth-{seed}-{i}.toml"),
+                true,
+                extra,
+                Some(100 * seed + i as u64),
+            );
+            let dir = temp(&format!("{tag}-run-{seed}-{i}"));
+            let _ = std::fs::remove_dir_all(&dir);
+            let inst = common::instance(&format!("{tag}{seed}x{i}"));
+            let out = common::lockstep(
+                &inst,
+                "0",
+                seconds,
+                &[
+                    "--config",
+                    cfg.to_str().unwrap(),
+                    "--speed",
+                    v,
+                    "--kick-y",
+                    "0.001",
+                    "--gimbal",
+                    "locked",
+                    "--record",
+                    dir.to_str().unwrap(),
+                ],
+            )
+            .output()
+            .unwrap();
+            assert!(out.status.success(), "{}", stderr(&out));
+            dir
+        })
+        .collect()
+}
+
+fn identify(config: &Path, runs: &[PathBuf], extra: &[&str]) -> Value {
+    let mut args = vec![
+        "analyze",
+        "identify",
+        "--config",
+        config.to_str().unwrap(),
+        "--json",
+    ];
+    args.extend(runs.iter().map(|r| r.to_str().unwrap()));
+    args.extend(extra);
+    let out = output(RIG_SIM, &args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn fitted(v: &Value, key: &str) -> (f64, Option<f64>) {
+    let p = v["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["key"] == key)
+        .unwrap();
+    (p["fitted"].as_f64().unwrap(), p["standard_error"].as_f64())
+}
+
+#[test]
+fn the_truth_is_recovered_within_its_standard_errors_and_they_hold_over_20_noise_seeds() {
+    let base = config("id-base.toml", false, &[], None);
+    let mut values = vec![Vec::new(); 3];
+    let mut errors = vec![Vec::new(); 3];
+    for seed in 1..=20 {
+        let runs = recordings("id", seed, "6", &[]);
+        let fit = identify(&base, &runs, &["--starts", "1"]);
+        for (i, (key, _, _, truth)) in TRUTH.iter().enumerate() {
+            let (v, se) = fitted(&fit, key);
+            let se = se.unwrap_or_else(|| panic!("{key}: no standard error"));
+            if seed == 1 {
+                assert!(
+                    (v - truth).abs() <= 3.0 * se,
+                    "{key}: {v} is {} standard errors ({se}) from {truth}",
+                    (v - truth).abs() / se
+                );
+                assert!(
+                    (v - truth).abs() <= 0.02 * truth.abs(),
+                    "{key}: {v} beyond 2 % of {truth}"
+                );
+            }
+            values[i].push(v);
+            errors[i].push(se);
+        }
+        for r in fit["recordings"].as_array().unwrap() {
+            // The laser's noise is 2 um: the residual is the noise, nothing left of the model.
+            let rms = r["residual_rms_m"].as_f64().unwrap();
+            assert!(
+                (1.8e-6..2.3e-6).contains(&rms),
+                "{}: residual RMS {rms}",
+                r["name"]
+            );
+        }
+    }
+    for (i, (key, ..)) in TRUTH.iter().enumerate() {
+        let n = values[i].len() as f64;
+        let mean = values[i].iter().sum::<f64>() / n;
+        let spread = (values[i].iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let reported = errors[i].iter().sum::<f64>() / n;
+        let ratio = spread / reported;
+        println!(
+            "{key}: spread over 20 seeds {spread:.4e}, mean reported standard error {reported:.4e}, ratio {ratio:.3}"
+        );
+        assert!(
+            (1.0 / 1.5..=1.5).contains(&ratio),
+            "{key}: spread {spread} against reported {reported}"
+        );
+    }
+}
+
+#[test]
+fn an_independent_scipy_fit_finds_the_same_optimum() {
+    let base = config("id-oracle-base.toml", false, &LINEAR, None);
+    let runs = recordings("ido", 1, "6", &LINEAR);
+    let fit = identify(&base, &runs, &["--starts", "1"]);
+    let mut args = vec![
+        "tools/identify_oracle.py".to_string(),
+        base.display().to_string(),
+    ];
+    args.extend(runs.iter().map(|r| r.display().to_string()));
+    let out = std::process::Command::new("python3")
+        .args(&args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let oracle: Value = serde_json::from_slice(&out.stdout).unwrap();
+    for (key, ..) in TRUTH {
+        let (v, se) = fitted(&fit, key);
+        let o = oracle[key].as_f64().unwrap();
+        let se = se.unwrap();
+        println!(
+            "{key}: rig-sim {v:.8e}, scipy {o:.8e}, difference {:.3} standard errors",
+            (v - o) / se
+        );
+        assert!(
+            (v - o).abs() <= 0.1 * se,
+            "{key}: rig-sim {v}, scipy {o} (se {se})"
+        );
+    }
+}
+
+#[test]
+fn a_ratio_the_clamped_model_sees_alone_is_not_told_apart() {
+    // Clamped, gamma_e and r0 enter only as gamma_e / r0 (docs/model.md, "Equations").
+    let pair =
+        "[[identify.parameter]]\nkey = \"wheelset.rolling-radius-m\"\nfrom = 0.03\nto = 0.045\n";
+    let text = std::fs::read_to_string(config("id-pair-0.toml", false, &LINEAR, None)).unwrap()
+        + "\n"
+        + pair;
+    let base = temp("id-pair.toml");
+    std::fs::write(&base, text).unwrap();
+    let runs = recordings("idp", 1, "4", &LINEAR);
+    let mut args = vec![
+        "analyze",
+        "identify",
+        "--config",
+        base.to_str().unwrap(),
+        "--starts",
+        "1",
+    ];
+    args.extend(runs.iter().map(|r| r.to_str().unwrap()));
+    let out = output(RIG_SIM, &args);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("cannot be told apart:"))
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!(
+        line.contains("wheelset.conicity") && line.contains("wheelset.rolling-radius-m"),
+        "{line}"
+    );
+    assert!(!line.contains("creep"), "{line}");
+    let fit = identify(&base, &runs, &["--starts", "1"]);
+    assert_eq!(fitted(&fit, "wheelset.conicity").1, None);
+    assert_eq!(fitted(&fit, "wheelset.rolling-radius-m").1, None);
+    assert!(fitted(&fit, "wheelset.creep-lateral-n").1.is_some());
+}
+
+#[test]
+fn bad_recordings_are_named_by_file_line_and_column() {
+    let good: String = (0..20)
+        .map(|k| format!("{},{:.3},0.001,2.0\n", k, k as f64 * 0.001))
+        .collect();
+    let map = temp("id-map.toml");
+    std::fs::write(
+        &map,
+        "time = { column = \"t\", unit = \"s\" }\nlaser-y = { column = \"lat\", unit = \"mm\" }\nroller-speed = { column = \"v\", unit = \"m/s\" }\ngimbal = \"clamped\"\n",
+    )
+    .unwrap();
+    let cases: [(&str, String, &str); 5] = [
+        (
+            "missing.csv",
+            format!("n,t,x,v\n{good}"),
+            "missing.csv:1: no column \"lat\"",
+        ),
+        (
+            "nan.csv",
+            format!(
+                "n,t,lat,v\n{}",
+                good.replacen("5,0.005,0.001", "5,0.005,NaN", 1)
+            ),
+            "nan.csv:7: column \"lat\": NaN is not finite",
+        ),
+        (
+            "back.csv",
+            format!("n,t,lat,v\n{}", good.replacen("9,0.009", "9,0.007", 1)),
+            "back.csv:11: column \"t\": time 0.007 s does not advance",
+        ),
+        (
+            "text.csv",
+            format!(
+                "n,t,lat,v\n{}",
+                good.replacen("3,0.003,0.001,2.0", "3,0.003,0.001,fast", 1)
+            ),
+            "text.csv:5: column \"v\": \"fast\" is not a number",
+        ),
+        (
+            "gap.csv",
+            format!("n,t,lat,v\n{}", good.replacen("12,0.012", "12,0.0125", 1)),
+            "gap.csv:14: column \"t\": a step of",
+        ),
+    ];
+    for (name, text, want) in cases {
+        let path = temp(name);
+        std::fs::write(&path, text).unwrap();
+        let out = output(
+            RIG_SIM,
+            &[
+                "analyze",
+                "identify",
+                "--map",
+                map.to_str().unwrap(),
+                path.to_str().unwrap(),
+            ],
+        );
+        let err = stderr(&out);
+        assert!(!out.status.success() && err.contains(want), "{name}: {err}");
+    }
+    let bad_unit = temp("id-map-inch.toml");
+    std::fs::write(
+        &bad_unit,
+        std::fs::read_to_string(&map)
+            .unwrap()
+            .replace("\"mm\"", "\"inch\""),
+    )
+    .unwrap();
+    let path = temp("ok.csv");
+    std::fs::write(&path, format!("n,t,lat,v\n{good}")).unwrap();
+    let out = output(
+        RIG_SIM,
+        &[
+            "analyze",
+            "identify",
+            "--map",
+            bad_unit.to_str().unwrap(),
+            path.to_str().unwrap(),
+        ],
+    );
+    assert!(stderr(&out).contains("ok.csv:1: column \"lat\": unit \"inch\" does not convert to a length (one of m, mm, um)"), "{}", stderr(&out));
+    // The config's list: a key no fit can vary, and bounds that leave out the start.
+    for (edit, want) in [
+        (
+            (
+                "key = \"wheelset.conicity\"\nfrom = 0.02",
+                "key = \"wheelset.colour\"\nfrom = 0.02",
+            ),
+            "identify.parameter[0].key",
+        ),
+        (
+            ("from = 0.02\nto = 0.1", "from = 0.06\nto = 0.1"),
+            "the bounds must hold the start, the config's 0.0466",
+        ),
+    ] {
+        let cfg = temp("id-badcfg.toml");
+        std::fs::write(&cfg, shipped_config_with(&[edit])).unwrap();
+        let out = output(
+            RIG_SIM,
+            &[
+                "analyze",
+                "identify",
+                "--config",
+                cfg.to_str().unwrap(),
+                path.to_str().unwrap(),
+            ],
+        );
+        assert!(
+            !out.status.success() && stderr(&out).contains(want),
+            "{}",
+            stderr(&out)
+        );
+    }
+}
