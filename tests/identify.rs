@@ -372,3 +372,59 @@ fn bad_recordings_are_named_by_file_line_and_column() {
         );
     }
 }
+
+#[test]
+fn the_written_config_keeps_the_file_and_holds_the_fitted_values() {
+    let base = config("id-write-base.toml", false, &[], None);
+    let runs = recordings("idw", 1, "3", &[]);
+    let written = temp("id-written.toml");
+    let plots = temp("id-plots");
+    let fit = identify(
+        &base,
+        &runs,
+        &[
+            "--starts",
+            "1",
+            "--write-config",
+            written.to_str().unwrap(),
+            "--plots",
+            plots.to_str().unwrap(),
+        ],
+    );
+    let text = std::fs::read_to_string(&written).unwrap();
+    let before = std::fs::read_to_string(&base).unwrap();
+    // Only the three fitted lines differ; their comments stay.
+    let changed: Vec<(&str, &str)> = before
+        .lines()
+        .zip(text.lines())
+        .filter(|(a, b)| a != b)
+        .collect();
+    assert_eq!(changed.len(), 3, "{changed:?}");
+    assert_eq!(before.lines().count(), text.lines().count());
+    let table: toml::Table = toml::from_str(&text).unwrap();
+    for (key, ..) in TRUTH {
+        let (section, name) = key.split_once('.').unwrap();
+        let (v, _) = fitted(&fit, key);
+        assert_eq!(table[section][name].as_float().unwrap(), v, "{key}");
+    }
+    assert!(
+        text.contains("conicity = ") && text.contains("# gamma_e, paper table"),
+        "{text}"
+    );
+    // The written config identifies the same recordings at its own values.
+    let again = identify(&written, &runs, &["--starts", "1"]);
+    for (key, ..) in TRUTH {
+        let (a, se) = fitted(&again, key);
+        assert!(
+            (a - fitted(&fit, key).0).abs() < 0.01 * se.unwrap(),
+            "{key}"
+        );
+    }
+    for i in 1..=3 {
+        let svg = std::fs::read_to_string(plots.join(format!("identify-{i}.svg"))).unwrap();
+        assert!(
+            svg.contains("class=\"measured\"") && svg.contains("class=\"fitted\""),
+            "plot {i}"
+        );
+    }
+}
