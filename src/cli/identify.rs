@@ -19,6 +19,18 @@ const SCAN_TOLERANCE_M_S: f64 = 1e-6;
 
 pub fn run(a: &IdentifyArgs) -> anyhow::Result<()> {
     let config = RigConfig::load_or_default(a.model.config.as_deref())?;
+    crate::config::identify_bounds(&config).map_err(|v| {
+        anyhow::anyhow!(
+            "{}: `{}` = {}: {}",
+            a.model
+                .config
+                .as_deref()
+                .map_or(DEFAULT_PATH.into(), |p| p.display().to_string()),
+            v.key,
+            v.value,
+            v.rule
+        )
+    })?;
     let unknowns: Vec<Unknown> = config
         .identify
         .parameter
@@ -92,7 +104,7 @@ pub fn run(a: &IdentifyArgs) -> anyhow::Result<()> {
         write_config(a.model.config.as_deref(), out, &unknowns, &fit)?;
     }
     let summary = Summary {
-        config: &config,
+        coefficients: a.model.coefficients.unwrap_or(config.model.coefficients),
         unknowns: &unknowns,
         fit: &fit,
         recs: &recs,
@@ -139,60 +151,52 @@ fn critical_speeds(
     fit: &Fit,
     a: &IdentifyArgs,
 ) -> Vec<Predicted> {
+    // The set-up of a config: the free gimbal's passive rotor follows its gear ratio (a fitted
+    // one too).
+    let setup_of = |name: &str, c: &RigConfig| match name {
+        "clamped" => Setup::LOCKED,
+        _ => Setup::passive(c.gimbal.gear_ratio),
+    };
     let (fitted, _) = apply(base, unknowns, &fit.values);
-    let setups: [(&'static str, Setup); 2] = [
-        ("clamped", Setup::LOCKED),
-        ("free", Setup::passive(fitted.gimbal.gear_ratio)),
-    ];
     let u = &fit.uncertainty;
-    setups
-        .iter()
-        .map(|(name, setup)| {
-            let at = boundary(&fitted, a, setup);
+    ["clamped", "free"]
+        .into_iter()
+        .map(|name| {
+            let at = boundary(&fitted, a, &setup_of(name, &fitted));
             // d v / d p_i by a step of 0.1 % of the value (the scans' bisection resolves 1e-6
-            // m/s; the config's parameters only: the laser chain does not move the plant).
-            let mut gradient = Vec::new();
-            let mut known = at.is_some();
-            for (i, un) in unknowns.iter().enumerate() {
-                if !matches!(un.target, Target::Config(_)) {
-                    gradient.push(0.0);
-                    continue;
-                }
-                if u.standard_errors[i].is_none() {
-                    known = false;
-                    break;
-                }
-                let h = 1e-3 * fit.values[i].abs().max(1e-3 * (un.to - un.from));
-                let mut moved = fit.values.clone();
-                moved[i] += h;
-                let (c, _) = apply(base, unknowns, &moved);
-                match (
-                    boundary(
-                        &c,
-                        a,
-                        if *name == "clamped" {
-                            &Setup::LOCKED
-                        } else {
-                            setup
-                        },
-                    ),
-                    at,
-                ) {
-                    (Some(v), Some(v0)) => gradient.push((v - v0) / h),
-                    _ => known = false,
-                }
-            }
-            let se = known.then(|| {
-                let mut var = 0.0;
-                for i in 0..gradient.len() {
-                    for j in 0..gradient.len() {
-                        let (si, sj) = (
-                            u.standard_errors[i].unwrap_or(0.0),
-                            u.standard_errors[j].unwrap_or(0.0),
-                        );
-                        var += gradient[i] * gradient[j] * u.correlation[i][j] * si * sj;
+            // m/s). The laser chain does not move the plant: its gradient is 0.
+            let gradient: Vec<Option<f64>> = unknowns
+                .iter()
+                .enumerate()
+                .map(|(i, un)| {
+                    if !matches!(un.target, Target::Config(_)) {
+                        return Some(0.0);
                     }
-                }
+                    let h = 1e-3 * fit.values[i].abs().max(1e-3 * (un.to - un.from));
+                    let mut moved = fit.values.clone();
+                    moved[i] += h;
+                    let (c, _) = apply(base, unknowns, &moved);
+                    Some((boundary(&c, a, &setup_of(name, &c))? - at?) / h)
+                })
+                .collect();
+            // An undetermined parameter leaves the speed undetermined only if it moves it.
+            let known = at.is_some()
+                && gradient
+                    .iter()
+                    .zip(&u.standard_errors)
+                    .all(|(g, se)| match (g, se) {
+                        (Some(_), Some(_)) => true,
+                        (Some(g), None) => *g == 0.0,
+                        (None, _) => false,
+                    });
+            let se = known.then(|| {
+                let n = gradient.len();
+                let term =
+                    |i: usize| gradient[i].unwrap_or(0.0) * u.standard_errors[i].unwrap_or(0.0);
+                let var: f64 = (0..n)
+                    .flat_map(|i| (0..n).map(move |j| (i, j)))
+                    .map(|(i, j)| term(i) * term(j) * u.correlation[i][j])
+                    .sum();
                 var.max(0.0).sqrt()
             });
             Predicted {
@@ -230,7 +234,9 @@ fn write_config(
         let Target::Config(_) = u.target else {
             continue;
         };
-        let (section, key) = u.key.split_once('.').expect("config keys are section.key");
+        let Some((section, key)) = u.key.split_once('.') else {
+            bail!("{}: not a section.key config key", u.key);
+        };
         let table = doc
             .entry(section)
             .or_insert_with(toml_edit::table)
@@ -246,15 +252,25 @@ fn write_config(
         }
         table.insert(key, toml_edit::Item::Value(value));
     }
-    std::fs::write(out, doc.to_string())
-        .with_context(|| format!("cannot write {}", out.display()))?;
-    let loaded: anyhow::Result<RigConfig> = RigConfig::load(out).map_err(Into::into);
-    loaded.with_context(|| format!("the written config {} does not load", out.display()))?;
+    // Checked before anything is written (FILE may be the loaded config itself), then
+    // written whole or not at all.
+    let text = doc.to_string();
+    RigConfig::parse(&text, out).with_context(|| {
+        format!(
+            "the config with the fitted values would not load as {}",
+            out.display()
+        )
+    })?;
+    let partial = out.with_extension("toml.partial");
+    std::fs::write(&partial, &text)
+        .with_context(|| format!("cannot write {}", partial.display()))?;
+    std::fs::rename(&partial, out).with_context(|| format!("cannot write {}", out.display()))?;
     Ok(())
 }
 
 struct Summary<'a> {
-    config: &'a RigConfig,
+    /// The set the fit ran (--coefficients, else the config's).
+    coefficients: crate::model::CoefficientSet,
     unknowns: &'a [Unknown],
     fit: &'a Fit,
     recs: &'a [Recording],
@@ -301,7 +317,7 @@ impl Summary<'_> {
             "recordings": f.recordings,
             "starts": f.starts,
             "critical_speeds": self.speeds,
-            "coefficients": self.config.model.coefficients.name(),
+            "coefficients": self.coefficients.name(),
             "wall_s": self.wall_s,
             "simulations": f.simulations,
             "simulations_per_s": f.simulations as f64 / self.wall_s.max(1e-9),

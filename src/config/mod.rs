@@ -15,6 +15,7 @@ pub use schema::{
     UncertaintyConfig,
 };
 pub use validate::check_values as validate_values;
+pub use validate::identify_bounds;
 
 use std::path::{Path, PathBuf};
 

@@ -55,8 +55,9 @@ pub const SENSOR_PARAMETERS: [(&str, f64); 2] =
     [("sensor.laser-bias-m", 0.0), ("sensor.laser-gain", 1.0)];
 
 /// `[identify]`: a sane number of starts; each parameter a variable key or a sensor one,
-/// once, with finite bounds that hold its start (positive ones for a log scale). Errors name
-/// `identify.parameter[i].<field>`.
+/// once, with finite, ordered bounds (positive ones for a log scale or a gain). Errors name
+/// `identify.parameter[i].<field>`. Whether the bounds hold the config's values is
+/// [`identify_bounds`]'s.
 fn identify(c: &RigConfig) -> Result<(), Violation> {
     use super::parameters;
     use super::schema::Scale;
@@ -74,12 +75,11 @@ fn identify(c: &RigConfig) -> Result<(), Violation> {
             value,
             rule,
         };
-        let start = match (
+        match (
             parameters::find(&p.key),
             SENSOR_PARAMETERS.iter().find(|(k, _)| *k == p.key),
         ) {
-            (Some(parameter), _) => (parameter.get)(c),
-            (None, Some((_, v))) => *v,
+            (Some(_), _) | (None, Some(_)) => {}
             (None, None) => {
                 return Err(fail(
                     "key",
@@ -117,11 +117,11 @@ fn identify(c: &RigConfig) -> Result<(), Violation> {
                 "must be above 0 for scale = \"log\"".into(),
             ));
         }
-        if !(p.from..=p.to).contains(&start) {
+        if p.key == "sensor.laser-gain" && p.from <= 0.0 {
             return Err(fail(
                 "from",
                 p.from.to_string(),
-                format!("the bounds must hold the start, the config's {start}"),
+                "a gain must stay above 0".into(),
             ));
         }
     }
@@ -585,6 +585,54 @@ fn relations(c: &RigConfig) -> Result<(), Violation> {
                 k.friction_coefficient
             ),
         });
+    }
+    Ok(())
+}
+
+/// What `analyze identify` checks before it fits (not on every load: a config whose value
+/// moved outside its fit's bounds still runs the daemon): each bound holds the config's value
+/// between them, and makes a config the plant takes.
+pub fn identify_bounds(c: &RigConfig) -> Result<(), Violation> {
+    use super::parameters;
+    for (i, p) in c.identify.parameter.iter().enumerate() {
+        let fail = |name: &str, value: String, rule: String| Violation {
+            key: format!("identify.parameter[{i}].{name}"),
+            value,
+            rule,
+        };
+        let start = match (
+            parameters::find(&p.key),
+            SENSOR_PARAMETERS.iter().find(|(k, _)| *k == p.key),
+        ) {
+            (Some(parameter), _) => (parameter.get)(c),
+            (None, Some((_, v))) => *v,
+            (None, None) => continue,
+        };
+        if !(p.from..=p.to).contains(&start) {
+            return Err(fail(
+                "from",
+                p.from.to_string(),
+                format!("the bounds must hold the start, the config's {start}"),
+            ));
+        }
+        // Each bound must make a config the plant takes (the key's range, the rules between
+        // keys), or the fit would simulate one it refuses.
+        if let Some(parameter) = parameters::find(&p.key) {
+            for (name, v) in [("from", p.from), ("to", p.to)] {
+                let mut moved = c.clone();
+                *(parameter.slot)(&mut moved) = v;
+                if let Err(e) = check_values(&moved) {
+                    return Err(fail(
+                        name,
+                        v.to_string(),
+                        format!(
+                            "a fit there would make `{}` = {}: {}",
+                            e.key, e.value, e.rule
+                        ),
+                    ));
+                }
+            }
+        }
     }
     Ok(())
 }

@@ -71,7 +71,10 @@ impl Unknown {
             Scale::Linear => v,
             Scale::Log => v.ln(),
         };
-        (2.0 * (s - a) / (b - a) - 1.0).clamp(-1.0, 1.0).asin()
+        // (Just inside a bound: at one the slope is 0 and the fit could not leave it.)
+        (2.0 * (s - a) / (b - a) - 1.0)
+            .clamp(-1.0 + 1e-9, 1.0 - 1e-9)
+            .asin()
     }
 
     fn value(&self, u: f64) -> f64 {
@@ -136,7 +139,7 @@ pub struct Fit {
     pub uncertainty: Uncertainty,
     pub recordings: Vec<RecordingFit>,
     pub starts: Vec<StartOutcome>,
-    /// Plant simulations of a whole recording run, in all.
+    /// Plant simulations of a recording (or of a stage's part of it), in all.
     pub simulations: u64,
     /// Simulated seconds, in all.
     pub simulated_s: f64,
@@ -193,6 +196,7 @@ struct Problem<'a> {
     offsets: Vec<usize>,
     x: Vec<f64>,
     simulations: &'a AtomicU64,
+    simulated_ns: &'a AtomicU64,
     /// The laser has a response time: each recording's filter state is fitted too.
     lag: bool,
 }
@@ -243,6 +247,8 @@ impl Problem<'_> {
             &mut out,
         );
         self.simulations.fetch_add(1, Relaxed);
+        self.simulated_ns
+            .fetch_add((rec.len() as f64 * rec.step_s * 1e9) as u64, Relaxed);
         for (o, m) in out.iter_mut().zip(&rec.laser_y_m) {
             *o -= m;
         }
@@ -356,7 +362,22 @@ pub fn identify(
     if recs.is_empty() {
         return Err("no recording to fit".into());
     }
+    if o.substeps.len() != recs.len() {
+        return Err(format!(
+            "{} substep counts for {} recordings",
+            o.substeps.len(),
+            recs.len()
+        ));
+    }
+    if let Some(r) = recs.iter().find(|r| r.len() < 10) {
+        return Err(format!(
+            "{}: {} samples; the fit needs at least 10",
+            r.name,
+            r.len()
+        ));
+    }
     let simulations = AtomicU64::new(0);
+    let simulated_ns = AtomicU64::new(0);
     let mut offsets = Vec::new();
     let mut n = unknowns.len();
     for r in recs {
@@ -372,6 +393,7 @@ pub fn identify(
         offsets,
         x: vec![0.0; n],
         simulations: &simulations,
+        simulated_ns: &simulated_ns,
         lag: base.laser.response_time_s > 0.0,
     };
     let full = recs
@@ -466,6 +488,14 @@ pub fn identify(
     let (_, x) = best.ok_or("no start of the fit gave finite residuals")?;
     let residuals = problem.all_residuals(&x);
     let jac = problem.jacobian_at(&x);
+    if !residuals
+        .iter()
+        .chain(&jac)
+        .flatten()
+        .all(|v| v.is_finite())
+    {
+        return Err("the model's readings at the optimum are not finite (the plant left its envelope): narrow the bounds".into());
+    }
     let values = problem.globals(&x);
     // The Jacobian in the parameters' own units (over d value / d u; a value at its bound
     // has no slope, and no standard error).
@@ -487,13 +517,14 @@ pub fn identify(
     let scales: Vec<f64> = (0..x.len())
         .map(|j| {
             if j < unknowns.len() {
-                values[j].abs().max(1e-12)
+                // (A value near 0, a bias or a damping, is scaled by its range instead.)
+                values[j].abs().max(unknowns[j].to - unknowns[j].from)
             } else {
                 problem.step(&x, j) / 1e-7
             }
         })
         .collect();
-    let uncertainty = uncertainty(&physical, &residuals, &scales, unknowns.len());
+    let uncertainty = uncertainty(&physical, &residuals, &scales, unknowns.len())?;
     let (c, model, chain) = problem.model(&x);
     let recordings = recs
         .iter()
@@ -537,7 +568,6 @@ pub fn identify(
             v <= u.from + tol || v >= u.to - tol
         })
         .collect();
-    let simulated_s = recs.iter().map(|r| r.step_s * r.len() as f64).sum::<f64>();
     let sims = simulations.load(Relaxed);
     Ok(Fit {
         keys: unknowns.iter().map(|u| u.key.clone()).collect(),
@@ -547,6 +577,6 @@ pub fn identify(
         recordings,
         starts,
         simulations: sims,
-        simulated_s: simulated_s * sims as f64 / recs.len() as f64,
+        simulated_s: simulated_ns.load(Relaxed) as f64 * 1e-9,
     })
 }

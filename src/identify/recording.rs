@@ -220,6 +220,8 @@ pub fn parse(
     let mut time_s = Vec::new();
     let mut speed_m_s = Vec::new();
     let mut laser_y_m = Vec::new();
+    // Each sample's line in the file (blank lines are skipped).
+    let mut line_of = Vec::new();
     let mut setup: Option<(u32, usize)> = None;
     for (i, line) in lines {
         let n = i + 1;
@@ -261,6 +263,7 @@ pub fn parse(
             ));
         }
         time_s.push(t);
+        line_of.push(n);
         laser_y_m.push(number(cols[1])? * factors[1]);
         speed_m_s.push(number(cols[2])? * factors[2]);
         if let Some(c) = flags_col {
@@ -290,7 +293,7 @@ pub fn parse(
         let dt = time_s[k] - time_s[k - 1];
         if (dt - step_s).abs() > STEP_TOLERANCE * step_s {
             return Err(fail(
-                k + 2,
+                line_of[k],
                 format!(
                     "column {:?}: a step of {dt} s where the recording's is {step_s} s; the fit needs uniform steps (within 1 %)",
                     names[cols[0]]

@@ -1,7 +1,10 @@
 //! How well the fit determines its parameters: the covariance s^2 (J^T J)^-1 at the optimum,
 //! s^2 the residual variance over the degrees of freedom, scaled for the residual's own
 //! correlation in time (an AR(1) reading of its lag-1 autocorrelation rho: the variance of a
-//! mean of correlated residuals is (1 + rho) / (1 - rho) times the white one's). Directions
+//! mean of correlated residuals is (1 + rho) / (1 - rho) times the white one's; for a
+//! regression it is that factor when the sensitivities vary slowly against the noise's
+//! correlation time, as a decay of a few hertz sampled at 1 kHz does, and less exact at low
+//! sample rates). Directions
 //! the data do not determine at all (an eigenvalue of the scaled J^T J below 1e-12 of the
 //! largest) are named: those parameters cannot be told apart, and get no standard error.
 //! Pairs correlated beyond 0.99 are named too (their errors move together).
@@ -52,15 +55,20 @@ pub fn uncertainty(
     residuals: &[Vec<f64>],
     scales: &[f64],
     p: usize,
-) -> Uncertainty {
+) -> Result<Uncertainty, String> {
     let n = jac.len();
     let rows: usize = residuals.iter().map(Vec::len).sum();
     let rss: f64 = residuals.iter().flatten().map(|r| r * r).sum();
     let dof = rows.saturating_sub(n).max(1);
     let s2 = rss / dof as f64;
+    // Each recording's residual about its own mean (a bias not fitted is no correlation).
     let (num, den) = residuals.iter().fold((0.0, 0.0), |(num, den), r| {
-        let lag: f64 = r.windows(2).map(|w| w[0] * w[1]).sum();
-        (num + lag, den + r.iter().map(|v| v * v).sum::<f64>())
+        let mean = r.iter().sum::<f64>() / r.len().max(1) as f64;
+        let lag: f64 = r.windows(2).map(|w| (w[0] - mean) * (w[1] - mean)).sum();
+        (
+            num + lag,
+            den + r.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>(),
+        )
     });
     let rho = if den > 0.0 {
         (num / den).clamp(-0.99, 0.99)
@@ -85,7 +93,11 @@ pub fn uncertainty(
         jtj[(a, b)] = d;
         jtj[(b, a)] = d;
     }
-    let eig = SymmetricEigen::new(jtj);
+    if !jtj.iter().all(|v| v.is_finite()) {
+        return Err("the Jacobian at the optimum is not finite".into());
+    }
+    let eig = SymmetricEigen::try_new(jtj, 1e-15, 10_000)
+        .ok_or("the eigenvalues of J^T J did not converge")?;
     let top = eig
         .eigenvalues
         .iter()
@@ -147,7 +159,7 @@ pub fn uncertainty(
     }
     let mut relative_eigenvalues: Vec<f64> = eig.eigenvalues.iter().map(|l| l / top).collect();
     relative_eigenvalues.sort_by(f64::total_cmp);
-    Uncertainty {
+    Ok(Uncertainty {
         standard_errors,
         correlation,
         residual_sd_m: s2.sqrt(),
@@ -157,7 +169,7 @@ pub fn uncertainty(
         degrees_of_freedom: dof,
         indistinct,
         relative_eigenvalues,
-    }
+    })
 }
 
 #[cfg(test)]
@@ -174,7 +186,7 @@ mod tests {
             .map(|k| if k % 2 == 0 { 0.1 } else { -0.1 })
             .collect();
         let jac = vec![vec![1.0; 100], t.clone()];
-        let u = uncertainty(&jac, &[r], &[1.0, 1.0], 2);
+        let u = uncertainty(&jac, &[r], &[1.0, 1.0], 2).unwrap();
         let s2: f64 = 100.0 * 0.01 / 98.0;
         let n = 100.0;
         let mean = t.iter().sum::<f64>() / n;
@@ -193,7 +205,7 @@ mod tests {
         let t: Vec<f64> = (0..50).map(|k| k as f64).collect();
         let jac = vec![t.clone(), t.clone(), vec![1.0; 50]];
         let r: Vec<f64> = (0..50).map(|k| ((k * 7919) % 13) as f64 - 6.0).collect();
-        let u = uncertainty(&jac, &[r], &[1.0, 1.0, 1.0], 3);
+        let u = uncertainty(&jac, &[r], &[1.0, 1.0, 1.0], 3).unwrap();
         assert_eq!(u.standard_errors[0], None);
         assert_eq!(u.standard_errors[1], None);
         assert!(u.standard_errors[2].is_some());

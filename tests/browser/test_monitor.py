@@ -113,10 +113,12 @@ def test_the_page_shows_the_rig_and_drives_it(daemon):
         until(driver, "document.getElementById('answer').textContent.startsWith('done')")
         until(driver, "document.getElementById('faults').textContent.includes('laser stuck')", what="the fault listed")
         until(driver, "window.rigsim.stats && window.rigsim.stats.sim_time_s > 6", what="6 s of statistics")
-        # Without CAN there is no device timing: its tables stay hidden, and /api/rx says why.
+        # Without CAN there is no device timing: its tables stay hidden, and /api/rx says why
+        # (asked from here: a 404 in the page would be a console error).
         assert driver.find_element(By.ID, "device").get_attribute("hidden") is not None
-        rx = driver.execute_script("const r = await fetch('/api/rx'); return [r.status, await r.text()];")
-        assert rx[0] == 404 and "no device timing" in rx[1], rx
+        with pytest.raises(urllib.error.HTTPError) as rx:
+            urllib.request.urlopen(mon.url + "api/rx", timeout=10)
+        assert rx.value.code == 404 and "no device timing" in rx.value.read().decode(), rx.value
         # Charts of two lines tell them apart; the rig's limits are drawn where they apply
         # (hunting at 3.3 m/s rides on the flanges: the clearance is in view on the y chart).
         legends = driver.execute_script("return window.rigsim.legends")
