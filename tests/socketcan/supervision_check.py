@@ -81,8 +81,12 @@ for name, q in [("p50_us", 50), ("p90_us", 90), ("p99_us", 99)]:
 check(near(period["max_us"] / 1e3, dt_ms.max()),
       f"period max {period['max_us'] / 1e3:.3f} ms, candump {dt_ms.max():.3f} ms (the gap)")
 misses = int(np.sum(dt_ms > 22.0))
-# (An interval within a microsecond of 22 ms could fall either side of candump's rounding.)
-near_edge = int(np.sum(np.abs(dt_ms - 22.0) < 0.002))
+# An interval near 22 ms can fall on either side: the rig and candump read the same kernel
+# timestamps, but the rig brings them onto CLOCK_MONOTONIC by an offset it samples each
+# millisecond, and the emulated VM can preempt it between the two clock reads (a run's p90
+# once lay 0.17 ms off candump's; a CI run counted 54 misses against candump's 55 with no
+# interval within 2 us of the edge). Intervals within 0.25 ms of it may go either way.
+near_edge = int(np.sum(np.abs(dt_ms - 22.0) < 0.25))
 check(abs(sup["misses"] - misses) <= near_edge,
       f"{sup['misses']} deadline misses, candump {misses} (>22 ms; {near_edge} at the edge)")
 
