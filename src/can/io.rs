@@ -302,15 +302,24 @@ pub struct Arrival {
     pub at_ns: u64,
 }
 
-/// CLOCK_REALTIME minus CLOCK_MONOTONIC now, ns: what turns a kernel receive timestamp into
-/// loop time.
-fn realtime_minus_monotonic_ns() -> i128 {
-    let mono = crate::os::clock::monotonic_ns();
+/// A reading of CLOCK_REALTIME minus CLOCK_MONOTONIC, ns (what turns a kernel receive
+/// timestamp into loop time), taken between two monotonic reads, and their distance: the
+/// reading's uncertainty (a thread preempted between the reads makes it large).
+fn realtime_minus_monotonic_ns() -> (i128, u64) {
+    let before = crate::os::clock::monotonic_ns();
     let real = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos());
-    real as i128 - i128::from(mono)
+    let after = crate::os::clock::monotonic_ns();
+    (
+        real as i128 - i128::from(before / 2 + after / 2),
+        after.saturating_sub(before),
+    )
 }
+
+/// A reading of the clock offset is taken when its two reads lie within this of each other
+/// (else the last good one is kept: the offset moves only as NTP slews the clock).
+const OFFSET_READ_NS: u64 = 20_000;
 
 /// The loop's write-only socket: non-blocking, receiving nothing.
 fn open_for_writing(interface: &str) -> io::Result<i32> {
@@ -355,6 +364,7 @@ pub fn start(
         rx: rx.clone(),
         direct: direct.clone(),
         stats: stats.clone(),
+        clock_offset_ns: None,
     };
     let io_thread = Worker::spawn("rig-sim-can", move |stop| io.run(&stop))
         .map_err(|e| format!("cannot start the CAN thread: {e}"))?;
@@ -380,6 +390,8 @@ struct IoLoop {
     rx: Arc<ArrayQueue<Arrival>>,
     direct: Option<Arc<DirectSocket>>,
     stats: Arc<CanStats>,
+    /// CLOCK_REALTIME minus CLOCK_MONOTONIC, from the last tight reading.
+    clock_offset_ns: Option<i128>,
 }
 
 impl IoLoop {
@@ -456,7 +468,11 @@ impl IoLoop {
 
     fn receive(&mut self) {
         let Some(socket) = &self.socket else { return };
-        let offset_ns = realtime_minus_monotonic_ns();
+        let (reading, spread_ns) = realtime_minus_monotonic_ns();
+        if spread_ns <= OFFSET_READ_NS || self.clock_offset_ns.is_none() {
+            self.clock_offset_ns = Some(reading);
+        }
+        let offset_ns = self.clock_offset_ns.unwrap_or(reading);
         loop {
             match socket.read_frame_with_timestamps() {
                 Ok((frame, stamps)) => {
@@ -559,6 +575,7 @@ mod tests {
             rx: Arc::new(ArrayQueue::new(8)),
             direct: None,
             stats: Arc::new(CanStats::default()),
+            clock_offset_ns: None,
         }
     }
 
