@@ -2,6 +2,7 @@
 //! buffers, so any iceoryx2 client (C, C++, Python) can send the same words `rig-sim ctl`
 //! sends and print the answer.
 
+use crate::ipc::fixed::{fill, text};
 use iceoryx2::prelude::ZeroCopySend;
 
 pub const REQUEST_BYTES: usize = 252;
@@ -33,21 +34,6 @@ pub struct ControlResponse {
     pub status: u32,
     pub len: u32,
     pub text: [u8; RESPONSE_BYTES],
-}
-
-fn fill<const N: usize>(s: &str) -> (u32, [u8; N]) {
-    let mut buf = [0; N];
-    // Cut at a character boundary.
-    let mut n = s.len().min(N);
-    while !s.is_char_boundary(n) {
-        n -= 1;
-    }
-    buf[..n].copy_from_slice(&s.as_bytes()[..n]);
-    (n as u32, buf)
-}
-
-fn text(len: u32, buf: &[u8]) -> String {
-    String::from_utf8_lossy(&buf[..(len as usize).min(buf.len())]).into_owned()
 }
 
 impl ControlRequest {

@@ -4,11 +4,11 @@
 //! its own histograms, since the start and over the last interval; the counts come with the
 //! interval's snapshot.
 
-use super::histograms::percentiles_ns;
+use super::histograms::{new_histogram, percentiles_ns};
 use crate::can::plan::CanPlan;
+use crate::ipc::fixed::fill;
 use crate::ipc::rx_stats::{
     MAX_REACTIONS, MAX_RX_MESSAGES, ReactionStats, RxMessageStats, RxStatsMessage, flags,
-    name_field,
 };
 use crate::telemetry::Snapshot;
 use crossbeam::queue::ArrayQueue;
@@ -107,10 +107,6 @@ impl DeviceInfo {
     }
 }
 
-fn histogram() -> Histogram<u64> {
-    Histogram::new_with_bounds(1, crate::can::supervision::HIGHEST_NS, 3).expect("constant bounds")
-}
-
 /// Since the start and since the last message.
 struct Pair {
     since_start: Histogram<u64>,
@@ -120,8 +116,8 @@ struct Pair {
 impl Pair {
     fn new() -> Self {
         Self {
-            since_start: histogram(),
-            last: histogram(),
+            since_start: new_histogram(),
+            last: new_histogram(),
         }
     }
 
@@ -174,7 +170,7 @@ impl DeviceTotals {
         };
         for (i, (info, pair)) in self.info.rx.iter().zip(&mut self.rx).enumerate() {
             let brief = s.rx[i];
-            let (name, name_len) = name_field(&info.name);
+            let (name_len, name) = fill(&info.name);
             let timed_out = brief.is_some_and(|b| b.timed_out);
             m.messages[i] = RxMessageStats {
                 name,
@@ -201,7 +197,7 @@ impl DeviceTotals {
             .enumerate()
         {
             let brief = s.reactions[i];
-            let (name, name_len) = name_field(&info.name);
+            let (name_len, name) = fill(&info.name);
             m.reactions[i] = ReactionStats {
                 name,
                 name_len,

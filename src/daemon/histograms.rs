@@ -23,7 +23,8 @@ pub struct Histograms {
     pub publish: Histogram<u64>,
 }
 
-fn new_histogram() -> Histogram<u64> {
+/// One histogram of the loop's bounds and precision (the device timing's are the same).
+pub fn new_histogram() -> Histogram<u64> {
     Histogram::new_with_bounds(1, HIGHEST_NS, SIGNIFICANT_DIGITS)
         .expect("constant bounds are valid")
 }

@@ -160,15 +160,6 @@ pub fn apply(base: &RigConfig, unknowns: &[Unknown], values: &[f64]) -> (RigConf
     (c, chain)
 }
 
-const STATE_NAMES: [&str; 6] = [
-    "y_m",
-    "psi_rad",
-    "xi_rad",
-    "y_dot_m_s",
-    "psi_dot_rad_s",
-    "xi_dot_rad_s",
-];
-
 /// The scale of an initial-state component, for finite differences: displacements and
 /// angles of a kick are about 1e-4 .. 1e-2, rates ten times more.
 fn state_scale(i: usize) -> f64 {
@@ -546,7 +537,12 @@ pub fn identify(
             let mut initial_state: Vec<(String, f64)> = ids
                 .iter()
                 .enumerate()
-                .map(|(j, &i)| (STATE_NAMES[i].to_string(), x[problem.offsets[r] + j]))
+                .map(|(j, &i)| {
+                    (
+                        crate::ipc::csv::state_column(i).to_string(),
+                        x[problem.offsets[r] + j],
+                    )
+                })
                 .collect();
             if let Some(f) = problem.filter(&x, r) {
                 initial_state.push(("laser_filter_m".to_string(), f));

@@ -32,6 +32,14 @@ pub const COLUMNS: [&str; 20] = [
     "encoder_index_count",
 ];
 
+/// Where the true state's six columns start in [`COLUMNS`] (in the order of its indices).
+pub const FIRST_STATE_COLUMN: usize = 12;
+
+/// The column of the state's component `i` (`y_m`, `psi_rad`, ...).
+pub fn state_column(i: usize) -> &'static str {
+    COLUMNS[FIRST_STATE_COLUMN + i]
+}
+
 /// What each column is, with its unit (the MCAP schema's and the MDF4 channels' descriptions).
 pub const DESCRIPTIONS: [&str; 20] = [
     "1 for the first tick, then +1 per tick",
@@ -160,6 +168,22 @@ pub fn fields(s: &StateSample, wall_time: bool) -> [Field; 20] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_state_columns_follow_the_state_indices() {
+        use crate::model::plant::idx;
+        let names = [
+            (idx::Y, "y_m"),
+            (idx::PSI, "psi_rad"),
+            (idx::XI, "xi_rad"),
+            (idx::Y_DOT, "y_dot_m_s"),
+            (idx::PSI_DOT, "psi_dot_rad_s"),
+            (idx::XI_DOT, "xi_dot_rad_s"),
+        ];
+        for (i, name) in names {
+            assert_eq!(state_column(i), name);
+        }
+    }
 
     /// Each integer column's field, cut to its type's bytes, is the sample's value (the largest
     /// and smallest each type holds), and the floats are the F64 columns.

@@ -5,6 +5,7 @@
 //! services through these functions, so their settings always agree.
 
 pub mod csv;
+pub mod fixed;
 pub mod handoff;
 pub mod payload;
 pub mod publisher;

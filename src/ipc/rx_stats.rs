@@ -2,7 +2,8 @@
 //! supervised received messages and its reactions (docs/dbc.md, "Device timing and E2E").
 //! Published by the statistics thread with each [`super::stats::StatsMessage`] (the same
 //! `sequence`), only by a daemon whose mapping supervises a message or declares a reaction.
-//! Plain `#[repr(C)]` data; `rig-sim ipc layout` prints its offsets.
+//! Plain `#[repr(C)]` data; `rig-sim ipc layout` prints its offsets. Names are
+//! [`super::fixed`] text.
 
 use super::stats::HistogramStats;
 use iceoryx2::prelude::ZeroCopySend;
@@ -67,7 +68,7 @@ pub struct ReactionStats {
 
 /// The device's timing at the end of one statistics interval.
 #[repr(C)]
-#[derive(ZeroCopySend, Clone, Copy, Debug, PartialEq)]
+#[derive(ZeroCopySend, Clone, Copy, Debug, Default, PartialEq)]
 #[type_name("RigSimRxStatsV1")]
 pub struct RxStatsMessage {
     /// The `sequence` of the statistics message published with it.
@@ -83,56 +84,4 @@ pub struct RxStatsMessage {
     pub values_dropped: u64,
     pub messages: [RxMessageStats; MAX_RX_MESSAGES],
     pub reactions: [ReactionStats; MAX_REACTIONS],
-}
-
-impl Default for RxStatsMessage {
-    fn default() -> Self {
-        Self {
-            sequence: 0,
-            wall_time_ns: 0,
-            ticks: 0,
-            sim_time_s: 0.0,
-            messages_active: 0,
-            reactions_active: 0,
-            values_dropped: 0,
-            messages: [RxMessageStats::default(); MAX_RX_MESSAGES],
-            reactions: [ReactionStats::default(); MAX_REACTIONS],
-        }
-    }
-}
-
-/// `s` in a name field (cut at a character boundary), and its length.
-pub fn name_field(s: &str) -> ([u8; NAME_BYTES], u32) {
-    let mut buf = [0; NAME_BYTES];
-    let mut n = s.len().min(NAME_BYTES);
-    while !s.is_char_boundary(n) {
-        n -= 1;
-    }
-    buf[..n].copy_from_slice(&s.as_bytes()[..n]);
-    (buf, n as u32)
-}
-
-/// A name field's text.
-pub fn name_text(name: &[u8; NAME_BYTES], len: u32) -> String {
-    let n = (len as usize).min(NAME_BYTES);
-    String::from_utf8_lossy(&name[..n]).into_owned()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn names_are_cut_at_a_character_boundary() {
-        let (b, n) = name_field("DRIVE_CMD");
-        assert_eq!(name_text(&b, n), "DRIVE_CMD");
-        let long = "é".repeat(20); // 40 bytes
-        let (b, n) = name_field(&long);
-        assert_eq!(n, 32);
-        assert_eq!(name_text(&b, n), "é".repeat(16));
-        let odd = format!("a{long}");
-        let (b, n) = name_field(&odd);
-        assert_eq!(n, 31);
-        assert_eq!(name_text(&b, n), format!("a{}", "é".repeat(15)));
-    }
 }

@@ -180,17 +180,12 @@ pub fn wakeup_bucket(ns: u64) -> usize {
 
 impl FaultStats {
     pub fn new(id: u32, label: &str, remaining_s: f64) -> Self {
-        let mut buf = [0; FAULT_LABEL_BYTES];
-        let mut n = label.len().min(FAULT_LABEL_BYTES);
-        while !label.is_char_boundary(n) {
-            n -= 1;
-        }
-        buf[..n].copy_from_slice(&label.as_bytes()[..n]);
+        let (label_len, label) = super::fixed::fill(label);
         Self {
             id,
-            label_len: n as u32,
+            label_len,
             remaining_s,
-            label: buf,
+            label,
         }
     }
 }

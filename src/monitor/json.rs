@@ -1,6 +1,7 @@
 //! The statistics messages as the JSON the page reads (histograms in µs, as in the report).
 
-use crate::ipc::rx_stats::{self, RxStatsMessage, name_text};
+use crate::ipc::fixed::text;
+use crate::ipc::rx_stats::{self, RxStatsMessage};
 use crate::ipc::stats::{HISTOGRAMS, HistogramStats, StatsMessage, flags};
 use serde_json::{Value, json};
 
@@ -111,7 +112,7 @@ pub fn rx(m: &RxStatsMessage) -> String {
                 json!({"ok": ok, "repeated": repeated, "wrong_sequence": wrong_sequence, "error": error})
             });
             json!({
-                "message": name_text(&r.name, r.name_len),
+                "message": text(r.name_len, &r.name),
                 "cycle_ms": (r.cycle_ns > 0).then(|| ms(r.cycle_ns)),
                 "tolerance_ms": ms(r.tolerance_ns),
                 "timeout_ms": ms(r.timeout_ns),
@@ -128,7 +129,7 @@ pub fn rx(m: &RxStatsMessage) -> String {
         .iter()
         .map(|r| {
             json!({
-                "name": name_text(&r.name, r.name_len),
+                "name": text(r.name_len, &r.name),
                 "within_ms": ms(r.within_ns),
                 "waiting": r.flags & rx_stats::flags::WAITING != 0,
                 "triggers": r.triggers,

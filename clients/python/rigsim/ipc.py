@@ -398,43 +398,35 @@ class Rig:
     def stats(self, timeout=3.0):
         """The daemon's newest statistics (a dict; see docs/clients.md), waiting up to
         ``timeout`` seconds for the next message (one a second); None if none came."""
-        self._open()
-        timeout = number("timeout", timeout, 0)
-        if self._stats is None:
-            service = open_publish_subscribe(self._node, self.instance, "stats", p.StatsMessage)
-            self._stats = service.subscriber_builder().create()
-        def take():
-            m = self._stats.receive()
-            if m is None:
-                return None
-            copy = p.StatsMessage.from_buffer_copy(p.StatsMessage.from_address(m.payload_ptr))
-            m.delete()
-            return copy
-
-        newest = _newest(take, timeout, 0.01)
-        return None if newest is None else stats_dict(newest)
+        return self._newest_message("_stats", "stats", p.StatsMessage, stats_dict, timeout)
 
     def rx_stats(self, timeout=3.0):
         """The device's newest timing (a dict; see docs/clients.md): the supervised received
         messages and the reactions, with each statistics message. None if none came within
         ``timeout`` seconds; RigSimError when the daemon publishes none (no CAN, or a
         mapping that supervises nothing and declares no reaction)."""
+        return self._newest_message("_rx_stats", "rx", p.RxStatsMessage, rx_stats_dict, timeout)
+
+    def _newest_message(self, attr, what, payload, as_dict, timeout):
+        """The newest message of service ``what`` as ``as_dict`` makes it, its subscriber kept
+        in ``attr`` (opened on first use), waiting up to ``timeout`` seconds for one."""
         self._open()
         timeout = number("timeout", timeout, 0)
-        if self._rx_stats is None:
-            service = open_publish_subscribe(self._node, self.instance, "rx", p.RxStatsMessage)
-            self._rx_stats = service.subscriber_builder().create()
+        if getattr(self, attr) is None:
+            service = open_publish_subscribe(self._node, self.instance, what, payload)
+            setattr(self, attr, service.subscriber_builder().create())
+        subscriber = getattr(self, attr)
 
         def take():
-            m = self._rx_stats.receive()
+            m = subscriber.receive()
             if m is None:
                 return None
-            copy = p.RxStatsMessage.from_buffer_copy(p.RxStatsMessage.from_address(m.payload_ptr))
+            copy = payload.from_buffer_copy(payload.from_address(m.payload_ptr))
             m.delete()
             return copy
 
         newest = _newest(take, timeout, 0.01)
-        return None if newest is None else rx_stats_dict(newest)
+        return None if newest is None else as_dict(newest)
 
     # -- commands ------------------------------------------------------------------------
 
