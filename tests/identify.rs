@@ -428,3 +428,67 @@ fn the_written_config_keeps_the_file_and_holds_the_fitted_values() {
         );
     }
 }
+
+/// Any real-valued config key (here the laser's measuring point ahead of the axle) and the
+/// creep law's scale (`fit.creep-scale`, both coefficients at once) are fitted like the
+/// variable keys, from `--parameter` instead of the config's list, and `--write-config`
+/// writes each where the file keeps it.
+#[test]
+fn a_plain_config_key_and_the_creep_scale_are_fitted_and_written() {
+    const OFFSET: [(&str, &str); 1] = [("measuring-offset-m = 0.0 ", "measuring-offset-m = 0.02 ")];
+    let runs = recordings("idk", 1, "6", &OFFSET);
+    // From the truth with the conicity back at the table's, the creep scaled by 1 / 1.25 and
+    // the measuring point on the axle.
+    let base = config(
+        "idk-base.toml",
+        true,
+        &[
+            ("conicity = 0.05359", "conicity = 0.0466"),
+            ("creep-lateral-n = 3405.6", "creep-lateral-n = 2724.48"),
+            (
+                "creep-longitudinal-n = 6386.4",
+                "creep-longitudinal-n = 5109.12",
+            ),
+        ],
+        None,
+    );
+    let written = temp("idk-written.toml");
+    let fit = identify(
+        &base,
+        &runs,
+        &[
+            "--starts",
+            "1",
+            "--parameter",
+            "wheelset.conicity=0.02..0.1",
+            "--parameter",
+            "fit.creep-scale=0.25..4:log",
+            "--parameter",
+            "laser.measuring-offset-m=-0.05..0.05",
+            "--write-config",
+            written.to_str().unwrap(),
+        ],
+    );
+    for (key, truth) in [
+        ("wheelset.conicity", 0.05359),
+        ("fit.creep-scale", 1.25),
+        ("laser.measuring-offset-m", 0.02),
+    ] {
+        let (v, se) = fitted(&fit, key);
+        let se = se.unwrap_or_else(|| panic!("{key}: no standard error: {fit:#}"));
+        assert!(
+            (v - truth).abs() <= 3.0 * se && (v - truth).abs() <= 0.02 * truth,
+            "{key}: {v} +/- {se} against {truth}"
+        );
+    }
+    let text = std::fs::read_to_string(&written).unwrap();
+    let toml: toml::Table = text.parse().unwrap();
+    let (scale, _) = fitted(&fit, "fit.creep-scale");
+    let (offset, _) = fitted(&fit, "laser.measuring-offset-m");
+    assert_eq!(toml["laser"]["measuring-offset-m"].as_float(), Some(offset));
+    let lateral = toml["wheelset"]["creep-lateral-n"].as_float().unwrap();
+    assert!(
+        (lateral - 2724.48 * scale).abs() < 1e-6 * lateral,
+        "{lateral}"
+    );
+}

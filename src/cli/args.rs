@@ -2,6 +2,8 @@
 
 use crate::analysis::Grid;
 use crate::analysis::boundary::Definition;
+use crate::config::{FittedParameter, Scale};
+use crate::identify::speeds::Arrangement;
 use crate::model::{CoefficientSet, Gimbal};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
@@ -216,6 +218,8 @@ pub enum Analyze {
     /// Fits the config's `[[identify.parameter]]` (and each recording's initial state) to
     /// recorded runs: values with standard errors, correlations, what cannot be told apart,
     /// the residual per recording, the predicted critical speeds; `--write-config` keeps them.
+    /// With `--critical-speed` / `--hunting-frequency` instead of recordings: the fit to
+    /// measured onsets (the paper's data), every distinct answer and the curves they leave.
     Identify(IdentifyArgs),
 }
 
@@ -225,8 +229,33 @@ pub struct IdentifyArgs {
     pub model: ModelArgs,
     /// Recorded runs: rig-sim's samples.csv (or a `--record` directory holding one), or CSVs
     /// whose columns `--map` names. Each run keeps one gimbal set-up.
-    #[arg(required = true, value_name = "CSV")]
+    #[arg(
+        value_name = "CSV",
+        required_unless_present_any = ["critical_speed", "hunting_frequency"],
+        conflicts_with_all = ["critical_speed", "hunting_frequency"]
+    )]
     pub recordings: Vec<PathBuf>,
+    /// Fit to a measured critical speed instead of recordings: `clamped=M_S` or `free=M_S`
+    /// (the paper's: `--critical-speed clamped=2.70 --critical-speed free=3.20`).
+    #[arg(long, value_name = "GIMBAL=M_S", value_parser = arrangement_value)]
+    pub critical_speed: Vec<(Arrangement, f64)>,
+    /// ... or a measured hunting frequency at the onset: `clamped=HZ` or `free=HZ`.
+    #[arg(long, value_name = "GIMBAL=HZ", value_parser = arrangement_value)]
+    pub hunting_frequency: Vec<(Arrangement, f64)>,
+    /// The measured critical speeds' standard uncertainty, m/s.
+    #[arg(long, value_name = "M_S", default_value_t = 0.01, value_parser = positive)]
+    pub speed_sigma: f64,
+    /// The measured hunting frequencies' standard uncertainty, Hz.
+    #[arg(long, value_name = "HZ", default_value_t = 0.05, value_parser = positive)]
+    pub frequency_sigma: f64,
+    /// Fit these instead of the config's `[[identify.parameter]]`: `KEY=FROM..TO`, or
+    /// `KEY=FROM..TO:log` (e.g. `--parameter fit.creep-scale=0.25..4:log`).
+    #[arg(long, value_name = "KEY=FROM..TO[:log]", value_parser = fitted_parameter)]
+    pub parameter: Vec<FittedParameter>,
+    /// Points along the first parameter of each datum's level curve (two fitted parameters,
+    /// `--critical-speed` and `--hunting-frequency` only; 0: none).
+    #[arg(long, value_name = "N", default_value_t = 21, value_parser = clap::value_parser!(u32).range(0..=400))]
+    pub curve_points: u32,
     /// The columns of foreign CSVs (TOML): `time`, `laser-y` and `roller-speed`, each
     /// `{ column = "NAME", unit = "UNIT" }`, `gimbal = "clamped" | "free"`, `rotor =
     /// "passive" | RAD_S`.
@@ -465,6 +494,41 @@ fn positive_rate(s: &str) -> Result<f64, String> {
 }
 
 /// Any finite number (NaN and the infinities are a bad command line, exit 2, naming the flag).
+/// `clamped=X` or `free=X`, X a positive number.
+fn arrangement_value(s: &str) -> Result<(Arrangement, f64), String> {
+    let (name, value) = s
+        .split_once('=')
+        .ok_or_else(|| format!("{s:?}: expected GIMBAL=VALUE, GIMBAL clamped or free"))?;
+    let arrangement = match name.trim() {
+        "clamped" => Arrangement::Clamped,
+        "free" => Arrangement::Free,
+        other => return Err(format!("{other:?}: the gimbal is \"clamped\" or \"free\"")),
+    };
+    Ok((arrangement, positive(value.trim())?))
+}
+
+/// `KEY=FROM..TO` or `KEY=FROM..TO:log`.
+fn fitted_parameter(s: &str) -> Result<FittedParameter, String> {
+    let (key, range) = s
+        .split_once('=')
+        .ok_or_else(|| format!("{s:?}: expected KEY=FROM..TO[:log]"))?;
+    let (range, scale) = match range.rsplit_once(':') {
+        Some((r, "log")) => (r, Scale::Log),
+        Some((r, "linear")) => (r, Scale::Linear),
+        Some((_, other)) => return Err(format!("{other:?}: the scale is \"log\" or \"linear\"")),
+        None => (range, Scale::Linear),
+    };
+    let (from, to) = range
+        .split_once("..")
+        .ok_or_else(|| format!("{range:?}: expected FROM..TO"))?;
+    Ok(FittedParameter {
+        key: key.trim().to_string(),
+        from: finite(from.trim())?,
+        to: finite(to.trim())?,
+        scale,
+    })
+}
+
 fn finite(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
     if v.is_finite() {

@@ -18,19 +18,30 @@ const SCAN_STEP_M_S: f64 = 0.01;
 const SCAN_TOLERANCE_M_S: f64 = 1e-6;
 
 pub fn run(a: &IdentifyArgs) -> anyhow::Result<()> {
-    let config = RigConfig::load_or_default(a.model.config.as_deref())?;
-    crate::config::identify_bounds(&config).map_err(|v| {
-        anyhow::anyhow!(
-            "{}: `{}` = {}: {}",
-            a.model
-                .config
-                .as_deref()
-                .map_or(DEFAULT_PATH.into(), |p| p.display().to_string()),
-            v.key,
-            v.value,
-            v.rule
-        )
-    })?;
+    let mut config = RigConfig::load_or_default(a.model.config.as_deref())?;
+    let source = a
+        .model
+        .config
+        .as_deref()
+        .map_or(DEFAULT_PATH.into(), |p| p.display().to_string());
+    if !a.parameter.is_empty() {
+        config.identify.parameter = a.parameter.clone();
+        crate::config::validate_identify(&config).map_err(|v| {
+            anyhow::anyhow!(
+                "--parameter: `{}` = {}: {}",
+                v.key.replace("identify.parameter", "parameter"),
+                v.value,
+                v.rule
+            )
+        })?;
+    }
+    let origin = if a.parameter.is_empty() {
+        source
+    } else {
+        "--parameter".to_string()
+    };
+    crate::config::identify_bounds(&config)
+        .map_err(|v| anyhow::anyhow!("{origin}: `{}` = {}: {}", v.key, v.value, v.rule))?;
     let unknowns: Vec<Unknown> = config
         .identify
         .parameter
@@ -39,7 +50,12 @@ pub fn run(a: &IdentifyArgs) -> anyhow::Result<()> {
         .collect::<Result<_, _>>()
         .map_err(anyhow::Error::msg)?;
     if unknowns.is_empty() {
-        bail!("the config lists no [[identify.parameter]]: nothing to fit");
+        bail!(
+            "the config lists no [[identify.parameter]] and no --parameter was given: nothing to fit"
+        );
+    }
+    if !a.critical_speed.is_empty() || !a.hunting_frequency.is_empty() {
+        return super::identify_speeds::run(a, &config, &unknowns);
     }
     if let (Some(f), Some(t)) = (a.from, a.to)
         && f >= t
@@ -101,7 +117,13 @@ pub fn run(a: &IdentifyArgs) -> anyhow::Result<()> {
         }
     }
     if let Some(out) = &a.write_config {
-        write_config(a.model.config.as_deref(), out, &unknowns, &fit)?;
+        write_config(
+            &config,
+            a.model.config.as_deref(),
+            out,
+            &unknowns,
+            &fit.values,
+        )?;
     }
     let summary = Summary {
         coefficients: a.model.coefficients.unwrap_or(config.model.coefficients),
@@ -169,7 +191,7 @@ fn critical_speeds(
                 .iter()
                 .enumerate()
                 .map(|(i, un)| {
-                    if !matches!(un.target, Target::Config(_)) {
+                    if !un.target.moves_plant() {
                         return Some(0.0);
                     }
                     let h = 1e-3 * fit.values[i].abs().max(1e-3 * (un.to - un.from));
@@ -210,11 +232,12 @@ fn critical_speeds(
 
 /// The loaded config file's text with each fitted config key set to its value (comments and
 /// layout kept); the built-in defaults when no file was loaded.
-fn write_config(
+pub(super) fn write_config(
+    base: &RigConfig,
     source: Option<&Path>,
     out: &Path,
     unknowns: &[Unknown],
-    fit: &Fit,
+    values: &[f64],
 ) -> anyhow::Result<()> {
     let path: Option<PathBuf> = source.map(Path::to_path_buf).or_else(|| {
         Path::new(DEFAULT_PATH)
@@ -230,12 +253,27 @@ fn write_config(
     let mut doc: toml_edit::DocumentMut = text
         .parse()
         .context("the loaded config does not parse as TOML")?;
-    for (u, v) in unknowns.iter().zip(&fit.values) {
-        let Target::Config(_) = u.target else {
-            continue;
-        };
-        let Some((section, key)) = u.key.split_once('.') else {
-            bail!("{}: not a section.key config key", u.key);
+    let mut writes: Vec<(String, f64)> = Vec::new();
+    for (u, v) in unknowns.iter().zip(values) {
+        match u.target {
+            Target::Config(_) | Target::Key => writes.push((u.key.clone(), *v)),
+            Target::CreepScale => {
+                for (key, value) in [
+                    (
+                        "wheelset.creep-longitudinal-n",
+                        base.wheelset.creep_longitudinal_n,
+                    ),
+                    ("wheelset.creep-lateral-n", base.wheelset.creep_lateral_n),
+                ] {
+                    writes.push((key.to_string(), value * v));
+                }
+            }
+            Target::LaserBias | Target::LaserGain => {}
+        }
+    }
+    for (full, v) in &writes {
+        let Some((section, key)) = full.split_once('.') else {
+            bail!("{full}: not a section.key config key");
         };
         let table = doc
             .entry(section)

@@ -5,6 +5,7 @@ pub mod args;
 mod ctl;
 mod fmu;
 mod identify;
+mod identify_speeds;
 mod monitor;
 mod nonlinear;
 mod output;

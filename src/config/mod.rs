@@ -4,6 +4,7 @@
 //! and the allowed range. Every section has a documented `Default` (the paper's values, or a
 //! marked assumption), so a file need only hold what differs.
 
+pub mod keys;
 pub mod parameters;
 mod schema;
 mod validate;
@@ -15,7 +16,9 @@ pub use schema::{
     UncertaintyConfig,
 };
 pub use validate::check_values as validate_values;
-pub use validate::identify_bounds;
+pub use validate::{
+    CREEP_SCALE, fitted_start, identify as validate_identify, identify_bounds, with_fitted,
+};
 
 use std::path::{Path, PathBuf};
 

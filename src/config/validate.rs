@@ -54,12 +54,50 @@ pub fn check(c: &RigConfig) -> Result<(), Violation> {
 pub const SENSOR_PARAMETERS: [(&str, f64); 2] =
     [("sensor.laser-bias-m", 0.0), ("sensor.laser-gain", 1.0)];
 
+/// A fit's factor on both creep coefficients (`wheelset.creep-longitudinal-n` and
+/// `-lateral-n` of the config times it): the creep law's scale, whose ratio the paper's
+/// table fixes. Starts at 1.
+pub const CREEP_SCALE: &str = "fit.creep-scale";
+const CREEP_KEYS: [&str; 2] = ["wheelset.creep-longitudinal-n", "wheelset.creep-lateral-n"];
+
+/// What `key` is to a fit: its value in `c` (a fit's own parameter's start), or why a fit
+/// cannot vary it.
+pub fn fitted_start(c: &RigConfig, key: &str) -> Result<f64, String> {
+    use super::parameters;
+    if let Some(p) = parameters::find(key) {
+        return Ok((p.get)(c));
+    }
+    if let Some((_, v)) = SENSOR_PARAMETERS.iter().find(|(k, _)| *k == key) {
+        return Ok(*v);
+    }
+    if key == CREEP_SCALE {
+        return Ok(1.0);
+    }
+    super::keys::numeric(c, key).map_err(|e| {
+        format!("{e}; a fit varies a real-valued config key, sensor.laser-bias-m, sensor.laser-gain or {CREEP_SCALE}")
+    })
+}
+
+/// `c` with the fitted parameter `key` at `v` (the measuring chain's keys leave it as is).
+pub fn with_fitted(c: &RigConfig, key: &str, v: f64) -> Result<RigConfig, String> {
+    use super::parameters;
+    let mut moved = c.clone();
+    if let Some(p) = parameters::find(key) {
+        *(p.slot)(&mut moved) = v;
+    } else if key == CREEP_SCALE {
+        moved.wheelset.creep_longitudinal_n *= v;
+        moved.wheelset.creep_lateral_n *= v;
+    } else if !SENSOR_PARAMETERS.iter().any(|(k, _)| *k == key) {
+        moved = super::keys::with_numeric(c, key, v)?;
+    }
+    Ok(moved)
+}
+
 /// `[identify]`: a sane number of starts; each parameter a variable key or a sensor one,
 /// once, with finite, ordered bounds (positive ones for a log scale or a gain). Errors name
 /// `identify.parameter[i].<field>`. Whether the bounds hold the config's values is
 /// [`identify_bounds`]'s.
-fn identify(c: &RigConfig) -> Result<(), Violation> {
-    use super::parameters;
+pub fn identify(c: &RigConfig) -> Result<(), Violation> {
     use super::schema::Scale;
     let starts = c.identify.starts;
     if !(1..=64).contains(&starts) {
@@ -75,22 +113,20 @@ fn identify(c: &RigConfig) -> Result<(), Violation> {
             value,
             rule,
         };
-        match (
-            parameters::find(&p.key),
-            SENSOR_PARAMETERS.iter().find(|(k, _)| *k == p.key),
-        ) {
-            (Some(_), _) | (None, Some(_)) => {}
-            (None, None) => {
-                return Err(fail(
-                    "key",
-                    format!("{:?}", p.key),
-                    format!(
-                        "not a parameter a fit can vary; one of {}, sensor.laser-bias-m, sensor.laser-gain",
-                        parameters::names()
-                    ),
-                ));
-            }
-        };
+        if let Err(e) = fitted_start(c, &p.key) {
+            return Err(fail("key", format!("{:?}", p.key), e));
+        }
+        if p.key == CREEP_SCALE
+            && let Some(k) = CREEP_KEYS
+                .iter()
+                .find(|k| c.identify.parameter.iter().any(|q| q.key == **k))
+        {
+            return Err(fail(
+                "key",
+                format!("{:?}", p.key),
+                format!("scales {k}, which is fitted too: fit one or the other"),
+            ));
+        }
         if c.identify.parameter[..i].iter().any(|q| q.key == p.key) {
             return Err(fail("key", format!("{:?}", p.key), "fitted twice".into()));
         }
@@ -593,21 +629,13 @@ fn relations(c: &RigConfig) -> Result<(), Violation> {
 /// moved outside its fit's bounds still runs the daemon): each bound holds the config's value
 /// between them, and makes a config the plant takes.
 pub fn identify_bounds(c: &RigConfig) -> Result<(), Violation> {
-    use super::parameters;
     for (i, p) in c.identify.parameter.iter().enumerate() {
         let fail = |name: &str, value: String, rule: String| Violation {
             key: format!("identify.parameter[{i}].{name}"),
             value,
             rule,
         };
-        let start = match (
-            parameters::find(&p.key),
-            SENSOR_PARAMETERS.iter().find(|(k, _)| *k == p.key),
-        ) {
-            (Some(parameter), _) => (parameter.get)(c),
-            (None, Some((_, v))) => *v,
-            (None, None) => continue,
-        };
+        let start = fitted_start(c, &p.key).map_err(|e| fail("key", format!("{:?}", p.key), e))?;
         if !(p.from..=p.to).contains(&start) {
             return Err(fail(
                 "from",
@@ -617,20 +645,17 @@ pub fn identify_bounds(c: &RigConfig) -> Result<(), Violation> {
         }
         // Each bound must make a config the plant takes (the key's range, the rules between
         // keys), or the fit would simulate one it refuses.
-        if let Some(parameter) = parameters::find(&p.key) {
-            for (name, v) in [("from", p.from), ("to", p.to)] {
-                let mut moved = c.clone();
-                *(parameter.slot)(&mut moved) = v;
-                if let Err(e) = check_values(&moved) {
-                    return Err(fail(
-                        name,
-                        v.to_string(),
-                        format!(
-                            "a fit there would make `{}` = {}: {}",
-                            e.key, e.value, e.rule
-                        ),
-                    ));
-                }
+        for (name, v) in [("from", p.from), ("to", p.to)] {
+            let moved = with_fitted(c, &p.key, v).map_err(|e| fail(name, v.to_string(), e))?;
+            if let Err(e) = check_values(&moved) {
+                return Err(fail(
+                    name,
+                    v.to_string(),
+                    format!(
+                        "a fit there would make `{}` = {}: {}",
+                        e.key, e.value, e.rule
+                    ),
+                ));
             }
         }
     }

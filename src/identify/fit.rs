@@ -18,9 +18,21 @@ use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 /// What a fitted parameter is.
 #[derive(Clone, Copy)]
 pub enum Target {
+    /// A variable parameter (a typed slot).
     Config(&'static Parameter),
+    /// Any other real-valued config key (through the config's TOML form).
+    Key,
+    /// Both creep coefficients' factor ([`crate::config::CREEP_SCALE`]).
+    CreepScale,
     LaserBias,
     LaserGain,
+}
+
+impl Target {
+    /// The parameter moves the plant (not only the laser's reading of it).
+    pub fn moves_plant(self) -> bool {
+        !matches!(self, Target::LaserBias | Target::LaserGain)
+    }
 }
 
 /// One fitted parameter, resolved.
@@ -38,11 +50,14 @@ pub struct Unknown {
 impl Unknown {
     /// `[[identify.parameter]]` against the config (validated: keys exist, bounds hold).
     pub fn resolve(c: &RigConfig, p: &FittedParameter) -> Result<Self, String> {
-        let (target, start) = match (p.key.as_str(), parameters::find(&p.key)) {
-            (_, Some(par)) => (Target::Config(par), (par.get)(c)),
-            ("sensor.laser-bias-m", None) => (Target::LaserBias, 0.0),
-            ("sensor.laser-gain", None) => (Target::LaserGain, 1.0),
-            (k, None) => return Err(format!("identify.parameter {k:?}: not a fitted parameter")),
+        let start = crate::config::fitted_start(c, &p.key)
+            .map_err(|e| format!("identify.parameter {:?}: {e}", p.key))?;
+        let target = match (p.key.as_str(), parameters::find(&p.key)) {
+            (_, Some(par)) => Target::Config(par),
+            ("sensor.laser-bias-m", None) => Target::LaserBias,
+            ("sensor.laser-gain", None) => Target::LaserGain,
+            (crate::config::CREEP_SCALE, None) => Target::CreepScale,
+            (_, None) => Target::Key,
         };
         Ok(Self {
             key: p.key.clone(),
@@ -65,7 +80,7 @@ impl Unknown {
     /// The fit moves an unbounded u; the value is from + (to - from) (sin u + 1) / 2 on its
     /// scale (MINUIT's transform: inside the bounds, and never stuck at one, where a clamp
     /// would leave no gradient to leave it by).
-    fn to_internal(&self, v: f64) -> f64 {
+    pub(crate) fn to_internal(&self, v: f64) -> f64 {
         let (a, b) = self.span();
         let s = match self.scale {
             Scale::Linear => v,
@@ -77,9 +92,30 @@ impl Unknown {
             .asin()
     }
 
-    fn value(&self, u: f64) -> f64 {
+    pub(crate) fn value(&self, u: f64) -> f64 {
         let (a, b) = self.span();
         let s = a + (b - a) * (u.sin() + 1.0) / 2.0;
+        match self.scale {
+            Scale::Linear => s,
+            Scale::Log => s.exp(),
+        }
+        .clamp(self.from, self.to)
+    }
+
+    /// Where `v` lies between the bounds on the fit's scale: 0 at `from`, 1 at `to`.
+    pub(crate) fn to_scale(&self, v: f64) -> f64 {
+        let (a, b) = self.span();
+        let s = match self.scale {
+            Scale::Linear => v,
+            Scale::Log => v.ln(),
+        };
+        (s - a) / (b - a)
+    }
+
+    /// The value a fraction `f` of the way between the bounds, on the fit's scale.
+    pub(crate) fn at_fraction(&self, f: f64) -> f64 {
+        let (a, b) = self.span();
+        let s = a + (b - a) * f;
         match self.scale {
             Scale::Linear => s,
             Scale::Log => s.exp(),
@@ -149,12 +185,27 @@ pub struct Fit {
 /// no config keys, in the chain).
 pub fn apply(base: &RigConfig, unknowns: &[Unknown], values: &[f64]) -> (RigConfig, Chain) {
     let mut c = base.clone();
-    let mut chain = Chain::of(base);
     for (u, &v) in unknowns.iter().zip(values) {
         match u.target {
             Target::Config(p) => *(p.slot)(&mut c) = v,
+            Target::CreepScale => {
+                c.wheelset.creep_longitudinal_n = base.wheelset.creep_longitudinal_n * v;
+                c.wheelset.creep_lateral_n = base.wheelset.creep_lateral_n * v;
+            }
+            // (`resolve` read the key as a real number, so writing one back cannot fail.)
+            Target::Key => {
+                c = crate::config::keys::with_numeric(&c, &u.key, v)
+                    .expect("a key resolve read as a real number takes one")
+            }
+            Target::LaserBias | Target::LaserGain => {}
+        }
+    }
+    let mut chain = Chain::of(&c);
+    for (u, &v) in unknowns.iter().zip(values) {
+        match u.target {
             Target::LaserBias => chain.bias_m = v,
             Target::LaserGain => chain.gain = v,
+            _ => {}
         }
     }
     (c, chain)
@@ -369,11 +420,13 @@ pub fn identify(
     }
     let simulations = AtomicU64::new(0);
     let simulated_ns = AtomicU64::new(0);
+    let lag = base.laser.response_time_s > 0.0
+        || unknowns.iter().any(|u| u.key == "laser.response-time-s");
     let mut offsets = Vec::new();
     let mut n = unknowns.len();
     for r in recs {
         offsets.push(n);
-        n += state_indices(r.gimbal).len() + usize::from(base.laser.response_time_s > 0.0);
+        n += state_indices(r.gimbal).len() + usize::from(lag);
     }
     let mut problem = Problem {
         base,
@@ -385,7 +438,7 @@ pub fn identify(
         x: vec![0.0; n],
         simulations: &simulations,
         simulated_ns: &simulated_ns,
-        lag: base.laser.response_time_s > 0.0,
+        lag,
     };
     let full = recs
         .iter()

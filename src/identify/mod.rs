@@ -10,6 +10,7 @@
 pub mod fit;
 pub mod recording;
 pub mod simulate;
+pub mod speeds;
 pub mod statistics;
 
 pub use fit::{Fit, FitOptions, identify};
