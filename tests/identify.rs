@@ -371,6 +371,44 @@ fn bad_recordings_are_named_by_file_line_and_column() {
             stderr(&out)
         );
     }
+    // The modal route: a reading that does not oscillate, and a speed that is not constant.
+    let ramp: String = (0..20)
+        .map(|k| {
+            format!(
+                "{k},{:.3},0.001,{:.2}\n",
+                k as f64 * 0.001,
+                2.0 + 0.01 * k as f64
+            )
+        })
+        .collect();
+    let ramp_path = temp("ramp.csv");
+    std::fs::write(&ramp_path, format!("n,t,lat,v\n{ramp}")).unwrap();
+    for (run, want) in [
+        (&path, "0 crossings of its mean: not an oscillating decay"),
+        (
+            &ramp_path,
+            "the roller speed varies from 2.0000 to 2.1900 m/s",
+        ),
+    ] {
+        let out = output(
+            RIG_SIM,
+            &[
+                "analyze",
+                "identify",
+                "--modal",
+                "--starts",
+                "1",
+                "--map",
+                map.to_str().unwrap(),
+                run.to_str().unwrap(),
+            ],
+        );
+        assert!(
+            !out.status.success() && stderr(&out).contains(want),
+            "{}",
+            stderr(&out)
+        );
+    }
 }
 
 #[test]
@@ -491,4 +529,85 @@ fn a_plain_config_key_and_the_creep_scale_are_fitted_and_written() {
         (lateral - 2724.48 * scale).abs() < 1e-6 * lateral,
         "{lateral}"
     );
+}
+
+/// The modal route (`--modal`) on the linear plant's decays: each recording's damped sinusoid
+/// equal to scipy's curve_fit of the same model (tools/modal_oracle.py), and within 4 of its
+/// standard errors of the truth's eigenvalue by numpy; the parameters fitted to those modes
+/// within 3 standard errors and 1 % of the truth, and of the output-error fit.
+#[test]
+fn the_modal_route_matches_scipy_and_the_truths_eigenvalues() {
+    let base = config("idm-base.toml", false, &LINEAR, None);
+    let runs = recordings("idm", 1, "6", &LINEAR);
+    let fit = identify(&base, &runs, &["--starts", "1", "--modal", "--from", "0.5"]);
+    let modal = &fit["modal"];
+    let truth = temp("idm-truth-1-0.toml");
+    let mut args = vec![
+        "tools/modal_oracle.py".to_string(),
+        "--from".into(),
+        "0.5".into(),
+        "--truth".into(),
+        truth.display().to_string(),
+    ];
+    args.extend(runs.iter().map(|r| r.display().to_string()));
+    let out = std::process::Command::new("python3")
+        .args(&args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("python3 (the README's test command installs it)");
+    assert!(out.status.success(), "modal oracle: {}", stderr(&out));
+    let oracle: Value = serde_json::from_slice(&out.stdout).unwrap();
+    for (r, o) in modal["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(oracle.as_array().unwrap())
+    {
+        let m = &r["measured"];
+        for (ours, se, theirs, truth) in [
+            (
+                "sigma_per_s",
+                "sigma_se_per_s",
+                "sigma_per_s",
+                "truth_sigma_per_s",
+            ),
+            (
+                "omega_rad_s",
+                "omega_se_rad_s",
+                "omega_rad_s",
+                "truth_omega_rad_s",
+            ),
+        ] {
+            let (v, se) = (m[ours].as_f64().unwrap(), m[se].as_f64().unwrap());
+            let scipy = o[theirs].as_f64().unwrap();
+            let truth = o[truth].as_f64().unwrap();
+            assert!(
+                (v - scipy).abs() <= 1e-7 * v.abs().max(1.0),
+                "{}: {ours} {v} against scipy's {scipy}",
+                r["name"]
+            );
+            assert!(
+                (v - truth).abs() <= 4.0 * se,
+                "{}: {ours} {v} +/- {se} against the truth's eigenvalue {truth}",
+                r["name"]
+            );
+        }
+    }
+    for (i, (key, _, _, truth)) in TRUTH.iter().enumerate() {
+        assert_eq!(modal["keys"][i], *key);
+        let v = modal["values"][i].as_f64().unwrap();
+        let se = modal["standard_errors"][i]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{key}: no modal standard error"));
+        assert!(
+            (v - truth).abs() <= 3.0 * se && (v - truth).abs() <= 0.01 * truth,
+            "{key}: modal {v} +/- {se} against {truth}"
+        );
+        let (oe, oe_se) = fitted(&fit, key);
+        let combined = se.hypot(oe_se.unwrap());
+        assert!(
+            (v - oe).abs() <= 3.0 * combined,
+            "{key}: modal {v} against output error {oe} ({combined})"
+        );
+    }
 }

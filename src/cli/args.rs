@@ -273,6 +273,11 @@ pub struct IdentifyArgs {
     /// Print the result as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Also the modal route: a damped sinusoid per recording (a kick decay at one speed; skip
+    /// its first transient with --from), and the parameters fitted to those modes against the
+    /// linear model's eigenvalues.
+    #[arg(long)]
+    pub modal: bool,
     /// Write a plot per recording (measured and fitted laser reading, SVG) into DIR.
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,

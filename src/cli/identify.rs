@@ -6,6 +6,7 @@ use super::args::IdentifyArgs;
 use crate::analysis::boundary::{FastScan, fast_hunting_boundary};
 use crate::config::{DEFAULT_PATH, RigConfig};
 use crate::identify::fit::{Fit, FitOptions, Target, Unknown, apply};
+use crate::identify::modal::ModalFit;
 use crate::identify::recording::{self, ChannelMap, Recording};
 use crate::model::rig::Setup;
 use crate::rig::build::substep_plan_at;
@@ -101,6 +102,11 @@ pub fn run(a: &IdentifyArgs) -> anyhow::Result<()> {
     let fit = crate::identify::identify(&config, &recs, &unknowns, &options)
         .map_err(anyhow::Error::msg)?;
     let wall_s = started.elapsed().as_secs_f64();
+    let modal = a
+        .modal
+        .then(|| crate::identify::modal::fit_modal(&config, &unknowns, a.model.coefficients, &recs))
+        .transpose()
+        .map_err(|e| anyhow::anyhow!("the modal route: {e}"))?;
     let speeds = critical_speeds(&config, &unknowns, &fit, a);
     if let Some(dir) = &a.plots {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -131,6 +137,7 @@ pub fn run(a: &IdentifyArgs) -> anyhow::Result<()> {
         fit: &fit,
         recs: &recs,
         speeds: &speeds,
+        modal: modal.as_ref(),
         wall_s,
     };
     if a.json {
@@ -313,6 +320,7 @@ struct Summary<'a> {
     fit: &'a Fit,
     recs: &'a [Recording],
     speeds: &'a [Predicted],
+    modal: Option<&'a ModalFit>,
     wall_s: f64,
 }
 
@@ -355,6 +363,7 @@ impl Summary<'_> {
             "recordings": f.recordings,
             "starts": f.starts,
             "critical_speeds": self.speeds,
+            "modal": self.modal,
             "coefficients": self.coefficients.name(),
             "wall_s": self.wall_s,
             "simulations": f.simulations,
@@ -471,6 +480,9 @@ impl Summary<'_> {
                 state.join(", ")
             );
         }
+        if let Some(m) = self.modal {
+            self.modal_text(&mut out, m);
+        }
         for p in self.speeds {
             let _ = writeln!(
                 out,
@@ -484,5 +496,57 @@ impl Summary<'_> {
             );
         }
         out
+    }
+
+    /// The modal route beside the output-error fit.
+    fn modal_text(&self, out: &mut String, m: &ModalFit) {
+        use std::fmt::Write;
+        let _ = writeln!(
+            out,
+            "modal route (a damped sinusoid per recording against the linear model's eigenvalue at its speed):"
+        );
+        for r in &m.runs {
+            let d = &r.measured;
+            let model_hz = r.model_omega_rad_s / (2.0 * std::f64::consts::PI);
+            let model_zeta = -r.model_sigma_per_s / r.model_sigma_per_s.hypot(r.model_omega_rad_s);
+            let _ = writeln!(
+                out,
+                "  {} at {:.4} m/s: {:.5} +/- {:.1e} Hz, damping ratio {:+.5} +/- {:.1e} (model {:.5} Hz, {:+.5}; residual RMS {:.3} um)",
+                r.name,
+                r.speed_m_s,
+                d.frequency_hz,
+                d.omega_se_rad_s / (2.0 * std::f64::consts::PI),
+                d.damping_ratio,
+                d.damping_ratio_se,
+                model_hz,
+                model_zeta,
+                d.residual_rms_m * 1e6
+            );
+        }
+        for (i, key) in m.keys.iter().enumerate() {
+            let j = self.unknowns.iter().position(|u| &u.key == key);
+            let oe = j.map(|j| (self.fit.values[j], self.fit.uncertainty.standard_errors[j]));
+            let se = m.standard_errors[i];
+            let _ = writeln!(
+                out,
+                "  {:<36} {:>13.6e} {:>13}   output error {}",
+                key,
+                m.values[i],
+                se.map_or("undetermined".into(), |s| format!("+/- {s:.2e}")),
+                match (oe, se) {
+                    (Some((v, Some(e))), Some(s)) => format!(
+                        "{v:.6e} +/- {e:.2e} ({:+.2} combined standard errors apart)",
+                        (m.values[i] - v) / e.hypot(s)
+                    ),
+                    (Some((v, _)), _) => format!("{v:.6e}"),
+                    (None, _) => "-".into(),
+                }
+            );
+        }
+        let _ = writeln!(
+            out,
+            "  chi-square {:.3} over {} degrees of freedom",
+            m.chi_square, m.degrees_of_freedom
+        );
     }
 }

@@ -8,6 +8,7 @@
 //! Pure: recordings come in as text, results go out as values.
 
 pub mod fit;
+pub mod modal;
 pub mod recording;
 pub mod simulate;
 pub mod speeds;

@@ -256,20 +256,12 @@ fn standard_errors(
                 .collect()
         })
         .collect();
-    let j = nalgebra::DMatrix::from_fn(data.len(), values.len(), |i, k| cols[k][i]);
-    let jtj = j.transpose() * &j;
-    let svd = jtj.clone().svd(false, false);
-    let top = svd.singular_values.max();
-    let low = svd.singular_values.min();
-    if top.is_nan() || top <= 0.0 || low < 1e-12 * top {
-        return vec![None; values.len()];
-    }
-    match jtj.try_inverse() {
-        Some(cov) => (0..values.len())
-            .map(|i| Some(cov[(i, i)].max(0.0).sqrt()))
-            .collect(),
-        None => vec![None; values.len()],
-    }
+    let scales: Vec<f64> = unknowns
+        .iter()
+        .zip(values)
+        .map(|(u, &v)| super::modal::parameter_scale(u, v))
+        .collect();
+    super::modal::weighted_standard_errors(&cols, &scales)
 }
 
 /// Klingel's kinematic wavelength S1 = 2 pi sqrt(d0 r0 / gamma_e), m (d0 half the contact
