@@ -611,3 +611,98 @@ fn the_modal_route_matches_scipy_and_the_truths_eigenvalues() {
         );
     }
 }
+
+/// A free gimbal's angle in samples.csv (the gimbal sensor an encoder: 1e-5 rad steps, 2e-5 rad
+/// noise) is a second measured channel: the gimbal's damping and frequency, moved +28 % and
+/// -6 %, come back within 3 standard errors and 2 % of the truth, and much better determined
+/// than from the laser alone (the same files through a `--map` without `gimbal-xi`).
+#[test]
+fn the_gimbal_channel_determines_the_gimbal() {
+    let sensor = [
+        ("model = \"truth\"", "model = \"encoder\""),
+        ("noise-sigma-rad = 0.0 ", "noise-sigma-rad = 2e-5 "),
+        ("resolution-rad = 1e-4 ", "resolution-rad = 1e-5 "),
+    ];
+    let mut moved = sensor.to_vec();
+    moved.extend([
+        (
+            "gimbal-damping-coefficient = 0.00813 ",
+            "gimbal-damping-coefficient = 0.0104 ",
+        ),
+        (
+            "gimbal-frequency-rad-s = 6.2832 ",
+            "gimbal-frequency-rad-s = 5.9 ",
+        ),
+    ]);
+    let truth = temp("idx-truth.toml");
+    std::fs::write(&truth, shipped_config_with(&moved)).unwrap();
+    let base = temp("idx-base.toml");
+    std::fs::write(&base, shipped_config_with(&sensor)).unwrap();
+    let runs: Vec<PathBuf> = ["2.0", "2.6"]
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let dir = temp(&format!("idx-run-{i}"));
+            let _ = std::fs::remove_dir_all(&dir);
+            let out = common::lockstep(
+                &common::instance(&format!("idx{i}")),
+                "0",
+                "6",
+                &[
+                    "--config",
+                    truth.to_str().unwrap(),
+                    "--speed",
+                    v,
+                    "--kick-y",
+                    "0.001",
+                    "--gimbal",
+                    "free",
+                    "--record",
+                    dir.to_str().unwrap(),
+                ],
+            )
+            .output()
+            .unwrap();
+            assert!(out.status.success(), "{}", stderr(&out));
+            dir.join("samples.csv")
+        })
+        .collect();
+    let params = [
+        "--starts",
+        "1",
+        "--parameter",
+        "gyro.gimbal-damping-coefficient=0.001..0.1:log",
+        "--parameter",
+        "gyro.gimbal-frequency-rad-s=5..7.5",
+    ];
+    let with = identify(&base, &runs, &params);
+    assert!(with["xi_weight_m_rad"].as_f64().is_some(), "{with:#}");
+    let map = temp("idx-map.toml");
+    std::fs::write(
+        &map,
+        "time = { column = \"sim_time_s\", unit = \"s\" }\nlaser-y = { column = \"laser_y_m\", unit = \"m\" }\nroller-speed = { column = \"roller_speed_m_s\", unit = \"m/s\" }\ngimbal = \"free\"\n",
+    )
+    .unwrap();
+    let mut laser_only = params.to_vec();
+    laser_only.extend(["--map", map.to_str().unwrap()]);
+    let without = identify(&base, &runs, &laser_only);
+    assert!(without["xi_weight_m_rad"].is_null());
+    for (key, truth) in [
+        ("gyro.gimbal-damping-coefficient", 0.0104),
+        ("gyro.gimbal-frequency-rad-s", 5.9),
+    ] {
+        let (v, se) = fitted(&with, key);
+        let se = se.unwrap();
+        assert!(
+            (v - truth).abs() <= 3.0 * se && (v - truth).abs() <= 0.02 * truth,
+            "{key}: {v} +/- {se} against {truth}"
+        );
+        let (_, alone) = fitted(&without, key);
+        let alone = alone.unwrap();
+        println!("{key}: standard error {se:.3e} with the gimbal's channel, {alone:.3e} without");
+        assert!(
+            se < alone / 5.0,
+            "{key}: {se} with xi against {alone} without"
+        );
+    }
+}

@@ -258,7 +258,7 @@ pub struct IdentifyArgs {
     pub curve_points: u32,
     /// The columns of foreign CSVs (TOML): `time`, `laser-y` and `roller-speed`, each
     /// `{ column = "NAME", unit = "UNIT" }`, `gimbal = "clamped" | "free"`, `rotor =
-    /// "passive" | RAD_S`.
+    /// "passive" | RAD_S`, and for a free run optionally `gimbal-xi = { column, unit }`.
     #[arg(long, value_name = "FILE")]
     pub map: Option<PathBuf>,
     /// Fit each recording from this time on, s.

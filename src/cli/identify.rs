@@ -369,6 +369,7 @@ impl Summary<'_> {
             "simulations": f.simulations,
             "simulations_per_s": f.simulations as f64 / self.wall_s.max(1e-9),
             "simulated_s": f.simulated_s,
+            "xi_weight_m_rad": f.xi_weight_m_rad,
         })
     }
 
@@ -465,6 +466,13 @@ impl Summary<'_> {
             u.lag1_autocorrelation,
             u.inflation.sqrt()
         );
+        if let Some(w) = f.xi_weight_m_rad {
+            let _ = writeln!(
+                out,
+                "the gimbal's channel fitted beside the laser, weighed {:.4e} m per rad (the ratio of their residual RMS)",
+                w
+            );
+        }
         for r in &f.recordings {
             let state: Vec<String> = r
                 .initial_state
@@ -473,10 +481,12 @@ impl Summary<'_> {
                 .collect();
             let _ = writeln!(
                 out,
-                "  {}: {} samples, residual RMS {:.3} um; initial {}",
+                "  {}: {} samples, residual RMS {:.3} um{}; initial {}",
                 r.name,
                 r.samples,
                 r.residual_rms_m * 1e6,
+                r.xi_residual_rms_rad
+                    .map_or(String::new(), |x| format!(", gimbal {:.3} urad", x * 1e6)),
                 state.join(", ")
             );
         }

@@ -161,6 +161,8 @@ pub struct RecordingFit {
     /// The fitted initial state, in the order of [`state_indices`].
     pub initial_state: Vec<(String, f64)>,
     pub residual_rms_m: f64,
+    /// The gimbal channel's, when the recording has one.
+    pub xi_residual_rms_rad: Option<f64>,
     /// The model's readings at the optimum (for the plot).
     #[serde(skip)]
     pub fitted_m: Vec<f64>,
@@ -179,6 +181,9 @@ pub struct Fit {
     pub simulations: u64,
     /// Simulated seconds, in all.
     pub simulated_s: f64,
+    /// Metres of laser residual per radian of gimbal residual, when a recording has the
+    /// gimbal's channel.
+    pub xi_weight_m_rad: Option<f64>,
 }
 
 /// The configuration with the fitted values `values` (the laser's gain and bias, which are
@@ -224,6 +229,9 @@ const FTOL: f64 = 1e-10;
 const XTOL: f64 = 1e-10;
 /// ... or after this many residual evaluations per parameter.
 const PATIENCE: usize = 30;
+/// The gimbal channel's residual RMS is taken as at least this when it weighs against the
+/// laser's, rad (a noiseless "truth" channel would otherwise outweigh everything).
+const XI_FLOOR_RAD: f64 = 1e-7;
 /// The first stage's horizon, s (see [`identify`]).
 const FIRST_HORIZON_S: f64 = 1.0;
 
@@ -241,6 +249,9 @@ struct Problem<'a> {
     simulated_ns: &'a AtomicU64,
     /// The laser has a response time: each recording's filter state is fitted too.
     lag: bool,
+    /// Metres of laser residual per radian of gimbal residual (0: the xi channel is left
+    /// out): the ratio of the two channels' residual RMS, so each weighs by its own noise.
+    xi_weight_m_rad: f64,
 }
 
 impl Problem<'_> {
@@ -273,11 +284,14 @@ impl Problem<'_> {
         s
     }
 
-    /// Recording `r`'s residuals (model minus measurement) at `x`.
+    /// Recording `r`'s residuals (model minus measurement) at `x`: the laser's, then the
+    /// gimbal's (weighted) when it has that channel and it is fitted.
     fn residuals_of(&self, x: &[f64], r: usize, parts: &(RigConfig, RigModel, Chain)) -> Vec<f64> {
         let (c, model, chain) = parts;
         let rec = &self.recs[r];
         let mut out = vec![0.0; rec.len()];
+        let xi = rec.xi_rad.as_ref().filter(|_| self.xi_weight_m_rad > 0.0);
+        let mut xi_model = xi.map(|_| vec![0.0; rec.len()]);
         predict(
             model,
             &rec.setup(c.gimbal.gear_ratio),
@@ -287,12 +301,21 @@ impl Problem<'_> {
             self.substeps[r],
             chain,
             &mut out,
+            xi_model.as_deref_mut(),
         );
         self.simulations.fetch_add(1, Relaxed);
         self.simulated_ns
             .fetch_add((rec.len() as f64 * rec.step_s * 1e9) as u64, Relaxed);
         for (o, m) in out.iter_mut().zip(&rec.laser_y_m) {
             *o -= m;
+        }
+        if let (Some(measured), Some(model)) = (xi, xi_model) {
+            out.extend(
+                model
+                    .iter()
+                    .zip(measured)
+                    .map(|(a, b)| (a - b) * self.xi_weight_m_rad),
+            );
         }
         out
     }
@@ -439,6 +462,7 @@ pub fn identify(
         simulations: &simulations,
         simulated_ns: &simulated_ns,
         lag,
+        xi_weight_m_rad: 0.0,
     };
     let full = recs
         .iter()
@@ -454,15 +478,7 @@ pub fn identify(
         .iter()
         .map(|&h| {
             recs.iter()
-                .map(|r| {
-                    let keep = ((h / r.step_s).ceil() as usize).clamp(10, r.len());
-                    Recording {
-                        time_s: r.time_s[..keep].to_vec(),
-                        speed_m_s: r.speed_m_s[..keep].to_vec(),
-                        laser_y_m: r.laser_y_m[..keep].to_vec(),
-                        ..r.clone()
-                    }
-                })
+                .map(|r| r.head((h / r.step_s).ceil() as usize))
                 .collect()
         })
         .chain(std::iter::once(recs.to_vec()))
@@ -529,7 +545,30 @@ pub fn identify(
             best = Some((cost, problem.x.clone()));
         }
     }
-    let (_, x) = best.ok_or("no start of the fit gave finite residuals")?;
+    let (_, mut x) = best.ok_or("no start of the fit gave finite residuals")?;
+    // The gimbal's channel: weighed against the laser by the ratio of their residual RMS at
+    // the laser's optimum, then fitted together from there.
+    if recs.iter().any(|r| r.xi_rad.is_some()) {
+        problem.xi_weight_m_rad = 1.0;
+        let parts = problem.all_residuals(&x);
+        let (mut laser, mut gimbal) = ((0.0, 0usize), (0.0, 0usize));
+        for (r, res) in recs.iter().zip(&parts) {
+            let (l, g) = res.split_at(r.len());
+            laser.0 += l.iter().map(|v| v * v).sum::<f64>();
+            laser.1 += l.len();
+            gimbal.0 += g.iter().map(|v| v * v).sum::<f64>();
+            gimbal.1 += g.len();
+        }
+        let rms = |(sum, n): (f64, usize)| (sum / n.max(1) as f64).sqrt();
+        problem.xi_weight_m_rad = rms(laser) / rms(gimbal).max(XI_FLOOR_RAD);
+        problem.x = x;
+        let (solved, _) = LevenbergMarquardt::new()
+            .with_ftol(FTOL)
+            .with_xtol(XTOL)
+            .with_patience(PATIENCE)
+            .minimize(problem.clone());
+        x = solved.x;
+    }
     let residuals = problem.all_residuals(&x);
     let jac = problem.jacobian_at(&x);
     if !residuals
@@ -584,8 +623,14 @@ pub fn identify(
                 o.substeps[r],
                 &chain,
                 &mut fitted,
+                None,
             );
-            let rms = (residuals[r].iter().map(|v| v * v).sum::<f64>() / rec.len() as f64).sqrt();
+            let (laser, gimbal) = residuals[r].split_at(rec.len());
+            let rms = (laser.iter().map(|v| v * v).sum::<f64>() / rec.len() as f64).sqrt();
+            let xi_rms = (!gimbal.is_empty()).then(|| {
+                (gimbal.iter().map(|v| v * v).sum::<f64>() / gimbal.len() as f64).sqrt()
+                    / problem.xi_weight_m_rad
+            });
             let ids = state_indices(rec.gimbal);
             let mut initial_state: Vec<(String, f64)> = ids
                 .iter()
@@ -605,6 +650,7 @@ pub fn identify(
                 samples: rec.len(),
                 initial_state,
                 residual_rms_m: rms,
+                xi_residual_rms_rad: xi_rms,
                 fitted_m: fitted,
             }
         })
@@ -627,5 +673,6 @@ pub fn identify(
         starts,
         simulations: sims,
         simulated_s: simulated_ns.load(Relaxed) as f64 * 1e-9,
+        xi_weight_m_rad: (problem.xi_weight_m_rad > 0.0).then_some(problem.xi_weight_m_rad),
     })
 }

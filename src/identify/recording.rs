@@ -21,6 +21,9 @@ pub struct Recording {
     pub speed_m_s: Vec<f64>,
     /// The laser's reading of the lateral displacement, m.
     pub laser_y_m: Vec<f64>,
+    /// The gimbal sensor's reading of xi, rad: a second measured channel of a free run (None
+    /// when the gimbal is clamped or the recording has no such column).
+    pub xi_rad: Option<Vec<f64>>,
     pub step_s: f64,
     /// The gimbal and rotor during the run (the gear ratio is the config's).
     pub gimbal: Gimbal,
@@ -65,8 +68,21 @@ impl Recording {
             time_s: pick(&self.time_s),
             speed_m_s: pick(&self.speed_m_s),
             laser_y_m: pick(&self.laser_y_m),
+            xi_rad: self.xi_rad.as_deref().map(pick),
             ..self.clone()
         })
+    }
+
+    /// The first `n` samples (at least 10, at most all).
+    pub fn head(&self, n: usize) -> Self {
+        let keep = n.clamp(10.min(self.len()), self.len());
+        Self {
+            time_s: self.time_s[..keep].to_vec(),
+            speed_m_s: self.speed_m_s[..keep].to_vec(),
+            laser_y_m: self.laser_y_m[..keep].to_vec(),
+            xi_rad: self.xi_rad.as_ref().map(|x| x[..keep].to_vec()),
+            ..self.clone()
+        }
     }
 }
 
@@ -86,6 +102,7 @@ pub struct Column {
 /// roller-speed = { column = "v", unit = "m/s" }
 /// gimbal = "clamped"       # or "free"
 /// rotor = "passive"        # or a driven speed in rad/s
+/// gimbal-xi = { column = "xi_deg", unit = "deg" }   # optional, a free run's second channel
 /// ```
 #[derive(Clone, Debug, PartialEq, serde::Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
@@ -97,6 +114,9 @@ pub struct ChannelMap {
     /// None: passive.
     #[serde(default)]
     pub rotor: Option<RotorChoice>,
+    /// The gimbal angle (a free run only): fitted beside the laser.
+    #[serde(default)]
+    pub gimbal_xi: Option<Column>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
@@ -142,6 +162,9 @@ fn to_si(unit: &str, quantity: &str) -> Option<f64> {
         ("speed", "m/s") => 1.0,
         ("speed", "mm/s") => 1e-3,
         ("speed", "km/h") => 1.0 / 3.6,
+        ("angle", "rad") => 1.0,
+        ("angle", "mrad") => 1e-3,
+        ("angle", "deg") => std::f64::consts::PI / 180.0,
         _ => return None,
     };
     Some(f)
@@ -151,6 +174,7 @@ const UNITS: &[(&str, &str)] = &[
     ("time", "s, ms, us"),
     ("length", "m, mm, um"),
     ("speed", "m/s, mm/s, km/h"),
+    ("angle", "rad, mrad, deg"),
 ];
 
 /// Parses one recording: rig-sim's samples.csv when `map` is None, else the mapped columns.
@@ -180,8 +204,21 @@ pub fn parse(
             )
         })
     };
-    // Column index and factor to SI of time, laser, speed; the flags column of samples.csv.
-    let (cols, factors, flags_col) = match map {
+    let unit_of = |c: &Column, q: &str| {
+        to_si(&c.unit, q).ok_or_else(|| {
+            let known = UNITS.iter().find(|(k, _)| *k == q).map_or("", |(_, u)| u);
+            fail(
+                1,
+                format!(
+                    "column {:?}: unit {:?} does not convert to a {q} (one of {known})",
+                    c.column, c.unit
+                ),
+            )
+        })
+    };
+    // Column index and factor to SI of time, laser, speed; the flags column of samples.csv;
+    // the gimbal angle's column, if any.
+    let (cols, factors, flags_col, xi_col) = match map {
         None => (
             [
                 find("sim_time_s")?,
@@ -190,6 +227,10 @@ pub fn parse(
             ],
             [1.0; 3],
             Some(find("flags")?),
+            names
+                .iter()
+                .position(|n| *n == "gimbal_xi_rad")
+                .map(|c| (c, 1.0)),
         ),
         Some(m) => {
             let mut cols = [0; 3];
@@ -203,23 +244,28 @@ pub fn parse(
             .enumerate()
             {
                 cols[i] = find(&c.column)?;
-                factors[i] = to_si(&c.unit, q).ok_or_else(|| {
-                    let known = UNITS.iter().find(|(k, _)| *k == q).map_or("", |(_, u)| u);
-                    fail(
-                        1,
-                        format!(
-                            "column {:?}: unit {:?} does not convert to a {q} (one of {known})",
-                            c.column, c.unit
-                        ),
-                    )
-                })?;
+                factors[i] = unit_of(c, q)?;
             }
-            (cols, factors, None)
+            let xi = match &m.gimbal_xi {
+                Some(c) if m.gimbal == GimbalChoice::Clamped => {
+                    return Err(fail(
+                        0,
+                        format!(
+                            "gimbal-xi names column {:?}, but the map says the gimbal is clamped (xi is held at 0)",
+                            c.column
+                        ),
+                    ));
+                }
+                Some(c) => Some((find(&c.column)?, unit_of(c, "angle")?)),
+                None => None,
+            };
+            (cols, factors, None, xi)
         }
     };
     let mut time_s = Vec::new();
     let mut speed_m_s = Vec::new();
     let mut laser_y_m = Vec::new();
+    let mut xi_rad = Vec::new();
     // Each sample's line in the file (blank lines are skipped).
     let mut line_of = Vec::new();
     let mut setup: Option<(u32, usize)> = None;
@@ -266,6 +312,9 @@ pub fn parse(
         line_of.push(n);
         laser_y_m.push(number(cols[1])? * factors[1]);
         speed_m_s.push(number(cols[2])? * factors[2]);
+        if let Some((c, f)) = xi_col {
+            xi_rad.push(number(c)? * f);
+        }
         if let Some(c) = flags_col {
             let f = number(c)? as u32 & (FLAG_GIMBAL_LOCKED | FLAG_ROTOR_DRIVEN);
             match setup {
@@ -333,6 +382,7 @@ pub fn parse(
         time_s,
         speed_m_s,
         laser_y_m,
+        xi_rad: (xi_col.is_some() && gimbal == Gimbal::Free).then_some(xi_rad),
         step_s,
         gimbal,
         rotor,
@@ -416,5 +466,28 @@ mod tests {
             (rec.gimbal, rec.rotor),
             (Gimbal::Free, Rotor::Driven { rotor_rad_s: 300.0 })
         );
+    }
+
+    #[test]
+    fn a_mapped_gimbal_angle_converts_and_a_clamped_one_is_refused() {
+        let map = |gimbal: &str| -> ChannelMap {
+            toml::from_str(&format!(
+                "time = {{ column = \"t\", unit = \"s\" }}\nlaser-y = {{ column = \"y\", unit = \"m\" }}\n\
+                 roller-speed = {{ column = \"v\", unit = \"m/s\" }}\ngimbal = \"{gimbal}\"\n\
+                 gimbal-xi = {{ column = \"xi\", unit = \"deg\" }}\n"
+            ))
+            .unwrap()
+        };
+        let mut text = String::from("t,y,v,xi\n");
+        for k in 0..12 {
+            text += &format!("{},0.001,2.0,{}\n", 0.001 * k as f64, 0.5);
+        }
+        let rec = parse("free.csv", &text, Some(&map("free"))).unwrap();
+        let xi = rec.xi_rad.as_ref().unwrap();
+        assert!((xi[3] - 0.5f64.to_radians()).abs() < 1e-15);
+        let w = rec.window(Some(0.002), None).unwrap();
+        assert_eq!(w.xi_rad.unwrap().len(), 10);
+        let e = parse("clamped.csv", &text, Some(&map("clamped"))).unwrap_err();
+        assert!(e.what.contains("gimbal-xi names column \"xi\""), "{e}");
     }
 }

@@ -51,7 +51,9 @@ pub fn state_indices(gimbal: Gimbal) -> &'static [usize] {
     }
 }
 
-/// The laser readings the model predicts for `rec` from `x0`, into `out` (one per sample).
+/// The laser readings the model predicts for `rec` from `x0`, into `out` (one per sample), and
+/// the gimbal's xi into `xi_out` when given (the gimbal sensor's deterministic part: the
+/// plant's angle).
 /// `substeps`: the RK4 substeps per sample step (the daemon's for the same config);
 /// `filter_m`: the response filter's output before the first sample (None: settled on the
 /// first target).
@@ -65,6 +67,7 @@ pub fn predict(
     substeps: u32,
     chain: &Chain,
     out: &mut [f64],
+    mut xi_out: Option<&mut [f64]>,
 ) {
     let mut sim = Simulation::new(
         model.plant,
@@ -93,6 +96,9 @@ pub fn predict(
                 * (std::f64::consts::PI * x / chain.range_m).sin();
         }
         *slot = chain.gain * v + chain.bias_m;
+        if let Some(xi) = xi_out.as_deref_mut() {
+            xi[k] = sim.state[idx::XI];
+        }
         if k + 1 < rec.len() {
             if rec.speed_m_s[k] != speed {
                 speed = rec.speed_m_s[k];
