@@ -706,3 +706,110 @@ fn the_gimbal_channel_determines_the_gimbal() {
         );
     }
 }
+
+/// candump logs as recordings: the daemon's runs turned into the rig's frames by python
+/// cantools (tests/pyhelpers/candump_from_samples.py: config/rig.dbc's messages with their
+/// 12-bit ticks, jittered timestamps, command frames mixed in), decoded through the config's
+/// DBC and mapping, fit as the samples.csv they came from (within a twentieth of a standard
+/// error: the DBC's 0.1 um laser resolution rounds the readings); a clamp that changes, a
+/// lost frame and a bad line refused by file and line.
+#[test]
+fn candump_logs_fit_as_their_samples() {
+    let base = config("idc-base.toml", false, &[], None);
+    let runs = recordings("idc", 1, "6", &[]);
+    let logs: Vec<PathBuf> = runs
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let log = temp(&format!("idc-{i}.log"));
+            let out = std::process::Command::new("python3")
+                .arg("tests/pyhelpers/candump_from_samples.py")
+                .arg(r.join("samples.csv"))
+                .arg(&log)
+                .current_dir(env!("CARGO_MANIFEST_DIR"))
+                .output()
+                .expect("python3 with cantools (the README's test command installs them)");
+            assert!(out.status.success(), "{}", stderr(&out));
+            log
+        })
+        .collect();
+    let direct = identify(&base, &runs, &["--starts", "1"]);
+    let decoded = identify(&base, &logs, &["--starts", "1"]);
+    for (key, ..) in TRUTH {
+        let (a, se) = fitted(&direct, key);
+        let (b, _) = fitted(&decoded, key);
+        assert!(
+            (a - b).abs() <= 0.05 * se.unwrap(),
+            "{key}: {b} from the log against {a} from samples.csv (se {se:?})"
+        );
+    }
+    for (r, d) in direct["recordings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(decoded["recordings"].as_array().unwrap())
+    {
+        assert_eq!(r["samples"], d["samples"]);
+    }
+    // Refusals: the clamp released half way, a laser frame lost, a line that is no frame.
+    let text = std::fs::read_to_string(&logs[0]).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let gimbal_at = lines
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| l.contains(" 102#"))
+        .map(|(i, _)| i)
+        .nth(100)
+        .unwrap();
+    let mut released: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+    // GIMBAL's byte 4 bit 0 is gimbal_locked.
+    let l = &released[gimbal_at];
+    let hash = l.find('#').unwrap();
+    let byte4 = u8::from_str_radix(&l[hash + 9..hash + 11], 16).unwrap() & !1;
+    released[gimbal_at] = format!("{}{byte4:02X}{}", &l[..hash + 9], &l[hash + 11..]);
+    let laser_at = lines
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| l.contains(" 101#"))
+        .map(|(i, _)| i)
+        .nth(500)
+        .unwrap();
+    let mut lost: Vec<&str> = lines.clone();
+    lost.remove(laser_at);
+    let next_laser = (laser_at..lost.len())
+        .find(|&i| lost[i].contains(" 101#"))
+        .unwrap();
+    let mut garbled: Vec<&str> = lines.clone();
+    garbled[7] = "(1000.007) vcan0 101#ZZ T";
+    for (name, body, want) in [
+        (
+            "idc-released.log",
+            released.join("\n"),
+            format!(":{}: GIMBAL `gimbal.clamp` changes here", gimbal_at + 1),
+        ),
+        (
+            "idc-lost.log",
+            lost.join("\n"),
+            format!(":{}: LASER: a step of", next_laser + 1),
+        ),
+        ("idc-garbled.log", garbled.join("\n"), ":8: ".to_string()),
+    ] {
+        let path = temp(name);
+        std::fs::write(&path, body).unwrap();
+        let out = output(
+            RIG_SIM,
+            &[
+                "analyze",
+                "identify",
+                "--config",
+                base.to_str().unwrap(),
+                path.to_str().unwrap(),
+            ],
+        );
+        let err = stderr(&out);
+        assert!(
+            !out.status.success() && err.contains(&format!("{}{want}", path.display())),
+            "{name}: {err}"
+        );
+    }
+}

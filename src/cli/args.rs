@@ -227,8 +227,9 @@ pub enum Analyze {
 pub struct IdentifyArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Recorded runs: rig-sim's samples.csv (or a `--record` directory holding one), or CSVs
-    /// whose columns `--map` names. Each run keeps one gimbal set-up.
+    /// Recorded runs: rig-sim's samples.csv (or a `--record` directory holding one), CSVs
+    /// whose columns `--map` names, or candump logs (the rig's frames, decoded through the
+    /// config's DBC and mapping). Each run keeps one gimbal set-up.
     #[arg(
         value_name = "CSV",
         required_unless_present_any = ["critical_speed", "hunting_frequency"],

@@ -65,6 +65,7 @@ pub fn run(a: &IdentifyArgs) -> anyhow::Result<()> {
     }
     let map = a.map.as_deref().map(read_map).transpose()?;
     let mut recs = Vec::new();
+    let mut plan: Option<crate::can::plan::CanPlan> = None;
     for path in &a.recordings {
         let file = if path.is_dir() {
             path.join("samples.csv")
@@ -73,7 +74,33 @@ pub fn run(a: &IdentifyArgs) -> anyhow::Result<()> {
         };
         let text = std::fs::read_to_string(&file)
             .with_context(|| format!("cannot read recording {}", file.display()))?;
-        let rec = recording::parse(&file.display().to_string(), &text, map.as_ref())?;
+        let name = file.display().to_string();
+        let rec = if crate::identify::candump::looks_like_candump(&text) {
+            if map.is_some() {
+                bail!(
+                    "{name}: a candump log is decoded through the config's DBC and mapping, not --map"
+                );
+            }
+            if plan.is_none() {
+                plan = Some(
+                    crate::can::plan::load::load(&config)
+                        .and_then(|c| {
+                            if c.errors.is_empty() {
+                                Ok(c.plan)
+                            } else {
+                                Err(c.errors.join("; "))
+                            }
+                        })
+                        .map_err(|e| {
+                            anyhow::anyhow!("{name}: the config's DBC and mapping: {e}")
+                        })?,
+                );
+            }
+            let plan = plan.as_ref().expect("loaded above");
+            crate::identify::candump::parse(&name, &text, plan, config.realtime.rate_hz)?
+        } else {
+            recording::parse(&name, &text, map.as_ref())?
+        };
         recs.push(rec.window(a.from, a.to).map_err(anyhow::Error::msg)?);
     }
     let model = config.model(a.model.coefficients);

@@ -9,6 +9,7 @@
 //! optimum, scaled by the residual variance and by the residual's own correlation in time.
 //! Pure: recordings come in as text, results go out as values.
 
+pub mod candump;
 pub mod fit;
 pub mod modal;
 pub mod recording;

@@ -177,6 +177,30 @@ const UNITS: &[(&str, &str)] = &[
     ("angle", "rad, mrad, deg"),
 ];
 
+/// The recording's step, s: the mean of `time_s`'s, each within 1 % of it (else refused at
+/// that sample's line, `what` naming the time's source).
+pub fn uniform_step(
+    name: &str,
+    time_s: &[f64],
+    line_of: &[usize],
+    what: &str,
+) -> Result<f64, RecordingError> {
+    let step_s = (time_s[time_s.len() - 1] - time_s[0]) / (time_s.len() - 1) as f64;
+    for k in 1..time_s.len() {
+        let dt = time_s[k] - time_s[k - 1];
+        if (dt - step_s).abs() > STEP_TOLERANCE * step_s {
+            return Err(RecordingError {
+                file: name.to_string(),
+                line: line_of[k],
+                what: format!(
+                    "{what}: a step of {dt} s where the recording's is {step_s} s; the fit needs uniform steps (within 1 %)"
+                ),
+            });
+        }
+    }
+    Ok(step_s)
+}
+
 /// Parses one recording: rig-sim's samples.csv when `map` is None, else the mapped columns.
 pub fn parse(
     name: &str,
@@ -337,19 +361,12 @@ pub fn parse(
             format!("{} samples; the fit needs at least 10", time_s.len()),
         ));
     }
-    let step_s = (time_s[time_s.len() - 1] - time_s[0]) / (time_s.len() - 1) as f64;
-    for k in 1..time_s.len() {
-        let dt = time_s[k] - time_s[k - 1];
-        if (dt - step_s).abs() > STEP_TOLERANCE * step_s {
-            return Err(fail(
-                line_of[k],
-                format!(
-                    "column {:?}: a step of {dt} s where the recording's is {step_s} s; the fit needs uniform steps (within 1 %)",
-                    names[cols[0]]
-                ),
-            ));
-        }
-    }
+    let step_s = uniform_step(
+        name,
+        &time_s,
+        &line_of,
+        &format!("column {:?}", names[cols[0]]),
+    )?;
     let (gimbal, rotor) = match (map, setup) {
         (Some(m), _) => (
             match m.gimbal {
