@@ -813,3 +813,49 @@ fn candump_logs_fit_as_their_samples() {
         );
     }
 }
+
+/// A speed schedule that is not constant: a clamped kick decay while the roller ramps slowly
+/// from 2.0 towards 2.28 m/s (a scenario: the kick at 3 s, the ramp at 0.05 m/s^2 from
+/// 3.5 s), fitted from just after the kick over the recorded speeds: the truth within 3
+/// standard errors and 2 %.
+#[test]
+fn a_slow_ramp_towards_the_onset_is_fitted_over_its_speed_schedule() {
+    let truth = config("idr-truth.toml", true, &[], Some(5));
+    let base = config("idr-base.toml", false, &[], None);
+    let scenario = temp("idr-ramp.toml");
+    std::fs::write(
+        &scenario,
+        "[scenario]\nname = \"ramp\"\ndescription = \"a kick decay on a slow ramp\"\nduration-s = 10\nseed = 1\n\n\
+         [[event]]\nat-s = 0\nspeed-m-s = 2.0\n\n[[event]]\nat-s = 0\ngimbal = \"locked\"\n\n\
+         [[event]]\nat-s = 3.0\nkick = { y-m = 0.001 }\n\n\
+         [[event]]\nat-s = 3.5\nramp-speed = { to-m-s = 2.28, rate-m-s2 = 0.05 }\n",
+    )
+    .unwrap();
+    let dir = temp("idr-run");
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = common::lockstep(
+        &common::instance("idr"),
+        "0",
+        "10",
+        &[
+            "--config",
+            truth.to_str().unwrap(),
+            "--scenario",
+            scenario.to_str().unwrap(),
+            "--record",
+            dir.to_str().unwrap(),
+        ],
+    )
+    .output()
+    .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let fit = identify(&base, &[dir], &["--starts", "1", "--from", "3.05"]);
+    for (key, _, _, truth) in TRUTH {
+        let (v, se) = fitted(&fit, key);
+        let se = se.unwrap();
+        assert!(
+            (v - truth).abs() <= 3.0 * se && (v - truth).abs() <= 0.02 * truth,
+            "{key}: {v} +/- {se} against {truth}"
+        );
+    }
+}
