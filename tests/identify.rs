@@ -705,6 +705,43 @@ fn the_gimbal_channel_determines_the_gimbal() {
             "{key}: {se} with xi against {alone} without"
         );
     }
+    // The same runs as candump logs (python cantools, config/rig.dbc: GIMBAL every tenth tick
+    // as the rig sends it, its angle at 1e-4 rad steps): the angle is fitted where it was sent.
+    let logs: Vec<PathBuf> = runs
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let log = temp(&format!("idx-{i}.log"));
+            let out = std::process::Command::new("python3")
+                .arg("tests/pyhelpers/candump_from_samples.py")
+                .arg(r)
+                .arg(&log)
+                .arg("10")
+                .current_dir(env!("CARGO_MANIFEST_DIR"))
+                .output()
+                .expect("python3 with cantools");
+            assert!(out.status.success(), "{}", stderr(&out));
+            log
+        })
+        .collect();
+    let decoded = identify(&base, &logs, &params);
+    assert!(decoded["xi_weight_m_rad"].as_f64().is_some(), "{decoded:#}");
+    for (key, truth) in [
+        ("gyro.gimbal-damping-coefficient", 0.0104),
+        ("gyro.gimbal-frequency-rad-s", 5.9),
+    ] {
+        let (v, se) = fitted(&decoded, key);
+        let se = se.unwrap();
+        let (_, alone) = fitted(&without, key);
+        assert!(
+            (v - truth).abs() <= 3.0 * se && (v - truth).abs() <= 0.02 * truth,
+            "{key}: {v} +/- {se} from the logs against {truth}"
+        );
+        assert!(
+            se < alone.unwrap(),
+            "{key}: {se} from the logs against {alone:?} without xi"
+        );
+    }
 }
 
 /// candump logs as recordings: the daemon's runs turned into the rig's frames by python

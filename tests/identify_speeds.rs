@@ -186,6 +186,25 @@ fn bad_onset_arguments_are_refused_by_name() {
             vec!["--critical-speed", "free=3.2", "samples.csv"],
             "cannot be used with",
         ),
+        (
+            vec![
+                "--critical-speed",
+                "clamped=2.70",
+                "--parameter",
+                "fit.creep-scale=0.25..4:log",
+                "--starts",
+                "1",
+                "--curve-points",
+                "0",
+                "--write-config",
+                "/nonexistent/never-written.toml",
+            ],
+            "no start reproduces the data within the bounds; nothing written",
+        ),
+        (
+            vec!["--critical-speed", "free=3.2", "--modal"],
+            "are for recordings",
+        ),
     ] {
         let mut all = vec!["analyze", "identify"];
         all.extend_from_slice(&args);
@@ -193,4 +212,52 @@ fn bad_onset_arguments_are_refused_by_name() {
         assert!(!out.status.success(), "{args:?} was accepted");
         assert!(stderr(&out).contains(says), "{args:?}: {}", stderr(&out));
     }
+}
+
+/// A measured onset frequency as a third datum: the three parameters' curve collapses to one
+/// optimum, whose free onset frequency numpy's eigenvalue there confirms.
+#[test]
+fn a_measured_onset_frequency_picks_one_point_of_the_curve() {
+    let mut args = PAPER.to_vec();
+    args.extend([
+        "--hunting-frequency",
+        "free=2.6381",
+        "--frequency-sigma",
+        "0.001",
+        "--parameter",
+        "fit.creep-scale=0.25..4:log",
+        "--parameter",
+        "wheelset.conicity=0.03..0.07",
+        "--parameter",
+        "gimbal.gear-ratio=2..12",
+        "--starts",
+        "8",
+    ]);
+    let v = fit(&args);
+    assert_eq!(v["reproduced"], true, "{v:#}");
+    let solutions = v["solutions"].as_array().unwrap();
+    assert_eq!(solutions.len(), 1, "{v:#}");
+    let s: Vec<f64> = solutions[0]["values"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert!(
+        solutions[0]["standard_errors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|e| e.as_f64().is_some()),
+        "three data, three parameters: each determined"
+    );
+    let o = oracle(&[
+        format!("fit.creep-scale={}", s[0]),
+        format!("wheelset.conicity={}", s[1]),
+        format!("gimbal.gear-ratio={}", s[2]),
+    ]);
+    let hz = o["free_hz"].as_f64().unwrap();
+    assert!((hz - 2.6381).abs() < 3e-4, "numpy's onset frequency {hz}");
+    assert!((o["free_wheelset"].as_f64().unwrap() - 3.20).abs() < 1e-5);
+    assert!((o["clamped"].as_f64().unwrap() - 2.70).abs() < 1e-5);
 }

@@ -279,6 +279,10 @@ pub struct IdentifyArgs {
     /// linear model's eigenvalues.
     #[arg(long)]
     pub modal: bool,
+    /// Fit the laser alone: leave out a free run's gimbal angle (samples.csv's
+    /// `gimbal_xi_rad`, a map's `gimbal-xi`, a candump log's `gimbal.xi`).
+    #[arg(long)]
+    pub no_gimbal_channel: bool,
     /// Write a plot per recording (measured and fitted laser reading, SVG) into DIR.
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,

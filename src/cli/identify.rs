@@ -101,7 +101,11 @@ pub fn run(a: &IdentifyArgs) -> anyhow::Result<()> {
         } else {
             recording::parse(&name, &text, map.as_ref())?
         };
-        recs.push(rec.window(a.from, a.to).map_err(anyhow::Error::msg)?);
+        let mut rec = rec.window(a.from, a.to).map_err(anyhow::Error::msg)?;
+        if a.no_gimbal_channel {
+            rec.xi_rad = None;
+        }
+        recs.push(rec);
     }
     let model = config.model(a.model.coefficients);
     let substeps = recs
@@ -129,11 +133,16 @@ pub fn run(a: &IdentifyArgs) -> anyhow::Result<()> {
     let fit = crate::identify::identify(&config, &recs, &unknowns, &options)
         .map_err(anyhow::Error::msg)?;
     let wall_s = started.elapsed().as_secs_f64();
-    let modal = a
+    // (A modal route that fails does not lose the output-error fit: that is printed and
+    // written first, then the failure is the command's.)
+    let (modal, modal_error) = match a
         .modal
         .then(|| crate::identify::modal::fit_modal(&config, &unknowns, a.model.coefficients, &recs))
-        .transpose()
-        .map_err(|e| anyhow::anyhow!("the modal route: {e}"))?;
+    {
+        Some(Ok(m)) => (Some(m), None),
+        Some(Err(e)) => (None, Some(e)),
+        None => (None, None),
+    };
     let speeds = critical_speeds(&config, &unknowns, &fit, a);
     if let Some(dir) = &a.plots {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -172,7 +181,10 @@ pub fn run(a: &IdentifyArgs) -> anyhow::Result<()> {
     } else {
         print!("{}", summary.text());
     }
-    Ok(())
+    match modal_error {
+        Some(e) => bail!("the modal route: {e}"),
+        None => Ok(()),
+    }
 }
 
 fn read_map(path: &Path) -> anyhow::Result<ChannelMap> {
@@ -225,7 +237,7 @@ fn critical_speeds(
                 .iter()
                 .enumerate()
                 .map(|(i, un)| {
-                    if !un.target.moves_plant() {
+                    if !un.moves_plant() {
                         return Some(0.0);
                     }
                     let h = 1e-3 * fit.values[i].abs().max(1e-3 * (un.to - un.from));
@@ -572,7 +584,7 @@ impl Summary<'_> {
                 se.map_or("undetermined".into(), |s| format!("+/- {s:.2e}")),
                 match (oe, se) {
                     (Some((v, Some(e))), Some(s)) => format!(
-                        "{v:.6e} +/- {e:.2e} ({:+.2} combined standard errors apart)",
+                        "{v:.6e} +/- {e:.2e} ({:+.2} combined standard errors apart, taken as independent)",
                         (m.values[i] - v) / e.hypot(s)
                     ),
                     (Some((v, _)), _) => format!("{v:.6e}"),

@@ -97,9 +97,15 @@ pub fn run(a: &IdentifyArgs, config: &RigConfig, unknowns: &[Unknown]) -> anyhow
         let _ = i;
         anyhow::bail!("{} is given twice", d.label());
     }
-    if a.plots.is_some() || a.map.is_some() || a.from.is_some() || a.to.is_some() {
+    if a.plots.is_some()
+        || a.map.is_some()
+        || a.from.is_some()
+        || a.to.is_some()
+        || a.modal
+        || a.no_gimbal_channel
+    {
         anyhow::bail!(
-            "--plots, --map, --from and --to are for recordings, not --critical-speed or --hunting-frequency"
+            "--plots, --map, --from, --to, --modal and --no-gimbal-channel are for recordings, not --critical-speed or --hunting-frequency"
         );
     }
     let onsets = LinearOnsets {
@@ -125,13 +131,25 @@ pub fn run(a: &IdentifyArgs, config: &RigConfig, unknowns: &[Unknown]) -> anyhow
     };
     let wall_s = started.elapsed().as_secs_f64();
     if let Some(out) = &a.write_config {
-        super::identify::write_config(
-            config,
-            a.model.config.as_deref(),
-            out,
-            unknowns,
-            &fit.solutions[0].values,
-        )?;
+        // One answer or none: a config is one point, and the fit says which only when the
+        // data name one.
+        match (fit.reproduced, fit.solutions.len()) {
+            (true, 1) => super::identify::write_config(
+                config,
+                a.model.config.as_deref(),
+                out,
+                unknowns,
+                &fit.solutions[0].values,
+            )?,
+            (false, _) => anyhow::bail!(
+                "--write-config {}: no start reproduces the data within the bounds; nothing written",
+                out.display()
+            ),
+            (true, n) => anyhow::bail!(
+                "--write-config {}: {n} distinct answers reproduce the data; nothing written (fit fewer parameters, or narrow their bounds to one answer)",
+                out.display()
+            ),
+        }
     }
     if a.json {
         let value = json!({

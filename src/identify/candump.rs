@@ -3,8 +3,8 @@
 //! plan's sent messages. One sample per frame of the message that carries `laser.y`; its
 //! time from that message's `sim.tick` (unwrapped at the signal's width, over the tick rate),
 //! else its `sim.time`, else the frame's timestamp; the roller speed and the gimbal's clamp
-//! the latest their messages carried; the gimbal's angle a second channel when its message
-//! carries the same ticks as the laser's. Frames the rig received (direction `R`) and
+//! the latest their messages carried; the gimbal's angle a second channel at the samples whose
+//! tick its message carried (the default mapping sends it every tenth). Frames the rig received (direction `R`) and
 //! messages the mapping does not send are skipped; each refusal names the file and line.
 
 use super::recording::{Recording, RecordingError, uniform_step};
@@ -25,7 +25,7 @@ pub fn looks_like_candump(text: &str) -> bool {
 /// The value of `quantity` in `m`'s frame `data` in SI (None: the message does not carry it,
 /// or not on this page).
 fn value(m: &TxMessage, data: &[u8], quantity: Sent) -> Option<f64> {
-    let page = m.mux.as_ref().map(|x| x.codec.decode(data) as u64);
+    let page = m.mux.as_ref().map(|x| x.codec.get_raw(data));
     m.signals
         .iter()
         .find(|s| s.quantity == quantity && (s.page.is_none() || s.page == page))
@@ -108,11 +108,10 @@ pub fn parse(
         last: None,
     };
     let xi_msg = carrying(Sent::GimbalXi).filter(|&i| has(&plan.tx[i], Sent::Tick));
-    let mut xi_ticks = Unwrap {
-        modulus: xi_msg.and_then(|i| modulus(&plan.tx[i], Sent::Tick)),
-        turns: 0.0,
-        last: None,
-    };
+    let xi_modulus = xi_msg.and_then(|i| modulus(&plan.tx[i], Sent::Tick));
+    // The laser's latest unwrapped tick: a gimbal frame's tick is unwrapped to the turn
+    // nearest it (frames of one tick go out together).
+    let mut laser_tick: Option<f64> = None;
     let mut xi_at: HashMap<i64, f64> = HashMap::new();
     let (mut time_s, mut speed_m_s, mut laser_y_m, mut tick_of, mut line_of) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
@@ -174,7 +173,11 @@ pub fn parse(
         if Some(k) == xi_msg
             && let (Some(t), Some(x)) = (value(m, data, Sent::Tick), value(m, data, Sent::GimbalXi))
         {
-            xi_at.insert(xi_ticks.next(t).round() as i64, x);
+            let unwrapped = match (xi_modulus, laser_tick) {
+                (Some(w), Some(near)) => t + w * ((near - t) / w).round(),
+                _ => t,
+            };
+            xi_at.insert(unwrapped.round() as i64, x);
         }
         if k != laser {
             continue;
@@ -186,11 +189,25 @@ pub fn parse(
         let Some(v) = latest_speed else {
             continue;
         };
+        let missing = |q: &str| {
+            fail(
+                n,
+                format!(
+                    "{} carries `laser.y` but not `{q}` on this page: the mapping must put the time on the laser's page",
+                    laser_msg.identity.name
+                ),
+            )
+        };
         let (t, tick) = if by_tick {
-            let tick = ticks.next(value(m, data, Sent::Tick).unwrap_or(0.0));
+            let raw = value(m, data, Sent::Tick).ok_or_else(|| missing("sim.tick"))?;
+            let tick = ticks.next(raw);
+            laser_tick = Some(tick);
             (tick / rate_hz, Some(tick.round() as i64))
         } else if by_time {
-            (value(m, data, Sent::SimTime).unwrap_or(0.0), None)
+            (
+                value(m, data, Sent::SimTime).ok_or_else(|| missing("sim.time"))?,
+                None,
+            )
         } else {
             (f.time_us as f64 * 1e-6, None)
         };
@@ -245,14 +262,16 @@ pub fn parse(
         }
         _ => Rotor::Passive,
     };
+    // The gimbal's angle at the laser's samples whose tick its message carried (NaN at the
+    // others: the fit leaves them out); none when fewer than 10 match.
     let xi_rad = (gimbal == Gimbal::Free)
         .then(|| {
             tick_of
                 .iter()
-                .map(|t| t.and_then(|t| xi_at.get(&t).copied()))
-                .collect::<Option<Vec<f64>>>()
+                .map(|t| t.and_then(|t| xi_at.get(&t).copied()).unwrap_or(f64::NAN))
+                .collect::<Vec<f64>>()
         })
-        .flatten();
+        .filter(|xi| xi.iter().filter(|x| x.is_finite()).count() >= 10);
     Ok(Recording {
         name: name.to_string(),
         time_s,

@@ -28,10 +28,17 @@ pub enum Target {
     LaserGain,
 }
 
-impl Target {
-    /// The parameter moves the plant (not only the laser's reading of it).
-    pub fn moves_plant(self) -> bool {
-        !matches!(self, Target::LaserBias | Target::LaserGain)
+impl Unknown {
+    /// The parameter moves the plant (not only the sensors' reading of it: the laser chain's
+    /// own keys and the `[laser]` and `[gimbal-sensor]` sections do not).
+    pub fn moves_plant(&self) -> bool {
+        match self.target {
+            Target::LaserBias | Target::LaserGain => false,
+            Target::Key => {
+                !(self.key.starts_with("laser.") || self.key.starts_with("gimbal-sensor."))
+            }
+            Target::Config(_) | Target::CreepScale => true,
+        }
     }
 }
 
@@ -232,6 +239,10 @@ const PATIENCE: usize = 30;
 /// The gimbal channel's residual RMS is taken as at least this when it weighs against the
 /// laser's, rad (a noiseless "truth" channel would otherwise outweigh everything).
 const XI_FLOOR_RAD: f64 = 1e-7;
+/// The weight is settled when a round moves it by less than this fraction ...
+const XI_SETTLED: f64 = 0.05;
+/// ... or after this many rounds.
+const XI_ROUNDS: usize = 4;
 /// The first stage's horizon, s (see [`identify`]).
 const FIRST_HORIZON_S: f64 = 1.0;
 
@@ -314,6 +325,7 @@ impl Problem<'_> {
                 model
                     .iter()
                     .zip(measured)
+                    .filter(|(_, b)| b.is_finite())
                     .map(|(a, b)| (a - b) * self.xi_weight_m_rad),
             );
         }
@@ -546,28 +558,38 @@ pub fn identify(
         }
     }
     let (_, mut x) = best.ok_or("no start of the fit gave finite residuals")?;
-    // The gimbal's channel: weighed against the laser by the ratio of their residual RMS at
-    // the laser's optimum, then fitted together from there.
+    // The gimbal's channel: weighed against the laser by the ratio of the two channels'
+    // residual RMS, first at the laser's optimum, then at the joint fit's, until the weight
+    // settles (each channel weighs by its own noise once the model holds both).
     if recs.iter().any(|r| r.xi_rad.is_some()) {
         problem.xi_weight_m_rad = 1.0;
-        let parts = problem.all_residuals(&x);
-        let (mut laser, mut gimbal) = ((0.0, 0usize), (0.0, 0usize));
-        for (r, res) in recs.iter().zip(&parts) {
-            let (l, g) = res.split_at(r.len());
-            laser.0 += l.iter().map(|v| v * v).sum::<f64>();
-            laser.1 += l.len();
-            gimbal.0 += g.iter().map(|v| v * v).sum::<f64>();
-            gimbal.1 += g.len();
+        let mut weight = None;
+        for _ in 0..XI_ROUNDS {
+            let w = problem.xi_weight_m_rad;
+            let parts = problem.all_residuals(&x);
+            let (mut laser, mut gimbal) = ((0.0, 0usize), (0.0, 0usize));
+            for (r, res) in recs.iter().zip(&parts) {
+                let (l, g) = res.split_at(r.len());
+                laser.0 += l.iter().map(|v| v * v).sum::<f64>();
+                laser.1 += l.len();
+                gimbal.0 += g.iter().map(|v| (v / w).powi(2)).sum::<f64>();
+                gimbal.1 += g.len();
+            }
+            let rms = |(sum, n): (f64, usize)| (sum / n.max(1) as f64).sqrt();
+            let next = rms(laser) / rms(gimbal).max(XI_FLOOR_RAD);
+            if weight.is_some_and(|w: f64| (next / w - 1.0).abs() < XI_SETTLED) {
+                break;
+            }
+            weight = Some(next);
+            problem.xi_weight_m_rad = next;
+            problem.x = x;
+            let (solved, _) = LevenbergMarquardt::new()
+                .with_ftol(FTOL)
+                .with_xtol(XTOL)
+                .with_patience(PATIENCE)
+                .minimize(problem.clone());
+            x = solved.x;
         }
-        let rms = |(sum, n): (f64, usize)| (sum / n.max(1) as f64).sqrt();
-        problem.xi_weight_m_rad = rms(laser) / rms(gimbal).max(XI_FLOOR_RAD);
-        problem.x = x;
-        let (solved, _) = LevenbergMarquardt::new()
-            .with_ftol(FTOL)
-            .with_xtol(XTOL)
-            .with_patience(PATIENCE)
-            .minimize(problem.clone());
-        x = solved.x;
     }
     let residuals = problem.all_residuals(&x);
     let jac = problem.jacobian_at(&x);

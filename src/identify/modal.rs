@@ -223,13 +223,24 @@ pub struct ModalFit {
     pub runs: Vec<ModalRun>,
 }
 
-/// The eigenvalue of the linear model nearest `target` (upper half-plane).
-fn nearest(values: &[Complex<f64>], target: Complex<f64>) -> Option<Complex<f64>> {
+/// The eigenvalue of the linear model nearest the measured mode `d` (upper half-plane), the
+/// distance in `d`'s standard errors.
+fn nearest(values: &[Complex<f64>], d: &Decay) -> Option<Complex<f64>> {
+    let (se_s, se_w) = floored(d);
+    let distance = |z: &Complex<f64>| {
+        ((z.re - d.sigma_per_s) / se_s).powi(2) + ((z.im - d.omega_rad_s) / se_w).powi(2)
+    };
     values
         .iter()
         .filter(|z| z.im > 0.0)
-        .min_by(|a, b| (*a - target).norm().total_cmp(&(*b - target).norm()))
+        .min_by(|a, b| distance(a).total_cmp(&distance(b)))
         .copied()
+}
+
+/// A decay's standard errors, at least 1e-12 of its |lambda| (a noiseless record's are 0).
+fn floored(d: &Decay) -> (f64, f64) {
+    let floor = 1e-12 * d.sigma_per_s.hypot(d.omega_rad_s);
+    (d.sigma_se_per_s.max(floor), d.omega_se_rad_s.max(floor))
 }
 
 #[derive(Clone)]
@@ -264,7 +275,7 @@ impl ModalProblem<'_> {
             .zip(self.speeds)
             .map(|((r, d), &v)| {
                 let all = eigenvalues(&model, &r.setup(c.gimbal.gear_ratio), v);
-                nearest(&all, Complex::new(d.sigma_per_s, d.omega_rad_s))
+                nearest(&all, d)
             })
             .collect()
     }
@@ -273,12 +284,12 @@ impl ModalProblem<'_> {
         self.model_modes(values)
             .iter()
             .zip(self.decays)
-            .flat_map(|(z, d)| match z {
-                Some(z) => [
-                    (z.re - d.sigma_per_s) / d.sigma_se_per_s,
-                    (z.im - d.omega_rad_s) / d.omega_se_rad_s,
-                ],
-                None => [MISSING, MISSING],
+            .flat_map(|(z, d)| {
+                let (se_s, se_w) = floored(d);
+                match z {
+                    Some(z) => [(z.re - d.sigma_per_s) / se_s, (z.im - d.omega_rad_s) / se_w],
+                    None => [MISSING, MISSING],
+                }
             })
             .collect()
     }
@@ -356,11 +367,14 @@ pub fn fit_modal(
 ) -> Result<ModalFit, String> {
     let unknowns: Vec<Unknown> = unknowns
         .iter()
-        .filter(|u| u.target.moves_plant())
+        .filter(|u| u.moves_plant())
         .cloned()
         .collect();
     if unknowns.is_empty() {
-        return Err("the modal route fits parameters of the plant; none is fitted".into());
+        return Err(
+            "the modal route fits parameters of the plant (not of the sensors); none is fitted"
+                .into(),
+        );
     }
     let mut speeds = Vec::new();
     for r in recs {

@@ -22,7 +22,8 @@ pub struct Recording {
     /// The laser's reading of the lateral displacement, m.
     pub laser_y_m: Vec<f64>,
     /// The gimbal sensor's reading of xi, rad: a second measured channel of a free run (None
-    /// when the gimbal is clamped or the recording has no such column).
+    /// when the gimbal is clamped or the recording has no such column; NaN at samples it has
+    /// no reading for, as a candump log's slower gimbal message leaves).
     pub xi_rad: Option<Vec<f64>>,
     pub step_s: f64,
     /// The gimbal and rotor during the run (the gear ratio is the config's).
@@ -275,7 +276,7 @@ pub fn parse(
                     return Err(fail(
                         0,
                         format!(
-                            "gimbal-xi names column {:?}, but the map says the gimbal is clamped (xi is held at 0)",
+                            "--map: gimbal-xi names column {:?}, but the map says the gimbal is clamped (xi is held at 0)",
                             c.column
                         ),
                     ));

@@ -108,8 +108,8 @@ pub struct OnsetReport {
 /// The result of the fit.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct SpeedFit {
-    /// The distinct optima that reproduce the data (chi-square below [`REPRODUCES`]), best
-    /// first; the best optimum alone when none does.
+    /// The distinct optima that reproduce the data (chi-square below [`REPRODUCES`]), in the
+    /// order of the first parameter; the best optimum alone when none does.
     pub solutions: Vec<Solution>,
     /// Some optimum reproduces the data.
     pub reproduced: bool,
@@ -408,23 +408,27 @@ pub struct LevelCurve {
 /// Scan points along a line before bisection.
 const CURVE_SCAN: usize = 48;
 
-/// Where `miss` (sigmas off the datum) changes sign along `grid`, bisected; a jump into or out
-/// of "does not hunt", or a step of the onset (a mode taking over), is no crossing.
-fn crossings(miss: &dyn Fn(f64) -> f64, grid: &[f64]) -> Vec<f64> {
-    let values: Vec<f64> = grid.iter().map(|&g| miss(g)).collect();
+/// Where `miss` (sigmas off the datum; None where the model does not hunt) changes sign along
+/// `grid`, bisected; a jump into or out of "does not hunt", or a step of the onset (a mode
+/// taking over), is no crossing.
+fn crossings(miss: &dyn Fn(f64) -> Option<f64>, grid: &[f64]) -> Vec<f64> {
+    let values: Vec<Option<f64>> = grid.iter().map(|&g| miss(g)).collect();
     let mut roots = Vec::new();
     for k in 0..grid.len().saturating_sub(1) {
         let (mut lo, mut hi) = (grid[k], grid[k + 1]);
-        let (mut flo, fhi) = (values[k], values[k + 1]);
-        if flo.signum() == fhi.signum()
-            || flo.abs() >= MISSING_SIGMAS
-            || fhi.abs() >= MISSING_SIGMAS
-        {
+        let (Some(mut flo), Some(fhi)) = (values[k], values[k + 1]) else {
+            continue;
+        };
+        if flo.signum() == fhi.signum() {
             continue;
         }
+        let mut hunts = true;
         for _ in 0..50 {
             let mid = 0.5 * (lo + hi);
-            let fm = miss(mid);
+            let Some(fm) = miss(mid) else {
+                hunts = false;
+                break;
+            };
             if fm.signum() == flo.signum() {
                 lo = mid;
                 flo = fm;
@@ -433,7 +437,7 @@ fn crossings(miss: &dyn Fn(f64) -> f64, grid: &[f64]) -> Vec<f64> {
             }
         }
         let root = 0.5 * (lo + hi);
-        if miss(root).abs() < 0.01 {
+        if hunts && miss(root).is_some_and(|m| m.abs() < 0.01) {
             roots.push(root);
         }
     }
@@ -454,8 +458,10 @@ pub fn level_curve(
         ));
     }
     let data = std::slice::from_ref(datum);
-    let miss =
-        |a: f64, b: f64| weighted(data, &predict(base, unknowns, data, onsets, &[a, b]).0)[0];
+    let miss = |a: f64, b: f64| {
+        predict(base, unknowns, data, onsets, &[a, b]).0[0]
+            .map(|p| (p - datum.measured) / datum.sigma)
+    };
     let lines = points.max(2);
     let grid = |u: &Unknown, n: usize| -> Vec<f64> {
         (0..n)
