@@ -11,6 +11,7 @@
 
 pub mod candump;
 pub mod fit;
+pub mod lm;
 pub mod modal;
 pub mod recording;
 pub mod simulate;

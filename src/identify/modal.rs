@@ -5,13 +5,12 @@
 //! filter maps e^{lambda t} to H(lambda) e^{lambda t}), so the measuring chain does not enter.
 
 use super::fit::{Unknown, apply};
+use super::lm::{Residuals, Tolerances, minimize};
 use super::recording::Recording;
 use super::statistics::uncertainty;
 use crate::analysis::eigen::eigenvalues;
 use crate::config::RigConfig;
 use crate::model::CoefficientSet;
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use lm_nalgebra::{DMatrix, DVector, Dyn, Owned};
 use nalgebra::Complex;
 
 /// One decay's mode: lambda = sigma + i omega.
@@ -36,11 +35,9 @@ fn sine(p: &[f64], t: f64) -> f64 {
     c + (s * t).exp() * (a * (w * t).cos() + b * (w * t).sin())
 }
 
-#[derive(Clone)]
 struct SineProblem<'a> {
     t: &'a [f64],
     y: &'a [f64],
-    p: Vec<f64>,
 }
 
 impl SineProblem<'_> {
@@ -70,30 +67,13 @@ impl SineProblem<'_> {
     }
 }
 
-impl LeastSquaresProblem<f64, Dyn, Dyn> for SineProblem<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.p = x.iter().copied().collect();
+impl Residuals for SineProblem<'_> {
+    fn residuals(&self, p: &[f64]) -> Option<Vec<f64>> {
+        Some(self.residuals_at(p))
     }
 
-    fn params(&self) -> DVector<f64> {
-        DVector::from_vec(self.p.clone())
-    }
-
-    fn residuals(&self) -> Option<DVector<f64>> {
-        let r = self.residuals_at(&self.p);
-        r.iter()
-            .all(|v| v.is_finite())
-            .then(|| DVector::from_vec(r))
-    }
-
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        let cols = self.columns(&self.p);
-        let m = DMatrix::from_fn(self.t.len(), 5, |i, j| cols[j][i]);
-        m.iter().all(|v| v.is_finite()).then_some(m)
+    fn jacobian(&self, p: &[f64]) -> Option<Vec<Vec<f64>>> {
+        Some(self.columns(p))
     }
 }
 
@@ -148,19 +128,24 @@ pub fn fit_decay(rec: &Recording) -> Result<Decay, String> {
     let t: Vec<f64> = rec.time_s.iter().map(|&s| s - rec.time_s[0]).collect();
     let y = &rec.laser_y_m;
     let p0 = start(&t, y).map_err(|e| format!("{}: {e}", rec.name))?;
-    let problem = SineProblem { t: &t, y, p: p0 };
-    let (solved, report) = LevenbergMarquardt::new()
-        .with_ftol(1e-14)
-        .with_xtol(1e-14)
-        .with_patience(200)
-        .minimize(problem);
-    if !report.termination.was_successful() {
+    let problem = SineProblem { t: &t, y };
+    let end = minimize(
+        &problem,
+        p0,
+        Tolerances {
+            ftol: 1e-14,
+            xtol: 1e-14,
+            patience: 200,
+        },
+    );
+    if !end.converged {
         return Err(format!(
-            "{}: the damped sinusoid did not converge ({:?})",
-            rec.name, report.termination
+            "{}: the damped sinusoid did not converge ({})",
+            rec.name, end.termination
         ));
     }
-    let p = solved.p.clone();
+    let p = end.x;
+    let solved = &problem;
     let residuals = solved.residuals_at(&p);
     let scales = [
         p[0].abs().max(1e-3),
@@ -243,7 +228,6 @@ fn floored(d: &Decay) -> (f64, f64) {
     (d.sigma_se_per_s.max(floor), d.omega_se_rad_s.max(floor))
 }
 
-#[derive(Clone)]
 struct ModalProblem<'a> {
     base: &'a RigConfig,
     unknowns: &'a [Unknown],
@@ -251,7 +235,6 @@ struct ModalProblem<'a> {
     recs: &'a [Recording],
     decays: &'a [Decay],
     speeds: &'a [f64],
-    x: Vec<f64>,
 }
 
 /// A recording whose model has no oscillating mode misses by this many standard errors.
@@ -295,38 +278,9 @@ impl ModalProblem<'_> {
     }
 }
 
-impl LeastSquaresProblem<f64, Dyn, Dyn> for ModalProblem<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.x = x.iter().copied().collect();
-    }
-
-    fn params(&self) -> DVector<f64> {
-        DVector::from_vec(self.x.clone())
-    }
-
-    fn residuals(&self) -> Option<DVector<f64>> {
-        Some(DVector::from_vec(self.weighted(&self.values(&self.x))))
-    }
-
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        let base = self.weighted(&self.values(&self.x));
-        let h = 1e-6;
-        let cols: Vec<Vec<f64>> = (0..self.x.len())
-            .map(|j| {
-                let mut xp = self.x.clone();
-                xp[j] += h;
-                self.weighted(&self.values(&xp))
-                    .iter()
-                    .zip(&base)
-                    .map(|(a, b)| (a - b) / h)
-                    .collect()
-            })
-            .collect();
-        Some(DMatrix::from_fn(base.len(), cols.len(), |i, j| cols[j][i]))
+impl Residuals for ModalProblem<'_> {
+    fn residuals(&self, x: &[f64]) -> Option<Vec<f64>> {
+        Some(self.weighted(&self.values(x)))
     }
 }
 
@@ -404,14 +358,18 @@ pub fn fit_modal(
         recs,
         decays: &decays,
         speeds: &speeds,
-        x: unknowns.iter().map(|u| u.to_internal(u.start)).collect(),
     };
-    let (solved, _) = LevenbergMarquardt::new()
-        .with_ftol(1e-14)
-        .with_xtol(1e-12)
-        .with_patience(200)
-        .minimize(problem);
-    let values = solved.values(&solved.x);
+    let end = minimize(
+        &problem,
+        unknowns.iter().map(|u| u.to_internal(u.start)).collect(),
+        Tolerances {
+            ftol: 1e-14,
+            xtol: 1e-12,
+            patience: 200,
+        },
+    );
+    let solved = &problem;
+    let values = solved.values(&end.x);
     let residuals = solved.weighted(&values);
     let chi_square = residuals.iter().map(|r| r * r).sum();
     // The Jacobian in the parameters' own units, by central differences.

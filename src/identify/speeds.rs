@@ -7,10 +7,9 @@
 //! hunting boundary of the linear plant); pure otherwise.
 
 use super::fit::{Unknown, apply};
+use super::lm::{Residuals, Tolerances, minimize};
 use crate::analysis::mode::Mode;
 use crate::config::RigConfig;
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use lm_nalgebra::{DMatrix, DVector, Dyn, Owned};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 
@@ -125,13 +124,11 @@ const DISTINCT: f64 = 1e-3;
 /// The finite-difference step on the fit's internal scale.
 const H: f64 = 1e-5;
 
-#[derive(Clone)]
 struct Problem<'a> {
     base: &'a RigConfig,
     unknowns: &'a [Unknown],
     data: &'a [Datum],
     onsets: &'a dyn Onsets,
-    x: Vec<f64>,
 }
 
 /// The model's value of each datum at `values`, and each arrangement's onset.
@@ -194,38 +191,13 @@ impl Problem<'_> {
     }
 }
 
-impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.x = x.iter().copied().collect();
+impl Residuals for Problem<'_> {
+    fn residuals(&self, x: &[f64]) -> Option<Vec<f64>> {
+        Some(self.residuals_at(x))
     }
 
-    fn params(&self) -> DVector<f64> {
-        DVector::from_vec(self.x.clone())
-    }
-
-    fn residuals(&self) -> Option<DVector<f64>> {
-        Some(DVector::from_vec(self.residuals_at(&self.x)))
-    }
-
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        let base = self.residuals_at(&self.x);
-        let cols: Vec<Vec<f64>> = (0..self.x.len())
-            .into_par_iter()
-            .map(|j| {
-                let mut xp = self.x.clone();
-                xp[j] += H;
-                self.residuals_at(&xp)
-                    .iter()
-                    .zip(&base)
-                    .map(|(a, b)| (a - b) / H)
-                    .collect()
-            })
-            .collect();
-        Some(DMatrix::from_fn(base.len(), cols.len(), |i, j| cols[j][i]))
+    fn step(&self) -> f64 {
+        H
     }
 }
 
@@ -313,20 +285,24 @@ pub fn fit_speeds(
             unknowns,
             data,
             onsets,
-            x: unknowns
-                .iter()
-                .zip(&values)
-                .map(|(u, &v)| u.to_internal(v))
-                .collect(),
         };
-        let (solved, report) = LevenbergMarquardt::new()
-            .with_ftol(1e-14)
-            .with_xtol(1e-12)
-            .with_patience(100)
-            .minimize(problem);
-        evaluations += report.number_of_evaluations;
-        let values = solved.values(&solved.x);
-        let chi = solved.residuals_at(&solved.x).iter().map(|r| r * r).sum();
+        let x0 = unknowns
+            .iter()
+            .zip(&values)
+            .map(|(u, &v)| u.to_internal(v))
+            .collect();
+        let end = minimize(
+            &problem,
+            x0,
+            Tolerances {
+                ftol: 1e-14,
+                xtol: 1e-12,
+                patience: 100,
+            },
+        );
+        evaluations += end.evaluations;
+        let values = problem.values(&end.x);
+        let chi = problem.residuals_at(&end.x).iter().map(|r| r * r).sum();
         optima.push((chi, values));
     }
     optima.sort_by(|a, b| a.0.total_cmp(&b.0));
