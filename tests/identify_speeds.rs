@@ -19,6 +19,15 @@ fn fit(args: &[&str]) -> Value {
     serde_json::from_slice(&out.stdout).expect("JSON")
 }
 
+/// A JSON array of numbers.
+fn numbers(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
 /// The oracle's onsets with the shipped config and `set` (KEY=VALUE) changed.
 fn oracle(set: &[String]) -> Value {
     let mut cmd = Command::new("python3");
@@ -58,12 +67,7 @@ fn conicity_and_gear_ratio_reproduce_the_papers_onsets_by_the_closed_form_and_nu
     assert_eq!(v["reproduced"], true, "{v:#}");
     let solutions = v["solutions"].as_array().unwrap();
     assert_eq!(solutions.len(), 1, "one answer: {v:#}");
-    let values: Vec<f64> = solutions[0]["values"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect();
+    let values = numbers(&solutions[0]["values"]);
     let o = oracle(&[
         format!("wheelset.conicity={}", values[0]),
         format!("gimbal.gear-ratio={}", values[1]),
@@ -237,12 +241,7 @@ fn a_measured_onset_frequency_picks_one_point_of_the_curve() {
     assert_eq!(v["reproduced"], true, "{v:#}");
     let solutions = v["solutions"].as_array().unwrap();
     assert_eq!(solutions.len(), 1, "{v:#}");
-    let s: Vec<f64> = solutions[0]["values"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect();
+    let s = numbers(&solutions[0]["values"]);
     assert!(
         solutions[0]["standard_errors"]
             .as_array()

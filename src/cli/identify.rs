@@ -8,6 +8,7 @@ use crate::config::{DEFAULT_PATH, RigConfig};
 use crate::identify::fit::{Fit, FitOptions, Target, Unknown, apply};
 use crate::identify::modal::ModalFit;
 use crate::identify::recording::{self, ChannelMap, Recording};
+use crate::identify::speeds::Arrangement;
 use crate::model::rig::Setup;
 use crate::rig::build::substep_plan_at;
 use anyhow::{Context, bail};
@@ -201,14 +202,19 @@ struct Predicted {
     standard_error_m_s: Option<f64>,
 }
 
-fn boundary(config: &RigConfig, a: &IdentifyArgs, setup: &Setup) -> Option<f64> {
+/// The fast per-mode scan over the config's search range, bisected to `tolerance_m_s`.
+pub(super) fn fast_scan(config: &RigConfig, tolerance_m_s: f64) -> FastScan {
     let search = search_of(config);
-    let scan = FastScan {
+    FastScan {
         min_m_s: search.min_m_s,
         max_m_s: search.max_m_s,
         step_m_s: SCAN_STEP_M_S,
-        tolerance_m_s: SCAN_TOLERANCE_M_S,
-    };
+        tolerance_m_s,
+    }
+}
+
+fn boundary(config: &RigConfig, a: &IdentifyArgs, setup: &Setup) -> Option<f64> {
+    let scan = fast_scan(config, SCAN_TOLERANCE_M_S);
     let model = config.model(a.model.coefficients);
     fast_hunting_boundary(&model, setup, &scan, &judgement_of(config)).hunting_boundary_m_s
 }
@@ -221,13 +227,10 @@ fn critical_speeds(
 ) -> Vec<Predicted> {
     // The set-up of a config: the free gimbal's passive rotor follows its gear ratio (a fitted
     // one too).
-    let setup_of = |name: &str, c: &RigConfig| match name {
-        "clamped" => Setup::LOCKED,
-        _ => Setup::passive(c.gimbal.gear_ratio),
-    };
+    let setup_of = |arrangement: Arrangement, c: &RigConfig| arrangement.setup(c.gimbal.gear_ratio);
     let (fitted, _) = apply(base, unknowns, &fit.values);
     let u = &fit.uncertainty;
-    ["clamped", "free"]
+    [Arrangement::Clamped, Arrangement::Free]
         .into_iter()
         .map(|name| {
             let at = boundary(&fitted, a, &setup_of(name, &fitted));
@@ -268,7 +271,7 @@ fn critical_speeds(
                 var.max(0.0).sqrt()
             });
             Predicted {
-                setup: name,
+                setup: name.name(),
                 speed_m_s: at,
                 standard_error_m_s: se,
             }

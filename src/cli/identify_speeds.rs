@@ -2,9 +2,9 @@
 //! parameters fitted to measured onsets instead of recordings (src/identify/speeds.rs), with
 //! every distinct answer and, for two parameters, the curve each datum alone leaves.
 
-use super::analyze::{judgement_of, search_of};
+use super::analyze::judgement_of;
 use super::args::IdentifyArgs;
-use crate::analysis::boundary::{FastScan, fast_hunting_boundary};
+use crate::analysis::boundary::fast_hunting_boundary;
 use crate::analysis::eigen::eigenvalues;
 use crate::analysis::mode::{Mode, gimbal_share, inertia};
 use crate::config::RigConfig;
@@ -15,14 +15,12 @@ use crate::identify::speeds::{
 };
 use crate::model::CoefficientSet;
 use crate::model::Gimbal;
-use crate::model::rig::Setup;
 use nalgebra::Complex;
 use serde_json::json;
 use std::fmt::Write;
 
-/// The onset search: the fit differentiates the critical speed, so it is bisected far below
-/// the finite-difference steps.
-const SCAN_STEP_M_S: f64 = 0.01;
+/// The onset search's bisection: the fit differentiates the critical speed, so far below the
+/// finite-difference steps.
 const SCAN_TOLERANCE_M_S: f64 = 1e-11;
 
 /// The linear plant's hunting boundary judged by mode (as the uncertainty study and the fit to
@@ -34,17 +32,8 @@ struct LinearOnsets {
 
 impl Onsets for LinearOnsets {
     fn onset(&self, c: &RigConfig, arrangement: Arrangement) -> Onset {
-        let setup = match arrangement {
-            Arrangement::Clamped => Setup::LOCKED,
-            Arrangement::Free => Setup::passive(c.gimbal.gear_ratio),
-        };
-        let search = search_of(c);
-        let scan = FastScan {
-            min_m_s: search.min_m_s,
-            max_m_s: search.max_m_s,
-            step_m_s: SCAN_STEP_M_S,
-            tolerance_m_s: SCAN_TOLERANCE_M_S,
-        };
+        let setup = arrangement.setup(c.gimbal.gear_ratio);
+        let scan = super::identify::fast_scan(c, SCAN_TOLERANCE_M_S);
         let model = c.model(self.coefficients);
         let found = fast_hunting_boundary(&model, &setup, &scan, &judgement_of(c));
         let v = found.hunting_boundary_m_s?;

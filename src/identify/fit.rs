@@ -193,6 +193,11 @@ pub struct Fit {
     pub xi_weight_m_rad: Option<f64>,
 }
 
+/// The fitted parameters' values at the fit's internal (unbounded) coordinates `x`.
+pub(crate) fn values_at(unknowns: &[Unknown], x: &[f64]) -> Vec<f64> {
+    unknowns.iter().zip(x).map(|(u, &v)| u.value(v)).collect()
+}
+
 /// The configuration with the fitted values `values` (the laser's gain and bias, which are
 /// no config keys, in the chain).
 pub fn apply(base: &RigConfig, unknowns: &[Unknown], values: &[f64]) -> (RigConfig, Chain) {
@@ -267,11 +272,7 @@ struct Problem<'a> {
 
 impl Problem<'_> {
     fn globals(&self, x: &[f64]) -> Vec<f64> {
-        self.unknowns
-            .iter()
-            .zip(x)
-            .map(|(u, &v)| u.value(v))
-            .collect()
+        values_at(self.unknowns, x)
     }
 
     fn model(&self, x: &[f64]) -> (RigConfig, RigModel, Chain) {

@@ -4,7 +4,7 @@
 //! A first-order response and a gain leave a decaying sinusoid's exponent alone (a linear
 //! filter maps e^{lambda t} to H(lambda) e^{lambda t}), so the measuring chain does not enter.
 
-use super::fit::{Unknown, apply};
+use super::fit::{Unknown, apply, values_at};
 use super::lm::{Residuals, Tolerances, minimize};
 use super::recording::Recording;
 use super::statistics::uncertainty;
@@ -242,11 +242,7 @@ const MISSING: f64 = 1e3;
 
 impl ModalProblem<'_> {
     fn values(&self, x: &[f64]) -> Vec<f64> {
-        self.unknowns
-            .iter()
-            .zip(x)
-            .map(|(u, &v)| u.value(v))
-            .collect()
+        values_at(self.unknowns, x)
     }
 
     fn model_modes(&self, values: &[f64]) -> Vec<Option<Complex<f64>>> {

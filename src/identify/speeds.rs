@@ -6,10 +6,11 @@
 //! where the answer is ambiguous. The model's critical speed is supplied by the caller (the
 //! hunting boundary of the linear plant); pure otherwise.
 
-use super::fit::{Unknown, apply};
+use super::fit::{Unknown, apply, values_at};
 use super::lm::{Residuals, Tolerances, minimize};
 use crate::analysis::mode::Mode;
 use crate::config::RigConfig;
+use crate::model::rig::Setup;
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 
@@ -27,6 +28,14 @@ impl Arrangement {
         match self {
             Self::Clamped => "clamped",
             Self::Free => "free",
+        }
+    }
+
+    /// The rig's set-up: the gimbal clamped, or free with the passive rotor at `gear_ratio`.
+    pub fn setup(self, gear_ratio: f64) -> Setup {
+        match self {
+            Self::Clamped => Setup::LOCKED,
+            Self::Free => Setup::passive(gear_ratio),
         }
     }
 }
@@ -172,11 +181,7 @@ fn weighted(data: &[Datum], predicted: &[Option<f64>]) -> Vec<f64> {
 
 impl Problem<'_> {
     fn values(&self, x: &[f64]) -> Vec<f64> {
-        self.unknowns
-            .iter()
-            .zip(x)
-            .map(|(u, &v)| u.value(v))
-            .collect()
+        values_at(self.unknowns, x)
     }
 
     fn residuals_at(&self, x: &[f64]) -> Vec<f64> {
