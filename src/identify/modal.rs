@@ -12,6 +12,7 @@ use crate::analysis::eigen::eigenvalues;
 use crate::config::RigConfig;
 use crate::model::CoefficientSet;
 use nalgebra::Complex;
+use rayon::prelude::*;
 
 /// One decay's mode: lambda = sigma + i omega.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -302,6 +303,39 @@ pub fn weighted_standard_errors(columns: &[Vec<f64>], scales: &[f64]) -> Vec<Opt
     }
 }
 
+/// The standard errors of `unknowns` at `values` from `weighted` (sigma-weighted residuals at
+/// a vector of values): its Jacobian by central differences (a step of 1e-5 of each value, or
+/// of its range near 0), columns on all cores, then [`weighted_standard_errors`].
+pub fn standard_errors_at(
+    unknowns: &[Unknown],
+    values: &[f64],
+    weighted: &(dyn Fn(&[f64]) -> Vec<f64> + Sync),
+) -> Vec<Option<f64>> {
+    let columns: Vec<Vec<f64>> = (0..values.len())
+        .into_par_iter()
+        .map(|j| {
+            let u = &unknowns[j];
+            let h = 1e-5 * values[j].abs().max(1e-3 * (u.to - u.from));
+            let at = |v: f64| {
+                let mut moved = values.to_vec();
+                moved[j] = v;
+                weighted(&moved)
+            };
+            let (lo, hi) = (at(values[j] - h), at(values[j] + h));
+            lo.iter()
+                .zip(&hi)
+                .map(|(a, b)| (b - a) / (2.0 * h))
+                .collect()
+        })
+        .collect();
+    let scales: Vec<f64> = unknowns
+        .iter()
+        .zip(values)
+        .map(|(u, &v)| parameter_scale(u, v))
+        .collect();
+    weighted_standard_errors(&columns, &scales)
+}
+
 /// A parameter's size for the conditioning: its value, or its range when the value is near 0.
 pub fn parameter_scale(u: &Unknown, value: f64) -> f64 {
     value.abs().max(1e-3 * (u.to - u.from))
@@ -369,33 +403,12 @@ pub fn fit_modal(
     let residuals = solved.weighted(&values);
     let chi_square = residuals.iter().map(|r| r * r).sum();
     // The Jacobian in the parameters' own units, by central differences.
-    let columns: Vec<Vec<f64>> = (0..values.len())
-        .map(|j| {
-            let u = &unknowns[j];
-            let h = 1e-5 * values[j].abs().max(1e-3 * (u.to - u.from));
-            let at = |v: f64| {
-                let mut moved = values.clone();
-                moved[j] = v;
-                solved.weighted(&moved)
-            };
-            let (lo, hi) = (at(values[j] - h), at(values[j] + h));
-            lo.iter()
-                .zip(&hi)
-                .map(|(a, b)| (b - a) / (2.0 * h))
-                .collect()
-        })
-        .collect();
+    let standard_errors =
+        standard_errors_at(&unknowns, &values, &|moved: &[f64]| solved.weighted(moved));
     let modes = solved.model_modes(&values);
     Ok(ModalFit {
         keys: unknowns.iter().map(|u| u.key.clone()).collect(),
-        standard_errors: weighted_standard_errors(
-            &columns,
-            &unknowns
-                .iter()
-                .zip(&values)
-                .map(|(u, &v)| parameter_scale(u, v))
-                .collect::<Vec<_>>(),
-        ),
+        standard_errors,
         chi_square,
         degrees_of_freedom: (2 * recs.len()).saturating_sub(values.len()),
         runs: recs

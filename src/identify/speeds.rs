@@ -216,29 +216,9 @@ fn standard_errors(
     onsets: &dyn Onsets,
     values: &[f64],
 ) -> Vec<Option<f64>> {
-    let cols: Vec<Vec<f64>> = (0..values.len())
-        .into_par_iter()
-        .map(|j| {
-            let u = &unknowns[j];
-            let h = 1e-5 * values[j].abs().max(1e-3 * (u.to - u.from));
-            let at = |v: f64| {
-                let mut moved = values.to_vec();
-                moved[j] = v;
-                weighted(data, &predict(base, unknowns, data, onsets, &moved).0)
-            };
-            let (lo, hi) = (at(values[j] - h), at(values[j] + h));
-            lo.iter()
-                .zip(&hi)
-                .map(|(a, b)| (b - a) / (2.0 * h))
-                .collect()
-        })
-        .collect();
-    let scales: Vec<f64> = unknowns
-        .iter()
-        .zip(values)
-        .map(|(u, &v)| super::modal::parameter_scale(u, v))
-        .collect();
-    super::modal::weighted_standard_errors(&cols, &scales)
+    super::modal::standard_errors_at(unknowns, values, &|moved: &[f64]| {
+        weighted(data, &predict(base, unknowns, data, onsets, moved).0)
+    })
 }
 
 /// Klingel's kinematic wavelength S1 = 2 pi sqrt(d0 r0 / gamma_e), m (d0 half the contact
