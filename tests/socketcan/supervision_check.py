@@ -97,31 +97,40 @@ gap = int(np.argmax(dt_ms))
 before, after = valid_t[gap], valid_t[gap + 1]
 t_out, t_back = sup["timeouts_at_s"][0], sup["recovered_at_s"][0]
 # The report's times are simulated time at tick resolution (the recording's clock): the timeout
-# comes 60 ms after the last valid frame, late by the loop's wake-up at most (a tick, more when
-# the emulated VM wakes the loop late: 5 ms allowed), within a tick and a half of early.
+# comes 60 ms after the last valid frame, late by the grace, a tick and a wake-up at most (5 ms
+# allowed, more by the run's latest wake-up), within a tick and a half of early (less by it:
+# each stamp lags its wake-up by that wake-up's lateness, see below).
+tick_ms = 1e3 / report["rate_hz"]
+late_max_ms = report["wakeup_latency"]["max_us"] / 1e3
 late_ms = 1e3 * ((after - before) - 0.060 - (t_back - t_out))
-check(-1.5 <= late_ms <= 5.0,
+check(-1.5 - late_max_ms <= late_ms <= 5.0 + late_max_ms,
       f"the timeout {late_ms:.2f} ms after 60 ms without a valid frame (candump: gap "
       f"{1e3 * (after - before):.2f} ms; recovered {1e3 * (t_back - t_out):.2f} ms later)")
 
 # The last timeout against the last valid frame, both on the rig's simulated clock: its
 # recording's receive times (rec/can.log, at tick resolution), the k-th DRIVE_CMD frame there
-# being candump's k-th. The supervisor counts the 60 ms on the loop's clock; simulated time
-# runs with it but loses the periods the loop skips (a loaded VM skipped 505 in one CI run, and
-# that run's last timeout came 53 ms after the frame in simulated time). So it is never more
-# than a tick and the catch-up late, and early by the skipped periods at most: the lower bound
-# holds only for a run that skipped none. (Against candump's timestamps the span crosses
-# clocks over seconds: that run measured 46.73 ms.)
+# being candump's k-th. The loop stamps both with the tick it has reached when it wakes, so
+# each stamp lags its wake-up by that wake-up's lateness (the catch-up steps run after it), and
+# the stamps lose the periods the loop skips in between. The supervisor decides the timeout on
+# the loop's clock at the first wake-up more than 60 ms and the CAN thread's 2 ms grace after
+# the frame's kernel timestamp. So the span is at most those 62 ms, a tick, and the lateness
+# of the wake-up that took the frame (at most the run's largest: a CI run measured 65.00 ms
+# with a 2 ms late wake-up there); and it is early by the skipped periods at most (a loaded VM
+# skipped 505 in one CI run, and that run measured 53 ms), so the lower bound holds only for a
+# run that skipped none. (Against candump's timestamps the span crosses clocks over seconds:
+# that run measured 46.73 ms.)
 rig_rx = [float(line.split()[0].strip("()")) for line in open(f"{out}/rec/can.log")
           if line.rstrip().endswith(" R") and line.split()[2].split("#")[0] == "310"]
 last_ok = max(i for i, k in enumerate(kinds) if k == "ok")
 check(len(rig_rx) == len(kinds), f"the rig recorded {len(rig_rx)} DRIVE_CMD frames, candump {len(kinds)}")
 end_ms = 1e3 * (sup["timeouts_at_s"][1] - rig_rx[last_ok])
 skipped = report["skipped_periods"]
-low = 58.5 if skipped == 0 else max(0.0, 58.5 - skipped)
-check(low <= end_ms <= 65.0,
+low = 58.5 if skipped == 0 else max(0.0, 58.5 - skipped * tick_ms)
+high = 62.0 + tick_ms + late_max_ms + 0.01
+check(low <= end_ms <= high,
       f"the last timeout {end_ms:.2f} ms after the last valid frame on the rig's clock "
-      f"(at least {low:.1f} ms: {skipped} skipped periods in the run)")
+      f"({low:.1f}..{high:.2f} ms: {skipped} skipped periods, the latest wake-up "
+      f"{late_max_ms:.2f} ms late)")
 
 rows = list(csv.DictReader(open(f"{out}/rec/samples.csv")))
 t = np.array([float(r["sim_time_s"]) for r in rows])
