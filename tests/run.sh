@@ -83,9 +83,6 @@ else
     cat "$vcan_out.log"
     [ "$vm_status" = 0 ] || { echo "run.sh: the SocketCAN suite in rt/vcan-vm failed (exit $vm_status)" >&2; exit "$vm_status"; }
 fi
-step "SocketCAN suite's recordings: MCAP and MDF4 read by the mcap library and asammdf (tests/socketcan/recordings_check.sh)"
-tests/socketcan/recordings_check.sh "$vcan_out"
-step "SocketCAN suite's device timing: supervision_check.py against candump's timestamps and the E2E oracle"
-python3 tests/socketcan/supervision_check.py "$vcan_out/supervision"
-python3 tests/socketcan/reaction_check.py "$vcan_out/reaction"
+step "SocketCAN suite's runs checked on the host (tests/socketcan/checks.sh): cantools against the bus and the recordings, MCAP and MDF4 by the mcap library and asammdf, device timing against candump's timestamps and the E2E oracle"
+tests/socketcan/checks.sh "$vcan_out"
 step "all suites passed"

@@ -5,7 +5,7 @@
 # rig-probe ipc. Then full queues both ways (tx-queue-frames = 1, cangen flooding the command
 # block) counted exactly, the CAN-thread design beside the default (the loop writing its own
 # frames), and `rig-sim replay --frames received|all` of the recording.
-# commands_check.py checks it all. Needs vcan0 up; run by run.sh.
+# commands_check.py (on the host afterwards, tests/socketcan/checks.sh) checks it all. Needs vcan0 up; run by run.sh.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=$1/commands
@@ -91,5 +91,4 @@ for which in received all; do
     dump_stop "$out/replay-$which.log"
 done
 
-python3 tests/socketcan/commands_check.py "$out" || fail "commands_check.py failed"
-echo "socketcan: commands check passed"
+echo "socketcan: commands run done; tests/socketcan/checks.sh runs commands_check.py on the host"

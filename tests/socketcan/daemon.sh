@@ -2,8 +2,9 @@
 # The daemon on a real vcan0 against real peers: candump records the bus (on "any", so it
 # survives vcan0 going down), cansend plays the
 # firmware (good and malformed command frames), rig-probe records the daemon's own iceoryx2
-# samples of the same ticks, the interface goes down and up mid-run, and check.py decodes the
-# recording with config/rig.dbc (python cantools) and compares. Needs vcan0 up; run by run.sh.
+# samples of the same ticks, the interface goes down and up mid-run; check.py (on the host
+# afterwards, tests/socketcan/checks.sh) decodes the recording with config/rig.dbc (python
+# cantools) and compares. Needs vcan0 up; run by run.sh.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=$1
@@ -50,5 +51,5 @@ echo "socketcan: vcan0 up again" >&2
 wait "$daemon" || fail "the daemon exited with $? (stderr: $(cat "$out/daemon.err"))"
 wait "$probe" || fail "rig-probe exited with $?"
 dump_stop "$out/candump.log"
-python3 tests/socketcan/check.py "$out" $((duration_s * 1000)) || fail "check.py: the recording does not match"
-echo "socketcan: daemon check passed"
+echo $((duration_s * 1000)) > "$out/daemon-ticks"   # the ticks asked for, at 1 kHz
+echo "socketcan: daemon run done; tests/socketcan/checks.sh runs check.py on the host"

@@ -5,7 +5,7 @@
 # sent with cansend (the CAN FD one with `cansend ID##...`) and `rig-probe send` are applied,
 # each seen by `rig-sim ctl status`; a wrong CRC, a stale counter, a bad multiplexor value and
 # wrong lengths are each rejected and counted; a bus fault by DBC name stops its frames.
-# dut_check.py checks it all (tools/dut_check.py: every frame the daemon sent, decoded by
+# dut_check.py (on the host afterwards, tests/socketcan/checks.sh) checks it all (tools/dut_check.py: every frame the daemon sent, decoded by
 # cantools, equals its sample within the signal's resolution). Needs vcan0 up; run by run.sh.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -80,5 +80,4 @@ wait "$daemon" || fail "the daemon exited with $? ($(tail -5 "$out/daemon.err"))
 wait "$probe_can" || fail "rig-probe can exited with $? ($(cat "$out/probe-can.err"))"
 dump_stop "$out/candump.log"
 
-python3 tests/socketcan/dut_check.py "$out" || fail "dut_check.py (see above)"
-echo "socketcan: DUT DBC on the bus passed"
+echo "socketcan: DUT run done; tests/socketcan/checks.sh runs dut_check.py on the host"

@@ -50,4 +50,4 @@ stage "dut.sh"
 tests/socketcan/dut.sh "$out"
 
 stage "done"
-echo "socketcan: 7 passed, 0 failed"
+echo "socketcan: 7 runs done; tests/socketcan/checks.sh OUT checks them on the host"

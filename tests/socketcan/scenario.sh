@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # config/scenarios/every-fault.toml on a real vcan0: played twice in lockstep (as fast as
 # possible, then at real-time pace with candump on the bus), the two --record logs must be
-# byte for byte the same; scenario_check.py checks every fault on the recording and the bus;
+# byte for byte the same; scenario_check.py (on the host afterwards) checks every fault on the recording and the bus;
 # then `rig-sim replay` and can-utils' canplayer each send the recording back onto vcan0 and
 # candump must see its frames, in order. Needs vcan0 up; run by run.sh.
 set -euo pipefail
@@ -45,5 +45,4 @@ dump_start "$out/canplayer-bus.log"
 canplayer -I "$out/paced/can.log" || fail "canplayer could not play the recording"
 dump_stop "$out/canplayer-bus.log"
 
-python3 tests/socketcan/scenario_check.py "$out" || fail "scenario_check.py: the recording does not show the faults"
-echo "socketcan: scenario check passed"
+echo "socketcan: scenario run done; tests/socketcan/checks.sh runs scenario_check.py on the host"
