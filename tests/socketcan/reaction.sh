@@ -4,7 +4,7 @@
 # DRIVE_CMD asking for less than 2.5 m/s). A Python DUT (reaction_dut.py) answers each closing
 # 20 ms and then 60 ms after it saw it (and, half-way, sends a speed that is no answer); the shell closes and opens the clamp with `rig-sim ctl`.
 # reaction_check.py (on the host, after the suite) holds the rig's latencies to candump's
-# kernel timestamps within 1 ms, and the budget: reaction.brake.p99=50ms fails (exit 4,
+# kernel timestamps (never shorter, longer by a tick's compute time at most), and the budget: reaction.brake.p99=50ms fails (exit 4,
 # named), reaction.brake.p50=80ms and reaction.brake.unanswered.max=0 pass; `ctl status`'s
 # reaction line and `rig-sim monitor`'s /api/rx (fetched once the daemon has ended) must agree
 # with the report.

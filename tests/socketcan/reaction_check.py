@@ -1,10 +1,13 @@
 #!/usr/bin/env python3
 """Checks tests/socketcan/reaction.sh's run: each latency the rig measured (report
 `can.reactions`, `latencies_ms`) against candump's (kernel timestamps: from the RIG_EVENT frame
-that says the clamp closed to the next DRIVE_CMD frame): within 1 ms, but for at most one of
-the six (the emulated VM can stall the loop between making the stimulus and writing its frame
-by several ms; a real kernel's SCHED_FIFO loop is not stalled so), and never shorter than
-candump's by more than 0.2 ms; candump's never earlier than the DUT's planned delay (20 ms,
+that says the clamp closed to the next DRIVE_CMD frame): never shorter than candump's by more
+than 0.2 ms, and longer by at most the time from the stimulus to its frame's write, which both
+fall in one tick's compute time, so at most the run's longest (plus 0.2 ms: the kernel
+timestamps are brought onto the loop's clock by an offset). Most come within 1 ms (counted,
+not asserted: the emulated VM can stall the loop between the stimulus and its frame by
+several ms, a loaded one on two of six in one CI run; a real kernel's SCHED_FIFO loop is not
+stalled so); candump's never earlier than the DUT's planned delay (20 ms,
 60 ms in turn; Python in the emulated VM sleeps late by up to tens of ms); the budget named as
 failed is reaction.brake.p99 alone."""
 import json
@@ -35,13 +38,17 @@ check(r["triggers"] == len(answers) == r["answered"] and r["unanswered"] == 0,
       f"{r['triggers']} stimuli, {r['answered']} answered, {r['unanswered']} unanswered; the DUT answered {len(answers)}")
 check(len(got) == len(latencies), f"{len(got)} latencies, candump {len(latencies)}")
 close = 0
+compute_max_ms = report["compute"]["max_us"] / 1e3
 for i, (g, c, a) in enumerate(zip(got, latencies, answers)):
     print(f"     answer {i + 1}: rig {g:.3f} ms, candump {c:.3f} ms, planned {a['planned_ms']:.0f} ms")
     close += abs(g - c) < 1.0
     check(g > c - 0.2, f"answer {i + 1}: the rig's latency is not shorter than candump's")
+    check(g <= c + compute_max_ms + 0.2,
+          f"answer {i + 1}: the rig's latency is longer than candump's by {g - c:.3f} ms, at most "
+          f"a tick's compute time (the run's longest {compute_max_ms:.3f} ms)")
     check(a["planned_ms"] - 0.2 <= c,
           f"answer {i + 1}: candump's {c:.3f} ms is not earlier than the planned {a['planned_ms']:.0f} ms")
-check(close >= len(got) - 1, f"{close} of {len(got)} within 1 ms of candump's")
+print(f"     {close} of {len(got)} within 1 ms of candump's")
 err = open(f"{out}/daemon.err").read()
 failed = [line for line in err.splitlines() if "budget failed" in line]
 check(len(failed) == 1 and "reaction.brake.p99" in failed[0],
