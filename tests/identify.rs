@@ -851,6 +851,120 @@ fn candump_logs_fit_as_their_samples() {
     }
 }
 
+/// candump logs in layouts other than config/rig.dbc's (tests/data/identify-layouts.dbc, made
+/// by python cantools, tests/pyhelpers/candump_layouts.py): the laser and `sim.time` (in ms) on
+/// one page of a multiplexed message, the speed and set-up on the other; and a laser in um with
+/// no time at all, timed by the log's timestamps (jittered by up to 200 us at 1 kHz), the speed
+/// in km/h in another message. Each fits as the samples.csv it came from (within a twentieth
+/// of a standard error; a quarter for the timestamps' line); a lost frame, and a log at a
+/// quarter of the pace, refused by name.
+#[test]
+fn candump_logs_in_other_layouts_are_timed_by_their_sim_time_or_their_timestamps() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let base = config("idl-base.toml", false, &[], None);
+    let runs = recordings("idl", 2, "6", &[]);
+    let direct = identify(&base, &runs, &["--starts", "1"]);
+    let encode = |r: &Path, layout: &str, stretch: &str, tag: &str| {
+        let log = temp(&format!("idl-{layout}-{tag}.log"));
+        let out = std::process::Command::new("python3")
+            .args(["tests/pyhelpers/candump_layouts.py"])
+            .arg(r.join("samples.csv"))
+            .arg(&log)
+            .args([layout, stretch])
+            .current_dir(root)
+            .output()
+            .expect("python3 with cantools (the README's test command installs them)");
+        assert!(out.status.success(), "{}", stderr(&out));
+        log
+    };
+    let layout_config = |layout: &str| {
+        let dbc = format!("dbc = \"{root}/tests/data/identify-layouts.dbc\"");
+        let map = format!("map = \"{root}/tests/data/identify-{layout}-map.toml\"");
+        config(
+            &format!("idl-{layout}.toml"),
+            false,
+            &[
+                ("# dbc = \"../tests/data/firmware.dbc\"", &dbc),
+                ("# map = \"../tests/data/firmware-map.toml\"", &map),
+            ],
+            None,
+        )
+    };
+    // The timestamps' line has its step uncertain by the jitter (58 us RMS) over
+    // sqrt(N^3 / 12) frames: 4e-7 relative for 6000, which moves the frequency-bound conicity
+    // by up to about a fifth of its standard error (a run measured 0.06).
+    for (layout, within_se) in [("mux", 0.05), ("stamps", 0.25)] {
+        let cfg = layout_config(layout);
+        let logs: Vec<PathBuf> = runs
+            .iter()
+            .enumerate()
+            .map(|(i, r)| encode(r, layout, "1", &i.to_string()))
+            .collect();
+        let decoded = identify(&cfg, &logs, &["--starts", "1"]);
+        for (key, ..) in TRUTH {
+            let (a, se) = fitted(&direct, key);
+            let (b, _) = fitted(&decoded, key);
+            assert!(
+                (a - b).abs() <= within_se * se.unwrap(),
+                "{layout}, {key}: {b} from the log against {a} from samples.csv (se {se:?})"
+            );
+        }
+        for (r, d) in direct["recordings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(decoded["recordings"].as_array().unwrap())
+        {
+            assert_eq!(r["samples"], d["samples"], "{layout}");
+        }
+    }
+    // Refusals, timed by the timestamps: a laser frame lost; a run at a quarter of real time.
+    let cfg = layout_config("stamps");
+    let text = std::fs::read_to_string(encode(&runs[0], "stamps", "1", "0")).unwrap();
+    let mut lines: Vec<&str> = text.lines().collect();
+    let laser_at = lines
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| l.contains(" 501#"))
+        .map(|(i, _)| i)
+        .nth(700)
+        .unwrap();
+    lines.remove(laser_at);
+    let next_laser = (laser_at..lines.len())
+        .find(|&i| lines[i].contains(" 501#"))
+        .unwrap();
+    let lost = temp("idl-lost.log");
+    std::fs::write(&lost, lines.join("\n")).unwrap();
+    let slow = encode(&runs[0], "stamps", "4", "slow");
+    for (log, want) in [
+        (&lost, format!(":{}: LASER_PLAIN: ", next_laser + 1)),
+        (
+            &slow,
+            ":0: LASER_PLAIN: its frames come every 4.0".to_string(),
+        ),
+    ] {
+        let out = output(
+            RIG_SIM,
+            &[
+                "analyze",
+                "identify",
+                "--config",
+                cfg.to_str().unwrap(),
+                log.to_str().unwrap(),
+            ],
+        );
+        let err = stderr(&out);
+        assert!(
+            !out.status.success() && err.contains(&format!("{}{want}", log.display())),
+            "{}: {err}",
+            log.display()
+        );
+        if log == &lost {
+            assert!(err.contains("a frame lost"), "{err}");
+        }
+    }
+}
+
 /// A speed schedule that is not constant: a clamped kick decay while the roller ramps slowly
 /// from 2.0 towards 2.28 m/s (a scenario: the kick at 3 s, the ramp at 0.05 m/s^2 from
 /// 3.5 s), fitted from just after the kick over the recorded speeds: the truth within 3

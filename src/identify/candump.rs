@@ -2,14 +2,15 @@
 //! `--record` directory's can.log) decoded through the config's DBC and mapping, the compiled
 //! plan's sent messages. One sample per frame of the message that carries `laser.y`; its
 //! time from that message's `sim.tick` (unwrapped at the signal's width, over the tick rate),
-//! else its `sim.time`, else the frame's timestamp; the roller speed and the gimbal's clamp
+//! else its `sim.time`, else the frames' timestamps (a bus logger's, with its jitter: the line
+//! through them, see [`stamped_times`]); the roller speed and the gimbal's clamp
 //! the latest their messages carried; the gimbal's angle a second channel at the samples whose
 //! tick its message carried (the default mapping sends it every tenth). Frames the rig received (direction `R`) and
 //! messages the mapping does not send are skipped; each refusal names the file and line.
 
 use super::recording::{Recording, RecordingError, uniform_step};
 use crate::can::plan::quantity::Sent;
-use crate::can::plan::{CanPlan, TxMessage};
+use crate::can::plan::{CanPlan, Cycle, TxMessage};
 use crate::model::Gimbal;
 use crate::model::rig::Rotor;
 use crate::record::candump::{Direction, parse_line};
@@ -209,6 +210,7 @@ pub fn parse(
                 None,
             )
         } else {
+            // (Made uniform after the loop: stamped_times.)
             (f.time_us as f64 * 1e-6, None)
         };
         if let Some(&last) = time_s.last()
@@ -237,6 +239,9 @@ pub fn parse(
                 laser_msg.identity.name
             ),
         ));
+    }
+    if !by_tick && !by_time {
+        time_s = stamped_times(name, &time_s, &line_of, laser_msg, rate_hz)?;
     }
     let step_s = uniform_step(name, &time_s, &line_of, &laser_msg.identity.name)?;
     let gimbal = match clamp {
@@ -282,4 +287,95 @@ pub fn parse(
         gimbal,
         rotor,
     })
+}
+
+/// The samples' times when the laser's message carries no time of its own: the log's
+/// timestamps are a bus logger's receive times, each late by its own jitter, of frames the rig
+/// sent on the message's cycle. So the k-th frame was sent at t0 + k step: consecutive frames
+/// must lie between half a step and a step and a half apart (nearer is a frame twice, further
+/// a frame lost; the step first estimated as the median interval), and the times are the
+/// least-squares line through the timestamps. Its step must be the message's cycle
+/// (`realtime.rate-hz` and the mapping's cycle, times its pages when `laser.y` is on one)
+/// within 1 %: a log made at another pace (a run at `--time-scale 0.25`) is refused, as is a
+/// message sent on change.
+fn stamped_times(
+    name: &str,
+    stamps_s: &[f64],
+    line_of: &[usize],
+    laser: &TxMessage,
+    rate_hz: f64,
+) -> Result<Vec<f64>, RecordingError> {
+    let what = &laser.identity.name;
+    let fail = |line: usize, what: String| RecordingError {
+        file: name.to_string(),
+        line,
+        what,
+    };
+    let Cycle::Every(ticks) = laser.cycle else {
+        return Err(fail(
+            0,
+            format!(
+                "{what} carries `laser.y` with no `sim.tick` or `sim.time`, and it is sent on change: \
+                 its timestamps are no uniform sampling; map `sim.tick` or `sim.time` into it"
+            ),
+        ));
+    };
+    let on_one_page = laser
+        .signals
+        .iter()
+        .any(|s| s.quantity == Sent::LaserY && s.page.is_some());
+    let pages = match (&laser.mux, on_one_page) {
+        (Some(m), true) => m.pages.len().max(1) as u64,
+        _ => 1,
+    };
+    let cycle_s = (ticks * pages) as f64 / rate_hz;
+    let mut intervals: Vec<f64> = stamps_s.windows(2).map(|w| w[1] - w[0]).collect();
+    intervals.sort_by(f64::total_cmp);
+    let median_s = intervals[intervals.len() / 2];
+    for k in 1..stamps_s.len() {
+        let steps = (stamps_s[k] - stamps_s[k - 1]) / median_s;
+        if !(0.5..=1.5).contains(&steps) {
+            return Err(fail(
+                line_of[k],
+                format!(
+                    "{what}: {:.3} ms after the frame before, where its frames come every {:.3} ms: {} \
+                     (the log's timestamps time this message: it carries no `sim.tick` or `sim.time`)",
+                    1e3 * (stamps_s[k] - stamps_s[k - 1]),
+                    1e3 * median_s,
+                    if steps > 1.5 {
+                        "a frame lost"
+                    } else {
+                        "a frame twice"
+                    }
+                ),
+            ));
+        }
+    }
+    // The line t = a + b k through the timestamps (about the mean: the timestamps are seconds
+    // since 1970).
+    let n = stamps_s.len() as f64;
+    let k_mean = (n - 1.0) / 2.0;
+    let t_mean = stamps_s.iter().sum::<f64>() / n;
+    let (mut skt, mut skk) = (0.0, 0.0);
+    for (k, t) in stamps_s.iter().enumerate() {
+        let dk = k as f64 - k_mean;
+        skt += dk * (t - t_mean);
+        skk += dk * dk;
+    }
+    let step_s = skt / skk;
+    if (step_s - cycle_s).abs() > 0.01 * cycle_s {
+        return Err(fail(
+            0,
+            format!(
+                "{what}: its frames come every {:.4} ms by the log's timestamps, and its cycle is {:.4} ms \
+                 (realtime.rate-hz and the mapping): a log made at another pace (--time-scale?) \
+                 cannot be timed by its timestamps; map `sim.tick` or `sim.time` into the message",
+                1e3 * step_s,
+                1e3 * cycle_s
+            ),
+        ));
+    }
+    Ok((0..stamps_s.len())
+        .map(|k| t_mean + step_s * (k as f64 - k_mean))
+        .collect())
 }
