@@ -90,26 +90,46 @@ near_edge = int(np.sum(np.abs(dt_ms - 22.0) < 0.25))
 check(abs(sup["misses"] - misses) <= near_edge,
       f"{sup['misses']} deadline misses, candump {misses} (>22 ms; {near_edge} at the edge)")
 
-# One timeout in the 5-cycle gap; the second is the DUT's end (it stops sending for good).
-check(sup["timeouts"] == 2 and sup["recoveries"] == 1 and sup["timed_out"],
-      f"one timeout and its recovery, then the DUT's end: {sup['timeouts']}, {sup['recoveries']}")
+# One timeout in the 5-cycle gap and its recovery; one more at the DUT's end (it stops sending
+# for good); and one for each other interval between valid frames (candump's) that the DUT,
+# stalled by a loaded VM, stretched past the timeout. An interval longer than 60 ms (by the
+# kernel timestamps both read; 0.5 ms for the rig's offset onto its clock) is a timeout however
+# late the loop: the frame that ends it is one if no poll saw it first. A shorter one is one
+# only if its frame reached the loop more than the 2 ms grace late: one within a tick and a
+# half of 60 ms may go either way.
+tick_ms = 1e3 / report["rate_hz"]
+late_max_ms = report["wakeup_latency"]["max_us"] / 1e3
+sure = int(np.sum(dt_ms > 60.5))
+maybe = int(np.sum(dt_ms > 58.5)) - sure
+check(sure >= 1 and sure + 1 <= sup["timeouts"] <= sure + maybe + 1
+      and sup["recoveries"] == sup["timeouts"] - 1 and sup["timed_out"],
+      f"a timeout and its recovery for each of candump's {sure} intervals past 60 ms (the gap "
+      f"among them; {maybe} at the edge), then the DUT's end: {sup['timeouts']} timeouts, "
+      f"{sup['recoveries']} recoveries")
+
+# The rig's receive times of DRIVE_CMD (its recording, rec/can.log: simulated time at tick
+# resolution), the k-th being candump's k-th.
+rig_rx = [float(line.split()[0].strip("()")) for line in open(f"{out}/rec/can.log")
+          if line.rstrip().endswith(" R") and line.split()[2].split("#")[0] == "310"]
+check(len(rig_rx) == len(kinds), f"the rig recorded {len(rig_rx)} DRIVE_CMD frames, candump {len(kinds)}")
+rig_valid = [r for r, k in zip(rig_rx, kinds) if k == "ok"]
+
 gap = int(np.argmax(dt_ms))
 before, after = valid_t[gap], valid_t[gap + 1]
-t_out, t_back = sup["timeouts_at_s"][0], sup["recovered_at_s"][0]
+# The gap's timeout: the first after its last valid frame on the rig's clock.
+j = next(i for i, at in enumerate(sup["timeouts_at_s"]) if at > rig_valid[gap])
+t_out, t_back = sup["timeouts_at_s"][j], sup["recovered_at_s"][j]
 # The report's times are simulated time at tick resolution (the recording's clock): the timeout
 # comes 60 ms after the last valid frame, late by the grace, a tick and a wake-up at most (5 ms
 # allowed, more by the run's latest wake-up), within a tick and a half of early (less by it:
 # each stamp lags its wake-up by that wake-up's lateness, see below).
-tick_ms = 1e3 / report["rate_hz"]
-late_max_ms = report["wakeup_latency"]["max_us"] / 1e3
 late_ms = 1e3 * ((after - before) - 0.060 - (t_back - t_out))
 check(-1.5 - late_max_ms <= late_ms <= 5.0 + late_max_ms,
       f"the timeout {late_ms:.2f} ms after 60 ms without a valid frame (candump: gap "
       f"{1e3 * (after - before):.2f} ms; recovered {1e3 * (t_back - t_out):.2f} ms later)")
 
-# The last timeout against the last valid frame, both on the rig's simulated clock: its
-# recording's receive times (rec/can.log, at tick resolution), the k-th DRIVE_CMD frame there
-# being candump's k-th. The loop stamps both with the tick it has reached when it wakes, so
+# The last timeout against the last valid frame, both on the rig's simulated clock (its
+# recording's receive times). The loop stamps both with the tick it has reached when it wakes, so
 # each stamp lags its wake-up by that wake-up's lateness (the catch-up steps run after it), and
 # the stamps lose the periods the loop skips in between. The supervisor decides the timeout on
 # the loop's clock at the first wake-up more than 60 ms and the CAN thread's 2 ms grace after
@@ -119,11 +139,7 @@ check(-1.5 - late_max_ms <= late_ms <= 5.0 + late_max_ms,
 # skipped 505 in one CI run, and that run measured 53 ms), so the lower bound holds only for a
 # run that skipped none. (Against candump's timestamps the span crosses clocks over seconds:
 # that run measured 46.73 ms.)
-rig_rx = [float(line.split()[0].strip("()")) for line in open(f"{out}/rec/can.log")
-          if line.rstrip().endswith(" R") and line.split()[2].split("#")[0] == "310"]
-last_ok = max(i for i, k in enumerate(kinds) if k == "ok")
-check(len(rig_rx) == len(kinds), f"the rig recorded {len(rig_rx)} DRIVE_CMD frames, candump {len(kinds)}")
-end_ms = 1e3 * (sup["timeouts_at_s"][1] - rig_rx[last_ok])
+end_ms = 1e3 * (sup["timeouts_at_s"][sup["timeouts"] - 1] - rig_valid[-1])
 skipped = report["skipped_periods"]
 low = 58.5 if skipped == 0 else max(0.0, 58.5 - skipped * tick_ms)
 high = 62.0 + tick_ms + late_max_ms + 0.01
@@ -135,7 +151,9 @@ check(low <= end_ms <= high,
 rows = list(csv.DictReader(open(f"{out}/rec/samples.csv")))
 t = np.array([float(r["sim_time_s"]) for r in rows])
 sp = np.array([float(r["roller_setpoint_m_s"]) for r in rows])
-at_3 = int(np.argmax(np.abs(sp - 3.0) < 1e-9))   # the DUT's first command acted
+# The first tick at 3.0 m/s after the gap's last valid frame (the DUT's command acting), then
+# the first below it: the stop ramp from the gap's timeout.
+at_3 = int(np.argmax((t >= rig_valid[gap]) & (np.abs(sp - 3.0) < 1e-9)))
 k_out = at_3 + int(np.argmax(sp[at_3:] < 3.0 - 1e-9))
 k_back = int(np.searchsorted(t, t_back - 1e-9))
 check(abs(t[k_out] - t_out) <= 0.005,
@@ -165,7 +183,7 @@ err = open(f"{out}/daemon.err").read()
 failed = sorted(line.split("budget failed: ")[1].split(" =")[0]
                 for line in err.splitlines() if "budget failed" in line)
 check(failed == ["rx.DRIVE_CMD.period.p99", "rx.DRIVE_CMD.timeouts.max"]
-      and "budget failed: rx.DRIVE_CMD.timeouts.max = 2 > 1" in err,
+      and f"budget failed: rx.DRIVE_CMD.timeouts.max = {sup['timeouts']} > 1" in err,
       f"the timeouts and period.p99 budgets fail, named; period.p50 passes: {failed}")
 
 # The device's timing as the DAQ side and the monitor saw it last (the daemon's final totals).
