@@ -3,7 +3,10 @@
 +-3 ms of jitter, protected with AUTOSAR E2E Profile 1 by tools/e2e_oracle.py (written from
 the specification), asking for 3.0 m/s. Among them one frame with a wrong CRC, one repeated
 frame (sent twice), one counter jump of 3 (e2e-max-delta is 2: the frame after the bad CRC is
-still OK); then it stops for 5 cycles and resumes.
+still OK); then it stops for 5 cycles and resumes. The frames keep to their 20 ms schedule
+(a late one is followed by the next on time), but the gap never shrinks: the frame after it is
+sent 6 cycles after the frame before it at the earliest (a CI run whose DUT the emulated VM
+stalled just before the gap sent the frames around it 65 ms apart).
 
   supervision_dut.py OUT.json GO   writes what it sent, frame by frame: the kind of each
 
@@ -42,11 +45,15 @@ def main():
     print("ready", flush=True)
     while not os.path.exists(sys.argv[2]):
         time.sleep(0.01)
-    due = time.monotonic()
+    due = last_sent = time.monotonic()
+    after_gap = False
     for kind in plan:
         due += CYCLE_S
         if kind == "gap":
+            after_gap = True
             continue
+        if after_gap:
+            due, after_gap = max(due, last_sent + 6 * CYCLE_S), False
         time.sleep(max(0.0, due + rng.uniform(-JITTER_S, JITTER_S) - time.monotonic()))
         if kind == "jump":
             counter += 2     # two counter values skipped: WRONG_SEQUENCE
@@ -60,6 +67,7 @@ def main():
             bus.send(can.Message(arbitration_id=0x310, is_extended_id=False, data=data))
             sent.append("repeated")
         counter += 1
+        last_sent = time.monotonic()
     bus.shutdown()
     kinds = ["wrong_sequence" if k == "jump" else k for k in sent]
     with open(sys.argv[1], "w") as f:
