@@ -133,6 +133,43 @@ fn fitted(v: &Value, key: &str) -> (f64, Option<f64>) {
     (p["fitted"].as_f64().unwrap(), p["standard_error"].as_f64())
 }
 
+/// Each parameter of `decoded` within `within_se` of `direct`'s standard error, and each
+/// recording with as many samples.
+fn assert_same_fit(direct: &Value, decoded: &Value, within_se: f64, what: &str) {
+    for (key, ..) in TRUTH {
+        let (a, se) = fitted(direct, key);
+        let (b, _) = fitted(decoded, key);
+        assert!(
+            (a - b).abs() <= within_se * se.unwrap(),
+            "{what}, {key}: {b} from the log against {a} from samples.csv (se {se:?})"
+        );
+    }
+    for (r, d) in direct["recordings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(decoded["recordings"].as_array().unwrap())
+    {
+        assert_eq!(r["samples"], d["samples"], "{what}");
+    }
+}
+
+/// `analyze identify` of one recording that must be refused: its error, which names the file.
+fn refusal(config: &Path, log: &Path) -> String {
+    let out = output(
+        RIG_SIM,
+        &[
+            "analyze",
+            "identify",
+            "--config",
+            config.to_str().unwrap(),
+            log.to_str().unwrap(),
+        ],
+    );
+    assert!(!out.status.success(), "{} was not refused", log.display());
+    stderr(&out)
+}
+
 #[test]
 fn the_truth_is_recovered_within_its_standard_errors_and_they_hold_over_20_noise_seeds() {
     let base = config("id-base.toml", false, &[], None);
@@ -772,22 +809,7 @@ fn candump_logs_fit_as_their_samples() {
         .collect();
     let direct = identify(&base, &runs, &["--starts", "1"]);
     let decoded = identify(&base, &logs, &["--starts", "1"]);
-    for (key, ..) in TRUTH {
-        let (a, se) = fitted(&direct, key);
-        let (b, _) = fitted(&decoded, key);
-        assert!(
-            (a - b).abs() <= 0.05 * se.unwrap(),
-            "{key}: {b} from the log against {a} from samples.csv (se {se:?})"
-        );
-    }
-    for (r, d) in direct["recordings"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .zip(decoded["recordings"].as_array().unwrap())
-    {
-        assert_eq!(r["samples"], d["samples"]);
-    }
+    assert_same_fit(&direct, &decoded, 0.05, "rig.dbc");
     // Refusals: the clamp released half way, a laser frame lost, a line that is no frame.
     let text = std::fs::read_to_string(&logs[0]).unwrap();
     let lines: Vec<&str> = text.lines().collect();
@@ -833,19 +855,9 @@ fn candump_logs_fit_as_their_samples() {
     ] {
         let path = temp(name);
         std::fs::write(&path, body).unwrap();
-        let out = output(
-            RIG_SIM,
-            &[
-                "analyze",
-                "identify",
-                "--config",
-                base.to_str().unwrap(),
-                path.to_str().unwrap(),
-            ],
-        );
-        let err = stderr(&out);
+        let err = refusal(&base, &path);
         assert!(
-            !out.status.success() && err.contains(&format!("{}{want}", path.display())),
+            err.contains(&format!("{}{want}", path.display())),
             "{name}: {err}"
         );
     }
@@ -901,22 +913,7 @@ fn candump_logs_in_other_layouts_are_timed_by_their_sim_time_or_their_timestamps
             .map(|(i, r)| encode(r, layout, "1", &i.to_string()))
             .collect();
         let decoded = identify(&cfg, &logs, &["--starts", "1"]);
-        for (key, ..) in TRUTH {
-            let (a, se) = fitted(&direct, key);
-            let (b, _) = fitted(&decoded, key);
-            assert!(
-                (a - b).abs() <= within_se * se.unwrap(),
-                "{layout}, {key}: {b} from the log against {a} from samples.csv (se {se:?})"
-            );
-        }
-        for (r, d) in direct["recordings"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .zip(decoded["recordings"].as_array().unwrap())
-        {
-            assert_eq!(r["samples"], d["samples"], "{layout}");
-        }
+        assert_same_fit(&direct, &decoded, within_se, layout);
     }
     // Refusals, timed by the timestamps: a laser frame lost; a run at a quarter of real time.
     let cfg = layout_config("stamps");
@@ -943,19 +940,9 @@ fn candump_logs_in_other_layouts_are_timed_by_their_sim_time_or_their_timestamps
             ":0: LASER_PLAIN: its frames come every 4.0".to_string(),
         ),
     ] {
-        let out = output(
-            RIG_SIM,
-            &[
-                "analyze",
-                "identify",
-                "--config",
-                cfg.to_str().unwrap(),
-                log.to_str().unwrap(),
-            ],
-        );
-        let err = stderr(&out);
+        let err = refusal(&cfg, log);
         assert!(
-            !out.status.success() && err.contains(&format!("{}{want}", log.display())),
+            err.contains(&format!("{}{want}", log.display())),
             "{}: {err}",
             log.display()
         );
