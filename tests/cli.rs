@@ -267,82 +267,222 @@ fn gear_ratio_finds_the_best_ratio() {
     );
 }
 
-/// Every unstable interval of each gear ratio by numpy (`--intervals`: the same SI matrices,
-/// its own scan, bisection and trapezoid).
-fn numpy_intervals(ratios: &[f64]) -> Vec<serde_json::Value> {
-    let mut args = vec!["--intervals".to_string()];
-    args.extend(ratios.iter().map(f64::to_string));
-    crosscheck_critical(&args)
+/// Every unstable interval of each setup judged by mode, by numpy (tools/crosscheck_by_mode.py:
+/// the same SI matrices, numpy's eigenvectors, its own scan, bisection, golden-section peak and
+/// trapezoid).
+fn numpy_by_mode(args: &[&str]) -> Vec<serde_json::Value> {
+    let out = Command::new("python3")
+        .arg("tools/crosscheck_by_mode.py")
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("python3 must be installed (the README's test command installs it)");
+    assert!(
+        out.status.success(),
+        "numpy oracle failed: {}",
+        stderr(&out)
+    );
+    serde_json::from_str(&stdout(&out)).expect("JSON")
 }
 
-/// The critical speed is the lowest crossing into an interval that amplifies; weaker islands
-/// below it are listed (n = 7 and 7.5 have a gimbal-mode island near 1.25 m/s), and the first
-/// crossing is kept by name. Each interval's edges, growth and amplification equal numpy's.
+fn close_rel(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * b.abs().max(1e-12)
+}
+
+/// One interval of rig-sim against numpy's: mode, edges, flags, growth, amplification and, for
+/// the gimbal's, the damping factor that removes it.
+fn assert_same_interval(what: &str, g: &serde_json::Value, w: &serde_json::Value) {
+    assert_eq!(g["mode"], w["mode"], "{what}: {g} vs numpy {w}");
+    for key in ["from_m_s", "to_m_s"] {
+        let (a, b) = (g[key].as_f64().unwrap(), w[key].as_f64().unwrap());
+        assert!((a - b).abs() < 1e-7, "{what} {key}: {a} vs numpy {b}");
+    }
+    assert_eq!(g["hunting"], w["hunting"], "{what}: {g} vs {w}");
+    assert_eq!(g["open_ended"], w["open_ended"], "{what}");
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    for key in ["peak_growth_per_s", "e_folding_s", "log_dwell_growth"] {
+        assert!(
+            close_rel(f(g, key), f(w, key), 1e-6),
+            "{what} {key}: {} vs numpy {}",
+            f(g, key),
+            f(w, key)
+        );
+    }
+    let (a, b) = (f(g, "log_amplification"), f(w, "log_amplification"));
+    assert!(
+        (a - b).abs() <= 1e-3 * b.abs() + 1e-6,
+        "{what}: ln amplification {a} vs numpy {b}"
+    );
+    if w["mode"] == "gimbal" {
+        let (a, b) = (
+            g["removing_damping_factor"].as_f64(),
+            w["removing_damping_factor"].as_f64(),
+        );
+        assert!(
+            matches!((a, b), (Some(a), Some(b)) if close_rel(a, b, 1e-4)),
+            "{what}: removing damping factor {a:?} vs numpy {b:?}"
+        );
+    }
+}
+
+/// The critical speed is judged by mode: the wheelset's lowest crossing into an amplifying
+/// interval, to 1e-6 m/s of numpy's, where the largest real part merges a gimbal-mode
+/// instability into it at n >= 7.5 (the old answer: 2.904, 2.556, 1.224 m/s at n = 7.5, 7.75,
+/// 8). Every interval of each mode is numpy's; the gimbal's are listed apart with the damping
+/// that removes them; the hunting frequency is the wheelset's; the first crossing of any mode
+/// is kept by name.
 #[test]
-fn critical_speed_is_the_hunting_boundary_and_islands_are_listed() {
-    let ratios = [6.0, 7.0, 7.1, 7.5];
-    let oracle = numpy_intervals(&ratios);
-    for (n, want) in ratios.iter().zip(&oracle) {
-        let n_arg = n.to_string();
-        let base = [
-            "analyze",
-            "critical-speed",
-            "--gear-ratio",
-            &n_arg,
-            "--json",
-        ];
-        let got = json(&rig_sim(&base));
-        let got_i = got["intervals"].as_array().unwrap();
-        let want_i = want["intervals"].as_array().unwrap();
-        assert_eq!(got_i.len(), want_i.len(), "n = {n}: {got} vs numpy {want}");
-        for (g, w) in got_i.iter().zip(want_i) {
-            for key in ["from_m_s", "to_m_s"] {
-                let (a, b) = (g[key].as_f64().unwrap(), w[key].as_f64().unwrap());
-                assert!((a - b).abs() < 1e-7, "n = {n} {key}: {a} vs numpy {b}");
+fn critical_speed_is_judged_by_mode_as_numpy_says() {
+    let setups: [&[&str]; 10] = [
+        &["--gear-ratio", "6"],
+        &["--gear-ratio", "7"],
+        &["--gear-ratio", "7.25"],
+        &["--gear-ratio", "7.5"],
+        &["--gear-ratio", "7.75"],
+        &["--gear-ratio", "8"],
+        &["--gear-ratio", "9"],
+        &["--omega", "200"],
+        &["--omega", "300"],
+        &["--gimbal", "locked"],
+    ];
+    let mut oracle_args: Vec<&str> = setups
+        .iter()
+        .flat_map(|s| {
+            if s[0] == "--gimbal" {
+                &["--clamped"][..]
+            } else {
+                s
             }
-            let (a, b) = (
-                g["log_amplification"].as_f64().unwrap(),
-                w["log_amplification"].as_f64().unwrap(),
-            );
-            assert!(
-                (a - b).abs() <= 1e-3 * b.abs() + 1e-6,
-                "n = {n}: ln amplification {a} vs numpy {b}"
-            );
-            assert_eq!(g["hunting"], w["hunting"], "n = {n}: {g} vs {w}");
-            assert_eq!(g["open_ended"], w["open_ended"], "n = {n}");
-        }
-        let boundary = want["hunting_boundary_m_s"].as_f64().unwrap();
+        })
+        .copied()
+        .collect();
+    oracle_args.push("--damping-factor");
+    let oracle = numpy_by_mode(&oracle_args);
+    for (setup, want) in setups.iter().zip(&oracle) {
+        let what = setup.join(" ");
+        let base = [&["analyze", "critical-speed", "--json"][..], setup].concat();
+        let got = json(&rig_sim(&base));
+        let boundary = want["wheelset_boundary_m_s"].as_f64().unwrap();
         let critical = got["critical_speed_m_s"].as_f64().unwrap();
         assert!(
-            (critical - boundary).abs() < 1e-7,
-            "n = {n}: {critical} vs numpy {boundary}"
+            (critical - boundary).abs() < 1e-6,
+            "{what}: {critical} vs numpy {boundary}"
         );
         assert_eq!(got["definition"], "hunting-boundary");
-        let islands = got["islands"].as_array().unwrap().len();
-        assert_eq!(
-            islands,
-            want_i.iter().filter(|i| i["hunting"] == false).count()
+        assert_eq!(got["mode"], "wheelset", "{what}");
+        let (f, fw) = (
+            got["hunting_frequency_hz"].as_f64().unwrap(),
+            want["hunting_frequency_hz"].as_f64().unwrap(),
         );
+        assert!(close_rel(f, fw, 1e-6), "{what}: {f} Hz vs numpy {fw}");
+        let got_i = got["intervals"].as_array().unwrap();
+        let want_i = want["intervals"].as_array().unwrap();
+        assert_eq!(got_i.len(), want_i.len(), "{what}: {got} vs numpy {want}");
+        for (g, w) in got_i.iter().zip(want_i) {
+            assert_same_interval(&what, g, w);
+        }
+        // The gimbal's growth below the boundary, judged on that part alone.
+        let below: Vec<_> = want_i
+            .iter()
+            .filter_map(|w| w.get("below_boundary"))
+            .collect();
+        let got_below = got["gimbal_below"].as_array().unwrap();
+        assert_eq!(got_below.len(), below.len(), "{what}: {got}");
+        for (g, w) in got_below.iter().zip(below) {
+            for key in ["from_m_s", "to_m_s"] {
+                let (a, b) = (g[key].as_f64().unwrap(), w[key].as_f64().unwrap());
+                assert!((a - b).abs() < 1e-7, "{what} below {key}: {a} vs {b}");
+            }
+            for key in ["peak_growth_per_s", "log_dwell_growth"] {
+                let (a, b) = (g[key].as_f64().unwrap(), w[key].as_f64().unwrap());
+                assert!(close_rel(a, b, 1e-6), "{what} below {key}: {a} vs {b}");
+            }
+            let (a, b) = (
+                g["removing_damping_factor"].as_f64().unwrap(),
+                w["removing_damping_factor"].as_f64().unwrap(),
+            );
+            assert!(close_rel(a, b, 1e-4), "{what} below: factor {a} vs {b}");
+        }
         let first = json(&rig_sim(
             &[&base[..], &["--definition", "first-crossing"]].concat(),
         ));
         let first_v = first["critical_speed_m_s"].as_f64().unwrap();
-        let lowest = want_i[0]["from_m_s"].as_f64().unwrap();
+        let lowest = &want_i[0];
         assert!(
-            (first_v - lowest).abs() < 1e-7,
-            "n = {n}: {first_v} vs {lowest}"
+            (first_v - lowest["from_m_s"].as_f64().unwrap()).abs() < 1e-7,
+            "{what}: {first_v} vs {lowest}"
         );
+        assert_eq!(first["mode"], lowest["mode"], "{what}");
+        // Hunting and Klingel frequencies belong to the wheelset's mode only.
+        if lowest["mode"] == "gimbal" {
+            assert!(first["hunting_frequency_hz"].is_null(), "{first}");
+            assert!(first["klingel_frequency_hz"].is_null(), "{first}");
+        }
     }
-    // What config/rig.toml says of the gear ratio: n = 6 has no island; n = 7.1 hunts from
-    // 3.20 m/s (the rig's measured value) and has an island that amplifies less than 1.01 times.
-    assert_eq!(oracle[0]["intervals"].as_array().unwrap().len(), 1);
-    let n71 = &oracle[2];
+    // The figures the issue names: n = 8's wheelset boundary, and the gimbal islands' damping.
+    assert!((oracle[5]["wheelset_boundary_m_s"].as_f64().unwrap() - 3.356428).abs() < 1e-6);
+    let factor = |o: &serde_json::Value| {
+        o["intervals"][0]["removing_damping_factor"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!((factor(&oracle[1]) - 1.25).abs() < 0.01, "n = 7");
+    assert!((factor(&oracle[2]) - 1.33).abs() < 0.01, "n = 7.25");
+    assert!((factor(&oracle[8]) - 1.77).abs() < 0.01, "300 rad/s");
+}
+
+/// The text the old answer misled with: at n = 8 it printed "1.224 m/s hunting-boundary" and a
+/// "hunting frequency 0.97 Hz" of the gimbal's mode. Now the headline is the wheelset's, the
+/// gimbal's growth is its own section, and first-crossing names the gimbal's mode.
+#[test]
+fn critical_speed_text_labels_each_figure_by_mode() {
+    let text = stdout(&rig_sim(&[
+        "analyze",
+        "critical-speed",
+        "--gear-ratio",
+        "8",
+    ]));
     assert!(
-        (n71["hunting_boundary_m_s"].as_f64().unwrap() - 3.20).abs() < 0.005,
-        "{n71}"
+        text.starts_with("critical speed     3.356428 m/s   (hunting-boundary: by mode"),
+        "{text}"
     );
-    assert!(n71["intervals"][0]["hunting"] == false);
-    assert!(n71["intervals"][0]["log_amplification"].as_f64().unwrap() < 1.003_f64.ln());
+    assert!(
+        text.contains("first-crossing     1.224195 m/s   (gimbal mode"),
+        "{text}"
+    );
+    assert!(
+        text.contains("gimbal-mode growth (the gimbal's roll, never hunting"),
+        "{text}"
+    );
+    assert!(
+        text.contains("below the wheelset boundary (1.224195 .. 3.356428)"),
+        "{text}"
+    );
+    let first = stdout(&rig_sim(&[
+        "analyze",
+        "critical-speed",
+        "--gear-ratio",
+        "8",
+        "--definition",
+        "first-crossing",
+    ]));
+    assert!(!first.contains("hunting frequency"), "{first}");
+    assert!(first.contains("no hunting or Klingel frequency"), "{first}");
+    // The constant-speed rule says what it is and where it errs.
+    let held = stdout(&rig_sim(&[
+        "analyze",
+        "critical-speed",
+        "--definition",
+        "constant-speed",
+    ]));
+    for needle in [
+        "critical speed     3.092557 m/s   (constant-speed: a dwell-growth rule",
+        "non-conservative for hunting",
+        "subcritical fold   3.0374 m/s",
+        "warning: non-conservative: the constant-speed answer lies 0.0430 m/s above the wheelset's linear boundary (3.0496 m/s)",
+    ] {
+        assert!(held.contains(needle), "{needle}: {held}");
+    }
 }
 
 /// docs/model.md's "+10 %" figures: omega_xi, n or J''y 10 % up alone moves the first crossing
@@ -401,10 +541,74 @@ fn ten_percent_changes_open_islands_but_barely_move_the_boundary() {
     }
 }
 
-/// gear-ratio picks its best ratio by the hunting boundary: numpy's highest boundary.
+/// gear-ratio judges each ratio by mode: its wheelset boundary and the gimbal's growth below
+/// it, numpy's; the best ratio is the highest wheelset boundary whose gimbal mode, held at its
+/// peak below the boundary, grows less than the hunting amplification (x10) in the dwell (60 s):
+/// n = 8 of 5..9 (n = 8.25 grows x13); the highest boundary regardless is named apart, and a
+/// best ratio at the range's end says so.
 #[test]
-fn gear_ratio_picks_the_best_hunting_boundary() {
+fn gear_ratio_judges_by_mode_and_states_its_criterion() {
     let value = json(&rig_sim(&[
+        "analyze",
+        "gear-ratio",
+        "--from",
+        "5",
+        "--to",
+        "9",
+        "--steps",
+        "17",
+        "--json",
+    ]));
+    let grid: Vec<f64> = (0..17).map(|i| 5.0 + 0.25 * f64::from(i)).collect();
+    let args: Vec<String> = grid
+        .iter()
+        .flat_map(|n| ["--gear-ratio".to_string(), n.to_string()])
+        .collect();
+    let oracle = numpy_by_mode(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let ln10 = 10f64.ln();
+    let gimbal_growth = |o: &serde_json::Value| {
+        o["intervals"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|i| i["below_boundary"]["log_dwell_growth"].as_f64())
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let boundary = |o: &serde_json::Value| o["wheelset_boundary_m_s"].as_f64().unwrap();
+    let (best_n, best_v) = grid
+        .iter()
+        .zip(&oracle)
+        .filter(|(_, o)| gimbal_growth(o) < ln10)
+        .map(|(n, o)| (*n, boundary(o)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    assert_eq!(best_n, 8.0);
+    assert_eq!(value["best_gear_ratio"].as_f64(), Some(best_n), "{value}");
+    let got = value["best_critical_speed_m_s"].as_f64().unwrap();
+    assert!((got - best_v).abs() < 1e-6, "{got} vs numpy {best_v}");
+    assert_eq!(value["best_at_range_end"], false);
+    assert_eq!(value["highest_gear_ratio"].as_f64(), Some(9.0));
+    assert!(
+        value["criterion"]
+            .as_str()
+            .unwrap()
+            .contains("grows less than x10 in 60 s")
+    );
+    for (row, o) in value["ratios"].as_array().unwrap().iter().zip(&oracle) {
+        let a = row["wheelset_boundary_m_s"].as_f64().unwrap();
+        assert!((a - boundary(o)).abs() < 1e-6, "{row} vs numpy {o}");
+        let g = row["gimbal_below"]["log_dwell_growth"].as_f64();
+        let w = gimbal_growth(o);
+        assert!(
+            match g {
+                Some(g) => close_rel(g, w, 1e-6),
+                None => w == f64::NEG_INFINITY,
+            },
+            "{row}: gimbal growth {g:?} vs numpy {w}"
+        );
+        assert_eq!(row["gimbal_acceptable"], w < ln10, "{row}");
+    }
+    let end = json(&rig_sim(&[
         "analyze",
         "gear-ratio",
         "--from",
@@ -415,25 +619,19 @@ fn gear_ratio_picks_the_best_hunting_boundary() {
         "13",
         "--json",
     ]));
-    let grid: Vec<f64> = (0..13).map(|i| 5.0 + 0.25 * f64::from(i)).collect();
-    let oracle = numpy_intervals(&grid);
-    let (best_n, best_v) = grid
-        .iter()
-        .zip(&oracle)
-        .filter_map(|(n, o)| o["hunting_boundary_m_s"].as_f64().map(|v| (*n, v)))
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-        .unwrap();
-    assert_eq!(value["best_gear_ratio"].as_f64(), Some(best_n), "{value}");
-    let got = value["best_critical_speed_m_s"].as_f64().unwrap();
-    assert!((got - best_v).abs() < 1e-7, "{got} vs numpy {best_v}");
-    for (row, o) in value["ratios"].as_array().unwrap().iter().zip(&oracle) {
-        let a = row["hunting_boundary_m_s"].as_f64();
-        let b = o["hunting_boundary_m_s"].as_f64();
-        assert!(
-            matches!((a, b), (Some(a), Some(b)) if (a - b).abs() < 1e-7),
-            "{row} vs numpy {o}"
-        );
-    }
+    assert_eq!(end["best_gear_ratio"].as_f64(), Some(8.0), "{end}");
+    assert_eq!(end["best_at_range_end"], true, "{end}");
+    let text = stdout(&rig_sim(&[
+        "analyze",
+        "gear-ratio",
+        "--from",
+        "5",
+        "--to",
+        "8",
+        "--steps",
+        "13",
+    ]));
+    assert!(text.contains("the optimum may lie beyond it"), "{text}");
 }
 
 /// Each reading of the lateral stiffness (`wheelset.lateral-stiffness`) gives the passive

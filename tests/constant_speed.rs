@@ -45,7 +45,15 @@ fn islands_held_at_constant_speed_grow_as_numpy_says() {
             ]
             .concat(),
         ));
-        let got = ours["intervals"].as_array().unwrap();
+        // numpy's intervals are the largest real part's: a gimbal-mode instability that starts
+        // above the wheelset's boundary lies under the faster hunting mode, not in its list.
+        let boundary = ours["hunting_boundary_m_s"].as_f64().unwrap();
+        let got: Vec<_> = ours["intervals"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|i| i["mode"] == "wheelset" || i["from_m_s"].as_f64().unwrap() < boundary)
+            .collect();
         let expected = want["intervals"].as_array().unwrap();
         assert_eq!(got.len(), expected.len(), "{args:?}: {ours}");
         for (g, w) in got.iter().zip(expected) {

@@ -182,10 +182,12 @@ fn a_bad_distribution_is_refused_by_name() {
     }
 }
 
-/// At gear ratio 8 the gimbal's own tongue sets some samples' boundaries (near 1.2 m/s) and
-/// the wheelset's hunting the others (near 3 m/s): each of the first 60 samples' boundary and
-/// mode by numpy's eigenvectors (tools/crosscheck_uncertainty.py), both modes among them; the
-/// summary reports the distribution as multimodal, each mode's share as counted.
+/// At gear ratio 8 the gimbal's own tongue reaches down to 1.2 m/s in every sample; judged by
+/// mode it never sets the boundary (the old study put some samples' boundary there): each of
+/// the first 60 samples' boundary is the wheelset's at numpy's speed (tools/
+/// crosscheck_uncertainty.py, numpy's eigenvectors), and the gimbal's largest growth below it
+/// is numpy's at the study's own scan points; the summary counts the samples whose gimbal grows
+/// past the hunting amplification within the dwell, apart, and is not multimodal.
 #[test]
 fn samples_are_judged_by_the_mode_numpy_finds() {
     let dir = temp_dir("mc-modes");
@@ -226,27 +228,29 @@ fn samples_are_judged_by_the_mode_numpy_finds() {
         .expect("python3 with numpy and scipy (the README's test command installs them)");
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(out.status.success(), "numpy disagrees: {report}");
-    let modes: Vec<&str> = report["boundaries"]
-        .as_array()
-        .unwrap()
+    let boundaries = report["boundaries"].as_array().unwrap();
+    assert_eq!(boundaries.len(), 60);
+    assert!(
+        boundaries
+            .iter()
+            .all(|b| b["numpy_mode"] == "wheelset" && b["numpy"].as_f64().unwrap() > 2.8),
+        "{report}"
+    );
+    let gimbal = boundaries
         .iter()
-        .filter_map(|b| b["numpy_mode"].as_str())
-        .collect();
-    let gimbal = modes.iter().filter(|m| **m == "gimbal").count();
-    assert!(gimbal >= 3 && modes.len() - gimbal >= 30, "{modes:?}");
+        .filter(|b| b["numpy_gimbal_peak"].as_f64().is_some())
+        .count();
+    assert!(gimbal >= 30, "{report}");
     let s: serde_json::Value = serde_json::from_str(&text).unwrap();
     let s = &s["summary"];
-    assert_eq!(s["multimodal"], true, "{s}");
-    let shards: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&samples).unwrap()).unwrap();
-    let counted = shards["mode"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|m| *m == "gimbal")
-        .count();
-    assert_eq!(s["by_mode"][1]["mode"], "gimbal");
-    assert_eq!(s["by_mode"][1]["samples"].as_u64().unwrap(), counted as u64);
+    assert_eq!(s["multimodal"], false, "{s}");
+    assert_eq!(s["by_mode"][1]["samples"].as_u64(), Some(0), "{s}");
+    let g = &s["gimbal_growth_below"];
+    let over = g["over_dwell_threshold"].as_u64().unwrap();
+    assert!(
+        over >= 3 && over < g["unstable"].as_u64().unwrap(),
+        "both sides of the dwell threshold among 300 samples: {g}"
+    );
 }
 
 /// The bootstrap intervals of a 2000-sample study contain the quantiles of a 40 000-sample

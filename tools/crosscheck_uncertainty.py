@@ -10,8 +10,9 @@ checks, without code shared with rig-sim:
     sample's values written into the config, the state matrices of tools/crosscheck_map.py
     along Omega = n v / r0, numpy.linalg.eig on a 0.005 m/s scan, each eigenvalue given to
     the wheelset or the gimbal by its eigenvector's kinetic energy, bisection of each body's
-    runs, and the trapezoid of its growth rate where it leads, against
-    ln(hunting-amplification) * acceleration;
+    runs, and the trapezoid of the wheelset's own growth rate against
+    ln(hunting-amplification) * acceleration (a gimbal run never sets the boundary); and the
+    gimbal's largest growth rate below the boundary at the study's scan points;
   - the summary: numpy.quantile (linear), the share below, scipy.stats.spearmanr per parameter.
 
 usage: crosscheck_uncertainty.py SAMPLES.json SUMMARY.json [--config FILE] [--boundaries N]
@@ -62,9 +63,10 @@ def growth(cfg, v):
 
 
 def boundary(cfg):
-    """By mode: each body's unstable runs, each amplifying only where its mode leads (the
-    largest real part); the lowest run start amplifying beyond the threshold, or the
-    wheelset's run still open at the top. Returns (speed, mode) or (None, None)."""
+    """By mode: the wheelset's unstable runs, each judged on its own growth rate; the lowest
+    run start amplifying beyond the threshold, or the run still open at the top. A gimbal run
+    never sets it (docs/model.md, "The stability analysis"). Returns (speed, mode) or
+    (None, None)."""
     search = cfg["analysis"]
     lo_v = max(search["search-min-speed-m-s"], cfg["model"]["creep-regularisation-speed-m-s"])
     v = np.arange(lo_v, search["search-max-speed-m-s"] + 1e-12, SCAN_STEP_M_S)
@@ -84,12 +86,10 @@ def boundary(cfg):
 
     def amplifies(start, end, k):
         x = np.linspace(start, end, 400)
-        gx = growth(cfg, x)
-        lead = gx[:, k] >= gx[:, 1 - k]
-        gk = np.where(lead, np.maximum(gx[:, k], 0), 0)
+        gk = np.maximum(growth(cfg, x)[:, k], 0)
         return np.sum(0.5 * (gk[1:] + gk[:-1]) * np.diff(x)) >= threshold
 
-    for k, mode in enumerate(["wheelset", "gimbal"]):
+    for k, mode in enumerate(["wheelset"]):
         unstable = g[:, k] >= 0
         start = v[0] if unstable[0] else None
         for i in range(1, v.size):
@@ -100,10 +100,22 @@ def boundary(cfg):
                 if amplifies(start, end, k) and (best[0] is None or start < best[0]):
                     best = (start, mode)
                 start = None
-        if start is not None and (mode == "wheelset" or amplifies(start, v[-1], k)):
-            if best[0] is None or start < best[0]:
-                best = (start, mode)
+        if start is not None and (best[0] is None or start < best[0]):
+            best = (start, mode)
     return best
+
+
+def gimbal_peak_below(cfg, scan_step, below):
+    """The gimbal mode's largest growth rate at rig-sim's own scan points (search minimum plus
+    whole steps) below `below` (the whole range for None), from the creep regularisation speed
+    up; None where it is stable at all of them."""
+    search = cfg["analysis"]
+    lo, hi = search["search-min-speed-m-s"], search["search-max-speed-m-s"]
+    v = lo + scan_step * np.arange(int(np.ceil((hi - lo) / scan_step)) + 1)
+    v = np.minimum(v, hi)
+    v = v[(v >= cfg["model"]["creep-regularisation-speed-m-s"]) & (v < (below or np.inf))]
+    g = growth(cfg, v)[:, 1].max()
+    return float(g) if g >= 0 else None
 
 
 def dist_cdf(p, centre):
@@ -156,9 +168,14 @@ def main():
         agree = (want is None and got == np.inf) or (
             want is not None and abs(got - want) < BOUNDARY_TOL_M_S
             and shard["mode"][i] == want_mode)
+        g_want = gimbal_peak_below(c, shard["study"]["scan_step_m_s"], want)
+        g_got = shard["gimbal_peak_growth_below_per_s"][i]
+        agree &= (g_want is None and g_got is None) or (
+            g_want is not None and g_got is not None and abs(g_want - g_got) < 1e-8)
         report["boundaries"].append({"index": i, "rig_sim": got if got != np.inf else None,
                                      "rig_sim_mode": shard["mode"][i], "numpy": want,
-                                     "numpy_mode": want_mode, "agree": bool(agree)})
+                                     "numpy_mode": want_mode, "agree": bool(agree),
+                                     "rig_sim_gimbal_peak": g_got, "numpy_gimbal_peak": g_want})
         ok &= bool(agree)
 
     hb = np.array(hb)
@@ -176,6 +193,11 @@ def main():
         rho = stats.spearmanr(values[:, k], hb).statistic
         report["summary"]["spearman " + s["key"]] = [s["spearman"], rho]
         ok &= abs(rho - s["spearman"]) < 1e-9
+    held = np.log(shard["study"]["hunting_amplification"]) / shard["study"]["dwell_s"]
+    peaks = [g for g in shard["gimbal_peak_growth_below_per_s"] if g is not None]
+    counts = {"unstable": len(peaks), "over_dwell_threshold": int(sum(g >= held for g in peaks))}
+    report["summary"]["gimbal_growth_below"] = [summary["gimbal_growth_below"], counts]
+    ok &= all(summary["gimbal_growth_below"][k] == v for k, v in counts.items())
     report["ok"] = bool(ok)
     print(json.dumps(report, indent=1))
     sys.exit(0 if ok else 1)

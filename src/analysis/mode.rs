@@ -3,7 +3,7 @@
 //! it, so the Klingel frequency (a property of the wheelset's kinematic oscillation) is given
 //! only where that mode is the wheelset's.
 
-use super::eigen::{SweepSpectrum, leading_eigenvalue};
+use super::eigen::{SweepSpectrum, eigenvalues, leading_eigenvalue};
 use crate::model::rig::Setup;
 use crate::model::{Gimbal, LinearPlant, RigModel};
 use nalgebra::{Complex, Matrix3};
@@ -25,7 +25,18 @@ impl Mode {
             Self::Gimbal => "gimbal",
         }
     }
+
+    /// The key of JSON output: `wheelset` or `gimbal`.
+    pub fn key(self) -> &'static str {
+        match self {
+            Self::Wheelset => "wheelset",
+            Self::Gimbal => "gimbal",
+        }
+    }
 }
+
+/// Both bodies, in the order of [`Mode::index`].
+pub const MODES: [Mode; 2] = [Mode::Wheelset, Mode::Gimbal];
 
 /// The leading mode at `speed_m_s` and the gimbal's share of its kinetic energy (0..1):
 /// `J_xi |xi'|^2 / (M |y'|^2 + J0 |psi'|^2 + J_xi |xi'|^2)` of the eigenvector
@@ -91,6 +102,53 @@ pub fn growth_by_mode(
         growth[body.index()] = growth[body.index()].max(z.re);
     }
     growth
+}
+
+/// One body's leading root at a speed: the largest real part among its roots (1/s, -inf where
+/// the body has none) and that root's frequency `|Im lambda| / 2 pi` (Hz).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModeRoot {
+    pub growth_per_s: f64,
+    pub frequency_hz: f64,
+}
+
+impl ModeRoot {
+    const NONE: Self = Self {
+        growth_per_s: f64::NEG_INFINITY,
+        frequency_hz: 0.0,
+    };
+}
+
+/// Each body's leading root `[wheelset, gimbal]` at `speed_m_s`, from every eigenvalue of the
+/// state matrix (the general solver), each the wheelset's or the gimbal's by
+/// [`gimbal_share`] of its mode shape. NaN growth where the spectrum could not be computed.
+pub fn roots_by_mode(model: &RigModel, setup: &Setup, speed_m_s: f64) -> [ModeRoot; 2] {
+    let op = model.operating(setup, speed_m_s);
+    let values = eigenvalues(model, setup, speed_m_s);
+    if values.iter().any(|z| !z.re.is_finite()) {
+        let nan = ModeRoot {
+            growth_per_s: f64::NAN,
+            frequency_hz: f64::NAN,
+        };
+        return [nan; 2];
+    }
+    let (damping, stiffness) = model.plant.second_order(speed_m_s, op.rotor_rad_s);
+    let inertia = inertia(model);
+    let mut found = [ModeRoot::NONE; 2];
+    for z in values {
+        let body = match op.gimbal {
+            Gimbal::Locked => Mode::Wheelset,
+            Gimbal::Free => Mode::of_share(gimbal_share(&damping, &stiffness, z, &inertia)),
+        };
+        let slot = &mut found[body.index()];
+        if z.re > slot.growth_per_s {
+            *slot = ModeRoot {
+                growth_per_s: z.re,
+                frequency_hz: z.im.abs() / std::f64::consts::TAU,
+            };
+        }
+    }
+    found
 }
 
 /// The gimbal's share of the kinetic energy of the mode `lambda` of `q'' = -D q' - S q`:

@@ -393,10 +393,15 @@ pub struct CriticalArgs {
     pub model: ModelArgs,
     #[command(flatten)]
     pub setup: SetupArgs,
-    /// Which crossing is the critical speed: the lowest into an interval that amplifies beyond
-    /// `analysis.hunting-amplification`, or the lowest of any eigenvalue (islands included).
+    /// Which crossing is the critical speed: by mode, the wheelset's lowest crossing into an
+    /// interval that amplifies beyond `analysis.hunting-amplification`; the lowest of any
+    /// eigenvalue (gimbal-mode islands included); or the constant-speed dwell-growth rule.
     #[arg(long, value_enum, default_value = "hunting-boundary")]
     pub definition: Definition,
+    /// Also follow the nonlinear plant's hunting cycle down to its subcritical fold (as
+    /// `analyze bifurcation` does; always with `--definition constant-speed`).
+    #[arg(long)]
+    pub fold: bool,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,

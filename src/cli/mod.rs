@@ -2,6 +2,7 @@
 
 mod analyze;
 pub mod args;
+mod critical;
 mod ctl;
 mod fmu;
 mod identify;
@@ -63,9 +64,9 @@ pub fn main() -> ExitCode {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Analyze(Analyze::CriticalSpeed(a)) => analyze::critical_speed(&a),
+        Command::Analyze(Analyze::CriticalSpeed(a)) => critical::critical_speed(&a),
         Command::Analyze(Analyze::Map(a)) => analyze::map(&a),
-        Command::Analyze(Analyze::GearRatio(a)) => analyze::gear_ratio(&a),
+        Command::Analyze(Analyze::GearRatio(a)) => critical::gear_ratio(&a),
         Command::Analyze(Analyze::Coefficients(a)) => analyze::coefficients(&a),
         Command::Analyze(Analyze::Bifurcation(a)) => nonlinear::bifurcation(&a),
         Command::Analyze(Analyze::Campbell(a)) => nonlinear::campbell(&a),

@@ -93,6 +93,51 @@ fn holds_a_cycle(s: &Settled, clearance_m: f64) -> bool {
     matches!(s.outcome, Outcome::Cycle | Outcome::Growing) && s.amplitude_m > 0.1 * clearance_m
 }
 
+/// The continuation's plan around the linear critical speed `v_c`: the down branch from
+/// 1.05 v_c, steps of `step_m_s`, judged as `analyze bifurcation` judges.
+fn continuation_plan(
+    config: &RigConfig,
+    stepper: FixedStep,
+    v_c: f64,
+    step_m_s: f64,
+    max_dwell_s: f64,
+) -> ContinuationPlan {
+    ContinuationPlan {
+        stepper,
+        step_m_s,
+        top_m_s: 1.05 * v_c,
+        bottom_m_s: 0.3 * v_c,
+        window_s: 2.0,
+        max_dwell_s,
+        max_total_s: MAX_CONTINUATION_S,
+        hold_m: 0.1 * config.contact.flange_clearance_m,
+        disturbance_m: NEAR_REST_M,
+    }
+}
+
+/// The nonlinear plant's hunting cycle followed down from above the linear boundary `v_c` to
+/// its fold, with `analyze bifurcation`'s defaults (from one and a half clearances at 1.05 v_c,
+/// steps of 0.2 % of v_c, at most 120 s at each): the subcritical fold `analyze
+/// critical-speed` prints beside the linear answers.
+pub(super) fn subcritical_fold(
+    config: &RigConfig,
+    linear: &RigModel,
+    setup: &Setup,
+    v_c: f64,
+) -> anyhow::Result<crate::analysis::continuation::Continuation> {
+    let mut model = *linear;
+    model.plant = model.plant.with_contact(config.contact_with(true, true));
+    let steps = substep_plan(config, &model, *setup, 1.05 * v_c)?;
+    let stepper = FixedStep::new(steps.step_s, steps.substeps);
+    let plan = continuation_plan(config, stepper, v_c, 0.002 * v_c, 120.0);
+    Ok(continue_cycle(
+        &model,
+        setup,
+        &plan,
+        1.5 * config.contact.flange_clearance_m,
+    ))
+}
+
 pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
     anyhow::ensure!(
         a.ramp_rate.is_finite() && a.ramp_rate > 0.0,
@@ -125,17 +170,7 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
             (v, from_rest, from_large)
         })
         .collect();
-    let plan = ContinuationPlan {
-        stepper: p.run.stepper,
-        step_m_s,
-        top_m_s: 1.05 * v_c,
-        bottom_m_s: 0.3 * v_c,
-        window_s: 2.0,
-        max_dwell_s: a.max_dwell,
-        max_total_s: MAX_CONTINUATION_S,
-        hold_m: 0.1 * p.config.contact.flange_clearance_m,
-        disturbance_m: NEAR_REST_M,
-    };
+    let plan = continuation_plan(&p.config, p.run.stepper, v_c, step_m_s, a.max_dwell);
     let continuation = continue_cycle(&p.model, &p.setup, &plan, p.large_m);
     let ramp = Ramp {
         from_m_s: a.cycle.v.max,
@@ -247,13 +282,16 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
                 "continuation stopped: its budget of {MAX_CONTINUATION_S} simulated seconds ran out (a larger --step or a shorter --max-dwell)"
             )?;
         }
+        let ramp_text = match ramp_loss {
+            Some(v) => format!("loses it at {v:.3} m/s"),
+            None => format!("still holds it at the ramp's end, {:.3} m/s", a.cycle.v.min),
+        };
         writeln!(
             out,
-            "lowest speed holding a cycle: from a large start {}, from rest {}; ramp-down at {} m/s^2 loses it at {}",
+            "lowest speed holding a cycle: from a large start {}, from rest {}; ramp-down at {} m/s^2 {ramp_text}",
             show(lowest_cycle),
             show(lowest_from_rest),
             a.ramp_rate,
-            show(ramp_loss)
         )?;
         writeln!(
             out,

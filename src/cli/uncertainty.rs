@@ -16,9 +16,10 @@ use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::Path;
 
-/// v2: each sample's boundary judged by mode, and the mode recorded (v1 files, judged on the
-/// largest real part alone, are refused).
-const FORMAT: &str = "rig-sim-uncertainty-shard-v2";
+/// v3: each sample's boundary is the wheelset mode's (a gimbal-mode run never sets it), with
+/// the gimbal's growth below it recorded apart. v2 files (a gimbal run that amplified could set
+/// the boundary) and v1 files (the largest real part alone) are refused.
+const FORMAT: &str = "rig-sim-uncertainty-shard-v3";
 /// Bisection of each crossing stops below this, m/s.
 const TOLERANCE_M_S: f64 = 1e-6;
 
@@ -34,6 +35,8 @@ struct Study {
     scan_step_m_s: f64,
     hunting_amplification: f64,
     acceleration_m_s2: f64,
+    /// `analysis.dwell-s`: the gimbal's growth below the boundary is judged over it.
+    dwell_s: f64,
     keys: Vec<String>,
 }
 
@@ -55,6 +58,8 @@ struct ShardFile {
     islands: Vec<u32>,
     /// The mode whose run sets each sample's boundary.
     mode: Vec<Option<Mode>>,
+    /// The gimbal mode's largest growth rate below each sample's boundary, 1/s.
+    gimbal_peak_growth_below_per_s: Vec<Option<f64>>,
 }
 
 fn digest(config: &RigConfig) -> anyhow::Result<String> {
@@ -73,7 +78,13 @@ pub fn run(a: &UncertaintyArgs) -> anyhow::Result<()> {
         merge(&a.merge)?
     };
     let below_m_s = a.below.unwrap_or(below_m_s);
-    let summary = summarise(&study.keys, &results, below_m_s);
+    let held = Judgement {
+        acceleration_m_s2: study.acceleration_m_s2,
+        amplification: study.hunting_amplification,
+        dwell_s: study.dwell_s,
+    }
+    .constant_speed_growth_per_s();
+    let summary = summarise(&study.keys, &results, below_m_s, held);
     if a.json {
         let islands: u64 = results.iter().map(|r| u64::from(r.islands)).sum();
         let value = serde_json::json!({
@@ -123,6 +134,7 @@ fn simulate(a: &UncertaintyArgs) -> anyhow::Result<(Study, Vec<SampleResult>, f6
         scan_step_m_s: a.scan_step,
         hunting_amplification: judgement.amplification,
         acceleration_m_s2: judgement.acceleration_m_s2,
+        dwell_s: judgement.dwell_s,
         keys: varied.iter().map(|v| v.key.clone()).collect(),
     };
     let below_m_s = a.below.unwrap_or(config.uncertainty.below_m_s);
@@ -164,6 +176,10 @@ fn simulate(a: &UncertaintyArgs) -> anyhow::Result<(Study, Vec<SampleResult>, f6
             first_crossing_m_s: results.iter().map(|r| r.first_crossing_m_s).collect(),
             islands: results.iter().map(|r| r.islands).collect(),
             mode: results.iter().map(|r| r.mode).collect(),
+            gimbal_peak_growth_below_per_s: results
+                .iter()
+                .map(|r| r.gimbal_peak_growth_below_per_s)
+                .collect(),
         };
         let out = std::io::BufWriter::new(
             std::fs::File::create(path)
@@ -196,6 +212,7 @@ fn read_shard(path: &Path) -> anyhow::Result<ShardFile> {
             && file.first_crossing_m_s.len() == count
             && file.islands.len() == count
             && file.mode.len() == count
+            && file.gimbal_peak_growth_below_per_s.len() == count
             && file.values.iter().all(|v| v.len() == file.study.keys.len()),
         "{}: its sample columns differ in length",
         path.display()
@@ -256,8 +273,9 @@ fn merge(paths: &[std::path::PathBuf]) -> anyhow::Result<(Study, Vec<SampleResul
             .into_iter()
             .zip(s.first_crossing_m_s)
             .zip(s.islands)
-            .zip(s.mode);
-        for (values, (((hunting_boundary_m_s, first_crossing_m_s), islands), mode)) in
+            .zip(s.mode)
+            .zip(s.gimbal_peak_growth_below_per_s);
+        for (values, ((((hunting_boundary_m_s, first_crossing_m_s), islands), mode), gimbal)) in
             s.values.into_iter().zip(columns)
         {
             results.push(SampleResult {
@@ -266,6 +284,7 @@ fn merge(paths: &[std::path::PathBuf]) -> anyhow::Result<(Study, Vec<SampleResul
                 first_crossing_m_s,
                 islands,
                 mode,
+                gimbal_peak_growth_below_per_s: gimbal,
             });
         }
     }
@@ -348,6 +367,19 @@ fn print_table(study: &Study, s: &Summary) -> anyhow::Result<()> {
             }
         )?;
     }
+    let g = &s.gimbal_growth_below;
+    writeln!(
+        out,
+        "gimbal-mode growth below the boundary (judged apart, never the boundary): unstable in {} of {} samples, {} of them growing past x{} in {} s when held at its peak (rate >= {:.5} 1/s){}",
+        g.unstable,
+        s.samples,
+        g.over_dwell_threshold,
+        study.hunting_amplification,
+        study.dwell_s,
+        g.threshold_per_s,
+        g.max_per_s
+            .map_or(String::new(), |m| format!("; largest {m:.5} 1/s"))
+    )?;
     writeln!(
         out,
         "sensitivity (Spearman rank correlation with the boundary):"

@@ -127,6 +127,13 @@ impl LinearPlant {
         self
     }
 
+    /// The same plant with the gimbal's viscous damping `c_xi` times `factor` (the analysis
+    /// asks how much more damping removes a gimbal-mode instability).
+    pub fn with_gimbal_damping_scaled(mut self, factor: f64) -> Self {
+        self.gains.gimbal_damping_per_s *= factor;
+        self
+    }
+
     pub fn contact(&self) -> Contact {
         self.contact
     }

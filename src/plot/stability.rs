@@ -9,8 +9,9 @@ use std::fmt::Write;
 /// [`crate::analysis::boundary`]).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct GearLine {
-    /// (from, to, amplification, e-folding time held at its peak in s) of each island, m/s.
-    pub islands: Vec<(f64, f64, f64, f64)>,
+    /// (from, to, amplification, e-folding time held at its peak in s, whose mode) of each
+    /// island below the boundary, m/s: the wheelset's weak islands and the gimbal's growth.
+    pub islands: Vec<(f64, f64, f64, f64, &'static str)>,
     pub hunting_boundary_m_s: Option<f64>,
     /// Where a rig held at constant speed sees hunting (`--definition constant-speed`).
     pub constant_speed_m_s: Option<f64>,
@@ -87,7 +88,7 @@ pub fn stability_map_svg(
     ));
     // Islands on the gear line: thick orange segments, labelled with their amplification; the
     // hunting boundary: a filled dot.
-    for &(from, to, amplification, e_folding_s) in &line.islands {
+    for &(from, to, amplification, e_folding_s, mode) in &line.islands {
         let (x0, y0, x1, y1) = (
             axes.px(from),
             axes.py(omega_of(from)),
@@ -102,7 +103,7 @@ pub fn stability_map_svg(
             y1 - 6.0,
             "start",
             r##"fill="#a05000""##,
-            &format!("island x{amplification:.4}; held: e-folding {e_folding_s:.0} s"),
+            &format!("{mode} island x{amplification:.4}; held: e-folding {e_folding_s:.0} s"),
         );
     }
     if let Some(v_c) = line.constant_speed_m_s {
@@ -115,7 +116,7 @@ pub fn stability_map_svg(
             y - 10.0,
             "start",
             r##"fill="#c02020""##,
-            &format!("constant speed {v_c:.3} m/s"),
+            &format!("constant-speed rule {v_c:.3} m/s"),
         );
     }
     if let Some(v_b) = line.hunting_boundary_m_s {
@@ -128,7 +129,7 @@ pub fn stability_map_svg(
             y + 14.0,
             "start",
             r##"fill="#2040a0""##,
-            &format!("hunting boundary {v_b:.3} m/s"),
+            &format!("hunting boundary (wheelset mode) {v_b:.3} m/s"),
         );
     }
     svg.axes(&axes, "running speed v (m/s)", "rotor speed Omega (rad/s)");

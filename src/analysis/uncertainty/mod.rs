@@ -19,8 +19,11 @@ pub struct SampleResult {
     pub hunting_boundary_m_s: Option<f64>,
     pub first_crossing_m_s: Option<f64>,
     pub islands: u32,
-    /// The mode whose unstable run sets the boundary.
+    /// The mode whose unstable run sets the boundary (the wheelset's: the gimbal's growth is
+    /// judged apart).
     pub mode: Option<crate::analysis::mode::Mode>,
+    /// The gimbal mode's largest growth rate below the boundary where it is unstable there, 1/s.
+    pub gimbal_peak_growth_below_per_s: Option<f64>,
 }
 
 /// Shard `k` of `n` (1-based) of `samples`: its contiguous index range.
@@ -51,6 +54,7 @@ pub fn run(
                 first_crossing_m_s: found.first_crossing_m_s,
                 islands: found.islands,
                 mode: found.mode,
+                gimbal_peak_growth_below_per_s: found.gimbal_peak_growth_below_per_s,
             })
         })
         .collect()

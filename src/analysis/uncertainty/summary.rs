@@ -78,8 +78,23 @@ pub struct Summary {
     pub quantile_intervals: Vec<QuantileInterval>,
     /// The samples by the mode that sets their boundary.
     pub by_mode: Vec<ModeSummary>,
-    /// Both modes set the boundary of at least [`MODE_SHARE_REPORTED`] of the samples.
+    /// Both modes set the boundary of at least [`MODE_SHARE_REPORTED`] of the samples (the
+    /// boundary is the wheelset's by mode, so never since v3 of the shard file).
     pub multimodal: bool,
+    /// The gimbal's growth below each sample's boundary, judged apart.
+    pub gimbal_growth_below: GimbalGrowth,
+}
+
+/// How many samples' gimbal mode is unstable below their hunting boundary, and how many grow
+/// past the hunting amplification within the dwell when held at the gimbal's peak.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct GimbalGrowth {
+    pub unstable: u64,
+    pub over_dwell_threshold: u64,
+    /// `ln(hunting amplification) / dwell`, 1/s.
+    pub threshold_per_s: f64,
+    /// The largest gimbal growth rate below a boundary over all samples, 1/s.
+    pub max_per_s: Option<f64>,
 }
 
 /// Every quantile of `values` (infinite: no boundary) with a percentile-bootstrap interval of
@@ -176,8 +191,28 @@ fn pearson(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// The summary of `results` (in index order), whose drawn values are the parameters `keys`.
-pub fn summarise(keys: &[String], results: &[SampleResult], below_m_s: f64) -> Summary {
+/// `held_threshold_per_s` is the growth rate above which a rig held for the dwell sees the
+/// hunting amplification ([`crate::analysis::boundary::Judgement::constant_speed_growth_per_s`]).
+pub fn summarise(
+    keys: &[String],
+    results: &[SampleResult],
+    below_m_s: f64,
+    held_threshold_per_s: f64,
+) -> Summary {
     let n = results.len();
+    let gimbal: Vec<f64> = results
+        .iter()
+        .filter_map(|r| r.gimbal_peak_growth_below_per_s)
+        .collect();
+    let gimbal_growth_below = GimbalGrowth {
+        unstable: gimbal.len() as u64,
+        over_dwell_threshold: gimbal
+            .iter()
+            .filter(|&&g| g >= held_threshold_per_s)
+            .count() as u64,
+        threshold_per_s: held_threshold_per_s,
+        max_per_s: gimbal.iter().copied().reduce(f64::max),
+    };
     let as_speed: Vec<f64> = results
         .iter()
         .map(|r| r.hunting_boundary_m_s.unwrap_or(f64::INFINITY))
@@ -249,6 +284,7 @@ pub fn summarise(keys: &[String], results: &[SampleResult], below_m_s: f64) -> S
         !finite.is_empty() && m.samples as f64 >= MODE_SHARE_REPORTED * finite.len() as f64
     });
     Summary {
+        gimbal_growth_below,
         quantile_intervals: quantiles_with_intervals(&as_speed, 0),
         by_mode,
         multimodal,
