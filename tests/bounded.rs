@@ -396,37 +396,44 @@ fn daemon_runs_settle_on_the_bifurcation_cycle_and_the_scipy_one() {
     }
 }
 
-/// Flange climb: on the clamped 6 m/s cycle (peak |y| 2.65 mm) the flange pushes
-/// k_f (|y| - delta) = 130 N against the 83.4 N wheel load, Y/Q 1.56, over Nadal's 1.342 at
-/// 70 deg and mu 0.3: counted as flange-climb risk events, flagged in the samples; at 3.3 m/s
-/// (peak 2.1 mm) Y/Q stays far below. The test computes Y/Q from samples.csv and the config's
-/// text, and Nadal's limit from its textbook form.
+/// Flange climb, judged over a window (docs/model.md, "Flange climb"): on the clamped 6 m/s
+/// cycle (peak |y| 2.65 mm) one tick's Y/Q reaches 1.56, over Nadal's 1.342, for a few ms per
+/// flange hit: the old per-tick judgement counted a risk event at every hit. Averaged over the
+/// window (0.158 m of travel, 26 ms at 6 m/s) it stays below the limit: no risk event, the
+/// instantaneous peak kept and named. A window shorter than a tick's travel is the per-tick
+/// index again; with the load transfer Q grows by Y r0 / (2 d0). Every figure, and the ticks
+/// flagged FLANGE_CLIMB_RISK in samples.csv, against numpy (tools/climb_window_oracle.py, from
+/// samples.csv and the config's text alone).
 #[test]
-fn flange_forces_beyond_nadals_limit_are_counted() {
-    let text =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/rig.toml")).unwrap();
-    let v: toml::Table = toml::from_str(&text).unwrap();
-    let c = &v["contact"];
-    let f = |k: &str| c[k].as_float().unwrap();
-    let (delta, k_f, q, mu, angle) = (
-        f("flange-clearance-m"),
-        f("flange-stiffness-n-m"),
-        f("wheel-load-n"),
-        f("friction-coefficient"),
-        f("flange-angle-deg"),
-    );
-    let t = angle.to_radians().tan();
-    let nadal = (t - mu) / (1.0 + mu * t);
-    for (speed, over) in [("6", true), ("3.3", false)] {
-        let dir = temp(&format!("climb-{speed}"));
+fn flange_climb_is_judged_over_a_window_as_numpy_says() {
+    let cases: [(&str, &str, &[(&str, &str)]); 4] = [
+        ("6", "default", &[]),
+        (
+            "6",
+            "one-tick",
+            &[("climb-window-m = 0.158 ", "climb-window-m = 0.004 ")],
+        ),
+        (
+            "6",
+            "transfer",
+            &[("wheel-load-transfer = false", "wheel-load-transfer = true")],
+        ),
+        ("3.3", "default", &[]),
+    ];
+    for (speed, name, changes) in cases {
+        let dir = temp(&format!("climb-{speed}-{name}"));
         let _ = std::fs::remove_dir_all(&dir);
-        let json = temp(&format!("climb-{speed}.json"));
+        let json = temp(&format!("climb-{speed}-{name}.json"));
+        let config = temp(&format!("climb-{speed}-{name}.toml"));
+        std::fs::write(&config, shipped_config_with(changes)).unwrap();
         let out = lockstep(
-            &common::instance(&format!("climb{}", speed.replace('.', ""))),
+            &common::instance(&format!("climb{}{name}", speed.replace('.', ""))),
             "0",
             "30",
             &["--speed", speed, "--gimbal", "locked", "--kick-y", "0.002"],
         )
+        .arg("--config")
+        .arg(&config)
         .arg("--record")
         .arg(&dir)
         .arg("--report-json")
@@ -437,36 +444,76 @@ fn flange_forces_beyond_nadals_limit_are_counted() {
         let report: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
         let p = &report["plant"];
-        let (header, rows) = samples(&dir);
-        let (y, flags) = (column(&header, "y_m"), column(&header, "flags"));
-        let peak_y = rows.iter().map(|r| r[y].abs()).fold(0.0, f64::max);
-        let peak = k_f * (peak_y - delta).max(0.0) / q;
-        let got = p["peak_flange_y_over_q"].as_f64().unwrap();
-        assert!(
-            (got - peak).abs() <= 1e-9 * peak.max(1.0),
-            "peak Y/Q {got} vs {peak}"
-        );
-        assert!((p["nadal_limit"].as_f64().unwrap() - nadal).abs() < 1e-12);
-        const FLANGE_CLIMB_RISK: u32 = 1 << 8; // docs/clients.md, StateSample.flags
-        let flagged = rows
-            .iter()
-            .filter(|r| (r[flags] as u32) & FLANGE_CLIMB_RISK != 0)
-            .count();
-        let over_ticks = rows
-            .iter()
-            .filter(|r| k_f * (r[y].abs() - delta).max(0.0) / q > nadal)
-            .count();
-        assert_eq!(flagged, over_ticks, "flagged exactly where Y/Q > Nadal");
-        let events = p["flange_climb_events"].as_u64().unwrap();
-        if over {
-            assert!(peak > nadal && events > 10 && flagged > 0, "{p}");
+        let oracle = std::process::Command::new("python3")
+            .arg("tools/climb_window_oracle.py")
+            .arg(dir.join("samples.csv"))
+            .arg(&config)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .expect("python3 with numpy (the README's test command installs it)");
+        assert!(oracle.status.success(), "{}", stderr(&oracle));
+        let want: serde_json::Value = serde_json::from_slice(&oracle.stdout).unwrap();
+        let what = format!("{speed} m/s {name}");
+        let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+        for (ours, theirs) in [
+            ("peak_flange_y_over_q", "peak_y_over_q"),
+            ("peak_windowed_flange_y_over_q", "peak_windowed_y_over_q"),
+            ("nadal_limit", "nadal_limit"),
+        ] {
+            let (a, b) = (f(p, ours), f(&want, theirs));
             assert!(
-                stderr(&out).contains("flange-climb risk events"),
-                "{}",
-                stderr(&out)
+                (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+                "{what} {ours}: {a} vs numpy {b}"
             );
-        } else {
-            assert!(peak < 0.5 * nadal && events == 0 && flagged == 0, "{p}");
         }
+        assert_eq!(p["flange_climb_events"], want["events"], "{what}: {p}");
+        assert_eq!(
+            p["instantaneous_flange_climb_rises"], want["instantaneous_rises"],
+            "{what}: {p}"
+        );
+        const FLANGE_CLIMB_RISK: u32 = 1 << 8; // docs/clients.md, StateSample.flags
+        let (header, rows) = samples(&dir);
+        let flags = column(&header, "flags");
+        let flagged: Vec<usize> = (0..rows.len())
+            .filter(|&i| (rows[i][flags] as u32) & FLANGE_CLIMB_RISK != 0)
+            .collect();
+        let near: Vec<u64> = want["rows_near"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect();
+        let over: Vec<usize> = want["rows_over"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap() as usize)
+            .collect();
+        let keep = |v: &[usize]| -> Vec<usize> {
+            v.iter()
+                .copied()
+                .filter(|i| !near.contains(&(*i as u64)))
+                .collect()
+        };
+        assert_eq!(keep(&flagged), keep(&over), "{what}: flagged rows");
+        let events = p["flange_climb_events"].as_u64().unwrap();
+        let rises = p["instantaneous_flange_climb_rises"].as_u64().unwrap();
+        match (speed, name) {
+            // The per-tick index crosses the limit at every hit; the window does not.
+            ("6", "default") => assert!(events == 0 && rises > 10, "{what}: {p}"),
+            ("6", "one-tick") => assert!(events > 10 && events == rises, "{what}: {p}"),
+            ("6", "transfer") => {
+                assert!(
+                    f(p, "peak_flange_y_over_q") < f(p, "nadal_limit"),
+                    "{what}: {p}"
+                )
+            }
+            _ => assert!(rises == 0 && events == 0, "{what}: {p}"),
+        }
+        assert!(
+            stderr(&out).contains("flange-climb risk events"),
+            "{}",
+            stderr(&out)
+        );
     }
 }

@@ -182,7 +182,7 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
     let ramp_points = ramp_down(&p.model, &p.setup, &ramp, p.run.stepper);
     let clearance = p.config.contact.flange_clearance_m;
     // Y/Q on the cycle's peak |y| (the flange on; bifurcation always switches it on).
-    let climb = p.config.contact.flange_climb();
+    let climb = p.config.contact.flange_climb(&p.config.wheelset);
     let y_over_q = |s: &Settled| climb.y_over_q(s.amplitude_m);
     let lowest = |start: fn(&(f64, Settled, Settled)) -> &Settled| {
         points

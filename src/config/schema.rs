@@ -599,6 +599,13 @@ pub struct ContactConfig {
     pub wheel_load_n: f64,
     /// ASSUMPTION: the flange angle for Nadal's flange-climb limit, degrees.
     pub flange_angle_deg: f64,
+    /// ASSUMPTION: the running distance Y/Q is averaged over before it counts as a
+    /// flange-climb risk, m: the standards' 2 m window for a full-size wheel, scaled by the
+    /// rolling radius (2 m x 0.0364 m / 0.46 m = 0.158 m).
+    pub climb_window_m: f64,
+    /// The flanging wheel's load rises by the flange force's moment, `dQ = Y r0 / (2 d0)`, in
+    /// Y/Q (off: Q is the static wheel load, the paper's model, Y/Q on the safe side).
+    pub wheel_load_transfer: bool,
 }
 
 impl Default for ContactConfig {
@@ -611,6 +618,8 @@ impl Default for ContactConfig {
             friction_coefficient: 0.3,
             wheel_load_n: 83.385,
             flange_angle_deg: 70.0,
+            climb_window_m: 0.158,
+            wheel_load_transfer: false,
         }
     }
 }
@@ -668,8 +677,9 @@ impl StopsConfig {
 impl ContactConfig {
     /// Y/Q of the flange contact these values describe, and Nadal's limit at
     /// `flange-angle-deg` and `friction-coefficient`, whether or not `flange` is on (the
-    /// analysis commands switch it on).
-    pub fn flange_climb(&self) -> crate::model::climb::FlangeClimb {
+    /// analysis commands switch it on), on `wheelset` (its rolling radius and contact spacing
+    /// set the load transfer).
+    pub fn flange_climb(&self, wheelset: &WheelsetParams) -> crate::model::climb::FlangeClimb {
         crate::model::climb::FlangeClimb {
             clearance_m: self.flange_clearance_m,
             stiffness_n_m: self.flange_stiffness_n_m,
@@ -678,6 +688,12 @@ impl ContactConfig {
                 self.flange_angle_deg.to_radians(),
                 self.friction_coefficient,
             ),
+            load_transfer_per_n: if self.wheel_load_transfer {
+                wheelset.rolling_radius_m / wheelset.contact_spacing_m
+            } else {
+                0.0
+            },
+            window_m: self.climb_window_m,
         }
     }
 
@@ -706,7 +722,9 @@ impl RigConfig {
     /// Y/Q of the flange contact and Nadal's limit at `contact.flange-angle-deg` and
     /// `contact.friction-coefficient`; None with the flange off.
     pub fn flange_climb(&self) -> Option<crate::model::climb::FlangeClimb> {
-        self.contact.flange.then(|| self.contact.flange_climb())
+        self.contact
+            .flange
+            .then(|| self.contact.flange_climb(&self.wheelset))
     }
 
     /// The plant's nonlinear terms: flange and saturation as switched here, and the rig's end

@@ -418,6 +418,11 @@ pub fn check_values(c: &RigConfig) -> Result<(), Violation> {
             k.flange_angle_deg,
             range(10.0, 89.0, "deg"),
         ),
+        (
+            "contact.climb-window-m",
+            k.climb_window_m,
+            range(1e-4, 100.0, "m"),
+        ),
         ("stops.lateral-m", c.stops.lateral_m, range(1e-4, 0.5, "m")),
         ("stops.yaw-rad", c.stops.yaw_rad, range(1e-4, 0.5, "rad")),
         (

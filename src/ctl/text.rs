@@ -217,9 +217,10 @@ pub fn status(s: &Snapshot, rate_hz: f64) -> String {
     if s.climb.peak_y_over_q > 0.0 {
         let _ = writeln!(
             out,
-            "flange contact: peak Y/Q {:.3}, flange-climb risk events {}{}",
-            s.climb.peak_y_over_q,
+            "flange contact: windowed peak Y/Q {:.3}, flange-climb risk events {}, instantaneous peak Y/Q {:.3}{}",
+            s.climb.peak_windowed_y_over_q,
             s.climb.events,
+            s.climb.peak_y_over_q,
             if s.flange_climb_risk {
                 " (over Nadal's limit now)"
             } else {

@@ -133,6 +133,8 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>) -> (Report, Option<anyhow::E
         plant: report::PlantSummary {
             model: opts.model.plant.contact().describe(),
             nadal_limit: opts.config.flange_climb().map(|c| c.nadal_limit),
+            flange_climb_window_m: opts.config.flange_climb().map(|c| c.window_m),
+            wheel_load_transfer: opts.config.contact.wheel_load_transfer,
             ..Default::default()
         },
     };
@@ -435,6 +437,8 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     }
     report.plant.peak_flange_y_over_q = result.climb.peak_y_over_q;
     report.plant.flange_climb_events = result.climb.events;
+    report.plant.peak_windowed_flange_y_over_q = result.climb.peak_windowed_y_over_q;
+    report.plant.instantaneous_flange_climb_rises = result.climb.instantaneous_rises;
     drop(ctl_thread);
     drop(stats_thread);
     if let Some(r) = recorder {

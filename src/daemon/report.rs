@@ -192,9 +192,17 @@ pub struct PlantSummary {
     pub commands_refused: u64,
     /// Nadal's Y/Q limit of the flange contact (None with the flange off).
     pub nadal_limit: Option<f64>,
-    /// The run's peak Y/Q and its rises over the limit ("flange-climb risk" events).
+    /// The run's peak Y/Q of any one tick (an instantaneous index) ...
     pub peak_flange_y_over_q: f64,
+    /// ... the rises of the windowed Y/Q over the limit ("flange-climb risk" events) ...
     pub flange_climb_events: u64,
+    /// ... the peak of Y/Q averaged over `flange_climb_window_m` of roller travel ...
+    pub peak_windowed_flange_y_over_q: f64,
+    pub flange_climb_window_m: Option<f64>,
+    /// ... and the rises of one tick's Y/Q over the limit.
+    pub instantaneous_flange_climb_rises: u64,
+    /// Q includes the flange force's load transfer `Y r0 / (2 d0)`.
+    pub wheel_load_transfer: bool,
 }
 
 pub struct Report {
@@ -365,8 +373,18 @@ impl Report {
         if let Some(limit) = p.nadal_limit {
             let _ = writeln!(
                 out,
-                "flange contact: peak Y/Q {:.3} against Nadal's limit {:.3}; flange-climb risk events {}",
-                p.peak_flange_y_over_q, limit, p.flange_climb_events
+                "flange contact: Y/Q over {} m of travel peak {:.3} against Nadal's limit {:.3}; flange-climb risk events {}; instantaneous peak Y/Q {:.3} (one tick, {} rises over the limit){}",
+                p.flange_climb_window_m.unwrap_or(f64::NAN),
+                p.peak_windowed_flange_y_over_q,
+                limit,
+                p.flange_climb_events,
+                p.peak_flange_y_over_q,
+                p.instantaneous_flange_climb_rises,
+                if p.wheel_load_transfer {
+                    "; Q with the load transfer"
+                } else {
+                    ""
+                }
             );
         }
         if let Some(name) = &self.scenario {

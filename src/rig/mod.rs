@@ -17,7 +17,7 @@ pub use motor::Motor;
 pub use sensors::{Encoder, EncoderReading, GimbalSensor, Laser, LaserOptions, LaserReading};
 
 use crate::integrator::FixedStep;
-use crate::model::climb::{ClimbWatch, FlangeClimb};
+use crate::model::climb::{ClimbWatch, ClimbWindow, FlangeClimb};
 use crate::model::plant::idx;
 use crate::model::rig::Setup;
 use crate::model::{Gimbal, RigModel, State};
@@ -65,6 +65,8 @@ pub struct Rig {
     roller_angle_rad: f64,
     guard: Guard,
     climb: Option<FlangeClimb>,
+    /// Y/Q over the climb window (allocated with the flange's watch, before any tick).
+    climb_window: Option<ClimbWindow>,
     climb_watch: ClimbWatch,
 }
 
@@ -83,6 +85,7 @@ impl Rig {
         Self {
             guard,
             climb: None,
+            climb_window: None,
             climb_watch: ClimbWatch::default(),
             model,
             sim,
@@ -100,6 +103,7 @@ impl Rig {
     /// Watches the flange contact's Y/Q against Nadal's limit (None: no flange).
     pub fn with_flange_climb(mut self, climb: Option<FlangeClimb>) -> Self {
         self.climb = climb;
+        self.climb_window = climb.map(|c| ClimbWindow::new(c.window_m));
         self
     }
 
@@ -273,9 +277,10 @@ impl Rig {
                 self.motor.stop_on_ramp();
             }
         }
-        if let Some(c) = &self.climb {
-            self.climb_watch
-                .observe(c.y_over_q(self.sim.state[idx::Y]), c.nadal_limit);
+        if let (Some(c), Some(window)) = (&self.climb, &mut self.climb_window) {
+            let y_over_q = c.y_over_q(self.sim.state[idx::Y]);
+            let windowed = window.push(y_over_q, speed * step_s);
+            self.climb_watch.observe(y_over_q, windowed, c.nadal_limit);
         }
         self.read()
     }
