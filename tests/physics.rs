@@ -131,6 +131,45 @@ fn gyroscopic_terms_do_no_work_so_stability_is_symmetric_in_omega() {
     }
 }
 
+/// The gyroscopic pair is skew: in the mass-weighted second-order form `M q'' + G q' + ...`
+/// the rotor's part of the damping, `G = M (D(Omega) - D(0))`, satisfies `G + G^T = 0` with
+/// `G[psi][xi] = J''y Omega` (+H xi' in yaw, -H psi' in the gimbal, docs/model.md). The
+/// Omega -> -Omega symmetry above holds for a symmetric pair too (the paper's eq. (3) sign), so
+/// it cannot tell them apart; this can. The printed coefficient set's d_c23 and d_c32 do not
+/// follow from one J''y: its pair is not skew (J0 d_c23 against J_xi d_c32).
+#[test]
+fn the_gyroscopic_coupling_is_skew_in_the_mass_weighted_form() {
+    let skew_error = |set: CoefficientSet, omega: f64| {
+        let m = model(set);
+        let inertia = [
+            m.wheelset.mass_kg,
+            m.wheelset.yaw_inertia_kg_m2,
+            m.gyro.gimbal_total_inertia_kg_m2(),
+        ];
+        let (d_spin, _) = m.plant.second_order(3.0, omega);
+        let (d_rest, _) = m.plant.second_order(3.0, 0.0);
+        let g = |i: usize, j: usize| inertia[i] * (d_spin[(i, j)] - d_rest[(i, j)]);
+        let h = m.gyro.rotor_spin_inertia_kg_m2 * omega;
+        let mut worst = 0.0_f64;
+        for i in 0..3 {
+            for j in 0..3 {
+                worst = worst.max((g(i, j) + g(j, i)).abs() / h);
+            }
+        }
+        (worst, g(1, 2) / h)
+    };
+    for omega in [100.0, 500.0, -300.0] {
+        let (worst, yaw_entry) = skew_error(CoefficientSet::Physical, omega);
+        assert!(worst < 1e-9, "Omega {omega}: G + G^T = {worst} H");
+        assert!((yaw_entry - 1.0).abs() < 1e-9, "G[psi][xi] = {yaw_entry} H");
+    }
+    let (printed, _) = skew_error(CoefficientSet::Paper, 500.0);
+    assert!(
+        printed > 0.1,
+        "the printed set's pair: G + G^T = {printed} H"
+    );
+}
+
 #[test]
 fn dimensionless_form_gives_the_same_eigenvalues_scaled_by_omega_psi() {
     for set in [CoefficientSet::Physical, CoefficientSet::Paper] {

@@ -6,10 +6,10 @@ use super::args::{BifurcationArgs, CampbellArgs, CycleArgs};
 use super::{load_model, output, resolve_setup};
 use crate::analysis::boundary::hunting_boundary;
 use crate::analysis::continuation::{ContinuationPlan, continue_cycle};
-use crate::analysis::eigen::leading_eigenvalue;
 use crate::analysis::limit_cycle::{
     Ramp, RunLength, Settled, cycle_state, ramp_down, settle, settle_from,
 };
+use crate::analysis::mode::{Mode, roots_by_mode};
 use crate::config::RigConfig;
 use crate::integrator::FixedStep;
 use crate::model::RigModel;
@@ -251,7 +251,7 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
                 format!("{:?}", l.outcome).to_lowercase(),
                 y_over_q(l),
                 if y_over_q(l) > climb.nadal_limit {
-                    "  flange-climb risk"
+                    "  over Nadal's limit at its peak (instantaneous)"
                 } else {
                     ""
                 }
@@ -259,7 +259,8 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
         }
         writeln!(
             out,
-            "Y/Q: the flange force at the cycle's peak |y| over the wheel load; Nadal's limit {:.3} (flange angle {} deg, mu {})",
+            "Y/Q: the flange force at the cycle's peak |y| over the wheel load, an instantaneous peak (a flange hit lasts a few ms; the daemon's flange-climb risk averages Y/Q over {} m of travel, docs/model.md); Nadal's limit {:.3} (flange angle {} deg, mu {})",
+            p.config.contact.climb_window_m,
             climb.nadal_limit,
             p.config.contact.flange_angle_deg,
             p.config.contact.friction_coefficient
@@ -324,12 +325,13 @@ pub fn campbell(a: &CampbellArgs) -> anyhow::Result<()> {
         .par_iter()
         .map(|&v| {
             let s = settle(&p.model, &p.setup, v, p.large_m, &p.run);
-            let mode = leading_eigenvalue(&p.model, &p.setup, v);
+            // The wheelset's (hunting) mode, judged by mode shape: the cycle is its.
+            let mode = roots_by_mode(&p.model, &p.setup, v)[Mode::Wheelset.index()];
             CampbellRow {
                 v_m_s: v,
                 settled: s,
                 klingel_hz: v / wavelength_m,
-                eigen_hz: mode.im.abs() / std::f64::consts::TAU,
+                eigen_hz: mode.frequency_hz,
             }
         })
         .collect();
