@@ -986,3 +986,47 @@ fn non_finite_numbers_and_bad_budgets_are_a_bad_command_line() {
         assert!(err.contains(flag), "{args:?} names {flag}: {err}");
     }
 }
+
+/// One judgement across the tool: the paper's onsets fitted by `analyze identify
+/// --critical-speed` (conicity and gear ratio, judged by mode) and written by
+/// `--write-config`; `analyze critical-speed` on that config answers the fitted free onset,
+/// 3.2000 m/s (the merged largest-real-part judgement answered 3.0537 there).
+#[test]
+fn critical_speed_of_the_calibrated_config_is_the_fits() {
+    let dir = temp_dir("calibrated");
+    let written = dir.join("calibrated.toml");
+    let _ = std::fs::remove_file(&written);
+    let fit = rig_sim(&[
+        "analyze",
+        "identify",
+        "--parameter",
+        "wheelset.conicity=0.03..0.06",
+        "--parameter",
+        "gimbal.gear-ratio=5..9",
+        "--critical-speed",
+        "clamped=2.70",
+        "--critical-speed",
+        "free=3.20",
+        "--write-config",
+        written.to_str().unwrap(),
+    ]);
+    assert!(fit.status.success(), "{}", stderr(&fit));
+    let path = written.to_str().unwrap();
+    for (gimbal, want) in [("free", 3.20), ("locked", 2.70)] {
+        let got = json(&rig_sim(&[
+            "analyze",
+            "critical-speed",
+            "--config",
+            path,
+            "--gimbal",
+            gimbal,
+            "--json",
+        ]));
+        let v = got["critical_speed_m_s"].as_f64().unwrap();
+        assert!(
+            (v - want).abs() < 1e-4,
+            "{gimbal}: {v} vs the fit's {want}: {got}"
+        );
+        assert_eq!(got["mode"], "wheelset");
+    }
+}

@@ -259,7 +259,7 @@ pub fn bifurcation(a: &BifurcationArgs) -> anyhow::Result<()> {
         }
         writeln!(
             out,
-            "Y/Q: the flange force at the cycle's peak |y| over the wheel load, an instantaneous peak (a flange hit lasts a few ms; the daemon's flange-climb risk averages Y/Q over {} m of travel, docs/model.md); Nadal's limit {:.3} (flange angle {} deg, mu {})",
+            "Y/Q: the flange force at the cycle's peak |y| over the wheel load, an instantaneous peak (over the limit for a few ms of each flange contact; the daemon's flange-climb risk averages Y/Q over {} m of travel, docs/model.md); Nadal's limit {:.3} (flange angle {} deg, mu {})",
             p.config.contact.climb_window_m,
             climb.nadal_limit,
             p.config.contact.flange_angle_deg,

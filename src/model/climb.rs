@@ -11,7 +11,7 @@
 //! ```
 //!
 //! for a flange angle `delta_f` and a friction coefficient `mu` at the flange. Standards judge
-//! Y/Q over a window of running distance, not per sample (a flange hit lasts a few
+//! Y/Q over a window of running distance, not per sample (Y/Q peaks for a few
 //! milliseconds): a flange-climb risk is Y/Q averaged over the last `window_m` of roller travel
 //! ([`ClimbWindow`]) above the limit; the instantaneous peak is kept, and named so. Optionally
 //! the flanging wheel's load rises by the flange force's moment, `dQ = Y r0 / (2 d0)`
@@ -128,7 +128,7 @@ impl ClimbWindow {
 /// times the windowed Y/Q rose over the limit.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct ClimbWatch {
-    /// The largest Y/Q of any one tick (an instantaneous index: a flange hit lasts a few ms).
+    /// The largest Y/Q of any one tick (an instantaneous index: it peaks for a few ms of each flange contact).
     pub peak_y_over_q: f64,
     /// The largest Y/Q averaged over the window.
     pub peak_windowed_y_over_q: f64,
