@@ -1,6 +1,7 @@
 /*
  * rig_sim.h: the iceoryx2 payloads of the rig-sim daemon as C11 structs.
  *
+ * Valid C11 and C++11 to C++20 (compiled by the tests with -Wall -Wextra -Werror -pedantic).
  * Layout version 1 (the V1 in each type name). Written by hand from `rig-sim ipc layout`;
  * the static assertions below fix every size and offset, and the repository's tests compile
  * this header against the daemon's own layout output. Services (INSTANCE = the daemon's
@@ -12,7 +13,7 @@
  *   rig-sim/INSTANCE/control  request-response   RigSimControlRequest -> RigSimControlResponse
  *
  * Use the RIG_SIM_*_TYPE_NAME strings as the iceoryx2 payload type name (with sizeof and
- * _Alignof of the struct); the user header is iceoryx2's unit type "()" of size 0, align 1.
+ * alignment of the struct, RIG_SIM_ALIGNOF); the user header is iceoryx2's unit type "()" of size 0, align 1.
  * See clients/c/README.md.
  */
 #ifndef RIG_SIM_H
@@ -22,6 +23,16 @@
 #include <stdint.h>
 
 #define RIG_SIM_LAYOUT_VERSION 1
+
+/* The layout checks below, in C11 (_Static_assert, _Alignof) and in C++11 and later
+ * (static_assert, alignof: keywords there). */
+#ifdef __cplusplus
+#define RIG_SIM_STATIC_ASSERT(condition, message) static_assert(condition, message)
+#define RIG_SIM_ALIGNOF(type) alignof(type)
+#else
+#define RIG_SIM_STATIC_ASSERT(condition, message) _Static_assert(condition, message)
+#define RIG_SIM_ALIGNOF(type) _Alignof(type)
+#endif
 
 #define RIG_SIM_STATE_SAMPLE_TYPE_NAME "RigSimStateSampleV1"
 #define RIG_SIM_COMMAND_TYPE_NAME "RigSimCommandV1"
@@ -245,29 +256,29 @@ typedef struct RigSimRxStatsMessage {
     RigSimReactionStats reactions[RIG_SIM_MAX_REACTIONS];
 } RigSimRxStatsMessage;
 
-_Static_assert(sizeof(RigSimStateSample) == 144, "RigSimStateSampleV1 size");
-_Static_assert(_Alignof(RigSimStateSample) == 8, "RigSimStateSampleV1 align");
-_Static_assert(offsetof(RigSimStateSample, encoder_count) == 32, "encoder_count");
-_Static_assert(offsetof(RigSimStateSample, roller_speed_m_s) == 48, "roller_speed_m_s");
-_Static_assert(offsetof(RigSimStateSample, state) == 96, "state");
-_Static_assert(sizeof(RigSimCommandMessage) == 24, "RigSimCommandV1 size");
-_Static_assert(offsetof(RigSimCommandMessage, a) == 8, "a");
-_Static_assert(sizeof(RigSimControlRequest) == 256, "RigSimControlRequestV1 size");
-_Static_assert(_Alignof(RigSimControlRequest) == 4, "RigSimControlRequestV1 align");
-_Static_assert(sizeof(RigSimControlResponse) == 4096, "RigSimControlResponseV1 size");
-_Static_assert(offsetof(RigSimControlResponse, text) == 8, "text");
-_Static_assert(sizeof(RigSimHistogramStats) == 48, "RigSimHistogramStatsV1 size");
-_Static_assert(sizeof(RigSimFaultStats) == 40, "RigSimFaultStatsV1 size");
-_Static_assert(sizeof(RigSimCanCounters) == 72, "RigSimCanStatsV1 size");
-_Static_assert(sizeof(RigSimBudgetStats) == 24, "RigSimBudgetStatsV1 size");
-_Static_assert(sizeof(RigSimStatsMessage) == 2488, "RigSimStatsV1 size");
-_Static_assert(sizeof(RigSimRxStatsMessage) == 3056, "RigSimRxStatsV1 size");
-_Static_assert(offsetof(RigSimStatsMessage, since_start) == 48, "since_start");
-_Static_assert(offsetof(RigSimStatsMessage, overruns) == 432, "overruns");
-_Static_assert(offsetof(RigSimStatsMessage, can) == 520, "can");
-_Static_assert(offsetof(RigSimStatsMessage, flags) == 616, "flags");
-_Static_assert(offsetof(RigSimStatsMessage, faults) == 632, "faults");
-_Static_assert(offsetof(RigSimStatsMessage, wakeup_buckets) == 1272, "wakeup_buckets");
-_Static_assert(offsetof(RigSimStatsMessage, budgets) == 2296, "budgets");
+RIG_SIM_STATIC_ASSERT(sizeof(RigSimStateSample) == 144, "RigSimStateSampleV1 size");
+RIG_SIM_STATIC_ASSERT(RIG_SIM_ALIGNOF(RigSimStateSample) == 8, "RigSimStateSampleV1 align");
+RIG_SIM_STATIC_ASSERT(offsetof(RigSimStateSample, encoder_count) == 32, "encoder_count");
+RIG_SIM_STATIC_ASSERT(offsetof(RigSimStateSample, roller_speed_m_s) == 48, "roller_speed_m_s");
+RIG_SIM_STATIC_ASSERT(offsetof(RigSimStateSample, state) == 96, "state");
+RIG_SIM_STATIC_ASSERT(sizeof(RigSimCommandMessage) == 24, "RigSimCommandV1 size");
+RIG_SIM_STATIC_ASSERT(offsetof(RigSimCommandMessage, a) == 8, "a");
+RIG_SIM_STATIC_ASSERT(sizeof(RigSimControlRequest) == 256, "RigSimControlRequestV1 size");
+RIG_SIM_STATIC_ASSERT(RIG_SIM_ALIGNOF(RigSimControlRequest) == 4, "RigSimControlRequestV1 align");
+RIG_SIM_STATIC_ASSERT(sizeof(RigSimControlResponse) == 4096, "RigSimControlResponseV1 size");
+RIG_SIM_STATIC_ASSERT(offsetof(RigSimControlResponse, text) == 8, "text");
+RIG_SIM_STATIC_ASSERT(sizeof(RigSimHistogramStats) == 48, "RigSimHistogramStatsV1 size");
+RIG_SIM_STATIC_ASSERT(sizeof(RigSimFaultStats) == 40, "RigSimFaultStatsV1 size");
+RIG_SIM_STATIC_ASSERT(sizeof(RigSimCanCounters) == 72, "RigSimCanStatsV1 size");
+RIG_SIM_STATIC_ASSERT(sizeof(RigSimBudgetStats) == 24, "RigSimBudgetStatsV1 size");
+RIG_SIM_STATIC_ASSERT(sizeof(RigSimStatsMessage) == 2488, "RigSimStatsV1 size");
+RIG_SIM_STATIC_ASSERT(sizeof(RigSimRxStatsMessage) == 3056, "RigSimRxStatsV1 size");
+RIG_SIM_STATIC_ASSERT(offsetof(RigSimStatsMessage, since_start) == 48, "since_start");
+RIG_SIM_STATIC_ASSERT(offsetof(RigSimStatsMessage, overruns) == 432, "overruns");
+RIG_SIM_STATIC_ASSERT(offsetof(RigSimStatsMessage, can) == 520, "can");
+RIG_SIM_STATIC_ASSERT(offsetof(RigSimStatsMessage, flags) == 616, "flags");
+RIG_SIM_STATIC_ASSERT(offsetof(RigSimStatsMessage, faults) == 632, "faults");
+RIG_SIM_STATIC_ASSERT(offsetof(RigSimStatsMessage, wakeup_buckets) == 1272, "wakeup_buckets");
+RIG_SIM_STATIC_ASSERT(offsetof(RigSimStatsMessage, budgets) == 2296, "budgets");
 
 #endif /* RIG_SIM_H */
