@@ -246,6 +246,13 @@ pub struct IdentifyArgs {
     /// The measured critical speeds' standard uncertainty, m/s.
     #[arg(long, value_name = "M_S", default_value_t = 0.01, value_parser = positive)]
     pub speed_sigma: f64,
+    /// ASSUMPTION (not measured): the onset-definition uncertainty of a critical speed, m/s:
+    /// the spread between the linear hunting boundary the fit computes, the nonlinear fold
+    /// and an onset observed on a rig, 10-50 mm/s. Each critical speed is weighed with
+    /// sqrt(speed-sigma^2 + this^2), in the fit and its standard errors (those from
+    /// --speed-sigma alone printed beside them); 0: the measurement's alone.
+    #[arg(long, value_name = "M_S", default_value_t = 0.03, value_parser = non_negative)]
+    pub onset_definition_sigma: f64,
     /// The measured hunting frequencies' standard uncertainty, Hz.
     #[arg(long, value_name = "HZ", default_value_t = 0.05, value_parser = positive)]
     pub frequency_sigma: f64,

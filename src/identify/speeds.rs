@@ -208,8 +208,9 @@ impl Residuals for Problem<'_> {
 
 /// The standard errors at `values`: (J^T J)^-1 of the sigma-weighted residuals in the
 /// parameters' own units (a central difference of each), None for all when it is singular
-/// (fewer independent data than parameters).
-fn standard_errors(
+/// (fewer independent data than parameters). Public for the errors of other sigmas at a fit's
+/// optimum (the measurement's alone, beside a fit weighed with wider ones).
+pub fn standard_errors(
     base: &RigConfig,
     unknowns: &[Unknown],
     data: &[Datum],
