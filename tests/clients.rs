@@ -183,7 +183,8 @@ fn build_dir() -> std::path::PathBuf {
 /// clients/c/examples/receive.c, compiled with `cc` against librigsim (the shared library,
 /// as a DAQ program links it) and run against a real daemon: 3000 samples read in batches
 /// with no gap, the control service's status answered, a speed command applied (a sample
-/// shows the setpoint), statistics read, a refused request answered as refused.
+/// shows the setpoint), statistics read, a request outside its range answered "not
+/// understood" (RIG_SIM_CONTROL_BAD_REQUEST, as rigsim.h says).
 #[test]
 fn a_c_program_receives_and_commands_through_librigsim() {
     let lib = build_dir().join("librigsim.so");
@@ -250,7 +251,150 @@ fn a_c_program_receives_and_commands_through_librigsim() {
     assert_eq!(get("ctl_status"), 0);
     assert_eq!(get("setpoint_seen"), 1);
     assert!(get("stats_commands_applied") >= 1, "{text}");
-    assert_ne!(get("rejected_status"), 0);
+    assert_eq!(get("rejected_status"), 2);
+}
+
+/// The headers are valid C11 and C++11 to C++20: rig_sim.h and rigsim.h, and both examples,
+/// compiled by `cc` and `c++` with -Wall -Wextra -Werror -pedantic.
+#[test]
+fn the_headers_and_examples_compile_as_c_and_cpp() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = common::temp("c-cpp");
+    std::fs::create_dir_all(&dir).unwrap();
+    let include = dir.join("include.c");
+    std::fs::write(
+        &include,
+        "#include \"rig_sim.h\"\n#include \"rigsim.h\"\nint main(void) { return (int)sizeof(RigSimStateSample) - 144; }\n",
+    )
+    .unwrap();
+    let compilers: [(&str, &[&str]); 6] = [
+        ("cc", &["-std=c11"]),
+        ("c++", &["-x", "c++", "-std=c++11"]),
+        ("c++", &["-x", "c++", "-std=c++14"]),
+        ("c++", &["-x", "c++", "-std=c++17"]),
+        ("c++", &["-x", "c++", "-std=gnu++17"]),
+        ("c++", &["-x", "c++", "-std=c++20"]),
+    ];
+    for (compiler, flags) in compilers {
+        for source in [
+            include.clone(),
+            root.join("clients/c/examples/receive.c"),
+            root.join("clients/c/examples/threads.c"),
+        ] {
+            let out = Command::new(compiler)
+                .args(flags)
+                .args(["-Wall", "-Wextra", "-Werror", "-pedantic", "-c", "-I"])
+                .arg(root.join("clients/c"))
+                .arg(&source)
+                .arg("-o")
+                .arg(dir.join("out.o"))
+                .output()
+                .unwrap_or_else(|e| panic!("{compiler}: {e} (gcc and g++ are installed)"));
+            assert!(
+                out.status.success(),
+                "{compiler} {flags:?} {}: {}",
+                source.display(),
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+    }
+}
+
+/// One handle, four threads, then misuse on purpose, under valgrind (clients/c/examples/
+/// threads.c against a real daemon): the threads' calls take turns and all succeed; every call
+/// after close, a second close and a foreign pointer answer RIGSIM_E_CLOSED; an old token
+/// does not reach the handle opened after it; valgrind finds no invalid access (the earlier
+/// library read freed memory after close and aborted on a second close).
+#[test]
+fn misused_handles_answer_closed_and_valgrind_finds_nothing() {
+    let lib = build_dir().join("librigsim.so");
+    assert!(lib.exists(), "{} is missing", lib.display());
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = common::temp("c-threads");
+    std::fs::create_dir_all(&dir).unwrap();
+    let exe = dir.join("threads");
+    let cc = Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()))
+        .args([
+            "-std=c11",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-pedantic",
+            "-g",
+            "-I",
+        ])
+        .arg(root.join("clients/c"))
+        .arg(root.join("clients/c/examples/threads.c"))
+        .arg("-L")
+        .arg(build_dir())
+        .arg("-lrigsim")
+        .arg("-lpthread")
+        .arg(format!("-Wl,-rpath,{}", build_dir().display()))
+        .arg("-o")
+        .arg(&exe)
+        .output()
+        .expect("a C compiler (cc) is installed");
+    assert!(
+        cc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
+    let instance = common::instance("c-threads");
+    let mut daemon = common::lockstep(&instance, "1", "120", &[])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rest = common::until_ready(&mut daemon);
+    let out = Command::new("valgrind")
+        .args(["--error-exitcode=9", "--leak-check=no", "-q"])
+        .arg(&exe)
+        .arg(&instance)
+        .output()
+        .expect("valgrind is installed (tests/run.sh installs it)");
+    let _ = daemon.kill();
+    let _ = daemon.wait();
+    let _ = rest.join();
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    let errors = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(
+        out.status.success(),
+        "exit {:?}\n{text}\n{errors}",
+        out.status
+    );
+    let get = |key: &str| -> i64 {
+        text.lines()
+            .find_map(|l| l.strip_prefix(&format!("{key} ")))
+            .unwrap_or_else(|| panic!("no {key} in\n{text}"))
+            .parse()
+            .unwrap()
+    };
+    const OK: i64 = 0;
+    const ARGUMENT: i64 = -1;
+    const CLOSED: i64 = -5;
+    assert_eq!(get("latest"), OK);
+    assert_eq!(get("thread_failures"), 0, "{errors}");
+    assert_eq!(get("null_handle"), ARGUMENT);
+    assert_eq!(get("counts_null"), OK);
+    assert_eq!(get("last_error_after_success"), 0);
+    assert_eq!(get("receive_null_out"), ARGUMENT);
+    assert_eq!(get("close"), OK);
+    for key in [
+        "receive_after_close",
+        "counts_after_close",
+        "latest_after_close",
+        "command_after_close",
+        "close_again",
+        "foreign_receive",
+        "foreign_close",
+        "old_token_after_reopen",
+    ] {
+        assert_eq!(get(key), CLOSED, "{key}: {text}");
+    }
+    assert_eq!(get("last_error_names_it"), 1);
+    assert_eq!(get("reopen"), OK);
+    assert_eq!(get("new_token"), OK);
+    assert_eq!(get("close_new"), OK);
+    assert_eq!(get("close_null"), OK);
 }
 
 /// Without a daemon, opening waits its timeout and then names the instance.

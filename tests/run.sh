@@ -19,11 +19,14 @@ step "the client kit: pip install ./clients/python (rigsim, with iceoryx2's bind
 python3 -m pip install --quiet --disable-pip-version-check "./clients/python[test]" selenium
 python3 -c 'import rigsim, iceoryx2; print("rigsim", rigsim.__file__)'
 
-step "system packages: can-utils (candump, cansend, cangen), rt-tests (cyclictest), systemd (systemd-analyze), chromium"
+step "system packages: can-utils (candump, cansend, cangen), rt-tests (cyclictest), systemd (systemd-analyze), valgrind, g++, chromium"
 need=()
 command -v candump >/dev/null && command -v cansend >/dev/null && command -v cangen >/dev/null || need+=(can-utils)
 command -v cyclictest >/dev/null || need+=(rt-tests)
 command -v systemd-analyze >/dev/null || need+=(systemd)
+# librigsim's misuse test runs under valgrind; the headers compile as C++ too.
+command -v valgrind >/dev/null || need+=(valgrind)
+command -v c++ >/dev/null || need+=(g++)
 # The monitor's browser tests: Debian's headless Chromium and its WebDriver.
 { [ -x /usr/bin/chromium ] && [ -x /usr/bin/chromedriver ]; } || need+=(chromium chromium-driver)
 if [ ${#need[@]} -gt 0 ]; then

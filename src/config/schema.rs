@@ -537,6 +537,9 @@ pub struct IceoryxConfig {
     pub instance: String,
     /// Samples a subscriber may hold unread before the oldest are overwritten.
     pub subscriber_buffer: usize,
+    /// Subscribers each of the daemon's publish-subscribe services allows (state, stats, rx,
+    /// command's readers): every librigsim handle, kit `Rig`, monitor and rig-probe holds one.
+    pub max_subscribers: usize,
     /// Also signal an event per tick on `rig-sim/<instance>/tick`.
     pub tick_event: bool,
 }
@@ -546,6 +549,7 @@ impl Default for IceoryxConfig {
         Self {
             instance: "default".to_string(),
             subscriber_buffer: 4096,
+            max_subscribers: 16,
             tick_event: false,
         }
     }

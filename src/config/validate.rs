@@ -377,6 +377,11 @@ pub fn check_values(c: &RigConfig) -> Result<(), Violation> {
             range(1.0, 65536.0, ""),
         ),
         (
+            "iceoryx2.max-subscribers",
+            c.iceoryx2.max_subscribers as f64,
+            range(1.0, 1024.0, ""),
+        ),
+        (
             "analysis.search-min-speed-m-s",
             a.search_min_speed_m_s,
             range(1e-3, 100.0, "m/s"),

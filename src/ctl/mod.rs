@@ -23,6 +23,15 @@ pub fn control_service(
     instance: &str,
     create: bool,
 ) -> anyhow::Result<ControlService> {
+    control_service_of(node, instance, create)
+}
+
+/// [`control_service`] on a node of another service variant ([`services::node_of`]).
+pub fn control_service_of<S: iceoryx2::service::Service>(
+    node: &Node<S>,
+    instance: &str,
+    create: bool,
+) -> anyhow::Result<PortFactory<S, ControlRequest, (), ControlResponse, ()>> {
     let builder = node
         .service_builder(&services::name(instance, "control")?)
         .request_response::<ControlRequest, ControlResponse>();

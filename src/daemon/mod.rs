@@ -352,6 +352,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
             Err(e) => anyhow::bail!("{e}"),
         }
     }
+    ipc::set_max_subscribers(c.iceoryx2.max_subscribers);
     // As fast as possible in lockstep, a publisher thread sends beside the loop.
     let fast_lockstep =
         matches!(opts.clock, ClockKind::Virtual { time_scale } if time_scale <= 0.0);

@@ -43,8 +43,15 @@ where
     }
 }
 
-/// Room for peers: DAQ tools, probes, recorders.
-const MAX_SUBSCRIBERS: usize = 16;
+/// Room for peers (DAQ tools, probes, recorders) in the services this process creates:
+/// `iceoryx2.max-subscribers`, set by the daemon before it creates them
+/// ([`set_max_subscribers`]); 16 otherwise.
+static MAX_SUBSCRIBERS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(16);
+
+/// How many subscribers each publish-subscribe service created from now on allows.
+pub fn set_max_subscribers(n: usize) {
+    MAX_SUBSCRIBERS.store(n.max(1), std::sync::atomic::Ordering::Relaxed);
+}
 const MAX_COMMAND_PUBLISHERS: usize = 16;
 /// Statistics messages a subscriber may fall behind.
 const STATS_BUFFER: usize = 8;
@@ -63,13 +70,20 @@ fn quiet_logs() {
 
 /// A node with iceoryx2's own signal handling off: ctrlc owns SIGINT and SIGTERM.
 pub fn node(name: &str) -> anyhow::Result<Node<ipc::Service>> {
+    node_of::<ipc::Service>(name)
+}
+
+/// [`node`] of another iceoryx2 service variant: `ipc_threadsafe::Service` shares the same
+/// shared memory and names (its ports lock internally, so they may move between threads;
+/// librigsim's handles need that).
+pub fn node_of<S: iceoryx2::service::Service>(name: &str) -> anyhow::Result<Node<S>> {
     quiet_logs();
     let name =
         NodeName::new(name).map_err(|e| anyhow::anyhow!("iceoryx2 node name {name:?}: {e:?}"))?;
     NodeBuilder::new()
         .name(&name)
         .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
+        .create::<S>()
         .map_err(|e| anyhow::anyhow!("cannot create the iceoryx2 node: {e:?}"))
 }
 
@@ -93,7 +107,7 @@ where
     node.service_builder(&name(instance, what)?)
         .publish_subscribe::<T>()
         .max_publishers(max_publishers)
-        .max_subscribers(MAX_SUBSCRIBERS)
+        .max_subscribers(MAX_SUBSCRIBERS.load(std::sync::atomic::Ordering::Relaxed))
         .subscriber_max_buffer_size(buffer)
         .history_size(0)
         .enable_safe_overflow(true)
@@ -110,6 +124,19 @@ pub fn open_service<T>(
     what: &str,
 ) -> anyhow::Result<PortFactory<ipc::Service, T, ()>>
 where
+    T: ZeroCopySend + std::fmt::Debug + 'static,
+{
+    open_service_of::<ipc::Service, T>(node, instance, what)
+}
+
+/// [`open_service`] on a node of another service variant ([`node_of`]).
+pub fn open_service_of<S, T>(
+    node: &Node<S>,
+    instance: &str,
+    what: &str,
+) -> anyhow::Result<PortFactory<S, T, ()>>
+where
+    S: iceoryx2::service::Service,
     T: ZeroCopySend + std::fmt::Debug + 'static,
 {
     let full = service_name(instance, what);

@@ -73,7 +73,8 @@ int main(int argc, char **argv) {
     } while (seen && stats.ticks < s.sequence);
     printf("stats_commands_applied %llu\n", (unsigned long long)stats.commands_applied);
 
-    /* A refusal is an answer, not an error: a speed above the rig's top. */
+    /* Not understood is an answer, not an error: a speed above the rig's top is outside the
+     * words' range (RIG_SIM_CONTROL_BAD_REQUEST, 2). */
     check(rigsim_ctl(rig, "set speed 99", 5.0, &status, text, sizeof text), "ctl");
     printf("rejected_status %u\n", status);
     rigsim_close(rig);

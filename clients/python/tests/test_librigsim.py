@@ -31,7 +31,7 @@ def library():
                                ctypes.c_char_p, ctypes.c_size_t]
     lib.rigsim_counts.argtypes = [handle, ctypes.POINTER(ctypes.c_uint64), ctypes.POINTER(ctypes.c_uint64)]
     lib.rigsim_close.argtypes = [handle]
-    lib.rigsim_close.restype = None
+    lib.rigsim_close.restype = ctypes.c_int
     lib.rigsim_last_error.restype = ctypes.c_char_p
     lib.rigsim_layout_version.restype = ctypes.c_uint32
     return lib
@@ -71,5 +71,8 @@ def test_ctypes_reads_commands_and_asks_like_matlab_would(daemon):
     assert b"kind 42" in lib.rigsim_last_error()
     assert lib.rigsim_command(h, p.SET_SPEED, float("nan"), 0.0) == -1
     assert lib.rigsim_receive_batch(None, buf, 1, ctypes.byref(n)) == -1
-    lib.rigsim_close(h)
+    assert lib.rigsim_close(h) == RIGSIM_OK
+    # A closed handle is a token the table no longer holds: an error, never freed memory.
+    assert lib.rigsim_receive(h, ctypes.byref(sample)) == -5, lib.rigsim_last_error()
+    assert lib.rigsim_close(h) == -5
     d.finish()

@@ -4,24 +4,27 @@
 //! of `clients/c/rig_sim.h` (checked against `rig-sim ipc layout`).
 //!
 //! Every function returns a status: [`RIGSIM_OK`] (0), [`RIGSIM_NONE`] (1: nothing waiting)
-//! or a negative error whose text `rigsim_last_error()` gives (per thread). A handle is used
-//! only by the thread that opened it (iceoryx2's ports are single-threaded); different
-//! handles may be used by different threads at once.
+//! or a negative error whose text `rigsim_last_error()` gives (per thread; cleared by the
+//! next call that succeeds). A handle is a token into a table, never a pointer: a closed
+//! handle, a second close and a value rigsim_open never gave are answered RIGSIM_E_CLOSED.
+//! Calls on one handle from several threads take turns on its lock; different handles run
+//! at once.
 //! Nothing here panics across the boundary: a panic becomes [`RIGSIM_E_INTERNAL`].
 
 use iceoryx2::port::client::Client;
+use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
-use rig_sim::ctl::control_service;
+use rig_sim::ctl::control_service_of;
 use rig_sim::ctl::payload::{ControlRequest, ControlResponse, REQUEST_BYTES};
+use rig_sim::ipc::rx_stats::RxStatsMessage;
 use rig_sim::ipc::stats::StatsMessage;
-use rig_sim::ipc::{
-    self as rig_ipc, CommandMessage, CommandPublisher, StateSample, StateSubscriber,
-};
+use rig_sim::ipc::{self as rig_ipc, CommandMessage, StateSample};
 use std::cell::RefCell;
 use std::ffi::{CStr, CString, c_char, c_int};
 use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 pub const RIGSIM_OK: c_int = 0;
@@ -64,8 +67,15 @@ fn seconds(name: &str, s: f64) -> Result<Duration, c_int> {
     }
 }
 
-type ControlClient = Client<ipc::Service, ControlRequest, (), ControlResponse, ()>;
-type StatsSubscriber = Subscriber<ipc::Service, StatsMessage, ()>;
+/// The thread-safe variant of iceoryx2's ipc service: the same shared memory and names as the
+/// daemon's `ipc::Service`, with ports that lock internally, so a handle's ports may be used
+/// from whichever thread holds its lock.
+type Service = ipc_threadsafe::Service;
+type ControlClient = Client<Service, ControlRequest, (), ControlResponse, ()>;
+type StatsSubscriber = Subscriber<Service, StatsMessage, ()>;
+type RxSubscriber = Subscriber<Service, RxStatsMessage, ()>;
+type StateSubscriber = Subscriber<Service, StateSample, ()>;
+type CommandPublisher = Publisher<Service, CommandMessage, ()>;
 
 /// An open instance: its node and the ports opened so far (state at once, the rest on first
 /// use).
@@ -73,6 +83,7 @@ pub struct RigSimHandle {
     instance: String,
     state: Option<StateSubscriber>,
     stats: Option<StatsSubscriber>,
+    rx: Option<RxSubscriber>,
     commands: Option<CommandPublisher>,
     client: Option<ControlClient>,
     last_command: Option<Instant>,
@@ -80,7 +91,7 @@ pub struct RigSimHandle {
     received: u64,
     gaps: u64,
     // Dropped last (after the ports).
-    node: Node<ipc::Service>,
+    node: Node<Service>,
 }
 
 fn is_missing(e: &anyhow::Error) -> bool {
@@ -89,7 +100,7 @@ fn is_missing(e: &anyhow::Error) -> bool {
 
 impl RigSimHandle {
     fn open(instance: &str, timeout: Duration) -> Result<Self, c_int> {
-        let node = rig_ipc::node(&format!(
+        let node = rig_ipc::node_of::<Service>(&format!(
             // rig-probe-*: the daemon removes what such a node leaves when its process dies.
             "rig-probe-c-{}-{}",
             std::process::id(),
@@ -98,7 +109,7 @@ impl RigSimHandle {
         .map_err(|e| fail(RIGSIM_E_IPC, format!("{e:#}")))?;
         let started = Instant::now();
         let service = loop {
-            match rig_ipc::open_service::<StateSample>(&node, instance, "state") {
+            match rig_ipc::open_service_of::<Service, StateSample>(&node, instance, "state") {
                 Ok(s) => break s,
                 Err(e) if is_missing(&e) && started.elapsed() < timeout => {
                     std::thread::sleep(Duration::from_millis(10));
@@ -122,6 +133,7 @@ impl RigSimHandle {
             instance: instance.to_owned(),
             state: Some(state),
             stats: None,
+            rx: None,
             commands: None,
             client: None,
             last_command: None,
@@ -171,13 +183,13 @@ impl RigSimHandle {
         &self,
         what: &str,
     ) -> Result<
-        iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<Service, T, ()>,
         c_int,
     >
     where
         T: ZeroCopySend + std::fmt::Debug + 'static,
     {
-        rig_ipc::open_service::<T>(&self.node, &self.instance, what).map_err(|e| {
+        rig_ipc::open_service_of::<Service, T>(&self.node, &self.instance, what).map_err(|e| {
             let code = if is_missing(&e) {
                 RIGSIM_E_NO_DAEMON
             } else {
@@ -188,15 +200,110 @@ impl RigSimHandle {
     }
 }
 
-/// A handle's `&mut` from the caller's pointer.
-fn handle<'a>(h: *mut RigSimHandle) -> Result<&'a mut RigSimHandle, c_int> {
-    // SAFETY: the caller passes a pointer rigsim_open returned and has not closed (the
-    // header's contract); null is checked.
-    unsafe { h.as_mut() }.ok_or_else(|| fail(RIGSIM_E_ARGUMENT, "the handle is NULL"))
+/// The open handles. What rigsim_open gives the caller is a token, never a pointer into
+/// memory: slot index + 1 in the low 32 bits, the slot's generation in the high 32. Every call
+/// looks its token up here, so a closed handle, a handle closed twice or a pointer that never
+/// came from rigsim_open is answered RIGSIM_E_CLOSED instead of touching freed memory. Each
+/// handle has its own lock: calls on one handle from several threads take turns (a call that
+/// waits, such as rigsim_latest with a timeout, holds it while it waits); calls on different
+/// handles never wait for each other. The table's own lock is held only to look up, insert or
+/// remove.
+struct Slot {
+    generation: u32,
+    handle: Option<Arc<Mutex<RigSimHandle>>>,
 }
 
+static HANDLES: Mutex<Vec<Slot>> = Mutex::new(Vec::new());
+
+fn table() -> MutexGuard<'static, Vec<Slot>> {
+    // A panic while the table was locked cannot leave it half-written (each change is one
+    // assignment): take it as it is.
+    HANDLES.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+fn token(index: usize, generation: u32) -> *mut RigSimHandle {
+    (((generation as u64) << 32) | (index as u64 + 1)) as usize as *mut RigSimHandle
+}
+
+fn slot_of(h: *mut RigSimHandle) -> Result<(usize, u32), c_int> {
+    if h.is_null() {
+        return Err(fail(RIGSIM_E_ARGUMENT, "the handle is NULL"));
+    }
+    let bits = h as usize as u64;
+    let index = (bits & 0xffff_ffff) as usize;
+    Ok((index.wrapping_sub(1), (bits >> 32) as u32))
+}
+
+fn not_open() -> c_int {
+    fail(
+        RIGSIM_E_CLOSED,
+        "not an open handle: closed already, or never returned by rigsim_open",
+    )
+}
+
+fn insert(h: RigSimHandle) -> *mut RigSimHandle {
+    let mut t = table();
+    let h = Some(Arc::new(Mutex::new(h)));
+    match t.iter().position(|s| s.handle.is_none()) {
+        Some(i) => {
+            t[i].handle = h;
+            token(i, t[i].generation)
+        }
+        None => {
+            t.push(Slot {
+                generation: 1,
+                handle: h,
+            });
+            token(t.len() - 1, 1)
+        }
+    }
+}
+
+/// The handle behind a token, or RIGSIM_E_CLOSED.
+fn lookup(h: *mut RigSimHandle) -> Result<Arc<Mutex<RigSimHandle>>, c_int> {
+    let (index, generation) = slot_of(h)?;
+    let t = table();
+    t.get(index)
+        .filter(|s| s.generation == generation)
+        .and_then(|s| s.handle.clone())
+        .ok_or_else(not_open)
+}
+
+/// Takes the handle out of the table (later calls get RIGSIM_E_CLOSED); the slot's next
+/// handle gets another generation.
+fn remove(h: *mut RigSimHandle) -> Result<Arc<Mutex<RigSimHandle>>, c_int> {
+    let (index, generation) = slot_of(h)?;
+    let mut t = table();
+    let slot = t
+        .get_mut(index)
+        .filter(|s| s.generation == generation && s.handle.is_some())
+        .ok_or_else(not_open)?;
+    slot.generation = slot.generation.wrapping_add(1).max(1);
+    Ok(slot.handle.take().expect("checked above"))
+}
+
+/// Runs `f` on the handle behind `h` under its lock.
+fn with_handle(
+    h: *mut RigSimHandle,
+    f: impl FnOnce(&mut RigSimHandle) -> Result<c_int, c_int>,
+) -> c_int {
+    run(|| {
+        let handle = lookup(h)?;
+        let mut guard = handle.lock().unwrap_or_else(|p| p.into_inner());
+        f(&mut guard)
+    })
+}
+
+/// Runs `f`, turning a panic into RIGSIM_E_INTERNAL and an error into its code; a success
+/// clears the thread's last error.
 fn run(f: impl FnOnce() -> Result<c_int, c_int>) -> c_int {
-    guard(|| f().unwrap_or_else(|code| code))
+    guard(|| match f() {
+        Ok(code) => {
+            LAST_ERROR.with(|e| *e.borrow_mut() = CString::default());
+            code
+        }
+        Err(code) => code,
+    })
 }
 
 /// Opens `instance`'s services, waiting up to `timeout_s` for its daemon to start.
@@ -236,8 +343,8 @@ pub unsafe extern "C" fn rigsim_open(
         }
         let timeout = seconds("timeout_s", timeout_s)?;
         let h = RigSimHandle::open(name, timeout)?;
-        // SAFETY: checked non-null above.
-        unsafe { *out = Box::into_raw(Box::new(h)) };
+        // SAFETY: checked non-null above. A token, not a pointer (see HANDLES).
+        unsafe { *out = insert(h) };
         Ok(RIGSIM_OK)
     })
 }
@@ -245,11 +352,10 @@ pub unsafe extern "C" fn rigsim_open(
 /// The next sample into `*out`: RIGSIM_OK, or RIGSIM_NONE when none is waiting.
 ///
 /// # Safety
-/// `h` is an open handle; `out` points to a writable `RigSimStateSample`.
+/// `h` is any value (a closed or foreign handle is refused); `out` points to a writable `RigSimStateSample`.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn rigsim_receive(h: *mut RigSimHandle, out: *mut StateSample) -> c_int {
-    run(|| {
-        let h = handle(h)?;
+    with_handle(h, |h| {
         if out.is_null() {
             return Err(fail(RIGSIM_E_ARGUMENT, "out must not be NULL"));
         }
@@ -267,7 +373,7 @@ pub unsafe extern "C" fn rigsim_receive(h: *mut RigSimHandle, out: *mut StateSam
 /// Every sample waiting, at most `capacity`, into the caller's array `out`; `*n` is how many.
 ///
 /// # Safety
-/// `h` is an open handle; `out` points to `capacity` writable samples; `n` is writable.
+/// `h` is any value (a closed or foreign handle is refused); `out` points to `capacity` writable samples; `n` is writable.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn rigsim_receive_batch(
     h: *mut RigSimHandle,
@@ -275,8 +381,7 @@ pub unsafe extern "C" fn rigsim_receive_batch(
     capacity: usize,
     n: *mut usize,
 ) -> c_int {
-    run(|| {
-        let h = handle(h)?;
+    with_handle(h, |h| {
         if n.is_null() || (out.is_null() && capacity > 0) {
             return Err(fail(RIGSIM_E_ARGUMENT, "out and n must not be NULL"));
         }
@@ -314,8 +419,7 @@ pub unsafe extern "C" fn rigsim_latest(
     out: *mut StateSample,
     timeout_s: f64,
 ) -> c_int {
-    run(|| {
-        let h = handle(h)?;
+    with_handle(h, |h| {
         if out.is_null() {
             return Err(fail(RIGSIM_E_ARGUMENT, "out must not be NULL"));
         }
@@ -341,50 +445,96 @@ pub unsafe extern "C" fn rigsim_latest(
     })
 }
 
+/// The newest message waiting on `sub`, waiting up to `timeout` for one.
+fn newest<T: Copy + std::fmt::Debug + ZeroCopySend>(
+    sub: &Subscriber<Service, T, ()>,
+    timeout: Duration,
+    what: &str,
+) -> Result<T, c_int> {
+    let started = Instant::now();
+    let mut newest = None;
+    loop {
+        match sub.receive() {
+            Ok(Some(m)) => newest = Some(*m.payload()),
+            Ok(None) if newest.is_some() => break,
+            Ok(None) if started.elapsed() >= timeout => {
+                return Err(fail(
+                    RIGSIM_E_TIMEOUT,
+                    format!("no {what} within {} s", timeout.as_secs_f64()),
+                ));
+            }
+            Ok(None) => std::thread::sleep(Duration::from_millis(5)),
+            Err(e) => return Err(fail(RIGSIM_E_IPC, format!("iceoryx2 receive: {e:?}"))),
+        }
+    }
+    Ok(newest.expect("set above"))
+}
+
+/// A subscriber to the daemon's service `what`, opened on first use into `slot`.
+fn subscribed<'a, T: std::fmt::Debug + ZeroCopySend + 'static>(
+    h: &RigSimHandle,
+    slot: &'a mut Option<Subscriber<Service, T, ()>>,
+    what: &str,
+) -> Result<&'a Subscriber<Service, T, ()>, c_int> {
+    if slot.is_none() {
+        let s = h
+            .open_port::<T>(what)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| fail(RIGSIM_E_IPC, format!("iceoryx2 {what} subscriber: {e:?}")))?;
+        *slot = Some(s);
+    }
+    Ok(slot.as_ref().expect("set above"))
+}
+
 /// The daemon's newest statistics message (one a second), waiting up to `timeout_s`.
 ///
 /// # Safety
-/// `h` is an open handle; `out` points to a writable `RigSimStatsMessage`.
+/// `out` points to a writable `RigSimStatsMessage` (NULL is refused).
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn rigsim_stats(
     h: *mut RigSimHandle,
     out: *mut StatsMessage,
     timeout_s: f64,
 ) -> c_int {
-    run(|| {
-        let h = handle(h)?;
+    with_handle(h, |h| {
         if out.is_null() {
             return Err(fail(RIGSIM_E_ARGUMENT, "out must not be NULL"));
         }
         let timeout = seconds("timeout_s", timeout_s)?;
         h.open_yet()?;
-        if h.stats.is_none() {
-            let s = h
-                .open_port::<StatsMessage>("stats")?
-                .subscriber_builder()
-                .create()
-                .map_err(|e| fail(RIGSIM_E_IPC, format!("iceoryx2 stats subscriber: {e:?}")))?;
-            h.stats = Some(s);
-        }
-        let stats = h.stats.as_ref().expect("set above");
-        let started = Instant::now();
-        let mut newest = None;
-        loop {
-            match stats.receive() {
-                Ok(Some(m)) => newest = Some(*m.payload()),
-                Ok(None) if newest.is_some() => break,
-                Ok(None) if started.elapsed() >= timeout => {
-                    return Err(fail(
-                        RIGSIM_E_TIMEOUT,
-                        format!("no statistics within {timeout_s} s"),
-                    ));
-                }
-                Ok(None) => std::thread::sleep(Duration::from_millis(5)),
-                Err(e) => return Err(fail(RIGSIM_E_IPC, format!("iceoryx2 receive: {e:?}"))),
-            }
-        }
+        let mut slot = h.stats.take();
+        let got = subscribed(h, &mut slot, "stats").and_then(|s| newest(s, timeout, "statistics"));
+        h.stats = slot;
         // SAFETY: non-null and writable by the contract.
-        unsafe { out.write(newest.expect("set above")) };
+        unsafe { out.write(got?) };
+        Ok(RIGSIM_OK)
+    })
+}
+
+/// The daemon's newest device-timing message (`rig-sim/<instance>/rx`, with each statistics
+/// message, only when the mapping supervises a received message or declares a reaction),
+/// waiting up to `timeout_s`; RIGSIM_E_NO_DAEMON names the service when the daemon has none.
+///
+/// # Safety
+/// `out` points to a writable `RigSimRxStatsMessage` (NULL is refused).
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rigsim_rx_stats(
+    h: *mut RigSimHandle,
+    out: *mut RxStatsMessage,
+    timeout_s: f64,
+) -> c_int {
+    with_handle(h, |h| {
+        if out.is_null() {
+            return Err(fail(RIGSIM_E_ARGUMENT, "out must not be NULL"));
+        }
+        let timeout = seconds("timeout_s", timeout_s)?;
+        h.open_yet()?;
+        let mut slot = h.rx.take();
+        let got = subscribed(h, &mut slot, "rx").and_then(|s| newest(s, timeout, "device timing"));
+        h.rx = slot;
+        // SAFETY: non-null and writable by the contract.
+        unsafe { out.write(got?) };
         Ok(RIGSIM_OK)
     })
 }
@@ -394,11 +544,10 @@ pub unsafe extern "C" fn rigsim_stats(
 /// control service's `set ...` words answer whether it was applied).
 ///
 /// # Safety
-/// `h` is an open handle.
+/// `h` is any value (a closed or foreign handle is refused).
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn rigsim_command(h: *mut RigSimHandle, kind: u32, a: f64, b: f64) -> c_int {
-    run(|| {
-        let h = handle(h)?;
+    with_handle(h, |h| {
         if !(1..=7).contains(&kind) {
             return Err(fail(
                 RIGSIM_E_ARGUMENT,
@@ -441,7 +590,7 @@ pub unsafe extern "C" fn rigsim_command(h: *mut RigSimHandle, kind: u32, a: f64,
 /// (NUL-terminated, cut to `text_capacity`).
 ///
 /// # Safety
-/// `h` is an open handle; `words` NUL-terminated; `status` writable; `text` has
+/// `h` is any value (a closed or foreign handle is refused); `words` NUL-terminated; `status` writable; `text` has
 /// `text_capacity` writable bytes (or is NULL with 0).
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn rigsim_ctl(
@@ -452,8 +601,7 @@ pub unsafe extern "C" fn rigsim_ctl(
     text: *mut c_char,
     text_capacity: usize,
 ) -> c_int {
-    run(|| {
-        let h = handle(h)?;
+    with_handle(h, |h| {
         if words.is_null() || status.is_null() || (text.is_null() && text_capacity > 0) {
             return Err(fail(
                 RIGSIM_E_ARGUMENT,
@@ -476,7 +624,7 @@ pub unsafe extern "C" fn rigsim_ctl(
         let timeout = seconds("timeout_s", timeout_s)?;
         h.open_yet()?;
         if h.client.is_none() {
-            let c = control_service(&h.node, &h.instance, false)
+            let c = control_service_of(&h.node, &h.instance, false)
                 .map_err(|e| {
                     let code = if is_missing(&e) {
                         RIGSIM_E_NO_DAEMON
@@ -541,15 +689,14 @@ pub unsafe extern "C" fn rigsim_ctl(
 /// the reader fell more than the buffer behind), as `rig-probe ipc` counts them.
 ///
 /// # Safety
-/// `h` is an open handle; `received` and `gaps` are writable (either may be NULL).
+/// `h` is any value (a closed or foreign handle is refused); `received` and `gaps` are writable (either may be NULL).
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn rigsim_counts(
     h: *mut RigSimHandle,
     received: *mut u64,
     gaps: *mut u64,
 ) -> c_int {
-    run(|| {
-        let h = handle(h)?;
+    with_handle(h, |h| {
         // SAFETY: each is written only when non-null.
         unsafe {
             if let Some(r) = received.as_mut() {
@@ -563,20 +710,21 @@ pub unsafe extern "C" fn rigsim_counts(
     })
 }
 
-/// Closes the handle: waits until the last command had time to be read (iceoryx2 takes back
-/// what a publisher sent when it goes away), releases every port and the node, frees the
-/// handle. NULL is ignored.
+/// Closes the handle: takes it out of the table (every later call on it, and a second close,
+/// gets RIGSIM_E_CLOSED), waits for a call still running on it from another thread, waits
+/// until the last command had time to be read (iceoryx2 takes back what a publisher sent when
+/// it goes away), releases every port and the node. NULL is ignored (RIGSIM_OK).
 ///
 /// # Safety
-/// `h` is NULL or a handle from rigsim_open, not used again afterwards.
+/// None beyond the value: any `h` is accepted (a token rigsim_open never gave is refused).
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn rigsim_close(h: *mut RigSimHandle) {
+pub unsafe extern "C" fn rigsim_close(h: *mut RigSimHandle) -> c_int {
     if h.is_null() {
-        return;
+        return RIGSIM_OK;
     }
-    let _ = guard(|| {
-        // SAFETY: from Box::into_raw in rigsim_open, closed once by the contract.
-        let mut h = unsafe { Box::from_raw(h) };
+    run(|| {
+        let handle = remove(h)?;
+        let mut h = handle.lock().unwrap_or_else(|p| p.into_inner());
         if let Some(t) = h.last_command {
             let left = rig_ipc::PUBLISHER_LINGER.saturating_sub(t.elapsed());
             std::thread::sleep(left);
@@ -584,9 +732,10 @@ pub unsafe extern "C" fn rigsim_close(h: *mut RigSimHandle) {
         h.commands = None;
         h.client = None;
         h.stats = None;
+        h.rx = None;
         h.state = None;
-        RIGSIM_OK
-    });
+        Ok(RIGSIM_OK)
+    })
 }
 
 /// The text of the last error on this thread ("" if none); valid until the next call on
