@@ -373,6 +373,8 @@ fn misused_handles_answer_closed_and_valgrind_finds_nothing() {
     const CLOSED: i64 = -5;
     assert_eq!(get("latest"), OK);
     assert_eq!(get("thread_failures"), 0, "{errors}");
+    assert_eq!(get("rx_without_service"), -2, "RIGSIM_E_NO_DAEMON: {text}");
+    assert_eq!(get("rx_names_service"), 1);
     assert_eq!(get("null_handle"), ARGUMENT);
     assert_eq!(get("counts_null"), OK);
     assert_eq!(get("last_error_after_success"), 0);

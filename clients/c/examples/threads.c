@@ -72,6 +72,12 @@ int main(int argc, char **argv) {
     for (i = 0; i < THREADS; i++) pthread_join(threads[i], NULL);
     printf("thread_failures %d\n", failures);
 
+    /* A daemon without CAN supervision publishes no device timing: said, not waited for. */
+    {
+        static RigSimRxStatsMessage rx;
+        printf("rx_without_service %d\n", rigsim_rx_stats(shared, &rx, 0.2));
+        printf("rx_names_service %d\n", strstr(rigsim_last_error(), "/rx") != NULL);
+    }
     /* NULL for a count is allowed; a success clears the last error. */
     rigsim_receive(NULL, &s);
     printf("null_handle %d\n", rigsim_receive(NULL, &s));
