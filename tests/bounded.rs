@@ -407,7 +407,11 @@ fn daemon_runs_settle_on_the_bifurcation_cycle_and_the_scipy_one() {
 #[test]
 fn flange_climb_is_judged_over_a_window_as_numpy_says() {
     // (speed, name, config changes)
-    type Case = (&'static str, &'static str, &'static [(&'static str, &'static str)]);
+    type Case = (
+        &'static str,
+        &'static str,
+        &'static [(&'static str, &'static str)],
+    );
     let cases: [Case; 4] = [
         ("6", "default", &[]),
         (

@@ -632,6 +632,64 @@ fn gear_ratio_judges_by_mode_and_states_its_criterion() {
         "13",
     ]));
     assert!(text.contains("the optimum may lie beyond it"), "{text}");
+    // The rows the old table misled on: n = 8 stood at 1.224 m/s "hunting boundary" with a
+    // 0.97 Hz "frequency"; now the wheelset's boundary, and n = 8.25's gimbal growth fails.
+    let wide = stdout(&rig_sim(&[
+        "analyze",
+        "gear-ratio",
+        "--from",
+        "8",
+        "--to",
+        "8.25",
+        "--steps",
+        "2",
+    ]));
+    let row = |n: &str| {
+        wide.lines()
+            .find(|l| l.trim_start().starts_with(n))
+            .unwrap()
+            .to_string()
+    };
+    assert!(
+        row("8.0000").contains("3.356428") && row("8.0000").contains("2.7242"),
+        "{wide}"
+    );
+    assert!(row("8.2500").contains("(fails the criterion)"), "{wide}");
+    assert!(
+        row("8.2500").contains("1.284555 g"),
+        "the rule inside the tongue: {wide}"
+    );
+    assert!(wide.contains("non-conservative for hunting"), "{wide}");
+}
+
+/// bifurcation's words where the old ones misled: Y/Q at a cycle's peak is named an
+/// instantaneous peak (it was "flange-climb risk"), and a ramp-down that keeps the cycle to
+/// its end says so (it was "loses it at none").
+#[test]
+fn bifurcation_names_its_y_over_q_and_a_ramp_that_keeps_the_cycle() {
+    let text = stdout(&rig_sim(&[
+        "analyze",
+        "bifurcation",
+        "--v",
+        "5.5:6:2",
+        "--settle",
+        "2",
+        "--measure",
+        "1",
+        "--ramp-rate",
+        "1",
+    ]));
+    assert!(
+        text.contains("over Nadal's limit at its peak (instantaneous)"),
+        "{text}"
+    );
+    assert!(!text.contains("flange-climb risk\n"), "{text}");
+    assert!(text.contains("an instantaneous peak"), "{text}");
+    assert!(
+        text.contains("still holds it at the ramp's end, 5.500 m/s"),
+        "{text}"
+    );
+    assert!(!text.contains("at none"), "{text}");
 }
 
 /// Each reading of the lateral stiffness (`wheelset.lateral-stiffness`) gives the passive
@@ -990,7 +1048,7 @@ fn non_finite_numbers_and_bad_budgets_are_a_bad_command_line() {
 /// One judgement across the tool: the paper's onsets fitted by `analyze identify
 /// --critical-speed` (conicity and gear ratio, judged by mode) and written by
 /// `--write-config`; `analyze critical-speed` on that config answers the fitted free onset,
-/// 3.2000 m/s (the merged largest-real-part judgement answered 3.0537 there).
+/// 3.2000 m/s (the merged largest-real-part judgement answered 3.0535 there).
 #[test]
 fn critical_speed_of_the_calibrated_config_is_the_fits() {
     let dir = temp_dir("calibrated");

@@ -52,7 +52,8 @@
 #define RIG_SIM_FLAG_ENCODER_B (1u << 6)
 /* The plant guard has tripped: the wheelset is held, the roller comes to rest (until a reset) */
 #define RIG_SIM_FLAG_PLANT_FAULT (1u << 7)
-/* The flange contact's Y/Q is above Nadal's limit now: a flange-climb risk */
+/* The flange contact's Y/Q, averaged over contact.climb-window-m of travel, is above
+ * Nadal's limit now: a flange-climb risk */
 #define RIG_SIM_FLAG_FLANGE_CLIMB_RISK (1u << 8)
 
 /* One sample per tick: the sensors as the DAQ sees them and the true state behind them. */

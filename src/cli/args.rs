@@ -195,14 +195,14 @@ pub struct ReplayArgs {
 
 #[derive(Subcommand, Debug)]
 pub enum Analyze {
-    /// The hunting boundary: every unstable speed interval, its growth and amplification, and
-    /// the critical speed (the lowest crossing that amplifies; `--definition first-crossing`:
-    /// the lowest of any eigenvalue).
+    /// The critical speed judged by mode: every unstable interval of the wheelset's and the
+    /// gimbal's modes, and the wheelset's lowest crossing that amplifies (`--definition
+    /// first-crossing`: the lowest of any eigenvalue; `constant-speed`: a dwell-growth rule).
     CriticalSpeed(CriticalArgs),
     /// The (v, Omega) stability map (the paper's Figure 3).
     Map(MapArgs),
-    /// Passive critical speed (hunting boundary and first crossing) for each gear ratio, and the
-    /// best ratio.
+    /// For each gear ratio the wheelset's boundary and the gimbal's growth below it, and the
+    /// best ratio by a stated criterion.
     GearRatio(GearArgs),
     /// Dimensionless coefficients derived from the SI table beside the printed ones.
     Coefficients(CoefficientsArgs),
@@ -456,7 +456,8 @@ pub struct GearArgs {
     /// Number of ratios from `--from` to `--to`, both included.
     #[arg(long, default_value_t = 41)]
     pub steps: usize,
-    /// Which critical speed picks the best ratio (both are reported).
+    /// Which critical speed picks the best ratio (all three are reported; hunting-boundary with
+    /// the gimbal criterion).
     #[arg(long, value_enum, default_value = "hunting-boundary")]
     pub definition: Definition,
     #[arg(long)]

@@ -224,14 +224,24 @@ fn other_definitions(
             continue;
         }
         match answer(model, setup, boundary, definition) {
-            Some(a) => writeln!(
-                out,
-                "{:<18} {:.6} m/s   ({} mode; {})",
-                definition.name(),
-                a.speed_m_s,
-                a.mode.key(),
-                definition.meaning()
-            )?,
+            Some(a) => {
+                // The dwell-growth rule above the wheelset's boundary: said on its own line.
+                let above = match (definition, boundary.hunting_boundary_m_s) {
+                    (Definition::ConstantSpeed, Some(v_b)) if a.speed_m_s > v_b => format!(
+                        "; non-conservative here: {:.4} m/s above the wheelset's boundary (--fold: the nonlinear fold)",
+                        a.speed_m_s - v_b
+                    ),
+                    _ => String::new(),
+                };
+                writeln!(
+                    out,
+                    "{:<18} {:.6} m/s   ({} mode; {}{above})",
+                    definition.name(),
+                    a.speed_m_s,
+                    a.mode.key(),
+                    definition.meaning()
+                )?
+            }
             None => writeln!(out, "{:<18} none in the searched range", definition.name())?,
         }
     }
@@ -419,7 +429,7 @@ pub fn gear_ratio(args: &GearArgs) -> anyhow::Result<()> {
             "wheelset boundary",
             "frequency Hz",
             "first crossing",
-            "constant speed",
+            "constant-speed",
             judgement.dwell_s
         )?;
         let show = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.6}"));
@@ -442,6 +452,11 @@ pub fn gear_ratio(args: &GearArgs) -> anyhow::Result<()> {
                             }
                         ),
                     };
+                    // The rule's answer inside the gimbal's tongue is the gimbal's: said.
+                    let rule = match b.constant_speed_mode {
+                        Some(Mode::Gimbal) => format!("{} g", show(b.constant_speed_m_s)),
+                        _ => show(b.constant_speed_m_s),
+                    };
                     writeln!(
                         out,
                         "{:>10.4}  {:>17}  {:>12}  {:>14}  {:>14}  {}",
@@ -450,13 +465,17 @@ pub fn gear_ratio(args: &GearArgs) -> anyhow::Result<()> {
                         b.hunting_frequency_hz
                             .map_or("-".to_string(), |f| format!("{f:.4}")),
                         show(b.first_crossing_m_s),
-                        show(b.constant_speed_m_s),
+                        rule,
                         gimbal
                     )?
                 }
                 Err(e) => writeln!(out, "{:>10.4}  {:>17}  {}", p.gear_ratio, "-", e)?,
             }
         }
+        writeln!(
+            out,
+            "constant-speed: the dwell-growth rule (non-conservative for hunting; g: inside the gimbal's tongue, the gimbal's mode); gimbal growth: {NOT_OBSERVED}"
+        )?;
         writeln!(out, "criterion: {}", sweep.criterion)?;
         match sweep.best {
             Some((n, v)) => {

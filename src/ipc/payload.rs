@@ -21,7 +21,8 @@ pub mod flags {
     /// The plant guard has tripped: the wheelset is held, the roller comes to rest (latched
     /// until a reset).
     pub const PLANT_FAULT: u32 = 1 << 7;
-    /// The flange contact's Y/Q is above Nadal's limit now: a flange-climb risk.
+    /// The flange contact's Y/Q, averaged over `contact.climb-window-m` of travel, is above
+    /// Nadal's limit now: a flange-climb risk.
     pub const FLANGE_CLIMB_RISK: u32 = 1 << 8;
 }
 

@@ -31,7 +31,8 @@ pub mod flags {
     pub const ROTOR_DRIVEN: u32 = 1 << 7;
     /// The plant guard has tripped (latched until a reset).
     pub const PLANT_FAULT: u32 = 1 << 8;
-    /// The flange contact's Y/Q is above Nadal's limit now.
+    /// The flange contact's Y/Q, averaged over `contact.climb-window-m` of travel, is above
+    /// Nadal's limit now.
     pub const FLANGE_CLIMB_RISK: u32 = 1 << 9;
 }
 

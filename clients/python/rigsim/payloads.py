@@ -59,7 +59,8 @@ GIMBAL_LOCKED, ROTOR_DRIVEN, LASER_OUT_OF_RANGE, OVERRUN = 1, 2, 4, 8
 ENCODER_INDEX, ENCODER_A, ENCODER_B = 16, 32, 64
 # The plant guard has tripped: the wheelset is held, the roller comes to rest (until a reset).
 PLANT_FAULT = 128
-# The flange contact's Y/Q is above Nadal's limit now: a flange-climb risk.
+# The flange contact's Y/Q, averaged over contact.climb-window-m of travel, is above Nadal's
+# limit now: a flange-climb risk.
 FLANGE_CLIMB_RISK = 256
 
 #: The true state's components, in the order of StateSample.state.
