@@ -26,6 +26,7 @@ pub mod config;
 pub mod ctl;
 pub mod daemon;
 pub mod faults;
+pub mod ffi;
 pub mod fmu;
 pub mod identify;
 pub mod integrator;

@@ -8,12 +8,13 @@
 //! Each tick length gets its RK4 substeps by the daemon's rule ([`substep_plan_at`]).
 
 use super::variables::{Input, Output};
+use crate::analysis::substeps::PlantSpectra;
 use crate::config::RigConfig;
 use crate::config::parameters::Parameter;
 use crate::integrator::FixedStep;
 use crate::model::rig::Setup;
 use crate::model::{Gimbal, Rotor};
-use crate::rig::build::{MAX_KICK, MAX_ROTOR_RAD_S, substep_plan_at};
+use crate::rig::build::{MAX_KICK, MAX_ROTOR_RAD_S, plant_spectra, substep_plan_at};
 use crate::rig::{Command, Reading, Rig};
 
 /// The largest lateral acceleration an importer may apply, m/s^2 (ten times gravity: beyond
@@ -45,6 +46,10 @@ struct Applied {
     kick: bool,
 }
 
+/// Step lengths whose substeps an instance keeps (a host stepping at ever new lengths plans
+/// each once from the cached spectra; the oldest is forgotten past this).
+const MAX_PLANS: usize = 256;
+
 /// An FMU's plant.
 #[derive(Clone, Debug)]
 pub struct FmuPlant {
@@ -63,8 +68,12 @@ pub struct FmuPlant {
     settled: bool,
     /// Started ([`FmuPlant::start`]): from here inputs act through steps only.
     started: bool,
-    /// The substeps planned per tick length (by its bits) for the parameters as set.
-    plans: Vec<(u64, u32)>,
+    /// The substeps planned per tick length (by its bits) for the parameters and setup as
+    /// set, the newest last, at most [`MAX_PLANS`].
+    plans: std::collections::VecDeque<(u64, u32)>,
+    /// The spectra those plans come from, computed at the first step after a change (None
+    /// until then), with the setup they are of.
+    spectra: Option<(Setup, PlantSpectra)>,
     reading: Reading,
 }
 
@@ -96,7 +105,8 @@ impl FmuPlant {
             steps: 0,
             settled: true,
             started: false,
-            plans: Vec::new(),
+            plans: std::collections::VecDeque::new(),
+            spectra: None,
             reading: Reading::default(),
         };
         plant.reading = plant.peek();
@@ -114,23 +124,20 @@ impl FmuPlant {
     }
 
     /// Sets a parameter, checked as the config file's value would be (its range and the rules
-    /// between keys); refused, nothing changes. Acts from the next step.
+    /// between keys); refused, nothing changes. The same value again costs nothing (an FMI
+    /// importer's input table sets every tunable column before every step); a changed one is
+    /// planned once, at the next step, which refuses a plant its step cannot integrate.
     pub fn set_parameter(&mut self, p: &Parameter, value: f64) -> Result<(), String> {
+        if (p.get)(&self.config).to_bits() == value.to_bits() {
+            return Ok(());
+        }
         let mut candidate = self.config.clone();
         *(p.slot)(&mut candidate) = value;
         crate::config::validate_values(&candidate)
             .map_err(|v| format!("{} = {}: {}", v.key, v.value, v.rule))?;
-        // A plant the tick cannot integrate is refused now, not at the next step.
-        substep_plan_at(
-            &candidate,
-            &candidate.model(None),
-            self.setup(),
-            0.0,
-            self.tick.step_s,
-        )
-        .map_err(|e| e.to_string())?;
         self.config = candidate;
         self.plans.clear();
+        self.spectra = None;
         self.retune = true;
         self.settled = false;
         Ok(())
@@ -306,6 +313,11 @@ impl FmuPlant {
     /// daemon's rule.
     fn replan(&mut self, tick_s: f64) -> Result<(), String> {
         let model = self.config.model(None);
+        let setup = self.setup();
+        if self.spectra.as_ref().is_some_and(|(s, _)| *s != setup) {
+            self.spectra = None;
+            self.plans.clear();
+        }
         let substeps = match self
             .plans
             .iter()
@@ -313,10 +325,14 @@ impl FmuPlant {
         {
             Some(&(_, n)) => n,
             None => {
-                let n = substep_plan_at(&self.config, &model, self.setup(), 0.0, tick_s)
-                    .map_err(|e| e.to_string())?
-                    .substeps;
-                self.plans.push((tick_s.to_bits(), n));
+                let (_, spectra) = self.spectra.get_or_insert_with(|| {
+                    (setup, plant_spectra(&self.config, &model, setup, 0.0))
+                });
+                let n = spectra.plan(tick_s).map_err(|e| e.to_string())?.substeps;
+                if self.plans.len() == MAX_PLANS {
+                    self.plans.pop_front();
+                }
+                self.plans.push_back((tick_s.to_bits(), n));
                 n
             }
         };

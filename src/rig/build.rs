@@ -3,7 +3,7 @@
 //! same substeps and give the same samples.
 
 use super::{Encoder, GimbalSensor, Laser, LaserOptions, Motor, Rig};
-use crate::analysis::substeps::{StepTooLong, plan_substeps};
+use crate::analysis::substeps::{PlantSpectra, StepTooLong, plan_substeps};
 use crate::config::{GimbalSensorModel, RigConfig};
 use crate::integrator::{FixedStep, SubstepPlan};
 use crate::model::rig::Setup;
@@ -61,6 +61,21 @@ pub fn substep_plan_at(
         model,
         &reachable_setups(config, setup),
         step_s,
+        config.roller.max_speed_m_s.max(top_speed_m_s),
+    )
+}
+
+/// The spectra [`substep_plan_at`] checks, for planning many step lengths of one plant
+/// ([`PlantSpectra::plan`] of these equals `substep_plan_at` of the same step).
+pub fn plant_spectra(
+    config: &RigConfig,
+    model: &RigModel,
+    setup: Setup,
+    top_speed_m_s: f64,
+) -> PlantSpectra {
+    PlantSpectra::of(
+        model,
+        &reachable_setups(config, setup),
         config.roller.max_speed_m_s.max(top_speed_m_s),
     )
 }

@@ -3,6 +3,8 @@ the same config (its samples.csv): the oracle is the daemon, the FMU is built fr
 model code, so a drift of either side fails here."""
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -271,3 +273,46 @@ set = { conicity = 0.06 }
     for i, output in enumerate(STATE):
         error = relative_error(rows[:, i], daemon[COLUMNS[output]])
         assert error <= 1e-9, f"{output}: {error:.3g}"
+
+
+MISUSE_HOST = r'''
+import ctypes, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi3 import FMU3Slave
+fmu = sys.argv[1]
+d = read_model_description(fmu)
+f = FMU3Slave(guid=d.guid, unzipDirectory=extract(fmu),
+              modelIdentifier=d.coSimulation.modelIdentifier, instanceName="misuse")
+f.instantiate(loggingOn=False)
+f.enterInitializationMode(startTime=0.0)
+f.exitInitializationMode()
+f.doStep(0.0, 1e-3)
+lib, token = f.dll, f.component
+lib.fmi3FreeInstance.argtypes = [ctypes.c_void_p]
+lib.fmi3FreeInstance.restype = None
+lib.fmi3DoStep.restype = ctypes.c_int
+lib.fmi3FreeInstance(token)
+lib.fmi3FreeInstance(token)                                   # freed twice
+lib.fmi3FreeInstance(ctypes.c_void_p(0x12345678))             # never instantiated
+lib.fmi3Terminate.argtypes = [ctypes.c_void_p]
+after = lib.fmi3Terminate(token)                              # a call after free
+foreign = lib.fmi3Terminate(ctypes.c_void_p(0x12345678))
+print("after_free", after, "foreign", foreign, flush=True)
+'''
+
+
+def test_an_instance_freed_twice_or_foreign_is_refused_and_the_host_survives(fmus, tmp_path):
+    """FMI hosts that free twice or pass a stale pointer: the library answers fmi3Error with a
+    line on standard error (there is no instance to log through), never an abort or a read of
+    freed memory (the earlier library aborted on the second free). In a subprocess host, so a
+    crash would show as its exit status."""
+    _, fmu = fmus["linear"]
+    script = tmp_path / "host.py"
+    script.write_text(MISUSE_HOST)
+    out = subprocess.run([sys.executable, str(script), str(fmu)], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, (out.returncode, out.stdout, out.stderr)
+    assert "after_free 3 foreign 3" in out.stdout, out.stdout  # fmi3Error
+    lines = [l for l in out.stderr.splitlines() if "is not a live instance" in l]
+    assert len(lines) == 4, out.stderr  # two frees and two calls refused, each said
+    assert sum("fmi3FreeInstance" in l for l in lines) == 2, out.stderr

@@ -48,6 +48,13 @@ pub struct Instance {
     pub time_s: f64,
 }
 
+// SAFETY: the only members that are not Send are the importer's environment pointer and its
+// logger callback, which this library never dereferences: it passes the pointer back to the
+// callback, as FMI 3.0 prescribes, from whichever thread the importer calls on (the importer
+// owns both and the threading rules of its callback). Calls on one instance are serialised by
+// the instance table's lock.
+unsafe impl Send for Instance {}
+
 impl Instance {
     pub fn new(
         name: String,

@@ -19,6 +19,7 @@ mod instance;
 
 use instance::{Instance, LogMessage, Phase, Status, log_to};
 use rig_sim::config::RigConfig;
+use rig_sim::ffi::handles::{Table, lock};
 use rig_sim::fmu::description::instantiation_token;
 use std::ffi::{CStr, c_char, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -33,14 +34,32 @@ pub extern "C" fn fmi3GetVersion() -> *const c_char {
     c"3.0".as_ptr()
 }
 
-/// Runs `f` on the instance behind `instance`; a null instance or a panic is fmi3Fatal.
+/// The live instances. What fmi3InstantiateCoSimulation returns is a token into this table,
+/// never a pointer into memory ([`rig_sim::ffi::handles`]): an instance freed already (or
+/// freed twice) and a pointer this library never returned are answered fmi3Error with a line
+/// on standard error (there is no instance whose logger could take it), never a crash. Calls
+/// on one instance take turns on its lock.
+static INSTANCES: Table<Instance> = Table::new();
+
+/// The line for a call on something that is not a live instance.
+fn not_an_instance(call: &str, instance: Fmi3Instance) {
+    eprintln!(
+        "rig_sim FMU: {call}: {instance:p} is not a live instance of this library (freed already, or never returned by fmi3InstantiateCoSimulation)"
+    );
+}
+
+/// Runs `f` on the instance behind `instance`; a null instance is fmi3Fatal, one that is not
+/// live fmi3Error, a panic fmi3Fatal.
 fn with(instance: Fmi3Instance, f: impl FnOnce(&mut Instance) -> Status) -> Status {
     if instance.is_null() {
         return Status::Fatal;
     }
-    // SAFETY: a non-null instance is one fmi3InstantiateCoSimulation returned (the standard
-    // forbids any other) and not yet freed; the importer calls an instance from one thread.
-    let inst = unsafe { &mut *(instance as *mut Instance) };
+    let Some(object) = INSTANCES.get(instance as usize) else {
+        not_an_instance("call", instance);
+        return Status::Error;
+    };
+    let mut guard = lock(&object);
+    let inst = &mut *guard;
     match catch_unwind(AssertUnwindSafe(|| f(inst))) {
         Ok(status) => status,
         Err(_) => {
@@ -158,7 +177,7 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
                         tick.substeps
                     ),
                 );
-                Box::into_raw(Box::new(inst)) as Fmi3Instance
+                INSTANCES.insert(inst) as Fmi3Instance
             }
             Err(e) => fail(format!("{name}: {e}")),
         }
@@ -168,10 +187,13 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3FreeInstance(instance: Fmi3Instance) {
-    if !instance.is_null() {
-        // SAFETY: the pointer fmi3InstantiateCoSimulation made with Box::into_raw, freed once
-        // (the standard allows no call after this one).
-        drop(unsafe { Box::from_raw(instance as *mut Instance) });
+    if instance.is_null() {
+        return;
+    }
+    match INSTANCES.remove(instance as usize) {
+        // Dropped once the table's and any running call's hold on it are gone.
+        Some(object) => drop(lock(&object)),
+        None => not_an_instance("fmi3FreeInstance", instance),
     }
 }
 

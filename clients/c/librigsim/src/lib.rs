@@ -18,13 +18,13 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use rig_sim::ctl::control_service_of;
 use rig_sim::ctl::payload::{ControlRequest, ControlResponse, REQUEST_BYTES};
+use rig_sim::ffi::handles::{Table, lock};
 use rig_sim::ipc::rx_stats::RxStatsMessage;
 use rig_sim::ipc::stats::StatsMessage;
 use rig_sim::ipc::{self as rig_ipc, CommandMessage, StateSample};
 use std::cell::RefCell;
 use std::ffi::{CStr, CString, c_char, c_int};
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 pub const RIGSIM_OK: c_int = 0;
@@ -200,39 +200,12 @@ impl RigSimHandle {
     }
 }
 
-/// The open handles. What rigsim_open gives the caller is a token, never a pointer into
-/// memory: slot index + 1 in the low 32 bits, the slot's generation in the high 32. Every call
-/// looks its token up here, so a closed handle, a handle closed twice or a pointer that never
-/// came from rigsim_open is answered RIGSIM_E_CLOSED instead of touching freed memory. Each
-/// handle has its own lock: calls on one handle from several threads take turns (a call that
-/// waits, such as rigsim_latest with a timeout, holds it while it waits); calls on different
-/// handles never wait for each other. The table's own lock is held only to look up, insert or
-/// remove.
-struct Slot {
-    generation: u32,
-    handle: Option<Arc<Mutex<RigSimHandle>>>,
-}
-
-static HANDLES: Mutex<Vec<Slot>> = Mutex::new(Vec::new());
-
-fn table() -> MutexGuard<'static, Vec<Slot>> {
-    // A panic while the table was locked cannot leave it half-written (each change is one
-    // assignment): take it as it is.
-    HANDLES.lock().unwrap_or_else(|p| p.into_inner())
-}
-
-fn token(index: usize, generation: u32) -> *mut RigSimHandle {
-    (((generation as u64) << 32) | (index as u64 + 1)) as usize as *mut RigSimHandle
-}
-
-fn slot_of(h: *mut RigSimHandle) -> Result<(usize, u32), c_int> {
-    if h.is_null() {
-        return Err(fail(RIGSIM_E_ARGUMENT, "the handle is NULL"));
-    }
-    let bits = h as usize as u64;
-    let index = (bits & 0xffff_ffff) as usize;
-    Ok((index.wrapping_sub(1), (bits >> 32) as u32))
-}
+/// The open handles. What rigsim_open gives the caller is a token into this table, never a
+/// pointer into memory ([`rig_sim::ffi::handles`]): a closed handle, a handle closed twice or a
+/// pointer that never came from rigsim_open is answered RIGSIM_E_CLOSED. Each handle has its
+/// own lock: calls on one handle from several threads take turns (a call that waits, such as
+/// rigsim_latest with a timeout, holds it while it waits).
+static HANDLES: Table<RigSimHandle> = Table::new();
 
 fn not_open() -> c_int {
     fail(
@@ -241,45 +214,12 @@ fn not_open() -> c_int {
     )
 }
 
-fn insert(h: RigSimHandle) -> *mut RigSimHandle {
-    let mut t = table();
-    let h = Some(Arc::new(Mutex::new(h)));
-    match t.iter().position(|s| s.handle.is_none()) {
-        Some(i) => {
-            t[i].handle = h;
-            token(i, t[i].generation)
-        }
-        None => {
-            t.push(Slot {
-                generation: 1,
-                handle: h,
-            });
-            token(t.len() - 1, 1)
-        }
+fn token_of(h: *mut RigSimHandle) -> Result<usize, c_int> {
+    if h.is_null() {
+        Err(fail(RIGSIM_E_ARGUMENT, "the handle is NULL"))
+    } else {
+        Ok(h as usize)
     }
-}
-
-/// The handle behind a token, or RIGSIM_E_CLOSED.
-fn lookup(h: *mut RigSimHandle) -> Result<Arc<Mutex<RigSimHandle>>, c_int> {
-    let (index, generation) = slot_of(h)?;
-    let t = table();
-    t.get(index)
-        .filter(|s| s.generation == generation)
-        .and_then(|s| s.handle.clone())
-        .ok_or_else(not_open)
-}
-
-/// Takes the handle out of the table (later calls get RIGSIM_E_CLOSED); the slot's next
-/// handle gets another generation.
-fn remove(h: *mut RigSimHandle) -> Result<Arc<Mutex<RigSimHandle>>, c_int> {
-    let (index, generation) = slot_of(h)?;
-    let mut t = table();
-    let slot = t
-        .get_mut(index)
-        .filter(|s| s.generation == generation && s.handle.is_some())
-        .ok_or_else(not_open)?;
-    slot.generation = slot.generation.wrapping_add(1).max(1);
-    Ok(slot.handle.take().expect("checked above"))
 }
 
 /// Runs `f` on the handle behind `h` under its lock.
@@ -288,8 +228,8 @@ fn with_handle(
     f: impl FnOnce(&mut RigSimHandle) -> Result<c_int, c_int>,
 ) -> c_int {
     run(|| {
-        let handle = lookup(h)?;
-        let mut guard = handle.lock().unwrap_or_else(|p| p.into_inner());
+        let handle = HANDLES.get(token_of(h)?).ok_or_else(not_open)?;
+        let mut guard = lock(&handle);
         f(&mut guard)
     })
 }
@@ -344,7 +284,7 @@ pub unsafe extern "C" fn rigsim_open(
         let timeout = seconds("timeout_s", timeout_s)?;
         let h = RigSimHandle::open(name, timeout)?;
         // SAFETY: checked non-null above. A token, not a pointer (see HANDLES).
-        unsafe { *out = insert(h) };
+        unsafe { *out = HANDLES.insert(h) as *mut RigSimHandle };
         Ok(RIGSIM_OK)
     })
 }
@@ -723,8 +663,8 @@ pub unsafe extern "C" fn rigsim_close(h: *mut RigSimHandle) -> c_int {
         return RIGSIM_OK;
     }
     run(|| {
-        let handle = remove(h)?;
-        let mut h = handle.lock().unwrap_or_else(|p| p.into_inner());
+        let handle = HANDLES.remove(token_of(h)?).ok_or_else(not_open)?;
+        let mut h = lock(&handle);
         if let Some(t) = h.last_command {
             let left = rig_ipc::PUBLISHER_LINGER.saturating_sub(t.elapsed());
             std::thread::sleep(left);
