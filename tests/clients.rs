@@ -276,8 +276,16 @@ fn the_headers_and_examples_compile_as_c_and_cpp() {
         ("c++", &["-x", "c++", "-std=c++20"]),
     ];
     for (compiler, flags) in compilers {
+        let cpp_wrapper = dir.join("wrapper.c");
+        // clients/c/README.md's C++ wrapper for iceoryx2's C++ binding, as the README shows it.
+        std::fs::write(
+            &cpp_wrapper,
+            "#include \"rig_sim.h\"\n#ifdef __cplusplus\nstruct StateSample : RigSimStateSample {\n    static constexpr const char* IOX2_TYPE_NAME = RIG_SIM_STATE_SAMPLE_TYPE_NAME;\n};\nstatic_assert(sizeof(StateSample) == sizeof(RigSimStateSample), \"same layout\");\n#endif\nint main(void) { return 0; }\n",
+        )
+        .unwrap();
         for source in [
             include.clone(),
+            cpp_wrapper,
             root.join("clients/c/examples/receive.c"),
             root.join("clients/c/examples/threads.c"),
         ] {
