@@ -42,19 +42,28 @@ for line in (out / "candump.log").read_text().split("\n"):
 names = {n for _, n, _ in frames}
 check(names == {"ENCODER", "LASER", "GIMBAL", "STATUS"}, f"every sensor frame seen: {sorted(names)}")
 
-# Sensor frames carry the tick modulo 4096. Each is placed by the STATUS frame that follows it
-# (STATUS carries the simulated time in ms, so its tick, and comes at most 100 ticks later; a
-# frame shares or precedes its tick), or by the last STATUS before it at the end: so even an
-# outage longer than 4096 ticks cannot shift a frame by a whole wrap.
-status_ticks = [(i, round(d["sim_time"] * 1000)) for i, (_, n, d) in enumerate(frames) if n == "STATUS"]
+# Sensor frames carry the tick modulo 4096. Each lies between the STATUS frames around it
+# (STATUS carries the simulated time in ms, so its tick, every 100 ticks): after the one
+# before it and no later than the one after it. When those two are less than 4096 ticks
+# apart, that fixes the wrap. When an outage puts them further apart (vcan0 down for more
+# than 4.096 s on a loaded VM: a CI run had 4400 ticks between two STATUS frames), the frame
+# belongs to the side it is nearer to on candump's clock: the last frames before the outage
+# follow the STATUS before it, the first after it precede the STATUS after it.
+status_at = [(i, t, round(d["sim_time"] * 1000)) for i, (t, n, d) in enumerate(frames)
+             if n == "STATUS"]
 
 
 def tick_of(i, wrapped):
-    after = next((t for j, t in status_ticks if j > i), None)
-    if after is not None:
-        return after - ((after - wrapped) % 4096)
-    before = max((t for j, t in status_ticks if j < i), default=0)
-    return before + ((wrapped - before) % 4096)
+    when = frames[i][0]
+    before = max(((t, tick) for j, t, tick in status_at if j < i), default=None)
+    after = next(((t, tick) for j, t, tick in status_at if j > i), None)
+    from_after = after and after[1] - ((after[1] - wrapped) % 4096)
+    from_before = before and before[1] + ((wrapped - before[1]) % 4096)
+    if after is None:
+        return from_before if before else wrapped
+    if before is None or after[1] - before[1] <= 4096:
+        return from_after
+    return from_before if when - before[0] <= after[0] - when else from_after
 
 
 seq_of = {i: tick_of(i, int(d["tick"])) for i, (_, n, d) in enumerate(frames) if n != "STATUS"}
