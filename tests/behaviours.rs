@@ -362,6 +362,86 @@ fn a_recording_is_not_overwritten_without_overwrite() {
     assert!(third.status.success(), "{}", stderr(&third));
 }
 
+/// `--record DIR --overwrite` never writes through a link: with DIR/samples.csv and
+/// DIR/CAN-OFF.txt links to files elsewhere (a root daemon recording into a shared directory),
+/// the links are replaced by the run's own files and the files they named are untouched (the
+/// earlier recorder truncated and rewrote them).
+#[test]
+fn a_recording_replaces_links_instead_of_writing_through_them() {
+    let dir = temp("record-links");
+    let outside = temp("record-links-victim");
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&outside);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::create_dir_all(&outside).unwrap();
+    let victims = [
+        ("samples.csv", "precious samples\n"),
+        ("CAN-OFF.txt", "precious note\n"),
+    ];
+    for (name, text) in victims {
+        let target = outside.join(name);
+        std::fs::write(&target, text).unwrap();
+        std::os::unix::fs::symlink(&target, dir.join(name)).unwrap();
+    }
+    let out = lockstep(&instance("record-links"), "0", "0.05", &["--record"])
+        .arg(&dir)
+        .arg("--overwrite")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    for (name, text) in victims {
+        assert_eq!(
+            std::fs::read_to_string(outside.join(name)).unwrap(),
+            text,
+            "{name}"
+        );
+        let meta = std::fs::symlink_metadata(dir.join(name)).unwrap();
+        assert!(
+            meta.file_type().is_file(),
+            "{name} is the run's own file now"
+        );
+    }
+    let samples = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
+    assert_eq!(samples.lines().count(), 51);
+}
+
+/// A file-size limit (`ulimit -f 20000`, 20000 KiB: iceoryx2's shared memory needs more than
+/// 10 MB, which counts too) under a 400 s recording run of about 23 MB: the writes past it fail
+/// (EFBIG, counted as write errors) instead of SIGXFSZ killing the daemon (exit 153 before,
+/// with no report); the run ends normally with its report written, samples.csv at the limit.
+#[test]
+fn a_file_size_limit_is_write_errors_not_a_killed_daemon() {
+    let dir = temp("record-ulimit");
+    let json = temp("record-ulimit.json");
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_file(&json);
+    let run = format!(
+        "ulimit -f 20000 && exec {} run --clock virtual --time-scale 0 --duration 400 --no-can --instance {} --record {} --report-json {}",
+        RIG_SIM,
+        instance("record-ulimit"),
+        dir.display(),
+        json.display()
+    );
+    let out = std::process::Command::new("bash")
+        .args(["-c", &run])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{:?}: {}",
+        out.status,
+        stderr(&out)
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("the report is written"))
+            .unwrap();
+    let samples = std::fs::metadata(dir.join("samples.csv")).unwrap().len();
+    assert_eq!(samples, 20000 * 1024, "samples.csv stops at the limit");
+    let errors = report["record"]["write_errors"].as_u64();
+    assert!(errors.is_some_and(|n| n > 0), "{report}");
+}
+
 /// `rig-sim list` shows a running daemon with its tick; `ctl` takes `--timeout` after the
 /// request too and drops a lone `--` (so `set speed -- 2.5` sets 2.5); a bad `--timeout` is a
 /// bad command line.

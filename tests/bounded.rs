@@ -207,10 +207,14 @@ fn the_plant_guard_trips_brings_the_roller_to_rest_and_keeps_publishing() {
             b[t]
         );
         if faulted && a[t] >= tripped_at {
-            // The drive's ramp: never faster than roller.max-acceleration-m-s2 (1 m/s^2).
+            // The roller itself comes to rest at roller.max-acceleration-m-s2 (1 m/s^2) from
+            // the tick after the trip, until it rests (docs/dbc.md: not the setpoint ramped
+            // with the speed lagging behind it).
             let decel = (a[speed] - b[speed]) / (b[t] - a[t]);
+            let resting = b[speed] == 0.0;
             assert!(
-                (-1e-9..=1.0 + 1e-6).contains(&decel),
+                (resting && (-1e-9..=1.0 + 1e-6).contains(&decel))
+                    || (!resting && (decel - 1.0).abs() < 1e-6),
                 "{decel} m/s^2 at {}",
                 b[t]
             );

@@ -1088,3 +1088,127 @@ fn critical_speed_of_the_calibrated_config_is_the_fits() {
         assert_eq!(got["mode"], "wheelset");
     }
 }
+
+/// Every subcommand into a closed pipe (`| head -c0`) ends quietly: killed by SIGPIPE's default
+/// action or exiting with its own code, never a panic (exit 101). The analysis commands, ctl
+/// and identify panicked before.
+#[test]
+fn a_closed_stdout_ends_every_subcommand_without_a_panic() {
+    use std::os::unix::process::ExitStatusExt;
+    let instance = common::instance("closed-pipe");
+    let mut daemon = common::lockstep(&instance, "1", "60", &[])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rest = common::until_ready(&mut daemon);
+    let commands: Vec<Vec<&str>> = vec![
+        vec!["analyze", "critical-speed"],
+        vec!["analyze", "critical-speed", "--json"],
+        vec![
+            "analyze",
+            "gear-ratio",
+            "--from",
+            "5",
+            "--to",
+            "7",
+            "--steps",
+            "3",
+        ],
+        vec!["analyze", "coefficients"],
+        vec!["analyze", "coefficients", "--json"],
+        vec![
+            "analyze", "map", "--v", "0.5:6:20", "--omega", "0:600:20", "--csv", "-",
+        ],
+        vec![
+            "analyze",
+            "bifurcation",
+            "--v",
+            "3:3.1:2",
+            "--settle",
+            "1",
+            "--measure",
+            "1",
+        ],
+        vec![
+            "analyze",
+            "campbell",
+            "--v",
+            "3.2:3.4:2",
+            "--settle",
+            "1",
+            "--measure",
+            "1",
+        ],
+        vec!["analyze", "uncertainty", "--samples", "40"],
+        vec![
+            "analyze",
+            "identify",
+            "--parameter",
+            "wheelset.conicity=0.03..0.06",
+            "--parameter",
+            "gimbal.gear-ratio=5..9",
+            "--critical-speed",
+            "clamped=2.70",
+            "--critical-speed",
+            "free=3.20",
+            "--curve-points",
+            "0",
+        ],
+        vec![
+            "simulate",
+            "--speed",
+            "1",
+            "--duration",
+            "0.5",
+            "--csv",
+            "-",
+        ],
+        vec!["list"],
+        vec!["ipc", "layout"],
+        vec!["ctl", &instance, "status"],
+        vec!["ctl", &instance, "counters"],
+        vec!["ctl", &instance, "help"],
+    ];
+    for args in &commands {
+        let mut child = Command::new(common::RIG_SIM)
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take()); // the reader is gone before the first write
+        let out = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        assert!(
+            out.status.signal() == Some(libc::SIGPIPE) || out.status.success(),
+            "{args:?}: {:?} {stderr}",
+            out.status
+        );
+    }
+    let _ = daemon.kill();
+    let _ = daemon.wait();
+    let _ = rest.join();
+}
+
+/// A negative number after its flag is that flag's value (`--from -999.8` was refused as an
+/// unexpected argument `-9`).
+#[test]
+fn negative_values_follow_their_flags() {
+    let out = rig_sim(&[
+        "analyze",
+        "identify",
+        "--from",
+        "-999.8",
+        "--to",
+        "-1",
+        "nowhere.csv",
+    ]);
+    let text = stderr(&out);
+    assert!(!text.contains("unexpected argument"), "{text}");
+    assert!(
+        text.contains("nowhere.csv"),
+        "the recording is what is missing: {text}"
+    );
+}

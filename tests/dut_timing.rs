@@ -89,7 +89,7 @@ fn the_example_checks_clean_and_says_what_it_protects() {
 fn option_mistakes_are_named() {
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
     let map = std::fs::read_to_string(data.join("e2e-map.toml")).unwrap();
-    let cases: [(&str, &str, &str); 9] = [
+    let cases: [(&str, &str, &str); 10] = [
         (
             "lat_disp = \"laser.y\"",
             "lat_disp = \"laser.y\"\ncrc = \"roller.speed\"",
@@ -129,6 +129,11 @@ fn option_mistakes_are_named() {
             "answer = \"command.speed < 2.5\"",
             "answer = \"command.clamp > 0.5\"",
             "[reaction.brake] answer \"command.clamp > 0.5\": no received message carries `command.clamp`",
+        ),
+        (
+            "[reaction.brake]",
+            "[reaction.\"brake.hard\"]",
+            "[reaction.\"brake.hard\"]: a reaction's name is 1 or more letters, digits, '_' or '-' (no '.'), so `--budget reaction.NAME...` can name it",
         ),
         (
             "clamp = \"gimbal.clamp\"",

@@ -270,10 +270,10 @@ pub struct IdentifyArgs {
     #[arg(long, value_name = "FILE")]
     pub map: Option<PathBuf>,
     /// Fit each recording from this time on, s.
-    #[arg(long, value_name = "S", value_parser = finite)]
+    #[arg(long, value_name = "S", allow_negative_numbers = true, value_parser = finite)]
     pub from: Option<f64>,
     /// ... up to this time, s.
-    #[arg(long, value_name = "S", value_parser = finite)]
+    #[arg(long, value_name = "S", allow_negative_numbers = true, value_parser = finite)]
     pub to: Option<f64>,
     /// Starts of the fit [default: the config's `identify.starts`].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=64))]

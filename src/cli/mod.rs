@@ -40,6 +40,18 @@ pub mod exit {
 
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    // A closed standard output (`rig-sim analyze ... | head`) ends a command quietly, as a
+    // Unix filter ends: by SIGPIPE's default action (exit status 141 in a shell), never a
+    // panic. Not the daemon and the monitor: their output is their report and their sockets,
+    // and a reader that goes away must not end them (they keep SIGPIPE ignored).
+    if !matches!(cli.command, Command::Run(_) | Command::Monitor(_)) {
+        // SAFETY: restoring a signal's default disposition, before any other thread exists.
+        unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
+    }
+    // A file-size limit (`ulimit -f`) makes a write past it fail with EFBIG, a counted write
+    // error, instead of SIGXFSZ's default action killing the process before its report.
+    // SAFETY: ignoring a signal, before any other thread exists.
+    unsafe { libc::signal(libc::SIGXFSZ, libc::SIG_IGN) };
     match &cli.command {
         Command::Run(args) => return run::main(args),
         Command::Ctl(args) => return ctl::main(args),

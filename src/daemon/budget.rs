@@ -1,5 +1,6 @@
 //! `--budget wakeup_latency.p99=200us,compute.max=50us`: limits on any histogram at any
-//! percentile (`p50`, `p99`, `p999` = 99.9, `p99.99`, ...) or its `max`. The device under
+//! percentile (`p50`, `p99`, `p99.9`, `p99.99`, ..., `p100` = `max`; `p999` and `p9999`, the
+//! report's names for 99.9 and 99.99) or its `max`. The device under
 //! test's own timing too: `rx.MSG.period.p99=12ms` (the time between valid frames of the
 //! received message MSG), `rx.MSG.timeouts.max=0`, `rx.MSG.misses.max=3` (counts).
 
@@ -247,32 +248,41 @@ pub fn check_names(
     Ok(())
 }
 
+/// `max`, or `pN` for N percent with 0 < N <= 100 as written (`p50`, `p99.9`, `p99.99`;
+/// `p100` is the maximum), or the report's names `p999` (99.9 %) and `p9999` (99.99 %).
+/// Anything else is refused by name: `p101`, `p200` and `p1000` are not read as 10.1, 20 and
+/// 10.00 %.
 fn parse_percentile(label: &str) -> Result<Option<f64>, String> {
     if label == "max" {
         return Ok(None);
     }
     let digits = label.strip_prefix('p').ok_or_else(|| {
-        format!("percentile {label:?} must be max or p<N>, e.g. p99, p999, p99.9")
+        format!("percentile {label:?} must be max or p<N>, e.g. p99, p99.9, p100 (the maximum)")
     })?;
-    // p999 means 99.9 and p9999 99.99, as in the report; p99.9 is read as written. The
-    // quantile is formed as digits / 10^k in one division, so p999 is exactly 0.999.
-    let bad = || format!("percentile {label:?} is not a number");
-    let (whole, fraction) = digits.split_once('.').unwrap_or((digits, ""));
-    let (whole, fraction) = if fraction.is_empty() && whole.len() > 2 {
-        whole.split_at(2)
-    } else {
-        (whole, fraction)
+    // The report's field names p999 and p9999, exactly 0.999 and 0.9999.
+    let (whole, fraction) = match digits {
+        "999" => ("99", "9"),
+        "9999" => ("99", "99"),
+        _ => digits.split_once('.').unwrap_or((digits, "")),
     };
-    if whole.is_empty() || !(whole.chars().chain(fraction.chars())).all(|c| c.is_ascii_digit()) {
+    let bad = || format!("percentile {label:?} is not a number (p<N>, N a percentage: p99, p99.9)");
+    if whole.is_empty()
+        || fraction.len() > 6
+        || !(whole.chars().chain(fraction.chars())).all(|c| c.is_ascii_digit())
+        || (digits.contains('.') && fraction.is_empty())
+    {
         return Err(bad());
     }
+    // Formed as digits / 10^k in one division, so p99.9 is exactly 0.999.
     let numerator: f64 = format!("{whole}{fraction}").parse().map_err(|_| bad())?;
     let quantile = numerator / 10f64.powi(fraction.len() as i32 + 2);
-    let percent = quantile * 100.0;
-    if !(percent > 0.0 && percent < 100.0) {
-        return Err(format!("percentile {label:?} must lie between 0 and 100"));
+    if !(quantile > 0.0 && quantile <= 1.0) {
+        return Err(format!(
+            "percentile {label:?}: N must lie in (0, 100] percent (p100 is the maximum; p999 and p9999 name 99.9 and 99.99)"
+        ));
     }
-    Ok(Some(quantile))
+    // p100: the maximum itself.
+    Ok((quantile < 1.0).then_some(quantile))
 }
 
 fn parse_time_ns(value: &str) -> Result<u64, String> {
@@ -534,6 +544,34 @@ mod tests {
         assert!(parse("compute.p99=5").unwrap_err().contains("needs a unit"));
         assert!(parse("compute.q5=5us").unwrap_err().contains("max or p<N>"));
         assert!(parse("compute.p99=5 min").unwrap_err().contains("unit"));
+    }
+
+    /// Percentiles are numbers: p100 is the maximum, p101 / p200 / p1000 are refused (they
+    /// were read as 10.1, 20 and 10.00 %, so `compute.p100=3us` passed a 3.5 ms maximum).
+    #[test]
+    fn percentiles_are_numbers_up_to_100() {
+        let q = |label: &str| parse(&format!("compute.{label}=1ms")).map(|b| b[0].quantile);
+        assert_eq!(q("p100"), Ok(None), "p100 is the maximum");
+        assert_eq!(q("p50"), Ok(Some(0.5)));
+        assert_eq!(q("p99.9"), Ok(Some(0.999)));
+        assert_eq!(q("p99.99"), Ok(Some(0.9999)));
+        assert_eq!(q("p999"), Ok(Some(0.999)), "the report's name");
+        assert_eq!(q("p9999"), Ok(Some(0.9999)), "the report's name");
+        assert_eq!(q("p1"), Ok(Some(0.01)));
+        for bad in [
+            "p101", "p200", "p1000", "p0", "p100.5", "p99.", "p-5", "p", "p1e2",
+        ] {
+            let e = q(bad).unwrap_err();
+            assert!(e.contains(bad), "{bad}: {e}");
+        }
+        for key in ["rx.DRIVE_CMD.period.p101=1ms", "reaction.brake.p200=1ms"] {
+            assert!(parse(key).is_err(), "{key}");
+        }
+        // p100 on the device budgets is their maximum too.
+        assert_eq!(
+            parse("rx.DRIVE_CMD.period.p100=1ms").unwrap()[0].quantile,
+            None
+        );
     }
 
     #[test]

@@ -13,6 +13,7 @@
 
 pub mod candump;
 pub mod event;
+pub mod files;
 pub mod mcap;
 pub mod mf4;
 
@@ -148,37 +149,28 @@ impl Recorder {
             formats,
         } = *setup;
         let csv_wanted = formats.contains(&Format::Csv);
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("--record {}: cannot create the directory", dir.display()))?;
-        let create = |name: &str| {
-            let p = dir.join(name);
-            File::create(&p)
-                .map(BufWriter::new)
-                .with_context(|| format!("--record: cannot create {}", p.display()))
-        };
+        // Every file relative to the directory's descriptor, never through a link.
+        let files = files::RecordDir::open(dir)?;
+        let create = |name: &str| files.create(name).map(BufWriter::new);
         let mcap_wanted = formats.contains(&Format::Mcap);
         let mf4_wanted = formats.contains(&Format::Mf4);
         // An --overwrite: the files of formats not written now would be an older run's.
         for format in [Format::Csv, Format::Mcap, Format::Mf4] {
             if !formats.contains(&format) {
                 for name in format.files() {
-                    let _ = std::fs::remove_file(dir.join(name));
+                    files.remove(name)?;
                 }
             }
         }
         // CAN off: a note saying so and why, whatever the formats.
         match can_off {
-            None => {
-                let _ = std::fs::remove_file(dir.join(CAN_OFF));
-            }
+            None => files.remove(CAN_OFF)?,
             Some(why) => {
-                let p = dir.join(CAN_OFF);
-                std::fs::write(
-                    &p,
-                    format!("CAN was off in this run ({why}): no frames were recorded, so there is no {CAN_LOG}.\n"),
-                )
-                .with_context(|| format!("--record: cannot create {}", p.display()))?;
-                let _ = std::fs::remove_file(dir.join(CAN_LOG));
+                files.write(
+                    CAN_OFF,
+                    &format!("CAN was off in this run ({why}): no frames were recorded, so there is no {CAN_LOG}.\n"),
+                )?;
+                files.remove(CAN_LOG)?;
             }
         }
         let mut writer = Writer {
@@ -189,8 +181,7 @@ impl Recorder {
             mcap: match mcap_wanted {
                 true => {
                     let p = dir.join(mcap::MCAP_FILE);
-                    let file = File::create(&p)
-                        .with_context(|| format!("--record: cannot create {}", p.display()))?;
+                    let file = files.create(mcap::MCAP_FILE)?;
                     Some(
                         mcap::McapRecording::create(file, interface, epoch_us, !lossless, rate_hz)
                             .with_context(|| format!("--record: cannot start {}", p.display()))?,
@@ -201,8 +192,7 @@ impl Recorder {
             mf4: match mf4_wanted {
                 true => {
                     let p = dir.join(mf4::MF4_FILE);
-                    let file = File::create(&p)
-                        .with_context(|| format!("--record: cannot create {}", p.display()))?;
+                    let file = files.create(mf4::MF4_FILE)?;
                     let bus = can_off.is_none().then_some(interface);
                     Some(
                         mf4::Mf4Recording::create(file, bus, epoch_us, !lossless)

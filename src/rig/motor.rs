@@ -9,6 +9,9 @@ pub struct Motor {
     speed_m_s: f64,
     /// A setpoint ramp under way: (target, rate in m/s^2).
     ramp: Option<(f64, f64)>,
+    /// A stop under way: the roller itself decelerates at the acceleration limit, the
+    /// setpoint with it, until it rests (not the setpoint ramped and the speed lagging).
+    stopping: bool,
 }
 
 impl Motor {
@@ -20,6 +23,7 @@ impl Motor {
             setpoint_m_s: 0.0,
             speed_m_s: 0.0,
             ramp: None,
+            stopping: false,
         }
     }
 
@@ -28,22 +32,27 @@ impl Motor {
     pub fn set_setpoint(&mut self, speed_m_s: f64) {
         self.setpoint_m_s = speed_m_s.clamp(0.0, self.max_speed_m_s);
         self.ramp = None;
+        self.stopping = false;
     }
 
     /// Moves the setpoint towards `to_m_s` (clamped) at `rate_m_s2`, one step per
     /// [`Motor::advance`]; the speed follows it through the lag and the acceleration limit.
     pub fn ramp_to(&mut self, to_m_s: f64, rate_m_s2: f64) {
         self.ramp = Some((to_m_s.clamp(0.0, self.max_speed_m_s), rate_m_s2.abs()));
+        self.stopping = false;
     }
 
-    /// Brings the roller to rest on a ramp at the drive's acceleration limit (the plant
-    /// guard's stop).
+    /// Brings the roller itself to rest on a ramp at the drive's acceleration limit (the
+    /// plant guard's trip, a supervised command's `on-timeout = "stop"`): from the next step
+    /// its speed falls by `max-acceleration * dt` a step until 0, the setpoint with it, so
+    /// from a speed v it rests after v / max-acceleration.
     pub fn stop_on_ramp(&mut self) {
-        self.ramp_to(0.0, self.max_acceleration_m_s2);
+        self.ramp = None;
+        self.stopping = true;
     }
 
     pub fn ramping(&self) -> bool {
-        self.ramp.is_some()
+        self.ramp.is_some() || self.stopping
     }
 
     pub fn setpoint_m_s(&self) -> f64 {
@@ -65,11 +74,18 @@ impl Motor {
         self.setpoint_m_s = 0.0;
         self.speed_m_s = 0.0;
         self.ramp = None;
+        self.stopping = false;
     }
 
     /// Advances by `dt_s` (the ramp's setpoint step, the exact first-order response, then
     /// the acceleration limit).
     pub fn advance(&mut self, dt_s: f64) -> f64 {
+        if self.stopping {
+            self.speed_m_s = (self.speed_m_s - self.max_acceleration_m_s2 * dt_s).max(0.0);
+            self.setpoint_m_s = self.speed_m_s;
+            self.stopping = self.speed_m_s > 0.0;
+            return self.speed_m_s;
+        }
         if let Some((to, rate)) = self.ramp {
             let step = rate * dt_s;
             let gap = to - self.setpoint_m_s;
@@ -111,5 +127,23 @@ mod tests {
         assert!((m.speed_m_s() - 3.0).abs() < 1e-6);
         m.set_setpoint(99.0);
         assert_eq!(m.setpoint_m_s(), 6.0);
+    }
+
+    /// The stop decelerates the roller itself at the limit: from 3 m/s at 1 m/s^2 it loses
+    /// exactly 1 mm/s a 1 ms step and rests after 3 s (the setpoint ramp and the lag took
+    /// longer, 0.19 m/s^2 over the first 50 ms).
+    #[test]
+    fn the_stop_brings_the_roller_to_rest_at_the_limit() {
+        let mut m = Motor::new(0.2, 1.0, 6.0);
+        m.run_at(3.0);
+        m.stop_on_ramp();
+        let mut last = m.speed_m_s();
+        for k in 1..=3000 {
+            let v = m.advance(1e-3);
+            assert!((last - v - 1e-3).abs() < 1e-12, "step {k}: {last} -> {v}");
+            assert_eq!(m.setpoint_m_s(), v);
+            last = v;
+        }
+        assert!(last.abs() < 1e-9 && m.advance(1e-3) == 0.0 && !m.ramping());
     }
 }

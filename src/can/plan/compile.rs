@@ -820,6 +820,17 @@ impl Builder<'_> {
     fn reactions(&mut self, entries: &BTreeMap<String, super::mapping::ReactionEntry>) {
         use crate::can::reaction::{Answer, Reaction, Stimulus};
         for (name, e) in entries {
+            // `--budget reaction.NAME.p99=...` must be able to name it: no dot, not empty.
+            let addressable = !name.is_empty()
+                && name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+            if !addressable {
+                self.error(format!(
+                    "[reaction.{name:?}]: a reaction's name is 1 or more letters, digits, '_' or '-' (no '.'), so `--budget reaction.NAME...` can name it"
+                ));
+                continue;
+            }
             let parsed = Stimulus::parse(&e.stimulus, &crate::scenario::Action::KINDS)
                 .and_then(|s| Ok((s, Answer::parse(&e.answer)?)));
             let (stimulus, answer) = match parsed {
