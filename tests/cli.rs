@@ -201,8 +201,17 @@ fn map_rejects_a_malformed_grid_with_a_usage_error() {
 /// tools/crosscheck_critical.py (numpy: the table's SI equations, no code shared with
 /// rig-sim) with `args`, its JSON answer.
 fn crosscheck_critical<T: serde::de::DeserializeOwned>(args: &[String]) -> T {
+    python_oracle("tools/crosscheck_critical.py", args)
+}
+
+/// A Python oracle of tools/ with `args`, its JSON answer.
+fn python_oracle<T, S>(tool: &str, args: &[S]) -> T
+where
+    T: serde::de::DeserializeOwned,
+    S: AsRef<std::ffi::OsStr>,
+{
     let out = Command::new("python3")
-        .arg("tools/crosscheck_critical.py")
+        .arg(tool)
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
@@ -271,18 +280,7 @@ fn gear_ratio_finds_the_best_ratio() {
 /// the same SI matrices, numpy's eigenvectors, its own scan, bisection, golden-section peak and
 /// trapezoid).
 fn numpy_by_mode(args: &[&str]) -> Vec<serde_json::Value> {
-    let out = Command::new("python3")
-        .arg("tools/crosscheck_by_mode.py")
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("python3 must be installed (the README's test command installs it)");
-    assert!(
-        out.status.success(),
-        "numpy oracle failed: {}",
-        stderr(&out)
-    );
-    serde_json::from_str(&stdout(&out)).expect("JSON")
+    python_oracle("tools/crosscheck_by_mode.py", args)
 }
 
 fn close_rel(a: f64, b: f64, rel: f64) -> bool {

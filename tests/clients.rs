@@ -180,6 +180,30 @@ fn build_dir() -> std::path::PathBuf {
     exe.parent().unwrap().parent().unwrap().to_path_buf()
 }
 
+/// clients/c/examples/`example`, compiled by `cc -std=c11 -Wall -Wextra -Werror -pedantic`
+/// (with `extra`) and linked to librigsim.so of the build, into `exe`.
+fn link_example(example: &str, exe: &Path, extra: &[&str]) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let cc = Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()))
+        .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic", "-I"])
+        .arg(root.join("clients/c"))
+        .arg(root.join("clients/c/examples").join(example))
+        .args(extra)
+        .arg("-L")
+        .arg(build_dir())
+        .arg("-lrigsim")
+        .arg(format!("-Wl,-rpath,{}", build_dir().display()))
+        .arg("-o")
+        .arg(exe)
+        .output()
+        .expect("a C compiler (cc) is installed");
+    assert!(
+        cc.status.success(),
+        "{example}: {}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
+}
+
 /// clients/c/examples/receive.c, compiled with `cc` against librigsim (the shared library,
 /// as a DAQ program links it) and run against a real daemon: 3000 samples read in batches
 /// with no gap, the control service's status answered, a speed command applied (a sample
@@ -196,24 +220,7 @@ fn a_c_program_receives_and_commands_through_librigsim() {
     let dir = common::temp("c-program");
     std::fs::create_dir_all(&dir).unwrap();
     let exe = dir.join("receive");
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let cc = Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()))
-        .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-pedantic", "-I"])
-        .arg(root.join("clients/c"))
-        .arg(root.join("clients/c/examples/receive.c"))
-        .arg("-L")
-        .arg(build_dir())
-        .arg("-lrigsim")
-        .arg(format!("-Wl,-rpath,{}", build_dir().display()))
-        .arg("-o")
-        .arg(&exe)
-        .output()
-        .expect("a C compiler (cc) is installed");
-    assert!(
-        cc.status.success(),
-        "{}",
-        String::from_utf8_lossy(&cc.stderr)
-    );
+    link_example("receive.c", &exe, &[]);
     let instance = common::instance("c-program");
     // The program starts first: rigsim_open waits (up to 30 s) for the daemon to come up.
     let program = Command::new(&exe)
@@ -317,36 +324,10 @@ fn the_headers_and_examples_compile_as_c_and_cpp() {
 fn misused_handles_answer_closed_and_valgrind_finds_nothing() {
     let lib = build_dir().join("librigsim.so");
     assert!(lib.exists(), "{} is missing", lib.display());
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = common::temp("c-threads");
     std::fs::create_dir_all(&dir).unwrap();
     let exe = dir.join("threads");
-    let cc = Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()))
-        .args([
-            "-std=c11",
-            "-Wall",
-            "-Wextra",
-            "-Werror",
-            "-pedantic",
-            "-g",
-            "-I",
-        ])
-        .arg(root.join("clients/c"))
-        .arg(root.join("clients/c/examples/threads.c"))
-        .arg("-L")
-        .arg(build_dir())
-        .arg("-lrigsim")
-        .arg("-lpthread")
-        .arg(format!("-Wl,-rpath,{}", build_dir().display()))
-        .arg("-o")
-        .arg(&exe)
-        .output()
-        .expect("a C compiler (cc) is installed");
-    assert!(
-        cc.status.success(),
-        "{}",
-        String::from_utf8_lossy(&cc.stderr)
-    );
+    link_example("threads.c", &exe, &["-g", "-lpthread"]);
     let instance = common::instance("c-threads");
     let mut daemon = common::lockstep(&instance, "1", "120", &[])
         .stderr(std::process::Stdio::piped())

@@ -269,26 +269,8 @@ fn intervals_table(
     let mut any = false;
     for i in boundary.of_mode(Mode::Wheelset) {
         any = true;
-        writeln!(
-            out,
-            "  {:>9.6} .. {:<9} peak {:>9.5} 1/s at {:.3} m/s, {:.4} Hz, amplification {}  {}",
-            i.from_m_s,
-            to(i),
-            i.peak_growth_per_s,
-            i.peak_at_m_s,
-            i.frequency_hz,
-            factor(i.log_amplification),
-            if i.hunting { "hunting" } else { "island" }
-        )?;
-        writeln!(
-            out,
-            "  {:>9} held at {:.3} m/s: e-folding {:.1} s, x{} in {} s",
-            "",
-            i.peak_at_m_s,
-            i.e_folding_s,
-            factor(i.log_dwell_growth),
-            judgement.dwell_s
-        )?;
+        let kind = if i.hunting { "  hunting" } else { "  island" };
+        interval_lines(out, i, &to(i), judgement, kind, "")?;
     }
     if !any {
         writeln!(out, "  none")?;
@@ -302,29 +284,8 @@ fn intervals_table(
         "gimbal-mode growth (the gimbal's roll, never hunting; {NOT_OBSERVED}):"
     )?;
     for i in gimbal {
-        let removal = match i.removing_damping_factor {
-            Some(f) => format!("removed by {f:.3}x the gimbal damping"),
-            None => "not removed by up to 100x the gimbal damping".to_string(),
-        };
-        writeln!(
-            out,
-            "  {:>9.6} .. {:<9} peak {:>9.5} 1/s at {:.3} m/s, {:.4} Hz, amplification {}",
-            i.from_m_s,
-            to(i),
-            i.peak_growth_per_s,
-            i.peak_at_m_s,
-            i.frequency_hz,
-            factor(i.log_amplification),
-        )?;
-        writeln!(
-            out,
-            "  {:>9} held at {:.3} m/s: e-folding {:.1} s, x{} in {} s; {removal}",
-            "",
-            i.peak_at_m_s,
-            i.e_folding_s,
-            factor(i.log_dwell_growth),
-            judgement.dwell_s
-        )?;
+        let tail = format!("; {}", removal(i.removing_damping_factor));
+        interval_lines(out, i, &to(i), judgement, "", &tail)?;
         // An interval that runs on above the wheelset's boundary: its part below it alone.
         if let Some(b) = boundary
             .gimbal_below
@@ -342,14 +303,50 @@ fn intervals_table(
                 b.e_folding_s,
                 factor(b.log_dwell_growth),
                 judgement.dwell_s,
-                b.removing_damping_factor.map_or(
-                    "not removed by up to 100x the gimbal damping".to_string(),
-                    |f| format!("removed by {f:.3}x the gimbal damping")
-                )
+                removal(b.removing_damping_factor)
             )?;
         }
     }
     Ok(())
+}
+
+/// What more gimbal damping does to a gimbal-mode instability.
+fn removal(factor: Option<f64>) -> String {
+    match factor {
+        Some(f) => format!("removed by {f:.3}x the gimbal damping"),
+        None => "not removed by up to 100x the gimbal damping".to_string(),
+    }
+}
+
+/// One interval's two lines: where and how strongly it is unstable (then `after_peak`), and
+/// what a rig held at its peak sees (then `after_held`).
+fn interval_lines(
+    out: &mut impl Write,
+    i: &analysis::boundary::UnstableInterval,
+    to: &str,
+    judgement: &Judgement,
+    after_peak: &str,
+    after_held: &str,
+) -> std::io::Result<()> {
+    writeln!(
+        out,
+        "  {:>9.6} .. {:<9} peak {:>9.5} 1/s at {:.3} m/s, {:.4} Hz, amplification {}{after_peak}",
+        i.from_m_s,
+        to,
+        i.peak_growth_per_s,
+        i.peak_at_m_s,
+        i.frequency_hz,
+        factor(i.log_amplification),
+    )?;
+    writeln!(
+        out,
+        "  {:>9} held at {:.3} m/s: e-folding {:.1} s, x{} in {} s{after_held}",
+        "",
+        i.peak_at_m_s,
+        i.e_folding_s,
+        factor(i.log_dwell_growth),
+        judgement.dwell_s
+    )
 }
 
 pub fn gear_ratio(args: &GearArgs) -> anyhow::Result<()> {

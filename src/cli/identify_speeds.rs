@@ -503,6 +503,22 @@ fn se_text(e: Option<f64>) -> String {
     e.map_or("undetermined".into(), |e| format!("+/- {e:.4}"))
 }
 
+/// Parameter `i` of solution `s`: its key, value and standard error (then `after`), and
+/// whether it stopped on its bound.
+fn parameter_line(out: &mut String, indent: &str, key: &str, s: &Solution, i: usize, after: &str) {
+    let _ = writeln!(
+        out,
+        "{indent}{key:<36} {:>12.6} {:>16}{after}{}",
+        s.values[i],
+        se_text(s.standard_errors[i]),
+        if s.at_bound[i] {
+            "  (at its bound)"
+        } else {
+            ""
+        }
+    );
+}
+
 /// What a model's gimbal-mode growth below its free boundary is, in one sentence.
 fn gimbal_below_text(who: &str, g: &Result<GimbalBelow, String>) -> String {
     match g {
@@ -612,18 +628,7 @@ impl Report<'_> {
                     (Some(l), Some(_), m @ Some(_)) => format!(" ({l}: {})", se_text(m)),
                     _ => String::new(),
                 };
-                let _ = writeln!(
-                    out,
-                    "  {:<36} {:>12.6} {:>16}{measurement}{}",
-                    u.key,
-                    s.values[i],
-                    se_text(s.standard_errors[i]),
-                    if s.at_bound[i] {
-                        "  (at its bound)"
-                    } else {
-                        ""
-                    }
-                );
+                parameter_line(&mut out, "  ", &u.key, s, i, &measurement);
             }
             predicted_lines(&mut out, "  ", data, s);
             let _ = writeln!(
@@ -755,18 +760,7 @@ impl Report<'_> {
                     f.largest_miss_sigmas[k]
                 );
                 for (i, u) in a.unknowns.iter().enumerate() {
-                    let _ = writeln!(
-                        out,
-                        "    {:<36} {:>12.6} {:>16}{}",
-                        u.key,
-                        s.values[i],
-                        se_text(s.standard_errors[i]),
-                        if s.at_bound[i] {
-                            "  (at its bound)"
-                        } else {
-                            ""
-                        }
-                    );
+                    parameter_line(out, "    ", &u.key, s, i, "");
                 }
                 predicted_lines(out, "    ", self.weighed, s);
                 let _ = writeln!(

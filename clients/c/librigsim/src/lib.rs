@@ -427,6 +427,31 @@ fn subscribed<'a, T: std::fmt::Debug + ZeroCopySend + 'static>(
     Ok(slot.as_ref().expect("set above"))
 }
 
+/// The newest message of the daemon's service `service` (its subscriber kept in the handle's
+/// `slot`, opened on first use) into `*out`, waiting up to `timeout_s`.
+fn newest_into<T: Copy + std::fmt::Debug + ZeroCopySend + 'static>(
+    h: *mut RigSimHandle,
+    out: *mut T,
+    timeout_s: f64,
+    service: &str,
+    what: &str,
+    slot: fn(&mut RigSimHandle) -> &mut Option<Subscriber<Service, T, ()>>,
+) -> c_int {
+    with_handle(h, |h| {
+        if out.is_null() {
+            return Err(fail(RIGSIM_E_ARGUMENT, "out must not be NULL"));
+        }
+        let timeout = seconds("timeout_s", timeout_s)?;
+        h.open_yet()?;
+        let mut sub = slot(h).take();
+        let got = subscribed(h, &mut sub, service).and_then(|s| newest(s, timeout, what));
+        *slot(h) = sub;
+        // SAFETY: non-null and writable by the caller's contract.
+        unsafe { out.write(got?) };
+        Ok(RIGSIM_OK)
+    })
+}
+
 /// The daemon's newest statistics message (one a second), waiting up to `timeout_s`.
 ///
 /// # Safety
@@ -437,19 +462,7 @@ pub unsafe extern "C" fn rigsim_stats(
     out: *mut StatsMessage,
     timeout_s: f64,
 ) -> c_int {
-    with_handle(h, |h| {
-        if out.is_null() {
-            return Err(fail(RIGSIM_E_ARGUMENT, "out must not be NULL"));
-        }
-        let timeout = seconds("timeout_s", timeout_s)?;
-        h.open_yet()?;
-        let mut slot = h.stats.take();
-        let got = subscribed(h, &mut slot, "stats").and_then(|s| newest(s, timeout, "statistics"));
-        h.stats = slot;
-        // SAFETY: non-null and writable by the contract.
-        unsafe { out.write(got?) };
-        Ok(RIGSIM_OK)
-    })
+    newest_into(h, out, timeout_s, "stats", "statistics", |h| &mut h.stats)
 }
 
 /// The daemon's newest device-timing message (`rig-sim/<instance>/rx`, with each statistics
@@ -464,19 +477,7 @@ pub unsafe extern "C" fn rigsim_rx_stats(
     out: *mut RxStatsMessage,
     timeout_s: f64,
 ) -> c_int {
-    with_handle(h, |h| {
-        if out.is_null() {
-            return Err(fail(RIGSIM_E_ARGUMENT, "out must not be NULL"));
-        }
-        let timeout = seconds("timeout_s", timeout_s)?;
-        h.open_yet()?;
-        let mut slot = h.rx.take();
-        let got = subscribed(h, &mut slot, "rx").and_then(|s| newest(s, timeout, "device timing"));
-        h.rx = slot;
-        // SAFETY: non-null and writable by the contract.
-        unsafe { out.write(got?) };
-        Ok(RIGSIM_OK)
-    })
+    newest_into(h, out, timeout_s, "rx", "device timing", |h| &mut h.rx)
 }
 
 /// Sends one command message (`RIG_SIM_CMD_*`, with its `a` and `b`); the loop applies it at
