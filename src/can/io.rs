@@ -329,14 +329,16 @@ fn open_for_writing(interface: &str) -> io::Result<i32> {
     Ok(std::os::fd::IntoRawFd::into_raw_fd(s))
 }
 
-/// Opens `interface` (an error names the problem) and starts the I/O thread. With
-/// `write_from_loop`, the loop gets a socket of its own to write its frames on; the I/O thread
-/// still receives the commands.
+/// Opens `interface` (an error names the problem) and starts the I/O thread, kept on `cpu` so
+/// that the frames it writes reach the bus's other sockets in order (see
+/// [`crate::os::realtime::keep_on_cpu`]). With `write_from_loop`, the loop gets a socket of its
+/// own to write its frames on; the I/O thread still receives the commands.
 pub fn start(
     interface: &str,
     queue_frames: usize,
     write_from_loop: bool,
     filters: &[(u32, u32)],
+    cpu: usize,
 ) -> Result<CanLink, String> {
     let socket = open(interface, filters).map_err(|e| explain_open_error(interface, &e))?;
     let direct = match write_from_loop {
@@ -366,8 +368,16 @@ pub fn start(
         stats: stats.clone(),
         clock_offset_ns: None,
     };
-    let io_thread = Worker::spawn("rig-sim-can", move |stop| io.run(&stop))
-        .map_err(|e| format!("cannot start the CAN thread: {e}"))?;
+    let io_thread = Worker::spawn("rig-sim-can", move |stop| {
+        if let Err(e) = crate::os::realtime::keep_on_cpu(cpu) {
+            eprintln!(
+                "rig-sim: warning: cannot keep the CAN thread on CPU {cpu} ({e}): the frames it \
+                 writes may reach other sockets out of order"
+            );
+        }
+        io.run(&stop)
+    })
+    .map_err(|e| format!("cannot start the CAN thread: {e}"))?;
     Ok(CanLink {
         tx,
         rx,

@@ -83,6 +83,8 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<()> {
     };
     let socket =
         CanFdSocket::open(iface).map_err(|e| anyhow::anyhow!(explain_open_error(iface, &e)))?;
+    // On one CPU the frames reach the bus's other sockets in the order they are written.
+    let _ = crate::os::realtime::keep_on_cpu(crate::os::realtime::current_cpu());
     let started = Instant::now();
     let mut retried = 0_u64;
     for (offset_ns, f) in &plan {

@@ -234,7 +234,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
         .collect();
     let reactions: Vec<&str> = can_plan.reactions.iter().map(|r| r.name.as_str()).collect();
     budget::check_names(&opts.budgets, &supervised, &reactions).map_err(anyhow::Error::msg)?;
-    let link = open_can(&opts.can, &c.can, &can_plan)?;
+    let link = open_can(&opts.can, &c.can, &can_plan, c.realtime.cpu)?;
     let can_off = match (&link, &opts.can) {
         (Some(_), _) => None,
         (None, CanChoice::Off) => Some("--no-can".to_string()),
@@ -522,7 +522,13 @@ fn check_bus_faults(
     Ok(())
 }
 
-fn open_can(choice: &CanChoice, c: &CanConfig, plan: &CanPlan) -> anyhow::Result<Option<CanLink>> {
+/// Opens the CAN link; its I/O thread stays on a CPU other than `rt_cpu` (the loop's) where it can.
+fn open_can(
+    choice: &CanChoice,
+    c: &CanConfig,
+    plan: &CanPlan,
+    rt_cpu: usize,
+) -> anyhow::Result<Option<CanLink>> {
     let start = |iface: &str| -> Result<CanLink, String> {
         if plan.fd && can_io::takes_fd(iface) == Some(false) {
             return Err(format!(
@@ -530,7 +536,13 @@ fn open_can(choice: &CanChoice, c: &CanConfig, plan: &CanPlan) -> anyhow::Result
                  `ip link set {iface} mtu 72`"
             ));
         }
-        can_io::start(iface, c.tx_queue_frames, c.write_from_loop, &plan.filters)
+        can_io::start(
+            iface,
+            c.tx_queue_frames,
+            c.write_from_loop,
+            &plan.filters,
+            realtime::helper_cpu(rt_cpu),
+        )
     };
     match choice {
         CanChoice::Off => Ok(None),
@@ -595,6 +607,20 @@ fn loop_thread(
         climb: Default::default(),
         error: Some(e),
     };
+    if t.clock != ClockKind::Wall {
+        // Lockstep is no real-time run, but the loop may write frames itself: on one CPU they
+        // reach the bus's other sockets in the order it wrote them.
+        let cpu = match realtime::allowed_cpus().contains(&t.cpu) {
+            true => t.cpu,
+            false => realtime::current_cpu(),
+        };
+        if let Err(e) = realtime::keep_on_cpu(cpu) {
+            eprintln!(
+                "rig-sim: warning: cannot keep the loop on CPU {cpu} ({e}): the frames it writes \
+                 may reach other sockets out of order"
+            );
+        }
+    }
     if t.clock == ClockKind::Wall {
         realtime::enter_realtime(t.cpu, t.priority, &mut rt);
         for w in &rt.warnings {

@@ -50,6 +50,37 @@ pub fn allowed_cpus() -> Vec<usize> {
     }
 }
 
+/// Keeps the calling thread on `cpu` (affinity only, no scheduling class). A thread that
+/// writes CAN frames stays on one CPU so that every other socket reads them in the order they
+/// were written: Linux delivers a frame to the interface's other sockets through the writing
+/// CPU's own backlog queue, and frames queued on two CPUs can overtake each other.
+pub fn keep_on_cpu(cpu: usize) -> std::io::Result<()> {
+    // SAFETY: set is a plain bit set; 0 = the calling thread.
+    let rc = unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_SET(cpu, &mut set);
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
+    };
+    if rc == 0 { Ok(()) } else { Err(errno()) }
+}
+
+/// The CPU the calling thread runs on now (0 when the kernel does not say).
+pub fn current_cpu() -> usize {
+    // SAFETY: sched_getcpu takes no arguments.
+    usize::try_from(unsafe { libc::sched_getcpu() }).unwrap_or(0)
+}
+
+/// A CPU for a helper thread that writes frames: the first this process may use other than
+/// `avoid` (the real-time thread's), else `avoid` itself.
+pub fn helper_cpu(avoid: usize) -> usize {
+    let cpus = allowed_cpus();
+    cpus.iter()
+        .copied()
+        .find(|&c| c != avoid)
+        .or(cpus.first().copied())
+        .unwrap_or(avoid)
+}
+
 /// Checks that `cpu` is one this process may use (an error names the ones it may).
 pub fn check_cpu(cpu: usize) -> Result<(), String> {
     let cpus = allowed_cpus();
