@@ -7,7 +7,30 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 t0=$(date +%s)
-step() { printf '\n== [%4d s] %s\n' "$(( $(date +%s) - t0 ))" "$*"; }
+# Each step's start and name, for the table of times printed at the end (also on a failure).
+stage_names=()
+stage_starts=()
+step() {
+    stage_names+=("${1%%:*}")
+    stage_starts+=("$(date +%s)")
+    printf '\n== [%4d s] %s\n' "$(( $(date +%s) - t0 ))" "$*"
+}
+vm_pid=""
+vm_seconds=""
+times_table() {
+    local status=$? now i end
+    [ -n "$vm_pid" ] && kill "$vm_pid" 2>/dev/null || true
+    now=$(date +%s)
+    printf '\n== times (s), %s\n' "$([ "$status" = 0 ] && echo "all passed" || echo "ended with exit $status")"
+    for i in "${!stage_names[@]}"; do
+        end=${stage_starts[$((i + 1))]:-$now}
+        printf '%6d  %s\n' "$(( end - stage_starts[i] ))" "${stage_names[i]}"
+    done
+    [ -z "$vm_seconds" ] || printf '%6d  %s\n' "$vm_seconds" "rt/vcan-vm: the SocketCAN suite, beside the host suites (its stages above, 'socketcan: [N s]')"
+    printf '%6d  total\n' "$(( now - t0 ))"
+    exit "$status"
+}
+trap times_table EXIT
 
 step "python packages for the independent cross-checks"
 if ! python3 -c 'import numpy, scipy, cantools, can, hdrh, fmpy, mcap, zstandard, asammdf, e2e' 2>/dev/null; then
@@ -47,15 +70,17 @@ cargo build --release --locked -p librigsim -p rig-sim-fmu
 # two overlap instead of queueing (no suite builds anything from here on; the guest runs
 # these binaries). Its output is printed whole when it ends.
 vcan_out=$(mktemp -d)
-vm_pid=""
 native_vcan=false
 if [ "$(id -u)" = 0 ] && modprobe vcan 2>/dev/null; then
     native_vcan=true
 else
     step "SocketCAN suite started in rt/vcan-vm (this kernel has no vcan), beside the host suites"
-    rt/vcan-vm --keep-out "$vcan_out" --timeout 2100 -- tests/socketcan/run.sh > "$vcan_out.log" 2>&1 &
+    # The monitor's page is read on the host, through a port the VM forwards
+    # (tests/socketcan/beside.sh): Chromium under emulation is slow and may not start at all.
+    vm_started=$(date +%s)
+    rt/vcan-vm --keep-out "$vcan_out" --timeout 2100 --forward 18080 --beside tests/socketcan/beside.sh \
+        -- tests/socketcan/run.sh > "$vcan_out.log" 2>&1 &
     vm_pid=$!
-    trap '[ -n "$vm_pid" ] && kill "$vm_pid" 2>/dev/null || true' EXIT
 fi
 
 step "cargo test"
@@ -83,9 +108,14 @@ else
     vm_status=0
     wait "$vm_pid" || vm_status=$?
     vm_pid=""
+    vm_seconds=$(( $(date +%s) - vm_started ))
     cat "$vcan_out.log"
     [ "$vm_status" = 0 ] || { echo "run.sh: the SocketCAN suite in rt/vcan-vm failed (exit $vm_status)" >&2; exit "$vm_status"; }
 fi
 step "SocketCAN suite's runs checked on the host (tests/socketcan/checks.sh): cantools against the bus and the recordings, MCAP and MDF4 by the mcap library and asammdf, device timing against candump's timestamps and the E2E oracle"
-tests/socketcan/checks.sh "$vcan_out"
+tests/socketcan/checks.sh "$vcan_out" | tee "$vcan_out/checks.out"
+# What a loaded machine kept a check from showing is named, never passed in silence.
+skips=$(grep -h -E '^skip |: skip ' "$vcan_out/checks.out" "$vcan_out.log" 2>/dev/null || true)
+printf '\nchecks skipped, with the reason: %s\n' "$([ -n "$skips" ] && echo || echo none)"
+[ -z "$skips" ] || printf '  %s\n' "$skips"
 step "all suites passed"

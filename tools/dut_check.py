@@ -17,6 +17,7 @@ import argparse
 import csv
 import json
 import math
+import re
 import sys
 import tomllib
 
@@ -51,10 +52,12 @@ assert crc8_sae_j1850(b"123456789") == 0x4B
 
 
 def parse_log(path):
+    """The frames of a candump log; a `DROPCOUNT:` line (`candump -d`: frames candump itself
+    lost) and any other line that is no frame are left out (see `capture_drops`)."""
     frames = []
     for line in open(path):
         parts = line.split()
-        if len(parts) < 3:
+        if len(parts) < 3 or not parts[0].startswith("("):
             continue
         t = float(parts[0].strip("()"))
         ident, data = parts[2].split("#", 1)
@@ -64,6 +67,16 @@ def parse_log(path):
         direction = parts[3] if len(parts) > 3 else "T"
         frames.append((round(t * 1e6), int(ident, 16), len(ident) == 8, fd, bytes.fromhex(data), direction))
     return frames
+
+
+def capture_drops(path):
+    """How many frames candump said it lost of its own (`candump -d`'s DROPCOUNT lines)."""
+    total = 0
+    for line in open(path):
+        m = re.match(r"DROPCOUNT: dropped (\d+) CAN frames? on", line)
+        if m:
+            total += int(m.group(1))
+    return total
 
 
 def binding(entry):
@@ -190,16 +203,21 @@ def main():
     for name in sent:
         if checked.get(name, 0) < a.min_frames:
             problems.append(f"{name}: only {checked.get(name, 0)} frames checked")
+    capture_lost = 0
     if a.bus:
         bus = parse_log(a.bus)
+        capture_lost = capture_drops(a.bus)
         for ident in {f[1] for f in log}:
             mine = [f[4] for f in log if f[1] == ident]
             seen = [f[4] for f in bus if f[1] == ident]
-            # The capture may start after the first frames and end before the last.
-            if not seen or not _contiguous(seen, mine):
+            # The capture may start after the first frames and end before the last. Where
+            # candump lost frames of its own, the rest must still come in the recorded order.
+            fits = _contiguous(seen, mine) if not capture_lost else _in_order(seen, mine)
+            if not seen or not fits:
                 problems.append(f"{ident:#x}: the bus's {len(seen)} frames are not a run of the {len(mine)} recorded"
-                                f" ({_first_difference(seen, mine)})")
+                                f" ({_first_difference(seen, mine)}; candump lost {capture_lost} of its own)")
     print(json.dumps({"frames": checked, "rejected_seen": seen_rejected, "worst_error_over_tolerance": worst, "problems": problems[:20],
+                      "capture_lost": capture_lost,
                       "problem_count": len(problems)}, indent=1))
     sys.exit(1 if problems else 0)
 
@@ -208,6 +226,12 @@ def _contiguous(seen, mine):
     """Whether the capture is a run of the recording: at some frame where both agree (a
     payload repeats, at rest every counter period: try every place the first one occurs)."""
     return any(mine[i:i + len(seen)] == seen for i, f in enumerate(mine) if f == seen[0])
+
+
+def _in_order(seen, mine):
+    """Whether the capture is the recording with some frames left out, the rest in order."""
+    it = iter(mine)
+    return all(any(f == m for m in it) for f in seen)
 
 
 def _first_difference(seen, mine):

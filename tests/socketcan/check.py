@@ -7,6 +7,9 @@ import sys
 
 import cantools
 
+sys.path.insert(0, "tests/socketcan")
+import capture  # noqa: E402
+
 out = pathlib.Path(sys.argv[1])
 TICKS = int(sys.argv[2])  # the daemon's --duration at 1 kHz
 # Ticks per frame at 1 kHz with tests/socketcan/vcan-suite.toml.
@@ -29,16 +32,14 @@ check(len(samples) == TICKS and min(samples) == 1 and max(samples) == TICKS,
       f"iceoryx2: {TICKS} contiguous samples (got {len(samples)})")
 
 frames = []  # (time, name, decoded)
-for line in (out / "candump.log").read_text().split("\n"):
-    if not line.strip():
-        continue
-    stamp, _iface, frame = line.split()
+bus = capture.read(out / "candump.log")
+for stamp, _iface, frame in bus.lines:
     can_id, data = frame.split("#")
     can_id = int(can_id, 16)
     if can_id >= 0x200:
         continue  # the commands cansend put on the bus
     msg = db.get_message_by_frame_id(can_id)
-    frames.append((float(stamp.strip("()")), msg.name, msg.decode(bytes.fromhex(data))))
+    frames.append((stamp, msg.name, msg.decode(bytes.fromhex(data))))
 names = {n for _, n, _ in frames}
 check(names == {"ENCODER", "LASER", "GIMBAL", "STATUS"}, f"every sensor frame seen: {sorted(names)}")
 
@@ -127,8 +128,7 @@ received = [f for _, _, f, d in recorded if d == "R"]
 check(received == ["200#C409000000000010", "200#C409000000000010", "200#C409", "200#581B000000000020",
                    "20F#0000000000000000", "202#6400000000000010"],
       f"can.log holds the six received frames in order: {received}")
-on_bus = [l.split()[2] for l in (out / "candump.log").read_text().splitlines()
-          if l.strip() and int(l.split()[2].split("#")[0], 16) < 0x200]
+on_bus = [f for f in bus.texts if int(f.split("#")[0], 16) < 0x200]
 sent = [f for _, _, f, d in recorded if d == "T"]
 check(all(f in set(sent) for f in on_bus) and len(sent) >= len(on_bus),
       f"every sensor frame on the bus is in can.log ({len(on_bus)} on the bus, {len(sent)} recorded as sent, "

@@ -24,3 +24,8 @@ tests/socketcan/recordings_check.sh "$out"
 python3 tests/socketcan/supervision_check.py "$out/supervision" || fail "supervision_check.py"
 python3 tests/socketcan/reaction_check.py "$out/reaction" || fail "reaction_check.py"
 echo "socketcan: host checks passed"
+# The checks themselves must be able to fail: each again on a copy of these outputs with one
+# thing made wrong (tests/socketcan/test_checks.py).
+RIG_SIM_SOCKETCAN_OUT=$out python3 -m pytest -q -p no:cacheprovider tests/socketcan/test_checks.py \
+    || fail "test_checks.py: a check passed a mutated input, or failed the unchanged one"
+echo "socketcan: every mutated input rejected by its check"

@@ -8,6 +8,9 @@ import sys
 
 import cantools
 
+sys.path.insert(0, "tests/socketcan")
+import capture  # noqa: E402
+
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from encode import frame  # noqa: E402
 
@@ -26,8 +29,7 @@ def check(ok, what):
 
 def frames_of(log):
     """The frames of a candump -L log, without tests/socketcan/lib.sh's sentinels."""
-    return [l.split()[2] for l in (out / log).read_text().splitlines()
-            if l.strip() and not l.split()[2].startswith("7FE#")]
+    return capture.read(out / log).texts
 
 
 db = cantools.database.load_file("config/rig.dbc")
@@ -138,7 +140,8 @@ with open(out / "direct-ipc.csv") as f:
     for row in csv.DictReader(f):
         direct[int(row["sequence"])] = row
 dr = json.loads((out / "direct.json").read_text())["can"]
-bus = [f for f in frames_of("direct-candump.log") if int(f.split("#")[0], 16) < 0x200]
+direct_capture = capture.read(out / "direct-candump.log")
+bus = [f for f in direct_capture.texts if int(f.split("#")[0], 16) < 0x200]
 last_seq, bad, matched = {}, [], 0
 for f in bus:
     can_id, data = f.split("#")
@@ -153,9 +156,13 @@ for f in bus:
     if s is None or int(d["encoder_count"]) != int(s["encoder_count"]):
         bad.append(f"ENCODER tick {seq}: {d} vs {s}")
     matched += 1
-check(dr["sent"] == len(bus) and dr["dropped"] == 0,
-      f"CAN thread: it sent {dr['sent']} frames, candump saw {len(bus)}, dropped {dr['dropped']}")
-check(not bad and matched == 750, f"CAN thread: {matched} ENCODER frames equal the samples of their ticks: {bad[:3]}")
+# A frame candump lost of its own (-d counts them) is the capture's, not the rig's.
+check(dr["sent"] == len(bus) + direct_capture.dropped and dr["dropped"] == 0,
+      f"CAN thread: it sent {dr['sent']} frames, candump saw {len(bus)} and lost "
+      f"{direct_capture.dropped} of its own, the rig dropped {dr['dropped']}")
+check(not bad and 750 - direct_capture.dropped <= matched <= 750,
+      f"CAN thread: {matched} ENCODER frames equal the samples of their ticks (750, less any "
+      f"of the {direct_capture.dropped} candump lost): {bad[:3]}")
 
 if failures:
     print("daemon stderr:", (out / "daemon.err").read_text()[-2000:])

@@ -20,8 +20,9 @@ sentinel() {
 
 # dump_start LOG [IFACE]: candump -L into LOG, returns once it logs; sets $dump.
 dump_start() {
-    # A large receive buffer (-r, forced as root): a busy VM must not make candump drop frames.
-    candump -r 8388608 -L "${2:-vcan0}" > "$1" 2>> "$1.err" &
+    # A large receive buffer (-r, forced as root): a busy VM must not make candump drop frames;
+    # -d: where it drops some all the same, it says how many in the log (tests/socketcan/capture.py).
+    candump -d -r 8388608 -L "${2:-vcan0}" > "$1" 2>> "$1.err" &
     dump=$!
     pids+=("$dump")
     sentinel "$1" 5E

@@ -13,6 +13,9 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "pyhelpers"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import capture  # noqa: E402
 
 from mcap_oracle import (CAN, STATE, candump_lines, check_can, check_schema,  # noqa: E402
                          check_state, read, samples_csv)
@@ -37,11 +40,12 @@ def main():
     check_state(messages[STATE], samples_csv(rec / "samples.csv"), schemas[STATE])
     if len(sys.argv) > 3:
         sent = [frame_text(m) for _, m, _ in messages[CAN] if m["direction"] == "sent"]
-        bus = [line.split()[2] for line in Path(sys.argv[3]).read_text().splitlines()
-               if line.strip() and not line.split()[2].startswith("7FE#")]  # lib.sh's sentinel
-        assert sent == bus, f"{len(sent)} sent in the MCAP file, {len(bus)} on the bus; first difference at " \
-            f"{next((i for i, (a, b) in enumerate(zip(sent, bus)) if a != b), None)}"
-        print(f"mcap_check: the {len(sent)} sent frames are the {len(bus)} frames candump saw on the bus")
+        verdict, text = capture.against(capture.read(sys.argv[3]), sent)
+        assert verdict != "fail", f"the MCAP file's sent frames against the bus: {text}"
+        if verdict == "capture":
+            print(f"mcap_check: skip the bus against the MCAP file's {len(sent)} sent frames: {text}")
+        else:
+            print(f"mcap_check: the {len(sent)} sent frames are the frames candump saw on the bus")
     directions = {m["direction"] for _, m, _ in messages[CAN]}
     print(f"mcap_check: {counts[CAN]} CAN messages ({', '.join(sorted(directions))}) and "
           f"{counts[STATE]} state messages equal can.log and samples.csv")

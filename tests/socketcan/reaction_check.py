@@ -18,7 +18,7 @@ from timing_lib import Checks, candump_frames  # noqa: E402
 
 out = sys.argv[1]
 check = Checks("reaction_check")
-frames = candump_frames(f"{out}/candump.log")
+frames, check.capture_lost = candump_frames(f"{out}/candump.log")
 latencies, clamp, since = [], None, None
 for t, ident, data in frames:
     if ident == 0x303:
@@ -36,17 +36,17 @@ r = next(x for x in report["can"]["reactions"] if x["name"] == "brake")
 got = r["latencies_ms"]
 check(r["triggers"] == len(answers) == r["answered"] and r["unanswered"] == 0,
       f"{r['triggers']} stimuli, {r['answered']} answered, {r['unanswered']} unanswered; the DUT answered {len(answers)}")
-check(len(got) == len(latencies), f"{len(got)} latencies, candump {len(latencies)}")
+check.by_capture(len(got) == len(latencies), f"{len(got)} latencies, candump {len(latencies)}")
 close = 0
 compute_max_ms = report["compute"]["max_us"] / 1e3
 for i, (g, c, a) in enumerate(zip(got, latencies, answers)):
     print(f"     answer {i + 1}: rig {g:.3f} ms, candump {c:.3f} ms, planned {a['planned_ms']:.0f} ms")
     close += abs(g - c) < 1.0
-    check(g > c - 0.2, f"answer {i + 1}: the rig's latency is not shorter than candump's")
-    check(g <= c + compute_max_ms + 0.2,
+    check.by_capture(g > c - 0.2, f"answer {i + 1}: the rig's latency is not shorter than candump's")
+    check.by_capture(g <= c + compute_max_ms + 0.2,
           f"answer {i + 1}: the rig's latency is longer than candump's by {g - c:.3f} ms, at most "
           f"a tick's compute time (the run's longest {compute_max_ms:.3f} ms)")
-    check(a["planned_ms"] - 0.2 <= c,
+    check.by_capture(a["planned_ms"] - 0.2 <= c,
           f"answer {i + 1}: candump's {c:.3f} ms is not earlier than the planned {a['planned_ms']:.0f} ms")
 print(f"     {close} of {len(got)} within 1 ms of candump's")
 err = open(f"{out}/daemon.err").read()

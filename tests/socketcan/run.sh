@@ -18,7 +18,7 @@ cansend vcan0 123#DEADBEEF
 cansend vcan0 7FF#0102030405060708
 cansend vcan0 1ABCDEF0#11
 dump_stop "$out/bus.log"
-frames=$(awk '{print $3}' "$out/bus.log" | grep -v "^$SENTINEL_ID#" | tr '\n' ' ')
+frames=$(awk '/^\(/ {print $3}' "$out/bus.log" | grep -v "^$SENTINEL_ID#" | tr '\n' ' ')
 [ "$frames" = "123#DEADBEEF 7FF#0102030405060708 1ABCDEF0#11 " ] || fail "candump saw '$frames'"
 echo "socketcan: bus check passed (3 frames, standard and extended IDs)"
 

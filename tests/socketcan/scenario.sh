@@ -40,9 +40,11 @@ dump_start "$out/replay-bus.log"
 dump_stop "$out/replay-bus.log"
 cat "$out/replay.err" >&2
 
-# canplayer (can-utils) reads the log too.
+# canplayer (can-utils) reads the log too, kept on one CPU as rig-sim keeps its writers: Linux
+# hands a frame to the bus's other sockets through the writing CPU's backlog queue, and a
+# writer that moves between CPUs can see its frames overtake each other.
 dump_start "$out/canplayer-bus.log"
-canplayer -I "$out/paced/can.log" || fail "canplayer could not play the recording"
+taskset -c 0 canplayer -I "$out/paced/can.log" || fail "canplayer could not play the recording"
 dump_stop "$out/canplayer-bus.log"
 
 echo "socketcan: scenario run done; tests/socketcan/checks.sh runs scenario_check.py on the host"

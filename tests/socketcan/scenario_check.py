@@ -10,16 +10,14 @@ import sys
 import can
 import cantools
 
+sys.path.insert(0, "tests/socketcan")
+import capture  # noqa: E402
+
 out = pathlib.Path(sys.argv[1])
 db = cantools.database.load_file("config/rig.dbc")
 failures = []
 # vcan-suite.toml at 1 kHz: ticks per ENCODER, LASER, GIMBAL, STATUS frame.
 EVERY = {"ENCODER": 4, "LASER": 4, "GIMBAL": 20, "STATUS": 100}
-
-
-def is_sentinel(line):
-    """tests/socketcan/lib.sh's readiness frames (ID 7FE), not the daemon's."""
-    return line.split()[2].startswith("7FE#")
 
 
 def check(ok, what):
@@ -88,23 +86,19 @@ f = report["faults"]
 check(f["frames_dropped"] == 250 - dropped and f["frames_delayed"] == 250 and f["frames_suppressed"] > 0,
       f"the report counts them: {f}")
 
-# The bus carried what the log says was sent, in order.
+# The bus carried what the log says was sent, in order; so did replay and canplayer. A frame
+# candump lost of its own (it counted it) is told apart from one the sender lost.
 recorded = [l.split()[2] for l in (out / "paced" / "can.log").read_text().splitlines()]
-bus = [l.split()[2] for l in (out / "bus.log").read_text().splitlines()
-       if l.strip() and not is_sentinel(l)]
-check(bus == recorded, f"candump on vcan0 saw the {len(recorded)} recorded frames in order (saw {len(bus)})")
-
-# Replay: the same frames, in the same order.
-replayed = [l.split()[2] for l in (out / "replay-bus.log").read_text().splitlines()
-       if l.strip() and not is_sentinel(l)]
-first_diff = next((i for i, (a, b) in enumerate(zip(replayed, recorded)) if a != b), None)
-check(replayed == recorded,
-      f"replay put the {len(recorded)} recorded frames on vcan0 in order (candump saw {len(replayed)}, "
-      f"first difference at {first_diff})")
-
-played = [l.split()[2] for l in (out / "canplayer-bus.log").read_text().splitlines()
-       if l.strip() and not is_sentinel(l)]
-check(played == recorded, f"canplayer played the log: candump saw {len(played)} of {len(recorded)} frames, in order")
+skipped = []
+for log, who in [("bus.log", "the daemon's paced run"), ("replay-bus.log", "rig-sim replay"),
+                 ("canplayer-bus.log", "canplayer")]:
+    verdict, text = capture.against(capture.read(out / log), recorded)
+    if verdict == "capture":
+        print(f"skip {who}: candump on vcan0 against the {len(recorded)} recorded frames: {text}")
+        skipped.append(who)
+    else:
+        check(verdict == "ok", f"{who}: candump on vcan0 saw the {len(recorded)} recorded frames in order ({text})")
 
 if failures:
     sys.exit(f"{len(failures)} check(s) failed")
+print(f"scenario_check: all passed ({len(skipped)} skipped: {skipped})")

@@ -29,7 +29,11 @@ python3 tests/socketcan/supervision_dut.py "$out/sent.json" "$out/go" > "$out/du
 dut=$!; pids+=("$dut")
 python3 tests/socketcan/rx_subscriber.py vcan-sup "$out/rx_kit.json" "$out/go" > "$out/rx_kit.out" 2>&1 &
 kit=$!; pids+=("$kit")
-"$bin/rig-sim" monitor --instance vcan-sup --listen 127.0.0.1:0 --duration 600 2> "$out/monitor.err" &
+# In rt/vcan-vm the page is read on the host (tests/socketcan/beside.sh): the monitor listens
+# on the port the VM forwards there.
+listen=127.0.0.1:0
+[ -z "${RIG_SIM_VM_FORWARD:-}" ] || listen=0.0.0.0:$RIG_SIM_VM_FORWARD
+"$bin/rig-sim" monitor --instance vcan-sup --listen "$listen" --duration 600 2> "$out/monitor.err" &
 monitor=$!; pids+=("$monitor")
 until_line "$out/dut.out" ready "$dut"
 until_line "$out/rx_kit.out" ready "$kit"
@@ -56,10 +60,23 @@ wait "$kit" || fail "rx_subscriber.py failed: $(cat "$out/rx_kit.out")"
 # The monitor keeps the daemon's last message (its final totals) after the daemon is gone.
 curl -sf "http://127.0.0.1:$port/api/rx" > "$out/rx_monitor.json" \
     || fail "the monitor's /api/rx: $(curl -s "http://127.0.0.1:$port/api/rx"; tail -5 "$out/monitor.err")"
-# The page's device-timing table, in headless Chromium.
+# The page's device-timing table, in headless Chromium: on the host when in rt/vcan-vm.
 started=$(date +%s)
-python3 tests/socketcan/monitor_page.py "http://127.0.0.1:$port/" "$out/page.json" > "$out/page.out" 2>&1 \
-    || fail "monitor_page.py: $(tail -5 "$out/page.out")"
-echo "socketcan: the monitor's page read in headless Chromium in $(( $(date +%s) - started )) s"
+if [ -n "${RIG_SIM_VM_FORWARD:-}" ]; then
+    touch "$out/page-wanted"
+    for _ in $(seq 3000); do
+        [ -e "$out/page-done" ] && break
+        kill -0 "$monitor" 2>/dev/null || fail "the monitor ended before the host read its page: $(tail -5 "$out/monitor.err")"
+        sleep 0.1
+    done
+    [ -e "$out/page-done" ] || fail "the host never read the monitor's page (is rt/vcan-vm run with --beside tests/socketcan/beside.sh?)"
+    [ "$(cat "$out/page-done")" = 0 ] || fail "monitor_page.py on the host: $(tail -5 "$out/page.out")"
+    where="on the host, through the VM's forwarded port"
+else
+    python3 tests/socketcan/monitor_page.py "http://127.0.0.1:$port/" "$out/page.json" > "$out/page.out" 2>&1 \
+        || fail "monitor_page.py: $(tail -5 "$out/page.out")"
+    where="beside the daemon"
+fi
+echo "socketcan: the monitor's page read in headless Chromium $where in $(( $(date +%s) - started )) s"
 kill -INT "$monitor"; wait "$monitor" || fail "the monitor exited with $?: $(tail -5 "$out/monitor.err")"
 echo "socketcan: supervision run done ($n DRIVE_CMD frames; the daemon failed the timeouts budget as it must); tests/socketcan/supervision_check.py checks it on the host"

@@ -31,7 +31,7 @@ from timing_lib import Checks, candump_frames  # noqa: E402
 
 out = sys.argv[1]
 check = Checks("supervision_check")
-frames = candump_frames(f"{out}/candump.log")
+frames, check.capture_lost = candump_frames(f"{out}/candump.log")
 # The receiver, from the specification.
 P01 = {"data_id": 0x0456, "mode": "alt"}
 last, kinds, valid_t = None, [], []
@@ -53,19 +53,19 @@ for t, ident, data in frames:
     kinds.append("ok")
     valid_t.append(t)
 sent = json.load(open(f"{out}/sent.json"))
-check(kinds == sent, f"the receiver's statuses equal what the DUT sent ({len(sent)} frames)")
+check.by_capture(kinds == sent, f"the receiver's statuses equal what the DUT sent ({len(sent)} frames)")
 
 report = json.load(open(f"{out}/report.json"))
 msg = next(m for m in report["can"]["messages"] if m["name"] == "DRIVE_CMD")
 e2e = msg["e2e"]
 want = {k: kinds.count(k) for k in ("ok", "repeated", "wrong_sequence", "error")}
-check(all(e2e[k] == want[k] for k in want), f"E2E statuses {e2e} equal the receiver's {want}")
-check(want["ok"] > 150 and min(want.values()) == 1, f"each bad kind once: {want}")
+check.by_capture(all(e2e[k] == want[k] for k in want), f"E2E statuses {e2e} equal the receiver's {want}")
+check.by_capture(want["ok"] > 150 and min(want.values()) == 1, f"each bad kind once: {want}")
 
 sup = next(s for s in report["can"]["supervision"] if s["message"] == "DRIVE_CMD")
 dt_ms = np.diff(np.array(valid_t)) * 1e3
 period = sup["period"]
-check(period["count"] == len(dt_ms), f"{period['count']} intervals, candump {len(dt_ms)}")
+check.by_capture(period["count"] == len(dt_ms), f"{period['count']} intervals, candump {len(dt_ms)}")
 # Within the 0.5 ms and the histogram's resolution (3 significant digits: 0.1 % of the
 # value). The rig and candump take the same kernel receive timestamps; most runs agree within
 # 0.06 ms, but one run's p90 lay 0.17 ms off candump's (a neighbouring order statistic), so the
@@ -77,8 +77,8 @@ def near(got, ref):
 for name, q in [("p50_us", 50), ("p90_us", 90), ("p99_us", 99)]:
     ref = np.percentile(dt_ms, q, method="inverted_cdf")
     got = period[name] / 1e3
-    check(near(got, ref), f"period {name[:-3]} {got:.3f} ms, candump {ref:.3f} ms")
-check(near(period["max_us"] / 1e3, dt_ms.max()),
+    check.by_capture(near(got, ref), f"period {name[:-3]} {got:.3f} ms, candump {ref:.3f} ms")
+check.by_capture(near(period["max_us"] / 1e3, dt_ms.max()),
       f"period max {period['max_us'] / 1e3:.3f} ms, candump {dt_ms.max():.3f} ms (the gap)")
 misses = int(np.sum(dt_ms > 22.0))
 # An interval near 22 ms can fall on either side: the rig and candump read the same kernel
@@ -87,7 +87,7 @@ misses = int(np.sum(dt_ms > 22.0))
 # once lay 0.17 ms off candump's; a CI run counted 54 misses against candump's 55 with no
 # interval within 2 us of the edge). Intervals within 0.25 ms of it may go either way.
 near_edge = int(np.sum(np.abs(dt_ms - 22.0) < 0.25))
-check(abs(sup["misses"] - misses) <= near_edge,
+check.by_capture(abs(sup["misses"] - misses) <= near_edge,
       f"{sup['misses']} deadline misses, candump {misses} (>22 ms; {near_edge} at the edge)")
 
 # One timeout in the 5-cycle gap and its recovery; one more at the DUT's end (it stops sending
@@ -101,7 +101,7 @@ tick_ms = 1e3 / report["rate_hz"]
 late_max_ms = report["wakeup_latency"]["max_us"] / 1e3
 sure = int(np.sum(dt_ms > 60.5))
 maybe = int(np.sum(dt_ms > 58.5)) - sure
-check(sure >= 1 and sure + 1 <= sup["timeouts"] <= sure + maybe + 1
+check.by_capture(sure >= 1 and sure + 1 <= sup["timeouts"] <= sure + maybe + 1
       and sup["recoveries"] == sup["timeouts"] - 1 and sup["timed_out"],
       f"a timeout and its recovery for each of candump's {sure} intervals past 60 ms (the gap "
       f"among them; {maybe} at the edge), then the DUT's end: {sup['timeouts']} timeouts, "
@@ -111,7 +111,7 @@ check(sure >= 1 and sure + 1 <= sup["timeouts"] <= sure + maybe + 1
 # resolution), the k-th being candump's k-th.
 rig_rx = [float(line.split()[0].strip("()")) for line in open(f"{out}/rec/can.log")
           if line.rstrip().endswith(" R") and line.split()[2].split("#")[0] == "310"]
-check(len(rig_rx) == len(kinds), f"the rig recorded {len(rig_rx)} DRIVE_CMD frames, candump {len(kinds)}")
+check.by_capture(len(rig_rx) == len(kinds), f"the rig recorded {len(rig_rx)} DRIVE_CMD frames, candump {len(kinds)}")
 rig_valid = [r for r, k in zip(rig_rx, kinds) if k == "ok"]
 
 gap = int(np.argmax(dt_ms))
@@ -124,7 +124,7 @@ t_out, t_back = sup["timeouts_at_s"][j], sup["recovered_at_s"][j]
 # allowed, more by the run's latest wake-up), within a tick and a half of early (less by it:
 # each stamp lags its wake-up by that wake-up's lateness, see below).
 late_ms = 1e3 * ((after - before) - 0.060 - (t_back - t_out))
-check(-1.5 - late_max_ms <= late_ms <= 5.0 + late_max_ms,
+check.by_capture(-1.5 - late_max_ms <= late_ms <= 5.0 + late_max_ms,
       f"the timeout {late_ms:.2f} ms after 60 ms without a valid frame (candump: gap "
       f"{1e3 * (after - before):.2f} ms; recovered {1e3 * (t_back - t_out):.2f} ms later)")
 
@@ -182,15 +182,24 @@ for ident, profile, cfg, modulus in [
     good = all(e2e_oracle.check(profile, cfg, d) for d in mine)
     counters = [e2e_oracle.counter_of(profile, cfg, d) for d in mine]
     steps = all((b - a) % modulus == 1 for a, b in zip(counters, counters[1:]))
-    check(len(mine) > 100 and good and steps,
+    check.by_capture(len(mine) > 100 and good and steps,
           f"0x{ident:X} {profile}: {len(mine)} frames pass the oracle, counters step by 1")
 
 err = open(f"{out}/daemon.err").read()
 failed = sorted(line.split("budget failed: ")[1].split(" =")[0]
                 for line in err.splitlines() if "budget failed" in line)
-check(failed == ["rx.DRIVE_CMD.period.p99", "rx.DRIVE_CMD.timeouts.max"]
+# period.p50=40ms passes unless the DUT itself (not the rig) sent slower than that: a sender
+# stalled that much by a loaded VM leaves nothing for this budget to show.
+dut_p50_ms = float(np.percentile(dt_ms, 50, method="inverted_cdf"))
+want_failed = ["rx.DRIVE_CMD.period.p99", "rx.DRIVE_CMD.timeouts.max"]
+if dut_p50_ms > 40.0:
+    check.skip("period.p50=40ms passes", f"the DUT itself sent at a median interval of "
+               f"{dut_p50_ms:.2f} ms on candump's clock (it stalled), so the budget must fail")
+    want_failed = sorted(want_failed + ["rx.DRIVE_CMD.period.p50"])
+check(failed == want_failed
       and f"budget failed: rx.DRIVE_CMD.timeouts.max = {sup['timeouts']} > 1" in err,
-      f"the timeouts and period.p99 budgets fail, named; period.p50 passes: {failed}")
+      f"the timeouts and period.p99 budgets fail, named; period.p50 passes (the DUT's median "
+      f"interval {dut_p50_ms:.2f} ms): {failed}")
 
 # The device's timing as the DAQ side and the monitor saw it last (the daemon's final totals).
 for who in ("kit", "monitor"):
