@@ -170,13 +170,31 @@ fn refusal(config: &Path, log: &Path) -> String {
     stderr(&out)
 }
 
+/// The suite's short form of the noise study: 6 seeds. The spread of 6 fits estimates the true
+/// one only to about 30 % (a standard deviation from 5 degrees of freedom), so the reported
+/// standard errors must lie within a factor 2 of it; the 20-seed study below holds them to 1.5.
 #[test]
+fn the_truth_is_recovered_within_its_standard_errors_and_they_hold_over_6_noise_seeds() {
+    noise_study(6, 2.0);
+}
+
+/// The long form (opt-in: `cargo test --release --test identify -- --ignored`): 20 seeds, the
+/// spread within a factor 1.5 of the reported standard errors.
+#[test]
+#[ignore = "the long statistical study: cargo test --release --test identify -- --ignored"]
 fn the_truth_is_recovered_within_its_standard_errors_and_they_hold_over_20_noise_seeds() {
-    let base = config("id-base.toml", false, &[], None);
+    noise_study(20, 1.5);
+}
+
+/// Fits `seeds` recordings that differ only in their noise: the first recovers the truth within
+/// 3 standard errors and 2 %, every residual is the laser's noise, and the spread of the fitted
+/// values lies within a factor `factor` of the mean reported standard error.
+fn noise_study(seeds: u64, factor: f64) {
+    let base = config(&format!("id{seeds}s-base.toml"), false, &[], None);
     let mut values = vec![Vec::new(); 3];
     let mut errors = vec![Vec::new(); 3];
-    for seed in 1..=20 {
-        let runs = recordings("id", seed, "6", &[]);
+    for seed in 1..=seeds {
+        let runs = recordings(&format!("id{seeds}s"), seed, "6", &[]);
         let fit = identify(&base, &runs, &["--starts", "1"]);
         for (i, (key, _, _, truth)) in TRUTH.iter().enumerate() {
             let (v, se) = fitted(&fit, key);
@@ -212,11 +230,11 @@ fn the_truth_is_recovered_within_its_standard_errors_and_they_hold_over_20_noise
         let reported = errors[i].iter().sum::<f64>() / n;
         let ratio = spread / reported;
         println!(
-            "{key}: spread over 20 seeds {spread:.4e}, mean reported standard error {reported:.4e}, ratio {ratio:.3}"
+            "{key}: spread over {seeds} seeds {spread:.4e}, mean reported standard error {reported:.4e}, ratio {ratio:.3}"
         );
         assert!(
-            (1.0 / 1.5..=1.5).contains(&ratio),
-            "{key}: spread {spread} against reported {reported}"
+            (1.0 / factor..=factor).contains(&ratio),
+            "{key}: spread {spread} against reported {reported} (ratio {ratio}, allowed 1/{factor}..{factor})"
         );
     }
 }
