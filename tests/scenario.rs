@@ -559,7 +559,10 @@ const EVERY_FAULT_SAMPLES_SHA256: &str =
 /// added wall_time_ns, 0 in lockstep, third and overruns and encoder_index_count last).
 const REFERENCE_COLUMNS: &str = "sequence,sim_time_s,encoder_count,laser_counts,laser_y_m,flags,roller_speed_m_s,roller_setpoint_m_s,roller_angle_rad,gimbal_xi_rad,rotor_rad_s,y_m,psi_rad,xi_rad,y_dot_m_s,psi_dot_rad_s,xi_dot_rad_s";
 
-/// SHA-256 of samples.csv cut to the reference's columns, their text as written.
+/// SHA-256 of samples.csv cut to the reference's columns, each value in the text the
+/// references were written in (Rust's plain `{}` form: samples.csv now writes a float in its
+/// shortest text, `1.5e-7` where that is shorter, the same bits), so the digest holds the
+/// values to the bit.
 fn samples_sha256(dir: &Path) -> String {
     let text = std::fs::read_to_string(dir.join("samples.csv")).unwrap();
     let mut lines = text.lines();
@@ -571,7 +574,8 @@ fn samples_sha256(dir: &Path) -> String {
     let mut cut = REFERENCE_COLUMNS.to_string() + "\n";
     for line in lines {
         let f: Vec<&str> = line.split(',').collect();
-        cut.push_str(&keep.iter().map(|&i| f[i]).collect::<Vec<_>>().join(","));
+        let values: Vec<String> = keep.iter().map(|&i| reference_text(f[i])).collect();
+        cut.push_str(&values.join(","));
         cut.push('\n');
     }
     let path = dir.join("reference-columns.csv");
@@ -582,6 +586,18 @@ fn samples_sha256(dir: &Path) -> String {
         .expect("sha256sum (coreutils)");
     let digest = String::from_utf8_lossy(&out.stdout);
     digest.split_whitespace().next().unwrap_or("").to_string()
+}
+
+/// A value as the references wrote it: an integer as it is, a float in Rust's plain form.
+fn reference_text(field: &str) -> String {
+    if field.contains(['.', 'e', 'E', 'N', 'i']) {
+        let x: f64 = field
+            .parse()
+            .unwrap_or_else(|_| panic!("{field:?} is no number"));
+        format!("{x}")
+    } else {
+        field.to_string()
+    }
 }
 
 #[test]

@@ -96,17 +96,19 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// A row, floats in the shortest text that reads back (as samples.csv writes them).
 fn write_row(out: &mut dyn Write, sim: &Simulation) -> std::io::Result<()> {
+    use crate::ipc::csv::Shortest as S;
     let x = &sim.state;
     writeln!(
         out,
         "{},{},{},{},{},{},{}",
-        sim.time_s(),
-        x[0],
-        x[1],
-        x[2],
-        x[3],
-        x[4],
-        x[5]
+        S(sim.time_s()),
+        S(x[0]),
+        S(x[1]),
+        S(x[2]),
+        S(x[3]),
+        S(x[4]),
+        S(x[5])
     )
 }

@@ -1,10 +1,72 @@
 //! State samples as CSV rows, in the one schema every tool writes: `--record`'s samples.csv,
 //! `rig-probe ipc --csv`, the monitor's download and the client kit (`rigsim.SAMPLE_FIELDS`):
 //! every StateSample field, the true state by name (docs/clients.md, "The sample schema").
-//! Floats in Rust's shortest round-trip form: the file holds the exact bits.
+//! Floats in the shortest text that reads back to the same bits ([`Shortest`]): the file holds
+//! the exact values, and a subnormal is `5e-324`, not a 330-character decimal.
 
 use super::StateSample;
-use std::fmt::Write;
+use std::fmt::{self, Write};
+
+/// A float as the shortest text that reads back to its bits: Rust's round-trip digits, as a
+/// plain decimal (`0.25`, `1234.5`) or with an exponent (`1.5e-7`, `2e22`), whichever is
+/// shorter; the plain one on a tie. Any reader of decimal floats (Python's `float`, C's
+/// `strtod`, a spreadsheet) reads both.
+#[derive(Clone, Copy, Debug)]
+pub struct Shortest(pub f64);
+
+/// The exponent form of a finite float, on the stack (at most 24 bytes: `-d.dddddddddddddddde-308`).
+struct Scientific {
+    bytes: [u8; 32],
+    len: usize,
+}
+
+impl Write for Scientific {
+    fn write_str(&mut self, s: &str) -> fmt::Result {
+        let end = self.len + s.len();
+        self.bytes
+            .get_mut(self.len..end)
+            .ok_or(fmt::Error)?
+            .copy_from_slice(s.as_bytes());
+        self.len = end;
+        Ok(())
+    }
+}
+
+impl fmt::Display for Shortest {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let x = self.0;
+        if !x.is_finite() || x == 0.0 {
+            return write!(f, "{x}");
+        }
+        let mut sci = Scientific {
+            bytes: [0; 32],
+            len: 0,
+        };
+        if write!(sci, "{x:e}").is_err() {
+            return write!(f, "{x}");
+        }
+        let text = std::str::from_utf8(&sci.bytes[..sci.len]).map_err(|_| fmt::Error)?;
+        let Some((mantissa, exponent)) = text.split_once('e') else {
+            return write!(f, "{x}");
+        };
+        let digits = mantissa.bytes().filter(u8::is_ascii_digit).count() as i64;
+        let e: i64 = exponent.parse().map_err(|_| fmt::Error)?;
+        let sign = i64::from(x < 0.0);
+        // Rust's plain form: the integer's digits (and a point before the rest), or "0." and
+        // the zeros before the first digit.
+        let plain = sign
+            + match e {
+                e if e >= 0 && e + 1 >= digits => e + 1,
+                e if e >= 0 => digits + 1,
+                e => 2 + (-e - 1) + digits,
+            };
+        if (text.len() as i64) < plain {
+            f.write_str(text)
+        } else {
+            write!(f, "{x}")
+        }
+    }
+}
 
 /// The columns, in order: every StateSample field (the state's six by name). The two added
 /// by the one-schema change (`overruns`, `encoder_index_count`) come last, so older readers
@@ -82,19 +144,19 @@ pub fn row(out: &mut String, s: &StateSample, wall_time: bool) {
         out,
         "{},{},{wall},{},{},{},{},{},{},{},{},{}",
         s.sequence,
-        s.sim_time_s,
+        Shortest(s.sim_time_s),
         s.encoder_count,
         s.laser_counts,
-        s.laser_y_m,
+        Shortest(s.laser_y_m),
         s.flags,
-        s.roller_speed_m_s,
-        s.roller_setpoint_m_s,
-        s.roller_angle_rad,
-        s.gimbal_xi_rad,
-        s.rotor_rad_s
+        Shortest(s.roller_speed_m_s),
+        Shortest(s.roller_setpoint_m_s),
+        Shortest(s.roller_angle_rad),
+        Shortest(s.gimbal_xi_rad),
+        Shortest(s.rotor_rad_s)
     );
     for x in s.state {
-        let _ = write!(out, ",{x}");
+        let _ = write!(out, ",{}", Shortest(x));
     }
     let _ = writeln!(out, ",{},{}", s.overruns, s.encoder_index_count);
 }
@@ -261,11 +323,61 @@ mod tests {
                 .iter()
                 .map(|f| match f {
                     Field::Integer(i) => i.to_string(),
-                    Field::Float(x) => x.to_string(),
+                    Field::Float(x) => Shortest(*x).to_string(),
                 })
                 .collect();
             assert_eq!(line.trim_end(), joined.join(","));
         }
+    }
+
+    /// Every float reads back to its bits, in text no longer than either of Rust's forms; a
+    /// subnormal is short; everyday values keep their plain form.
+    #[test]
+    fn floats_are_the_shortest_text_that_reads_back() {
+        let mut bits = 0x9E37_79B9_7F4A_7C15_u64;
+        let mut values = vec![
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE,
+            f64::MAX,
+            -f64::MAX,
+            5e-324,
+            -2.2250738585072e-310,
+            1e21,
+            1e22,
+            123456.0,
+            0.001,
+            0.0001,
+            1.5e-7,
+            0.25,
+            -4e-6,
+        ];
+        for _ in 0..100_000 {
+            bits ^= bits << 13;
+            bits ^= bits >> 7;
+            bits ^= bits << 17;
+            values.push(f64::from_bits(bits));
+        }
+        for x in values.into_iter().filter(|x| x.is_finite()) {
+            let text = Shortest(x).to_string();
+            let back: f64 = text.parse().unwrap();
+            assert_eq!(back.to_bits(), x.to_bits(), "{x:e} written as {text}");
+            let (plain, sci) = (format!("{x}"), format!("{x:e}"));
+            assert!(text == plain || text == sci, "{text} for {plain} / {sci}");
+            assert_eq!(
+                text.len(),
+                plain.len().min(sci.len()),
+                "{text} for {plain} / {sci}"
+            );
+        }
+        assert_eq!(Shortest(5e-324).to_string(), "5e-324");
+        assert_eq!(Shortest(0.25).to_string(), "0.25");
+        assert_eq!(Shortest(1234.5).to_string(), "1234.5");
+        assert_eq!(Shortest(0.01).to_string(), "0.01");
+        assert_eq!(Shortest(0.001).to_string(), "1e-3");
+        assert_eq!(Shortest(0.0001).to_string(), "1e-4");
+        assert_eq!(Shortest(-1.5e-7).to_string(), "-1.5e-7");
+        assert_eq!(Shortest(f64::NAN).to_string(), "NaN");
     }
 
     #[test]

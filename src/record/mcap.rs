@@ -129,11 +129,11 @@ impl McapRecording {
                 Field::Integer(v) => {
                     let _ = write!(self.json, "{v}");
                 }
-                // Rust's shortest round-trip form, as samples.csv: the exact bits (-0 as
+                // The shortest text that reads back, as samples.csv: the exact bits (-0 as
                 // -0.0, which a JSON reader keeps a float, sign and all).
                 Field::Float(v) if v == 0.0 && v.is_sign_negative() => self.json.push_str("-0.0"),
                 Field::Float(v) if v.is_finite() => {
-                    let _ = write!(self.json, "{v}");
+                    let _ = write!(self.json, "{}", crate::ipc::csv::Shortest(v));
                 }
                 // JSON has no NaN or infinity (the schema allows null).
                 Field::Float(_) => self.json.push_str("null"),
