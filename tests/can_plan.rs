@@ -342,7 +342,37 @@ fn bad_dbcs_and_mappings_are_named() {
             "cycle-0",
             "",
             Map("[send.ROLLER]", "[send.ROLLER]\ncycle-ms = 0"),
-            "a cycle of 0 ms",
+            "cycle-ms = 0: expected a time in ms greater than 0 and at most 3600000 (an hour)",
+        ),
+        (
+            "cycle-huge-sent",
+            "",
+            Map("[send.ROLLER]", "[send.ROLLER]\ncycle-ms = 1e30"),
+            "[send.ROLLER] cycle-ms = 1e30: expected a time in ms greater than 0 and at most 3600000",
+        ),
+        (
+            "cycle-huge-received",
+            "",
+            Map(
+                "[receive.DRIVE_CMD]",
+                "[receive.DRIVE_CMD]\ncycle-ms = 1e30",
+            ),
+            "[receive.DRIVE_CMD] cycle-ms = 1e30: expected a time in ms greater than 0 and at most 3600000",
+        ),
+        (
+            "default-timeout-beyond-cap",
+            "",
+            Map("[receive.DRIVE_CMD]", "[receive.DRIVE_CMD]\ncycle-ms = 2e6"),
+            "the default of 3 cycles, 6e6 ms, is beyond 3600000 ms",
+        ),
+        (
+            "tolerance-past-timeout",
+            "",
+            Map(
+                "[receive.DRIVE_CMD]",
+                "[receive.DRIVE_CMD]\ncycle-ms = 10\ntimeout-ms = 30\ntolerance-ms = 100",
+            ),
+            "tolerance-ms = 100: a frame is a deadline miss once later than cycle + tolerance = 110 ms",
         ),
         (
             "overlap",

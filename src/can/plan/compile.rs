@@ -4,7 +4,7 @@ use super::mapping::{CycleOption, Equals, Mapping, MessageEntry};
 use super::quantity::{Binding, Sent};
 use super::rx::{RxMessage, RxSignal};
 use super::tx::{TxMessage, TxSignal};
-use super::{CanPlan, ChecksumSlot, Cycle, Identity, Mux, units};
+use super::{CanPlan, ChecksumSlot, Cycle, Identity, Mux, options, units};
 use crate::can::frame::{MAX_DATA, valid_length};
 use crate::can::name::Name;
 use crate::can::signal::SignalCodec;
@@ -763,12 +763,12 @@ impl Builder<'_> {
             tx.e2e = e2e.map(|(p, _)| p);
             self.out.plan.tx.push(tx);
         } else {
+            let mut bad_cycle = false;
             if let Some(CycleOption::Ms(ms)) = e.cycle
-                && !(ms.is_finite() && ms > 0.0)
+                && let Err(err) = options::check_cycle_ms("cycle-ms", ms)
             {
-                self.error(format!(
-                    "[{here}] cycle-ms: a cycle of {ms} ms; it must be greater than 0"
-                ));
+                self.error(format!("[{here}] {err}"));
+                bad_cycle = true;
             }
             if e.min_gap_ms.is_some() {
                 self.error(format!("[{here}] min-gap-ms: only for sent messages"));
@@ -784,6 +784,7 @@ impl Builder<'_> {
                 None => "event (not in the load)".into(),
             };
             let supervision = match super::options::supervision(&e.options, cycle_ms) {
+                _ if bad_cycle => None,
                 Ok(rule) => rule,
                 Err(err) => {
                     self.error(format!("[{here}] {err}"));
@@ -947,15 +948,12 @@ impl Builder<'_> {
     ) -> Option<Cycle> {
         let period_ms = 1e3 / self.ctx.rate_hz;
         let ticks = |ms: f64, what: &str| -> Result<u64, String> {
-            if !(ms.is_finite() && ms > 0.0) {
-                return Err(format!(
-                    "[{here}] {what}: a cycle of {ms} ms; it must be greater than 0"
-                ));
-            }
+            options::check_cycle_ms(what, ms).map_err(|e| format!("[{here}] {e}"))?;
             let n = ms / period_ms;
-            if (n - n.round()).abs() > 1e-6 * n.max(1.0) || n.round() < 1.0 || n > 1e9 {
+            if (n - n.round()).abs() > 1e-6 * n.max(1.0) || n.round() < 1.0 {
                 return Err(format!(
-                    "[{here}] {what}: {ms} ms is not a whole number of ticks of {} ms (realtime.rate-hz)",
+                    "[{here}] {what}: {} ms is not a whole number of ticks of {} ms (realtime.rate-hz)",
+                    options::compact(ms),
                     short(period_ms)
                 ));
             }

@@ -61,21 +61,49 @@ const MAX_MS: f64 = 3.6e6;
 type Options = BTreeMap<String, toml::Value>;
 
 fn integer(o: &Options, key: &str, max: u64) -> Result<Option<u64>, String> {
+    integer_in(o, key, 0, max)
+}
+
+fn integer_in(o: &Options, key: &str, min: u64, max: u64) -> Result<Option<u64>, String> {
     let Some(v) = o.get(key) else { return Ok(None) };
     v.as_integer()
         .and_then(|i| u64::try_from(i).ok())
-        .filter(|i| *i <= max)
+        .filter(|i| (min..=max).contains(i))
         .map(Some)
-        .ok_or_else(|| format!("{key} = {v}: expected a whole number from 0 to {max}"))
+        .ok_or_else(|| format!("{key} = {v}: expected a whole number from {min} to {max}"))
 }
 
 fn ms(o: &Options, key: &str) -> Result<Option<f64>, String> {
     let Some(v) = o.get(key) else { return Ok(None) };
-    v.as_float()
-        .or_else(|| v.as_integer().map(|i| i as f64))
-        .filter(|x| x.is_finite() && (0.0..=MAX_MS).contains(x))
-        .map(Some)
-        .ok_or_else(|| format!("{key} = {v}: expected a time in ms from 0 to {MAX_MS}"))
+    let x = v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+    match x {
+        Some(x) if x.is_finite() && (0.0..=MAX_MS).contains(&x) => Ok(Some(x)),
+        _ => Err(format!(
+            "{key} = {}: expected a time in ms from 0 to {}",
+            x.map_or_else(|| v.to_string(), compact),
+            MAX_MS as u64
+        )),
+    }
+}
+
+/// The one range of every time a mapping gives in ms (a cycle, a timeout, a tolerance, a gap),
+/// explicit or derived: (0, 3 600 000] (an hour).
+pub fn check_cycle_ms(key: &str, ms: f64) -> Result<f64, String> {
+    if ms.is_finite() && ms > 0.0 && ms <= MAX_MS {
+        Ok(ms)
+    } else {
+        Err(format!(
+            "{key} = {}: expected a time in ms greater than 0 and at most {} (an hour)",
+            compact(ms),
+            MAX_MS as u64
+        ))
+    }
+}
+
+/// A number as a person reads it in a message: the shortest text that reads back (`1e30`,
+/// not thirty zeros).
+pub fn compact(x: f64) -> String {
+    crate::ipc::csv::Shortest(x).to_string()
 }
 
 fn ns(ms: f64) -> u64 {
@@ -199,10 +227,8 @@ pub fn data_id(o: &Options) -> Result<Option<u16>, String> {
 pub fn supervision(o: &Options, cycle_ms: Option<f64>) -> Result<Option<Rule>, String> {
     let timeout_ms = ms(o, "timeout-ms")?;
     let tolerance_ms = ms(o, "tolerance-ms")?;
-    let recover_after = integer(o, "recover-after", 1000)?.unwrap_or(1);
-    if recover_after == 0 {
-        return Err("recover-after = 0: at least the first valid frame recovers".into());
-    }
+    // At least the first valid frame after a timeout recovers.
+    let recover_after = integer_in(o, "recover-after", 1, 1000)?.unwrap_or(1);
     let on_timeout = match o.get("on-timeout").map(|v| v.as_str()) {
         None | Some(Some("hold")) => OnTimeout::Hold,
         Some(Some("stop")) => OnTimeout::Stop,
@@ -250,7 +276,22 @@ pub fn supervision(o: &Options, cycle_ms: Option<f64>) -> Result<Option<Rule>, S
                 .into(),
         );
     }
-    let Some(timeout_ms) = timeout_ms.or(cycle_ms.map(|c| 3.0 * c)) else {
+    if let Some(c) = cycle_ms {
+        check_cycle_ms("the cycle (cycle-ms, or the DBC's GenMsgCycleTime)", c)?;
+    }
+    let default_timeout_ms = cycle_ms.map(|c| 3.0 * c);
+    if timeout_ms.is_none()
+        && let Some(t) = default_timeout_ms
+        && t > MAX_MS
+    {
+        return Err(format!(
+            "timeout-ms: the default of 3 cycles, {} ms, is beyond {} ms (an hour), the range of \
+             an explicit timeout-ms too; set timeout-ms",
+            compact(t),
+            MAX_MS as u64
+        ));
+    }
+    let Some(timeout_ms) = timeout_ms.or(default_timeout_ms) else {
         for key in ["tolerance-ms", "on-timeout", "recover-after"] {
             if o.contains_key(key) {
                 return Err(format!(
@@ -270,9 +311,23 @@ pub fn supervision(o: &Options, cycle_ms: Option<f64>) -> Result<Option<Rule>, S
     if timeout_ms <= 0.0 {
         return Err("timeout-ms = 0: it must be longer than 0".into());
     }
+    let tolerance = tolerance_ms.unwrap_or(cycle_ms.unwrap_or(0.0) * 0.1);
+    if let Some(c) = cycle_ms
+        && c + tolerance >= timeout_ms
+    {
+        return Err(format!(
+            "tolerance-ms = {}: a frame is a deadline miss once later than cycle + tolerance = {} \
+             ms, which is not before timeout-ms = {} ms (it would time out first); it must be \
+             less than {} ms",
+            compact(tolerance),
+            compact(c + tolerance),
+            compact(timeout_ms),
+            compact(timeout_ms - c)
+        ));
+    }
     Ok(Some(Rule {
         cycle_ns: cycle_ms.map(ns),
-        tolerance_ns: ns(tolerance_ms.unwrap_or(cycle_ms.unwrap_or(0.0) * 0.1)),
+        tolerance_ns: ns(tolerance),
         timeout_ns: ns(timeout_ms),
         on_timeout,
         recover_after: recover_after as u32,
@@ -313,6 +368,36 @@ mod tests {
                 rotor: Rotor::Driven { rotor_rad_s: 30.5 }
             }
         );
+    }
+
+    /// One range for every time: an explicit and a default timeout share the cap, a cycle
+    /// beyond it is refused by its range, a deadline past the timeout is refused, and the
+    /// messages state the range they checked, numbers in compact form.
+    #[test]
+    fn every_timing_option_has_one_range() {
+        let e = supervision(&opts(""), Some(2e6)).unwrap_err();
+        assert!(
+            e.contains("the default of 3 cycles, 6e6 ms") && e.contains("3600000"),
+            "{e}"
+        );
+        let e = supervision(&opts("timeout-ms = 3e9"), Some(10.0)).unwrap_err();
+        assert!(e.contains("from 0 to 3600000"), "{e}");
+        let e = supervision(&opts(""), Some(1e30)).unwrap_err();
+        assert!(e.contains("= 1e30") && e.contains("at most 3600000"), "{e}");
+        assert!(supervision(&opts(""), Some(1.2e6)).unwrap().is_some());
+        let e = supervision(&opts("timeout-ms = 30\ntolerance-ms = 100"), Some(10.0)).unwrap_err();
+        assert!(
+            e.contains("cycle + tolerance = 110 ms") && e.contains("less than 20 ms"),
+            "{e}"
+        );
+        let e = supervision(&opts("timeout-ms = 30\ntolerance-ms = 20"), Some(10.0)).unwrap_err();
+        assert!(e.contains("less than 20 ms"), "{e}");
+        assert!(supervision(&opts("timeout-ms = 30\ntolerance-ms = 19.5"), Some(10.0)).is_ok());
+        let e = supervision(&opts("recover-after = 0"), Some(10.0)).unwrap_err();
+        assert!(e.contains("from 1 to 1000"), "{e}");
+        assert!(check_cycle_ms("cycle-ms", 0.0).is_err());
+        assert!(check_cycle_ms("cycle-ms", f64::NAN).is_err());
+        assert_eq!(check_cycle_ms("cycle-ms", 3.6e6), Ok(3.6e6));
     }
 
     #[test]

@@ -43,7 +43,10 @@ pub struct RxMessage {
     pub supervisor: Option<crate::can::supervision::Supervisor>,
     last_counter: Option<u64>,
     pub received: u64,
+    /// Valid frames whose commands acted.
     pub applied: u64,
+    /// Valid frames whose commands were held back (a timed-out message recovering).
+    pub held_back: u64,
     /// Rejected frames of this message, by reason (index `Reject as usize`).
     pub rejected: [u64; Reject::COUNT],
 }
@@ -130,6 +133,7 @@ impl RxMessage {
             last_counter: None,
             received: 0,
             applied: 0,
+            held_back: 0,
             rejected: [0; Reject::COUNT],
         }
     }
