@@ -70,6 +70,10 @@ pub struct Supervisor {
     pub recoveries: u64,
     /// Valid frames whose commands were held back while recovering.
     pub held_back: u64,
+    /// A timeout the last valid frame found (its gap was longer than the timeout, but it ended
+    /// between two polls): the rig's reaction to it, for the caller to act on before the
+    /// frame's commands (taken with [`Supervisor::take_found_timeout`]).
+    found_timeout: Option<OnTimeout>,
     /// Simulated times of the first [`TIMES_KEPT`] timeouts (the tick after which the rig
     /// reacted) and of the recoveries that followed them (0: not recovered), ns: the
     /// recording's clock, which falls behind loop time when the loop skips periods.
@@ -90,6 +94,7 @@ impl Supervisor {
             timeouts: 0,
             recoveries: 0,
             held_back: 0,
+            found_timeout: None,
             timeout_at_ns: [0; TIMES_KEPT],
             recovered_at_ns: [0; TIMES_KEPT],
         }
@@ -121,15 +126,16 @@ impl Supervisor {
         self.last_valid_ns = Some(at_ns.max(self.last_valid_ns.unwrap_or(0)));
         if gap_ns > self.rule.timeout_ns && !self.timed_out {
             // A gap the loop's polls did not see (it ended between two of them): a timeout
-            // all the same, over as this frame comes.
+            // all the same, and it acts as one found by a poll: the rig reacts now (the
+            // caller takes the reaction), and this frame is the first valid one of the
+            // recovery, held back unless `recover_after` is 1.
+            self.timed_out = true;
+            self.valid_since_timeout = 0;
             self.note_timeout(sim_ns);
-            self.note_recovery(sim_ns);
+            self.found_timeout = Some(self.rule.on_timeout);
+        } else if !self.timed_out {
             return true;
-        }
-        if !self.timed_out {
-            return true;
-        }
-        if gap_ns > self.rule.timeout_ns {
+        } else if gap_ns > self.rule.timeout_ns {
             // Silent again while recovering: the valid frames count from here.
             self.valid_since_timeout = 0;
         }
@@ -141,6 +147,13 @@ impl Supervisor {
         self.timed_out = false;
         self.note_recovery(sim_ns);
         true
+    }
+
+    /// The reaction to a timeout the last valid frame found (see [`Supervisor::valid_frame`]),
+    /// once.
+    #[inline]
+    pub fn take_found_timeout(&mut self) -> Option<OnTimeout> {
+        self.found_timeout.take()
     }
 
     fn note_timeout(&mut self, sim_ns: u64) {
@@ -242,18 +255,40 @@ mod tests {
     fn a_gap_between_polls_and_a_silence_while_recovering_count() {
         let mut s = Supervisor::new(rule(2));
         s.valid_frame(0, 0);
-        assert!(s.valid_frame(45 * MS, 45 * MS), "a gap no poll saw");
+        assert_eq!(s.take_found_timeout(), None);
+        assert!(
+            !s.valid_frame(45 * MS, 45 * MS),
+            "a gap no poll saw: a timeout, and this frame 1 of the 2 that recover"
+        );
+        assert_eq!(
+            s.take_found_timeout(),
+            Some(OnTimeout::Stop),
+            "the rig reacts"
+        );
+        assert_eq!(s.take_found_timeout(), None, "once");
+        assert_eq!(
+            (s.timeouts, s.recoveries, s.timed_out, s.held_back),
+            (1, 0, true, 1)
+        );
+        assert_eq!(s.timeout_at_ns[0], 45 * MS);
+        assert!(s.valid_frame(55 * MS, 55 * MS), "2 of 2");
         assert_eq!((s.timeouts, s.recoveries, s.timed_out), (1, 1, false));
-        assert!(s.poll(80 * MS, 80 * MS).is_some());
+        assert!(s.poll(90 * MS, 90 * MS).is_some());
         assert!(!s.valid_frame(85 * MS, 85 * MS), "1 of 2");
         assert!(
             !s.valid_frame(130 * MS, 130 * MS),
             "silent again: 1 of 2 once more"
         );
         assert!(s.valid_frame(140 * MS, 140 * MS));
-        assert_eq!(s.period.len(), 4);
+        assert_eq!(s.period.len(), 5);
         s.valid_frame(139 * MS, 141 * MS);
-        assert_eq!(s.period.len(), 4, "an earlier frame is no interval");
+        assert_eq!(s.period.len(), 5, "an earlier frame is no interval");
+        // With recover-after 1 a found timeout is over with its frame, after the reaction.
+        let mut one = Supervisor::new(rule(1));
+        one.valid_frame(0, 0);
+        assert!(one.valid_frame(45 * MS, 45 * MS));
+        assert_eq!(one.take_found_timeout(), Some(OnTimeout::Stop));
+        assert_eq!((one.timeouts, one.recoveries, one.timed_out), (1, 1, false));
         let mut g = Supervisor::new(Rule {
             grace_ns: 2 * MS,
             ..rule(1)

@@ -62,8 +62,10 @@ pub struct MessageCounts {
     pub frames: u64,
     /// Sent: values clipped to their signal's range.
     pub clipped: u64,
-    /// Received: frames applied, and rejected by reason.
+    /// Received: frames applied, held back (valid, while a timed-out message recovers), and
+    /// rejected by reason.
     pub applied: u64,
+    pub held_back: u64,
     pub rejected: serde_json::Map<String, Value>,
     /// AUTOSAR E2E: the profile, and a received message's frames by receive status.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -86,6 +88,7 @@ impl MessageCounts {
             frames: m.encoded,
             clipped: m.clipped,
             applied: 0,
+            held_back: 0,
             rejected: Default::default(),
             e2e: m
                 .e2e
@@ -99,6 +102,7 @@ impl MessageCounts {
             frames: m.received,
             clipped: 0,
             applied: m.applied,
+            held_back: m.held_back,
             rejected: Reject::ALL
                 .iter()
                 .zip(m.rejected)
@@ -319,9 +323,14 @@ impl Report {
                                 .map(|(r, n)| format!("{r} {n}"))
                                 .collect();
                             format!(
-                                "{} received, {} applied{}",
+                                "{} received, {} applied{}{}",
                                 m.frames,
                                 m.applied,
+                                if m.held_back > 0 {
+                                    format!(", {} held back", m.held_back)
+                                } else {
+                                    String::new()
+                                },
                                 if rejected.is_empty() {
                                     String::new()
                                 } else {

@@ -490,28 +490,34 @@ impl<'a> TickLoop<'a> {
             r.poll(now_ns);
         }
         let sim_ns = self.counters.ticks * self.settings.period_ns;
-        for m in &mut self.plan.rx {
-            let Some(reaction) = m.supervisor.as_mut().and_then(|s| s.poll(now_ns, sim_ns)) else {
-                continue;
-            };
-            match reaction {
-                OnTimeout::Hold => {}
-                OnTimeout::Stop => self.rig.stop_on_ramp(),
-                OnTimeout::Safe { locked, rotor } => {
-                    // The rig's own reaction, not a command of the device's: not counted.
-                    self.rig.set_gimbal(locked);
-                    self.rig.set_rotor(rotor);
-                }
+        for i in 0..self.plan.rx.len() {
+            let polled = self.plan.rx[i].supervisor.as_mut();
+            if let Some(reaction) = polled.and_then(|s| s.poll(now_ns, sim_ns)) {
+                self.react_to_timeout(i, reaction);
             }
-            if let Some(r) = self.ports.record {
-                r.push(Record::Event {
-                    time_s: self.last.sim_time_s,
-                    event: Event::RxTimeout {
-                        message: crate::can::name::Name::new(&m.identity.name),
-                        reaction: reaction.name(),
-                    },
-                });
+        }
+    }
+
+    /// The rig's reaction to received message `i`'s timeout (found by a poll, or by the late
+    /// frame that ended it), and its event in the recording.
+    fn react_to_timeout(&mut self, i: usize, reaction: OnTimeout) {
+        match reaction {
+            OnTimeout::Hold => {}
+            OnTimeout::Stop => self.rig.stop_on_ramp(),
+            OnTimeout::Safe { locked, rotor } => {
+                // The rig's own reaction, not a command of the device's: not counted.
+                self.rig.set_gimbal(locked);
+                self.rig.set_rotor(rotor);
             }
+        }
+        if let Some(r) = self.ports.record {
+            r.push(Record::Event {
+                time_s: self.last.sim_time_s,
+                event: Event::RxTimeout {
+                    message: crate::can::name::Name::new(&self.plan.rx[i].identity.name),
+                    reaction: reaction.name(),
+                },
+            });
         }
     }
 
@@ -561,6 +567,10 @@ impl<'a> TickLoop<'a> {
                 match decoded {
                     Ok((i, d)) => {
                         if !self.supervised_valid(i, at_ns) {
+                            // Valid, but held back: counted apart from the applied ones.
+                            let m = &mut self.plan.rx[i];
+                            m.applied = m.applied.saturating_sub(1);
+                            m.held_back += 1;
                             self.counters.commands_held_back += 1;
                             continue;
                         }
@@ -611,22 +621,26 @@ impl<'a> TickLoop<'a> {
         let Some(s) = m.supervisor.as_mut() else {
             return true;
         };
-        let was_out = s.timed_out;
+        let recoveries = s.recoveries;
         let acts = s.valid_frame(at_ns, self.counters.ticks * self.settings.period_ns);
+        let found = s.take_found_timeout();
+        let recovered = s.recoveries > recoveries;
         if let Some(ns) = s.last_gap_ns
             && let Some(link) = self.ports.stats
             && let Some(slot) = self.rx_slot[i]
         {
             link.device.push(DeviceValue::Interval { slot, ns });
         }
-        if was_out
-            && acts
-            && let Some(r) = self.ports.record
-        {
+        // A timeout this frame found acts before the frame's own commands (which act only
+        // once the message has recovered).
+        if let Some(reaction) = found {
+            self.react_to_timeout(i, reaction);
+        }
+        if recovered && let Some(r) = self.ports.record {
             r.push(Record::Event {
                 time_s: self.last.sim_time_s,
                 event: Event::RxRecovered {
-                    message: crate::can::name::Name::new(&m.identity.name),
+                    message: crate::can::name::Name::new(&self.plan.rx[i].identity.name),
                 },
             });
         }
