@@ -25,6 +25,7 @@ pub mod cli;
 pub mod config;
 pub mod ctl;
 pub mod daemon;
+pub mod echo;
 pub mod faults;
 pub mod ffi;
 pub mod fmu;

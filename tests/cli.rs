@@ -1210,3 +1210,50 @@ fn negative_values_follow_their_flags() {
         "the recording is what is missing: {text}"
     );
 }
+
+/// Input quoted in an error is cut to a readable length with its size, control characters are
+/// escaped, and numbers come in compact form: a 100 000-character argument, a config line of 100 000
+/// characters with NULs and 1e300 each give a short error that names the problem.
+#[test]
+fn error_texts_cut_long_input_escape_controls_and_print_compact_numbers() {
+    // One argument of 100 000 characters (Linux takes at most 128 KiB in one).
+    let long = "x".repeat(100_000);
+    for (args, reason) in [
+        (
+            vec!["run", "--instance", long.as_str(), "--duration", "1"],
+            "an instance name is 1 to 64 letters",
+        ),
+        (
+            vec!["analyze", "map", "--v", long.as_str()],
+            "is not MIN:MAX:N",
+        ),
+    ] {
+        let out = rig_sim(&args);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{}", &err[..err.len().min(500)]);
+        assert!(err.len() < 3000, "{} bytes of error", err.len());
+        assert!(err.contains("bytes"), "{err}");
+        assert!(err.contains(reason), "the reason is kept: {err}");
+    }
+    let out = rig_sim(&["monitor", "--history", "1e300"]);
+    let err = stderr(&out);
+    assert!(err.contains("1e300 s: must lie in [1, 600] s"), "{err}");
+    let dir = temp_dir("error-texts");
+    let cfg = dir.join("nul.toml");
+    let mut text = String::from("[realtime]\nrate-hz = \"");
+    text.push_str(&"\0".repeat(1000));
+    text.push_str(&"y".repeat(100_000));
+    text.push_str("\"\n");
+    std::fs::write(&cfg, text).unwrap();
+    let out = rig_sim(&[
+        "analyze",
+        "critical-speed",
+        "--config",
+        cfg.to_str().unwrap(),
+    ]);
+    let err = stderr(&out);
+    assert!(!out.status.success());
+    assert!(err.len() < 5000, "{} bytes of error", err.len());
+    assert!(!err.contains('\0'), "a raw NUL in {err:?}");
+    assert!(err.contains("nul.toml"), "{err}");
+}

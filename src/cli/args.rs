@@ -3,6 +3,7 @@
 use crate::analysis::Grid;
 use crate::analysis::boundary::Definition;
 use crate::config::{FittedParameter, Scale};
+use crate::echo::{Quoted, number};
 use crate::identify::speeds::Arrangement;
 use crate::model::{CoefficientSet, Gimbal};
 use clap::{Args, Parser, Subcommand};
@@ -118,11 +119,13 @@ pub struct MonitorArgs {
 }
 
 fn history_seconds(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("{} is not a number", Quoted(s)))?;
     if (1.0..=600.0).contains(&v) {
         Ok(v)
     } else {
-        Err(format!("{v} s: must lie in [1, 600] s"))
+        Err(format!("{} s: must lie in [1, 600] s", number(v)))
     }
 }
 
@@ -343,23 +346,28 @@ fn shard(s: &str) -> Result<(u64, u64), String> {
     let (k, n): (u64, u64) = (
         k.trim()
             .parse()
-            .map_err(|_| format!("K in {s:?} is not a whole number"))?,
+            .map_err(|_| format!("K in {} is not a whole number", Quoted(s)))?,
         n.trim()
             .parse()
-            .map_err(|_| format!("N in {s:?} is not a whole number"))?,
+            .map_err(|_| format!("N in {} is not a whole number", Quoted(s)))?,
     );
     if n == 0 || n > 100_000 || k == 0 || k > n {
-        return Err(format!("{s:?}: need 1 <= K <= N <= 100000"));
+        return Err(format!("{}: need 1 <= K <= N <= 100000", Quoted(s)));
     }
     Ok((k, n))
 }
 
 fn scan_step(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("{} is not a number", Quoted(s)))?;
     if (1e-4..=1.0).contains(&v) {
         Ok(v)
     } else {
-        Err(format!("{v} m/s: the scan step must lie in 0.0001..1 m/s"))
+        Err(format!(
+            "{} m/s: the scan step must lie in 0.0001..1 m/s",
+            number(v)
+        ))
     }
 }
 
@@ -508,24 +516,37 @@ pub enum ClockArg {
 }
 
 fn positive_rate(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("{} is not a number", Quoted(s)))?;
     if v.is_finite() && v > 0.0 && v <= 100_000.0 {
         Ok(v)
     } else {
-        Err(format!("{v} Hz: the rate must lie in (0, 100000] Hz"))
+        Err(format!(
+            "{} Hz: the rate must lie in (0, 100000] Hz",
+            number(v)
+        ))
     }
 }
 
 /// Any finite number (NaN and the infinities are a bad command line, exit 2, naming the flag).
 /// `clamped=X` or `free=X`, X a positive number.
 fn arrangement_value(s: &str) -> Result<(Arrangement, f64), String> {
-    let (name, value) = s
-        .split_once('=')
-        .ok_or_else(|| format!("{s:?}: expected GIMBAL=VALUE, GIMBAL clamped or free"))?;
+    let (name, value) = s.split_once('=').ok_or_else(|| {
+        format!(
+            "{}: expected GIMBAL=VALUE, GIMBAL clamped or free",
+            Quoted(s)
+        )
+    })?;
     let arrangement = match name.trim() {
         "clamped" => Arrangement::Clamped,
         "free" => Arrangement::Free,
-        other => return Err(format!("{other:?}: the gimbal is \"clamped\" or \"free\"")),
+        other => {
+            return Err(format!(
+                "{}: the gimbal is \"clamped\" or \"free\"",
+                Quoted(other)
+            ));
+        }
     };
     Ok((arrangement, positive(value.trim())?))
 }
@@ -534,16 +555,21 @@ fn arrangement_value(s: &str) -> Result<(Arrangement, f64), String> {
 fn fitted_parameter(s: &str) -> Result<FittedParameter, String> {
     let (key, range) = s
         .split_once('=')
-        .ok_or_else(|| format!("{s:?}: expected KEY=FROM..TO[:log]"))?;
+        .ok_or_else(|| format!("{}: expected KEY=FROM..TO[:log]", Quoted(s)))?;
     let (range, scale) = match range.rsplit_once(':') {
         Some((r, "log")) => (r, Scale::Log),
         Some((r, "linear")) => (r, Scale::Linear),
-        Some((_, other)) => return Err(format!("{other:?}: the scale is \"log\" or \"linear\"")),
+        Some((_, other)) => {
+            return Err(format!(
+                "{}: the scale is \"log\" or \"linear\"",
+                Quoted(other)
+            ));
+        }
         None => (range, Scale::Linear),
     };
     let (from, to) = range
         .split_once("..")
-        .ok_or_else(|| format!("{range:?}: expected FROM..TO"))?;
+        .ok_or_else(|| format!("{}: expected FROM..TO", Quoted(range)))?;
     Ok(FittedParameter {
         key: key.trim().to_string(),
         from: finite(from.trim())?,
@@ -553,11 +579,13 @@ fn fitted_parameter(s: &str) -> Result<FittedParameter, String> {
 }
 
 fn finite(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("{} is not a number", Quoted(s)))?;
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(format!("{v}: must be a finite number"))
+        Err(format!("{}: must be a finite number", number(v)))
     }
 }
 
@@ -569,20 +597,30 @@ fn budget_list(s: &str) -> Result<String, String> {
 }
 
 fn non_negative(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("{} is not a number", Quoted(s)))?;
     if v.is_finite() && v >= 0.0 {
         Ok(v)
     } else {
-        Err(format!("{v}: must be a finite number of at least 0"))
+        Err(format!(
+            "{}: must be a finite number of at least 0",
+            number(v)
+        ))
     }
 }
 
 pub(super) fn positive(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|_| format!("{s:?} is not a number"))?;
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("{} is not a number", Quoted(s)))?;
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(format!("{v}: must be a finite number greater than 0"))
+        Err(format!(
+            "{}: must be a finite number greater than 0",
+            number(v)
+        ))
     }
 }
 
@@ -595,7 +633,8 @@ fn instance_name(s: &str) -> Result<String, String> {
         Ok(s.to_owned())
     } else {
         Err(format!(
-            "{s:?}: an instance name is 1 to 64 letters, digits, '-' or '_'"
+            "{}: an instance name is 1 to 64 letters, digits, '-' or '_'",
+            Quoted(s)
         ))
     }
 }

@@ -38,7 +38,7 @@ pub fn main(args: &CtlArgs) -> ExitCode {
     let (words, timeout) = match split_options(&args.words, args.timeout) {
         Ok(x) => x,
         Err(e) => {
-            eprintln!("rig-sim: error: {e}");
+            eprintln!("rig-sim: error: {}", crate::echo::message(&e.to_string()));
             return ExitCode::from(exit::USAGE);
         }
     };
@@ -62,7 +62,10 @@ pub fn main(args: &CtlArgs) -> ExitCode {
             ExitCode::from(code)
         }
         Err(e) => {
-            eprintln!("rig-sim: error: {e:#}");
+            eprintln!(
+                "rig-sim: error: {}",
+                crate::echo::message(&format!("{e:#}"))
+            );
             ExitCode::from(exit::FAILURE)
         }
     }

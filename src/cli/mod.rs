@@ -39,7 +39,18 @@ pub mod exit {
 }
 
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => e.exit(), // --help, --version: stdout, exit 0
+        Err(e) => {
+            // clap quotes the argument it refused whole: a 10 MB argument stays one line.
+            eprintln!(
+                "{}",
+                crate::echo::message(e.render().to_string().trim_end())
+            );
+            return ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(2));
+        }
+    };
     // A closed standard output (`rig-sim analyze ... | head`) ends a command quietly, as a
     // Unix filter ends: by SIGPIPE's default action (exit status 141 in a shell), never a
     // panic. Not the daemon and the monitor: their output is their report and their sockets,
@@ -63,7 +74,10 @@ pub fn main() -> ExitCode {
             if output::is_broken_pipe(&err) {
                 return ExitCode::from(exit::OK);
             }
-            eprintln!("rig-sim: error: {err:#}");
+            eprintln!(
+                "rig-sim: error: {}",
+                crate::echo::message(&format!("{err:#}"))
+            );
             let code = if err.downcast_ref::<SearchError>().is_some() {
                 exit::NO_RESULT
             } else {

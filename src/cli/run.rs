@@ -20,7 +20,10 @@ pub fn main(args: &RunArgs) -> ExitCode {
     let opts = match options(args) {
         Ok(o) => o,
         Err(e) => {
-            eprintln!("rig-sim: error: {e:#}");
+            eprintln!(
+                "rig-sim: error: {}",
+                crate::echo::message(&format!("{e:#}"))
+            );
             return ExitCode::from(exit::FAILURE);
         }
     };
@@ -29,7 +32,10 @@ pub fn main(args: &RunArgs) -> ExitCode {
     // The cause first and on its own; the report after it, and only if a tick ran (an
     // all-zero table would bury the cause).
     if let Some(e) = &error {
-        eprintln!("rig-sim: error: {e:#}");
+        eprintln!(
+            "rig-sim: error: {}",
+            crate::echo::message(&format!("{e:#}"))
+        );
     }
     if error.is_none() || report.counters.ticks > 0 {
         eprintln!("{}", report.table());

@@ -18,7 +18,7 @@ pub fn numeric(c: &RigConfig, key: &str) -> Result<f64, String> {
         at = at
             .as_table()
             .and_then(|t| t.get(part))
-            .ok_or_else(|| format!("{key:?} is not a config key"))?;
+            .ok_or_else(|| format!("{} is not a config key", crate::echo::Quoted(key)))?;
     }
     match at {
         toml::Value::Float(v) => Ok(*v),
@@ -26,7 +26,11 @@ pub fn numeric(c: &RigConfig, key: &str) -> Result<f64, String> {
             "{key:?} is an integer (a count or a rate); a fit varies real-valued keys"
         )),
         toml::Value::Table(_) => Err(format!("{key:?} is a section, not a key")),
-        other => Err(format!("{key:?} is a {}, not a number", other.type_str())),
+        other => Err(format!(
+            "{} is a {}, not a number",
+            crate::echo::Quoted(key),
+            other.type_str()
+        )),
     }
 }
 
@@ -41,7 +45,7 @@ pub fn with_numeric(c: &RigConfig, key: &str, v: f64) -> Result<RigConfig, Strin
         at = at
             .get_mut(part)
             .and_then(toml::Value::as_table_mut)
-            .ok_or_else(|| format!("{key:?} is not a config key"))?;
+            .ok_or_else(|| format!("{} is not a config key", crate::echo::Quoted(key)))?;
     }
     at.insert(last.to_string(), toml::Value::Float(v));
     toml::Value::Table(table)

@@ -265,7 +265,12 @@ fn parse_percentile(label: &str) -> Result<Option<f64>, String> {
         "9999" => ("99", "99"),
         _ => digits.split_once('.').unwrap_or((digits, "")),
     };
-    let bad = || format!("percentile {label:?} is not a number (p<N>, N a percentage: p99, p99.9)");
+    let bad = || {
+        format!(
+            "percentile {} is not a number (p<N>, N a percentage: p99, p99.9)",
+            crate::echo::Quoted(label)
+        )
+    };
     if whole.is_empty()
         || fraction.len() > 6
         || !(whole.chars().chain(fraction.chars())).all(|c| c.is_ascii_digit())
@@ -292,7 +297,7 @@ fn parse_time_ns(value: &str) -> Result<u64, String> {
     let (number, unit) = value.split_at(split);
     let number: f64 = number
         .parse()
-        .map_err(|_| format!("time {value:?} is not a number"))?;
+        .map_err(|_| format!("time {} is not a number", crate::echo::Quoted(value)))?;
     let scale = match unit {
         "ns" => 1.0,
         "us" => 1e3,

@@ -310,7 +310,11 @@ pub fn parse(
             let v: f64 = text.parse().map_err(|_| {
                 fail(
                     n,
-                    format!("column {:?}: {text:?} is not a number", names[c]),
+                    format!(
+                        "column {:?}: {} is not a number",
+                        names[c],
+                        crate::echo::Quoted(text)
+                    ),
                 )
             })?;
             if !v.is_finite() {
