@@ -206,6 +206,17 @@ mod daemon_loop {
                 let r = self.requests[(ticks / 250) as usize % 5];
                 assert!(self.ctl.requests.push((ticks, r)).is_ok());
             }
+            if self.e2e && ticks % 200 == 61 {
+                // 61 ticks after the last: past DRIVE_CMD's 60 ms timeout, which the poll of
+                // the tick before (60 ms) did not call yet: a timeout found by its late frame.
+                let c = Command::SetSpeed { speed_m_s: 1.0 };
+                self.counter += 1;
+                let with = [(Received::Clamp, 0.0)];
+                let frames =
+                    firmware::frames(&self.plan, &firmware::quantities(&c), &with, self.counter)
+                        .unwrap();
+                assert!(self.can.inject_received(frames[0]));
+            }
             if ticks.is_multiple_of(100) {
                 let c = Command::SetSpeed {
                     speed_m_s: (ticks % 600) as f64 / 100.0,
@@ -282,7 +293,7 @@ mod daemon_loop {
         watched_run(&CanLink::unconnected(1024), None, false, "queue", false);
         watched_run(&CanLink::unconnected(1024), None, false, "dut", true);
         // AUTOSAR E2E sent and checked, a supervised command timing out (a stop ramp) and
-        // recovering every 100 ticks, a reaction's stimuli (the clamp, from ctl) and answers.
+        // recovering every 100 ticks (every other time found by the late frame ending it), a reaction's stimuli (the clamp, from ctl) and answers.
         watched_run(&CanLink::unconnected(1024), None, false, "e2e", false);
         // The same with on-timeout = "safe": the clamp and a driven rotor at each timeout.
         watched_run(&CanLink::unconnected(1024), None, false, "e2e-safe", false);
@@ -627,6 +638,13 @@ mod daemon_loop {
             }
             let sup = m.supervisor.as_ref().expect("DRIVE_CMD is supervised");
             assert!(sup.timeouts > 10 && sup.recoveries > 10, "{sup:?}");
+            // Both ways a timeout is found ran: by a poll, and by the late frame ending it.
+            assert!(
+                sup.found_by_frame > 5 && sup.timeouts - sup.found_by_frame > 5,
+                "{} of {} timeouts found by their frame",
+                sup.found_by_frame,
+                sup.timeouts
+            );
             let safe = matches!(
                 sup.rule.on_timeout,
                 rig_sim::can::supervision::OnTimeout::Safe { locked: true, .. }

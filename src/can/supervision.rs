@@ -67,6 +67,8 @@ pub struct Supervisor {
     valid_since_timeout: u32,
     pub misses: u64,
     pub timeouts: u64,
+    /// Of the timeouts, those found by the late frame that ended them (none by a poll).
+    pub found_by_frame: u64,
     pub recoveries: u64,
     /// Valid frames whose commands were held back while recovering.
     pub held_back: u64,
@@ -92,6 +94,7 @@ impl Supervisor {
             valid_since_timeout: 0,
             misses: 0,
             timeouts: 0,
+            found_by_frame: 0,
             recoveries: 0,
             held_back: 0,
             found_timeout: None,
@@ -132,6 +135,7 @@ impl Supervisor {
             self.timed_out = true;
             self.valid_since_timeout = 0;
             self.note_timeout(sim_ns);
+            self.found_by_frame += 1;
             self.found_timeout = Some(self.rule.on_timeout);
         } else if !self.timed_out {
             return true;
