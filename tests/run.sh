@@ -61,14 +61,16 @@ if [ ${#need[@]} -gt 0 ]; then
     fi
 fi
 
-step "build (release, once; every suite reuses these binaries, librigsim and the FMU's library)"
-cargo test --release --no-run --locked
-cargo build --release --locked -p librigsim -p rig-sim-fmu
+step "build the executables (release, once): rig-sim and rig-probe, all the SocketCAN suite runs"
+cargo build --release --locked --bins
 
-# Where the kernel has no vcan, the SocketCAN suite runs in rt/vcan-vm, and beside the host
-# suites below: the guest mostly waits on its paced daemons, the host suites on theirs, so the
-# two overlap instead of queueing (no suite builds anything from here on; the guest runs
-# these binaries). Its output is printed whole when it ends.
+# Where the kernel has no vcan, the SocketCAN suite runs in rt/vcan-vm, beside the rest of the
+# build and the host suites: the guest mostly waits on its paced daemons, the host suites on
+# theirs, so the two overlap instead of queueing. The guest runs copies of the executables
+# (cargo may link target/release's again while it builds the tests). Its output is printed
+# whole when it ends.
+vm_bin=target/socketcan-bin
+rm -rf "$vm_bin" && mkdir -p "$vm_bin" && cp target/release/rig-sim target/release/rig-probe "$vm_bin/"
 vcan_out=$(mktemp -d)
 native_vcan=false
 if [ "$(id -u)" = 0 ] && modprobe vcan 2>/dev/null; then
@@ -78,10 +80,16 @@ else
     # The monitor's page is read on the host, through a port the VM forwards
     # (tests/socketcan/beside.sh): Chromium under emulation is slow and may not start at all.
     vm_started=$(date +%s)
-    rt/vcan-vm --keep-out "$vcan_out" --timeout 2100 --forward 18080 --beside tests/socketcan/beside.sh \
-        -- tests/socketcan/run.sh > "$vcan_out.log" 2>&1 &
+    RIG_SIM_BIN=$vm_bin rt/vcan-vm --keep-out "$vcan_out" --timeout 2100 --forward 18080 \
+        --beside tests/socketcan/beside.sh -- tests/socketcan/run.sh > "$vcan_out.log" 2>&1 &
     vm_pid=$!
 fi
+
+# While the VM runs the SocketCAN suite on the executables, the rest is built (every suite
+# reuses these binaries): the test binaries, librigsim and the FMU's library.
+step "build the rest (release, once): every test binary, librigsim, the FMU's library"
+cargo test --release --no-run --locked
+cargo build --release --locked -p librigsim -p rig-sim-fmu
 
 step "cargo test"
 cargo test --release --locked
