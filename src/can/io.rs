@@ -369,12 +369,7 @@ pub fn start(
         clock_offset_ns: None,
     };
     let io_thread = Worker::spawn("rig-sim-can", move |stop| {
-        if let Err(e) = crate::os::realtime::keep_on_cpu(cpu) {
-            eprintln!(
-                "rig-sim: warning: cannot keep the CAN thread on CPU {cpu} ({e}): the frames it \
-                 writes may reach other sockets out of order"
-            );
-        }
+        crate::os::realtime::keep_on_cpu_or_warn(cpu, "the CAN thread");
         io.run(&stop)
     })
     .map_err(|e| format!("cannot start the CAN thread: {e}"))?;

@@ -614,12 +614,7 @@ fn loop_thread(
             true => t.cpu,
             false => realtime::current_cpu(),
         };
-        if let Err(e) = realtime::keep_on_cpu(cpu) {
-            eprintln!(
-                "rig-sim: warning: cannot keep the loop on CPU {cpu} ({e}): the frames it writes \
-                 may reach other sockets out of order"
-            );
-        }
+        realtime::keep_on_cpu_or_warn(cpu, "the loop");
     }
     if t.clock == ClockKind::Wall {
         realtime::enter_realtime(t.cpu, t.priority, &mut rt);

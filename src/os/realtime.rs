@@ -64,6 +64,17 @@ pub fn keep_on_cpu(cpu: usize) -> std::io::Result<()> {
     if rc == 0 { Ok(()) } else { Err(errno()) }
 }
 
+/// [`keep_on_cpu`], or a warning naming `who` (the frames it writes may then reach other
+/// sockets out of order; the run goes on).
+pub fn keep_on_cpu_or_warn(cpu: usize, who: &str) {
+    if let Err(e) = keep_on_cpu(cpu) {
+        eprintln!(
+            "rig-sim: warning: cannot keep {who} on CPU {cpu} ({e}): the frames it writes may \
+             reach other sockets out of order"
+        );
+    }
+}
+
 /// The CPU the calling thread runs on now (0 when the kernel does not say).
 pub fn current_cpu() -> usize {
     // SAFETY: sched_getcpu takes no arguments.

@@ -52,6 +52,14 @@ def edit_log(path, change):
     path.write_text("\n".join(lines) + "\n")
 
 
+def edit_report(directory, change):
+    """Loads the stage's report.json, lets `change` alter it in place, writes it back."""
+    path = directory / "report.json"
+    report = json.loads(path.read_text())
+    change(report)
+    path.write_text(json.dumps(report))
+
+
 def drop_at(k, ident=None, say_lost=0):
     """Drops the k-th frame line (of `ident`); with say_lost, a DROPCOUNT line for that many
     takes its place (as candump -d writes it before the next frame it reads)."""
@@ -137,10 +145,11 @@ def test_supervision_rejects_a_dropped_frame(tmp_path):
 
 def test_supervision_rejects_a_wrong_count(tmp_path):
     d = copy("supervision", tmp_path)
-    report = json.loads((d / "report.json").read_text())
-    sup = next(s for s in report["can"]["supervision"] if s["message"] == "DRIVE_CMD")
-    sup["misses"] += 3
-    (d / "report.json").write_text(json.dumps(report))
+
+    def more_misses(report):
+        next(s for s in report["can"]["supervision"] if s["message"] == "DRIVE_CMD")["misses"] += 3
+
+    edit_report(d, more_misses)
     rc, text = run_check("supervision_check.py", d)
     assert rc != 0 and "deadline misses" in text and "FAIL" in text, text[-2000:]
 
@@ -176,10 +185,12 @@ def test_reaction_rejects_a_shifted_answer(tmp_path):
 
 def test_reaction_rejects_a_lost_latency(tmp_path):
     d = copy("reaction", tmp_path)
-    report = json.loads((d / "report.json").read_text())
-    r = next(x for x in report["can"]["reactions"] if x["name"] == "brake")
-    r["latencies_ms"] = r["latencies_ms"][:-1]
-    (d / "report.json").write_text(json.dumps(report))
+
+    def one_latency_fewer(report):
+        r = next(x for x in report["can"]["reactions"] if x["name"] == "brake")
+        r["latencies_ms"] = r["latencies_ms"][:-1]
+
+    edit_report(d, one_latency_fewer)
     rc, text = run_check("reaction_check.py", d)
     assert rc != 0 and "FAIL" in text and "latencies, candump" in text, text[-2000:]
 

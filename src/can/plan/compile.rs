@@ -765,7 +765,7 @@ impl Builder<'_> {
         } else {
             let mut bad_cycle = false;
             if let Some(CycleOption::Ms(ms)) = e.cycle
-                && let Err(err) = options::check_cycle_ms("cycle-ms", ms)
+                && let Err(err) = options::check_time_ms("cycle-ms", ms)
             {
                 self.error(format!("[{here}] {err}"));
                 bad_cycle = true;
@@ -948,12 +948,12 @@ impl Builder<'_> {
     ) -> Option<Cycle> {
         let period_ms = 1e3 / self.ctx.rate_hz;
         let ticks = |ms: f64, what: &str| -> Result<u64, String> {
-            options::check_cycle_ms(what, ms).map_err(|e| format!("[{here}] {e}"))?;
+            options::check_time_ms(what, ms).map_err(|e| format!("[{here}] {e}"))?;
             let n = ms / period_ms;
             if (n - n.round()).abs() > 1e-6 * n.max(1.0) || n.round() < 1.0 {
                 return Err(format!(
                     "[{here}] {what}: {} ms is not a whole number of ticks of {} ms (realtime.rate-hz)",
-                    options::compact(ms),
+                    crate::echo::number(ms),
                     short(period_ms)
                 ));
             }

@@ -19,6 +19,7 @@
 
 use crate::can::e2e::{DataIdMode, Profile};
 use crate::can::supervision::{OnTimeout, Rule};
+use crate::echo::number;
 use crate::rig::Rotor;
 use std::collections::BTreeMap;
 
@@ -80,7 +81,7 @@ fn ms(o: &Options, key: &str) -> Result<Option<f64>, String> {
         Some(x) if x.is_finite() && (0.0..=MAX_MS).contains(&x) => Ok(Some(x)),
         _ => Err(format!(
             "{key} = {}: expected a time in ms from 0 to {}",
-            x.map_or_else(|| v.to_string(), compact),
+            x.map_or_else(|| v.to_string(), number),
             MAX_MS as u64
         )),
     }
@@ -88,22 +89,16 @@ fn ms(o: &Options, key: &str) -> Result<Option<f64>, String> {
 
 /// The one range of every time a mapping gives in ms (a cycle, a timeout, a tolerance, a gap),
 /// explicit or derived: (0, 3 600 000] (an hour).
-pub fn check_cycle_ms(key: &str, ms: f64) -> Result<f64, String> {
+pub fn check_time_ms(key: &str, ms: f64) -> Result<f64, String> {
     if ms.is_finite() && ms > 0.0 && ms <= MAX_MS {
         Ok(ms)
     } else {
         Err(format!(
             "{key} = {}: expected a time in ms greater than 0 and at most {} (an hour)",
-            compact(ms),
+            number(ms),
             MAX_MS as u64
         ))
     }
-}
-
-/// A number as a person reads it in a message: the shortest text that reads back (`1e30`,
-/// not thirty zeros).
-pub fn compact(x: f64) -> String {
-    crate::ipc::csv::Shortest(x).to_string()
 }
 
 fn ns(ms: f64) -> u64 {
@@ -277,7 +272,7 @@ pub fn supervision(o: &Options, cycle_ms: Option<f64>) -> Result<Option<Rule>, S
         );
     }
     if let Some(c) = cycle_ms {
-        check_cycle_ms("the cycle (cycle-ms, or the DBC's GenMsgCycleTime)", c)?;
+        check_time_ms("the cycle (cycle-ms, or the DBC's GenMsgCycleTime)", c)?;
     }
     let default_timeout_ms = cycle_ms.map(|c| 3.0 * c);
     if timeout_ms.is_none()
@@ -287,7 +282,7 @@ pub fn supervision(o: &Options, cycle_ms: Option<f64>) -> Result<Option<Rule>, S
         return Err(format!(
             "timeout-ms: the default of 3 cycles, {} ms, is beyond {} ms (an hour), the range of \
              an explicit timeout-ms too; set timeout-ms",
-            compact(t),
+            number(t),
             MAX_MS as u64
         ));
     }
@@ -319,10 +314,10 @@ pub fn supervision(o: &Options, cycle_ms: Option<f64>) -> Result<Option<Rule>, S
             "tolerance-ms = {}: a frame is a deadline miss once later than cycle + tolerance = {} \
              ms, which is not before timeout-ms = {} ms (it would time out first); it must be \
              less than {} ms",
-            compact(tolerance),
-            compact(c + tolerance),
-            compact(timeout_ms),
-            compact(timeout_ms - c)
+            number(tolerance),
+            number(c + tolerance),
+            number(timeout_ms),
+            number(timeout_ms - c)
         ));
     }
     Ok(Some(Rule {
@@ -395,9 +390,9 @@ mod tests {
         assert!(supervision(&opts("timeout-ms = 30\ntolerance-ms = 19.5"), Some(10.0)).is_ok());
         let e = supervision(&opts("recover-after = 0"), Some(10.0)).unwrap_err();
         assert!(e.contains("from 1 to 1000"), "{e}");
-        assert!(check_cycle_ms("cycle-ms", 0.0).is_err());
-        assert!(check_cycle_ms("cycle-ms", f64::NAN).is_err());
-        assert_eq!(check_cycle_ms("cycle-ms", 3.6e6), Ok(3.6e6));
+        assert!(check_time_ms("cycle-ms", 0.0).is_err());
+        assert!(check_time_ms("cycle-ms", f64::NAN).is_err());
+        assert_eq!(check_time_ms("cycle-ms", 3.6e6), Ok(3.6e6));
     }
 
     #[test]
