@@ -540,20 +540,22 @@ fn replay_refuses_bad_logs_before_touching_the_bus() {
     );
 }
 
-/// SHA-256 of samples.csv of every-fault.toml played in lockstep by the version before the
-/// sensor models (commit f2f4947, 2026-12-15), whose default plant was the paper's linear law.
-/// With `[contact]` switched back to that law the recording is still the same bytes: every
-/// sensor option off, and the end stops (always on now) never touched by this scenario.
+/// SHA-256 of samples.csv of every-fault.toml played in lockstep with `[contact]` switched
+/// back to the paper's linear law (every sensor option off; the end stops, always on, never
+/// touched by this scenario). Recorded by the change that plans the RK4 substeps by speed band
+/// (2026-12-24): one substep a tick above 0.54 m/s where there were five, and the plant's
+/// speed-dependent gains divided out once per step (the law's arithmetic in another order),
+/// so every sample after the roller left rest changed in its last bits. Before it the digest
+/// was e028a1d1..., unchanged since commit f2f4947 (2026-12-15). It holds later versions to it.
 const EVERY_FAULT_LINEAR_SAMPLES_SHA256: &str =
-    "e028a1d18babb58879b6fdec8f85ef3e60ba8648470115a2f214beacd843eff5";
+    "9e11473159863252126b6209aea17803002b7effbd259001fe9efdcba2b36653";
 
 /// The same scenario on today's default, the bounded nonlinear plant (flange contact and creep
-/// saturation on by default since the bounded-plant change): the kicks at 2 m/s stay inside
-/// the flange clearance at first but the creep saturation changes every sample after the first
-/// kick, so the recording differs from the linear one. Recorded by that change; it holds later
-/// versions to it.
+/// saturation): the creep saturation changes every sample after the first kick, so the
+/// recording differs from the linear one. Recorded by the same change as the linear digest
+/// (before it 81594a42..., since the bounded-plant change); it holds later versions to it.
 const EVERY_FAULT_SAMPLES_SHA256: &str =
-    "81594a4228e92c62fd3a661ded923613364c3d918b5220c86433b090e3babf3c";
+    "184c0e997cf5605499bf77c1ea29caba7524201daba9443b19242866e6105fe2";
 
 /// The columns samples.csv had when the references were recorded (the one-schema change
 /// added wall_time_ns, 0 in lockstep, third and overruns and encoder_index_count last).

@@ -120,7 +120,7 @@ pub fn run(a: &IdentifyArgs) -> anyhow::Result<()> {
                 top,
                 r.step_s,
             )
-            .map(|p| p.substeps)
+            .map(|p| p.bands)
             .map_err(|e| anyhow::anyhow!("{}: {e}", r.name))
         })
         .collect::<anyhow::Result<Vec<_>>>()?;

@@ -30,9 +30,9 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
     let step_s = 1.0 / config.realtime.rate_hz;
     let plan = substep_plan(&config, &model, setup, args.speed)?;
     eprintln!(
-        "step {:.6} s in {} RK4 substeps (stiffest at {:.3} m/s, spectral radius {:.0} 1/s); {}, {} coefficients",
+        "step {:.6} s in {} (stiffest at {:.3} m/s, spectral radius {:.0} 1/s); {}, {} coefficients",
         step_s,
-        plan.substeps,
+        plan.bands.describe(),
         plan.worst_speed_m_s,
         plan.spectral_radius_per_s,
         setup.describe(),
@@ -46,7 +46,8 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         FixedStep::new(step_s, plan.substeps),
         operating,
         start,
-    );
+    )
+    .with_bands(plan.bands);
     let steps = (args.duration / step_s).round() as u64;
     let mut csv = args.csv.as_deref().map(output::create).transpose()?;
     if let Some(out) = csv.as_mut() {

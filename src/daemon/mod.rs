@@ -93,6 +93,7 @@ pub fn run(opts: RunOptions, stop: Arc<AtomicBool>) -> (Report, Option<anyhow::E
         },
         step_s: 1.0 / rate_hz,
         substeps: 0,
+        substep_bands: Vec::new(),
         started,
         wall: Default::default(),
         exit: String::new(),
@@ -146,6 +147,7 @@ fn run_inner(opts: &RunOptions, stop: &Arc<AtomicBool>, report: &mut Report) -> 
     started_up_so_far(stop)?;
     let plan = phases::plan(opts)?;
     report.substeps = plan.substeps;
+    report.substep_bands = plan.bands.bands().collect();
     started_up_so_far(stop)?;
     let mut ports = phases::open(opts, &plan)?;
     started_up_so_far(stop)?;

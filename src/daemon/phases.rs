@@ -25,6 +25,7 @@ use crate::can::io::CanLink;
 use crate::can::plan::CanPlan;
 use crate::ctl::link::CtlLink;
 use crate::ctl::server::{self as ctl_server, ServerOptions};
+use crate::integrator::SubstepBands;
 use crate::ipc;
 use crate::ipc::handoff::Handoff;
 use crate::os::clock::ClockKind;
@@ -62,6 +63,7 @@ pub fn started_up_so_far(stop: &AtomicBool) -> anyhow::Result<()> {
 pub struct Plan {
     pub wall_clock: bool,
     pub substeps: u32,
+    pub bands: SubstepBands,
     pub can: CanPlan,
     pub settings: LoopSettings,
     pub rig: Rig,
@@ -85,9 +87,9 @@ pub fn plan(opts: &RunOptions) -> anyhow::Result<Plan> {
         opts.scenario.as_ref(),
     )?;
     eprintln!(
-        "rig-sim: {} Hz, step in {} RK4 substeps, {}, {} coefficients; plant: {} (stops: y {} m, psi {} rad, xi {} rad)",
+        "rig-sim: {} Hz, step in {}, {}, {} coefficients; plant: {} (stops: y {} m, psi {} rad, xi {} rad)",
         c.realtime.rate_hz,
-        steps.substeps,
+        steps.bands.describe(),
         opts.setup.describe(),
         opts.model.set.name(),
         opts.model.plant.contact().describe(),
@@ -144,6 +146,7 @@ pub fn plan(opts: &RunOptions) -> anyhow::Result<Plan> {
     Ok(Plan {
         wall_clock,
         substeps: steps.substeps,
+        bands: steps.bands,
         can,
         settings,
         rig,
@@ -266,7 +269,7 @@ pub fn start(opts: &RunOptions, plan: &Plan, ports: &mut Ports) -> anyhow::Resul
                 &opts.model,
                 opts.setup,
                 opts.initial_speed_m_s,
-                plan.substeps,
+                plan.bands,
             ),
         },
         ctl_link.clone(),

@@ -1,12 +1,13 @@
 //! The run's substep plan with a scenario's parameter changes in it, and the limits and
 //! checks `rig-sim ctl` applies.
 
+use crate::analysis::substeps::FitError;
 use crate::config::RigConfig;
 use crate::ctl::server::ConicityCheck;
-use crate::integrator::SubstepPlan;
+use crate::integrator::{SubstepBands, SubstepPlan};
 use crate::model::RigModel;
 use crate::model::rig::Setup;
-use crate::rig::build::{MAX_KICK, MAX_ROTOR_RAD_S, substep_plan};
+use crate::rig::build::{MAX_KICK, MAX_ROTOR_RAD_S, plant_spectra};
 use crate::scenario::{Limits, Scenario};
 
 /// The configuration's CAN plan, compiled (with its warnings and errors).
@@ -26,7 +27,8 @@ pub fn limits(c: &RigConfig) -> Limits {
     }
 }
 
-/// Substeps enough for the configured rig and for every conicity the scenario sets.
+/// Substeps enough for the configured rig and for every conicity the scenario sets: the
+/// bands planned over all their spectra at once.
 pub fn substeps(
     c: &RigConfig,
     model: &RigModel,
@@ -34,35 +36,38 @@ pub fn substeps(
     speed_m_s: f64,
     scenario: Option<&Scenario>,
 ) -> anyhow::Result<SubstepPlan> {
-    let mut plan = substep_plan(c, model, setup, speed_m_s)?;
+    let step_s = 1.0 / c.realtime.rate_hz;
+    let mut spectra = plant_spectra(c, model, setup, speed_m_s);
     for (conicity, line) in scenario.into_iter().flat_map(Scenario::conicities) {
-        let p = substep_plan(c, &model.with_conicity(conicity), setup, speed_m_s)
+        let changed = plant_spectra(c, &model.with_conicity(conicity), setup, speed_m_s);
+        changed
+            .plan(step_s)
             .map_err(|e| anyhow::anyhow!("scenario line {line}: set.conicity = {conicity}: {e}"))?;
-        plan.substeps = plan.substeps.max(p.substeps);
+        spectra = spectra.merged(changed);
     }
-    Ok(plan)
+    Ok(spectra.plan(step_s)?)
 }
 
-/// For `rig-sim ctl ... set conicity X`: the new plant must be stable with the substeps this
-/// run planned.
+/// For `rig-sim ctl ... set conicity X`: the new plant must be stable, and as accurate as the
+/// plan's rule asks, with the substep bands this run planned.
 pub fn conicity_check(
     c: &RigConfig,
     model: &RigModel,
     setup: Setup,
     speed_m_s: f64,
-    planned_substeps: u32,
+    planned: SubstepBands,
 ) -> ConicityCheck {
     let (c, model) = (c.clone(), *model);
     Box::new(move |conicity| {
-        let p = substep_plan(&c, &model.with_conicity(conicity), setup, speed_m_s)
-            .map_err(|e| format!("conicity {conicity}: {e}"))?;
-        if p.substeps > planned_substeps {
-            return Err(format!(
-                "conicity {conicity} needs {} RK4 substeps per tick and this run planned {planned_substeps}: \
-                 put the change in a scenario (its conicities are planned for) or restart",
-                p.substeps
-            ));
-        }
-        Ok(())
+        let step_s = 1.0 / c.realtime.rate_hz;
+        plant_spectra(&c, &model.with_conicity(conicity), setup, speed_m_s)
+            .fits(step_s, &planned)
+            .map_err(|e| match e {
+                FitError::Step(e) => format!("conicity {conicity}: {e}"),
+                FitError::Band { .. } => format!(
+                    "conicity {conicity}: {e}: put the change in a scenario (its conicities are \
+                     planned for) or restart"
+                ),
+            })
     })
 }

@@ -230,6 +230,8 @@ pub struct Report {
     pub clock: String,
     pub step_s: f64,
     pub substeps: u32,
+    /// `(lower edge m/s, substeps)` of each speed band of the plan.
+    pub substep_bands: Vec<(f64, u32)>,
     pub started: SystemTime,
     pub wall: Duration,
     /// Why the run ended: "duration", "signal" or "error: ...".
@@ -502,6 +504,9 @@ impl Report {
             "rate_hz": self.rate_hz,
             "clock": self.clock,
             "substeps": self.substeps,
+            "substep_bands": self.substep_bands.iter()
+                .map(|&(from_m_s, substeps)| serde_json::json!({"from_m_s": from_m_s, "substeps": substeps}))
+                .collect::<Vec<_>>(),
             "sim_time_s": self.sim_time_s(),
             "wall_time_s": self.wall.as_secs_f64(),
             "loop_wall_time_s": c.loop_wall_ns as f64 * 1e-9,

@@ -11,7 +11,7 @@ use super::variables::{Input, Output};
 use crate::analysis::substeps::PlantSpectra;
 use crate::config::RigConfig;
 use crate::config::parameters::Parameter;
-use crate::integrator::FixedStep;
+use crate::integrator::{FixedStep, SubstepBands};
 use crate::model::rig::Setup;
 use crate::model::{Gimbal, Rotor};
 use crate::rig::build::{MAX_KICK, MAX_ROTOR_RAD_S, plant_spectra, substep_plan_at};
@@ -58,8 +58,9 @@ pub struct FmuPlant {
     rig: Rig,
     inputs: Inputs,
     applied: Applied,
-    /// The length of one tick now, s, and its substeps.
+    /// The length of one tick now, s, and its substeps (at rest), and by speed band.
     tick: FixedStep,
+    bands: SubstepBands,
     /// A parameter changed since the plant was built or retuned.
     retune: bool,
     /// Steps taken (before the first, a changed parameter or input rebuilds the rig).
@@ -68,9 +69,9 @@ pub struct FmuPlant {
     settled: bool,
     /// Started ([`FmuPlant::start`]): from here inputs act through steps only.
     started: bool,
-    /// The substeps planned per tick length (by its bits) for the parameters and setup as
-    /// set, the newest last, at most [`MAX_PLANS`].
-    plans: std::collections::VecDeque<(u64, u32)>,
+    /// The substep bands planned per tick length (by its bits) for the parameters and setup
+    /// as set, the newest last, at most [`MAX_PLANS`].
+    plans: std::collections::VecDeque<(u64, SubstepBands)>,
     /// The spectra those plans come from, computed at the first step after a change (None
     /// until then), with the setup they are of.
     spectra: Option<(Setup, PlantSpectra)>,
@@ -94,13 +95,14 @@ impl FmuPlant {
             kick_y_m: 0.0,
             kick_psi_rad: 0.0,
         };
-        let (rig, tick) = build(&config, setup)?;
+        let (rig, tick, bands) = build(&config, setup)?;
         let mut plant = Self {
             applied: applied(setup),
             config,
             rig,
             inputs,
             tick,
+            bands,
             retune: false,
             steps: 0,
             settled: true,
@@ -247,7 +249,7 @@ impl FmuPlant {
     pub fn settle(&mut self) -> Result<(), String> {
         if !self.started && !self.settled {
             let setup = self.setup();
-            (self.rig, self.tick) = build(&self.config, setup)?;
+            (self.rig, self.tick, self.bands) = build(&self.config, setup)?;
             self.applied = applied(setup);
             self.retune = false;
             self.settled = true;
@@ -318,33 +320,36 @@ impl FmuPlant {
             self.spectra = None;
             self.plans.clear();
         }
-        let substeps = match self
+        let bands = match self
             .plans
             .iter()
             .find(|(bits, _)| *bits == tick_s.to_bits())
         {
-            Some(&(_, n)) => n,
+            Some(&(_, bands)) => bands,
             None => {
                 let (_, spectra) = self.spectra.get_or_insert_with(|| {
                     (setup, plant_spectra(&self.config, &model, setup, 0.0))
                 });
-                let n = spectra.plan(tick_s).map_err(|e| e.to_string())?.substeps;
+                let bands = spectra.plan(tick_s).map_err(|e| e.to_string())?.bands;
                 if self.plans.len() == MAX_PLANS {
                     self.plans.pop_front();
                 }
-                self.plans.push_back((tick_s.to_bits(), n));
-                n
+                self.plans.push_back((tick_s.to_bits(), bands));
+                bands
             }
         };
         if self.retune {
             self.rig.retune(model, self.config.gimbal.gear_ratio);
             self.retune = false;
         }
-        let tick = FixedStep::new(tick_s, substeps);
+        let tick = FixedStep::new(tick_s, bands.max_count());
         if tick != self.tick {
             self.tick = tick;
             self.rig.set_tick(tick);
         }
+        // (Also after a tick change, which resets them; the same bands keep their band.)
+        self.bands = bands;
+        self.rig.set_substep_bands(bands);
         Ok(())
     }
 
@@ -419,13 +424,13 @@ fn applied(setup: Setup) -> Applied {
 }
 
 /// The rig the daemon would build for `config` and `setup`, at rest, at the config's tick.
-fn build(config: &RigConfig, setup: Setup) -> Result<(Rig, FixedStep), String> {
+fn build(config: &RigConfig, setup: Setup) -> Result<(Rig, FixedStep, SubstepBands), String> {
     let model = config.model(None);
     let plan = substep_plan_at(config, &model, setup, 0.0, 1.0 / config.realtime.rate_hz)
         .map_err(|e| e.to_string())?;
     let mut rig = Rig::from_config(config, model, setup, &plan);
     rig.run_at(0.0);
-    Ok((rig, FixedStep::new(plan.step_s, plan.substeps)))
+    Ok((rig, FixedStep::new(plan.step_s, plan.substeps), plan.bands))
 }
 
 #[cfg(test)]

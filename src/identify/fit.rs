@@ -9,6 +9,7 @@ use super::simulate::{Chain, predict, state_indices};
 use super::statistics::{Uncertainty, uncertainty};
 pub use super::unknown::{Target, Unknown};
 use crate::config::{RigConfig, Scale};
+use crate::integrator::SubstepBands;
 use crate::model::{CoefficientSet, RigModel, State};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
@@ -19,8 +20,8 @@ pub struct FitOptions {
     pub starts: u32,
     pub seed: u64,
     pub coefficients: Option<CoefficientSet>,
-    /// The RK4 substeps of each recording's sample step (the daemon's plan).
-    pub substeps: Vec<u32>,
+    /// The RK4 substeps by speed band of each recording's sample step (the daemon's plan).
+    pub substeps: Vec<SubstepBands>,
 }
 
 /// One start's outcome.
@@ -130,7 +131,7 @@ struct Problem<'a> {
     recs: &'a [Recording],
     unknowns: &'a [Unknown],
     set: Option<CoefficientSet>,
-    substeps: &'a [u32],
+    substeps: &'a [SubstepBands],
     /// Where each recording's initial state starts in the parameter vector.
     offsets: Vec<usize>,
     simulations: &'a AtomicU64,

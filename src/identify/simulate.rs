@@ -4,7 +4,7 @@
 
 use super::recording::Recording;
 use crate::config::RigConfig;
-use crate::integrator::FixedStep;
+use crate::integrator::{FixedStep, SubstepBands};
 use crate::model::plant::idx;
 use crate::model::rig::Setup;
 use crate::model::{Gimbal, RigModel, State};
@@ -54,7 +54,8 @@ pub fn state_indices(gimbal: Gimbal) -> &'static [usize] {
 /// The laser readings the model predicts for `rec` from `x0`, into `out` (one per sample), and
 /// the gimbal's xi into `xi_out` when given (the gimbal sensor's deterministic part: the
 /// plant's angle).
-/// `substeps`: the RK4 substeps per sample step (the daemon's for the same config);
+/// `bands`: the RK4 substeps per sample step by speed band (the daemon's plan for the same
+/// config);
 /// `filter_m`: the response filter's output before the first sample (None: settled on the
 /// first target).
 #[allow(clippy::too_many_arguments)]
@@ -64,17 +65,18 @@ pub fn predict(
     rec: &Recording,
     x0: &State,
     filter_m: Option<f64>,
-    substeps: u32,
+    bands: SubstepBands,
     chain: &Chain,
     out: &mut [f64],
     mut xi_out: Option<&mut [f64]>,
 ) {
     let mut sim = Simulation::new(
         model.plant,
-        FixedStep::new(rec.step_s, substeps),
+        FixedStep::new(rec.step_s, bands.max_count()),
         model.operating(setup, rec.speed_m_s[0]),
         *x0,
-    );
+    )
+    .with_bands(bands);
     let alpha =
         (chain.response_time_s > 0.0).then(|| 1.0 - (-rec.step_s / chain.response_time_s).exp());
     let target = |x: &State| x[idx::Y] + chain.measuring_offset_m * x[idx::PSI];

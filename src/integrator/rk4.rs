@@ -38,9 +38,21 @@ impl FixedStep {
         f: impl Fn(&SVector<f64, N>) -> SVector<f64, N>,
         x: &SVector<f64, N>,
     ) -> SVector<f64, N> {
-        let h_s = self.step_s / f64::from(self.substeps);
+        self.advance_in(self.substeps, f, x)
+    }
+
+    /// Advances `x` by one full step in `substeps` equal RK4 steps (a speed band's count).
+    #[inline(always)]
+    pub fn advance_in<const N: usize>(
+        &self,
+        substeps: u32,
+        f: impl Fn(&SVector<f64, N>) -> SVector<f64, N>,
+        x: &SVector<f64, N>,
+    ) -> SVector<f64, N> {
+        let substeps = substeps.max(1);
+        let h_s = self.step_s / f64::from(substeps);
         let mut state = *x;
-        for _ in 0..self.substeps {
+        for _ in 0..substeps {
             state = rk4_step(&f, &state, h_s);
         }
         state

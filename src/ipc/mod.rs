@@ -31,15 +31,19 @@ pub type CommandSubscriber = Subscriber<ipc::Service, CommandMessage, ()>;
 /// for subscribers to read it.
 pub const PUBLISHER_LINGER: std::time::Duration = std::time::Duration::from_millis(200);
 
-/// Before a publisher of `service` goes away: waits [`PUBLISHER_LINGER`] so its subscribers
-/// read the last messages, when there are any (nobody to wait for otherwise).
+/// Before a publisher of `service` goes away: waits up to [`PUBLISHER_LINGER`] so its
+/// subscribers read the last messages, while there are any (a subscriber that has read what
+/// it wanted and left needs no more time; nobody to wait for without one).
 pub fn linger_for<T>(service: &PortFactory<ipc::Service, T, ()>)
 where
     T: ZeroCopySend + std::fmt::Debug + 'static,
 {
     use iceoryx2::service::port_factory::PortFactory as _;
-    if service.dynamic_config().number_of_subscribers() > 0 {
-        std::thread::sleep(PUBLISHER_LINGER);
+    const LOOK_EVERY: std::time::Duration = std::time::Duration::from_millis(1);
+    let until = std::time::Instant::now() + PUBLISHER_LINGER;
+    while service.dynamic_config().number_of_subscribers() > 0 && std::time::Instant::now() < until
+    {
+        std::thread::sleep(LOOK_EVERY);
     }
 }
 

@@ -12,5 +12,5 @@ pub mod stops;
 pub use coefficients::{CoefficientSet, Coefficients};
 pub use contact::Contact;
 pub use params::{GyroParams, LateralStiffness, WheelsetParams};
-pub use plant::{Gimbal, LinearPlant, Operating, State};
+pub use plant::{Frozen, Gimbal, LinearPlant, Operating, State};
 pub use rig::{RigModel, Rotor};

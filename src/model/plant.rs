@@ -157,65 +157,42 @@ impl LinearPlant {
     /// was built with. Allocation-free.
     #[inline(always)]
     pub fn derivative(&self, x: &State, op: &Operating) -> State {
-        self.derivative_with(x, op, &self.contact)
+        self.at(op).derivative(x)
     }
 
     /// dx/dt of the linear law alone (what the state matrices are read from).
     #[inline]
     pub fn linear_derivative(&self, x: &State, op: &Operating) -> State {
-        self.derivative_with(x, op, &Contact::LINEAR)
+        self.at(op).linear().derivative(x)
     }
 
+    /// The law at the operating point `op`, its speed-dependent gains worked out once: what
+    /// an integrator step evaluates four times per substep.
     #[inline(always)]
-    fn derivative_with(&self, x: &State, op: &Operating, contact: &Contact) -> State {
+    pub fn at(&self, op: &Operating) -> Frozen {
         let g = &self.gains;
         let v = op.speed_m_s.abs();
         let v_eff = self.effective_speed_m_s(v);
         let kinematic = v / v_eff;
-        let (y, psi, xi) = (x[idx::Y], x[idx::PSI], x[idx::XI]);
-        let (y_dot, psi_dot, xi_dot) = (x[idx::Y_DOT], x[idx::PSI_DOT], x[idx::XI_DOT]);
-
-        let mut lateral_creep =
-            -g.lateral_creep_m_s2 * y_dot / v_eff + g.lateral_yaw_coupling_m_s2 * kinematic * psi;
-        let mut yaw_creep = -g.yaw_creep_damping_m_s * psi_dot / v_eff
-            - g.yaw_lateral_coupling_per_m_s2 * kinematic * y;
-        if let Some(s) = &contact.saturation {
-            let eps = s.factor(lateral_creep, yaw_creep);
-            lateral_creep *= eps;
-            yaw_creep *= eps;
-        }
-        let mut y_acc = lateral_creep - g.lateral_stiffness_per_s2 * y;
-        if op.lateral_excitation_m_s2 != 0.0 {
-            y_acc += op.lateral_excitation_m_s2;
-        }
-        if let Some(f) = &contact.flange {
-            y_acc += f.acceleration_m_s2(y);
-        }
-        let mut psi_acc = yaw_creep - g.yaw_stiffness_per_s2 * psi;
-        let (xi_rate, mut xi_acc) = match op.gimbal {
+        let (yaw_gyro, gimbal_gyro) = match op.gimbal {
             Gimbal::Locked => (0.0, 0.0),
-            Gimbal::Free => {
-                let omega = op.rotor_rad_s;
-                psi_acc -= g.yaw_gyro * omega * xi_dot;
-                let acc = g.gimbal_gyro * omega * psi_dot
-                    - g.gimbal_damping_per_s * xi_dot
-                    - g.gimbal_stiffness_per_s2 * xi;
-                (xi_dot, acc)
-            }
+            Gimbal::Free => (g.yaw_gyro * op.rotor_rad_s, g.gimbal_gyro * op.rotor_rad_s),
         };
-        // One branch for the common case, no stop touched (`|`, not `||`: no short cut).
-        if let Some(s) = &contact.stops
-            && ((y.abs() > s.lateral.position)
-                | (psi.abs() > s.yaw.position)
-                | (xi.abs() > s.gimbal.position))
-        {
-            y_acc += s.lateral.acceleration(y, y_dot);
-            psi_acc += s.yaw.acceleration(psi, psi_dot);
-            if op.gimbal == Gimbal::Free {
-                xi_acc += s.gimbal.acceleration(xi, xi_dot);
-            }
+        Frozen {
+            per_y_dot: -g.lateral_creep_m_s2 / v_eff,
+            per_psi: g.lateral_yaw_coupling_m_s2 * kinematic,
+            per_psi_dot: -g.yaw_creep_damping_m_s / v_eff,
+            per_y: -g.yaw_lateral_coupling_per_m_s2 * kinematic,
+            lateral_stiffness_per_s2: g.lateral_stiffness_per_s2,
+            yaw_stiffness_per_s2: g.yaw_stiffness_per_s2,
+            lateral_excitation_m_s2: op.lateral_excitation_m_s2,
+            free: op.gimbal == Gimbal::Free,
+            yaw_gyro,
+            gimbal_gyro,
+            gimbal_damping_per_s: g.gimbal_damping_per_s,
+            gimbal_stiffness_per_s2: g.gimbal_stiffness_per_s2,
+            contact: self.contact,
         }
-        State::new(y_dot, psi_dot, xi_rate, y_acc, psi_acc, xi_acc)
     }
 
     /// The second-order form `q'' = -D q' - S q` of `q = [y, psi, xi]` with the gimbal free:
@@ -291,5 +268,88 @@ impl LinearPlant {
     /// A frequency scale of the plant's spectrum (omega_psi), for scaling root finders.
     pub fn frequency_scale_rad_s(&self) -> f64 {
         self.gains.yaw_stiffness_per_s2.sqrt()
+    }
+}
+
+/// The plant's law at one operating point ([`LinearPlant::at`]): the creep gains with the
+/// running speed divided out, the gyroscopic gains with the rotor speed multiplied in.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Frozen {
+    /// Lateral creep per lateral velocity, -2 kappa_y / (M v_eff), 1/s.
+    per_y_dot: f64,
+    /// Lateral creep per yaw, 2 kappa_y v / (M v_eff), m/s^2.
+    per_psi: f64,
+    /// Yaw creep per yaw rate, -2 d0^2 kappa_x / (J0 v_eff), 1/s.
+    per_psi_dot: f64,
+    /// Yaw creep per lateral displacement, -2 d0 kappa_x gamma_e v / (r0 J0 v_eff), 1/(m s^2).
+    per_y: f64,
+    lateral_stiffness_per_s2: f64,
+    yaw_stiffness_per_s2: f64,
+    lateral_excitation_m_s2: f64,
+    free: bool,
+    /// J''y Omega / J0 and J''y Omega / J_xi, 1/s (0 with the gimbal clamped).
+    yaw_gyro: f64,
+    gimbal_gyro: f64,
+    gimbal_damping_per_s: f64,
+    gimbal_stiffness_per_s2: f64,
+    contact: Contact,
+}
+
+impl Frozen {
+    /// The same law without its contact terms.
+    #[inline(always)]
+    pub fn linear(mut self) -> Self {
+        self.contact = Contact::LINEAR;
+        self
+    }
+
+    pub fn is_linear(&self) -> bool {
+        self.contact.is_linear()
+    }
+
+    /// dx/dt at the state `x`. Allocation-free.
+    #[inline(always)]
+    pub fn derivative(&self, x: &State) -> State {
+        let contact = &self.contact;
+        let (y, psi, xi) = (x[idx::Y], x[idx::PSI], x[idx::XI]);
+        let (y_dot, psi_dot, xi_dot) = (x[idx::Y_DOT], x[idx::PSI_DOT], x[idx::XI_DOT]);
+
+        let mut lateral_creep = self.per_y_dot * y_dot + self.per_psi * psi;
+        let mut yaw_creep = self.per_psi_dot * psi_dot + self.per_y * y;
+        if let Some(s) = &contact.saturation {
+            let eps = s.factor(lateral_creep, yaw_creep);
+            lateral_creep *= eps;
+            yaw_creep *= eps;
+        }
+        let mut y_acc = lateral_creep - self.lateral_stiffness_per_s2 * y;
+        if self.lateral_excitation_m_s2 != 0.0 {
+            y_acc += self.lateral_excitation_m_s2;
+        }
+        if let Some(f) = &contact.flange {
+            y_acc += f.acceleration_m_s2(y);
+        }
+        let mut psi_acc = yaw_creep - self.yaw_stiffness_per_s2 * psi;
+        let (xi_rate, mut xi_acc) = if self.free {
+            psi_acc -= self.yaw_gyro * xi_dot;
+            let acc = self.gimbal_gyro * psi_dot
+                - self.gimbal_damping_per_s * xi_dot
+                - self.gimbal_stiffness_per_s2 * xi;
+            (xi_dot, acc)
+        } else {
+            (0.0, 0.0)
+        };
+        // One branch for the common case, no stop touched (`|`, not `||`: no short cut).
+        if let Some(s) = &contact.stops
+            && ((y.abs() > s.lateral.position)
+                | (psi.abs() > s.yaw.position)
+                | (xi.abs() > s.gimbal.position))
+        {
+            y_acc += s.lateral.acceleration(y, y_dot);
+            psi_acc += s.yaw.acceleration(psi, psi_dot);
+            if self.free {
+                xi_acc += s.gimbal.acceleration(xi, xi_dot);
+            }
+        }
+        State::new(y_dot, psi_dot, xi_rate, y_acc, psi_acc, xi_acc)
     }
 }

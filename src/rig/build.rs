@@ -122,6 +122,7 @@ impl Rig {
         )
         .with_gimbal_sensor(gimbal_sensor(config))
         .with_flange_climb(config.flange_climb())
+        .with_substep_bands(plan.bands)
     }
 }
 

@@ -16,7 +16,7 @@ pub use guard::{Breach, Guard, Trip};
 pub use motor::Motor;
 pub use sensors::{Encoder, EncoderReading, GimbalSensor, Laser, LaserOptions, LaserReading};
 
-use crate::integrator::FixedStep;
+use crate::integrator::{FixedStep, SubstepBands};
 use crate::model::climb::{ClimbWatch, ClimbWindow, FlangeClimb};
 use crate::model::plant::idx;
 use crate::model::rig::Setup;
@@ -127,6 +127,18 @@ impl Rig {
     /// each step (added to the excitation).
     pub fn set_lateral_input(&mut self, acceleration_m_s2: f64) {
         self.lateral_input_m_s2 = acceleration_m_s2;
+    }
+
+    /// The plant's substeps by speed band from the next tick on (a plan's bands for the
+    /// configured tick).
+    pub fn with_substep_bands(mut self, bands: SubstepBands) -> Self {
+        self.sim = self.sim.with_bands(bands);
+        self
+    }
+
+    /// [`Rig::with_substep_bands`] in place (the band kept when the bands are the same).
+    pub fn set_substep_bands(&mut self, bands: SubstepBands) {
+        self.sim.set_bands(bands);
     }
 
     /// Ticks of another length from the next tick on (the plant's stepper and the laser's
