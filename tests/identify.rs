@@ -1045,3 +1045,88 @@ fn a_slow_ramp_towards_the_onset_is_fitted_over_its_speed_schedule() {
         );
     }
 }
+
+/// Free runs recorded at gear ratio 8 (the laser chain with a 2 ms response), fitted with the
+/// shipped ratio of 6 held fixed: no conicity or creep makes up for the wrong gyroscopic
+/// coupling, and the verdict says so (exit 3) where a fit of the right model converges
+/// (exit 0). The noise the verdict compares with is the data's own (2 um shipped).
+#[test]
+fn a_wrong_fixed_gear_is_a_model_mismatch_and_exits_3() {
+    let response = ("response-time-s = 0.0 ", "response-time-s = 0.002 ");
+    let truth = temp("mismatch-truth.toml");
+    std::fs::write(
+        &truth,
+        shipped_config_with(&[response, ("gear-ratio = 6.0 ", "gear-ratio = 8.0 ")]),
+    )
+    .unwrap();
+    let fit_config = temp("mismatch-fit.toml");
+    std::fs::write(&fit_config, shipped_config_with(&[response])).unwrap();
+    let record = |config: &Path, tag: &str| -> Vec<PathBuf> {
+        ["2.0", "2.5"]
+            .iter()
+            .enumerate()
+            .map(|(i, v)| {
+                let dir = temp(&format!("mismatch-{tag}-{i}"));
+                let _ = std::fs::remove_dir_all(&dir);
+                let inst = common::instance(&format!("mm{tag}{i}"));
+                let out = common::lockstep(
+                    &inst,
+                    "0",
+                    "8",
+                    &[
+                        "--config",
+                        config.to_str().unwrap(),
+                        "--speed",
+                        v,
+                        "--kick-y",
+                        "0.001",
+                        "--gimbal",
+                        "free",
+                        "--record",
+                        dir.to_str().unwrap(),
+                    ],
+                )
+                .output()
+                .unwrap();
+                assert!(out.status.success(), "{}", stderr(&out));
+                dir
+            })
+            .collect()
+    };
+    let fit = |runs: &[PathBuf], extra: &[&str]| {
+        let mut args = vec![
+            "analyze",
+            "identify",
+            "--config",
+            fit_config.to_str().unwrap(),
+            "--from",
+            "0.01",
+            "--json",
+        ];
+        args.extend(runs.iter().map(|r| r.to_str().unwrap()));
+        args.extend(extra);
+        output(RIG_SIM, &args)
+    };
+    let wrong = record(&truth, "w");
+    let out = fit(&wrong, &[]);
+    assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
+    assert!(stderr(&out).contains("model mismatch"), "{}", stderr(&out));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["verdict"]["status"], "model-mismatch", "{}", v["verdict"]);
+    let noise = v["verdict"]["channels"][0]["noise_m"]["sigma"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (noise / 2e-6 - 1.0).abs() < 0.15,
+        "the data's noise: {noise}"
+    );
+    // --accept takes the same fit.
+    let accepted = fit(&wrong, &["--accept"]);
+    assert!(accepted.status.success(), "{}", stderr(&accepted));
+    // The right model converges.
+    let right = record(&fit_config, "r");
+    let out = fit(&right, &[]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["verdict"]["status"], "converged", "{}", v["verdict"]);
+}

@@ -1,6 +1,7 @@
 //! `rig-sim analyze identify`: the config's `[[identify.parameter]]` fitted to recorded runs
 //! (src/identify), with what the fit says about them and the critical speeds they predict.
 
+use super::NoAnswer;
 use super::analyze::judgement_of;
 use super::args::IdentifyArgs;
 use super::identify_shared::{fast_scan, write_config};
@@ -10,6 +11,7 @@ use crate::identify::fit::{Fit, FitOptions, Unknown, apply};
 use crate::identify::modal::ModalFit;
 use crate::identify::recording::{self, ChannelMap, Recording};
 use crate::identify::speeds::Arrangement;
+use crate::identify::verdict::{self, Status, Verdict};
 use crate::model::rig::Setup;
 use crate::rig::build::substep_plan_at;
 use anyhow::{Context, bail};
@@ -134,6 +136,14 @@ pub fn run(a: &IdentifyArgs) -> anyhow::Result<()> {
     let fit = crate::identify::identify(&config, &recs, &unknowns, &options)
         .map_err(anyhow::Error::msg)?;
     let wall_s = started.elapsed().as_secs_f64();
+    let stops = &config.stops;
+    let (fitted_config, _) = apply(&config, &unknowns, &fit.values);
+    let verdict = verdict::judge(
+        &fit,
+        &recs,
+        [stops.lateral_m, stops.yaw_rad, stops.gimbal_roll_rad],
+        fitted_config.laser.response_time_s,
+    );
     // (A modal route that fails does not lose the output-error fit: that is printed and
     // written first, then the failure is the command's.)
     let (modal, modal_error) = match a
@@ -176,16 +186,24 @@ pub fn run(a: &IdentifyArgs) -> anyhow::Result<()> {
         speeds: &speeds,
         modal: modal.as_ref(),
         wall_s,
+        verdict: &verdict,
     };
     if a.json {
         println!("{}", serde_json::to_string_pretty(&summary.json())?);
     } else {
         print!("{}", summary.text());
     }
-    match modal_error {
-        Some(e) => bail!("the modal route: {e}"),
-        None => Ok(()),
+    if let Some(e) = modal_error {
+        bail!("the modal route: {e}");
     }
+    if verdict.status != Status::Converged && !a.accept {
+        return Err(NoAnswer(format!(
+            "identify: {}: the fit above is no answer to stand behind (--accept takes it)",
+            verdict.status.name()
+        ))
+        .into());
+    }
+    Ok(())
 }
 
 fn read_map(path: &Path) -> anyhow::Result<ChannelMap> {
@@ -277,6 +295,7 @@ struct Summary<'a> {
     speeds: &'a [Predicted],
     modal: Option<&'a ModalFit>,
     wall_s: f64,
+    verdict: &'a Verdict,
 }
 
 impl Summary<'_> {
@@ -325,6 +344,7 @@ impl Summary<'_> {
             "simulations_per_s": f.simulations as f64 / self.wall_s.max(1e-9),
             "simulated_s": f.simulated_s,
             "xi_weight_m_rad": f.xi_weight_m_rad,
+            "verdict": self.verdict,
         })
     }
 
@@ -464,6 +484,11 @@ impl Summary<'_> {
                     (None, _) => "none in the search range".into(),
                 }
             );
+        }
+        let v = self.verdict;
+        let _ = writeln!(out, "verdict: {}", v.status.name());
+        for finding in &v.findings {
+            let _ = writeln!(out, "  {}: {}", finding.status.name(), finding.what);
         }
         out
     }

@@ -33,11 +33,17 @@ pub mod exit {
     pub const FAILURE: u8 = 1;
     /// The command line itself was wrong (clap's own code).
     pub const USAGE: u8 = 2;
-    /// The analysis has no answer in the searched range (for example no stability crossing).
+    /// The analysis has no answer in the searched range (for example no stability crossing),
+    /// or one it cannot stand behind (`analyze identify`'s verdict).
     pub const NO_RESULT: u8 = 3;
     /// `rig-sim run --budget`: a jitter budget was exceeded.
     pub const BUDGET_FAILED: u8 = 4;
 }
+
+/// An answer the command printed but cannot stand behind (exit 3, [`exit::NO_RESULT`]).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct NoAnswer(pub String);
 
 pub fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
@@ -79,7 +85,9 @@ pub fn main() -> ExitCode {
                 "rig-sim: error: {}",
                 crate::echo::message(&format!("{err:#}"))
             );
-            let code = if err.downcast_ref::<SearchError>().is_some() {
+            let code = if err.downcast_ref::<SearchError>().is_some()
+                || err.downcast_ref::<NoAnswer>().is_some()
+            {
                 exit::NO_RESULT
             } else {
                 exit::FAILURE

@@ -18,6 +18,7 @@ pub mod simulate;
 pub mod speeds;
 pub mod statistics;
 pub mod unknown;
+pub mod verdict;
 
 pub use fit::{Fit, FitOptions, identify};
 pub use recording::{ChannelMap, Recording, RecordingError};

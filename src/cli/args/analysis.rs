@@ -113,6 +113,10 @@ pub struct IdentifyArgs {
     /// kept, the fitted keys changed).
     #[arg(long, value_name = "FILE")]
     pub write_config: Option<PathBuf>,
+    /// Exit 0 with a fit the verdict does not stand behind ("not converged", "model
+    /// mismatch"); without it such a fit is printed and the command exits 3.
+    #[arg(long)]
+    pub accept: bool,
 }
 
 #[derive(Args, Debug)]
