@@ -8,8 +8,10 @@ use super::recording::Recording;
 use super::simulate::{Chain, predict, state_indices};
 use super::statistics::{Uncertainty, uncertainty};
 pub use super::unknown::{Target, Unknown};
-use crate::config::{RigConfig, Scale};
+use super::verdict::{noise_of, response_lag1};
+use crate::config::RigConfig;
 use crate::integrator::SubstepBands;
+use crate::model::plant::idx;
 use crate::model::{CoefficientSet, RigModel, State};
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
@@ -139,7 +141,8 @@ struct Problem<'a> {
     /// The laser has a response time: each recording's filter state is fitted too.
     lag: bool,
     /// Metres of laser residual per radian of gimbal residual (0: the xi channel is left
-    /// out): the ratio of the two channels' residual RMS, so each weighs by its own noise.
+    /// out): the ratio of the two sensors' noise ([`noise_weight`]), or where the data show
+    /// no laser noise, of the two channels' residual RMS ([`weigh_gimbal`]).
     xi_weight_m_rad: f64,
 }
 
@@ -320,18 +323,17 @@ pub fn identify(
         xi_weight_m_rad: 0.0,
     };
     let stages = stages(recs);
-    let mut rng = rand_pcg::Pcg64::seed_from_u64(o.seed);
+    // The gimbal's channel weighs by the two sensors' noise as the data show it, from the
+    // first start on (the residual ratio of one valley can switch the channel off there).
+    let noise_weight = recs
+        .iter()
+        .any(|r| r.xi_rad.is_some())
+        .then(|| noise_weight(recs, base.laser.response_time_s))
+        .flatten();
+    problem.xi_weight_m_rad = noise_weight.unwrap_or(0.0);
     let mut starts = Vec::new();
     let mut best: Option<(f64, Vec<f64>)> = None;
-    for s in 0..o.starts.max(1) {
-        let values: Vec<f64> = unknowns
-            .iter()
-            .map(|u| match (s, u.scale) {
-                (0, _) => u.start,
-                (_, Scale::Linear) => rng.random_range(u.from..=u.to),
-                (_, Scale::Log) => rng.random_range(u.from.ln()..=u.to.ln()).exp(),
-            })
-            .collect();
+    for values in start_values(unknowns, o.starts.max(1) as usize, o.seed) {
         let (outcome, x) = fit_start(&problem, &stages, values);
         if outcome.cost.is_finite() && best.as_ref().is_none_or(|(c, _)| outcome.cost < *c) {
             best = Some((outcome.cost, x));
@@ -339,7 +341,7 @@ pub fn identify(
         starts.push(outcome);
     }
     let (_, mut x) = best.ok_or("no start of the fit gave finite residuals")?;
-    if recs.iter().any(|r| r.xi_rad.is_some()) {
+    if noise_weight.is_none() && recs.iter().any(|r| r.xi_rad.is_some()) {
         x = weigh_gimbal(&mut problem, x);
     }
     let residuals = problem.all_residuals(&x);
@@ -398,6 +400,102 @@ fn check_inputs(recs: &[Recording], o: &FitOptions) -> Result<(), String> {
     Ok(())
 }
 
+/// Each start's fitted values: the config's first, then a Latin hypercube over the bounds on
+/// each parameter's scale (its range cut into `n - 1` equal strata, each used once, at a
+/// random point within it, the strata's order drawn per parameter), so a few starts already
+/// cover every parameter's whole range.
+fn start_values(unknowns: &[Unknown], n: usize, seed: u64) -> Vec<Vec<f64>> {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let drawn = n.saturating_sub(1);
+    let strata: Vec<Vec<usize>> = unknowns
+        .iter()
+        .map(|_| {
+            let mut order: Vec<usize> = (0..drawn).collect();
+            // Fisher-Yates.
+            for i in (1..order.len()).rev() {
+                order.swap(i, rng.random_range(0..=i));
+            }
+            order
+        })
+        .collect();
+    let mut out = vec![unknowns.iter().map(|u| u.start).collect::<Vec<_>>()];
+    for s in 0..drawn {
+        out.push(
+            unknowns
+                .iter()
+                .zip(&strata)
+                .map(|(u, order)| {
+                    let f = (order[s] as f64 + rng.random_range(0.0..1.0)) / drawn as f64;
+                    u.at_fraction(f)
+                })
+                .collect(),
+        );
+    }
+    out
+}
+
+/// Metres of laser residual per radian of gimbal residual: the laser's noise over the gimbal
+/// sensor's, each as its recordings' readings show it (the laser's through the config's
+/// response time; the gimbal's at least [`XI_FLOOR_RAD`]). None when the data show no laser
+/// noise (a noiseless laser: the residual ratio decides then).
+fn noise_weight(recs: &[Recording], response_time_s: f64) -> Option<f64> {
+    let mean_square = |v: &[f64]| v.iter().map(|s| s * s).sum::<f64>() / v.len().max(1) as f64;
+    let laser: Vec<f64> = recs
+        .iter()
+        .filter_map(|r| noise_of(&r.laser_y_m, response_lag1(r.step_s, response_time_s)))
+        .map(|n| n.sigma)
+        .collect();
+    let gimbal: Vec<f64> = recs
+        .iter()
+        .filter_map(|r| noise_of(r.xi_rad.as_deref()?, 0.0))
+        .map(|n| n.sigma.max(XI_FLOOR_RAD))
+        .collect();
+    let (l, g) = (mean_square(&laser).sqrt(), mean_square(&gimbal).sqrt());
+    (l > 0.0 && g > 0.0 && l.is_finite() && g.is_finite()).then(|| l / g)
+}
+
+/// The rate at a recording's start: the slope of the least-squares line through its first
+/// 10 ms of finite readings (at least 5 of them; 0 with fewer than 2).
+fn initial_rate(x: &[f64], step_s: f64) -> f64 {
+    let n = ((0.01 / step_s).round() as usize).max(5).min(x.len());
+    let points: Vec<(f64, f64)> = x[..n]
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.is_finite())
+        .map(|(k, &v)| (k as f64 * step_s, v))
+        .collect();
+    if points.len() < 2 {
+        return 0.0;
+    }
+    let m = points.len() as f64;
+    let (st, sv) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), &(t, v)| (a + t, b + v));
+    let (mt, mv) = (st / m, sv / m);
+    let (num, den) = points.iter().fold((0.0, 0.0), |(a, b), &(t, v)| {
+        (a + (t - mt) * (v - mv), b + (t - mt) * (t - mt))
+    });
+    if den > 0.0 { num / den } else { 0.0 }
+}
+
+/// A recording's initial state as its data show it, in the order of [`state_indices`]: the
+/// first laser reading for y and the gimbal's for xi, their rates from the first 10 ms; the
+/// yaw, which no channel measures, at rest.
+fn initial_from_data(r: &Recording, chain: &Chain) -> Vec<f64> {
+    let gain = if chain.gain != 0.0 { chain.gain } else { 1.0 };
+    let xi = r.xi_rad.as_deref();
+    state_indices(r.gimbal)
+        .iter()
+        .map(|&i| match i {
+            idx::Y => (r.laser_y_m[0] - chain.bias_m) / gain,
+            idx::Y_DOT => initial_rate(&r.laser_y_m, r.step_s) / gain,
+            idx::XI => xi.map_or(0.0, |x| if x[0].is_finite() { x[0] } else { 0.0 }),
+            idx::XI_DOT => xi.map_or(0.0, |x| initial_rate(x, r.step_s)),
+            _ => 0.0,
+        })
+        .collect()
+}
+
 /// A growing horizon: the first second of every recording, then twice as much, up to all of
 /// it. A long record's phase makes the residual a rough function of the frequency and damping
 /// far from the optimum; short ones are smooth, and each stage starts where the last
@@ -424,8 +522,8 @@ fn stages(recs: &[Recording]) -> Vec<Vec<Recording>> {
         .collect()
 }
 
-/// One start from the fitted parameters' `values` (each recording's initial state at rest
-/// at its first reading) through every stage: its outcome and where it ended.
+/// One start from the fitted parameters' `values` (each recording's initial state as its
+/// data show it, [`initial_from_data`]) through every stage: its outcome and where it ended.
 fn fit_start(
     problem: &Problem<'_>,
     stages: &[Vec<Recording>],
@@ -439,9 +537,7 @@ fn fit_start(
         .collect();
     let (_, chain) = apply(problem.base, unknowns, &values);
     for r in problem.recs {
-        let mut s0 = vec![0.0; state_indices(r.gimbal).len()];
-        s0[0] = (r.laser_y_m[0] - chain.bias_m) / chain.gain;
-        x.extend(s0);
+        x.extend(initial_from_data(r, &chain));
         if problem.lag {
             x.push(s0_filter(r, &chain));
         }

@@ -124,4 +124,6 @@ def test_a_transient_full_disk_is_resumed_and_reported_per_file(small_disk, tmp_
     text = "".join(lines)
     assert f"lost {worst}," in text and "lost 0," not in text, text
     first, last = losses["samples.csv"]["sample_ranges"][0][0], losses["samples.csv"]["sample_ranges"][0][1]
-    assert f"samples.csv: {losses['samples.csv']['samples_missing']:,} samples missing, sequence {first:,}..{last:,}" in text, text
+    # (A run of one sample is printed as the sample alone.)
+    first_run = f"{first:,}" if first == last else f"{first:,}..{last:,}"
+    assert f"samples.csv: {losses['samples.csv']['samples_missing']:,} samples missing, sequence {first_run}" in text, text
