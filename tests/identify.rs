@@ -1108,7 +1108,8 @@ fn a_wrong_fixed_gear_is_a_model_mismatch_and_exits_3() {
         output(RIG_SIM, &args)
     };
     let wrong = record(&truth, "w");
-    let out = fit(&wrong, &[]);
+    // (One start: the residuals, not the starts' agreement, are what is judged here.)
+    let out = fit(&wrong, &["--starts", "1"]);
     assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
     assert!(stderr(&out).contains("model mismatch"), "{}", stderr(&out));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -1121,7 +1122,7 @@ fn a_wrong_fixed_gear_is_a_model_mismatch_and_exits_3() {
         "the data's noise: {noise}"
     );
     // --accept takes the same fit.
-    let accepted = fit(&wrong, &["--accept"]);
+    let accepted = fit(&wrong, &["--starts", "1", "--accept"]);
     assert!(accepted.status.success(), "{}", stderr(&accepted));
     // The right model converges.
     let right = record(&fit_config, "r");
