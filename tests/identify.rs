@@ -723,34 +723,9 @@ fn the_gimbal_channel_determines_the_gimbal() {
     std::fs::write(&truth, shipped_config_with(&moved)).unwrap();
     let base = temp("idx-base.toml");
     std::fs::write(&base, shipped_config_with(&sensor)).unwrap();
-    let runs: Vec<PathBuf> = ["2.0", "2.6"]
+    let runs: Vec<PathBuf> = free_runs(&truth, "idx", "6", &["2.0", "2.6"])
         .iter()
-        .enumerate()
-        .map(|(i, v)| {
-            let dir = temp(&format!("idx-run-{i}"));
-            let _ = std::fs::remove_dir_all(&dir);
-            let out = common::lockstep(
-                &common::instance(&format!("idx{i}")),
-                "0",
-                "6",
-                &[
-                    "--config",
-                    truth.to_str().unwrap(),
-                    "--speed",
-                    v,
-                    "--kick-y",
-                    "0.001",
-                    "--gimbal",
-                    "free",
-                    "--record",
-                    dir.to_str().unwrap(),
-                ],
-            )
-            .output()
-            .unwrap();
-            assert!(out.status.success(), "{}", stderr(&out));
-            dir.join("samples.csv")
-        })
+        .map(|d| d.join("samples.csv"))
         .collect();
     let params = [
         "--starts",
@@ -1061,38 +1036,8 @@ fn a_wrong_fixed_gear_is_a_model_mismatch_and_exits_3() {
     .unwrap();
     let fit_config = temp("mismatch-fit.toml");
     std::fs::write(&fit_config, shipped_config_with(&[response])).unwrap();
-    let record = |config: &Path, tag: &str| -> Vec<PathBuf> {
-        ["2.0", "2.5"]
-            .iter()
-            .enumerate()
-            .map(|(i, v)| {
-                let dir = temp(&format!("mismatch-{tag}-{i}"));
-                let _ = std::fs::remove_dir_all(&dir);
-                let inst = common::instance(&format!("mm{tag}{i}"));
-                let out = common::lockstep(
-                    &inst,
-                    "0",
-                    "8",
-                    &[
-                        "--config",
-                        config.to_str().unwrap(),
-                        "--speed",
-                        v,
-                        "--kick-y",
-                        "0.001",
-                        "--gimbal",
-                        "free",
-                        "--record",
-                        dir.to_str().unwrap(),
-                    ],
-                )
-                .output()
-                .unwrap();
-                assert!(out.status.success(), "{}", stderr(&out));
-                dir
-            })
-            .collect()
-    };
+    let record =
+        |config: &Path, tag: &str| free_runs(config, &format!("mm{tag}"), "8", &["2.0", "2.5"]);
     let fit = |runs: &[PathBuf], extra: &[&str]| {
         let mut args = vec![
             "analyze",
@@ -1130,4 +1075,38 @@ fn a_wrong_fixed_gear_is_a_model_mismatch_and_exits_3() {
     assert!(out.status.success(), "{}", stderr(&out));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["verdict"]["status"], "converged", "{}", v["verdict"]);
+}
+
+/// Lockstep runs of `config` with the gimbal free, kicked by 1 mm, `seconds` long, one per
+/// speed, each recorded into its own directory (returned).
+fn free_runs(config: &Path, tag: &str, seconds: &str, speeds: &[&str]) -> Vec<PathBuf> {
+    speeds
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let dir = temp(&format!("{tag}-run-{i}"));
+            let _ = std::fs::remove_dir_all(&dir);
+            let out = common::lockstep(
+                &common::instance(&format!("{tag}{i}")),
+                "0",
+                seconds,
+                &[
+                    "--config",
+                    config.to_str().unwrap(),
+                    "--speed",
+                    v,
+                    "--kick-y",
+                    "0.001",
+                    "--gimbal",
+                    "free",
+                    "--record",
+                    dir.to_str().unwrap(),
+                ],
+            )
+            .output()
+            .unwrap();
+            assert!(out.status.success(), "{}", stderr(&out));
+            dir
+        })
+        .collect()
 }
