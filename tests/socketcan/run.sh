@@ -6,6 +6,17 @@ cd "$(dirname "$0")/../.."
 out=${RIG_SIM_VM_OUT:-$(mktemp -d)}
 . tests/socketcan/lib.sh
 ip link show dev vcan0 >/dev/null 2>&1 || fail "vcan0 does not exist"
+
+# Python as the suite starts it a dozen times. `python3` may be a version manager's shim (a
+# shell script that forks a few more before the interpreter): 6 s a process under the VM's
+# emulated CPU, against 0.8 s for the interpreter itself. Its own directory goes first on PATH.
+# In the guest only, python-can is kept from importing asammdf (tests/socketcan/guest-python).
+py_bin=$(python3 -c 'import os, sys; print(os.path.dirname(sys.executable))') \
+    || fail "python3 does not run"
+export PATH="$py_bin:$PATH"
+if [ -n "${RIG_SIM_VM:-}" ]; then
+    export PYTHONPATH="$PWD/tests/socketcan/guest-python${PYTHONPATH:+:$PYTHONPATH}"
+fi
 pids=()
 t0=$(date +%s)
 stage() { echo "socketcan: [$(( $(date +%s) - t0 )) s] $*"; }
