@@ -10,6 +10,7 @@ mod common;
 use common::{RIG_SIM, output, shipped_config_with, stderr, temp};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
+use std::process::Stdio;
 
 /// The moved parameters: +15 %, -20 %, +20 % of the shipped config's.
 const TRUTH: [(&str, &str, &str, f64); 3] = [
@@ -1016,8 +1017,10 @@ fn a_wrong_fixed_gear_is_a_model_mismatch_and_exits_3() {
     .unwrap();
     let fit_config = temp("mismatch-fit.toml");
     std::fs::write(&fit_config, shipped_config_with(&[response])).unwrap();
+    // 4 s runs: the wrong model's fit tries every first horizon (its cost stays far above the
+    // noise), about 28 s each here; 8 s runs took 60 s.
     let record =
-        |config: &Path, tag: &str| free_runs(config, &format!("mm{tag}"), "8", &["2.0", "2.5"]);
+        |config: &Path, tag: &str| free_runs(config, &format!("mm{tag}"), "4", &["2.0", "2.5"]);
     let fit = |runs: &[PathBuf], extra: &[&str]| {
         let mut args = vec![
             "analyze",
@@ -1030,11 +1033,16 @@ fn a_wrong_fixed_gear_is_a_model_mismatch_and_exits_3() {
         ];
         args.extend(runs.iter().map(|r| r.to_str().unwrap()));
         args.extend(extra);
-        output(RIG_SIM, &args)
+        let mut c = common::cmd(RIG_SIM, &args);
+        c.stdout(Stdio::piped()).stderr(Stdio::piped());
+        c.spawn().expect("run")
     };
     let wrong = record(&truth, "w");
-    // (One start: the residuals, not the starts' agreement, are what is judged here.)
-    let out = fit(&wrong, &["--starts", "1"]);
+    // (One start: the residuals, not the starts' agreement, are what is judged here.) The fit
+    // with --accept runs beside it.
+    let judged = fit(&wrong, &["--starts", "1"]);
+    let accepted = fit(&wrong, &["--starts", "1", "--accept"]);
+    let out = judged.wait_with_output().unwrap();
     assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
     assert!(stderr(&out).contains("model mismatch"), "{}", stderr(&out));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -1047,11 +1055,17 @@ fn a_wrong_fixed_gear_is_a_model_mismatch_and_exits_3() {
         "the data's noise: {noise}"
     );
     // --accept takes the same fit.
-    let accepted = fit(&wrong, &["--starts", "1", "--accept"]);
+    let accepted = accepted.wait_with_output().unwrap();
     assert!(accepted.status.success(), "{}", stderr(&accepted));
+    let taken: Value = serde_json::from_slice(&accepted.stdout).unwrap();
+    assert_eq!(
+        taken["verdict"]["status"], "model-mismatch",
+        "{}",
+        taken["verdict"]
+    );
     // The right model converges.
     let right = record(&fit_config, "r");
-    let out = fit(&right, &[]);
+    let out = fit(&right, &[]).wait_with_output().unwrap();
     assert!(out.status.success(), "{}", stderr(&out));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["verdict"]["status"], "converged", "{}", v["verdict"]);
