@@ -23,6 +23,7 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 
 pub type StatePublisher = Publisher<ipc::Service, StateSample, ()>;
 pub type StateSubscriber = Subscriber<ipc::Service, StateSample, ()>;
+pub type StateService = PortFactory<ipc::Service, StateSample, ()>;
 pub type CommandPublisher = Publisher<ipc::Service, CommandMessage, ()>;
 pub type CommandSubscriber = Subscriber<ipc::Service, CommandMessage, ()>;
 
@@ -160,7 +161,7 @@ pub fn state_service(
     node: &Node<ipc::Service>,
     instance: &str,
     buffer: usize,
-) -> anyhow::Result<PortFactory<ipc::Service, StateSample, ()>> {
+) -> anyhow::Result<StateService> {
     pubsub_service(node, instance, "state", 1, buffer)
 }
 
@@ -210,7 +211,11 @@ pub fn state_subscriber(
     instance: &str,
     buffer: usize,
 ) -> anyhow::Result<StateSubscriber> {
-    let service = state_service(node, instance, buffer)?;
+    subscriber_of(&state_service(node, instance, buffer)?, buffer)
+}
+
+/// A subscriber of the state service, `buffer` samples deep.
+pub fn subscriber_of(service: &StateService, buffer: usize) -> anyhow::Result<StateSubscriber> {
     service
         .subscriber_builder()
         .buffer_size(buffer)

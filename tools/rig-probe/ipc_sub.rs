@@ -19,6 +19,8 @@ pub struct IpcArgs {
     #[arg(long, value_name = "N")]
     count: Option<u64>,
     /// Stop when no sample came for this long, s (counted from the start until the first).
+    /// Once samples came, the probe also stops when the daemon's publisher has gone and every
+    /// sample is read: a daemon that ended is not waited for.
     #[arg(long, value_name = "S", default_value = "5")]
     timeout: f64,
     /// Samples the subscriber may fall behind before the oldest are lost.
@@ -39,7 +41,8 @@ pub struct IpcArgs {
 pub fn run(a: &IpcArgs) -> anyhow::Result<u8> {
     let stop = super::stop_flag()?;
     let node = ipc::node(&format!("rig-probe-{}", std::process::id()))?;
-    let sub = ipc::state_subscriber(&node, &a.instance, a.buffer)?;
+    let service = ipc::state_service(&node, &a.instance, a.buffer)?;
+    let sub = ipc::subscriber_of(&service, a.buffer)?;
     let mut out = super::csv_out(&a.csv)?;
     if let Some(o) = out.as_mut() {
         writeln!(o, "{}", csv::header())?;
@@ -75,7 +78,7 @@ pub fn run(a: &IpcArgs) -> anyhow::Result<u8> {
                 }
             }
             Ok(None) => {
-                if last_receipt.elapsed() > timeout {
+                if last_receipt.elapsed() > timeout || received > 0 && publisher_gone(&service) {
                     break;
                 }
                 if a.spin {
@@ -121,4 +124,11 @@ pub fn run(a: &IpcArgs) -> anyhow::Result<u8> {
     } else {
         0
     })
+}
+
+/// The state service has no publisher left (the daemon ended, its samples delivered: it
+/// lingers for its subscribers before it goes).
+fn publisher_gone(service: &ipc::StateService) -> bool {
+    use iceoryx2::service::port_factory::PortFactory as _;
+    service.dynamic_config().number_of_publishers() == 0
 }
