@@ -14,6 +14,7 @@ use rig_sim::rig::build::substep_plan;
 use rig_sim::rig::{Command, Rig};
 use rig_sim::scenario::Timeline;
 use rig_sim::scenario::words::{Request, parse};
+use std::process::Stdio;
 
 /// `[stops]` of the shipped config: lateral m, yaw rad, gimbal rad, buffer travel.
 fn shipped_stops() -> (f64, f64, f64, f64) {
@@ -331,16 +332,23 @@ proptest! {
 #[test]
 fn daemon_runs_settle_on_the_bifurcation_cycle_and_the_scipy_one() {
     let speeds = "3.2,4.6,6.0";
-    let run = |args: &[&str]| -> serde_json::Value {
-        let out = std::process::Command::new("python3")
+    // The three run side by side (each alone 5-13 s here); each answer is awaited in turn.
+    let start = |args: &[&str]| {
+        let child = std::process::Command::new("python3")
             .args(args)
             .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .output()
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
             .expect("python3 with numpy and scipy (the README's test command installs them)");
-        assert!(out.status.success(), "{args:?}: {}", stderr(&out));
+        (format!("{args:?}"), child)
+    };
+    let answer = |(what, child): (String, std::process::Child)| -> serde_json::Value {
+        let out = child.wait_with_output().unwrap();
+        assert!(out.status.success(), "{what}: {}", stderr(&out));
         serde_json::from_slice(&out.stdout).unwrap()
     };
-    let daemon = run(&[
+    let daemon = start(&[
         "tools/hunting-campbell",
         "--rig-sim",
         common::RIG_SIM,
@@ -349,17 +357,21 @@ fn daemon_runs_settle_on_the_bifurcation_cycle_and_the_scipy_one() {
         "--compare",
         "--json",
     ]);
-    let rows = daemon.as_array().unwrap();
-    assert_eq!(rows.len(), 6);
-    for gimbal in ["locked", "free"] {
-        let scipy = run(&[
+    let oracles = ["locked", "free"].map(|gimbal| {
+        start(&[
             "tools/continuation_oracle.py",
             "--settle-at",
             speeds,
             "--gimbal",
             gimbal,
             "--json",
-        ]);
+        ])
+    });
+    let daemon = answer(daemon);
+    let rows = daemon.as_array().unwrap();
+    assert_eq!(rows.len(), 6);
+    for (gimbal, oracle) in ["locked", "free"].into_iter().zip(oracles) {
+        let scipy = answer(oracle);
         for (row, oracle) in rows
             .iter()
             .filter(|r| r["gimbal"] == gimbal)
