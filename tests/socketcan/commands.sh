@@ -23,7 +23,8 @@ python3 tests/socketcan/encode.py \
 mapfile -t cmd < "$out/firmware-frames.txt"
 [ "${#cmd[@]}" = 3 ] || fail "encode.py gave ${#cmd[@]} frames"
 
-# Until stopped: the daemon's publisher lingers after its last sample, then it is gone.
+# Until the daemon has ended: its publisher lingers after its last sample, then it is gone,
+# and the probe ends with every sample read.
 "$bin/rig-probe" ipc --instance vcan-cmd --csv "$out/ipc.csv" --timeout 300 2> "$out/probe.err" &
 probe=$!; pids+=("$probe")
 for _ in $(seq 100); do grep -q subscribed "$out/probe.err" && break; sleep 0.1; done
@@ -54,7 +55,6 @@ kill -TERM "$daemon"
 wait "$daemon" || fail "the daemon exited with $? ($(tail -5 "$out/daemon.err"))"
 # The same run as MCAP and MDF4 (sent and received frames): checked after the VM, on the host
 # (tests/socketcan/recordings_check.sh).
-kill -TERM "$probe"
 wait "$probe" || fail "rig-probe ipc exited with $?"
 wait "$probe_can" || fail "rig-probe can exited with $? ($(cat "$out/probe-can.err"))"
 dump_stop "$out/candump.log"
