@@ -116,7 +116,9 @@ else
     vm_status=0
     wait "$vm_pid" || vm_status=$?
     vm_pid=""
-    vm_seconds=$(( $(date +%s) - vm_started ))
+    # The VM's own time: up to its last line of output (the host may have come to wait for it
+    # long after it ended).
+    vm_seconds=$(( $(stat -c %Y "$vcan_out.log") - vm_started ))
     cat "$vcan_out.log"
     [ "$vm_status" = 0 ] || { echo "run.sh: the SocketCAN suite in rt/vcan-vm failed (exit $vm_status)" >&2; exit "$vm_status"; }
 fi
