@@ -101,6 +101,7 @@ mod daemon_loop {
     use rig_sim::daemon::player::Player;
     use rig_sim::daemon::stats::{self, StatsLink, StatsOptions};
     use rig_sim::daemon::tick::{LoopSettings, Observer, Ports, SampleSink, TickLoop};
+    use rig_sim::ipc::commands::CommandInbox;
     use rig_sim::ipc::handoff::Handoff;
     use rig_sim::ipc::publisher::SamplePublisher;
     use rig_sim::ipc::{self, CommandMessage};
@@ -117,6 +118,8 @@ mod daemon_loop {
     const WARM_UP_TICKS: u64 = 200;
     /// The scenario's 8.5 s at 1 kHz.
     const TICKS: u64 = 8_500;
+    /// The last tick an iceoryx2 command is sent after; the publisher goes 50 ticks later.
+    const COMMANDS_UNTIL: u64 = 6_000;
 
     /// Turns the counter on after the warm-up, and feeds commands from both transports while
     /// watching (the feeding itself is not the loop's work, so it is not watched).
@@ -125,7 +128,9 @@ mod daemon_loop {
         /// The other end of the loop's own socket (the write-from-loop design).
         peer: Option<i32>,
         frames_written: u64,
-        commands: &'a ipc::CommandPublisher,
+        /// The iceoryx2 command publisher, gone after [`COMMANDS_UNTIL`] (the loop's inbox then
+        /// drains what it left and stops receiving: both paths watched).
+        commands: Option<ipc::CommandPublisher>,
         counter: u64,
         /// The plan's received messages, to encode command frames as the firmware would.
         plan: CanPlan,
@@ -202,6 +207,9 @@ mod daemon_loop {
                 }
             }
             drain(self.ctl, self.replies, self.steps);
+            if ticks == COMMANDS_UNTIL + 50 {
+                self.commands = None;
+            }
             if ticks.is_multiple_of(250) {
                 let r = self.requests[(ticks / 250) as usize % 5];
                 assert!(self.ctl.requests.push((ticks, r)).is_ok());
@@ -243,9 +251,9 @@ mod daemon_loop {
                     y_m: 1e-4,
                     psi_rad: 0.0,
                 };
-                self.commands
-                    .send_copy(CommandMessage::from_command(&kick))
-                    .unwrap();
+                if let Some(p) = self.commands.as_ref().filter(|_| ticks <= COMMANDS_UNTIL) {
+                    p.send_copy(CommandMessage::from_command(&kick)).unwrap();
+                }
             }
             self.pool_before = rt_alloc::stats().in_use_bytes;
             if (WARM_UP_TICKS..TICKS).contains(&ticks) {
@@ -402,11 +410,8 @@ mod daemon_loop {
         let publisher =
             (!handoff).then(|| SamplePublisher::create(&node, &instance, 16_384, true).unwrap());
         let handoff = handoff.then(|| Handoff::start(&instance, 16_384, true).unwrap());
-        let command_sub = ipc::command_service(&node, &instance)
-            .unwrap()
-            .subscriber_builder()
-            .create()
-            .unwrap();
+        let command_service = ipc::command_service(&node, &instance).unwrap();
+        let command_sub = command_service.subscriber_builder().create().unwrap();
         let commands = ipc::command_publisher(&node, &instance).unwrap();
         let stop = AtomicBool::new(false);
         let settings = LoopSettings {
@@ -505,7 +510,7 @@ mod daemon_loop {
         )
         .unwrap();
         let ports = Ports {
-            commands: Some(command_sub),
+            commands: Some(CommandInbox::new(command_service, command_sub)),
             samples: match (&publisher, &handoff) {
                 (Some(p), _) => Some(SampleSink::Publish(p)),
                 (None, Some(h)) => Some(SampleSink::Handoff(h)),
@@ -523,7 +528,7 @@ mod daemon_loop {
             can,
             peer,
             frames_written: 0,
-            commands: &commands,
+            commands: Some(commands),
             counter: 0,
             plan: can_plan,
             dut,
@@ -688,7 +693,9 @@ mod daemon_loop {
         } else if !e2e {
             assert_eq!(
                 counters.commands_applied + counters.commands_refused,
-                2 * (TICKS / 100) - 2 - faults.received_while_bus_off,
+                // CAN: every 100 ticks but the last (read after the run); iceoryx2: every 100
+                // ticks up to COMMANDS_UNTIL.
+                (TICKS / 100 - 1) + COMMANDS_UNTIL / 100 - faults.received_while_bus_off,
                 "{counters:?}"
             );
             assert_eq!(counters.rejected_can(), 0);
@@ -746,10 +753,14 @@ mod daemon_loop {
             );
         }
         assert_eq!(pool_end.fallbacks, 0, "{pool_end:?}");
-        assert_eq!(
-            feeder.pool_changed,
-            [],
-            "ticks whose pool occupancy (bytes before, after) differed"
+        // Around every tick but one: the tick after the command publisher went away, whose
+        // receive removed its connection (made from the pool at the loop's first receive) and
+        // gave that memory back.
+        let departed = COMMANDS_UNTIL + 51;
+        assert!(
+            matches!(feeder.pool_changed[..], [(t, before, after)] if t == departed && after < before),
+            "ticks whose pool occupancy (bytes before, after) differed: {:?}",
+            feeder.pool_changed
         );
         assert_eq!(
             with_vec,

@@ -12,6 +12,7 @@ use crate::ctl::link::CtlLink;
 use crate::daemon::report::Report;
 use crate::daemon::stats::StatsLink;
 use crate::ipc;
+use crate::ipc::commands::CommandInbox;
 use crate::ipc::handoff::Handoff;
 use crate::ipc::publisher::{PublishStats, SamplePublisher};
 use crate::os::clock::{Clock, ClockKind};
@@ -207,7 +208,7 @@ fn announce(instance: &str, hold: bool) {
 fn tick_ports<'a>(
     t: &ThreadOptions,
     out: &LoopOutputs<'a>,
-    commands: ipc::CommandSubscriber,
+    commands: CommandInbox,
     publisher: Option<&'a SamplePublisher>,
 ) -> Ports<'a> {
     Ports {
@@ -300,17 +301,19 @@ fn routes_to_pool() -> bool {
 
 type LoopPorts = (
     iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
-    ipc::CommandSubscriber,
+    CommandInbox,
     Option<SamplePublisher>,
 );
 
 fn loop_ports(t: &ThreadOptions, publish: bool) -> anyhow::Result<LoopPorts> {
     let [name, ..] = ipc::daemon_node_names(&t.instance);
     let node = ipc::node(&name)?;
-    let commands = ipc::command_service(&node, &t.instance)?
+    let service = ipc::command_service(&node, &t.instance)?;
+    let subscriber = service
         .subscriber_builder()
         .create()
         .map_err(|e| anyhow::anyhow!("iceoryx2 command subscriber: {e:?}"))?;
+    let commands = CommandInbox::new(service, subscriber);
     let publisher = match publish {
         true => Some(SamplePublisher::create(
             &node,

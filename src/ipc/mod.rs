@@ -4,6 +4,7 @@
 //! live statistics, once a second) and `rig-sim/<instance>/rx` (the device's timing, with them). The daemon and every peer build the
 //! services through these functions, so their settings always agree.
 
+pub mod commands;
 pub mod csv;
 pub mod fixed;
 pub mod handoff;

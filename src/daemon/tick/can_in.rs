@@ -61,19 +61,19 @@ impl super::TickLoop<'_> {
     }
 
     pub(super) fn take_commands(&mut self, now_ns: u64) {
-        if let Some(sub) = &self.ports.commands {
-            while let Ok(Some(sample)) = sub.receive() {
-                match sample.payload().to_command(&self.settings.limits) {
-                    Some(c) => {
-                        if apply(&mut self.rig, &mut self.counters, &c) {
-                            self.counters.commands_applied_ipc += 1;
-                        } else {
-                            self.counters.commands_refused_ipc += 1;
-                        }
+        if let Some(inbox) = &mut self.ports.commands {
+            let (rig, counters, limits) =
+                (&mut self.rig, &mut self.counters, &self.settings.limits);
+            inbox.take_each(|message| match message.to_command(limits) {
+                Some(c) => {
+                    if apply(rig, counters, &c) {
+                        counters.commands_applied_ipc += 1;
+                    } else {
+                        counters.commands_refused_ipc += 1;
                     }
-                    None => self.counters.commands_rejected_ipc += 1,
                 }
-            }
+                None => counters.commands_rejected_ipc += 1,
+            });
         }
         if let Some(can) = self.ports.can {
             while let Some(arrival) = can.receive() {

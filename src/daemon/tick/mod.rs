@@ -20,9 +20,10 @@ use super::stats::{Interval, StatsLink};
 use crate::can::io::CanLink;
 use crate::can::plan::CanPlan;
 use crate::ctl::link::{CtlLink, REQUESTS_PER_TICK};
+use crate::ipc::StateSample;
+use crate::ipc::commands::CommandInbox;
 use crate::ipc::handoff::Handoff;
 use crate::ipc::publisher::SamplePublisher;
-use crate::ipc::{CommandSubscriber, StateSample};
 use crate::os::clock::{Clock, monotonic_ns};
 use crate::record::event::{Event, Source};
 use crate::record::{Record, Recorder};
@@ -57,7 +58,7 @@ pub struct LoopSettings {
 /// Where the loop's samples and frames go, and where its commands come from; any may be
 /// absent.
 pub struct Ports<'a> {
-    pub commands: Option<CommandSubscriber>,
+    pub commands: Option<CommandInbox>,
     /// Where every step's sample goes.
     pub samples: Option<SampleSink<'a>>,
     pub can: Option<&'a CanLink>,
@@ -315,6 +316,12 @@ impl<'a> TickLoop<'a> {
         let period = self.settings.period_ns;
         let mut deadline = 0_u64;
         let mut last_wake: Option<u64> = None;
+        // As fast as possible in lockstep there is no wake-up to time a tick from: each tick
+        // runs from the end of the last one's publishing to the end of its own (the loop's
+        // whole iteration, every nanosecond counted once), two clock reads a tick instead of
+        // four (docs/performance.md).
+        let as_fast = !self.clock.can_overrun();
+        let mut last_end: Option<u64> = None;
         if let Some(ctl) = self.ports.ctl {
             // For the control thread's wake-ups while the loop is held.
             let _ = ctl.loop_thread.set(std::thread::current());
@@ -325,6 +332,7 @@ impl<'a> TickLoop<'a> {
                 // time is no period, and no gap of the device's.
                 deadline = self.counters.ticks * period;
                 last_wake = None;
+                last_end = None;
                 for s in self
                     .plan
                     .rx
@@ -339,7 +347,7 @@ impl<'a> TickLoop<'a> {
             }
             deadline += period;
             let woke = self.clock.wait_until(deadline);
-            let started = monotonic_ns();
+            let started = last_end.take().unwrap_or_else(monotonic_ns);
             let mut times = TickTimes {
                 wakeup_latency: woke.saturating_sub(deadline),
                 period: last_wake.map(|previous| woke - previous),
@@ -374,7 +382,7 @@ impl<'a> TickLoop<'a> {
             if let Some(n) = self.hold_until {
                 steps = steps.min(n - self.counters.ticks);
             }
-            let mut publish_ns = 0;
+            let (mut publish_ns, mut published_at) = (0, started);
             for _ in 0..steps {
                 let (record, time_s) = (self.ports.record, self.last.sim_time_s);
                 let (reactions, clock) = (&mut self.plan.reactions, &self.clock);
@@ -400,7 +408,8 @@ impl<'a> TickLoop<'a> {
                 }
                 self.last = reading;
                 // Lockstep: the rig's software runs on simulated time too (see seen_overruns).
-                publish_ns += self.publish(&reading, late && self.clock.is_wall());
+                let (from, to) = self.publish(&reading, late && self.clock.is_wall());
+                (publish_ns, published_at) = (publish_ns + (to - from), to);
             }
             if let Some(s) = self.ports.samples {
                 s.end_of_tick();
@@ -423,7 +432,14 @@ impl<'a> TickLoop<'a> {
                 }
             }
             times.publish = publish_ns;
-            times.compute = monotonic_ns() - started;
+            let ended = match as_fast {
+                true => {
+                    last_end = Some(published_at);
+                    published_at
+                }
+                false => monotonic_ns(),
+            };
+            times.compute = ended - started;
             self.histograms.record(&times);
             if let Some(i) = &mut self.interval {
                 i.histograms.record(&times);

@@ -49,8 +49,8 @@ impl super::TickLoop<'_> {
     }
 
     /// Publishes one step's sample and hands its due CAN frames to the CAN thread; returns
-    /// the time it took in ns.
-    pub(super) fn publish(&mut self, r: &Reading, late: bool) -> u64 {
+    /// when it began and ended (CLOCK_MONOTONIC, ns; the sample carries the first).
+    pub(super) fn publish(&mut self, r: &Reading, late: bool) -> (u64, u64) {
         let started = monotonic_ns();
         let tick = self.counters.ticks;
         let sample = StateSample::new(r, tick, started, self.seen_overruns(), late);
@@ -64,7 +64,7 @@ impl super::TickLoop<'_> {
         if let Some(can) = self.ports.can {
             self.queue_frames(can, &sample, tick, started);
         }
-        monotonic_ns() - started
+        (started, monotonic_ns())
     }
 
     /// `now_mono_ns`: when the tick's sample was made (a reaction's stimulus time).
