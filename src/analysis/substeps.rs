@@ -36,6 +36,24 @@ pub struct PlantSpectra {
     speeds: Vec<(f64, Vec<Complex<f64>>, f64)>,
 }
 
+/// One running speed's eigenvalues for `setup` (free of contact, then with every contact
+/// spring engaged) and their largest |lambda|.
+fn spectrum(model: &RigModel, setup: &Setup, v: f64) -> (f64, Vec<Complex<f64>>, f64) {
+    let mut values = eigenvalues(model, setup, v);
+    if let Some(engaged) = engaged_eigenvalues(model, setup, v) {
+        values.extend(engaged);
+    }
+    // NaN (no spectrum) fails the max and the stability check alike.
+    let radius =
+        values.iter().map(|z| z.norm()).fold(
+            0.0,
+            |a: f64, b| {
+                if b.is_nan() { f64::NAN } else { a.max(b) }
+            },
+        );
+    (v, values, radius)
+}
+
 /// What each speed of the grid needs: `(speed m/s, substeps)`, and the plan's figures.
 struct Needs {
     at_speed: Vec<(f64, u32)>,
@@ -47,28 +65,40 @@ struct Needs {
 
 impl PlantSpectra {
     /// The spectra of each `setup` at 256 running speeds from rest to `max_speed_m_s` (the
-    /// stiffest point is at rest).
+    /// stiffest point is at rest). A setup listed twice (the configured one is usually among
+    /// the reachable ones) is solved once, and the setups are split over two threads: these
+    /// 2000 or so eigenproblems were half of a daemon's start-up on one core.
     pub fn of(model: &RigModel, setups: &[Setup], max_speed_m_s: f64) -> Self {
         let grid = Grid::new(
             0.0,
             max_speed_m_s.max(model.plant.regularisation_speed_m_s()),
             256,
         );
-        let mut out = Vec::with_capacity(setups.len() * grid.points);
-        for setup in setups {
-            for v in grid.values() {
-                let mut values = eigenvalues(model, setup, v);
-                if let Some(engaged) = engaged_eigenvalues(model, setup, v) {
-                    values.extend(engaged);
-                }
-                // NaN (no spectrum) fails the max and the stability check alike.
-                let radius = values.iter().map(|z| z.norm()).fold(0.0, |a: f64, b| {
-                    if b.is_nan() { f64::NAN } else { a.max(b) }
-                });
-                out.push((v, values, radius));
+        let mut distinct: Vec<Setup> = Vec::with_capacity(setups.len());
+        for s in setups {
+            if !distinct.contains(s) {
+                distinct.push(*s);
             }
         }
-        Self { grid, speeds: out }
+        let block = |setups: &[Setup]| -> Vec<(f64, Vec<Complex<f64>>, f64)> {
+            let points = setups
+                .iter()
+                .flat_map(|s| grid.values().map(move |v| (s, v)));
+            points.map(|(s, v)| spectrum(model, s, v)).collect()
+        };
+        let (first, second) = distinct.split_at(distinct.len() / 2);
+        let speeds = std::thread::scope(|scope| {
+            let other = std::thread::Builder::new().spawn_scoped(scope, || block(second));
+            let mut out = block(first);
+            match other.map(|h| h.join()) {
+                Ok(Ok(rest)) => out.extend(rest),
+                Ok(Err(panic)) => std::panic::resume_unwind(panic),
+                // No second thread to be had: the rest on this one.
+                Err(_) => out.extend(block(second)),
+            }
+            out
+        });
+        Self { grid, speeds }
     }
 
     /// These spectra and `other`'s together (a scenario's changed plants with the configured
