@@ -76,6 +76,13 @@ impl Worker {
         self.thread.unpark();
     }
 
+    /// Tells the thread to stop without waiting for it (dropping the handle then joins it):
+    /// several told at once end side by side.
+    pub fn ask_to_stop(&self) {
+        self.stop.store(true, Relaxed);
+        self.thread.unpark();
+    }
+
     /// A thread that is still running (not [`Self::none`], not ended).
     pub fn running(&self) -> bool {
         self.join.as_ref().is_some_and(|j| !j.is_finished())
@@ -101,8 +108,7 @@ impl Worker {
 
 impl Drop for Worker {
     fn drop(&mut self) {
-        self.stop.store(true, Relaxed);
-        self.thread.unpark();
+        self.ask_to_stop();
         if let Some(j) = self.join.take() {
             let _ = j.join();
         }

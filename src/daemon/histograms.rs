@@ -62,6 +62,14 @@ impl Histograms {
         self.publish.saturating_record(t.publish);
     }
 
+    /// Records a tick's compute and publish times only: its wake-up and period are on time,
+    /// counted by an [`OnTime`].
+    #[inline]
+    pub fn record_work(&mut self, t: &TickTimes) {
+        self.compute.saturating_record(t.compute);
+        self.publish.saturating_record(t.publish);
+    }
+
     pub fn reset(&mut self) {
         self.wakeup_latency.reset();
         self.period.reset();
@@ -98,6 +106,38 @@ impl Histograms {
             (NAMES[2], &self.compute),
             (NAMES[3], &self.publish),
         ]
+    }
+}
+
+/// As fast as possible in lockstep every wake-up is its deadline (latency 0) and every period
+/// the tick's: those two histograms get the same value every tick, so they are counted here and
+/// recorded in one go, not value by value (the loop's and the statistics interval's
+/// histograms took eight records a tick, 5 % of such a tick: docs/performance.md).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct OnTime {
+    wakeups: u64,
+    periods: u64,
+}
+
+impl OnTime {
+    /// One tick whose times went to [`Histograms::record_work`].
+    #[inline]
+    pub fn count(&mut self, t: &TickTimes) {
+        debug_assert_eq!(t.wakeup_latency, 0);
+        self.wakeups += 1;
+        self.periods += u64::from(t.period.is_some());
+    }
+
+    /// Records the ticks counted into `h` (wake-up latency 0, period `period_ns`), and starts
+    /// counting again.
+    pub fn record_into(&mut self, h: &mut Histograms, period_ns: u64) {
+        if self.wakeups > 0 {
+            h.wakeup_latency.saturating_record_n(0, self.wakeups);
+        }
+        if self.periods > 0 {
+            h.period.saturating_record_n(period_ns, self.periods);
+        }
+        *self = Self::default();
     }
 }
 

@@ -323,7 +323,9 @@ pub fn start(opts: &RunOptions, plan: &Plan, ports: &mut Ports) -> anyhow::Resul
 }
 
 /// Phase 5: the threads stopped in the reverse order of their start, then the ports; each
-/// one's counters go into the report. `published` is the loop's own publisher's count (used
+/// one's counters go into the report. The threads are told all at once, so their ends (the
+/// publishers' lingers for their subscribers, their iceoryx2 nodes' removal) run side by side,
+/// and then joined in that order. `published` is the loop's own publisher's count (used
 /// when there was no lockstep publisher).
 pub fn stop(
     opts: &RunOptions,
@@ -339,6 +341,11 @@ pub fn stop(
         stats_link: _,
         stats,
     } = threads;
+    stats.ask_to_stop();
+    if let Some(h) = &handoff {
+        h.ask_to_stop();
+    }
+    ctl.ask_to_stop();
     drop(stats);
     match handoff {
         Some(h) => {

@@ -55,12 +55,19 @@ impl Handoff {
     /// Waits for room (lockstep keeps no deadline); allocation-free.
     pub fn push_waiting(&self, sample: StateSample) {
         self.thread.push_waiting(&self.queue, sample);
-        self.pushed.fetch_add(1, Relaxed);
+        // (Only the loop pushes.)
+        super::publisher::bump(&self.pushed);
     }
 
     #[inline]
     pub fn wake(&self) {
         self.thread.wake();
+    }
+
+    /// Tells the publisher thread to publish what is queued, linger and stop; dropping the
+    /// hand-off waits for it.
+    pub fn ask_to_stop(&self) {
+        self.thread.ask_to_stop();
     }
 
     /// Held lockstep: wakes the publisher thread and waits until it has sent every sample

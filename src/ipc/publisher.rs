@@ -12,6 +12,16 @@ use iceoryx2::prelude::ipc;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 
+/// Adds one to a counter only this thread writes (others read it): a plain load and store,
+/// not a locked read-modify-write. A locked one is a full barrier on x86: after a sample's
+/// copy into shared memory or into the hand-off queue it waited for those cache lines to
+/// leave for the reader's CPU, 8 % of a lockstep tick as fast as possible (docs/performance.md).
+#[inline]
+pub(crate) fn bump(counter: &AtomicU64) {
+    counter.store(counter.load(Relaxed) + 1, Relaxed);
+}
+
+/// Counted by the one thread that publishes (the loop, or the lockstep publisher thread).
 #[derive(Debug, Default)]
 pub struct PublishStats {
     pub published: AtomicU64,
@@ -78,9 +88,9 @@ impl SamplePublisher {
     #[inline]
     pub fn publish(&self, sample: StateSample) {
         if self.publisher.send_copy(sample).is_ok() {
-            self.stats.published.fetch_add(1, Relaxed);
+            bump(&self.stats.published);
         } else {
-            self.stats.errors.fetch_add(1, Relaxed);
+            bump(&self.stats.errors);
         }
     }
 
@@ -90,7 +100,7 @@ impl SamplePublisher {
         if let Some(n) = &self.notifier
             && n.notify().is_ok()
         {
-            self.stats.notified.fetch_add(1, Relaxed);
+            bump(&self.stats.notified);
         }
     }
 }

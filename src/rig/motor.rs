@@ -12,6 +12,9 @@ pub struct Motor {
     /// A stop under way: the roller itself decelerates at the acceleration limit, the
     /// setpoint with it, until it rests (not the setpoint ramped and the speed lagging).
     stopping: bool,
+    /// The lag's step fraction `1 - exp(-dt / tau)` for the last `dt_s` (the step is one
+    /// length run after run: one `exp` per run instead of per tick).
+    lag: Option<(f64, f64)>,
 }
 
 impl Motor {
@@ -24,6 +27,7 @@ impl Motor {
             speed_m_s: 0.0,
             ramp: None,
             stopping: false,
+            lag: None,
         }
     }
 
@@ -98,7 +102,15 @@ impl Motor {
         }
         let error = self.setpoint_m_s - self.speed_m_s;
         let lag_step = if self.time_constant_s > 0.0 {
-            error * (1.0 - (-dt_s / self.time_constant_s).exp())
+            let fraction = match self.lag {
+                Some((dt, fraction)) if dt == dt_s => fraction,
+                _ => {
+                    let fraction = 1.0 - (-dt_s / self.time_constant_s).exp();
+                    self.lag = Some((dt_s, fraction));
+                    fraction
+                }
+            };
+            error * fraction
         } else {
             error
         };

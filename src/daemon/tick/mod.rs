@@ -14,7 +14,7 @@
 //! stay contiguous), at most `max_catch_up_steps`; periods beyond that are skipped and counted,
 //! and the deadline moves to the next period still ahead, as cyclictest does.
 
-use super::histograms::{Histograms, TickTimes};
+use super::histograms::{Histograms, OnTime, TickTimes};
 use super::player::Player;
 use super::stats::{Interval, StatsLink};
 use crate::can::io::CanLink;
@@ -155,6 +155,10 @@ pub struct TickLoop<'a> {
     hold_until: Option<u64>,
     /// The `step` being run: its request's number and the state when it began.
     stepping: Option<(u64, Snapshot)>,
+    /// As fast as possible in lockstep: the wake-ups and periods not yet in [`Self::histograms`]
+    /// and in the interval's (all on time).
+    on_time: OnTime,
+    interval_on_time: OnTime,
 }
 
 impl<'a> TickLoop<'a> {
@@ -211,6 +215,8 @@ impl<'a> TickLoop<'a> {
             interval_started: 0,
             hold_until: settings.hold.then_some(0),
             stepping: None,
+            on_time: OnTime::default(),
+            interval_on_time: OnTime::default(),
         }
     }
 
@@ -440,9 +446,18 @@ impl<'a> TickLoop<'a> {
                 false => monotonic_ns(),
             };
             times.compute = ended - started;
-            self.histograms.record(&times);
-            if let Some(i) = &mut self.interval {
-                i.histograms.record(&times);
+            if as_fast {
+                self.histograms.record_work(&times);
+                self.on_time.count(&times);
+                if let Some(i) = &mut self.interval {
+                    i.histograms.record_work(&times);
+                    self.interval_on_time.count(&times);
+                }
+            } else {
+                self.histograms.record(&times);
+                if let Some(i) = &mut self.interval {
+                    i.histograms.record(&times);
+                }
             }
             if self.counters.ticks >= self.interval_ends {
                 self.end_interval();
@@ -450,6 +465,7 @@ impl<'a> TickLoop<'a> {
             observer.after_tick(self.counters.ticks);
         }
         self.counters.loop_wall_ns = monotonic_ns() - loop_started;
+        self.on_time.record_into(&mut self.histograms, period);
         if self.stepping.is_some() {
             self.flush();
         }
@@ -486,6 +502,10 @@ impl<'a> TickLoop<'a> {
             use std::sync::atomic::Ordering::Relaxed;
             snapshot.samples_published = p.published.load(Relaxed);
             snapshot.samples_publish_errors = p.errors.load(Relaxed);
+        }
+        if let Some(i) = &mut self.interval {
+            let period = self.settings.period_ns;
+            self.interval_on_time.record_into(&mut i.histograms, period);
         }
         if let Some(mut full) = self.interval.replace(fresh) {
             full.snapshot = snapshot;
