@@ -42,7 +42,17 @@ impl Worker {
         setup: impl FnOnce() -> anyhow::Result<S> + Send + 'static,
         body: impl FnOnce(S, &AtomicBool) + Send + 'static,
     ) -> anyhow::Result<Self> {
-        let (ready_tx, ready_rx) = std::sync::mpsc::sync_channel::<Result<(), String>>(1);
+        Self::begin_after(name, setup, body)?.ready()
+    }
+
+    /// As [`Self::spawn_after`], without waiting for `setup`: several threads' set-ups then
+    /// run side by side, each waited for with [`Starting::ready`].
+    pub fn begin_after<S>(
+        name: &str,
+        setup: impl FnOnce() -> anyhow::Result<S> + Send + 'static,
+        body: impl FnOnce(S, &AtomicBool) + Send + 'static,
+    ) -> anyhow::Result<Starting> {
+        let (ready_tx, ready) = std::sync::mpsc::sync_channel::<Result<(), String>>(1);
         let worker = Self::spawn(name, move |stop| match setup() {
             Ok(made) => {
                 let _ = ready_tx.send(Ok(()));
@@ -52,14 +62,11 @@ impl Worker {
                 let _ = ready_tx.send(Err(format!("{e:#}")));
             }
         })?;
-        match ready_rx.recv() {
-            Ok(Ok(())) => Ok(worker),
-            Ok(Err(e)) => {
-                worker.join();
-                anyhow::bail!(e)
-            }
-            Err(_) => anyhow::bail!("the {name} thread ended while starting"),
-        }
+        Ok(Starting {
+            worker,
+            ready,
+            name: name.to_owned(),
+        })
     }
 
     /// No thread at all: `wake` is harmless, dropping does nothing (queues without a consumer).
@@ -102,6 +109,33 @@ impl Worker {
     pub fn join(mut self) {
         if let Some(j) = self.join.take() {
             let _ = j.join();
+        }
+    }
+}
+
+/// A thread whose set-up may still be running ([`Worker::begin_after`]). Dropped without
+/// [`Self::ready`], it is stopped and joined once its set-up is done.
+pub struct Starting {
+    worker: Worker,
+    ready: std::sync::mpsc::Receiver<Result<(), String>>,
+    name: String,
+}
+
+impl Starting {
+    /// Waits for the set-up: the running thread, or the set-up's error (the thread joined).
+    pub fn ready(self) -> anyhow::Result<Worker> {
+        let Self {
+            worker,
+            ready,
+            name,
+        } = self;
+        match ready.recv() {
+            Ok(Ok(())) => Ok(worker),
+            Ok(Err(e)) => {
+                worker.join();
+                anyhow::bail!(e)
+            }
+            Err(_) => anyhow::bail!("the {name} thread ended while starting"),
         }
     }
 }

@@ -9,7 +9,7 @@ use crate::ipc;
 use crate::scenario::words::{self, ClockRequest, Request};
 use crate::scenario::{Action, Limits};
 use crate::telemetry::Reply;
-use crate::worker::Worker;
+use crate::worker::{Starting, Worker};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::sync::atomic::Ordering::{Acquire, Relaxed};
@@ -41,8 +41,13 @@ pub struct ServerOptions {
 
 /// Starts the control thread and waits until its server exists.
 pub fn start(o: ServerOptions, link: Arc<CtlLink>) -> anyhow::Result<Worker> {
+    begin(o, link)?.ready()
+}
+
+/// As [`start`], without waiting for the server's ports ([`Starting::ready`] does).
+pub fn begin(o: ServerOptions, link: Arc<CtlLink>) -> anyhow::Result<Starting> {
     let instance = o.instance.clone();
-    Worker::spawn_after(
+    Worker::begin_after(
         "rig-sim-ctl",
         move || {
             let [_, name, ..] = ipc::daemon_node_names(&instance);

@@ -8,7 +8,7 @@
 //!    the scenario's bus faults checked against it, memory locked and `cpu_dma_latency` held on
 //!    the wall clock, the recorder's files (with its writer thread) ([`Ports`]);
 //! 3. [`start`]: the threads, in this order: the control server, the real-time pool, the
-//!    lockstep publisher, the statistics thread ([`Threads`]);
+//!    lockstep publisher, the statistics thread ([`Threads`]), their set-ups side by side;
 //! 4. run: the loop thread, until the duration, a signal or a fatal error (`super::run_loop`);
 //! 5. [`stop`]: the threads in the reverse order of their start, then the ports (the recorder's
 //!    files flushed, CAN closed), each one's counters into the report.
@@ -254,11 +254,13 @@ pub struct Threads {
 }
 
 /// Phase 3: the threads, in order: control server, real-time pool, lockstep publisher,
-/// statistics.
+/// statistics. Each thread makes its own iceoryx2 ports; those set-ups run side by side (they
+/// were most of the start-up one after the other), and are waited for in the same order, so a
+/// failure is the first thread's to fail.
 pub fn start(opts: &RunOptions, plan: &Plan, ports: &mut Ports) -> anyhow::Result<Threads> {
     let c = &opts.config;
     let ctl_link = Arc::new(CtlLink::default());
-    let ctl = ctl_server::start(
+    let ctl = ctl_server::begin(
         ServerOptions {
             instance: opts.instance.clone(),
             limits: substep::limits(c),
@@ -285,7 +287,7 @@ pub fn start(opts: &RunOptions, plan: &Plan, ports: &mut Ports) -> anyhow::Resul
     let fast_lockstep =
         matches!(opts.clock, ClockKind::Virtual { time_scale } if time_scale <= 0.0);
     let handoff = match fast_lockstep {
-        true => Some(Handoff::start(
+        true => Some(Handoff::begin(
             &opts.instance,
             c.iceoryx2.subscriber_buffer,
             c.iceoryx2.tick_event,
@@ -298,7 +300,7 @@ pub fn start(opts: &RunOptions, plan: &Plan, ports: &mut Ports) -> anyhow::Resul
     if let Some(h) = &handoff {
         let _ = stats_link.published.set(h.stats.clone());
     }
-    let stats = stats::start(
+    let stats = stats::begin(
         StatsOptions {
             instance: opts.instance.clone(),
             rate_hz: c.realtime.rate_hz,
@@ -313,6 +315,9 @@ pub fn start(opts: &RunOptions, plan: &Plan, ports: &mut Ports) -> anyhow::Resul
         },
         stats_link.clone(),
     )?;
+    let ctl = ctl.ready()?;
+    let handoff = handoff.map(|h| h.ready()).transpose()?;
+    let stats = stats.ready()?;
     Ok(Threads {
         ctl_link,
         ctl,

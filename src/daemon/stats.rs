@@ -20,7 +20,7 @@ use crate::os::clock::monotonic_ns;
 use crate::os::realtime::RtStatus;
 use crate::record::StatisticsInbox;
 use crate::telemetry::Snapshot;
-use crate::worker::Worker;
+use crate::worker::{Starting, Worker};
 use crossbeam::queue::ArrayQueue;
 use std::sync::atomic::Ordering::Relaxed;
 use std::sync::{Arc, OnceLock};
@@ -93,9 +93,14 @@ pub struct StatsOptions {
 
 /// Starts the statistics thread and waits until its publisher exists.
 pub fn start(o: StatsOptions, link: Arc<StatsLink>) -> anyhow::Result<Worker> {
+    begin(o, link)?.ready()
+}
+
+/// As [`start`], without waiting for the thread's ports ([`Starting::ready`] does).
+pub fn begin(o: StatsOptions, link: Arc<StatsLink>) -> anyhow::Result<Starting> {
     let instance = o.instance.clone();
     let device = !o.device.is_empty();
-    Worker::spawn_after(
+    Worker::begin_after(
         "rig-sim-stats",
         move || {
             let [.., name] = ipc::daemon_node_names(&instance);

@@ -8,7 +8,7 @@
 
 use super::publisher::{PublishStats, SamplePublisher};
 use super::{StateSample, node};
-use crate::worker::Worker;
+use crate::worker::{Starting, Worker};
 use crossbeam::queue::ArrayQueue;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
@@ -29,10 +29,20 @@ impl Handoff {
     /// Starts the publisher thread and waits until its ports exist (an error names the
     /// problem, as [`SamplePublisher::create`]'s do).
     pub fn start(instance: &str, subscriber_buffer: usize, tick: bool) -> anyhow::Result<Self> {
+        Self::begin(instance, subscriber_buffer, tick)?.ready()
+    }
+
+    /// As [`Self::start`], without waiting for the thread's ports ([`StartingHandoff::ready`]
+    /// does).
+    pub fn begin(
+        instance: &str,
+        subscriber_buffer: usize,
+        tick: bool,
+    ) -> anyhow::Result<StartingHandoff> {
         let queue = Arc::new(ArrayQueue::new(QUEUE_SAMPLES));
         let stats = Arc::new(PublishStats::default());
         let (q, st, inst) = (queue.clone(), stats.clone(), instance.to_owned());
-        let thread = Worker::spawn_after(
+        let thread = Worker::begin_after(
             "rig-sim-publish",
             move || {
                 let [_, _, name, _] = super::daemon_node_names(&inst);
@@ -44,10 +54,9 @@ impl Handoff {
             },
             move |(_node, publisher), stop| publish_loop(&publisher, &q, stop),
         )?;
-        Ok(Self {
+        Ok(StartingHandoff {
             queue,
             stats,
-            pushed: Default::default(),
             thread,
         })
     }
@@ -81,6 +90,26 @@ impl Handoff {
         {
             std::thread::yield_now();
         }
+    }
+}
+
+/// A hand-off whose publisher thread may still be making its ports.
+pub struct StartingHandoff {
+    queue: Arc<ArrayQueue<StateSample>>,
+    /// The counters the thread will keep (known before it is ready).
+    pub stats: Arc<PublishStats>,
+    thread: Starting,
+}
+
+impl StartingHandoff {
+    /// Waits for the thread's ports: the hand-off, or the error that named the problem.
+    pub fn ready(self) -> anyhow::Result<Handoff> {
+        Ok(Handoff {
+            queue: self.queue,
+            stats: self.stats,
+            pushed: Default::default(),
+            thread: self.thread.ready()?,
+        })
     }
 }
 

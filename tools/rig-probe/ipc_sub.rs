@@ -54,7 +54,9 @@ pub fn run(a: &IpcArgs) -> anyhow::Result<u8> {
     let mut latency = Histogram::<u64>::new_with_bounds(1, 60_000_000_000, 3)?;
     let (mut received, mut missing, mut first, mut last) = (0_u64, 0_u64, None, 0_u64);
     let timeout = Duration::from_secs_f64(a.timeout);
-    let mut last_receipt = Instant::now();
+    // When the subscriber was last found empty after receiving (not a clock read per sample:
+    // a reader of a lockstep run as fast as possible takes hundreds of thousands a second).
+    let (mut last_receipt, mut received_then) = (Instant::now(), 0_u64);
     let mut line = String::with_capacity(512);
     while !stop.load(Ordering::Relaxed) && a.count.is_none_or(|n| received < n) {
         match sub.receive() {
@@ -70,7 +72,6 @@ pub fn run(a: &IpcArgs) -> anyhow::Result<u8> {
                 }
                 last = s.sequence;
                 received += 1;
-                last_receipt = Instant::now();
                 if let Some(o) = out.as_mut() {
                     line.clear();
                     csv::row(&mut line, &s, true);
@@ -78,6 +79,9 @@ pub fn run(a: &IpcArgs) -> anyhow::Result<u8> {
                 }
             }
             Ok(None) => {
+                if received != received_then {
+                    (last_receipt, received_then) = (Instant::now(), received);
+                }
                 if last_receipt.elapsed() > timeout || received > 0 && publisher_gone(&service) {
                     break;
                 }
@@ -90,6 +94,8 @@ pub fn run(a: &IpcArgs) -> anyhow::Result<u8> {
             Err(e) => anyhow::bail!("receiving from the state service: {e:?}"),
         }
     }
+    // Gone as a subscriber before the summary: a daemon at its end waits while one is there.
+    drop(sub);
     if let Some(o) = out.as_mut() {
         o.flush()?;
     }
