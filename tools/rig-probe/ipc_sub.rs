@@ -15,7 +15,8 @@ pub struct IpcArgs {
     /// Write every sample as CSV to FILE ("-" = stdout).
     #[arg(long, value_name = "FILE")]
     csv: Option<std::path::PathBuf>,
-    /// Stop after this many samples.
+    /// Stop after this many samples: received, or lost to a full buffer (counted by their
+    /// sequence numbers), so a reader that fell behind stops at the same sample.
     #[arg(long, value_name = "N")]
     count: Option<u64>,
     /// Stop when no sample came for this long, s (counted from the start until the first).
@@ -58,7 +59,7 @@ pub fn run(a: &IpcArgs) -> anyhow::Result<u8> {
     // a reader of a lockstep run as fast as possible takes hundreds of thousands a second).
     let (mut last_receipt, mut received_then) = (Instant::now(), 0_u64);
     let mut line = String::with_capacity(512);
-    while !stop.load(Ordering::Relaxed) && a.count.is_none_or(|n| received < n) {
+    while !stop.load(Ordering::Relaxed) && a.count.is_none_or(|n| received + missing < n) {
         match sub.receive() {
             Ok(Some(sample)) => {
                 let now = monotonic_ns();
