@@ -38,12 +38,17 @@ impl CommandInbox {
         if publishers == 0 && self.drained {
             return;
         }
-        while let Ok(Some(sample)) = self.subscriber.receive() {
-            take(sample.payload());
-        }
+        let emptied = loop {
+            match self.subscriber.receive() {
+                Ok(Some(sample)) => take(sample.payload()),
+                Ok(None) => break true,
+                // (Tried again at the next look.)
+                Err(_) => break false,
+            }
+        };
         // Read empty with no publisher counted before the reads began: whatever a departed
         // publisher left has been delivered, and a publisher that connected meanwhile is
         // counted at the next look.
-        self.drained = publishers == 0;
+        self.drained = emptied && publishers == 0;
     }
 }
