@@ -256,7 +256,7 @@ pub struct Threads {
 /// Phase 3: the threads, in order: control server, real-time pool, lockstep publisher,
 /// statistics. Each thread makes its own iceoryx2 ports; those set-ups run side by side (they
 /// were most of the start-up one after the other), and are waited for in the same order, so a
-/// failure is the first thread's to fail.
+/// failure is the first thread's to fail (the pool's after the control server's).
 pub fn start(opts: &RunOptions, plan: &Plan, ports: &mut Ports) -> anyhow::Result<Threads> {
     let c = &opts.config;
     let ctl_link = Arc::new(CtlLink::default());
@@ -276,13 +276,12 @@ pub fn start(opts: &RunOptions, plan: &Plan, ports: &mut Ports) -> anyhow::Resul
         },
         ctl_link.clone(),
     )?;
-    if !rt_alloc::is_set_up() {
-        match rt_alloc::set_up(RT_POOL_BYTES) {
-            Ok(Some(w)) if plan.wall_clock => ports.rt.warnings.push(w),
-            Ok(_) => {}
-            Err(e) => anyhow::bail!("{e}"),
-        }
-    }
+    // (While the control server makes its ports; a failure of both is named the server's, as
+    // when it was waited for before the pool.)
+    let pool = match rt_alloc::is_set_up() {
+        true => Ok(None),
+        false => rt_alloc::set_up(RT_POOL_BYTES),
+    };
     ipc::set_max_subscribers(c.iceoryx2.max_subscribers);
     let fast_lockstep =
         matches!(opts.clock, ClockKind::Virtual { time_scale } if time_scale <= 0.0);
@@ -316,6 +315,11 @@ pub fn start(opts: &RunOptions, plan: &Plan, ports: &mut Ports) -> anyhow::Resul
         stats_link.clone(),
     )?;
     let ctl = ctl.ready()?;
+    match pool {
+        Ok(Some(w)) if plan.wall_clock => ports.rt.warnings.push(w),
+        Ok(_) => {}
+        Err(e) => anyhow::bail!("{e}"),
+    }
     let handoff = handoff.map(|h| h.ready()).transpose()?;
     let stats = stats.ready()?;
     Ok(Threads {
@@ -328,9 +332,9 @@ pub fn start(opts: &RunOptions, plan: &Plan, ports: &mut Ports) -> anyhow::Resul
 }
 
 /// Phase 5: the threads stopped in the reverse order of their start, then the ports; each
-/// one's counters go into the report. The threads are told all at once, so their ends (the
-/// publishers' lingers for their subscribers, their iceoryx2 nodes' removal) run side by side,
-/// and then joined in that order. `published` is the loop's own publisher's count (used
+/// one's counters go into the report. The statistics thread and the lockstep publisher are
+/// told at once, so their ends (the publishers' lingers for their subscribers, their iceoryx2
+/// nodes' removal) run side by side; the control server, last, answers until both are gone. `published` is the loop's own publisher's count (used
 /// when there was no lockstep publisher).
 pub fn stop(
     opts: &RunOptions,
@@ -350,7 +354,6 @@ pub fn stop(
     if let Some(h) = &handoff {
         h.ask_to_stop();
     }
-    ctl.ask_to_stop();
     drop(stats);
     match handoff {
         Some(h) => {

@@ -46,9 +46,10 @@ impl CommandInbox {
                 Err(_) => break false,
             }
         };
-        // Read empty with no publisher counted before the reads began: whatever a departed
-        // publisher left has been delivered, and a publisher that connected meanwhile is
-        // counted at the next look.
-        self.drained = emptied && publishers == 0;
+        // Read empty with no publisher counted before the reads began nor after them: whatever
+        // a departed publisher left has been delivered, and one that registered while the
+        // reads ran (and may send and leave before the next look) keeps the inbox looking.
+        self.drained =
+            emptied && publishers == 0 && self.service.dynamic_config().number_of_publishers() == 0;
     }
 }
