@@ -9,11 +9,14 @@ within the signal's resolution (clipped to its range; counters wrap). Rolling co
 step by one per message, checksums (CRC-8 SAE J1850, XOR: plain Python, the client kit's
 rigsim.can) must
 match, multiplexed messages must carry a mapped page. Optionally `--bus` is a candump log
-of the real bus: its frames must be the recording's sent frames, in order per ID. `--every N`
+of the real bus: its frames must be the recording's sent frames, in order per ID; where
+candump (`-d`) wrote that it lost frames of its own, those missing there are its, no more
+than it counted, and a frame missing anywhere else is the rig's. `--every N`
 checks every Nth frame of each message (the counters then step by N).
 Exit 1 on any mismatch. Nothing here reads rig-sim's Rust source."""
 
 import argparse
+import bisect
 import csv
 import json
 import math
@@ -52,10 +55,11 @@ assert crc8_sae_j1850(b"123456789") == 0x4B
 
 
 def parse_log(path):
-    """The frames of a candump log; a `DROPCOUNT:` line (`candump -d`: frames candump itself
-    lost) and any other line that is no frame are left out (see `capture_drops`)."""
+    """The frames of a candump log, each with its line number last; a `DROPCOUNT:` line
+    (`candump -d`: frames candump itself lost) and any other line that is no frame are left
+    out (see `capture_drops`)."""
     frames = []
-    for line in open(path):
+    for n, line in enumerate(open(path)):
         parts = line.split()
         if len(parts) < 3 or not parts[0].startswith("("):
             continue
@@ -65,18 +69,19 @@ def parse_log(path):
         if fd:
             data = data[2:]
         direction = parts[3] if len(parts) > 3 else "T"
-        frames.append((round(t * 1e6), int(ident, 16), len(ident) == 8, fd, bytes.fromhex(data), direction))
+        frames.append((round(t * 1e6), int(ident, 16), len(ident) == 8, fd, bytes.fromhex(data), direction, n))
     return frames
 
 
 def capture_drops(path):
-    """How many frames candump said it lost of its own (`candump -d`'s DROPCOUNT lines)."""
-    total = 0
-    for line in open(path):
+    """Where candump said it lost frames of its own (`candump -d`'s DROPCOUNT lines, written
+    before the first frame it read after the loss), as (line number, frames lost)."""
+    drops = []
+    for n, line in enumerate(open(path)):
         m = re.match(r"DROPCOUNT: dropped (\d+) CAN frames? on", line)
         if m:
-            total += int(m.group(1))
-    return total
+            drops.append((n, int(m.group(1))))
+    return drops
 
 
 def binding(entry):
@@ -112,7 +117,7 @@ def main():
     seen_rejected = {}
 
     index = {}
-    for t_us, ident, ext, fd, data, _ in log:
+    for t_us, ident, ext, fd, data, _, _ in log:
         m = db.get_message_by_frame_id(ident)
         index[m.name] = index.get(m.name, -1) + 1
         if index[m.name] % a.every:
@@ -205,33 +210,83 @@ def main():
             problems.append(f"{name}: only {checked.get(name, 0)} frames checked")
     capture_lost = 0
     if a.bus:
-        bus = parse_log(a.bus)
-        capture_lost = capture_drops(a.bus)
-        for ident in {f[1] for f in log}:
-            mine = [f[4] for f in log if f[1] == ident]
-            seen = [f[4] for f in bus if f[1] == ident]
-            # The capture may start after the first frames and end before the last. Where
-            # candump lost frames of its own, the rest must still come in the recorded order.
-            fits = _contiguous(seen, mine) if not capture_lost else _in_order(seen, mine)
-            if not seen or not fits:
-                problems.append(f"{ident:#x}: the bus's {len(seen)} frames are not a run of the {len(mine)} recorded"
-                                f" ({_first_difference(seen, mine)}; candump lost {capture_lost} of its own)")
+        drops = capture_drops(a.bus)
+        problems += _bus_problems(parse_log(a.bus), drops, log)
+        capture_lost = sum(k for _, k in drops)
     print(json.dumps({"frames": checked, "rejected_seen": seen_rejected, "worst_error_over_tolerance": worst, "problems": problems[:20],
                       "capture_lost": capture_lost,
                       "problem_count": len(problems)}, indent=1))
     sys.exit(1 if problems else 0)
 
 
+def _bus_problems(bus, drops, log):
+    """The bus capture against the recording's sent frames, per ID. The capture may start
+    after the first frames and end before the last. Where candump lost frames of its own, the
+    frames the capture misses must be no more than it counted, and each gap must lie where it
+    said so (a DROPCOUNT line between the captured frames around it): a frame gone anywhere
+    else is the rig's."""
+    lost = sum(k for _, k in drops)
+    drop_lines = [n for n, _ in drops]
+    problems, missing = [], 0
+    for ident in sorted({f[1] for f in log}):
+        mine = [f[4] for f in log if f[1] == ident]
+        seen = [f[4] for f in bus if f[1] == ident]
+        lines = [f[6] for f in bus if f[1] == ident]
+        what = (f"{ident:#x}: the bus's {len(seen)} frames are not a run of the {len(mine)} recorded")
+        if not lost:
+            if not seen or not _contiguous(seen, mine):
+                problems.append(f"{what} ({_first_difference(seen, mine)}; candump lost none of its own)")
+            continue
+        gaps = _gaps(seen, mine) if seen else None
+        if gaps is None:
+            problems.append(f"{what} ({_first_difference(seen, mine)}; candump lost {lost} of its own)")
+            continue
+        for before, after, k in gaps:
+            missing += k
+            at = bisect.bisect_right(drop_lines, lines[before])
+            if at == len(drop_lines) or drop_lines[at] >= lines[after]:
+                problems.append(f"{what}: {k} missing between the capture's lines {lines[before] + 1} and "
+                                f"{lines[after] + 1}, where candump counted no loss of its own")
+    if missing > lost:
+        problems.append(f"the bus misses {missing} recorded frames between captured ones, candump counted {lost} lost")
+    return problems
+
+
+def _gaps(seen, mine):
+    """The capture aligned with the recording as a subsequence (earliest match first): each
+    run of recorded frames missing between two captured ones as (the captured frame at or
+    after which it may begin, the captured frame after it, frames missing), or None when the
+    capture is no subsequence. Payloads repeat (at rest every counter period), and the
+    earliest alignment puts a gap as late as it can be: it may begin as far back as the
+    captured frames before it could equally be the recorded ones that many later. A gap that
+    may lie before the first captured frame is the capture's late start, not counted."""
+    matched, i = [], 0
+    for f in seen:
+        while i < len(mine) and mine[i] != f:
+            i += 1
+        if i == len(mine):
+            return None
+        matched.append(i)
+        i += 1
+    gaps = []
+    for j in range(len(seen) - 1):
+        k = matched[j + 1] - matched[j] - 1
+        if k == 0:
+            continue
+        start = j
+        while start >= 0 and seen[start] == mine[matched[start] + k]:
+            start -= 1
+            if start >= 0 and matched[start + 1] != matched[start] + 1:
+                break
+        if start >= 0:
+            gaps.append((start, j + 1, k))
+    return gaps
+
+
 def _contiguous(seen, mine):
     """Whether the capture is a run of the recording: at some frame where both agree (a
     payload repeats, at rest every counter period: try every place the first one occurs)."""
     return any(mine[i:i + len(seen)] == seen for i, f in enumerate(mine) if f == seen[0])
-
-
-def _in_order(seen, mine):
-    """Whether the capture is the recording with some frames left out, the rest in order."""
-    it = iter(mine)
-    return all(any(f == m for m in it) for f in seen)
 
 
 def _first_difference(seen, mine):

@@ -209,8 +209,35 @@ def test_commands_tells_candumps_loss_apart(tmp_path):
     assert rc == 0 and "lost 1 of its own" in text, text[-2000:]
 
 
+def quiet_frame(path, k, margin=50):
+    """The first frame line from the k-th on with no DROPCOUNT line within `margin` lines: a
+    frame whose loss nothing candump said can explain."""
+    lines = path.read_text().splitlines()
+    drops = [i for i, line in enumerate(lines) if line.startswith("DROPCOUNT")]
+    frames = frame_lines(lines)
+    return next(n for n in range(k, len(frames))
+                if all(abs(frames[n] - i) > margin for i in drops))
+
+
 def test_dut_rejects_a_frame_gone_from_the_bus(tmp_path):
     d = copy("dut", tmp_path)
-    edit_log(d / "candump.log", drop_at(500))
+    edit_log(d / "candump.log", drop_at(quiet_frame(d / "candump.log", 500)))
+    rc, text = run_check("dut_check.py", d)
+    assert rc != 0 and "not a run of the" in text, text[-2000:]
+
+
+def test_dut_tells_candumps_loss_apart(tmp_path):
+    d = copy("dut", tmp_path)
+    edit_log(d / "candump.log", drop_at(500, say_lost=1))
+    rc, text = run_check("dut_check.py", d)
+    assert rc == 0, text[-2000:]
+
+
+def test_dut_rejects_a_frame_gone_beside_candumps_loss(tmp_path):
+    """A loss candump counted elsewhere in the capture clears no other gap."""
+    d = copy("dut", tmp_path)
+    k = quiet_frame(d / "candump.log", 500)
+    edit_log(d / "candump.log", drop_at(k + 300, say_lost=1))
+    edit_log(d / "candump.log", drop_at(k))
     rc, text = run_check("dut_check.py", d)
     assert rc != 0 and "not a run of the" in text, text[-2000:]
