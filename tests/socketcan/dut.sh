@@ -38,7 +38,8 @@ mapfile -t cmd < "$out/firmware-frames.txt"
 probe_can=$!; pids+=("$probe_can")
 dump_start "$out/candump.log"
 # A quarter of real time: the 1 ms frames at 500 per second real, which candump keeps up with
-# in the emulated VM.
+# in the emulated VM while the host is quiet. Beside the host suites it can still lose frames
+# of its own (8454 in one CI run); it counts them (-d) and tools/dut_check.py places each loss.
 "$bin/rig-sim" run --config "$cfg" --can vcan0 --clock virtual --time-scale 0.25 \
     --duration 600 --speed 2 --kick-y 0.002 --instance vcan-dut \
     --report-json "$out/report.json" --record "$out/rec" 2> "$out/daemon.err" &
