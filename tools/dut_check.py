@@ -232,7 +232,7 @@ def _bus_problems(bus, drops, log):
         mine = [f[4] for f in log if f[1] == ident]
         seen = [f[4] for f in bus if f[1] == ident]
         lines = [f[6] for f in bus if f[1] == ident]
-        what = (f"{ident:#x}: the bus's {len(seen)} frames are not a run of the {len(mine)} recorded")
+        what = f"{ident:#x}: the bus's {len(seen)} frames are not a run of the {len(mine)} recorded"
         if not lost:
             if not seen or not _contiguous(seen, mine):
                 problems.append(f"{what} ({_first_difference(seen, mine)}; candump lost none of its own)")

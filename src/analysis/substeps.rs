@@ -44,13 +44,8 @@ fn spectrum(model: &RigModel, setup: &Setup, v: f64) -> (f64, Vec<Complex<f64>>,
         values.extend(engaged);
     }
     // NaN (no spectrum) fails the max and the stability check alike.
-    let radius =
-        values.iter().map(|z| z.norm()).fold(
-            0.0,
-            |a: f64, b| {
-                if b.is_nan() { f64::NAN } else { a.max(b) }
-            },
-        );
+    let nan_or_max = |a: f64, b: f64| if b.is_nan() { f64::NAN } else { a.max(b) };
+    let radius = values.iter().map(|z| z.norm()).fold(0.0, nan_or_max);
     (v, values, radius)
 }
 

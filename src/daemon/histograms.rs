@@ -58,14 +58,13 @@ impl Histograms {
         if let Some(p) = t.period {
             self.period.saturating_record(p);
         }
-        self.compute.saturating_record(t.compute);
-        self.publish.saturating_record(t.publish);
+        self.record_work(t);
     }
 
-    /// Records a tick's compute and publish times only: its wake-up and period are on time,
-    /// counted by an [`OnTime`].
+    /// Records a tick's compute and publish times only (its wake-up and period on time,
+    /// counted by an [`OnTime`]).
     #[inline]
-    pub fn record_work(&mut self, t: &TickTimes) {
+    fn record_work(&mut self, t: &TickTimes) {
         self.compute.saturating_record(t.compute);
         self.publish.saturating_record(t.publish);
     }
@@ -120,12 +119,18 @@ pub struct OnTime {
 }
 
 impl OnTime {
-    /// One tick whose times went to [`Histograms::record_work`].
+    /// Records one tick into `h`: the whole of it, or when it is `on_time` its compute and
+    /// publish times, its wake-up and period counted here.
     #[inline]
-    pub fn count(&mut self, t: &TickTimes) {
-        debug_assert_eq!(t.wakeup_latency, 0);
-        self.wakeups += 1;
-        self.periods += u64::from(t.period.is_some());
+    pub fn record(&mut self, h: &mut Histograms, t: &TickTimes, on_time: bool) {
+        if on_time {
+            debug_assert_eq!(t.wakeup_latency, 0);
+            h.record_work(t);
+            self.wakeups += 1;
+            self.periods += u64::from(t.period.is_some());
+        } else {
+            h.record(t);
+        }
     }
 
     /// Records the ticks counted into `h` (wake-up latency 0, period `period_ns`), and starts

@@ -334,8 +334,9 @@ pub fn start(opts: &RunOptions, plan: &Plan, ports: &mut Ports) -> anyhow::Resul
 /// Phase 5: the threads stopped in the reverse order of their start, then the ports; each
 /// one's counters go into the report. The statistics thread and the lockstep publisher are
 /// told at once, so their ends (the publishers' lingers for their subscribers, their iceoryx2
-/// nodes' removal) run side by side; the control server, last, answers until both are gone. `published` is the loop's own publisher's count (used
-/// when there was no lockstep publisher).
+/// nodes' removal) run side by side; the control server, last, answers until both are gone.
+/// `published` is the loop's own publisher's count (used when there was no lockstep
+/// publisher).
 pub fn stop(
     opts: &RunOptions,
     threads: Threads,

@@ -446,18 +446,10 @@ impl<'a> TickLoop<'a> {
                 false => monotonic_ns(),
             };
             times.compute = ended - started;
-            if as_fast {
-                self.histograms.record_work(&times);
-                self.on_time.count(&times);
-                if let Some(i) = &mut self.interval {
-                    i.histograms.record_work(&times);
-                    self.interval_on_time.count(&times);
-                }
-            } else {
-                self.histograms.record(&times);
-                if let Some(i) = &mut self.interval {
-                    i.histograms.record(&times);
-                }
+            self.on_time.record(&mut self.histograms, &times, as_fast);
+            if let Some(i) = &mut self.interval {
+                self.interval_on_time
+                    .record(&mut i.histograms, &times, as_fast);
             }
             if self.counters.ticks >= self.interval_ends {
                 self.end_interval();
