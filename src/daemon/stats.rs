@@ -77,6 +77,25 @@ impl StatsLink {
     }
 }
 
+impl StatsLink {
+    /// An empty box once the statistics thread has given one back, waiting at most `wait` (it
+    /// looks every [`POLL`]). For the loop's end only, where no period is kept: a lockstep run
+    /// as fast as possible can end its intervals faster than the thread takes them, and its
+    /// last one must still reach the thread.
+    pub fn wait_for_empty(&self, wait: Duration) -> Option<Box<Interval>> {
+        let until = std::time::Instant::now() + wait;
+        loop {
+            if let Some(b) = self.empty.pop() {
+                return Some(b);
+            }
+            if std::time::Instant::now() >= until {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+}
+
 /// What the statistics thread knows from the start.
 pub struct StatsOptions {
     pub instance: String,

@@ -31,9 +31,12 @@ use crate::rig::{Command, CommandLimits, Reading, Rig};
 use crate::scenario::words::{ClockRequest, Request};
 use crate::telemetry::{Counters, Reply, Snapshot};
 use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
+use std::time::Duration;
 
 mod can_in;
 mod outputs;
+#[cfg(test)]
+mod tests;
 
 /// A supervised message's timeout is decided this much after its `timeout-ms` in a paced run
 /// (the CAN thread's read interval and a margin).
@@ -41,7 +44,11 @@ const TIMEOUT_GRACE_NS: u64 = 2_000_000;
 
 /// How often a held loop looks at its stop flag (the control thread wakes it at once for a
 /// request).
-const HELD_POLL: std::time::Duration = std::time::Duration::from_millis(10);
+const HELD_POLL: Duration = Duration::from_millis(10);
+
+/// At the loop's end, how long the last interval waits for the statistics thread to give a box
+/// back (it looks every 20 ms; a starved one on a loaded machine may take longer).
+const LAST_INTERVAL_WAIT: Duration = Duration::from_secs(1);
 
 #[derive(Clone, Copy, Debug)]
 pub struct LoopSettings {
@@ -452,7 +459,7 @@ impl<'a> TickLoop<'a> {
                     .record(&mut i.histograms, &times, as_fast);
             }
             if self.counters.ticks >= self.interval_ends {
-                self.end_interval();
+                self.end_interval(Duration::ZERO);
             }
             observer.after_tick(self.counters.ticks);
         }
@@ -468,15 +475,17 @@ impl<'a> TickLoop<'a> {
         if let Some(ctl) = self.ports.ctl {
             ctl.ended.store(true, std::sync::atomic::Ordering::Release);
         }
-        // The last, partial second's statistics too (the loop is done: no period to keep).
+        // The last, partial second's statistics too (the loop is done: no period to keep, so
+        // it waits for a box if the statistics thread has not given one back yet).
         if self.counters.ticks > self.interval_started {
-            self.end_interval();
+            self.end_interval(LAST_INTERVAL_WAIT);
         }
     }
 
     /// Hands the full statistics interval over and takes an empty one; when the statistics
-    /// thread has none to give back yet, this interval goes on filling until the next.
-    fn end_interval(&mut self) {
+    /// thread has none to give back yet (waiting at most `wait`: zero while the loop runs),
+    /// this interval goes on filling until the next.
+    fn end_interval(&mut self, wait: Duration) {
         let Some(link) = self.ports.stats else {
             return;
         };
@@ -484,7 +493,11 @@ impl<'a> TickLoop<'a> {
         // first tick after it).
         let per = link.ticks_per_interval;
         self.interval_ends = (self.counters.ticks / per + 1) * per;
-        let Some(fresh) = link.empty.pop() else {
+        let fresh = match wait.is_zero() {
+            true => link.empty.pop(),
+            false => link.wait_for_empty(wait),
+        };
+        let Some(fresh) = fresh else {
             return;
         };
         let mut snapshot = self.snapshot();
