@@ -34,26 +34,42 @@ check = Checks("supervision_check")
 frames, check.capture_lost = candump_frames(f"{out}/candump.log")
 # The receiver, from the specification.
 P01 = {"data_id": 0x0456, "mode": "alt"}
-last, kinds, valid_t = None, [], []
-for t, ident, data in frames:
-    if ident != 0x310:
-        continue
-    if not e2e_oracle.check("p01", P01, data):
-        kinds.append("error")
-        continue
-    c = data[1] & 0x0F
-    delta = None if last is None else (c - last) % 15
-    if delta == 0:
-        kinds.append("repeated")
-        continue
-    last = c
-    if delta is not None and delta > 2:
-        kinds.append("wrong_sequence")
-        continue
-    kinds.append("ok")
-    valid_t.append(t)
+
+
+def receive(drive_cmd):
+    """The E2E status of each frame as a receiver reading them in this order, and the kernel
+    timestamps of the valid ones."""
+    last, kinds, valid_t = None, [], []
+    for t, data in drive_cmd:
+        if not e2e_oracle.check("p01", P01, data):
+            kinds.append("error")
+            continue
+        c = data[1] & 0x0F
+        delta = None if last is None else (c - last) % 15
+        if delta == 0:
+            kinds.append("repeated")
+            continue
+        last = c
+        if delta is not None and delta > 2:
+            kinds.append("wrong_sequence")
+            continue
+        kinds.append("ok")
+        valid_t.append(t)
+    return kinds, valid_t
+
+
+# As delivered: the order the rig's socket read them in too. The kernel stamps each frame as
+# it is sent, and a loaded guest can still deliver two of them the other way round (the
+# sender moved between CPUs, whose receive backlogs run apart): the DUT's plan is judged on
+# the frames in their send order, the rig on the order it was given.
+drive_cmd = [(t, data) for t, ident, data in frames if ident == 0x310]
+kinds, valid_t = receive(drive_cmd)
+in_send_order = sorted(drive_cmd, key=lambda f: f[0])
+swapped = sum(a != b for a, b in zip(drive_cmd, in_send_order))
 sent = json.load(open(f"{out}/sent.json"))
-check.by_capture(kinds == sent, f"the receiver's statuses equal what the DUT sent ({len(sent)} frames)")
+check.by_capture(receive(in_send_order)[0] == sent,
+                 f"the receiver's statuses equal what the DUT sent ({len(sent)} frames; in their send "
+                 f"order, {swapped} delivered out of it)")
 
 report = json.load(open(f"{out}/report.json"))
 msg = next(m for m in report["can"]["messages"] if m["name"] == "DRIVE_CMD")
